@@ -1,0 +1,246 @@
+//! The [`Robot`] trait every Euler–Lagrange model implements.
+//!
+//! A robot with `n` joints obeys (Property A.1 of the dissertation)
+//!
+//! ```text
+//!     M(q) q̈ + C(q, q̇) q̇ + g(q) = τ
+//! ```
+//!
+//! with `C` in the Christoffel form, so that `Ṁ − 2C` is skew-symmetric (Property A.1), and the
+//! left side is linear in a parameter vector Θ (Property A.2):
+//! `Y(q, q̇, v, a) Θ = M(q) a + C(q, q̇) v + g(q)`.
+//!
+//! Every method writes into caller-provided storage and never touches the heap, so a simulation
+//! can evaluate models inside an integration step. Matrices are `nalgebra` views (column-major);
+//! vectors are slices. Shapes are the caller's contract: a wrong length is a bug in the caller and
+//! panics (the Python layer checks shapes before it calls in).
+//!
+//! Kinematics: a *point* is named by a link index (0-based, from the base) and a distance
+//! `at_m` along that link from its proximal joint. The *tip* is the far end of the last link.
+//! The task space is the tip position (dimension [`Robot::task_dim`]: 2 for planar arms,
+//! 3 for the Omni).
+
+use nalgebra::{DMatrix, DMatrixViewMut};
+
+use crate::linalg;
+
+/// A mutable column-major matrix view that model methods write into.
+pub type MatMut<'a> = DMatrixViewMut<'a, f64>;
+
+/// An Euler–Lagrange robot model. See the module docs for conventions.
+pub trait Robot: Send + Sync + std::fmt::Debug {
+    /// Short model name, e.g. `"PlanarArm"` or `"Omni"`.
+    fn name(&self) -> &'static str;
+
+    /// Number of joints `n` (at most [`crate::MAX_DOF`]).
+    fn dof(&self) -> usize;
+
+    /// Dimension `m` of the task space (the tip position).
+    fn task_dim(&self) -> usize;
+
+    /// Number of links that carry points (`fk` of `link` in `0..n_links()`).
+    fn n_links(&self) -> usize {
+        self.dof()
+    }
+
+    /// Length of link `link` in metres: the distance from its proximal joint to the next joint
+    /// (or the tip). Points on the link have `0 ≤ at_m ≤ link_length(link)`.
+    fn link_length(&self, link: usize) -> f64;
+
+    /// Number of entries `p` of the parameter vector Θ.
+    fn n_params(&self) -> usize;
+
+    /// Names of the entries of Θ, in order.
+    fn param_names(&self) -> Vec<String>;
+
+    /// Writes the model's true parameter vector Θ (length [`Robot::n_params`]).
+    fn params(&self, theta: &mut [f64]);
+
+    /// Inertia matrix `M(q)` (n × n, symmetric positive definite).
+    fn mass_matrix(&self, q: &[f64], out: MatMut<'_>);
+
+    /// Coriolis/centrifugal matrix `C(q, q̇)` in the Christoffel form (n × n).
+    fn coriolis(&self, q: &[f64], qd: &[f64], out: MatMut<'_>);
+
+    /// Gravity torque `g(q) = ∂P/∂q` (length n).
+    fn gravity(&self, q: &[f64], out: &mut [f64]);
+
+    /// Potential energy `P(q)` (zero at the model's documented reference).
+    fn potential_energy(&self, q: &[f64]) -> f64;
+
+    /// Regressor `Y(q, q̇, v, a)` (n × p) with `Y Θ = M(q) a + C(q, q̇) v + g(q)`.
+    fn regressor(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], out: MatMut<'_>);
+
+    /// Position of the point `at_m` metres along link `link` (length [`Robot::task_dim`]).
+    fn point(&self, q: &[f64], link: usize, at_m: f64, out: &mut [f64]);
+
+    /// Jacobian `∂p/∂q` of that point (m × n).
+    fn point_jacobian(&self, q: &[f64], link: usize, at_m: f64, out: MatMut<'_>);
+
+    /// Time derivative `J̇(q, q̇)` of the point's Jacobian (m × n).
+    fn point_jacobian_dot(&self, q: &[f64], qd: &[f64], link: usize, at_m: f64, out: MatMut<'_>);
+
+    /// Partial derivative `∂J/∂q_joint` of the point's Jacobian (m × n).
+    fn point_jacobian_partial(
+        &self,
+        q: &[f64],
+        link: usize,
+        at_m: f64,
+        joint: usize,
+        out: MatMut<'_>,
+    );
+
+    // ----- provided methods -----------------------------------------------------------------
+
+    /// Tip position `X = h(q)`.
+    fn tip(&self, q: &[f64], out: &mut [f64]) {
+        let last = self.n_links() - 1;
+        self.point(q, last, self.link_length(last), out);
+    }
+
+    /// Task Jacobian `J(q)` of the tip.
+    fn jacobian(&self, q: &[f64], out: MatMut<'_>) {
+        let last = self.n_links() - 1;
+        self.point_jacobian(q, last, self.link_length(last), out);
+    }
+
+    /// `J̇(q, q̇)` of the tip.
+    fn jacobian_dot(&self, q: &[f64], qd: &[f64], out: MatMut<'_>) {
+        let last = self.n_links() - 1;
+        self.point_jacobian_dot(q, qd, last, self.link_length(last), out);
+    }
+
+    /// `∂J/∂q_joint` of the tip.
+    fn jacobian_partial(&self, q: &[f64], joint: usize, out: MatMut<'_>) {
+        let last = self.n_links() - 1;
+        self.point_jacobian_partial(q, last, self.link_length(last), joint, out);
+    }
+
+    /// Kinetic energy `½ q̇ᵀ M(q) q̇`.
+    fn kinetic_energy(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) -> f64 {
+        let n = self.dof();
+        self.mass_matrix(q, ws.m.as_view_mut());
+        0.5 * qd[..n].iter().enumerate().map(|(i, &qi)| {
+            qi * (0..n).map(|j| ws.m[(i, j)] * qd[j]).sum::<f64>()
+        }).sum::<f64>()
+    }
+
+    /// `M(q) a + C(q, q̇) v + g(q)` evaluated from the matrices (the right side of Property A.2).
+    fn inverse_dynamics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        v: &[f64],
+        a: &[f64],
+        ws: &mut Workspace,
+        out: &mut [f64],
+    ) {
+        let n = self.dof();
+        self.mass_matrix(q, ws.m.as_view_mut());
+        self.coriolis(q, qd, ws.c.as_view_mut());
+        self.gravity(q, out);
+        for j in 0..n {
+            for i in 0..n {
+                out[i] += ws.m[(i, j)] * a[j] + ws.c[(i, j)] * v[j];
+            }
+        }
+    }
+
+    /// Forward dynamics `q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − g(q))`, by an in-place Cholesky solve.
+    /// Writes NaN when `M(q)` cannot be factored (non-finite input), so a caller's divergence
+    /// check stops the run.
+    fn forward_dynamics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ws: &mut Workspace,
+        qdd: &mut [f64],
+    ) {
+        let n = self.dof();
+        self.mass_matrix(q, ws.m.as_view_mut());
+        self.coriolis(q, qd, ws.c.as_view_mut());
+        self.gravity(q, &mut qdd[..n]);
+        for i in 0..n {
+            let ci: f64 = (0..n).map(|j| ws.c[(i, j)] * qd[j]).sum();
+            qdd[i] = tau[i] - ci - qdd[i];
+        }
+        if !linalg::cholesky_solve_in_place(ws.m.as_mut_slice(), n, &mut qdd[..n]) {
+            // M(q) is not positive definite only for non-finite q: let the integrator see it.
+            qdd[..n].fill(f64::NAN);
+        }
+    }
+
+    /// Manipulability `w(q) = sqrt(det(J Jᵀ))` of the tip (Yoshikawa), used by (3.17) and (4.39).
+    fn manipulability(&self, q: &[f64], ws: &mut Workspace) -> f64 {
+        self.det_jjt(q, ws).max(0.0).sqrt()
+    }
+
+    /// `det(J(q) J(q)ᵀ)`, the square of the manipulability.
+    fn det_jjt(&self, q: &[f64], ws: &mut Workspace) -> f64 {
+        self.jacobian(q, ws.j.as_view_mut());
+        let a = linalg::jjt(&ws.j);
+        linalg::det_small(&a, self.task_dim())
+    }
+
+    /// Exact gradient of `det(J Jᵀ)` in q: `∂ det(A)/∂q_i = tr(adj(A) ∂A/∂q_i)` with
+    /// `∂A/∂q_i = J_i Jᵀ + J J_iᵀ`, `J_i = ∂J/∂q_i`. Smooth everywhere, singularities included.
+    fn det_jjt_gradient(&self, q: &[f64], ws: &mut Workspace, out: &mut [f64]) {
+        let (m, n) = (self.task_dim(), self.dof());
+        self.jacobian(q, ws.j.as_view_mut());
+        let adj = linalg::adjugate_small(&linalg::jjt(&ws.j), m);
+        for (i, g) in out.iter_mut().enumerate().take(n) {
+            self.jacobian_partial(q, i, ws.dj.as_view_mut());
+            // tr(adj (Ji Jᵀ + J Jiᵀ)) = 2 tr(adj Ji Jᵀ), adj being symmetric.
+            let mut tr = 0.0;
+            for r in 0..m {
+                for s in 0..m {
+                    let b: f64 = (0..n).map(|k| ws.dj[(s, k)] * ws.j[(r, k)]).sum();
+                    tr += adj[r][s] * b;
+                }
+            }
+            *g = 2.0 * tr;
+        }
+    }
+
+    /// Exact gradient of the manipulability: `∂w/∂q = ∂det(JJᵀ)/∂q / (2w)`.
+    ///
+    /// `w` is not differentiable where it vanishes (it behaves like `|x|` there); at an exact
+    /// singularity (`w == 0`) this writes zeros. Use [`Robot::det_jjt_gradient`] for a gradient
+    /// that stays smooth through singular configurations.
+    fn manipulability_gradient(&self, q: &[f64], ws: &mut Workspace, out: &mut [f64]) {
+        let w = self.manipulability(q, ws);
+        let n = self.dof();
+        if w <= 0.0 {
+            out[..n].fill(0.0);
+            return;
+        }
+        self.det_jjt_gradient(q, ws, out);
+        for g in out.iter_mut().take(n) {
+            *g /= 2.0 * w;
+        }
+    }
+}
+
+/// Scratch storage for the provided [`Robot`] methods that need temporaries, sized once for one
+/// robot so that evaluating them allocates nothing. Make one per robot (or per thread) and reuse it.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    m: DMatrix<f64>,
+    c: DMatrix<f64>,
+    j: DMatrix<f64>,
+    dj: DMatrix<f64>,
+}
+
+impl Workspace {
+    /// Allocates a workspace for `robot`.
+    pub fn new(robot: &(impl Robot + ?Sized)) -> Self {
+        let (n, m) = (robot.dof(), robot.task_dim());
+        Self {
+            m: DMatrix::zeros(n, n),
+            c: DMatrix::zeros(n, n),
+            j: DMatrix::zeros(m, n),
+            dj: DMatrix::zeros(m, n),
+        }
+    }
+}
