@@ -14,6 +14,9 @@
 //! Evaluation never allocates: outputs are written into caller-provided slices and `nalgebra`
 //! views, and the provided methods that need temporaries take a [`Workspace`].
 
+// Index loops read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod error;
 pub mod linalg;
 pub mod omni;

@@ -5,7 +5,7 @@
 //! the unforced arm under a fine fixed-step RK4.
 
 use nalgebra::{DMatrix, DVector};
-use netrobots_dynamics::{PlanarArm, PlanarArmParams, Robot, Workspace};
+use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot, Workspace};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
@@ -26,10 +26,10 @@ fn random_arm(n: usize, rng: &mut StdRng) -> PlanarArm {
 
 fn models() -> Vec<Box<dyn Robot>> {
     let mut rng = StdRng::seed_from_u64(7);
-    #[allow(unused_mut)]
     let mut v: Vec<Box<dyn Robot>> =
         (1..=6).map(|n| Box::new(random_arm(n, &mut rng)) as Box<dyn Robot>).collect();
-    // OMNI v.push(Box::new(Omni::new(OmniParams::default()).unwrap()));
+    v.push(Box::new(Omni::new(OmniParams::default()).unwrap()));
+    v.push(Box::new(Omni::new(OmniParams::appendix_b()).unwrap()));
     v
 }
 
@@ -326,7 +326,7 @@ fn unforced_motion_conserves_energy() {
         let n = robot.dof();
         let q0 = rand_vec(n, &mut rng, 1.5);
         let qd0 = rand_vec(n, &mut rng, 1.0);
-        let drift = energy_drift(robot.as_ref(), &q0, &qd0, 10.0, 5e-4);
+        let drift = energy_drift(robot.as_ref(), &q0, &qd0, 10.0, 1e-4);
         assert!(drift < 1e-8, "{} n={n}: relative energy drift {drift:e} over 10 s", robot.name());
     }
 }

@@ -1,0 +1,24 @@
+//! The `netrobots._native` extension module: conversions between numpy and the core crates,
+//! and the mapping of their errors to the `netrobots` exception tree. No model logic lives here.
+
+mod convert;
+mod errors;
+mod robots;
+
+use pyo3::prelude::*;
+
+/// Native core of netrobots (private: import `netrobots`).
+#[pymodule]
+mod _native {
+    #[pymodule_export]
+    use crate::robots::{Omni, PlanarArm, RobotModel};
+
+    use pyo3::prelude::*;
+
+    #[pymodule_init]
+    fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        m.add("MAX_DOF", netrobots_dynamics::MAX_DOF)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,142 @@
+"""The Python surface of the robot models: conversions (no transposes), identities seen through
+the binding, and the error contract (InvalidInput naming the argument and the value)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import netrobots
+from netrobots import InvalidInput, NetRobotsError
+
+rng = np.random.default_rng(11)
+
+
+def random_arm(n: int) -> netrobots.PlanarArm:
+    lengths = rng.uniform(0.3, 1.5, n)
+    return netrobots.PlanarArm(
+        lengths, rng.uniform(0.2, 3.0, n), rng.uniform(0.005, 0.3, n), com=0.4 * lengths
+    )
+
+
+MODELS = [random_arm(n) for n in range(1, 7)] + [netrobots.Omni()]
+
+
+@pytest.mark.parametrize("robot", MODELS, ids=repr)
+def test_regressor_identity_through_the_binding(robot: netrobots.RobotModel) -> None:
+    n = robot.dof
+    for _ in range(20):
+        q, qd, v, a = (rng.uniform(-2, 2, n) for _ in range(4))
+        y = robot.regressor(q, qd, v, a)
+        assert y.shape == (n, robot.n_params)
+        rhs = robot.mass_matrix(q) @ a + robot.coriolis(q, qd) @ v + robot.gravity(q)
+        assert np.linalg.norm(y @ robot.params() - rhs) <= 1e-12 * np.linalg.norm(rhs)
+        np.testing.assert_allclose(robot.inverse_dynamics(q, qd, v, a), rhs, rtol=1e-12, atol=1e-12)
+        # Forward dynamics inverts inverse dynamics.
+        tau = robot.inverse_dynamics(q, qd, qd, a)
+        np.testing.assert_allclose(robot.forward_dynamics(q, qd, tau), a, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("robot", MODELS, ids=repr)
+def test_kinematics_shapes_and_jacobian(robot: netrobots.RobotModel) -> None:
+    n, m = robot.dof, robot.task_dim
+    q = rng.uniform(-2, 2, n)
+    x = robot.fk(q)
+    assert x.shape == (m,)
+    j = robot.jacobian(q)
+    assert j.shape == (m, n)
+    h = 1e-6
+    for i in range(n):
+        dq = np.zeros(n)
+        dq[i] = h
+        np.testing.assert_allclose(j[:, i], (robot.fk(q + dq) - robot.fk(q - dq)) / (2 * h), atol=1e-8)
+    w = robot.manipulability(q)
+    assert w == pytest.approx(np.sqrt(np.linalg.det(j @ j.T)), rel=1e-9, abs=1e-12)
+    kinetic, potential = robot.energy(q, np.ones(n))
+    assert kinetic == pytest.approx(0.5 * np.ones(n) @ robot.mass_matrix(q) @ np.ones(n), rel=1e-12)
+    assert np.isfinite(potential)
+
+
+def test_points_on_links() -> None:
+    arm = netrobots.PlanarArm([1.0, 2.0], [1.0, 1.0], [0.1, 0.1])
+    q = [np.pi / 2, -np.pi / 2]
+    np.testing.assert_allclose(arm.fk(q, link=0), [0.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(arm.fk(q, link=1, at=0.5), [0.5, 1.0], atol=1e-15)
+    np.testing.assert_allclose(arm.fk(q), [2.0, 1.0], atol=1e-15)
+    # A point on link 0 does not move with joint 1.
+    np.testing.assert_allclose(arm.jacobian(q, link=0, at=0.3)[:, 1], [0.0, 0.0])
+
+
+def test_exception_tree() -> None:
+    assert issubclass(InvalidInput, NetRobotsError)
+    assert issubclass(InvalidInput, ValueError)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "names"),
+    [
+        ({"lengths": [1.0, -1.0]}, ["lengths[1]", "-1"]),
+        ({"masses": [1.0, 0.0]}, ["masses[1]", "0"]),
+        ({"masses": [1.0, float("nan")]}, ["masses[1]", "nan"]),
+        ({"inertias": [1.0]}, ["inertias"]),
+        ({"inertias": [0.1, float("inf")]}, ["inertias[1]", "inf"]),
+        ({"lengths": "abc"}, ["lengths", "abc"]),
+        ({"lengths": [[1.0, 1.0]]}, ["lengths"]),
+        ({"lengths": []}, ["lengths"]),
+        ({"gravity": -1.0}, ["gravity", "-1"]),
+        ({"gravity": "x"}, ["gravity", "x"]),
+        ({"gravity_direction": [0.0, 0.0]}, ["gravity_direction"]),
+        ({"com": [0.5]}, ["com"]),
+    ],
+)
+def test_planar_bad_input_names_field_and_value(kwargs: dict, names: list[str]) -> None:
+    args = {"lengths": [1.0, 1.0], "masses": [1.0, 1.0], "inertias": [0.1, 0.1]} | kwargs
+    with pytest.raises(InvalidInput) as err:
+        netrobots.PlanarArm(args.pop("lengths"), args.pop("masses"), args.pop("inertias"), **args)
+    for name in names:
+        assert name.lower() in str(err.value).lower()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"l1": 0.0}, "l1"),
+        ({"l2": -0.1}, "l2"),
+        ({"m2": float("nan")}, "m2"),
+        ({"m3": -5.0}, "m3"),
+        ({"inertia2": [0.1, 0.1]}, "inertia2"),
+        ({"inertia3": [0.1, -0.1, 0.1]}, "inertia3"),
+        ({"gravity": float("inf")}, "gravity"),
+    ],
+)
+def test_omni_bad_input_names_field(kwargs: dict, name: str) -> None:
+    with pytest.raises(InvalidInput, match=name):
+        netrobots.Omni(**kwargs)
+
+
+def test_bad_call_arguments() -> None:
+    arm = netrobots.PlanarArm([1.0, 1.0], [1.0, 1.0], [0.1, 0.1])
+    with pytest.raises(InvalidInput, match=r"q has shape \(3,\)"):
+        arm.mass_matrix([0.0, 0.0, 0.0])
+    with pytest.raises(InvalidInput, match=r"(?i)qd\[1\] = nan"):
+        arm.coriolis([0.0, 0.0], [0.0, float("nan")])
+    with pytest.raises(InvalidInput, match="link = 2"):
+        arm.fk([0.0, 0.0], link=2)
+    with pytest.raises(InvalidInput, match="at = inf"):
+        arm.jacobian([0.0, 0.0], link=0, at=float("inf"))
+    with pytest.raises(InvalidInput, match="a = "):
+        arm.regressor([0, 0], [0, 0], [0, 0], None)
+
+
+def test_console_command() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "netrobots.cli", "--version"], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == f"netrobots {netrobots.__version__}"
+    info = subprocess.run(
+        [sys.executable, "-m", "netrobots.cli", "info"], capture_output=True, text=True, check=True
+    )
+    assert "PlanarArm" in info.stdout and "Omni" in info.stdout
