@@ -1,0 +1,277 @@
+//! Channels (signals written at `t` and read at `t - T(t)`) and their readers, collected in a
+//! [`Layout`].
+//!
+//! A *channel* is a vector signal with a name, a kind and a history before `t = 0`:
+//! - [`ChannelKind::State`]: a function of time and the continuous state only (positions,
+//!   velocities, `s_i = q̇_i + λ q_i`, end-effector positions). Integrating smooths its
+//!   discontinuities: a jump in what the state reads becomes a kink in the state.
+//! - [`ChannelKind::Algebraic`]: computed from the state *and* from other channels' delayed
+//!   values (the wave variables of (5.4)/(5.5), (5.29)). Jumps pass through it unsmoothed, so a
+//!   wave sent back and forth keeps its jump at every round trip.
+//!
+//! A *reader* is one consumer's view of one channel through its own delay model; a network
+//! with an edge per neighbour pair gets one reader per edge and direction. The system reads
+//! through [`crate::Delayed`] with the [`ReaderId`] returned by [`Layout::add_reader`].
+
+use crate::delay::{Delay, DelayModel};
+use crate::error::DdeError;
+
+/// Handle of a channel in a [`Layout`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ChannelId(pub(crate) usize);
+
+impl ChannelId {
+    /// Position of the channel in the layout (0-based, in creation order).
+    pub fn index(self) -> usize {
+        self.0
+    }
+}
+
+/// Handle of a reader (a channel seen through a delay) in a [`Layout`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ReaderId(pub(crate) usize);
+
+impl ReaderId {
+    /// Position of the reader in the layout (0-based, in creation order).
+    pub fn index(self) -> usize {
+        self.0
+    }
+}
+
+/// How a channel's value is produced (decides how its discontinuities propagate).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChannelKind {
+    /// A function of `(t, x)` only.
+    State,
+    /// A function of `(t, x)` and of other channels' delayed values.
+    Algebraic,
+}
+
+/// A channel's value for `t < 0`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum History {
+    /// Zero (the Chapter-5 convention: nothing has been sent before `t = 0`).
+    Zero,
+    /// A constant vector, one value per component.
+    Constant(Vec<f64>),
+    /// The channel's own value at `t = 0` (the system at rest in its initial state), held
+    /// constant for `t < 0`.
+    InitialState,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct ChannelSpec {
+    pub(crate) name: String,
+    pub(crate) dim: usize,
+    pub(crate) kind: ChannelKind,
+    pub(crate) history: History,
+    /// Offset of the first component in the flat vector of all channel values.
+    pub(crate) offset: usize,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct ReaderSpec {
+    pub(crate) channel: usize,
+    pub(crate) delay: Delay,
+    /// Algebraic channels the read value can reach without passing through the state
+    /// (`None`: all of them).
+    pub(crate) feeds: Option<Vec<usize>>,
+}
+
+/// The channels and readers of a delay system.
+///
+/// ```
+/// use netrobots_dde::{ChannelKind, Delay, History, Layout};
+/// let mut layout = Layout::new();
+/// let pos = layout.add_channel("q1", 2, ChannelKind::State, History::InitialState).unwrap();
+/// let r = layout.add_reader(pos, Delay::constant(0.3).unwrap()).unwrap();
+/// assert_eq!(layout.channel_dim(pos), Some(2));
+/// assert_eq!(layout.reader_channel(r), Some(pos));
+/// assert!((layout.max_delay_secs() - 0.3).abs() < 1e-15);
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct Layout {
+    pub(crate) channels: Vec<ChannelSpec>,
+    pub(crate) readers: Vec<ReaderSpec>,
+    pub(crate) total_dim: usize,
+}
+
+impl Layout {
+    /// An empty layout (a plain ODE when nothing is added).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a channel of `dim` components.
+    pub fn add_channel(
+        &mut self,
+        name: &str,
+        dim: usize,
+        kind: ChannelKind,
+        history: History,
+    ) -> Result<ChannelId, DdeError> {
+        if dim == 0 {
+            return Err(DdeError::EmptyChannel(name.to_owned()));
+        }
+        if self.channels.iter().any(|c| c.name == name) {
+            return Err(DdeError::DuplicateChannel(name.to_owned()));
+        }
+        if let History::Constant(v) = &history {
+            if v.len() != dim {
+                return Err(DdeError::DimensionMismatch {
+                    what: format!("constant history of channel '{name}'"),
+                    expected: dim,
+                    got: v.len(),
+                });
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(DdeError::InvalidParameter {
+                    name: "History::Constant",
+                    value: f64::NAN,
+                    why: "history values must be finite",
+                });
+            }
+        }
+        let id = ChannelId(self.channels.len());
+        self.channels.push(ChannelSpec {
+            name: name.to_owned(),
+            dim,
+            kind,
+            history,
+            offset: self.total_dim,
+        });
+        self.total_dim += dim;
+        Ok(id)
+    }
+
+    /// Adds a reader of `channel` through `delay`.
+    pub fn add_reader(&mut self, channel: ChannelId, delay: Delay) -> Result<ReaderId, DdeError> {
+        if channel.0 >= self.channels.len() {
+            return Err(DdeError::UnknownId {
+                what: "channel",
+                index: channel.0,
+            });
+        }
+        delay.validate()?;
+        let id = ReaderId(self.readers.len());
+        self.readers.push(ReaderSpec {
+            channel: channel.0,
+            delay,
+            feeds: None,
+        });
+        Ok(id)
+    }
+
+    /// Declares which algebraic channels the value read by `r` enters directly (not through
+    /// the state). Only the breaking-point schedule uses it: undeclared, a reader is assumed
+    /// to feed every algebraic channel, which is safe but, with several time-varying delays
+    /// around algebraic loops, makes the number of breaking points grow exponentially.
+    /// Channels of kind [`ChannelKind::State`] in `algebraic` are ignored.
+    pub fn set_reader_feeds(
+        &mut self,
+        r: ReaderId,
+        algebraic: &[ChannelId],
+    ) -> Result<(), DdeError> {
+        if let Some(c) = algebraic.iter().find(|c| c.0 >= self.channels.len()) {
+            return Err(DdeError::UnknownId {
+                what: "channel",
+                index: c.0,
+            });
+        }
+        let spec = self.readers.get_mut(r.0).ok_or(DdeError::UnknownId {
+            what: "reader",
+            index: r.0,
+        })?;
+        spec.feeds = Some(algebraic.iter().map(|c| c.0).collect());
+        Ok(())
+    }
+
+    /// Number of channels.
+    pub fn channel_count(&self) -> usize {
+        self.channels.len()
+    }
+
+    /// Number of readers.
+    pub fn reader_count(&self) -> usize {
+        self.readers.len()
+    }
+
+    /// Sum of all channel dimensions (length of the flat channel-value vector).
+    pub fn total_channel_dim(&self) -> usize {
+        self.total_dim
+    }
+
+    /// Dimension of a channel.
+    pub fn channel_dim(&self, c: ChannelId) -> Option<usize> {
+        self.channels.get(c.0).map(|s| s.dim)
+    }
+
+    /// Offset of a channel's first component in the flat channel-value vector.
+    pub fn channel_offset(&self, c: ChannelId) -> Option<usize> {
+        self.channels.get(c.0).map(|s| s.offset)
+    }
+
+    /// Name of a channel.
+    pub fn channel_name(&self, c: ChannelId) -> Option<&str> {
+        self.channels.get(c.0).map(|s| s.name.as_str())
+    }
+
+    /// Looks a channel up by name.
+    pub fn channel_by_name(&self, name: &str) -> Option<ChannelId> {
+        self.channels
+            .iter()
+            .position(|c| c.name == name)
+            .map(ChannelId)
+    }
+
+    /// The channel a reader reads.
+    pub fn reader_channel(&self, r: ReaderId) -> Option<ChannelId> {
+        self.readers.get(r.0).map(|s| ChannelId(s.channel))
+    }
+
+    /// The delay model of a reader.
+    pub fn reader_delay(&self, r: ReaderId) -> Option<&Delay> {
+        self.readers.get(r.0).map(|s| &s.delay)
+    }
+
+    /// Largest delay bound `T_M` over all readers (0 without readers), seconds.
+    pub fn max_delay_secs(&self) -> f64 {
+        self.readers
+            .iter()
+            .map(|r| r.delay.max_delay_secs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Smallest delay lower bound over all readers (`inf` without readers), seconds.
+    pub fn min_delay_secs(&self) -> f64 {
+        self.readers
+            .iter()
+            .map(|r| r.delay.min_delay_secs())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Checks every reader against the step: `T_min >= dt` and rate `< 1`.
+    pub fn check_step(&self, dt_secs: f64) -> Result<(), DdeError> {
+        for (i, r) in self.readers.iter().enumerate() {
+            let channel = &self.channels[r.channel].name;
+            // A read exactly one step back lands on a stored node, so `T_min = dt` is allowed
+            // (up to round-off in the user's numbers).
+            if r.delay.min_delay_secs() < dt_secs * (1.0 - 1e-12) {
+                return Err(DdeError::DelayShorterThanStep {
+                    reader: i,
+                    channel: channel.clone(),
+                    min_delay_secs: r.delay.min_delay_secs(),
+                    dt_secs,
+                });
+            }
+            if r.delay.max_rate() >= 1.0 {
+                return Err(DdeError::DelayRateTooHigh {
+                    reader: i,
+                    channel: channel.clone(),
+                    max_rate: r.delay.max_rate(),
+                });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,357 @@
+//! Delay models `T(t)`: constant, sinusoidal, piecewise-linear tables, sums, and a trait for
+//! any other model.
+//!
+//! Each model knows its bounds `T_min <= T(t) <= T_M` and a bound on its rate `|dT/dt|`, so a
+//! caller can check stability conditions stated in terms of those numbers (the dissertation's
+//! (3.19), (3.21), (5.23), (5.24)) and the integrator can size its history window (`T_M`) and
+//! refuse delays shorter than the step (`T_min`).
+//!
+//! The integrator also needs, for each earlier breaking point `xi`, the time `t` at which the
+//! reader's delayed argument reaches it: the root of `t - T(t) = xi`
+//! ([`DelayModel::arrival_secs`]). With `|dT/dt| < 1` the function `t - T(t)` is strictly
+//! increasing, so the root is unique and lies in `[xi + T_min, xi + T_M]`; the default method
+//! brackets it there and bisects to round-off (Bellen & Zennaro, *Numerical Methods for Delay
+//! Differential Equations*, OUP 2003, §4.1: breaking points of time-dependent delays).
+
+use std::sync::Arc;
+
+use crate::error::DdeError;
+
+/// Any delay `T(t)` in seconds, with its bounds.
+///
+/// Implement this for delays the built-in [`Delay`] variants do not cover and wrap the model
+/// with [`Delay::custom`]. The bounds must hold for every `t >= 0`; the integrator trusts them
+/// when it sizes buffers, and reports [`DdeError::HistoryOutOfRange`] if they turn out wrong.
+pub trait DelayModel: std::fmt::Debug + Send + Sync {
+    /// The delay `T(t)` at time `t_secs`, in seconds.
+    fn delay_secs(&self, t_secs: f64) -> f64;
+    /// Upper bound `T_M` of `T(t)` over `t >= 0`, seconds.
+    fn max_delay_secs(&self) -> f64;
+    /// Lower bound of `T(t)` over `t >= 0`, seconds.
+    fn min_delay_secs(&self) -> f64;
+    /// Upper bound of `|dT/dt|` (dimensionless); must be `< 1` to be integrable here.
+    fn max_rate(&self) -> f64;
+    /// The time `t` at which `t - T(t) = xi_secs` (when a value sent at `xi` arrives).
+    ///
+    /// Default: bisection on `[xi + T_min, xi + T_M]`, to within a few ulps.
+    fn arrival_secs(&self, xi_secs: f64) -> f64 {
+        bisect_arrival(
+            |t| self.delay_secs(t),
+            xi_secs,
+            self.min_delay_secs(),
+            self.max_delay_secs(),
+        )
+    }
+}
+
+/// Root of `t - T(t) = xi` on `[xi + lo, xi + hi]` by bisection (the function is increasing).
+fn bisect_arrival(delay: impl Fn(f64) -> f64, xi: f64, lo: f64, hi: f64) -> f64 {
+    let g = |t: f64| t - delay(t) - xi;
+    let (mut a, mut b) = (xi + lo, xi + hi);
+    if g(a) >= 0.0 {
+        return a;
+    }
+    if g(b) <= 0.0 {
+        return b;
+    }
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        if g(m) < 0.0 {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// A table of `(t, T)` points joined by straight lines, held constant before the first and
+/// after the last point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PiecewiseLinear {
+    times_secs: Vec<f64>,
+    delays_secs: Vec<f64>,
+    min: f64,
+    max: f64,
+    rate: f64,
+}
+
+impl PiecewiseLinear {
+    /// Builds the table; times must be finite and strictly increasing, delays finite and > 0.
+    pub fn new(times_secs: Vec<f64>, delays_secs: Vec<f64>) -> Result<Self, DdeError> {
+        if times_secs.is_empty() || times_secs.len() != delays_secs.len() {
+            return Err(DdeError::InvalidDelay {
+                why: format!(
+                    "piecewise-linear table needs as many delays as times, at least one (got {} and {})",
+                    times_secs.len(),
+                    delays_secs.len()
+                ),
+            });
+        }
+        if times_secs.iter().any(|t| !t.is_finite()) || times_secs.windows(2).any(|w| w[1] <= w[0])
+        {
+            return Err(DdeError::InvalidDelay {
+                why: "piecewise-linear times must be finite and strictly increasing".into(),
+            });
+        }
+        if delays_secs.iter().any(|d| !d.is_finite() || *d <= 0.0) {
+            return Err(DdeError::InvalidDelay {
+                why: "piecewise-linear delays must be finite and positive".into(),
+            });
+        }
+        let min = delays_secs.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = delays_secs.iter().copied().fold(0.0, f64::max);
+        let rate = times_secs
+            .windows(2)
+            .zip(delays_secs.windows(2))
+            .map(|(t, d)| ((d[1] - d[0]) / (t[1] - t[0])).abs())
+            .fold(0.0, f64::max);
+        Ok(Self {
+            times_secs,
+            delays_secs,
+            min,
+            max,
+            rate,
+        })
+    }
+
+    fn eval(&self, t: f64) -> f64 {
+        let ts = &self.times_secs;
+        let ds = &self.delays_secs;
+        let i = ts.partition_point(|&x| x <= t);
+        if i == 0 {
+            ds[0]
+        } else if i == ts.len() {
+            ds[ts.len() - 1]
+        } else {
+            let w = (t - ts[i - 1]) / (ts[i] - ts[i - 1]);
+            ds[i - 1] + w * (ds[i] - ds[i - 1])
+        }
+    }
+}
+
+/// The delay model of one reader.
+///
+/// ```
+/// use netrobots_dde::{Delay, DelayModel};
+/// // T(t) = 0.5 + 0.2 sin(3 t + 0.1) s
+/// let d = Delay::sinusoid(0.5, 0.2, 3.0, 0.1).unwrap();
+/// assert!((d.max_delay_secs() - 0.7).abs() < 1e-15);
+/// assert!((d.max_rate() - 0.6).abs() < 1e-15);
+/// let sum = Delay::sum(vec![d, Delay::constant(0.25).unwrap()]).unwrap();
+/// assert!((sum.min_delay_secs() - 0.55).abs() < 1e-15);
+/// ```
+#[derive(Debug, Clone)]
+pub enum Delay {
+    /// `T(t) = delay_secs`.
+    Constant {
+        /// The delay, seconds, > 0.
+        delay_secs: f64,
+    },
+    /// `T(t) = offset_secs + amplitude_secs * sin(omega_rad_per_s * t + phase_rad)`.
+    Sinusoid {
+        /// Mean delay `T0`, seconds.
+        offset_secs: f64,
+        /// Amplitude `A`, seconds; `|A| < T0`.
+        amplitude_secs: f64,
+        /// Angular frequency `omega`, rad/s.
+        omega_rad_per_s: f64,
+        /// Phase `phi`, radians.
+        phase_rad: f64,
+    },
+    /// Linear interpolation in a table.
+    PiecewiseLinear(PiecewiseLinear),
+    /// The sum of several delays (e.g. a constant transport delay plus a varying queueing delay).
+    Sum(Vec<Delay>),
+    /// Any other model.
+    Custom(Arc<dyn DelayModel>),
+}
+
+impl Delay {
+    /// A constant delay; `delay_secs` must be finite and > 0.
+    pub fn constant(delay_secs: f64) -> Result<Self, DdeError> {
+        let d = Self::Constant { delay_secs };
+        d.validate()?;
+        Ok(d)
+    }
+
+    /// `T0 + A sin(omega t + phi)`; requires `T0 - |A| > 0` and finite arguments.
+    pub fn sinusoid(
+        offset_secs: f64,
+        amplitude_secs: f64,
+        omega_rad_per_s: f64,
+        phase_rad: f64,
+    ) -> Result<Self, DdeError> {
+        let d = Self::Sinusoid {
+            offset_secs,
+            amplitude_secs,
+            omega_rad_per_s,
+            phase_rad,
+        };
+        d.validate()?;
+        Ok(d)
+    }
+
+    /// A piecewise-linear table (see [`PiecewiseLinear::new`]).
+    pub fn piecewise_linear(times_secs: Vec<f64>, delays_secs: Vec<f64>) -> Result<Self, DdeError> {
+        Ok(Self::PiecewiseLinear(PiecewiseLinear::new(
+            times_secs,
+            delays_secs,
+        )?))
+    }
+
+    /// The sum of `parts` (at least one).
+    pub fn sum(parts: Vec<Delay>) -> Result<Self, DdeError> {
+        if parts.is_empty() {
+            return Err(DdeError::InvalidDelay {
+                why: "a sum of delays needs at least one term".into(),
+            });
+        }
+        let d = Self::Sum(parts);
+        d.validate()?;
+        Ok(d)
+    }
+
+    /// Wraps a user model; its bounds are checked for finiteness and positivity.
+    pub fn custom(model: Arc<dyn DelayModel>) -> Result<Self, DdeError> {
+        let d = Self::Custom(model);
+        d.validate()?;
+        Ok(d)
+    }
+
+    /// Checks that the bounds are finite, positive and ordered.
+    pub fn validate(&self) -> Result<(), DdeError> {
+        if let Self::Sum(parts) = self {
+            for p in parts {
+                p.validate()?;
+            }
+        }
+        let (lo, hi, r) = (
+            self.min_delay_secs(),
+            self.max_delay_secs(),
+            self.max_rate(),
+        );
+        if !(lo.is_finite() && hi.is_finite() && r.is_finite()) {
+            return Err(DdeError::InvalidDelay {
+                why: format!("bounds must be finite (min {lo}, max {hi}, rate {r})"),
+            });
+        }
+        if lo <= 0.0 {
+            return Err(DdeError::InvalidDelay {
+                why: format!("minimum delay must be > 0, got {lo} s"),
+            });
+        }
+        if lo > hi || r < 0.0 {
+            return Err(DdeError::InvalidDelay {
+                why: format!("inconsistent bounds (min {lo}, max {hi}, rate {r})"),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl DelayModel for Delay {
+    #[inline]
+    fn delay_secs(&self, t: f64) -> f64 {
+        match self {
+            Self::Constant { delay_secs } => *delay_secs,
+            Self::Sinusoid {
+                offset_secs,
+                amplitude_secs,
+                omega_rad_per_s,
+                phase_rad,
+            } => offset_secs + amplitude_secs * (omega_rad_per_s * t + phase_rad).sin(),
+            Self::PiecewiseLinear(p) => p.eval(t),
+            Self::Sum(parts) => parts.iter().map(|p| p.delay_secs(t)).sum(),
+            Self::Custom(m) => m.delay_secs(t),
+        }
+    }
+
+    fn max_delay_secs(&self) -> f64 {
+        match self {
+            Self::Constant { delay_secs } => *delay_secs,
+            Self::Sinusoid {
+                offset_secs,
+                amplitude_secs,
+                ..
+            } => offset_secs + amplitude_secs.abs(),
+            Self::PiecewiseLinear(p) => p.max,
+            Self::Sum(parts) => parts.iter().map(DelayModel::max_delay_secs).sum(),
+            Self::Custom(m) => m.max_delay_secs(),
+        }
+    }
+
+    fn min_delay_secs(&self) -> f64 {
+        match self {
+            Self::Constant { delay_secs } => *delay_secs,
+            Self::Sinusoid {
+                offset_secs,
+                amplitude_secs,
+                ..
+            } => offset_secs - amplitude_secs.abs(),
+            Self::PiecewiseLinear(p) => p.min,
+            Self::Sum(parts) => parts.iter().map(DelayModel::min_delay_secs).sum(),
+            Self::Custom(m) => m.min_delay_secs(),
+        }
+    }
+
+    fn max_rate(&self) -> f64 {
+        match self {
+            Self::Constant { .. } => 0.0,
+            Self::Sinusoid {
+                amplitude_secs,
+                omega_rad_per_s,
+                ..
+            } => (amplitude_secs * omega_rad_per_s).abs(),
+            Self::PiecewiseLinear(p) => p.rate,
+            Self::Sum(parts) => parts.iter().map(DelayModel::max_rate).sum(),
+            Self::Custom(m) => m.max_rate(),
+        }
+    }
+
+    fn arrival_secs(&self, xi: f64) -> f64 {
+        match self {
+            Self::Constant { delay_secs } => xi + delay_secs,
+            Self::Custom(m) => m.arrival_secs(xi),
+            _ => bisect_arrival(
+                |t| self.delay_secs(t),
+                xi,
+                self.min_delay_secs(),
+                self.max_delay_secs(),
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arrival_solves_the_delay_equation() {
+        let d = Delay::sinusoid(0.8, 0.3, 2.0, 0.4).unwrap();
+        for xi in [0.0, 0.37, 2.5] {
+            let t = d.arrival_secs(xi);
+            assert!((t - d.delay_secs(t) - xi).abs() < 1e-14, "xi={xi}");
+        }
+        let p = Delay::piecewise_linear(vec![0.0, 1.0, 2.0], vec![0.5, 1.0, 0.6]).unwrap();
+        assert_eq!(p.max_rate(), 0.5);
+        assert_eq!(p.delay_secs(1.5), 0.8);
+        assert_eq!(p.delay_secs(-1.0), 0.5);
+        assert_eq!(p.delay_secs(9.0), 0.6);
+        let t = p.arrival_secs(0.3);
+        assert!((t - p.delay_secs(t) - 0.3).abs() < 1e-14);
+    }
+
+    #[test]
+    fn bad_delays_are_refused() {
+        assert!(Delay::constant(0.0).is_err());
+        assert!(Delay::constant(f64::NAN).is_err());
+        assert!(Delay::sinusoid(0.5, 0.6, 1.0, 0.0).is_err());
+        assert!(Delay::piecewise_linear(vec![0.0, 0.0], vec![1.0, 1.0]).is_err());
+        assert!(Delay::sum(vec![]).is_err());
+    }
+}

@@ -1,0 +1,233 @@
+//! Ring buffers holding the recent past of every channel, one cubic per step interval.
+//!
+//! Each stored interval `[t_a, t_b]` (one RK4 step, possibly shortened to land on a breaking
+//! point) keeps, for every channel component, the cubic through the channel's values at
+//! `θ = 0, 1/3, 2/3, 1` (`t = t_a + θ (t_b - t_a)`). The end values come from the step's nodes
+//! (right limit at `t_a`, left limit at `t_b`), the inner two from the system's outputs
+//! evaluated on a Hermite interpolant of the state (Hairer, Nørsett & Wanner, *Solving ODEs I*,
+//! §II.6; Bellen & Zennaro, *Numerical Methods for DDEs*, §3.2, continuous extensions):
+//! the quintic through `(x, f)` at the previous, current and new node when no breaking point
+//! lies at `t_a`, else the cubic through `x_a, f_a, x_b, f_b`.
+//!
+//! Order: a continuous extension of uniform order `q` (local error `O(h^{q+1})`) under a
+//! `p`-th order method gives global order `min(p, q + 1)` (Bellen & Zennaro, ch. 4); the
+//! stored cubic has `q = 3`, so RK4 keeps order 4. Why the quintic for the inner samples: with
+//! the cubic Hermite alone the interpolation error (`h^4 x''''/384` at mid-interval) dominates
+//! RK4's own and depends on where `t - T` falls inside an interval, i.e. on `T mod dt`, so the
+//! observed order for a delay like 0.3137 s wanders between 3.5 and 4.3 as `dt` halves; with
+//! quintic-accurate samples the stored cubic's error is about nine times smaller and the
+//! observed order is 4.0 ± 0.05. After a breaking point the cubic is used, so no interpolant
+//! straddles a discontinuity.
+//!
+//! Because an interval never straddles a breaking point, a jump of an algebraic channel sits
+//! on an interval boundary and each side is interpolated from its own data.
+//!
+//! Capacity is fixed at reset from the largest delay `T_M`: `ceil(T_M / dt)` intervals plus
+//! the breaking points that can fall inside one window, plus three. Memory does not grow with
+//! simulated time.
+
+use std::cell::Cell;
+
+/// Which one-sided limit a read at a node should return.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Side {
+    /// `lim s↑t`: used at the end of a step (RK4 stage 4, the new node's derivative/outputs).
+    Left,
+    /// `lim s↓t`: used at the start of a step and in its interior.
+    Right,
+}
+
+/// Where a delayed time falls.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Loc {
+    /// Before `t = 0`: use the channel's history.
+    History,
+    /// Inside the stored interval starting at coefficient offset `base` (per slot).
+    At { slot: usize, theta: f64, h: f64 },
+    /// Outside the stored window (older than kept, or in the future).
+    Out { from: f64, to: f64 },
+}
+
+#[derive(Debug, Default)]
+pub(crate) struct HistoryStore {
+    /// Maximum number of intervals kept.
+    pub(crate) cap: usize,
+    /// Intervals ever pushed since reset.
+    pub(crate) count: usize,
+    t_start: Vec<f64>,
+    t_end: Vec<f64>,
+    /// `cap * stride` cubic coefficients; `stride = 4 * total_dim`.
+    coef: Vec<f64>,
+    stride: usize,
+    /// Values used for `t < 0`, flat over all channels.
+    pub(crate) hist_values: Vec<f64>,
+    /// Times closer than this are the same node.
+    pub(crate) snap: f64,
+}
+
+impl HistoryStore {
+    /// Clears and sizes the buffers (allocates; called from reset only).
+    pub(crate) fn reset(&mut self, cap: usize, total_dim: usize, snap: f64) {
+        self.cap = cap.max(1);
+        self.count = 0;
+        self.stride = 4 * total_dim;
+        self.t_start.clear();
+        self.t_start.resize(self.cap, 0.0);
+        self.t_end.clear();
+        self.t_end.resize(self.cap, 0.0);
+        self.coef.clear();
+        self.coef.resize(self.cap * self.stride, 0.0);
+        self.hist_values.clear();
+        self.hist_values.resize(total_dim, 0.0);
+        self.snap = snap;
+    }
+
+    /// Number of intervals currently stored.
+    pub(crate) fn len(&self) -> usize {
+        self.count.min(self.cap)
+    }
+
+    /// Time span `[oldest start, newest end]` of the stored intervals.
+    pub(crate) fn span(&self) -> Option<(f64, f64)> {
+        if self.count == 0 {
+            return None;
+        }
+        let oldest = self.count - self.len();
+        Some((
+            self.t_start[oldest % self.cap],
+            self.t_end[(self.count - 1) % self.cap],
+        ))
+    }
+
+    /// Stores the interval `[ta, tb]` from the channel samples at θ = 0, 1/3, 2/3, 1.
+    pub(crate) fn push(
+        &mut self,
+        ta: f64,
+        tb: f64,
+        y0: &[f64],
+        y1: &[f64],
+        y2: &[f64],
+        y3: &[f64],
+    ) {
+        let slot = self.count % self.cap;
+        self.t_start[slot] = ta;
+        self.t_end[slot] = tb;
+        let c = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
+        for (k, out) in c.chunks_exact_mut(4).enumerate() {
+            // Newton forward differences on the nodes s = 3θ = 0, 1, 2, 3, expanded in θ.
+            let p0 = y0[k];
+            let d1 = y1[k] - p0;
+            let d2 = y2[k] - 2.0 * y1[k] + p0;
+            let d3 = y3[k] - 3.0 * y2[k] + 3.0 * y1[k] - p0;
+            out[0] = p0;
+            out[1] = 3.0 * d1 - 1.5 * d2 + d3;
+            out[2] = 4.5 * (d2 - d3);
+            out[3] = 4.5 * d3;
+        }
+        self.count += 1;
+    }
+
+    /// Finds the interval holding time `s`, starting the walk at the reader's cached interval.
+    #[inline]
+    pub(crate) fn locate(&self, s: f64, side: Side, cache: &Cell<(usize, usize)>) -> Loc {
+        let snap = self.snap;
+        let in_history = match side {
+            Side::Right => s < -snap,
+            Side::Left => s <= snap,
+        };
+        if in_history {
+            return Loc::History;
+        }
+        if self.count == 0 {
+            return if s <= snap {
+                Loc::History
+            } else {
+                Loc::Out { from: 0.0, to: 0.0 }
+            };
+        }
+        let oldest = self.count - self.len();
+        let newest = self.count - 1;
+        // The cache holds (absolute interval number, slot); walking keeps them in step, so
+        // the modulo is only needed when the cached interval has left the window.
+        let (mut j, mut slot) = cache.get();
+        if j < oldest || j > newest {
+            j = j.clamp(oldest, newest);
+            slot = j % self.cap;
+        }
+        let cap = self.cap;
+        let (mut a, mut b);
+        loop {
+            a = self.t_start[slot];
+            b = self.t_end[slot];
+            let below = match side {
+                Side::Right => s < a,
+                Side::Left => s <= a,
+            };
+            let above = match side {
+                Side::Right => s >= b,
+                Side::Left => s > b,
+            };
+            if below && j > oldest {
+                j -= 1;
+                slot = if slot == 0 { cap - 1 } else { slot - 1 };
+            } else if above && j < newest {
+                j += 1;
+                slot = if slot + 1 == cap { 0 } else { slot + 1 };
+            } else {
+                break;
+            }
+        }
+        if s < a - snap || s > b + snap {
+            // Before the first interval ever stored: s is in [-snap, 0).
+            if j == 0 && s < a && s >= -snap {
+                cache.set((j, slot));
+                return Loc::At {
+                    slot,
+                    theta: 0.0,
+                    h: b - a,
+                };
+            }
+            let from = self.t_start[oldest % cap];
+            let to = self.t_end[newest % cap];
+            return Loc::Out { from, to };
+        }
+        // A delayed time that should sit exactly on a node may miss it by round-off; take the
+        // requested side's interval then.
+        match side {
+            Side::Right if b - s <= snap && j < newest => {
+                j += 1;
+                slot = if slot + 1 == cap { 0 } else { slot + 1 };
+                a = self.t_start[slot];
+                b = self.t_end[slot];
+            }
+            Side::Left if s - a <= snap && j > oldest => {
+                j -= 1;
+                slot = if slot == 0 { cap - 1 } else { slot - 1 };
+                a = self.t_start[slot];
+                b = self.t_end[slot];
+            }
+            _ => {}
+        }
+        cache.set((j, slot));
+        let h = b - a;
+        Loc::At {
+            slot,
+            theta: ((s - a) / h).clamp(0.0, 1.0),
+            h,
+        }
+    }
+
+    /// Value of component `k` (flat index) in a located interval.
+    #[inline]
+    pub(crate) fn value(&self, slot: usize, k: usize, theta: f64) -> f64 {
+        let c = &self.coef[slot * self.stride + 4 * k..slot * self.stride + 4 * k + 4];
+        c[0] + theta * (c[1] + theta * (c[2] + theta * c[3]))
+    }
+
+    /// Time derivative of component `k` in a located interval of length `h`.
+    #[inline]
+    pub(crate) fn rate(&self, slot: usize, k: usize, theta: f64, h: f64) -> f64 {
+        let c = &self.coef[slot * self.stride + 4 * k..slot * self.stride + 4 * k + 4];
+        (c[1] + theta * (2.0 * c[2] + theta * 3.0 * c[3])) / h
+    }
+}

@@ -1,0 +1,915 @@
+//! The fixed-step RK4 delay integrator: [`Params`], [`Integrator`], [`Status`], [`Recording`].
+//!
+//! One step from node `t_a` to `t_b` (`h = t_b - t_a`, the fixed `dt` unless shortened to land
+//! on a breaking point) is classic RK4 (Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.1),
+//! with delayed channel values at the stage times read from the history
+//! (Bellen & Zennaro, *Numerical Methods for DDEs*, §3.2: "standard approach", a continuous
+//! ODE method plus interpolation of the past):
+//!
+//! ```text
+//! k1 = f(t_a,       x_a)                 reads taken as right limits
+//! k2 = f(t_a + h/2, x_a + h/2 k1)
+//! k3 = f(t_a + h/2, x_a + h/2 k2)
+//! k4 = f(t_b,       x_a + h k3)          reads taken as left limits
+//! x_b = x_a + h/6 (k1 + 2 k2 + 2 k3 + k4)
+//! f_b = f(t_b, x_b)                      left limit; also next step's k1 unless t_b is a break
+//! ```
+//!
+//! Then every channel is sampled at `θ = 1/3, 2/3` on the Hermite interpolant of the state and
+//! at `t_b`, and the step's cubic is pushed to the history (see the `history` module). At a
+//! breaking point the right limits `f(t_b+, x_b)` and the outputs are evaluated again.
+//!
+//! Because every delay is at least one step, all reads of a step fall in already stored
+//! intervals: the scheme is explicit and needs no iteration. A step allocates nothing: all
+//! stage buffers, the history and the recording are sized in [`Integrator::reset`].
+
+use std::cell::Cell;
+
+use crate::breaks;
+use crate::channel::{History, Layout};
+use crate::error::{DdeError, Divergence};
+use crate::history::{HistoryStore, Side};
+use crate::system::{Delayed, Fault, Memo, Outputs, System};
+
+/// Builds the read view from disjoint fields, so the stage buffers can be borrowed mutably.
+macro_rules! delayed {
+    ($s:ident, $t:expr, $side:expr) => {
+        Delayed {
+            t: $t,
+            side: $side,
+            store: &$s.store,
+            readers: &$s.layout.readers,
+            channels: &$s.layout.channels,
+            cache: &$s.cache,
+            memo: &$s.memo,
+            fault: &$s.fault,
+        }
+    };
+}
+
+/// Integration parameters.
+///
+/// ```
+/// use netrobots_dde::Params;
+/// let p = Params { dt_secs: 0.01, record_every: 10, ..Params::default() };
+/// assert_eq!(p.max_break_order, Some(3));
+/// assert!(p.max_abs_state.is_infinite());
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    /// Fixed step `dt`, seconds. Must be finite and > 0 and no longer than the shortest delay.
+    /// Default `1e-3`.
+    pub dt_secs: f64,
+    /// Record the state (and channels) every `record_every` regular steps, and at the end.
+    /// Must be >= 1. Default `1`.
+    pub record_every: usize,
+    /// The run stops as [`Status::Diverged`] when some `|x_i|` exceeds this (state units).
+    /// Default `f64::INFINITY` (only non-finite values stop it).
+    pub max_abs_state: f64,
+    /// Highest derivative order of a channel discontinuity that is tracked and landed on (see
+    /// the crate docs); `None` disables breaking points (plain fixed grid). Default `Some(3)`.
+    pub max_break_order: Option<u32>,
+    /// Limit on the number of breaking points before `t_end`; more is a setup error.
+    /// Default `100_000`.
+    pub max_breaking_points: usize,
+    /// Whether the recording also keeps every channel's value. Default `true`.
+    pub record_channels: bool,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            dt_secs: 1e-3,
+            record_every: 1,
+            max_abs_state: f64::INFINITY,
+            max_break_order: Some(3),
+            max_breaking_points: 100_000,
+            record_channels: true,
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Status {
+    /// Reached `t_end`.
+    Finished,
+    /// Stopped at `t_secs` (the node where the problem was seen).
+    Diverged {
+        /// Time of the node, seconds.
+        t_secs: f64,
+        /// What went wrong.
+        reason: Divergence,
+    },
+}
+
+/// Result of one [`Integrator::step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StepOutcome {
+    /// More steps to go.
+    Continue,
+    /// The run is over.
+    Done(Status),
+}
+
+/// Recorded samples, preallocated at reset: times, states and (optionally) channel values.
+///
+/// Channel values at a breaking point are recorded as right limits.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    times_secs: Vec<f64>,
+    states: Vec<f64>,
+    channels: Vec<f64>,
+    state_dim: usize,
+    channel_dim: usize,
+}
+
+impl Recording {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.times_secs.len()
+    }
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.times_secs.is_empty()
+    }
+    /// Sample times, seconds.
+    pub fn times_secs(&self) -> &[f64] {
+        &self.times_secs
+    }
+    /// All states, row-major (`len() x state_dim`).
+    pub fn states(&self) -> &[f64] {
+        &self.states
+    }
+    /// State of sample `i`.
+    pub fn state(&self, i: usize) -> &[f64] {
+        &self.states[i * self.state_dim..(i + 1) * self.state_dim]
+    }
+    /// All channel values, row-major (`len() x total_channel_dim`), empty when not recorded.
+    pub fn channels(&self) -> &[f64] {
+        &self.channels
+    }
+    /// The flat channel values of sample `i` (index with [`Layout::channel_offset`]).
+    pub fn channel_values(&self, i: usize) -> &[f64] {
+        &self.channels[i * self.channel_dim..(i + 1) * self.channel_dim]
+    }
+    /// Length of one state row.
+    pub fn state_dim(&self) -> usize {
+        self.state_dim
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Idle,
+    Running,
+    Done(Status),
+}
+
+/// The fixed-step RK4 integrator for a [`System`] over a [`Layout`].
+///
+/// ```
+/// use netrobots_dde::{ChannelKind, Delay, Delayed, History, Integrator, Layout, Outputs, Params, Status, System};
+///
+/// // x'(t) = -x(t - 1), x = 1 for t <= 0
+/// struct Lag { ch: netrobots_dde::ChannelId, r: netrobots_dde::ReaderId }
+/// impl System for Lag {
+///     fn state_dim(&self) -> usize { 1 }
+///     fn rhs(&mut self, _t: f64, _x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) { dx[0] = -d.read(self.r); }
+///     fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) { out.set(self.ch, x); }
+/// }
+/// let mut layout = Layout::new();
+/// let ch = layout.add_channel("x", 1, ChannelKind::State, History::InitialState)?;
+/// let r = layout.add_reader(ch, Delay::constant(1.0)?)?;
+/// let mut sys = Lag { ch, r };
+/// let mut integ = Integrator::new(layout, Params { dt_secs: 0.01, ..Params::default() })?;
+/// assert_eq!(integ.run(&mut sys, &[1.0], 2.0)?, Status::Finished);
+/// let x2 = integ.state()[0]; // exact: 1 - 2 + 1/2 = -0.5
+/// assert!((x2 + 0.5).abs() < 1e-10);
+/// # Ok::<(), netrobots_dde::DdeError>(())
+/// ```
+#[derive(Debug)]
+pub struct Integrator {
+    layout: Layout,
+    params: Params,
+    n: usize,
+    // node state
+    t: f64,
+    x: Vec<f64>,
+    f_right: Vec<f64>,
+    y_right: Vec<f64>,
+    // stage buffers
+    xs: Vec<f64>,
+    k2: Vec<f64>,
+    k3: Vec<f64>,
+    k4: Vec<f64>,
+    x_new: Vec<f64>,
+    f_new: Vec<f64>,
+    /// Previous node (start of the previous step) and its right-limit derivative.
+    x_prev: Vec<f64>,
+    f_prev: Vec<f64>,
+    h_prev: f64,
+    prev_valid: bool,
+    y13: Vec<f64>,
+    y23: Vec<f64>,
+    y_left: Vec<f64>,
+    // history
+    store: HistoryStore,
+    cache: Vec<Cell<(usize, usize)>>,
+    memo: Vec<Cell<Memo>>,
+    /// Quintic Hermite weights at θ = 1/3, 2/3 for the last step-length ratio `a`.
+    quintic_cache: (f64, [[f64; 6]; 2]),
+    fault: Cell<Option<Fault>>,
+    // grid and schedule
+    t_end: f64,
+    last_node: usize,
+    node: usize,
+    breaks: Vec<f64>,
+    next_break: usize,
+    snap: f64,
+    steps: usize,
+    recording: Recording,
+    phase: Phase,
+}
+
+impl Integrator {
+    /// Checks the parameters against the layout (step vs. shortest delay, delay rates) and
+    /// creates an idle integrator.
+    pub fn new(layout: Layout, params: Params) -> Result<Self, DdeError> {
+        let dt = params.dt_secs;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(DdeError::InvalidParameter {
+                name: "dt_secs",
+                value: dt,
+                why: "must be finite and > 0",
+            });
+        }
+        if params.record_every == 0 {
+            return Err(DdeError::InvalidParameter {
+                name: "record_every",
+                value: 0.0,
+                why: "must be >= 1",
+            });
+        }
+        if params.max_abs_state.is_nan() || params.max_abs_state <= 0.0 {
+            return Err(DdeError::InvalidParameter {
+                name: "max_abs_state",
+                value: params.max_abs_state,
+                why: "must be > 0 (use infinity for no bound)",
+            });
+        }
+        layout.check_step(dt)?;
+        let cache = (0..layout.reader_count())
+            .map(|_| Cell::new((0, 0)))
+            .collect();
+        let memo = (0..layout.reader_count())
+            .map(|_| Cell::new(Memo::EMPTY))
+            .collect();
+        Ok(Self {
+            memo,
+            layout,
+            params,
+            n: 0,
+            t: 0.0,
+            x: Vec::new(),
+            f_right: Vec::new(),
+            y_right: Vec::new(),
+            xs: Vec::new(),
+            k2: Vec::new(),
+            k3: Vec::new(),
+            k4: Vec::new(),
+            x_new: Vec::new(),
+            f_new: Vec::new(),
+            x_prev: Vec::new(),
+            f_prev: Vec::new(),
+            h_prev: 0.0,
+            prev_valid: false,
+            y13: Vec::new(),
+            y23: Vec::new(),
+            y_left: Vec::new(),
+            store: HistoryStore::default(),
+            cache,
+            quintic_cache: (
+                -1.0,
+                [
+                    quintic_hermite_weights(-1.0, 1.0 / 3.0),
+                    quintic_hermite_weights(-1.0, 2.0 / 3.0),
+                ],
+            ),
+            fault: Cell::new(None),
+            t_end: 0.0,
+            last_node: 0,
+            node: 0,
+            breaks: Vec::new(),
+            next_break: 0,
+            snap: 0.0,
+            steps: 0,
+            recording: Recording::default(),
+            phase: Phase::Idle,
+        })
+    }
+
+    /// The layout.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Current time, seconds.
+    pub fn time_secs(&self) -> f64 {
+        self.t
+    }
+    /// Current state.
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+    /// Current channel values (flat; right limits at a breaking point).
+    pub fn channel_values(&self) -> &[f64] {
+        &self.y_right
+    }
+    /// The recording of the current (or last) run.
+    pub fn recording(&self) -> &Recording {
+        &self.recording
+    }
+    /// The breaking points of the current run, seconds (sorted, in `(0, t_end)`).
+    pub fn breaking_points(&self) -> &[f64] {
+        &self.breaks
+    }
+    /// Steps taken so far, including shortened ones.
+    pub fn steps_taken(&self) -> usize {
+        self.steps
+    }
+    /// Number of step intervals currently held in the history.
+    pub fn history_len(&self) -> usize {
+        self.store.len()
+    }
+    /// Maximum number of step intervals the history can hold (fixed at reset).
+    pub fn history_capacity(&self) -> usize {
+        self.store.cap
+    }
+    /// Time span covered by the stored history, seconds (`None` before the first step).
+    pub fn history_span_secs(&self) -> Option<(f64, f64)> {
+        self.store.span()
+    }
+
+    fn fault_to_error(&self, f: Fault) -> DdeError {
+        let name = |i: usize| {
+            self.layout
+                .channels
+                .get(i)
+                .map_or_else(|| format!("#{i}"), |c| c.name.clone())
+        };
+        match f {
+            Fault::OutOfRange {
+                channel,
+                t,
+                from,
+                to,
+            } => DdeError::HistoryOutOfRange {
+                channel: name(channel),
+                t_secs: t,
+                from_secs: from,
+                to_secs: to,
+            },
+            Fault::UnknownReader { index } => DdeError::UnknownId {
+                what: "reader",
+                index,
+            },
+            Fault::UnknownChannel { index } => DdeError::UnknownId {
+                what: "channel",
+                index,
+            },
+            Fault::WrongLength { channel } => DdeError::BadAccess {
+                channel: name(channel),
+                why: "slice length differs from the channel dimension",
+            },
+        }
+    }
+
+    fn take_fault(&mut self) -> Result<(), DdeError> {
+        match self.fault.take() {
+            Some(f) => {
+                self.phase = Phase::Idle;
+                Err(self.fault_to_error(f))
+            }
+            None => Ok(()),
+        }
+    }
+
+    /// Time of regular node `j` (the last one is `t_end` itself).
+    fn node_time(&self, j: usize) -> f64 {
+        if j >= self.last_node {
+            self.t_end
+        } else {
+            j as f64 * self.params.dt_secs
+        }
+    }
+
+    /// Starts a run at `t = 0` from `x0` up to `t_end_secs`: computes the breaking points, sizes
+    /// the history and the recording (the only allocations of a run), evaluates the channels at
+    /// `t = 0` (resolving initial-state histories) and records the first sample.
+    pub fn reset<S: System + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        x0: &[f64],
+        t_end_secs: f64,
+    ) -> Result<(), DdeError> {
+        let dt = self.params.dt_secs;
+        if !(t_end_secs.is_finite() && t_end_secs > 0.0) {
+            return Err(DdeError::InvalidParameter {
+                name: "t_end_secs",
+                value: t_end_secs,
+                why: "must be finite and > 0",
+            });
+        }
+        let n = sys.state_dim();
+        if x0.len() != n {
+            return Err(DdeError::DimensionMismatch {
+                what: "initial state".into(),
+                expected: n,
+                got: x0.len(),
+            });
+        }
+        self.n = n;
+        self.t_end = t_end_secs;
+        self.last_node = ((t_end_secs / dt) - 1e-9).ceil().max(1.0) as usize;
+        self.snap = 1e-9 * dt + 8.0 * f64::EPSILON * t_end_secs;
+        self.breaks = match self.params.max_break_order {
+            Some(k) => breaks::schedule(
+                &self.layout,
+                t_end_secs,
+                k,
+                self.params.max_breaking_points,
+                self.snap,
+            )?,
+            None => Vec::new(),
+        };
+        // Breaks within `snap` of a regular node are landed at that node.
+        self.next_break = 0;
+        let t_m = self.layout.max_delay_secs();
+        let extra = breaks::max_in_window(&self.breaks, t_m + dt);
+        let cap = if self.layout.reader_count() == 0 {
+            1
+        } else {
+            (t_m / dt).ceil() as usize + 3 + extra
+        };
+        let m = self.layout.total_dim;
+        self.store.reset(cap, m, self.snap);
+        for c in &self.cache {
+            c.set((0, 0));
+        }
+        for m in &self.memo {
+            m.set(Memo::EMPTY);
+        }
+        self.fault.set(None);
+        for v in [
+            &mut self.x,
+            &mut self.f_right,
+            &mut self.xs,
+            &mut self.k2,
+            &mut self.k3,
+            &mut self.k4,
+            &mut self.x_new,
+            &mut self.f_new,
+            &mut self.x_prev,
+            &mut self.f_prev,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+        for v in [
+            &mut self.y_right,
+            &mut self.y13,
+            &mut self.y23,
+            &mut self.y_left,
+        ] {
+            v.clear();
+            v.resize(m, 0.0);
+        }
+        self.x.copy_from_slice(x0);
+        self.t = 0.0;
+        self.node = 0;
+        self.steps = 0;
+        self.prev_valid = false;
+        self.h_prev = 0.0;
+
+        // Histories.
+        let mut any_initial = false;
+        for c in &self.layout.channels {
+            let dst = &mut self.store.hist_values[c.offset..c.offset + c.dim];
+            match &c.history {
+                History::Zero => dst.fill(0.0),
+                History::Constant(v) => dst.copy_from_slice(v),
+                History::InitialState => {
+                    dst.fill(0.0);
+                    any_initial = true;
+                }
+            }
+        }
+        // Channel values at t = 0; an initial-state history is the t = 0 value, which may
+        // itself depend (through algebraic channels) on other initial-state histories:
+        // iterate to a fixed point.
+        let max_pass = if any_initial { 64 } else { 1 };
+        let mut converged = !any_initial;
+        for _ in 0..max_pass {
+            self.outputs_at(sys, 0.0, Side::Right, StateSel::X, Dest::YRight);
+            self.take_fault()?;
+            if !any_initial {
+                break;
+            }
+            let mut changed = None;
+            for (i, c) in self.layout.channels.iter().enumerate() {
+                if c.history == History::InitialState {
+                    let (src, dst) = (
+                        &self.y_right[c.offset..c.offset + c.dim],
+                        &mut self.store.hist_values[c.offset..c.offset + c.dim],
+                    );
+                    if src
+                        .iter()
+                        .zip(dst.iter())
+                        .any(|(a, b)| a.to_bits() != b.to_bits())
+                    {
+                        changed = Some(i);
+                    }
+                    dst.copy_from_slice(src);
+                }
+            }
+            if changed.is_none() {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            let name = self
+                .layout
+                .channels
+                .iter()
+                .find(|c| c.history == History::InitialState)
+                .map(|c| c.name.clone());
+            return Err(DdeError::HistoryNotConsistent {
+                channel: name.unwrap_or_default(),
+            });
+        }
+        {
+            let d = delayed!(self, 0.0, Side::Right);
+            sys.rhs(0.0, &self.x, &d, &mut self.f_right);
+        }
+        self.take_fault()?;
+
+        // Recording, preallocated.
+        let n_rec = self.last_node / self.params.record_every + 2;
+        let rec = &mut self.recording;
+        rec.state_dim = n;
+        rec.channel_dim = if self.params.record_channels { m } else { 0 };
+        rec.times_secs = Vec::with_capacity(n_rec);
+        rec.states = Vec::with_capacity(n_rec * n);
+        rec.channels = Vec::with_capacity(n_rec * rec.channel_dim);
+        self.record();
+        self.phase = Phase::Running;
+        if let Some(reason) = self.check_divergence() {
+            let st = Status::Diverged {
+                t_secs: 0.0,
+                reason,
+            };
+            self.phase = Phase::Done(st);
+        }
+        Ok(())
+    }
+
+    fn outputs_at<S: System + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        side: Side,
+        sel: StateSel,
+        dest: Dest,
+    ) {
+        let d = Delayed {
+            t,
+            side,
+            store: &self.store,
+            readers: &self.layout.readers,
+            channels: &self.layout.channels,
+            cache: &self.cache,
+            memo: &self.memo,
+            fault: &self.fault,
+        };
+        let x: &[f64] = match sel {
+            StateSel::X => &self.x,
+            StateSel::XNew => &self.x_new,
+            StateSel::Xs => &self.xs,
+        };
+        let values: &mut [f64] = match dest {
+            Dest::YRight => &mut self.y_right,
+            Dest::Y13 => &mut self.y13,
+            Dest::Y23 => &mut self.y23,
+            Dest::YLeft => &mut self.y_left,
+        };
+        let mut out = Outputs {
+            values,
+            channels: &self.layout.channels,
+            fault: &self.fault,
+        };
+        sys.outputs(t, x, &d, &mut out);
+    }
+
+    fn record(&mut self) {
+        let rec = &mut self.recording;
+        if rec.times_secs.len() == rec.times_secs.capacity() {
+            return; // cannot happen: sized in reset; never reallocate inside a step
+        }
+        rec.times_secs.push(self.t);
+        rec.states.extend_from_slice(&self.x);
+        if self.params.record_channels {
+            rec.channels.extend_from_slice(&self.y_right);
+        }
+    }
+
+    fn check_divergence(&self) -> Option<Divergence> {
+        for (index, &v) in self.x.iter().enumerate() {
+            if !v.is_finite() {
+                return Some(Divergence::NonFiniteState { index });
+            }
+            if v.abs() > self.params.max_abs_state {
+                return Some(Divergence::BoundExceeded { index, value: v });
+            }
+        }
+        for (i, c) in self.layout.channels.iter().enumerate() {
+            if self.y_right[c.offset..c.offset + c.dim]
+                .iter()
+                .any(|v| !v.is_finite())
+            {
+                return Some(Divergence::NonFiniteChannel { channel: i });
+            }
+        }
+        None
+    }
+
+    /// Takes one step (a regular `dt` step, or a shortened one ending on a breaking point).
+    ///
+    /// Allocates nothing. Errors are for misuse (not running, a callback fault); divergence is
+    /// a [`Status`].
+    pub fn step<S: System + ?Sized>(&mut self, sys: &mut S) -> Result<StepOutcome, DdeError> {
+        match self.phase {
+            Phase::Running => {}
+            Phase::Done(st) => return Ok(StepOutcome::Done(st)),
+            Phase::Idle => return Err(DdeError::NotRunning),
+        }
+        let ta = self.t;
+        let t_reg = self.node_time(self.node + 1);
+        let (tb, regular, is_break) = match self.breaks.get(self.next_break) {
+            Some(&b) if b < t_reg - self.snap => {
+                self.next_break += 1;
+                (b, false, true)
+            }
+            Some(&b) if (b - t_reg).abs() <= self.snap => {
+                self.next_break += 1;
+                (t_reg, true, true)
+            }
+            _ => (t_reg, true, false),
+        };
+        let h = tb - ta;
+        let n = self.n;
+
+        // RK4 stages (k1 = f_right).
+        for i in 0..n {
+            self.xs[i] = self.x[i] + 0.5 * h * self.f_right[i];
+        }
+        {
+            let d = delayed!(self, ta + 0.5 * h, Side::Right);
+            sys.rhs(ta + 0.5 * h, &self.xs, &d, &mut self.k2);
+        }
+        for i in 0..n {
+            self.xs[i] = self.x[i] + 0.5 * h * self.k2[i];
+        }
+        {
+            let d = delayed!(self, ta + 0.5 * h, Side::Right);
+            sys.rhs(ta + 0.5 * h, &self.xs, &d, &mut self.k3);
+        }
+        for i in 0..n {
+            self.xs[i] = self.x[i] + h * self.k3[i];
+        }
+        {
+            let d = delayed!(self, tb, Side::Left);
+            sys.rhs(tb, &self.xs, &d, &mut self.k4);
+        }
+        let h6 = h / 6.0;
+        for i in 0..n {
+            self.x_new[i] =
+                self.x[i] + h6 * (self.f_right[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
+        }
+        {
+            let d = delayed!(self, tb, Side::Left);
+            sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
+        }
+
+        // Channel samples at θ = 1/3, 2/3 on a Hermite interpolant of the state (HNW I, §II.6):
+        // quintic through (x, f) at the previous, current and new node when the previous step
+        // lies in the same smooth segment (no breaking point at t_a) and is not much shorter;
+        // the cubic on [t_a, t_b] otherwise (after t = 0 and after each breaking point).
+        if self.layout.total_dim > 0 {
+            let quintic = self.prev_valid && self.h_prev >= 0.5 * h;
+            if quintic {
+                let a = -self.h_prev / h;
+                if a != self.quintic_cache.0 {
+                    self.quintic_cache = (
+                        a,
+                        [
+                            quintic_hermite_weights(a, 1.0 / 3.0),
+                            quintic_hermite_weights(a, 2.0 / 3.0),
+                        ],
+                    );
+                }
+            }
+            for (k, (th, dest)) in [(1.0 / 3.0, Dest::Y13), (2.0 / 3.0, Dest::Y23)]
+                .into_iter()
+                .enumerate()
+            {
+                if quintic {
+                    let w = self.quintic_cache.1[k];
+                    for i in 0..n {
+                        self.xs[i] = w[0] * self.x_prev[i]
+                            + w[1] * h * self.f_prev[i]
+                            + w[2] * self.x[i]
+                            + w[3] * h * self.f_right[i]
+                            + w[4] * self.x_new[i]
+                            + w[5] * h * self.f_new[i];
+                    }
+                } else {
+                    let w = cubic_hermite_weights(th);
+                    for i in 0..n {
+                        self.xs[i] = w[0] * self.x[i]
+                            + w[1] * h * self.f_right[i]
+                            + w[2] * self.x_new[i]
+                            + w[3] * h * self.f_new[i];
+                    }
+                }
+                self.outputs_at(sys, ta + th * h, Side::Right, StateSel::Xs, dest);
+            }
+            self.outputs_at(sys, tb, Side::Left, StateSel::XNew, Dest::YLeft);
+            self.take_fault()?;
+            self.store
+                .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
+        }
+        self.take_fault()?;
+
+        // x_prev <- x_a, x <- x_b; f_prev <- f(t_a+), f_right <- f(t_b) (next k1).
+        std::mem::swap(&mut self.x_prev, &mut self.x);
+        std::mem::swap(&mut self.x, &mut self.x_new);
+        std::mem::swap(&mut self.f_prev, &mut self.f_right);
+        self.h_prev = h;
+        self.prev_valid = !is_break;
+        self.t = tb;
+        if is_break {
+            {
+                let d = delayed!(self, tb, Side::Right);
+                sys.rhs(tb, &self.x, &d, &mut self.f_right);
+            }
+            self.outputs_at(sys, tb, Side::Right, StateSel::X, Dest::YRight);
+            self.take_fault()?;
+        } else {
+            std::mem::swap(&mut self.f_right, &mut self.f_new);
+            std::mem::swap(&mut self.y_right, &mut self.y_left);
+        }
+        self.steps += 1;
+        let finished = regular && self.node + 1 >= self.last_node;
+        if regular {
+            self.node += 1;
+            if self.node % self.params.record_every == 0 || finished {
+                self.record();
+            }
+        }
+        if let Some(reason) = self.check_divergence() {
+            let st = Status::Diverged { t_secs: tb, reason };
+            self.phase = Phase::Done(st);
+            return Ok(StepOutcome::Done(st));
+        }
+        if finished {
+            self.phase = Phase::Done(Status::Finished);
+            return Ok(StepOutcome::Done(Status::Finished));
+        }
+        Ok(StepOutcome::Continue)
+    }
+
+    /// Steps until `t >= t_secs` (landing exactly on a node at or after it) or the run ends.
+    /// Returns `None` while the run goes on, for chunked driving (progress, interrupts).
+    pub fn advance_to<S: System + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t_secs: f64,
+    ) -> Result<Option<Status>, DdeError> {
+        while self.t < t_secs - self.snap {
+            if let StepOutcome::Done(st) = self.step(sys)? {
+                return Ok(Some(st));
+            }
+        }
+        Ok(match self.phase {
+            Phase::Done(st) => Some(st),
+            _ => None,
+        })
+    }
+
+    /// [`Integrator::reset`] then steps to `t_end_secs`.
+    pub fn run<S: System + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        x0: &[f64],
+        t_end_secs: f64,
+    ) -> Result<Status, DdeError> {
+        self.reset(sys, x0, t_end_secs)?;
+        loop {
+            if let StepOutcome::Done(st) = self.step(sys)? {
+                return Ok(st);
+            }
+        }
+    }
+}
+
+/// Weights of `[x_a, h f_a, x_b, h f_b]` in the cubic Hermite interpolant at `θ`.
+fn cubic_hermite_weights(th: f64) -> [f64; 4] {
+    let (t2, t3) = (th * th, th * th * th);
+    [
+        2.0 * t3 - 3.0 * t2 + 1.0,
+        t3 - 2.0 * t2 + th,
+        -2.0 * t3 + 3.0 * t2,
+        t3 - t2,
+    ]
+}
+
+/// Weights of `[x_p, h f_p, x_a, h f_a, x_b, h f_b]` in the quintic Hermite interpolant through
+/// the nodes `θ = a (< 0), 0, 1` with values and scaled derivatives, evaluated at `θ`
+/// (Newton divided differences with repeated nodes; HNW I, §II.6, exercise on Hermite
+/// interpolation). Applied to the six unit data vectors, since the interpolant is linear.
+fn quintic_hermite_weights(a: f64, th: f64) -> [f64; 6] {
+    let z = [a, a, 0.0, 0.0, 1.0, 1.0];
+    let mut w = [0.0; 6];
+    for (k, wk) in w.iter_mut().enumerate() {
+        let mut data = [0.0; 6];
+        data[k] = 1.0;
+        let [ya, da, yb, db, yc, dc] = data;
+        // first column: values at the repeated nodes; then divided differences in place
+        let mut c = [ya, ya, yb, yb, yc, yc];
+        let first = [da, (yb - ya) / (0.0 - a), db, yc - yb, dc];
+        let mut col = [0.0; 6];
+        col[..5].copy_from_slice(&first);
+        let mut coef = [0.0; 6];
+        coef[0] = c[0];
+        coef[1] = col[0];
+        for level in 2..6 {
+            for i in 0..6 - level {
+                c[i] = (col[i + 1] - col[i]) / (z[i + level] - z[i]);
+            }
+            col[..6 - level].copy_from_slice(&c[..6 - level]);
+            coef[level] = col[0];
+        }
+        let mut p = coef[5];
+        for j in (0..5).rev() {
+            p = coef[j] + (th - z[j]) * p;
+        }
+        *wk = p;
+    }
+    w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quintic_weights_reproduce_quintics() {
+        // p(θ) = θ^5 - 2θ^3 + θ on nodes -0.8, 0, 1
+        let p = |t: f64| t.powi(5) - 2.0 * t.powi(3) + t;
+        let dp = |t: f64| 5.0 * t.powi(4) - 6.0 * t * t + 1.0;
+        let a = -0.8;
+        for th in [1.0 / 3.0, 2.0 / 3.0, 0.1] {
+            let w = quintic_hermite_weights(a, th);
+            let v = w[0] * p(a)
+                + w[1] * dp(a)
+                + w[2] * p(0.0)
+                + w[3] * dp(0.0)
+                + w[4] * p(1.0)
+                + w[5] * dp(1.0);
+            assert!((v - p(th)).abs() < 1e-13, "{v} vs {}", p(th));
+        }
+        let w = cubic_hermite_weights(1.0 / 3.0);
+        let want = [20.0 / 27.0, 4.0 / 27.0, 7.0 / 27.0, -2.0 / 27.0];
+        assert!(w.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-15));
+    }
+}
+
+#[derive(Clone, Copy)]
+enum StateSel {
+    X,
+    XNew,
+    Xs,
+}
+
+#[derive(Clone, Copy)]
+enum Dest {
+    YRight,
+    Y13,
+    Y23,
+    YLeft,
+}

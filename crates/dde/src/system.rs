@@ -1,0 +1,267 @@
+//! The [`System`] trait a delay system implements, and the two views the integrator hands to
+//! it: [`Delayed`] (read channels at `t - T(t)`) and [`Outputs`] (write channel values at `t`).
+//!
+//! Both views only index into buffers the integrator owns, so a callback never allocates.
+//! Misuse inside a callback (an id from another layout, a slice of the wrong length, a read
+//! outside the stored window) does not panic: it is remembered and the current step returns
+//! the matching [`crate::DdeError`].
+
+use std::cell::Cell;
+
+use crate::channel::{ChannelId, ChannelSpec, ReaderId, ReaderSpec};
+use crate::delay::DelayModel;
+use crate::history::{HistoryStore, Loc, Side};
+
+/// A delay system: a continuous state `x` plus the channels of a [`crate::Layout`].
+///
+/// The integrator calls [`System::rhs`] at each RK4 stage and [`System::outputs`] at each node
+/// and at two interior points of each step. Both receive the delayed channel values through
+/// `delayed`. Implementations keep their own scratch space; `&mut self` allows it.
+pub trait System {
+    /// Length of the state vector `x`.
+    fn state_dim(&self) -> usize;
+
+    /// Writes `dx/dt = f(t, x, delayed channels)` into `dxdt` (same length as `x`).
+    fn rhs(&mut self, t_secs: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]);
+
+    /// Writes the value of **every** channel at time `t_secs` into `out`.
+    ///
+    /// State channels depend on `(t, x)`; algebraic channels may also read other channels
+    /// through `delayed` (never their own current value: every loop needs a positive delay).
+    /// The default writes nothing, for systems without channels.
+    fn outputs(&mut self, t_secs: f64, x: &[f64], delayed: &Delayed<'_>, out: &mut Outputs<'_>) {
+        let _ = (t_secs, x, delayed, out);
+    }
+}
+
+/// A misuse recorded inside a callback, turned into a [`crate::DdeError`] after it returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Fault {
+    OutOfRange {
+        channel: usize,
+        t: f64,
+        from: f64,
+        to: f64,
+    },
+    UnknownReader {
+        index: usize,
+    },
+    UnknownChannel {
+        index: usize,
+    },
+    WrongLength {
+        channel: usize,
+    },
+}
+
+/// The last location found for a reader: RK4 reads twice at `t + h/2` and twice at `t + h`
+/// (stage 4 and the new node), so half the lookups are repeats.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Memo {
+    pub(crate) t: f64,
+    pub(crate) side: Side,
+    pub(crate) count: usize,
+    pub(crate) loc: Loc,
+}
+
+impl Memo {
+    pub(crate) const EMPTY: Self = Self {
+        t: f64::NAN,
+        side: Side::Right,
+        count: usize::MAX,
+        loc: Loc::History,
+    };
+}
+
+/// Read access to delayed channel values at the current evaluation time.
+pub struct Delayed<'a> {
+    pub(crate) t: f64,
+    pub(crate) side: Side,
+    pub(crate) store: &'a HistoryStore,
+    pub(crate) readers: &'a [ReaderSpec],
+    pub(crate) channels: &'a [ChannelSpec],
+    pub(crate) cache: &'a [Cell<(usize, usize)>],
+    pub(crate) memo: &'a [Cell<Memo>],
+    pub(crate) fault: &'a Cell<Option<Fault>>,
+}
+
+impl Delayed<'_> {
+    fn note(&self, f: Fault) {
+        if self.fault.get().is_none() {
+            self.fault.set(Some(f));
+        }
+    }
+
+    /// The evaluation time `t`, seconds.
+    pub fn time_secs(&self) -> f64 {
+        self.t
+    }
+
+    /// The reader's delay `T(t)` at the evaluation time, seconds.
+    pub fn delay_secs(&self, r: ReaderId) -> f64 {
+        match self.readers.get(r.0) {
+            Some(spec) => spec.delay.delay_secs(self.t),
+            None => {
+                self.note(Fault::UnknownReader { index: r.0 });
+                f64::NAN
+            }
+        }
+    }
+
+    #[inline]
+    fn locate(&self, r: ReaderId) -> Option<(&ChannelSpec, Loc)> {
+        let Some(spec) = self.readers.get(r.0) else {
+            self.note(Fault::UnknownReader { index: r.0 });
+            return None;
+        };
+        let ch = &self.channels[spec.channel];
+        let memo = &self.memo[r.0];
+        let m = memo.get();
+        if m.t.to_bits() == self.t.to_bits() && m.side == self.side && m.count == self.store.count {
+            return Some((ch, m.loc));
+        }
+        let s = self.t - spec.delay.delay_secs(self.t);
+        let loc = self.store.locate(s, self.side, &self.cache[r.0]);
+        if let Loc::Out { from, to } = loc {
+            self.note(Fault::OutOfRange {
+                channel: spec.channel,
+                t: s,
+                from,
+                to,
+            });
+            return None;
+        }
+        memo.set(Memo {
+            t: self.t,
+            side: self.side,
+            count: self.store.count,
+            loc,
+        });
+        Some((ch, loc))
+    }
+
+    /// Writes the channel value `y(t - T(t))` seen by reader `r` into `out` (length = channel
+    /// dimension). On misuse `out` is filled with NaN and the step reports an error.
+    #[inline]
+    pub fn read_into(&self, r: ReaderId, out: &mut [f64]) {
+        let Some((ch, loc)) = self.locate(r) else {
+            out.fill(f64::NAN);
+            return;
+        };
+        if out.len() != ch.dim {
+            self.note(Fault::WrongLength {
+                channel: self.readers[r.0].channel,
+            });
+            out.fill(f64::NAN);
+            return;
+        }
+        match loc {
+            Loc::History => {
+                out.copy_from_slice(&self.store.hist_values[ch.offset..ch.offset + ch.dim])
+            }
+            Loc::At { slot, theta, .. } => {
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = self.store.value(slot, ch.offset + i, theta);
+                }
+            }
+            Loc::Out { .. } => unreachable!("filtered in locate"),
+        }
+    }
+
+    /// Component `i` of the delayed value seen by reader `r` (NaN and an error on misuse).
+    #[inline]
+    pub fn read_component(&self, r: ReaderId, i: usize) -> f64 {
+        let Some((ch, loc)) = self.locate(r) else {
+            return f64::NAN;
+        };
+        if i >= ch.dim {
+            self.note(Fault::WrongLength {
+                channel: self.readers[r.0].channel,
+            });
+            return f64::NAN;
+        }
+        match loc {
+            Loc::History => self.store.hist_values[ch.offset + i],
+            Loc::At { slot, theta, .. } => self.store.value(slot, ch.offset + i, theta),
+            Loc::Out { .. } => unreachable!("filtered in locate"),
+        }
+    }
+
+    /// The first component of reader `r`'s delayed value (convenient for scalar channels).
+    #[inline]
+    pub fn read(&self, r: ReaderId) -> f64 {
+        self.read_component(r, 0)
+    }
+
+    /// Writes `dy/ds` at `s = t - T(t)` (the channel's own time derivative at the delayed time,
+    /// not including the factor `1 - dT/dt`) into `out`. Zero in the history.
+    pub fn read_rate_into(&self, r: ReaderId, out: &mut [f64]) {
+        let Some((ch, loc)) = self.locate(r) else {
+            out.fill(f64::NAN);
+            return;
+        };
+        if out.len() != ch.dim {
+            self.note(Fault::WrongLength {
+                channel: self.readers[r.0].channel,
+            });
+            out.fill(f64::NAN);
+            return;
+        }
+        match loc {
+            Loc::History => out.fill(0.0),
+            Loc::At { slot, theta, h } => {
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = self.store.rate(slot, ch.offset + i, theta, h);
+                }
+            }
+            Loc::Out { .. } => unreachable!("filtered in locate"),
+        }
+    }
+}
+
+/// Write access to the channel values at the current evaluation time.
+pub struct Outputs<'a> {
+    pub(crate) values: &'a mut [f64],
+    pub(crate) channels: &'a [ChannelSpec],
+    pub(crate) fault: &'a Cell<Option<Fault>>,
+}
+
+impl Outputs<'_> {
+    fn note(&self, f: Fault) {
+        if self.fault.get().is_none() {
+            self.fault.set(Some(f));
+        }
+    }
+
+    /// The channel's slice of values, to fill in place (empty and an error for an unknown id).
+    #[inline]
+    pub fn channel_mut(&mut self, c: ChannelId) -> &mut [f64] {
+        match self.channels.get(c.0) {
+            Some(ch) => &mut self.values[ch.offset..ch.offset + ch.dim],
+            None => {
+                self.note(Fault::UnknownChannel { index: c.0 });
+                &mut []
+            }
+        }
+    }
+
+    /// Copies `v` into channel `c` (length must equal the channel dimension).
+    #[inline]
+    pub fn set(&mut self, c: ChannelId, v: &[f64]) {
+        let dst = self.channel_mut(c);
+        if dst.len() == v.len() {
+            dst.copy_from_slice(v);
+        } else if !dst.is_empty() {
+            dst.fill(f64::NAN);
+            self.note(Fault::WrongLength { channel: c.0 });
+        }
+    }
+
+    /// Sets component 0 of channel `c` (for scalar channels).
+    #[inline]
+    pub fn set_scalar(&mut self, c: ChannelId, v: f64) {
+        if let Some(d) = self.channel_mut(c).first_mut() {
+            *d = v;
+        }
+    }
+}

@@ -1,0 +1,383 @@
+//! History window bound, refusals with typed errors, divergence status, chunked driving, and
+//! vector channels.
+
+use netrobots_dde::test_problems::{DelayLine, Manufactured, OscillatorChain, ScalarLag};
+use netrobots_dde::{
+    ChannelKind, DdeError, Delay, DelayModel, Delayed, Divergence, History, Integrator, Layout,
+    Outputs, Params, ReaderId, Status, StepOutcome, System,
+};
+
+#[test]
+fn history_window_stays_bounded() {
+    for (dt, layout, mut sys) in [
+        (
+            0.01,
+            Manufactured::new().unwrap().layout(),
+            Box::new(Manufactured::new().unwrap()) as Box<dyn System>,
+        ),
+        (
+            0.007,
+            ScalarLag::new(0.3137, 30.0).unwrap().layout(),
+            Box::new(ScalarLag::new(0.3137, 30.0).unwrap()),
+        ),
+        (
+            0.01,
+            DelayLine::new(2.0, 0.5, 0.3137).unwrap().layout(),
+            Box::new(DelayLine::new(2.0, 0.5, 0.3137).unwrap()),
+        ),
+    ] {
+        let t_m = layout.max_delay_secs();
+        let bound = (t_m / dt).ceil() as usize + 3;
+        let x0 = vec![1.0; sys.state_dim()];
+        let mut integ = Integrator::new(
+            layout,
+            Params {
+                dt_secs: dt,
+                record_every: 50,
+                ..Params::default()
+            },
+        )
+        .unwrap();
+        integ.reset(sys.as_mut(), &x0, 30.0).unwrap();
+        let mut max_len = 0;
+        loop {
+            let out = integ.step(sys.as_mut()).unwrap();
+            max_len = max_len.max(integ.history_len());
+            if let Some((from, to)) = integ.history_span_secs() {
+                // The window always covers the largest delay once enough time has passed.
+                assert!(to - from >= t_m.min(to) - 1e-12);
+            }
+            if let StepOutcome::Done(st) = out {
+                assert_eq!(st, Status::Finished);
+                break;
+            }
+        }
+        // "A few samples": the breaking points that can share one window (algebraic waves
+        // bounce forever, so the delay line has one per T inside each window).
+        let extra = integ.history_capacity() - ((t_m / dt).ceil() as usize + 3);
+        eprintln!(
+            "T_M = {t_m}, dt = {dt}: max history {max_len} intervals, capacity {}, bound {bound} + {extra}",
+            integ.history_capacity()
+        );
+        assert!(extra <= 4);
+        assert!(max_len <= bound + extra);
+        assert!(integ.recording().len() <= 30.0f64.div_euclid(dt * 50.0) as usize + 2);
+    }
+}
+
+#[test]
+fn delay_shorter_than_step_is_refused_by_name() {
+    let mut layout = Layout::new();
+    let c = layout
+        .add_channel("edge_3_to_7", 2, ChannelKind::State, History::Zero)
+        .unwrap();
+    layout
+        .add_reader(c, Delay::sinusoid(0.01, 0.005, 1.0, 0.0).unwrap())
+        .unwrap();
+    let err = Integrator::new(
+        layout,
+        Params {
+            dt_secs: 0.01,
+            ..Params::default()
+        },
+    )
+    .unwrap_err();
+    assert!(matches!(err, DdeError::DelayShorterThanStep { .. }));
+    let msg = err.to_string();
+    assert!(
+        msg.contains("edge_3_to_7") && msg.contains("0.005"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn bad_inputs_are_typed_errors() {
+    let mut layout = Layout::new();
+    let c = layout
+        .add_channel("x", 1, ChannelKind::State, History::Zero)
+        .unwrap();
+    assert!(matches!(
+        layout.add_channel("x", 1, ChannelKind::State, History::Zero),
+        Err(DdeError::DuplicateChannel(_))
+    ));
+    assert!(
+        layout
+            .add_channel("y", 2, ChannelKind::State, History::Constant(vec![1.0]))
+            .is_err()
+    );
+    // Rate 1.25 is a valid model ...
+    assert!(
+        layout
+            .add_reader(c, Delay::sinusoid(1.0, 0.5, 2.5, 0.0).unwrap())
+            .is_ok()
+    );
+    // ... but not integrable: t - T(t) would run backwards.
+    assert!(matches!(
+        Integrator::new(
+            layout.clone(),
+            Params {
+                dt_secs: 0.01,
+                ..Params::default()
+            }
+        ),
+        Err(DdeError::DelayRateTooHigh { .. })
+    ));
+    assert!(
+        Integrator::new(
+            Layout::new(),
+            Params {
+                dt_secs: -1.0,
+                ..Params::default()
+            }
+        )
+        .is_err()
+    );
+    assert!(
+        Integrator::new(
+            Layout::new(),
+            Params {
+                record_every: 0,
+                ..Params::default()
+            }
+        )
+        .is_err()
+    );
+    let mut p = ScalarLag::new(1.0, 2.0).unwrap();
+    let mut integ = Integrator::new(
+        p.layout(),
+        Params {
+            dt_secs: 0.1,
+            ..Params::default()
+        },
+    )
+    .unwrap();
+    assert!(matches!(integ.step(&mut p), Err(DdeError::NotRunning)));
+    assert!(matches!(
+        integ.reset(&mut p, &[1.0, 2.0], 1.0),
+        Err(DdeError::DimensionMismatch { .. })
+    ));
+    assert!(integ.reset(&mut p, &[1.0], f64::NAN).is_err());
+}
+
+/// A system whose delay model lies about its bounds.
+#[derive(Debug)]
+struct Liar;
+impl DelayModel for Liar {
+    fn delay_secs(&self, _t: f64) -> f64 {
+        5.0
+    }
+    fn max_delay_secs(&self) -> f64 {
+        0.5
+    }
+    fn min_delay_secs(&self) -> f64 {
+        0.5
+    }
+    fn max_rate(&self) -> f64 {
+        0.0
+    }
+}
+
+struct Reads(ReaderId, netrobots_dde::ChannelId);
+impl System for Reads {
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, _t: f64, _x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+        dx[0] = -d.read(self.0);
+    }
+    fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+        out.set(self.1, x);
+    }
+}
+
+#[test]
+fn reads_outside_the_window_are_errors_not_panics() {
+    let mut layout = Layout::new();
+    let c = layout
+        .add_channel("x", 1, ChannelKind::State, History::InitialState)
+        .unwrap();
+    let r = layout
+        .add_reader(c, Delay::custom(std::sync::Arc::new(Liar)).unwrap())
+        .unwrap();
+    let mut sys = Reads(r, c);
+    let mut integ = Integrator::new(
+        layout,
+        Params {
+            dt_secs: 0.1,
+            ..Params::default()
+        },
+    )
+    .unwrap();
+    let err = integ.run(&mut sys, &[1.0], 10.0).unwrap_err();
+    assert!(
+        matches!(err, DdeError::HistoryOutOfRange { ref channel, .. } if channel == "x"),
+        "{err}"
+    );
+}
+
+/// x' = x (t - 0.5) grows without bound.
+#[test]
+fn divergence_is_a_status() {
+    struct Grow(ReaderId, netrobots_dde::ChannelId);
+    impl System for Grow {
+        fn state_dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, _x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+            dx[0] = 3.0 * d.read(self.0);
+        }
+        fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+            out.set(self.1, x);
+        }
+    }
+    let mut layout = Layout::new();
+    let c = layout
+        .add_channel("x", 1, ChannelKind::State, History::InitialState)
+        .unwrap();
+    let r = layout.add_reader(c, Delay::constant(0.5).unwrap()).unwrap();
+    let params = Params {
+        dt_secs: 0.01,
+        max_abs_state: 1e3,
+        ..Params::default()
+    };
+    let mut integ = Integrator::new(layout, params).unwrap();
+    match integ.run(&mut Grow(r, c), &[1.0], 100.0).unwrap() {
+        Status::Diverged {
+            t_secs,
+            reason: Divergence::BoundExceeded { index: 0, value },
+        } => {
+            assert!(t_secs > 1.0 && t_secs < 10.0 && value > 1e3);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn chunked_driving_matches_a_single_run() {
+    let mut a = OscillatorChain::new(4, Some(0.25)).unwrap();
+    let mut b = a.clone();
+    let x0 = a.initial_state();
+    let params = Params {
+        dt_secs: 0.01,
+        record_every: 10,
+        ..Params::default()
+    };
+    let mut ia = Integrator::new(a.layout(), params.clone()).unwrap();
+    ia.run(&mut a, &x0, 3.0).unwrap();
+    let mut ib = Integrator::new(b.layout(), params).unwrap();
+    ib.reset(&mut b, &x0, 3.0).unwrap();
+    assert_eq!(ib.advance_to(&mut b, 1.234).unwrap(), None);
+    assert!(ib.time_secs() >= 1.234 && ib.time_secs() < 1.25);
+    assert_eq!(ib.advance_to(&mut b, 10.0).unwrap(), Some(Status::Finished));
+    assert_eq!(ia.state(), ib.state());
+    assert_eq!(ia.recording().states(), ib.recording().states());
+}
+
+/// A 3-vector channel read through a piecewise-linear plus constant delay; the system is
+/// linear in the delayed vector, and the exact solution is known: x_i' = -k_i x_i(t - T(t))
+/// with x_i = c_i for t <= 0 is the same scalar problem scaled — compare with a scalar run.
+#[test]
+fn vector_channels_read_componentwise() {
+    struct Vec3 {
+        r: ReaderId,
+        c: netrobots_dde::ChannelId,
+        buf: [f64; 3],
+    }
+    impl System for Vec3 {
+        fn state_dim(&self) -> usize {
+            3
+        }
+        fn rhs(&mut self, _t: f64, _x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+            d.read_into(self.r, &mut self.buf);
+            for (d, b) in dx.iter_mut().zip(self.buf) {
+                *d = -b;
+            }
+        }
+        fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+            out.channel_mut(self.c).copy_from_slice(x);
+        }
+    }
+    let delay = || {
+        Delay::sum(vec![
+            Delay::piecewise_linear(vec![0.0, 2.0, 4.0], vec![0.2, 0.6, 0.3]).unwrap(),
+            Delay::constant(0.1).unwrap(),
+        ])
+        .unwrap()
+    };
+    let mut layout = Layout::new();
+    let c = layout
+        .add_channel("v", 3, ChannelKind::State, History::InitialState)
+        .unwrap();
+    let r = layout.add_reader(c, delay()).unwrap();
+    let params = Params {
+        dt_secs: 0.01,
+        ..Params::default()
+    };
+    let mut iv = Integrator::new(layout, params.clone()).unwrap();
+    iv.run(
+        &mut Vec3 {
+            r,
+            c,
+            buf: [0.0; 3],
+        },
+        &[1.0, -2.0, 0.5],
+        5.0,
+    )
+    .unwrap();
+
+    let mut l1 = Layout::new();
+    let c1 = l1
+        .add_channel("x", 1, ChannelKind::State, History::InitialState)
+        .unwrap();
+    let r1 = l1.add_reader(c1, delay()).unwrap();
+    let mut is = Integrator::new(l1, params).unwrap();
+    is.run(&mut Reads(r1, c1), &[1.0], 5.0).unwrap();
+    let s = is.state()[0];
+    let v = iv.state();
+    for (vi, ci) in v.iter().zip([1.0, -2.0, 0.5]) {
+        assert!((vi - ci * s).abs() < 1e-13, "{v:?} {s}");
+    }
+}
+
+#[test]
+fn constant_history_and_send() {
+    fn assert_send<T: Send>() {}
+    assert_send::<Integrator>();
+    assert_send::<Layout>();
+
+    // x' = -x(t - 1) with a constant history equal to x(0) is the ScalarLag problem.
+    let exact = ScalarLag::new(1.0, 4.0).unwrap();
+    let mut layout = Layout::new();
+    let c = layout
+        .add_channel("x", 1, ChannelKind::State, History::Constant(vec![1.0]))
+        .unwrap();
+    let r = layout.add_reader(c, Delay::constant(1.0).unwrap()).unwrap();
+    let mut integ = Integrator::new(
+        layout,
+        Params {
+            dt_secs: 0.01,
+            ..Params::default()
+        },
+    )
+    .unwrap();
+    integ.run(&mut Reads(r, c), &[1.0], 4.0).unwrap();
+    // Constant history is treated as a possible jump (order 0): breaks at 1, 2, 3 (4 = t_end).
+    assert_eq!(integ.breaking_points().len(), 3);
+    assert!((integ.state()[0] - exact.exact(4.0)).abs() < 1e-10);
+    // A different constant: x = 2 before 0, so x(t) = 1 - 2t on [0, 1].
+    let mut layout = Layout::new();
+    let c = layout
+        .add_channel("x", 1, ChannelKind::State, History::Constant(vec![2.0]))
+        .unwrap();
+    let r = layout.add_reader(c, Delay::constant(1.0).unwrap()).unwrap();
+    let mut integ = Integrator::new(
+        layout,
+        Params {
+            dt_secs: 0.01,
+            ..Params::default()
+        },
+    )
+    .unwrap();
+    integ.run(&mut Reads(r, c), &[1.0], 0.5).unwrap();
+    assert!((integ.state()[0] - 0.0).abs() < 1e-13);
+}

@@ -1,0 +1,109 @@
+//! Proves that a step allocates nothing: a counting global allocator wraps the system one, and
+//! the count is taken on this thread only while `Integrator::step` runs.
+
+use std::alloc::{GlobalAlloc, Layout as AllocLayout, System as SysAlloc};
+use std::cell::Cell;
+
+use netrobots_dde::test_problems::{
+    DelayLine, Manufactured, OscillatorChain, ScalarLag, SwitchOnLoop,
+};
+use netrobots_dde::{Integrator, Layout, Params, StepOutcome, System};
+
+struct Counting;
+
+thread_local! {
+    static ON: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+fn note() {
+    if ON.try_with(Cell::get).unwrap_or(false) {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: AllocLayout) -> *mut u8 {
+        note();
+        unsafe { SysAlloc.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: AllocLayout) {
+        unsafe { SysAlloc.dealloc(p, l) }
+    }
+    unsafe fn alloc_zeroed(&self, l: AllocLayout) -> *mut u8 {
+        note();
+        unsafe { SysAlloc.alloc_zeroed(l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: AllocLayout, n: usize) -> *mut u8 {
+        note();
+        unsafe { SysAlloc.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Runs to the end, counting allocations inside `step` only; returns (steps, allocations).
+fn count_steps<S: System>(
+    layout: Layout,
+    sys: &mut S,
+    x0: &[f64],
+    t_end: f64,
+    record_every: usize,
+) -> (usize, usize) {
+    let params = Params {
+        dt_secs: 0.01,
+        record_every,
+        ..Params::default()
+    };
+    let mut integ = Integrator::new(layout, params).unwrap();
+    integ.reset(sys, x0, t_end).unwrap();
+    COUNT.with(|c| c.set(0));
+    let mut steps = 0;
+    loop {
+        ON.with(|o| o.set(true));
+        let out = integ.step(sys);
+        ON.with(|o| o.set(false));
+        steps += 1;
+        if let StepOutcome::Done(_) = out.unwrap() {
+            break;
+        }
+    }
+    (steps, COUNT.with(Cell::get))
+}
+
+#[test]
+fn steps_do_not_allocate() {
+    // Sanity: the counter sees allocations.
+    ON.with(|o| o.set(true));
+    let v: Vec<u64> = Vec::with_capacity(10);
+    ON.with(|o| o.set(false));
+    drop(v);
+    assert_eq!(COUNT.with(Cell::get), 1);
+
+    let mut p = ScalarLag::new(0.3137, 5.0).unwrap();
+    let r = count_steps(p.layout(), &mut p, &[1.0], 5.0, 1);
+    assert_eq!(r.1, 0, "ScalarLag allocated in {} steps", r.0);
+
+    let mut p = Manufactured::new().unwrap();
+    let x0 = p.initial_state();
+    let r = count_steps(p.layout(), &mut p, &x0, 5.0, 3);
+    assert_eq!(r.1, 0, "Manufactured allocated");
+
+    let mut p = SwitchOnLoop::new().unwrap();
+    let x0 = p.initial_state();
+    let r = count_steps(p.layout(), &mut p, &x0, 5.0, 1);
+    assert_eq!(r.1, 0, "SwitchOnLoop allocated");
+
+    let mut p = DelayLine::new(2.0, 0.5, 0.3137).unwrap();
+    let r = count_steps(p.layout(), &mut p, &[0.0; 3], 5.0, 1);
+    assert_eq!(r.1, 0, "DelayLine allocated");
+
+    for delay in [None, Some(0.5)] {
+        let mut p = OscillatorChain::new(10, delay).unwrap();
+        let x0 = p.initial_state();
+        let r = count_steps(p.layout(), &mut p, &x0, 5.0, 7);
+        assert_eq!(r.1, 0, "OscillatorChain {delay:?} allocated");
+        assert!(r.0 >= 500);
+    }
+}
