@@ -292,8 +292,13 @@ fn triple(obj: Option<&Bound<'_, PyAny>>, name: &str, default: [f64; 3]) -> PyRe
 }
 
 /// The PHANToM Omni's three actuated joints (Appendix B, re-derived). Units: grams, metres,
-/// seconds, so torques are in mN·m and inertias in g·m². Every argument is keyword-only and
-/// defaults to `netrobots` documented Omni data (see the Rust docs of `OmniParams`).
+/// seconds, so torques are in mN·m and inertias in g·m².
+///
+/// Every argument is keyword-only; an omitted one takes the default Omni's value: l1 = l2 =
+/// 0.133 m, m2 = 100 g, m3 = 107.41 g, com2 = −0.05612 m (a counterweight behind joint 2, so that
+/// the gravity parameters are the 70 and 85 mN·m of (5.39)), com3 = l2/2, inertia1..3 principal
+/// inertias [Ix, Iy, Iz] in g·m² with y vertical, gravity = 9.8 m/s². `Omni.appendix_b()` gives
+/// the literal Appendix-B model (mid-link centres of mass).
 #[pyclass(extends = RobotModel, frozen, module = "netrobots._native")]
 pub struct Omni;
 
