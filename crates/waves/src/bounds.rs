@@ -1,0 +1,143 @@
+//! The sufficient conditions of Chapter 5 evaluated for a scenario ([`Bounds`]).
+//!
+//! - Theorem 5.3: `K2 < K1 / T_M` with `T_M ≥ T1(t) + T2(t)`;
+//! - Corollary 5.1: `K2 < (K1 + B_n) / T_M`, i.e. `B_n > K2 T_M − K1`;
+//! - (5.24): `d_i² < 1 − max Ṫ_i`;
+//! - Theorem 5.1, (5.22): with constant delays, `K1 = b` and `τ_e ≡ 0`,
+//!   `lim q = q(0) + q_d − x_c(0)`, an offset `q(0) − x_c(0)` from the set point.
+//!
+//! `T_M` is the printed definition, `max_t T1(t) + T2(t)`. The loop the robot actually closes
+//! is `τ_s(t) ← y_c(t − T2(t)) ← q(t − T2(t) − T1(t − T2(t)))`, whose round trip
+//! `T2(t) + T1(t − T2(t))` can be longer (0.340 s for (5.40), 0.639 s for (5.41), against
+//! `T_M` = 0.3 and 0.47): it is reported next to `T_M`, with the corollary's bound recomputed
+//! for it. Both maxima are sampled on a grid of step `min(dt, 1 ms)` over `[0, t_final]`
+//! (at most 2·10⁵ points, plus one full second so short runs still see a period).
+
+use netrobots_dde::DelayModel;
+
+use crate::scenario::{Architecture, SetpointScenario};
+
+/// Stability bounds and predictions for one scenario (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bounds {
+    /// `T_M = max_t (T1(t) + T2(t))`, sampled, seconds.
+    pub t_m_secs: f64,
+    /// `max_t (T2(t) + T1(t − T2(t)))` over `t ≥ T2(t)`, sampled: the round trip the robot
+    /// sees, seconds.
+    pub round_trip_secs: f64,
+    /// Declared rate bounds `max |Ṫ1|`, `max |Ṫ2|` of the delay models.
+    pub max_rate: [f64; 2],
+    /// Theorem 5.3: the largest admissible `K2_i = K1_i / T_M`, per joint.
+    pub k2_max_thm_5_3: Vec<f64>,
+    /// Corollary 5.1: `(K1_i + B_n,i) / T_M`, per joint.
+    pub k2_max_cor_5_1: Vec<f64>,
+    /// Corollary 5.1 with the round trip in place of `T_M`: `(K1_i + B_n,i) / round_trip`.
+    pub k2_max_cor_5_1_round_trip: Vec<f64>,
+    /// The natural damping Corollary 5.1 asks for the given gains: `max(K2_i T_M − K1_i, 0)`.
+    pub b_n_min_cor_5_1: Vec<f64>,
+    /// (5.24): the supremum of admissible `d_i`, `sqrt(1 − max Ṫ_i)` (0 when the rate is ≥ 1).
+    pub d_max_5_24: [f64; 2],
+    /// Whether `d1`, `d2` satisfy (5.24) strictly; `None` unless the architecture is
+    /// [`Architecture::RateScaled`] (the only one that uses them).
+    pub d_satisfy_5_24: Option<bool>,
+    /// Whether `K1_i = b` on every joint (no wave reflection; Theorems 5.1 and 5.3 need it).
+    pub k1_equals_b: bool,
+    /// Theorem 5.1 / (5.22): `q(0) + q_d − x_c(0)`, for [`Architecture::Scattering`] with
+    /// constant delays; `None` otherwise.
+    pub predicted_final_q: Option<Vec<f64>>,
+    /// The same prediction as an offset from the set point, `q(0) − x_c(0)` ((5.22)).
+    pub predicted_final_offset: Option<Vec<f64>>,
+    /// The sufficient conditions of the scenario's theorem that fail, in words (empty when
+    /// the theorem applies).
+    pub violations: Vec<String>,
+}
+
+/// Samples `T1 + T2` and the round trip on a grid (module docs).
+fn sample_delays(s: &SetpointScenario) -> (f64, f64) {
+    let horizon = s.t_final_secs.max(1.0) + 1.0;
+    let h = s.dt_secs.min(1e-3).max(horizon / 2e5);
+    let steps = (horizon / h).ceil() as usize;
+    let (mut tm, mut rt) = (0.0f64, 0.0f64);
+    for i in 0..=steps {
+        let t = i as f64 * h;
+        let (d1, d2) = (s.t1.delay_secs(t), s.t2.delay_secs(t));
+        tm = tm.max(d1 + d2);
+        let sent = t - d2;
+        if sent >= 0.0 {
+            rt = rt.max(d2 + s.t1.delay_secs(sent));
+        }
+    }
+    (tm, rt)
+}
+
+impl Bounds {
+    /// Evaluates the bounds of `s` (assumed valid).
+    pub fn of(s: &SetpointScenario) -> Self {
+        let (t_m, rt) = sample_delays(s);
+        let n = s.k1.len();
+        let max_rate = [s.t1.max_rate(), s.t2.max_rate()];
+        let d_max = max_rate.map(|r| (1.0 - r).max(0.0).sqrt());
+        let d_ok = s.d1 * s.d1 < 1.0 - max_rate[0] && s.d2 * s.d2 < 1.0 - max_rate[1];
+        let k1_equals_b = s.k1.iter().all(|&k| (k - s.b).abs() <= 1e-12 * s.b.abs());
+        let k2_53: Vec<f64> = s.k1.iter().map(|k| k / t_m).collect();
+        let k2_51: Vec<f64> = (0..n).map(|i| (s.k1[i] + s.b_n[i]) / t_m).collect();
+        let k2_51_rt: Vec<f64> = (0..n).map(|i| (s.k1[i] + s.b_n[i]) / rt).collect();
+        let bn_min: Vec<f64> = (0..n).map(|i| (s.k2[i] * t_m - s.k1[i]).max(0.0)).collect();
+        let constant = max_rate == [0.0, 0.0];
+        let thm_5_1 = s.architecture == Architecture::Scattering && constant;
+        let predicted = thm_5_1.then(|| (0..n).map(|i| s.q0[i] + s.q_d[i] - s.x_c0[i]).collect());
+        let offset = thm_5_1.then(|| (0..n).map(|i| s.q0[i] - s.x_c0[i]).collect());
+
+        let mut violations = Vec::new();
+        let reflect = || format!("K1 = {:?} differs from b = {} (wave reflection)", s.k1, s.b);
+        match s.architecture {
+            Architecture::Direct => {
+                violations.push("no scattering: no delay-independent guarantee".to_string())
+            }
+            Architecture::Scattering => {
+                if !constant {
+                    violations.push("Theorem 5.1 assumes constant delays".into());
+                }
+                if !k1_equals_b {
+                    violations.push(reflect());
+                }
+            }
+            Architecture::RateScaled => {
+                if !d_ok {
+                    violations.push(format!(
+                        "(5.24): d1 = {}, d2 = {} must be below {:?}",
+                        s.d1, s.d2, d_max
+                    ));
+                }
+            }
+            Architecture::PositionFeedback => {
+                if !k1_equals_b {
+                    violations.push(reflect());
+                }
+                for i in 0..n {
+                    if s.k2[i] >= k2_51[i] {
+                        violations.push(format!(
+                            "Corollary 5.1, joint {i}: K2 = {} >= (K1 + B_n)/T_M = {:.4}",
+                            s.k2[i], k2_51[i]
+                        ));
+                    }
+                }
+            }
+        }
+        Self {
+            t_m_secs: t_m,
+            round_trip_secs: rt,
+            max_rate,
+            k2_max_thm_5_3: k2_53,
+            k2_max_cor_5_1: k2_51,
+            k2_max_cor_5_1_round_trip: k2_51_rt,
+            b_n_min_cor_5_1: bn_min,
+            d_max_5_24: d_max,
+            d_satisfy_5_24: (s.architecture == Architecture::RateScaled).then_some(d_ok),
+            k1_equals_b,
+            predicted_final_q: predicted,
+            predicted_final_offset: offset,
+            violations,
+        }
+    }
+}

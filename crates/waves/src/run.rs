@@ -1,0 +1,286 @@
+//! Running a [`SetpointScenario`]: [`SetpointScenario::run`] and its [`SetpointResult`].
+//!
+//! The loop is stepped by the RK4 delay integrator of `netrobots-dde` with breaking points
+//! (`max_break_order = 3`). At `t = 0` the controller's wave `z2` switches on (zero history,
+//! nonzero value); it reaches the robot at `T2`, whose reply `v1` jumps there and reaches the
+//! controller at `T1 + T2`, and so on every round trip. The integrator computes these times
+//! before the run (`t − T(t) = ξ`, following each wave around its loop), lands a shortened step
+//! on each, reads left limits in the last stage and right limits in the next step, and never
+//! interpolates across a jump: the switch-on costs no order. Recorded values at a jump are
+//! right limits. (Section 5.5 says the control torque reaches the robot after `T1 + T2`; with
+//! (5.4)/(5.5) and zero history it arrives at `T2`, because the controller's `K2 (x_c − q_d)`
+//! makes `z2(0) ≠ 0`: `tests/causality.rs`.) Instability is a status, never a panic: the run stops as
+//! [`RunStatus::Diverged`] when `|q_i|` or `|q̇_i|` passes the scenario's `divergence_limit`
+//! or a value becomes non-finite.
+
+use netrobots_dde::{Divergence, Integrator, Params, Status, StepOutcome};
+
+use crate::bounds::Bounds;
+use crate::error::WavesError;
+use crate::scenario::SetpointScenario;
+use crate::system::{MON_BLOCKS, ST_DC, ST_DN, ST_E1, ST_E2, ST_SCALARS, ST_WE, WaveSystem};
+
+/// Why a run stopped early.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DivergenceReason {
+    /// `|q_i|` (`what = "q"`, rad) or `|q̇_i|` (`what = "qdot"`, rad/s) exceeded the
+    /// scenario's `divergence_limit`.
+    LimitExceeded {
+        /// `"q"` or `"qdot"`.
+        what: &'static str,
+        /// Joint index.
+        joint: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// The integrator saw a non-finite state or channel.
+    Integrator(Divergence),
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunStatus {
+    /// Reached `t_final_secs`.
+    Finished,
+    /// Stopped at `t_secs` (instability).
+    Diverged {
+        /// Time of the node where it was seen, seconds.
+        t_secs: f64,
+        /// What was seen.
+        reason: DivergenceReason,
+    },
+}
+
+impl RunStatus {
+    /// Whether the run stopped early.
+    pub fn is_diverged(&self) -> bool {
+        matches!(self, Self::Diverged { .. })
+    }
+}
+
+/// The storage functional along the run, one entry per recorded sample.
+///
+/// `total` is the functional of the scenario's theorem: (5.6)/(5.7) for Theorem 5.1 and (5.26)
+/// for Theorem 5.2 (`kinetic + potential + channel`), Theorem 5.3's
+/// `½ q̇ᵀ M q̇ + ½ (q − q_d)ᵀ K2 (q − q_d)` (`kinetic + potential`) for the position-feedback
+/// architecture, and `kinetic + ½ K2 |x_c − q_d|²` for direct transmission.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StorageTrace {
+    /// `½ q̇ᵀ M(q) q̇`.
+    pub kinetic: Vec<f64>,
+    /// `½ Σ K2_i (x_c,i − q_d,i)²`, or with `q` in place of `x_c` for position feedback.
+    pub potential: Vec<f64>,
+    /// Energy held by the channels, `½ ∫_{t−T1(t)}^t |v1|² + ½ ∫_{t−T2(t)}^t |z2|²` (zero for
+    /// direct transmission).
+    pub channel: Vec<f64>,
+    /// The theorem's storage functional (see the type docs).
+    pub total: Vec<f64>,
+    /// `∫_0^t Σ K1_i u_ci²`, the dissipation of (5.8).
+    pub dissipated_control: Vec<f64>,
+    /// `∫_0^t Σ B_n,i q̇_i²`, the natural damping's dissipation (5.37).
+    pub dissipated_natural: Vec<f64>,
+    /// `∫_0^t τ_eᵀ q̇`, the supply of (5.8).
+    pub external_work: Vec<f64>,
+}
+
+impl StorageTrace {
+    /// The passivity balance `S(t) − S(0) + D_c + D_n − W_e` at sample `i`: zero for
+    /// Theorem 5.1 ((5.8) integrated), `≤ 0` for Theorem 5.2 ((5.27)).
+    pub fn balance(&self, i: usize) -> f64 {
+        self.total[i] - self.total[0] + self.dissipated_control[i] + self.dissipated_natural[i]
+            - self.external_work[i]
+    }
+}
+
+/// Everything recorded in a run. Per-joint signals are row-major: sample `i`, joint `j` at
+/// `i * dof + j` (use [`SetpointResult::row`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetpointResult {
+    /// Number of joints.
+    pub dof: usize,
+    /// Sample times, seconds.
+    pub t_secs: Vec<f64>,
+    /// Configuration `q`, rad.
+    pub q: Vec<f64>,
+    /// Velocity `q̇`, rad/s.
+    pub qdot: Vec<f64>,
+    /// Controller state `x_c` of (5.2), rad (position feedback integrates `u_c` too, unused).
+    pub x_c: Vec<f64>,
+    /// Torque `τ_s` applied to the robot (it enters (5.1) as `−τ_s`), robot units.
+    pub tau_s: Vec<f64>,
+    /// Controller input `u_c`, rad/s.
+    pub u_c: Vec<f64>,
+    /// Controller output `y_c`, robot torque units.
+    pub y_c: Vec<f64>,
+    /// Wave `v1` sent by the robot (zero for direct transmission).
+    pub v1: Vec<f64>,
+    /// Wave `z1` received by the robot.
+    pub z1: Vec<f64>,
+    /// Wave `z2` sent by the controller.
+    pub z2: Vec<f64>,
+    /// Wave `v2` received by the controller.
+    pub v2: Vec<f64>,
+    /// Storage functional and its budget.
+    pub storage: StorageTrace,
+    /// How the run ended.
+    pub status: RunStatus,
+    /// The sufficient conditions and predictions for this scenario.
+    pub bounds: Bounds,
+    /// Number of breaking points the integrator landed on (scheduled up to `t_final`).
+    pub breaking_points: usize,
+    /// Integration steps taken (regular and shortened).
+    pub steps: usize,
+}
+
+impl SetpointResult {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t_secs.len()
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.t_secs.is_empty()
+    }
+
+    /// Sample `i` of a per-joint signal (`&r.q`, `&r.tau_s`, …).
+    pub fn row<'a>(&self, signal: &'a [f64], i: usize) -> &'a [f64] {
+        &signal[i * self.dof..(i + 1) * self.dof]
+    }
+
+    /// The last recorded configuration.
+    pub fn final_q(&self) -> &[f64] {
+        self.row(&self.q, self.len() - 1)
+    }
+
+    /// `max_j |q_j − q_d,j|` over the samples with `t ≥ from_secs`.
+    pub fn max_error_after(&self, q_d: &[f64], from_secs: f64) -> f64 {
+        (0..self.len())
+            .filter(|&i| self.t_secs[i] >= from_secs)
+            .flat_map(|i| {
+                self.row(&self.q, i)
+                    .iter()
+                    .zip(q_d)
+                    .map(|(a, b)| (a - b).abs())
+                    .collect::<Vec<_>>()
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+impl SetpointScenario {
+    /// Validates, builds the delay system and runs it to `t_final_secs`.
+    pub fn run(&self) -> Result<SetpointResult, WavesError> {
+        self.run_with(Some(3))
+    }
+
+    /// As [`SetpointScenario::run`] with the integrator's breaking-point depth (`None`: a plain
+    /// fixed grid that steps across the wave jumps; for comparisons).
+    pub fn run_with(&self, max_break_order: Option<u32>) -> Result<SetpointResult, WavesError> {
+        self.validate()?;
+        let bounds = Bounds::of(self);
+        let (mut sys, layout) = WaveSystem::new(self)?;
+        let n = sys.n;
+        let ids = sys.ids;
+        let (up_off, down_off, mon_off) = (
+            layout.channel_offset(ids.up).unwrap_or(0),
+            layout.channel_offset(ids.down).unwrap_or(0),
+            layout.channel_offset(ids.monitor).unwrap_or(0),
+        );
+        let params = Params {
+            dt_secs: self.dt_secs,
+            record_every: self.record_every,
+            max_break_order,
+            max_breaking_points: 1_000_000,
+            ..Params::default()
+        };
+        let mut integ = Integrator::new(layout, params)?;
+        let mut x0 = vec![0.0; 3 * n + ST_SCALARS];
+        x0[..n].copy_from_slice(&self.q0);
+        x0[2 * n..3 * n].copy_from_slice(&self.x_c0);
+        integ.reset(&mut sys, &x0, self.t_final_secs)?;
+        let limit = self.divergence_limit;
+        let status = loop {
+            let outcome = integ.step(&mut sys)?;
+            let x = integ.state();
+            let over = (0..2 * n).find(|&k| x[k].is_nan() || x[k].abs() > limit);
+            if let Some(k) = over {
+                if x[k].is_finite() {
+                    break RunStatus::Diverged {
+                        t_secs: integ.time_secs(),
+                        reason: DivergenceReason::LimitExceeded {
+                            what: if k < n { "q" } else { "qdot" },
+                            joint: k % n,
+                            value: x[k],
+                        },
+                    };
+                }
+            }
+            match outcome {
+                StepOutcome::Continue => {}
+                StepOutcome::Done(Status::Finished) => break RunStatus::Finished,
+                StepOutcome::Done(Status::Diverged { t_secs, reason }) => {
+                    break RunStatus::Diverged {
+                        t_secs,
+                        reason: DivergenceReason::Integrator(reason),
+                    };
+                }
+            }
+        };
+
+        let rec = integ.recording();
+        let len = rec.len();
+        let mut r = SetpointResult {
+            dof: n,
+            t_secs: rec.times_secs().to_vec(),
+            q: Vec::with_capacity(len * n),
+            qdot: Vec::with_capacity(len * n),
+            x_c: Vec::with_capacity(len * n),
+            tau_s: Vec::with_capacity(len * n),
+            u_c: Vec::with_capacity(len * n),
+            y_c: Vec::with_capacity(len * n),
+            v1: Vec::with_capacity(len * n),
+            z1: Vec::with_capacity(len * n),
+            z2: Vec::with_capacity(len * n),
+            v2: Vec::with_capacity(len * n),
+            storage: StorageTrace::default(),
+            status,
+            bounds,
+            breaking_points: integ.breaking_points().len(),
+            steps: integ.steps_taken(),
+        };
+        let waves = self.architecture.uses_waves();
+        for i in 0..len {
+            let x = rec.state(i);
+            let c = rec.channel_values(i);
+            r.q.extend_from_slice(&x[..n]);
+            r.qdot.extend_from_slice(&x[n..2 * n]);
+            r.x_c.extend_from_slice(&x[2 * n..3 * n]);
+            let m = &c[mon_off..];
+            r.tau_s.extend_from_slice(&m[..n]);
+            r.u_c.extend_from_slice(&m[n..2 * n]);
+            r.y_c.extend_from_slice(&m[2 * n..3 * n]);
+            r.z1.extend_from_slice(&m[3 * n..4 * n]);
+            r.v2.extend_from_slice(&m[4 * n..5 * n]);
+            if waves {
+                r.v1.extend_from_slice(&c[up_off..up_off + n]);
+                r.z2.extend_from_slice(&c[down_off..down_off + n]);
+            } else {
+                r.v1.extend(std::iter::repeat_n(0.0, n));
+                r.z2.extend(std::iter::repeat_n(0.0, n));
+            }
+            let o = MON_BLOCKS * n;
+            let st = &mut r.storage;
+            st.kinetic.push(m[o]);
+            st.potential.push(m[o + 1]);
+            st.channel.push(m[o + 2]);
+            st.total.push(m[o + 3]);
+            let s = &x[3 * n..];
+            debug_assert!((s[ST_E1] + s[ST_E2] - m[o + 2]).abs() <= 1e-9 * (1.0 + m[o + 2].abs()));
+            st.dissipated_control.push(s[ST_DC]);
+            st.dissipated_natural.push(s[ST_DN]);
+            st.external_work.push(s[ST_WE]);
+        }
+        Ok(r)
+    }
+}

@@ -1,0 +1,344 @@
+//! The run description: [`SetpointScenario`], the four [`Architecture`]s of Chapter 5, the
+//! external torque table [`ExternalTorque`], and validation.
+//!
+//! Units follow the robot model: for the Omni (grams, metres, seconds) torques are mN·m, so
+//! `k1`, `b`, `b_n` are mN·m·s/rad and `k2` is mN·m/rad; for a planar arm in SI they are N·m·s/rad
+//! and N·m/rad. Angles are radians, times seconds.
+
+use std::sync::Arc;
+
+use netrobots_dde::{Delay, DelayModel};
+use netrobots_dynamics::Robot;
+
+use crate::error::WavesError;
+
+/// How the robot and its controller (5.2) talk across the delayed network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Architecture {
+    /// Fig 5.3: `u_c(t) = q̇(t − T1)`, `τ_s(t) = y_c(t − T2)`, no scattering (the unstable
+    /// baseline of Section 5.3, citing reference \[7\]).
+    Direct,
+    /// Fig 5.4: scattering variables (5.4), transmission (5.5) `z1(t) = z2(t − T2)`,
+    /// `v2(t) = v1(t − T1)`; Theorem 5.1.
+    Scattering,
+    /// Fig 5.5: scattering with rate-dependent gains (5.25) `z1(t) = d2 z2(t − T2(t))`,
+    /// `v2(t) = d1 v1(t − T1(t))`, `d_i² < 1 − max Ṫ_i` (5.24); Theorem 5.2.
+    RateScaled,
+    /// Fig 5.6: the velocity goes as a wave, the position directly; controller (5.28)
+    /// `y_c = K1 u_c + K2 (q(t − T1(t)) − q_d)`, transmission (5.29), torque (5.31);
+    /// Theorem 5.3 and, with natural damping, Corollary 5.1.
+    PositionFeedback,
+}
+
+impl Architecture {
+    /// Whether the architecture sends scattering (wave) variables.
+    pub fn uses_waves(self) -> bool {
+        !matches!(self, Self::Direct)
+    }
+
+    /// Short name: `"direct"`, `"scattering"`, `"rate_scaled"`, `"position_feedback"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Direct => "direct",
+            Self::Scattering => "scattering",
+            Self::RateScaled => "rate_scaled",
+            Self::PositionFeedback => "position_feedback",
+        }
+    }
+}
+
+/// An external torque `τ_e(t)` of (5.1) given as a piecewise-linear table, held constant before
+/// the first and after the last knot.
+///
+/// The integrator does not land steps on the knots (a kink of `τ_e` costs RK4 one local
+/// `O(h²)` error per knot).
+///
+/// ```
+/// use netrobots_waves::ExternalTorque;
+/// // 10 mN·m on joint 1 between 1 s and 2 s, ramped over 10 ms.
+/// let tau = ExternalTorque::new(
+///     vec![1.0, 1.01, 2.0, 2.01],
+///     vec![vec![0.0, 0.0], vec![10.0, 0.0], vec![10.0, 0.0], vec![0.0, 0.0]],
+/// ).unwrap();
+/// let mut out = [0.0; 2];
+/// tau.eval(1.5, &mut out);
+/// assert_eq!(out, [10.0, 0.0]);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExternalTorque {
+    times_secs: Vec<f64>,
+    torques: Vec<Vec<f64>>,
+}
+
+impl ExternalTorque {
+    /// Builds the table: `times_secs` finite and strictly increasing, one torque row (all of
+    /// the same length, finite) per time.
+    pub fn new(times_secs: Vec<f64>, torques: Vec<Vec<f64>>) -> Result<Self, WavesError> {
+        let field = "external_torque.times_secs";
+        if times_secs.is_empty() || times_secs.len() != torques.len() {
+            return Err(WavesError::Invalid {
+                field: field.into(),
+                why: format!(
+                    "need at least one knot and one torque row per knot (got {} times, {} rows)",
+                    times_secs.len(),
+                    torques.len()
+                ),
+            });
+        }
+        if times_secs.iter().any(|t| !t.is_finite()) || times_secs.windows(2).any(|w| w[1] <= w[0])
+        {
+            return Err(WavesError::Invalid {
+                field: field.into(),
+                why: "times must be finite and strictly increasing".into(),
+            });
+        }
+        let n = torques[0].len();
+        for (i, row) in torques.iter().enumerate() {
+            if row.len() != n {
+                return Err(WavesError::WrongLength {
+                    field: format!("external_torque.torques[{i}]"),
+                    expected: n,
+                    got: row.len(),
+                });
+            }
+            if let Some((j, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(WavesError::value(
+                    format!("external_torque.torques[{i}][{j}]"),
+                    *v,
+                    "must be finite",
+                ));
+            }
+        }
+        Ok(Self {
+            times_secs,
+            torques,
+        })
+    }
+
+    /// Number of torque components per knot.
+    pub fn dim(&self) -> usize {
+        self.torques[0].len()
+    }
+
+    /// Writes `τ_e(t)` into `out` (length [`ExternalTorque::dim`]).
+    pub fn eval(&self, t_secs: f64, out: &mut [f64]) {
+        let ts = &self.times_secs;
+        let i = ts.partition_point(|&x| x <= t_secs);
+        if i == 0 {
+            out.copy_from_slice(&self.torques[0]);
+        } else if i == ts.len() {
+            out.copy_from_slice(&self.torques[ts.len() - 1]);
+        } else {
+            let w = (t_secs - ts[i - 1]) / (ts[i] - ts[i - 1]);
+            let (a, b) = (&self.torques[i - 1], &self.torques[i]);
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = a[k] + w * (b[k] - a[k]);
+            }
+        }
+    }
+}
+
+/// One set-point run of Chapter 5: a robot (5.1)/(5.37) with its gravity compensated, the
+/// controller (5.2) or (5.28), and two delayed channels.
+///
+/// Every per-joint vector has one entry per joint of `robot`. Gains are diagonal.
+///
+/// ```
+/// use netrobots_waves::{presets, Architecture, RunStatus};
+/// let mut s = presets::ch5_scattering();
+/// s.t_final_secs = 1.0;
+/// s.dt_secs = 2e-3;
+/// let r = s.run().unwrap();
+/// assert_eq!(r.status, RunStatus::Finished);
+/// assert_eq!(s.architecture, Architecture::Scattering);
+/// assert!((r.bounds.round_trip_secs - 0.5).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone)]
+pub struct SetpointScenario {
+    /// The plant. Its own gravity `g(q)` is cancelled exactly by the compensation (ERRATA 17).
+    pub robot: Arc<dyn Robot>,
+    /// Which of Figs 5.3–5.6 connects robot and controller.
+    pub architecture: Architecture,
+    /// Damping gain `K1` of (5.2)/(5.28), per joint, > 0 (mN·m·s/rad for the Omni).
+    pub k1: Vec<f64>,
+    /// Stiffness gain `K2` of (5.2)/(5.28), per joint, > 0 (mN·m/rad for the Omni).
+    pub k2: Vec<f64>,
+    /// Wave impedance `b` of (5.4), > 0 (units of `k1`). Theorems 5.1 and 5.3 take `b = K1`.
+    /// Ignored by [`Architecture::Direct`].
+    pub b: f64,
+    /// Gain `d1` of (5.25) on the robot-to-controller wave, in (0, 1]; only
+    /// [`Architecture::RateScaled`] uses it. Checked against (5.24) in the bounds.
+    pub d1: f64,
+    /// Gain `d2` of (5.25) on the controller-to-robot wave, in (0, 1]; see `d1`.
+    pub d2: f64,
+    /// Natural damping `B_n` of (5.37), per joint, ≥ 0 (units of `k1`). Zero gives (5.1).
+    pub b_n: Vec<f64>,
+    /// Initial configuration `q(0)`, rad. The robot starts at rest (`q̇(0) = 0`).
+    pub q0: Vec<f64>,
+    /// Initial controller state `x_c(0)` of (5.2), rad (Theorem 5.1: `x_c(0) = q(0)` for
+    /// regulation; otherwise (5.22) predicts the offset).
+    pub x_c0: Vec<f64>,
+    /// Set point `q_d`, rad.
+    pub q_d: Vec<f64>,
+    /// Robot-to-controller delay `T1(t)`, seconds.
+    pub t1: Delay,
+    /// Controller-to-robot delay `T2(t)`, seconds.
+    pub t2: Delay,
+    /// External torque `τ_e(t)` of (5.1); `None` is zero.
+    pub external_torque: Option<ExternalTorque>,
+    /// Fixed RK4 step, seconds (≤ the smallest delay). Default of the presets `1e-3`.
+    pub dt_secs: f64,
+    /// End of the run, seconds.
+    pub t_final_secs: f64,
+    /// Record every `record_every` steps (and the last node), ≥ 1.
+    pub record_every: usize,
+    /// The run is reported [`crate::RunStatus::Diverged`] when some `|q_i|` (rad) or `|q̇_i|`
+    /// (rad/s) exceeds this. Default of the presets `1e3`.
+    pub divergence_limit: f64,
+}
+
+impl SetpointScenario {
+    /// A scenario with the given robot, architecture, gains and delays; `q0 = x_c0 = 0`,
+    /// `b_n = 0`, `d1 = d2 = 1`, `dt = 1 ms`, `t_final = 10 s`, `record_every = 10`,
+    /// `divergence_limit = 1e3`, no external torque.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        robot: Arc<dyn Robot>,
+        architecture: Architecture,
+        k1: Vec<f64>,
+        k2: Vec<f64>,
+        b: f64,
+        q_d: Vec<f64>,
+        t1: Delay,
+        t2: Delay,
+    ) -> Self {
+        let n = robot.dof();
+        Self {
+            robot,
+            architecture,
+            k1,
+            k2,
+            b,
+            d1: 1.0,
+            d2: 1.0,
+            b_n: vec![0.0; n],
+            q0: vec![0.0; n],
+            x_c0: vec![0.0; n],
+            q_d,
+            t1,
+            t2,
+            external_torque: None,
+            dt_secs: 1e-3,
+            t_final_secs: 10.0,
+            record_every: 10,
+            divergence_limit: 1e3,
+        }
+    }
+
+    /// Checks every field; errors name the field.
+    pub fn validate(&self) -> Result<(), WavesError> {
+        let n = self.robot.dof();
+        let vecs: [(&str, &Vec<f64>, bool, bool); 6] = [
+            ("k1", &self.k1, true, false),
+            ("k2", &self.k2, true, false),
+            ("b_n", &self.b_n, false, true),
+            ("q0", &self.q0, false, false),
+            ("x_c0", &self.x_c0, false, false),
+            ("q_d", &self.q_d, false, false),
+        ];
+        for (name, v, positive, nonneg) in vecs {
+            if v.len() != n {
+                return Err(WavesError::WrongLength {
+                    field: name.into(),
+                    expected: n,
+                    got: v.len(),
+                });
+            }
+            for (i, &x) in v.iter().enumerate() {
+                if !x.is_finite() {
+                    return Err(WavesError::value(
+                        format!("{name}[{i}]"),
+                        x,
+                        "must be finite",
+                    ));
+                }
+                if positive && x <= 0.0 {
+                    return Err(WavesError::value(format!("{name}[{i}]"), x, "must be > 0"));
+                }
+                if nonneg && x < 0.0 {
+                    return Err(WavesError::value(format!("{name}[{i}]"), x, "must be >= 0"));
+                }
+            }
+        }
+        if self.architecture.uses_waves() && !(self.b.is_finite() && self.b > 0.0) {
+            return Err(WavesError::value(
+                "b",
+                self.b,
+                "wave impedance must be finite and > 0",
+            ));
+        }
+        if self.architecture == Architecture::RateScaled {
+            for (name, d) in [("d1", self.d1), ("d2", self.d2)] {
+                if !(d.is_finite() && d > 0.0 && d <= 1.0) {
+                    return Err(WavesError::value(name, d, "must lie in (0, 1]"));
+                }
+            }
+        }
+        if !(self.dt_secs.is_finite() && self.dt_secs > 0.0) {
+            return Err(WavesError::value(
+                "dt_secs",
+                self.dt_secs,
+                "must be finite and > 0",
+            ));
+        }
+        if !(self.t_final_secs.is_finite() && self.t_final_secs >= self.dt_secs) {
+            return Err(WavesError::value(
+                "t_final_secs",
+                self.t_final_secs,
+                "must be finite and at least one step",
+            ));
+        }
+        if self.record_every == 0 {
+            return Err(WavesError::value("record_every", 0.0, "must be >= 1"));
+        }
+        if self.divergence_limit.is_nan() || self.divergence_limit <= 0.0 {
+            return Err(WavesError::value(
+                "divergence_limit",
+                self.divergence_limit,
+                "must be > 0",
+            ));
+        }
+        for (name, d) in [("t1", &self.t1), ("t2", &self.t2)] {
+            d.validate().map_err(|e| WavesError::Invalid {
+                field: name.into(),
+                why: e.to_string(),
+            })?;
+            if d.min_delay_secs() < self.dt_secs * (1.0 - 1e-12) {
+                return Err(WavesError::Invalid {
+                    field: name.into(),
+                    why: format!(
+                        "minimum delay {} s is shorter than dt_secs = {} s",
+                        d.min_delay_secs(),
+                        self.dt_secs
+                    ),
+                });
+            }
+            if d.max_rate() >= 1.0 {
+                return Err(WavesError::Invalid {
+                    field: name.into(),
+                    why: format!("delay rate bound {} must be < 1", d.max_rate()),
+                });
+            }
+        }
+        if let Some(tau) = &self.external_torque {
+            if tau.dim() != n {
+                return Err(WavesError::WrongLength {
+                    field: "external_torque.torques".into(),
+                    expected: n,
+                    got: tau.dim(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
