@@ -1,6 +1,9 @@
 """netrobots: simulation of networked robotic systems with communication delays.
 
-The robot models live in a Rust core (``netrobots._native``); this package re-exports them:
+The robot models and the simulation engine live in a Rust core (``netrobots._native``); this
+package holds scenarios (:class:`Scenario`, TOML), the presets of the dissertation
+(:func:`preset`, :func:`list_presets`), results (:func:`simulate` → :class:`Result`) and plots.
+The robot models:
 
 >>> import netrobots
 >>> arm = netrobots.PlanarArm([1.0, 1.0], [1.0, 1.0], [0.01, 0.01])
@@ -11,17 +14,26 @@ The robot models live in a Rust core (``netrobots._native``); this package re-ex
 from __future__ import annotations
 
 from netrobots._native import MAX_DOF, Omni, PlanarArm, RobotModel, __version__
-from netrobots.errors import InvalidInput, NetRobotsError
+from netrobots._presets import list_presets, preset
+from netrobots.errors import InvalidInput, MissingDependency, NetRobotsError
+from netrobots.result import Result, simulate
+from netrobots.scenario import Scenario
 
 __all__ = [
     "MAX_DOF",
     "InvalidInput",
+    "MissingDependency",
     "NetRobotsError",
     "Omni",
     "PlanarArm",
+    "Result",
     "RobotModel",
+    "Scenario",
     "__version__",
+    "list_presets",
     "models",
+    "preset",
+    "simulate",
 ]
 
 

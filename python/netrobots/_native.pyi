@@ -85,3 +85,21 @@ class Omni(RobotModel):
     ) -> Omni: ...
     @staticmethod
     def appendix_b() -> Omni: ...
+
+def validate_scenario(data: dict[str, object]) -> dict[str, object]:
+    """Checks a scenario dict (docs/scenario.md); returns it with every default filled in.
+
+    Raises ``netrobots.InvalidInput`` with ``"path: value: reason"``.
+    """
+    ...
+
+def simulate(data: dict[str, object]) -> dict[str, object]:
+    """Validates and runs a scenario dict with the GIL released (Ctrl-C raises KeyboardInterrupt).
+
+    Returns ``{"t": (T,), "robots": [{"q": (T,n), "qd": (T,n), "X": (T,m), "tau": (T,n),
+    "theta_hat": (T,p), "signal": (T,k), "signal_name": "s"|"r"}, ...], "storage": (T,),
+    "storage_name": str, "status": "finished"|"diverged", "diverged_at": float|None,
+    "reason": str|None, "metrics": dict[str, float], "warnings": list[str],
+    "wall_time": float, "steps": int}``.
+    """
+    ...

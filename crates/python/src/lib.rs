@@ -4,6 +4,7 @@
 mod convert;
 mod errors;
 mod robots;
+mod sim;
 
 use pyo3::prelude::*;
 
@@ -12,6 +13,8 @@ use pyo3::prelude::*;
 mod _native {
     #[pymodule_export]
     use crate::robots::{Omni, PlanarArm, RobotModel};
+    #[pymodule_export]
+    use crate::sim::{simulate, validate_scenario};
 
     use pyo3::prelude::*;
 

@@ -193,8 +193,17 @@ impl Graph {
         a.row_mut(n - 1).fill(0.0);
         a[(n - 1, 0)] = 1.0;
         b[n - 1] = 1.0;
-        let gamma = a.lu().solve(&b).expect("a strongly connected Laplacian has rank n − 1");
-        debug_assert!(gamma.iter().all(|g| *g > 0.0), "Lemma A.1: γ > 0");
+        // A strongly connected Laplacian has rank n − 1; only non-finite weights can break it.
+        let gamma = a
+            .lu()
+            .solve(&b)
+            .filter(|g| g.iter().all(|x| x.is_finite() && *x > 0.0))
+            .ok_or_else(|| GraphError::Invalid {
+                field: "edges".into(),
+                value: "weights".into(),
+                reason: "the weighted Laplacian has no positive left null vector (weights too large?)"
+                    .into(),
+            })?;
         Ok(gamma)
     }
 }

@@ -1,0 +1,68 @@
+//! The typed error of the engine: every failure caused by a scenario names the field path
+//! (`robots.0.controller.K_t`, `edges.1->2.delay.mean`), the offending value and the reason.
+
+use std::fmt;
+
+/// A scenario could not be read, validated, built or run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A field is missing, has the wrong type, or an impossible value.
+    #[error("{path}: {value}: {reason}")]
+    Invalid {
+        /// Dotted path of the field (`dt`, `robots.0.controller.K_t`, `edges.1->2.delay`).
+        path: String,
+        /// The value as given (or a short description of it).
+        value: String,
+        /// What the field must satisfy.
+        reason: String,
+    },
+    /// The caller's chunk callback asked to stop (Ctrl-C).
+    #[error("interrupted at t = {t} s")]
+    Interrupted {
+        /// Simulated time reached, s.
+        t: f64,
+    },
+    /// The integrator refused the system or failed while running (a bug in the engine if it
+    /// happens after validation).
+    #[error("integrator: {0}")]
+    Integrator(#[from] netrobots_dde::DdeError),
+}
+
+impl SimError {
+    /// Shorthand for [`SimError::Invalid`].
+    pub fn invalid(
+        path: impl Into<String>,
+        value: impl fmt::Display,
+        reason: impl Into<String>,
+    ) -> Self {
+        Self::Invalid {
+            path: path.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+
+    /// The offending field's path (empty for integrator errors).
+    pub fn path(&self) -> &str {
+        match self {
+            Self::Invalid { path, .. } => path,
+            Self::Integrator(_) | Self::Interrupted { .. } => "",
+        }
+    }
+}
+
+/// Formats a float vector briefly (at most 8 entries) for error messages.
+pub(crate) fn show_vec(v: &[f64]) -> String {
+    let mut s = String::from("[");
+    for (i, x) in v.iter().take(8).enumerate() {
+        if i > 0 {
+            s.push_str(", ");
+        }
+        s.push_str(&x.to_string());
+    }
+    if v.len() > 8 {
+        s.push_str(&format!(", … ({} entries)", v.len()));
+    }
+    s.push(']');
+    s
+}

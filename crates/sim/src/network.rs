@@ -1,0 +1,880 @@
+//! The networked robots as one [`netrobots_dde::System`]: per robot the state `(q, q̇, Θ̂, I)`,
+//! one channel per exchanged output (`s_i` of (2.4) or `r_i = J_i s_i` of (3.5), ERRATA 11),
+//! one reader per delayed edge, and a scalar channel `V` holding the theorem's storage
+//! function along the run.
+//!
+//! # Controllers
+//! - Joint space, Slotine–Li (2.3)–(2.6): `q̃ = q − q_d`, `v = q̇_d − Λ q̃`,
+//!   `a = q̈_d − Λ (q̇ − q̇_d)`, `s = q̇ − v`; `u = Y(q, q̇, v, a) Θ̂ − K_t s + τ_s`;
+//!   `Θ̂' = −Γ⁻¹ Yᵀ s` (ERRATA 6).
+//! - Task space (3.3)–(3.7) with (3.17): `X = c h(q)`, `J = c ∂h/∂q` (`c` = `task_scale`),
+//!   `e = Ẋ_d − Λ X̃`, `v = J⁺ e + N ψ`, `a = J⁺ ė + (d/dt J⁺) e + Ṅ ψ + N ψ̇`,
+//!   `N = I − J⁺J`, `J⁺ = Jᵀ (J Jᵀ)⁻¹` (= J⁻¹ when square), `d/dt J⁺` by ERRATA 12,
+//!   `Ṅ = −((d/dt J⁺) J + J⁺ J̇)`; `u = Y Θ̂ − K_t s − Jᵀ K_J X̃ + Jᵀ τ_s`, `r = J s`.
+//!   For ψ = gain ∇f(q) (manipulability, det(JJᵀ)), `ψ̇ = gain H(q) q̇` is the central
+//!   difference of the exact gradient along q̇, `(∇f(q + ε q̇) − ∇f(q − ε q̇)) / 2ε` with
+//!   `ε ‖q̇‖_∞ = 1e-6` (error `O(1e-12)` relative); ψ uses the model's (unscaled) Jacobian.
+//! - Couplings: `τ_si = Σ_{j→i} (α_ji y_j(t − T_ji) − β_ji y_i)` with
+//!   `α = β = K_s` for (2.14)/(2.20)/(3.15), `α = β = K_s w_ji` for (2.33)/(2.36), and
+//!   `α = K_s d_ji², β = K_s (d_ji²/2 + 1/2)` for (3.22). An edge without delay reads the
+//!   sender's current output.
+//! - The human torque τ_h (2.22) is added to the plant's input; the recorded `tau` is `u`.
+//!
+//! # Storage functions
+//! `I_j(t) = ∫_0^t |y_j|²` is integrated as a state and read through each delayed edge's
+//! reader, so `∫_{t−T}^t |y_j|² = I_j(t) − I_j(t − T(t))` to the integrator's accuracy (plus
+//! `(T − t) |y_j(0)|²` while `t < T` for the initial-state history).
+//!
+//! Nothing here allocates after construction: all matrices are per-robot scratch.
+
+use std::sync::Arc;
+
+use nalgebra::DMatrix;
+use netrobots_dde::{ChannelId, ChannelKind, Delayed, History, Layout, Outputs, ReaderId, System};
+use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt};
+use netrobots_dynamics::{Robot, Workspace};
+
+use crate::error::SimError;
+use crate::scenario::{ControllerKind, Law, SignalHistory};
+use crate::trajectory::{Sinusoids, Table};
+use crate::validate::{Plan, SubtaskPlan};
+
+/// Which storage function is computed, with its name in results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StorageKind {
+    /// (2.15): Σ ½ (sᵀMs + 2 q̃ᵀΛK_t q̃ + Θ̃ᵀΓΘ̃) (also the uncoupled joint network).
+    S2_15,
+    /// (2.21) with ERRATA 13: (2.15) + Σ K_s/2 ∫_{t−T_ji}^t |s_j|².
+    S2_21,
+    /// (2.24): (2.15) + Σ K_s/2 e_ijᵀ Λ e_ij, e_ij = q_j − q_i (human input, no delay).
+    S2_24,
+    /// (2.30): (2.21) + Σ K_s/2 e^dᵀ Λ e^d, e^d_ij = q_j(t − T_ji) − q_i + q_d − q_d(t − T_ji)
+    /// (human input with delays, Theorem 2.4).
+    S2_30,
+    /// (2.34): Σ γ_i (sᵀMs + 2 q̃ᵀΛK_t q̃ + Θ̃ᵀΓΘ̃) (P_i = 2ΛK_i).
+    S2_34,
+    /// Theorem 2.6's functional: (2.34) + Σ γ_i K_s w_ji ∫_{t−T_ji}^t |s_j|².
+    S2_34Delayed,
+    /// (3.16): Σ ½ (sᵀMs + X̃ᵀK_J X̃ + Θ̃ᵀΓΘ̃).
+    S3_16,
+    /// (3.16) + Σ K_s/2 ∫_{t−T_ji}^t |r_j|² ((3.15) with delays).
+    S3_16Delayed,
+    /// Theorem 3.2's functional: (3.16) + Σ K_s/2 ∫_{t−T_ji(t)}^t |r_j|².
+    Theorem3_2,
+}
+
+impl StorageKind {
+    /// The name reported with the signal.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::S2_15 => "2.15",
+            Self::S2_21 => "2.21",
+            Self::S2_24 => "2.24",
+            Self::S2_30 => "2.30",
+            Self::S2_34 => "2.34",
+            Self::S2_34Delayed => "2.34-delayed",
+            Self::S3_16 => "3.16",
+            Self::S3_16Delayed => "3.16-delayed",
+            Self::Theorem3_2 => "theorem-3.2",
+        }
+    }
+
+    /// The storage function of a plan's law (and its delays / human input).
+    pub fn for_plan(plan: &Plan) -> Self {
+        let delays = plan.has_delays();
+        match plan.law {
+            Law::None => match plan.space {
+                crate::scenario::Space::Joint => Self::S2_15,
+                crate::scenario::Space::Task => Self::S3_16,
+            },
+            Law::L2_14 | Law::L2_20 => {
+                if delays && plan.has_human() {
+                    Self::S2_30
+                } else if delays {
+                    Self::S2_21
+                } else if plan.has_human() {
+                    Self::S2_24
+                } else {
+                    Self::S2_15
+                }
+            }
+            Law::L2_33 | Law::L2_36 => {
+                if delays {
+                    Self::S2_34Delayed
+                } else {
+                    Self::S2_34
+                }
+            }
+            Law::L3_15 => {
+                if delays {
+                    Self::S3_16Delayed
+                } else {
+                    Self::S3_16
+                }
+            }
+            Law::L3_22 => Self::Theorem3_2,
+        }
+    }
+}
+
+/// One incoming edge of an agent.
+#[derive(Debug, Clone)]
+struct Input {
+    from: usize,
+    /// α_ji: gain on the received signal.
+    alpha: f64,
+    /// β_ji: gain on the agent's own signal.
+    beta: f64,
+    sig_reader: Option<ReaderId>,
+    int_reader: Option<ReaderId>,
+    /// Reader of the sender's `q` (only for (2.30)).
+    q_reader: Option<ReaderId>,
+    /// Weight of `∫_{t−T}^t |y_j|²` in the storage function.
+    int_coef: f64,
+    /// Weight of `e_ijᵀ Λ e_ij` in (2.24).
+    e_coef: f64,
+}
+
+/// One robot with its controller and scratch space.
+#[derive(Debug)]
+pub(crate) struct Agent {
+    pub(crate) model: Arc<dyn Robot>,
+    pub(crate) kind: ControllerKind,
+    pub(crate) n: usize,
+    pub(crate) m: usize,
+    pub(crate) p: usize,
+    /// Signal dimension k.
+    pub(crate) k: usize,
+    lambda: Vec<f64>,
+    k_t: Vec<f64>,
+    k_j: Vec<f64>,
+    gamma_inv: Vec<f64>,
+    theta_true: Vec<f64>,
+    theta_fixed: Vec<f64>,
+    scale: f64,
+    subtask: Option<SubtaskPlan>,
+    human: Option<Table>,
+    /// Offset of q in x; q̇ at off + n; Θ̂ at off_th; I at off_int.
+    pub(crate) off: usize,
+    pub(crate) off_th: Option<usize>,
+    pub(crate) off_int: Option<usize>,
+    sig_ch: Option<ChannelId>,
+    int_ch: Option<ChannelId>,
+    /// Channel of `q` (only for (2.30)).
+    q_ch: Option<ChannelId>,
+    /// Scratch for a delayed `q_j` read.
+    q_lag: Vec<f64>,
+    inputs: Vec<Input>,
+    /// Storage weight of this agent's V_i (1, or 2 γ_i for (2.34)).
+    v_coef: f64,
+    /// |y_i(0)|² for the initial-state history correction.
+    y0_sq: f64,
+    // scratch
+    ws: Workspace,
+    mm: DMatrix<f64>,
+    y: DMatrix<f64>,
+    j: DMatrix<f64>,
+    jd: DMatrix<f64>,
+    jp: DMatrix<f64>,
+    jpd: DMatrix<f64>,
+    nm: DMatrix<f64>,
+    ndm: DMatrix<f64>,
+    xt: Vec<f64>,
+    xtil: Vec<f64>,
+    e: Vec<f64>,
+    ed: Vec<f64>,
+    xdot: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    pub(crate) s: Vec<f64>,
+    psi: Vec<f64>,
+    psid: Vec<f64>,
+    tmp: Vec<f64>,
+    tmp2: Vec<f64>,
+    qtmp: Vec<f64>,
+    tau_s: Vec<f64>,
+    recv: Vec<f64>,
+    pub(crate) u: Vec<f64>,
+    tau_tot: Vec<f64>,
+    qdd: Vec<f64>,
+    /// Worst conditioning of J Jᵀ seen (see `task_kinematics`) and when.
+    pub(crate) min_cond: (f64, f64),
+}
+
+impl Agent {
+    /// Phase 1: tracking signals `v`, `a` (when `acc`), `s` and the exchanged output into `sig`.
+    fn kinematics(&mut self, t: f64, x: &[f64], traj: &TrajBuf, acc: bool, sig: &mut [f64]) {
+        let n = self.n;
+        let q = &x[self.off..self.off + n];
+        let qd = &x[self.off + n..self.off + 2 * n];
+        match self.kind {
+            ControllerKind::Joint => {
+                for i in 0..n {
+                    let qt = q[i] - traj.y[i];
+                    self.v[i] = traj.yd[i] - self.lambda[i] * qt;
+                    self.a[i] = traj.ydd[i] - self.lambda[i] * (qd[i] - traj.yd[i]);
+                    self.s[i] = qd[i] - self.v[i];
+                    sig[i] = self.s[i];
+                }
+            }
+            ControllerKind::Task => self.task_kinematics(t, q, qd, traj, acc, sig),
+        }
+    }
+
+    fn task_kinematics(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+        traj: &TrajBuf,
+        acc: bool,
+        sig: &mut [f64],
+    ) {
+        let (n, m, c) = (self.n, self.m, self.scale);
+        self.model.tip(q, &mut self.xt);
+        self.model.jacobian(q, self.j.as_view_mut());
+        if c != 1.0 {
+            for v in self.xt.iter_mut() {
+                *v *= c;
+            }
+            self.j.scale_mut(c);
+        }
+        for r in 0..m {
+            self.xdot[r] = (0..n).map(|k| self.j[(r, k)] * qd[k]).sum();
+            self.xtil[r] = self.xt[r] - traj.y[r];
+            self.e[r] = traj.yd[r] - self.lambda[r] * self.xtil[r];
+            self.ed[r] = traj.ydd[r] - self.lambda[r] * (self.xdot[r] - traj.yd[r]);
+        }
+        // A = (J Jᵀ)⁻¹ by the adjugate (m ≤ 3).
+        let jj = jjt(&self.j);
+        let det = det_small(&jj, m);
+        let tr: f64 = (0..m).map(|r| jj[r][r]).sum();
+        // Conditioning det(JJᵀ) / (tr(JJᵀ)/m)^m ∈ [0, 1] (1: isotropic, 0: singular).
+        let cond = det / (tr / m as f64).powi(m as i32);
+        if cond.is_nan() || cond < self.min_cond.0 {
+            self.min_cond = (if cond.is_nan() { 0.0 } else { cond }, t);
+        }
+        let adj = adjugate_small(&jj, m);
+        let mut a_inv = [[0.0; 3]; 3];
+        for r in 0..m {
+            for s in 0..m {
+                a_inv[r][s] = adj[r][s] / det;
+            }
+        }
+        // J⁺ = Jᵀ A (n × m).
+        for r in 0..n {
+            for s in 0..m {
+                self.jp[(r, s)] = (0..m).map(|k| self.j[(k, r)] * a_inv[k][s]).sum();
+            }
+        }
+        for r in 0..n {
+            self.v[r] = (0..m).map(|s| self.jp[(r, s)] * self.e[s]).sum();
+        }
+        if acc {
+            self.model.jacobian_dot(q, qd, self.jd.as_view_mut());
+            if c != 1.0 {
+                self.jd.scale_mut(c);
+            }
+            // B = J̇ Jᵀ + J J̇ᵀ; d/dt J⁺ = J̇ᵀ A − J⁺ B A (ERRATA 12).
+            let mut b = [[0.0; 3]; 3];
+            for r in 0..m {
+                for s in 0..m {
+                    b[r][s] = (0..n)
+                        .map(|k| {
+                            self.jd[(r, k)] * self.j[(s, k)] + self.j[(r, k)] * self.jd[(s, k)]
+                        })
+                        .sum();
+                }
+            }
+            let mut ba = [[0.0; 3]; 3];
+            for r in 0..m {
+                for s in 0..m {
+                    ba[r][s] = (0..m).map(|k| b[r][k] * a_inv[k][s]).sum();
+                }
+            }
+            for r in 0..n {
+                for s in 0..m {
+                    let first: f64 = (0..m).map(|k| self.jd[(k, r)] * a_inv[k][s]).sum();
+                    let second: f64 = (0..m).map(|k| self.jp[(r, k)] * ba[k][s]).sum();
+                    self.jpd[(r, s)] = first - second;
+                }
+            }
+            for r in 0..n {
+                self.a[r] = (0..m)
+                    .map(|s| self.jp[(r, s)] * self.ed[s] + self.jpd[(r, s)] * self.e[s])
+                    .sum();
+            }
+        }
+        // Taken out and put back (no clone: a step must not allocate).
+        if let Some(st) = self.subtask.take() {
+            self.subtask_terms(&st, q, qd, acc);
+            self.subtask = Some(st);
+            // N = I − J⁺J, Ṅ = −((d/dt J⁺) J + J⁺ J̇).
+            for r in 0..n {
+                for s in 0..n {
+                    let jpj: f64 = (0..m).map(|k| self.jp[(r, k)] * self.j[(k, s)]).sum();
+                    self.nm[(r, s)] = if r == s { 1.0 } else { 0.0 } - jpj;
+                    if acc {
+                        let d: f64 = (0..m)
+                            .map(|k| {
+                                self.jpd[(r, k)] * self.j[(k, s)]
+                                    + self.jp[(r, k)] * self.jd[(k, s)]
+                            })
+                            .sum();
+                        self.ndm[(r, s)] = -d;
+                    }
+                }
+            }
+            for r in 0..n {
+                self.v[r] += (0..n).map(|s| self.nm[(r, s)] * self.psi[s]).sum::<f64>();
+                if acc {
+                    self.a[r] += (0..n)
+                        .map(|s| self.ndm[(r, s)] * self.psi[s] + self.nm[(r, s)] * self.psid[s])
+                        .sum::<f64>();
+                }
+            }
+        }
+        for r in 0..n {
+            self.s[r] = qd[r] - self.v[r];
+        }
+        // r = J s (ERRATA 11).
+        for r in 0..m {
+            sig[r] = (0..n).map(|k| self.j[(r, k)] * self.s[k]).sum();
+        }
+    }
+
+    /// ψ and (when `acc`) ψ̇ into `self.psi`, `self.psid`.
+    fn subtask_terms(&mut self, st: &SubtaskPlan, q: &[f64], qd: &[f64], acc: bool) {
+        let n = self.n;
+        match st {
+            SubtaskPlan::JointTarget { gain, joints } => {
+                self.psi.fill(0.0);
+                self.psid.fill(0.0);
+                for &(k, target) in joints {
+                    self.psi[k] = -gain * (q[k] - target);
+                    self.psid[k] = -gain * qd[k];
+                }
+            }
+            SubtaskPlan::Manipulability { gain } | SubtaskPlan::DetJjt { gain } => {
+                let manip = matches!(st, SubtaskPlan::Manipulability { .. });
+                let grad = |model: &dyn Robot, q: &[f64], ws: &mut Workspace, out: &mut [f64]| {
+                    if manip {
+                        model.manipulability_gradient(q, ws, out);
+                    } else {
+                        model.det_jjt_gradient(q, ws, out);
+                    }
+                };
+                grad(self.model.as_ref(), q, &mut self.ws, &mut self.psi);
+                for v in self.psi.iter_mut() {
+                    *v *= gain;
+                }
+                if acc {
+                    let vmax = qd.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+                    if vmax > 0.0 && vmax.is_finite() {
+                        let eps = 1e-6 / vmax;
+                        for k in 0..n {
+                            self.qtmp[k] = q[k] + eps * qd[k];
+                        }
+                        grad(self.model.as_ref(), &self.qtmp, &mut self.ws, &mut self.tmp);
+                        for k in 0..n {
+                            self.qtmp[k] = q[k] - eps * qd[k];
+                        }
+                        grad(
+                            self.model.as_ref(),
+                            &self.qtmp,
+                            &mut self.ws,
+                            &mut self.tmp2,
+                        );
+                        for k in 0..n {
+                            self.psid[k] = gain * (self.tmp[k] - self.tmp2[k]) / (2.0 * eps);
+                        }
+                    } else {
+                        self.psid.fill(0.0);
+                    }
+                }
+            }
+        }
+    }
+
+    /// `V_i` of the agent's controller (without the weight `v_coef`), after [`Agent::kinematics`].
+    fn own_storage(&mut self, x: &[f64], traj: &TrajBuf) -> f64 {
+        let n = self.n;
+        let q = &x[self.off..self.off + n];
+        self.model.mass_matrix(q, self.mm.as_view_mut());
+        let mut v = 0.0;
+        for r in 0..n {
+            v += self.s[r] * (0..n).map(|c| self.mm[(r, c)] * self.s[c]).sum::<f64>();
+        }
+        match self.kind {
+            ControllerKind::Joint => {
+                for i in 0..n {
+                    let qt = q[i] - traj.y[i];
+                    // ERRATA 13: the factor 2 of (2.15).
+                    v += 2.0 * qt * self.lambda[i] * self.k_t[i] * qt;
+                }
+            }
+            ControllerKind::Task => {
+                for r in 0..self.m {
+                    v += self.xtil[r] * self.k_j[r] * self.xtil[r];
+                }
+            }
+        }
+        if let Some(o) = self.off_th {
+            for k in 0..self.p {
+                let d = x[o + k] - self.theta_true[k];
+                v += d * d / self.gamma_inv[k];
+            }
+        }
+        0.5 * v
+    }
+}
+
+/// The shared desired trajectory at the current evaluation time.
+#[derive(Debug, Clone)]
+struct TrajBuf {
+    y: Vec<f64>,
+    yd: Vec<f64>,
+    ydd: Vec<f64>,
+}
+
+/// The network: every agent, the layout's ids, and the storage channel.
+#[derive(Debug)]
+pub struct Network {
+    pub(crate) agents: Vec<Agent>,
+    traj: Sinusoids,
+    tb: TrajBuf,
+    /// Every agent's current output, flat (offsets `sig_off`).
+    sigs: Vec<f64>,
+    sig_off: Vec<usize>,
+    state_dim: usize,
+    storage_ch: ChannelId,
+    storage: StorageKind,
+    history: SignalHistory,
+    pub(crate) x0: Vec<f64>,
+    /// Channel names in creation order (index = channel index).
+    pub(crate) channel_names: Vec<String>,
+}
+
+impl Network {
+    /// Builds the delay system of a validated plan and its layout.
+    pub fn build(plan: &Plan) -> Result<(Self, Layout), SimError> {
+        let storage = StorageKind::for_plan(plan);
+        let mut layout = Layout::new();
+        let history = match plan.history {
+            SignalHistory::InitialState => History::InitialState,
+            SignalHistory::Zero => History::Zero,
+        };
+        let nr = plan.robots.len();
+        let delayed_sender: Vec<bool> = (0..nr)
+            .map(|j| plan.edges.iter().any(|e| e.from == j && e.delay.is_some()))
+            .collect();
+        let mut agents = Vec::with_capacity(nr);
+        let mut channel_names = Vec::new();
+        let mut off = 0;
+        let mut sig_off = Vec::with_capacity(nr);
+        let mut sig_total = 0;
+        for (i, r) in plan.robots.iter().enumerate() {
+            let (n, m, p) = (r.n, r.m, r.p);
+            let k = r.signal_dim();
+            let q_off = off;
+            off += 2 * n;
+            let off_th = if r.adapt {
+                off += p;
+                Some(off - p)
+            } else {
+                None
+            };
+            let off_int = if delayed_sender[i] {
+                off += 1;
+                Some(off - 1)
+            } else {
+                None
+            };
+            let (sig_ch, int_ch) = if delayed_sender[i] {
+                let name = match r.kind {
+                    ControllerKind::Joint => format!("s{}", i + 1),
+                    ControllerKind::Task => format!("r{}", i + 1),
+                };
+                let sc = layout.add_channel(&name, k, ChannelKind::State, history.clone())?;
+                channel_names.push(name);
+                channel_names.push(format!("I{}", i + 1));
+                let ic = layout.add_channel(
+                    &format!("I{}", i + 1),
+                    1,
+                    ChannelKind::State,
+                    History::InitialState,
+                )?;
+                (Some(sc), Some(ic))
+            } else {
+                (None, None)
+            };
+            let q_ch = if delayed_sender[i] && storage == StorageKind::S2_30 {
+                let name = format!("q{}", i + 1);
+                let c = layout.add_channel(&name, n, ChannelKind::State, History::InitialState)?;
+                channel_names.push(name);
+                Some(c)
+            } else {
+                None
+            };
+            sig_off.push(sig_total);
+            sig_total += k;
+            agents.push(Agent {
+                model: r.model.clone(),
+                kind: r.kind,
+                n,
+                m,
+                p,
+                k,
+                lambda: r.lambda.clone(),
+                k_t: r.k_t.clone(),
+                k_j: r.k_j.clone(),
+                gamma_inv: r.gamma_inv.clone(),
+                theta_true: r.theta_true.clone(),
+                theta_fixed: r.theta0.clone(),
+                scale: r.task_scale,
+                subtask: r.subtask.clone(),
+                human: r.human.clone(),
+                off: q_off,
+                off_th,
+                off_int,
+                sig_ch,
+                int_ch,
+                q_ch,
+                q_lag: vec![0.0; n],
+                inputs: Vec::new(),
+                v_coef: match storage {
+                    StorageKind::S2_34 | StorageKind::S2_34Delayed => {
+                        2.0 * plan.gamma.as_ref().map_or(1.0, |g| g[i])
+                    }
+                    _ => 1.0,
+                },
+                y0_sq: 0.0,
+                ws: Workspace::new(r.model.as_ref()),
+                mm: DMatrix::zeros(n, n),
+                y: DMatrix::zeros(n, p),
+                j: DMatrix::zeros(m, n),
+                jd: DMatrix::zeros(m, n),
+                jp: DMatrix::zeros(n, m),
+                jpd: DMatrix::zeros(n, m),
+                nm: DMatrix::zeros(n, n),
+                ndm: DMatrix::zeros(n, n),
+                xt: vec![0.0; m],
+                xtil: vec![0.0; m],
+                e: vec![0.0; m],
+                ed: vec![0.0; m],
+                xdot: vec![0.0; m],
+                v: vec![0.0; n],
+                a: vec![0.0; n],
+                s: vec![0.0; n],
+                psi: vec![0.0; n],
+                psid: vec![0.0; n],
+                tmp: vec![0.0; n],
+                tmp2: vec![0.0; n],
+                qtmp: vec![0.0; n],
+                tau_s: vec![0.0; k],
+                recv: vec![0.0; k],
+                u: vec![0.0; n],
+                tau_tot: vec![0.0; n],
+                qdd: vec![0.0; n],
+                min_cond: (1.0, 0.0),
+            });
+        }
+        let storage_ch = layout.add_channel("V", 1, ChannelKind::State, History::InitialState)?;
+        channel_names.push("V".to_owned());
+        // Inputs (edges into each agent).
+        for e in &plan.edges {
+            if plan.law == Law::None {
+                break;
+            }
+            let i = e.to;
+            let ks = plan.robots[i].k_s;
+            let (alpha, beta) = match plan.law {
+                Law::L2_33 | Law::L2_36 => (ks * e.weight, ks * e.weight),
+                Law::L3_22 => (ks * e.d * e.d, ks * (0.5 * e.d * e.d + 0.5)),
+                _ => (ks, ks),
+            };
+            let (sig_reader, int_reader, q_reader) = match &e.delay {
+                Some(d) => {
+                    let sender = &agents[e.from];
+                    let sr = layout.add_reader(
+                        sender.sig_ch.expect("delayed sender has a channel"),
+                        d.clone(),
+                    )?;
+                    let ir = layout.add_reader(
+                        sender.int_ch.expect("delayed sender has a channel"),
+                        d.clone(),
+                    )?;
+                    layout.set_reader_feeds(sr, &[])?;
+                    layout.set_reader_feeds(ir, &[])?;
+                    let qr = match sender.q_ch {
+                        Some(c) => {
+                            let qr = layout.add_reader(c, d.clone())?;
+                            layout.set_reader_feeds(qr, &[])?;
+                            Some(qr)
+                        }
+                        None => None,
+                    };
+                    (Some(sr), Some(ir), qr)
+                }
+                None => (None, None, None),
+            };
+            let int_coef = match storage {
+                StorageKind::S2_34Delayed => {
+                    plan.gamma.as_ref().map_or(1.0, |g| g[i]) * ks * e.weight
+                }
+                StorageKind::S2_21
+                | StorageKind::S2_30
+                | StorageKind::S3_16Delayed
+                | StorageKind::Theorem3_2 => 0.5 * ks,
+                _ => 0.0,
+            };
+            let e_coef = if matches!(storage, StorageKind::S2_24 | StorageKind::S2_30) {
+                0.5 * ks
+            } else {
+                0.0
+            };
+            agents[i].inputs.push(Input {
+                from: e.from,
+                alpha,
+                beta,
+                sig_reader,
+                int_reader,
+                q_reader,
+                int_coef,
+                e_coef,
+            });
+        }
+        let mut x0 = vec![0.0; off];
+        for (a, r) in agents.iter().zip(&plan.robots) {
+            x0[a.off..a.off + a.n].copy_from_slice(&r.q0);
+            x0[a.off + a.n..a.off + 2 * a.n].copy_from_slice(&r.qd0);
+            if let Some(o) = a.off_th {
+                x0[o..o + a.p].copy_from_slice(&r.theta0);
+            }
+        }
+        let dim = plan.trajectory.dim();
+        let mut net = Self {
+            agents,
+            traj: plan.trajectory.clone(),
+            tb: TrajBuf {
+                y: vec![0.0; dim],
+                yd: vec![0.0; dim],
+                ydd: vec![0.0; dim],
+            },
+            sigs: vec![0.0; sig_total],
+            sig_off,
+            state_dim: off,
+            storage_ch,
+            storage,
+            history: plan.history,
+            x0: x0.clone(),
+            channel_names,
+        };
+        // |y_i(0)|² for the history correction of the delay integrals.
+        net.traj
+            .eval(0.0, &mut net.tb.y, &mut net.tb.yd, &mut net.tb.ydd);
+        for i in 0..net.agents.len() {
+            let o = net.sig_off[i];
+            let k = net.agents[i].k;
+            let (agent, sig) = (&mut net.agents[i], &mut net.sigs[o..o + k]);
+            agent.kinematics(0.0, &x0, &net.tb, false, sig);
+            agent.y0_sq = sig.iter().map(|v| v * v).sum();
+            agent.min_cond = (1.0, 0.0);
+        }
+        Ok((net, layout))
+    }
+
+    /// The storage function computed along the run.
+    pub fn storage_kind(&self) -> StorageKind {
+        self.storage
+    }
+
+    /// The storage channel's id.
+    pub fn storage_channel(&self) -> ChannelId {
+        self.storage_ch
+    }
+
+    /// The initial state.
+    pub fn initial_state(&self) -> &[f64] {
+        &self.x0
+    }
+
+    /// Exchanged output of agent `i` at `(t, x)` into `out` (length: signal dimension).
+    pub fn signal_at(&mut self, i: usize, t: f64, x: &[f64], out: &mut [f64]) {
+        self.traj
+            .eval(t, &mut self.tb.y, &mut self.tb.yd, &mut self.tb.ydd);
+        self.agents[i].kinematics(t, x, &self.tb, false, out);
+    }
+
+    /// The robot whose `J Jᵀ` came closest to singular, with its worst conditioning
+    /// `det(JJᵀ) / (tr(JJᵀ)/m)^m` and when, if that fell below `threshold`.
+    pub fn worst_conditioning(&self, threshold: f64) -> Option<(usize, f64, f64)> {
+        self.agents
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a.kind == ControllerKind::Task && a.min_cond.0 < threshold)
+            .map(|(i, a)| (i, a.min_cond.0, a.min_cond.1))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// Control torque `u` of agent `i` at the last right-hand-side evaluation.
+    pub fn torque(&self, i: usize) -> &[f64] {
+        &self.agents[i].u
+    }
+
+    fn phase1(&mut self, t: f64, x: &[f64], acc: bool) {
+        self.traj
+            .eval(t, &mut self.tb.y, &mut self.tb.yd, &mut self.tb.ydd);
+        for (i, agent) in self.agents.iter_mut().enumerate() {
+            let o = self.sig_off[i];
+            agent.kinematics(t, x, &self.tb, acc, &mut self.sigs[o..o + agent.k]);
+        }
+    }
+}
+
+impl System for Network {
+    fn state_dim(&self) -> usize {
+        self.state_dim
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]) {
+        self.phase1(t, x, true);
+        for i in 0..self.agents.len() {
+            let k = self.agents[i].k;
+            let own = self.sig_off[i];
+            let agent = &mut self.agents[i];
+            // Phase 2: the coupling τ_s.
+            agent.tau_s.fill(0.0);
+            for inp in &agent.inputs {
+                match inp.sig_reader {
+                    Some(r) => delayed.read_into(r, &mut agent.recv),
+                    None => {
+                        let o = self.sig_off[inp.from];
+                        agent.recv.copy_from_slice(&self.sigs[o..o + k]);
+                    }
+                }
+                for c in 0..k {
+                    agent.tau_s[c] += inp.alpha * agent.recv[c] - inp.beta * self.sigs[own + c];
+                }
+            }
+            // Phase 3: u, the plant, the adaptation.
+            let n = agent.n;
+            let q = &x[agent.off..agent.off + n];
+            let qd = &x[agent.off + n..agent.off + 2 * n];
+            agent
+                .model
+                .regressor(q, qd, &agent.v, &agent.a, agent.y.as_view_mut());
+            let theta = match agent.off_th {
+                Some(o) => &x[o..o + agent.p],
+                None => &agent.theta_fixed[..],
+            };
+            for r in 0..n {
+                let yt: f64 = (0..agent.p).map(|c| agent.y[(r, c)] * theta[c]).sum();
+                agent.u[r] = yt - agent.k_t[r] * agent.s[r];
+            }
+            match agent.kind {
+                ControllerKind::Joint => {
+                    for r in 0..n {
+                        agent.u[r] += agent.tau_s[r];
+                    }
+                }
+                ControllerKind::Task => {
+                    for r in 0..n {
+                        agent.u[r] += (0..agent.m)
+                            .map(|c| {
+                                agent.j[(c, r)] * (agent.tau_s[c] - agent.k_j[c] * agent.xtil[c])
+                            })
+                            .sum::<f64>();
+                    }
+                }
+            }
+            agent.tau_tot.copy_from_slice(&agent.u);
+            if let Some(h) = &agent.human {
+                h.eval(t, &mut agent.qdd);
+                for r in 0..n {
+                    agent.tau_tot[r] += agent.qdd[r];
+                }
+            }
+            agent
+                .model
+                .forward_dynamics(q, qd, &agent.tau_tot, &mut agent.ws, &mut agent.qdd);
+            dxdt[agent.off..agent.off + n].copy_from_slice(qd);
+            dxdt[agent.off + n..agent.off + 2 * n].copy_from_slice(&agent.qdd);
+            if let Some(o) = agent.off_th {
+                for c in 0..agent.p {
+                    let yts: f64 = (0..n).map(|r| agent.y[(r, c)] * agent.s[r]).sum();
+                    dxdt[o + c] = -agent.gamma_inv[c] * yts;
+                }
+            }
+            if let Some(o) = agent.off_int {
+                dxdt[o] = self.sigs[own..own + k].iter().map(|v| v * v).sum();
+            }
+        }
+    }
+
+    fn outputs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, out: &mut Outputs<'_>) {
+        self.phase1(t, x, false);
+        let mut total = 0.0;
+        for i in 0..self.agents.len() {
+            let own = self.sig_off[i];
+            let k = self.agents[i].k;
+            if let Some(c) = self.agents[i].sig_ch {
+                out.set(c, &self.sigs[own..own + k]);
+            }
+            if let (Some(c), Some(o)) = (self.agents[i].int_ch, self.agents[i].off_int) {
+                out.set_scalar(c, x[o]);
+            }
+            if let Some(c) = self.agents[i].q_ch {
+                let o = self.agents[i].off;
+                out.set(c, &x[o..o + self.agents[i].n]);
+            }
+            let vi = self.agents[i].own_storage(x, &self.tb);
+            total += self.agents[i].v_coef * vi;
+            let agent = &mut self.agents[i];
+            let mut q_lag = std::mem::take(&mut agent.q_lag);
+            let agent = &self.agents[i];
+            for inp in &agent.inputs {
+                if inp.int_coef != 0.0 {
+                    if let (Some(r), Some(o)) = (inp.int_reader, self.agents[inp.from].off_int) {
+                        let mut window = x[o] - delayed.read(r);
+                        if self.history == SignalHistory::InitialState {
+                            let lag = delayed.delay_secs(r) - t;
+                            if lag > 0.0 {
+                                window += lag * self.agents[inp.from].y0_sq;
+                            }
+                        }
+                        total += inp.int_coef * window;
+                    }
+                }
+                if inp.e_coef != 0.0 {
+                    let from = &self.agents[inp.from];
+                    match inp.q_reader {
+                        // e^d of (2.19): q_j(t − T) − q_i + q_d(t) − q_d(t − T).
+                        Some(r) => {
+                            delayed.read_into(r, &mut q_lag);
+                            let lag_t = t - delayed.delay_secs(r);
+                            let n = agent.n;
+                            for c in 0..n {
+                                // q_d(t − T) component-wise, without allocating
+                                let mut qd_lag = self.traj.offset[c];
+                                for (a, w, p) in &self.traj.terms {
+                                    qd_lag += a[c] * (w[c] * lag_t + p[c]).sin();
+                                }
+                                let e = q_lag[c] - x[agent.off + c] + self.tb.y[c] - qd_lag;
+                                total += inp.e_coef * e * agent.lambda[c] * e;
+                            }
+                        }
+                        None => {
+                            for c in 0..agent.n {
+                                let e = x[from.off + c] - x[agent.off + c];
+                                total += inp.e_coef * e * agent.lambda[c] * e;
+                            }
+                        }
+                    }
+                }
+            }
+            self.agents[i].q_lag = q_lag;
+        }
+        out.set_scalar(self.storage_ch, total);
+    }
+}

@@ -1,0 +1,1042 @@
+//! Semantic validation of a [`Scenario`]: every check of docs/scenario.md, each failure a
+//! [`SimError`] naming the field path and the value. The result is a [`Plan`]: the scenario
+//! with its models built, gains expanded to diagonals, edges parsed and delays converted,
+//! plus the warnings for assumptions the user chose to bypass.
+
+use std::sync::Arc;
+
+use netrobots_dde::{Delay, DelayModel};
+use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot};
+
+use crate::error::{SimError, show_vec};
+use crate::graph::{Edge, Graph, GraphError};
+use crate::scenario::{
+    ControllerKind, DelaySpec, Gain, Law, ModelSpec, Scenario, SignalHistory, Space, Subtask,
+};
+use crate::trajectory::{Sinusoids, Table};
+
+/// Most integration steps a run may take (`t_final / dt`).
+pub const MAX_STEPS: f64 = 2e7;
+/// Most recorded floats (samples × recorded values per sample).
+pub const MAX_RECORDED_FLOATS: f64 = 4e7;
+/// Most history intervals a delay may need (`T_max / dt`).
+pub const MAX_DELAY_STEPS: f64 = 2e6;
+/// Largest edge weight (so that the weighted Laplacian and γ stay finite).
+pub const MAX_WEIGHT: f64 = 1e100;
+/// Most robots in one scenario.
+pub const MAX_ROBOTS: usize = 1000;
+
+/// The sub-task of (3.17), checked.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SubtaskPlan {
+    /// `ψ_k = −gain (q_k − target_k)` for `(k, target_k)` in `joints`.
+    JointTarget {
+        /// 1/s.
+        gain: f64,
+        /// `(joint, target)` pairs.
+        joints: Vec<(usize, f64)>,
+    },
+    /// `ψ = gain ∂w/∂q`.
+    Manipulability {
+        /// Gain.
+        gain: f64,
+    },
+    /// `ψ = gain ∂det(JJᵀ)/∂q`.
+    DetJjt {
+        /// Gain.
+        gain: f64,
+    },
+}
+
+/// One robot, checked and built.
+#[derive(Debug, Clone)]
+pub struct RobotPlan {
+    /// The plant.
+    pub model: Arc<dyn Robot>,
+    /// Joint or task controller.
+    pub kind: ControllerKind,
+    /// Joints n, task dimension m, parameters p.
+    pub n: usize,
+    /// Task dimension.
+    pub m: usize,
+    /// Number of parameters.
+    pub p: usize,
+    /// Initial state.
+    pub q0: Vec<f64>,
+    /// Initial velocity.
+    pub qd0: Vec<f64>,
+    /// Λ diagonal (n entries for joint, m for task).
+    pub lambda: Vec<f64>,
+    /// K_t diagonal (n).
+    pub k_t: Vec<f64>,
+    /// K_J diagonal (m; task only, empty otherwise).
+    pub k_j: Vec<f64>,
+    /// K_s.
+    pub k_s: f64,
+    /// Whether Θ̂ is integrated.
+    pub adapt: bool,
+    /// Γ⁻¹ diagonal (p; empty without adaptation).
+    pub gamma_inv: Vec<f64>,
+    /// Θ̂(0).
+    pub theta0: Vec<f64>,
+    /// The model's true Θ.
+    pub theta_true: Vec<f64>,
+    /// Controller X = task_scale × model X.
+    pub task_scale: f64,
+    /// ψ of (3.17).
+    pub subtask: Option<SubtaskPlan>,
+    /// τ_h(t) of (2.22).
+    pub human: Option<Table>,
+}
+
+impl RobotPlan {
+    /// Dimension of the exchanged signal (`s`: n, `r`: m).
+    pub fn signal_dim(&self) -> usize {
+        match self.kind {
+            ControllerKind::Joint => self.n,
+            ControllerKind::Task => self.m,
+        }
+    }
+}
+
+/// One edge `from → to` (0-based), checked.
+#[derive(Debug, Clone)]
+pub struct EdgePlan {
+    /// The key as written (`"1->2"`).
+    pub key: String,
+    /// Sender j (0-based).
+    pub from: usize,
+    /// Receiver i (0-based).
+    pub to: usize,
+    /// w_ji.
+    pub weight: f64,
+    /// d_ji of (3.22).
+    pub d: f64,
+    /// `None`: no delay (read the sender's current value).
+    pub delay: Option<Delay>,
+}
+
+/// A validated scenario, ready to be built into a delay system.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The scenario as given.
+    pub scenario: Scenario,
+    /// Robots.
+    pub robots: Vec<RobotPlan>,
+    /// Edges, sorted by receiver then sender.
+    pub edges: Vec<EdgePlan>,
+    /// The law.
+    pub law: Law,
+    /// Joint or task trajectory.
+    pub space: Space,
+    /// The desired trajectory.
+    pub trajectory: Sinusoids,
+    /// γ of Lemma A.1 for the weighted laws (2.33)/(2.36) (`None` otherwise).
+    pub gamma: Option<Vec<f64>>,
+    /// History of the exchanged signals.
+    pub history: SignalHistory,
+    /// Warnings (assumptions bypassed, a step that is likely too long, …).
+    pub warnings: Vec<String>,
+}
+
+impl Plan {
+    /// Whether any edge has a delay.
+    pub fn has_delays(&self) -> bool {
+        self.edges.iter().any(|e| e.delay.is_some())
+    }
+    /// Whether any robot has a human torque.
+    pub fn has_human(&self) -> bool {
+        self.robots.iter().any(|r| r.human.is_some())
+    }
+}
+
+fn finite(path: &str, x: f64) -> Result<f64, SimError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be finite"))
+    }
+}
+
+fn positive(path: &str, x: f64) -> Result<f64, SimError> {
+    finite(path, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be positive"))
+    }
+}
+
+fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
+    finite(path, x)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be non-negative"))
+    }
+}
+
+fn finite_vec(path: &str, v: &[f64], len: usize, what: &str) -> Result<(), SimError> {
+    if v.len() != len {
+        return Err(SimError::invalid(
+            path,
+            show_vec(v),
+            format!("must have {len} entries ({what}), has {}", v.len()),
+        ));
+    }
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{path}.{i}"), *x)?;
+    }
+    Ok(())
+}
+
+/// A positive diagonal gain of `len` entries.
+fn gain(path: &str, g: &Gain, len: usize, what: &str, strict: bool) -> Result<Vec<f64>, SimError> {
+    let Some(v) = g.diagonal(len) else {
+        return Err(SimError::invalid(
+            path,
+            show_vec(g.entries()),
+            format!(
+                "must be a number or have {len} entries ({what}), has {}",
+                g.entries().len()
+            ),
+        ));
+    };
+    for (i, x) in g.entries().iter().enumerate() {
+        let p = if matches!(g, Gain::Scalar(_)) {
+            path.to_owned()
+        } else {
+            format!("{path}.{i}")
+        };
+        if strict {
+            positive(&p, *x)?;
+        } else {
+            non_negative(&p, *x)?;
+        }
+    }
+    Ok(v)
+}
+
+/// `masses[1]` → `masses.1`.
+fn model_field(robot: usize, field: &str) -> String {
+    let f = field.replace('[', ".").replace(']', "");
+    format!("robots.{robot}.model.{f}")
+}
+
+fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
+    let map = |e: netrobots_dynamics::ModelError| match e {
+        netrobots_dynamics::ModelError::Invalid {
+            field,
+            value,
+            reason,
+        } => SimError::Invalid {
+            path: model_field(i, &field),
+            value,
+            reason,
+        },
+    };
+    Ok(match spec {
+        ModelSpec::Planar {
+            lengths,
+            masses,
+            inertias,
+            com,
+            gravity,
+            gravity_direction,
+        } => Arc::new(
+            PlanarArm::new(PlanarArmParams {
+                lengths_m: lengths.clone(),
+                masses_kg: masses.clone(),
+                inertias_kgm2: inertias.clone(),
+                com_m: com.clone(),
+                gravity_mps2: *gravity,
+                gravity_direction: *gravity_direction,
+            })
+            .map_err(map)?,
+        ),
+        ModelSpec::Omni {
+            l1,
+            l2,
+            m2,
+            m3,
+            com2,
+            com3,
+            inertia1,
+            inertia2,
+            inertia3,
+            gravity,
+        } => {
+            let d = OmniParams::default();
+            Arc::new(
+                Omni::new(OmniParams {
+                    l1_m: l1.unwrap_or(d.l1_m),
+                    l2_m: l2.unwrap_or(d.l2_m),
+                    m2_g: m2.unwrap_or(d.m2_g),
+                    m3_g: m3.unwrap_or(d.m3_g),
+                    com2_m: com2.or(d.com2_m),
+                    com3_m: com3.or(d.com3_m),
+                    inertia1_gm2: inertia1.unwrap_or(d.inertia1_gm2),
+                    inertia2_gm2: inertia2.unwrap_or(d.inertia2_gm2),
+                    inertia3_gm2: inertia3.unwrap_or(d.inertia3_gm2),
+                    gravity_mps2: gravity.unwrap_or(d.gravity_mps2),
+                })
+                .map_err(map)?,
+            )
+        }
+    })
+}
+
+/// Converts a delay, checking it; `path` names the `delay` table.
+pub(crate) fn convert_delay(path: &str, d: &DelaySpec) -> Result<Option<Delay>, SimError> {
+    let bad =
+        |e: netrobots_dde::DdeError, shown: String| SimError::invalid(path, shown, e.to_string());
+    Ok(match d {
+        DelaySpec::None => None,
+        DelaySpec::Constant { value } => {
+            positive(&format!("{path}.value"), *value)?;
+            Some(Delay::constant(*value).map_err(|e| bad(e, value.to_string()))?)
+        }
+        DelaySpec::Sinusoid {
+            mean,
+            amplitude,
+            omega,
+            phase,
+        } => {
+            positive(&format!("{path}.mean"), *mean)?;
+            finite(&format!("{path}.amplitude"), *amplitude)?;
+            finite(&format!("{path}.omega"), *omega)?;
+            finite(&format!("{path}.phase"), *phase)?;
+            if amplitude.abs() >= *mean {
+                return Err(SimError::invalid(
+                    format!("{path}.amplitude"),
+                    amplitude,
+                    format!(
+                        "|amplitude| must be below the mean {mean} so the delay stays positive"
+                    ),
+                ));
+            }
+            Some(
+                Delay::sinusoid(*mean, *amplitude, *omega, *phase)
+                    .map_err(|e| bad(e, amplitude.to_string()))?,
+            )
+        }
+        DelaySpec::Table { times, values } => {
+            if times.is_empty() {
+                return Err(SimError::invalid(
+                    format!("{path}.times"),
+                    "[]",
+                    "needs at least one time",
+                ));
+            }
+            finite_vec(
+                &format!("{path}.values"),
+                values,
+                times.len(),
+                "one per time",
+            )?;
+            for (i, t) in times.iter().enumerate() {
+                finite(&format!("{path}.times.{i}"), *t)?;
+                if i > 0 && *t <= times[i - 1] {
+                    return Err(SimError::invalid(
+                        format!("{path}.times.{i}"),
+                        t,
+                        "times must be strictly increasing",
+                    ));
+                }
+            }
+            for (i, v) in values.iter().enumerate() {
+                positive(&format!("{path}.values.{i}"), *v)?;
+            }
+            Some(
+                Delay::piecewise_linear(times.clone(), values.clone())
+                    .map_err(|e| bad(e, show_vec(values)))?,
+            )
+        }
+        DelaySpec::Sum { terms } => {
+            if terms.is_empty() {
+                return Err(SimError::invalid(
+                    format!("{path}.terms"),
+                    "[]",
+                    "a sum needs at least one term",
+                ));
+            }
+            let mut parts = Vec::with_capacity(terms.len());
+            for (k, t) in terms.iter().enumerate() {
+                let p = format!("{path}.terms.{k}");
+                match convert_delay(&p, t)? {
+                    Some(d) => parts.push(d),
+                    None => {
+                        return Err(SimError::invalid(
+                            p,
+                            "none",
+                            "a term of a sum must be a delay",
+                        ));
+                    }
+                }
+            }
+            Some(Delay::sum(parts).map_err(|e| bad(e, "sum".into()))?)
+        }
+    })
+}
+
+fn parse_edge_key(key: &str, n: usize) -> Result<(usize, usize), SimError> {
+    let path = format!("edges.{key}");
+    let bad = |why: String| SimError::invalid(path.clone(), format!("{key:?}"), why);
+    let Some((a, b)) = key.split_once("->") else {
+        return Err(bad(
+            "an edge is named \"j->i\" (agent i receives agent j's output)".into(),
+        ));
+    };
+    let (Ok(j), Ok(i)) = (a.trim().parse::<usize>(), b.trim().parse::<usize>()) else {
+        return Err(bad("agents are numbered 1, 2, … in edge names".into()));
+    };
+    if j == 0 || i == 0 || j > n || i > n {
+        return Err(bad(format!("agents are numbered 1 to {n}")));
+    }
+    if i == j {
+        return Err(bad("a self-loop carries no information".into()));
+    }
+    Ok((j - 1, i - 1))
+}
+
+fn graph_error(e: GraphError) -> SimError {
+    match e {
+        GraphError::Invalid {
+            field,
+            value,
+            reason,
+        } => SimError::Invalid {
+            path: field,
+            value,
+            reason,
+        },
+        GraphError::NotStronglyConnected { from, to } => SimError::invalid(
+            "edges",
+            format!("agent {} cannot reach agent {}", from + 1, to + 1),
+            "the graph must be strongly connected",
+        ),
+    }
+}
+
+/// Validates a scenario into a [`Plan`].
+pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
+    let mut warnings = Vec::new();
+    positive("t_final", sc.t_final)?;
+    positive("dt", sc.dt)?;
+    if sc.dt > sc.t_final {
+        return Err(SimError::invalid(
+            "dt",
+            sc.dt,
+            format!("must not exceed t_final = {}", sc.t_final),
+        ));
+    }
+    let steps = sc.t_final / sc.dt;
+    if steps > MAX_STEPS {
+        return Err(SimError::invalid(
+            "dt",
+            sc.dt,
+            format!("t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}"),
+        ));
+    }
+    if sc.record_every == 0 {
+        return Err(SimError::invalid("record_every", 0, "must be at least 1"));
+    }
+    if sc.max_abs_state.is_nan() || sc.max_abs_state <= 0.0 {
+        return Err(SimError::invalid(
+            "max_abs_state",
+            sc.max_abs_state,
+            "must be positive",
+        ));
+    }
+    non_negative("transient", sc.transient)?;
+    let law = sc.coupling.law;
+    let space = sc.trajectory.space;
+
+    let nr = sc.robots.len();
+    if nr == 0 {
+        return Err(SimError::invalid(
+            "robots",
+            "[]",
+            "a scenario needs at least one robot",
+        ));
+    }
+    if nr > MAX_ROBOTS {
+        return Err(SimError::invalid(
+            "robots",
+            format!("{nr} robots"),
+            format!("at most {MAX_ROBOTS}"),
+        ));
+    }
+
+    // Trajectory.
+    let dim = sc.trajectory.offset.len();
+    if dim == 0 {
+        return Err(SimError::invalid(
+            "trajectory.offset",
+            "[]",
+            "must not be empty",
+        ));
+    }
+    finite_vec(
+        "trajectory.offset",
+        &sc.trajectory.offset,
+        dim,
+        "the trajectory's dimension",
+    )?;
+    // Robots.
+    let mut robots = Vec::with_capacity(nr);
+    for (i, r) in sc.robots.iter().enumerate() {
+        let pre = format!("robots.{i}");
+        let model = build_model(i, &r.model)?;
+        let (n, m, p) = (model.dof(), model.task_dim(), model.n_params());
+        let q0 = r.q0.clone().unwrap_or_else(|| vec![0.0; n]);
+        finite_vec(&format!("{pre}.q0"), &q0, n, "one per joint")?;
+        let qd0 = r.qd0.clone().unwrap_or_else(|| vec![0.0; n]);
+        finite_vec(&format!("{pre}.qd0"), &qd0, n, "one per joint")?;
+        let c = &r.controller;
+        let cp = format!("{pre}.controller");
+        let want = match space {
+            Space::Joint => ControllerKind::Joint,
+            Space::Task => ControllerKind::Task,
+        };
+        if c.kind != want {
+            return Err(SimError::invalid(
+                format!("{cp}.kind"),
+                format!("{:?}", c.kind).to_lowercase(),
+                format!(
+                    "the trajectory is in {} space, so every controller must be \"{}\"",
+                    if space == Space::Joint {
+                        "joint"
+                    } else {
+                        "task"
+                    },
+                    if space == Space::Joint {
+                        "joint"
+                    } else {
+                        "task"
+                    }
+                ),
+            ));
+        }
+        if (law.joint_space() && c.kind != ControllerKind::Joint)
+            || (law.task_space() && c.kind != ControllerKind::Task)
+        {
+            return Err(SimError::invalid(
+                format!("{cp}.kind"),
+                format!("{:?}", c.kind).to_lowercase(),
+                format!(
+                    "coupling law {} needs {} controllers",
+                    law.as_str(),
+                    if law.task_space() { "task" } else { "joint" }
+                ),
+            ));
+        }
+        if c.kind == ControllerKind::Task && n < m {
+            return Err(SimError::invalid(
+                format!("{cp}.kind"),
+                "task",
+                format!(
+                    "a task controller needs at least as many joints ({n}) as task coordinates ({m})"
+                ),
+            ));
+        }
+        let sig = match c.kind {
+            ControllerKind::Joint => n,
+            ControllerKind::Task => m,
+        };
+        if dim != sig {
+            return Err(SimError::invalid(
+                "trajectory.offset",
+                show_vec(&sc.trajectory.offset),
+                format!(
+                    "has {dim} entries but robot {i} has {} {sig}",
+                    if c.kind == ControllerKind::Joint {
+                        "DOF"
+                    } else {
+                        "task dimension"
+                    }
+                ),
+            ));
+        }
+        let lambda = gain(
+            &format!("{cp}.Lambda"),
+            &c.lambda,
+            sig,
+            if c.kind == ControllerKind::Joint {
+                "one per joint"
+            } else {
+                "one per task coordinate"
+            },
+            true,
+        )?;
+        let k_t = gain(&format!("{cp}.K_t"), &c.k_t, n, "one per joint", true)?;
+        let k_j = match (c.kind, &c.k_j) {
+            (ControllerKind::Task, Some(g)) => {
+                gain(&format!("{cp}.K_J"), g, m, "one per task coordinate", true)?
+            }
+            (ControllerKind::Task, None) => {
+                return Err(SimError::invalid(
+                    format!("{cp}.K_J"),
+                    "(missing)",
+                    "a task controller needs K_J",
+                ));
+            }
+            (ControllerKind::Joint, Some(g)) => {
+                return Err(SimError::invalid(
+                    format!("{cp}.K_J"),
+                    show_vec(g.entries()),
+                    "only task controllers take K_J",
+                ));
+            }
+            (ControllerKind::Joint, None) => Vec::new(),
+        };
+        let k_s = non_negative(&format!("{cp}.K_s"), c.k_s)?;
+        let mut theta_true = vec![0.0; p];
+        model.params(&mut theta_true);
+        let theta0 = c.theta0.clone().unwrap_or_else(|| theta_true.clone());
+        finite_vec(
+            &format!("{cp}.theta0"),
+            &theta0,
+            p,
+            "one per model parameter",
+        )?;
+        let gamma_inv = match (&c.gamma_inv, c.adapt) {
+            (Some(g), _) => gain(
+                &format!("{cp}.Gamma_inv"),
+                g,
+                p,
+                "one per model parameter",
+                true,
+            )?,
+            (None, true) => {
+                return Err(SimError::invalid(
+                    format!("{cp}.Gamma_inv"),
+                    "(missing)",
+                    "adapt = true needs the adaptation gain Gamma_inv (ERRATA 6: Θ̂' = −Γ⁻¹ Yᵀ s)",
+                ));
+            }
+            (None, false) => Vec::new(),
+        };
+        if !c.adapt
+            && theta0
+                .iter()
+                .zip(&theta_true)
+                .any(|(a, b)| (a - b).abs() > 1e-12 * b.abs().max(1.0))
+        {
+            warnings.push(format!(
+                "robot {i}: adapt = false with theta0 different from the model's Θ: the storage function need not decrease"
+            ));
+        }
+        let task_scale = positive(&format!("{cp}.task_scale"), c.task_scale)?;
+        if c.kind == ControllerKind::Joint && task_scale != 1.0 {
+            return Err(SimError::invalid(
+                format!("{cp}.task_scale"),
+                task_scale,
+                "only task controllers take task_scale",
+            ));
+        }
+        let subtask = match &c.subtask {
+            None => None,
+            Some(st) => {
+                let sp = format!("{cp}.subtask");
+                if c.kind != ControllerKind::Task {
+                    return Err(SimError::invalid(
+                        sp,
+                        "(given)",
+                        "only task controllers of redundant arms take a subtask",
+                    ));
+                }
+                if n <= m {
+                    warnings.push(format!(
+                        "robot {i}: a subtask on a non-redundant arm (n = {n}, m = {m}) has no effect"
+                    ));
+                }
+                Some(match st {
+                    Subtask::JointTarget {
+                        gain,
+                        joints,
+                        target,
+                    } => {
+                        finite(&format!("{sp}.gain"), *gain)?;
+                        finite_vec(
+                            &format!("{sp}.target"),
+                            target,
+                            joints.len(),
+                            "one per entry of joints",
+                        )?;
+                        let mut pairs = Vec::new();
+                        for (k, &j) in joints.iter().enumerate() {
+                            if j >= n {
+                                return Err(SimError::invalid(
+                                    format!("{sp}.joints.{k}"),
+                                    j,
+                                    format!("joint indices are 0-based and below the DOF {n}"),
+                                ));
+                            }
+                            pairs.push((j, target[k]));
+                        }
+                        SubtaskPlan::JointTarget {
+                            gain: *gain,
+                            joints: pairs,
+                        }
+                    }
+                    Subtask::Manipulability { gain } => SubtaskPlan::Manipulability {
+                        gain: finite(&format!("{sp}.gain"), *gain)?,
+                    },
+                    Subtask::DetJjt { gain } => SubtaskPlan::DetJjt {
+                        gain: finite(&format!("{sp}.gain"), *gain)?,
+                    },
+                })
+            }
+        };
+        let human = match &r.human {
+            None => None,
+            Some(h) => {
+                let hp = format!("{pre}.human");
+                if h.times.is_empty() {
+                    return Err(SimError::invalid(
+                        format!("{hp}.times"),
+                        "[]",
+                        "needs at least one time",
+                    ));
+                }
+                if h.values.len() != h.times.len() {
+                    return Err(SimError::invalid(
+                        format!("{hp}.values"),
+                        format!("{} rows", h.values.len()),
+                        format!("must have one row per time ({})", h.times.len()),
+                    ));
+                }
+                for (k, t) in h.times.iter().enumerate() {
+                    finite(&format!("{hp}.times.{k}"), *t)?;
+                    if k > 0 && *t <= h.times[k - 1] {
+                        return Err(SimError::invalid(
+                            format!("{hp}.times.{k}"),
+                            t,
+                            "times must be strictly increasing",
+                        ));
+                    }
+                }
+                let mut values = Vec::with_capacity(n * h.times.len());
+                for (k, row) in h.values.iter().enumerate() {
+                    finite_vec(&format!("{hp}.values.{k}"), row, n, "one torque per joint")?;
+                    values.extend_from_slice(row);
+                }
+                Some(Table {
+                    times: h.times.clone(),
+                    values,
+                    dim: n,
+                })
+            }
+        };
+        robots.push(RobotPlan {
+            model,
+            kind: c.kind,
+            n,
+            m,
+            p,
+            q0,
+            qd0,
+            lambda,
+            k_t,
+            k_j,
+            k_s,
+            adapt: c.adapt,
+            gamma_inv,
+            theta0,
+            theta_true,
+            task_scale,
+            subtask,
+            human,
+        });
+    }
+
+    let mut terms = Vec::new();
+    for (k, t) in sc.trajectory.terms.iter().enumerate() {
+        let p = format!("trajectory.terms.{k}");
+        finite_vec(
+            &format!("{p}.amplitude"),
+            &t.amplitude,
+            dim,
+            "the trajectory's dimension",
+        )?;
+        finite_vec(
+            &format!("{p}.omega"),
+            &t.omega,
+            dim,
+            "the trajectory's dimension",
+        )?;
+        let phase = match &t.phase {
+            Some(ph) => {
+                finite_vec(&format!("{p}.phase"), ph, dim, "the trajectory's dimension")?;
+                ph.clone()
+            }
+            None => vec![0.0; dim],
+        };
+        terms.push((t.amplitude.clone(), t.omega.clone(), phase));
+    }
+    let trajectory = Sinusoids {
+        offset: sc.trajectory.offset.clone(),
+        terms,
+    };
+
+    // Edges.
+    let mut edges = Vec::with_capacity(sc.edges.len());
+    for (key, e) in &sc.edges {
+        let (from, to) = parse_edge_key(key, nr)?;
+        let ep = format!("edges.{key}");
+        let weight = positive(&format!("{ep}.weight"), e.weight)?;
+        if weight > MAX_WEIGHT {
+            return Err(SimError::invalid(
+                format!("{ep}.weight"),
+                weight,
+                format!("must be at most {MAX_WEIGHT:e} (the Laplacian must stay finite)"),
+            ));
+        }
+        let d = finite(&format!("{ep}.d"), e.d)?;
+        let delay = convert_delay(&format!("{ep}.delay"), &e.delay)?;
+        if let Some(dl) = &delay {
+            let (lo, hi, rate) = (dl.min_delay_secs(), dl.max_delay_secs(), dl.max_rate());
+            if lo < sc.dt * (1.0 - 1e-12) {
+                return Err(SimError::invalid(
+                    format!("{ep}.delay"),
+                    format!("minimum {lo} s"),
+                    format!("every delay must be at least the step dt = {} s", sc.dt),
+                ));
+            }
+            if rate >= 1.0 {
+                return Err(SimError::invalid(
+                    format!("{ep}.delay"),
+                    format!("max rate {rate}"),
+                    "the delay's rate |dT/dt| must stay below 1",
+                ));
+            }
+            if hi / sc.dt > MAX_DELAY_STEPS {
+                return Err(SimError::invalid(
+                    format!("{ep}.delay"),
+                    format!("maximum {hi} s"),
+                    format!("T_max / dt exceeds {MAX_DELAY_STEPS:.0e} steps of history"),
+                ));
+            }
+            if law == Law::L3_22 {
+                let bound = 1.0 - rate;
+                if d * d > bound * (1.0 + 1e-12) {
+                    let msg = format!("(3.21) needs d² ≤ 1 − max dT/dt = {bound}");
+                    if sc.coupling.allow_d_violation {
+                        warnings.push(format!("edges.{key}.d = {d}: {msg}; running anyway (coupling.allow_d_violation)"));
+                    } else {
+                        return Err(SimError::invalid(
+                            format!("{ep}.d"),
+                            d,
+                            format!("{msg}; set coupling.allow_d_violation = true to run anyway"),
+                        ));
+                    }
+                }
+            }
+        }
+        if law == Law::L3_22 && d == 0.0 {
+            return Err(SimError::invalid(
+                format!("{ep}.d"),
+                d,
+                "(3.22) needs d_ji > 0",
+            ));
+        }
+        edges.push(EdgePlan {
+            key: key.clone(),
+            from,
+            to,
+            weight,
+            d,
+            delay,
+        });
+    }
+    edges.sort_by_key(|e| (e.to, e.from));
+
+    // The graph.
+    let mut gamma = None;
+    if law != Law::None && nr > 1 {
+        let graph = Graph::from_edges(
+            nr,
+            edges.iter().map(|e| Edge {
+                from: e.from,
+                to: e.to,
+                weight: if law.weighted() { e.weight } else { 1.0 },
+            }),
+        )
+        .map_err(graph_error)?;
+        if edges.is_empty() {
+            return Err(SimError::invalid(
+                "edges",
+                "{}",
+                format!("coupling law {} needs a communication graph", law.as_str()),
+            ));
+        }
+        graph.check_strongly_connected().map_err(graph_error)?;
+        if law.needs_balanced() && !graph.is_balanced() {
+            let mut din = vec![0usize; nr];
+            let mut dout = vec![0usize; nr];
+            for e in &edges {
+                din[e.to] += 1;
+                dout[e.from] += 1;
+            }
+            let k = (0..nr).find(|&k| din[k] != dout[k]).unwrap_or(0);
+            let what = format!(
+                "agent {}: in-degree {}, out-degree {}",
+                k + 1,
+                din[k],
+                dout[k]
+            );
+            if sc.coupling.allow_unbalanced {
+                warnings.push(format!(
+                    "the graph is not balanced ({what}); law {} assumes a balanced graph, running anyway (coupling.allow_unbalanced): the storage function need not decrease",
+                    law.as_str()
+                ));
+            } else {
+                return Err(SimError::invalid(
+                    "edges",
+                    what,
+                    format!(
+                        "coupling law {} assumes a balanced graph; use 2.33/2.36 or set coupling.allow_unbalanced = true",
+                        law.as_str()
+                    ),
+                ));
+            }
+        }
+        if law.weighted() {
+            gamma = Some(
+                graph
+                    .left_null_vector()
+                    .map_err(graph_error)?
+                    .iter()
+                    .copied()
+                    .collect(),
+            );
+        }
+        if robots.iter().any(|r| r.k_s != robots[0].k_s) {
+            warnings
+                .push("the robots' K_s differ: the theorems assume one synchronizing gain".into());
+        }
+    }
+    let any_delay = edges.iter().any(|e| e.delay.is_some());
+    match law {
+        Law::L2_14 | Law::L2_33 if any_delay => warnings.push(format!(
+            "law {} is the delay-free law; with delays on the edges it reads the delayed outputs as {} does",
+            law.as_str(),
+            if law == Law::L2_14 { "(2.20)" } else { "(2.36)" }
+        )),
+        Law::L3_15 if edges.iter().any(|e| e.delay.as_ref().is_some_and(|d| d.max_rate() > 0.0)) => warnings.push(
+            "law 3.15 under time-varying delays: no theorem covers it (Theorem 3.2 needs law 3.22)".into(),
+        ),
+        _ => {}
+    }
+
+    // Recording size.
+    let state_per: usize = robots
+        .iter()
+        .map(|r| 2 * r.n + if r.adapt { r.p } else { 0 } + 1)
+        .sum();
+    let chan_per: usize = robots.iter().map(|r| r.signal_dim() + 1).sum::<usize>() + 1;
+    let extras: usize = robots.iter().map(|r| r.n + r.m).sum::<usize>() + 1;
+    let samples = steps / sc.record_every as f64 + 2.0;
+    let floats = samples * (state_per + chan_per + extras) as f64;
+    if floats > MAX_RECORDED_FLOATS {
+        return Err(SimError::invalid(
+            "record_every",
+            sc.record_every,
+            format!(
+                "the recording would hold {floats:.3e} numbers (limit {MAX_RECORDED_FLOATS:.0e}); record less often"
+            ),
+        ));
+    }
+
+    let mut plan = Plan {
+        scenario: sc.clone(),
+        robots,
+        edges,
+        law,
+        space,
+        trajectory,
+        gamma,
+        history: sc.coupling.history,
+        warnings,
+    };
+    stiffness_warning(&mut plan, sc.dt);
+    Ok(plan)
+}
+
+/// Largest generalized eigenvalue of `B v = λ M v` (M symmetric positive definite), i.e.
+/// the fastest decay rate of `M ṡ = −B s`; infinite when M cannot be factored.
+fn fastest_rate(m: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>) -> f64 {
+    let Some(ch) = m.clone().cholesky() else {
+        return f64::INFINITY;
+    };
+    let l = ch.l();
+    let Some(linv) = l.clone().try_inverse() else {
+        return f64::INFINITY;
+    };
+    let c = &linv * b * linv.transpose();
+    let c = 0.5 * (&c + c.transpose());
+    if c.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    c.symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+}
+
+/// Warns when the fixed RK4 step is likely too long for the network's fastest mode: per
+/// robot, the largest eigenvalue of `M⁻¹ (K_t + K_s Σ_j w_ji · I)` (joint) or
+/// `M⁻¹ (K_t + K_s Σ_j w_ji · JᵀJ)` (task: the coupling acts through `Jᵀ … J`), at `q0` and
+/// at the stretched configuration, against `max Λ`. RK4 is stable on the negative real axis
+/// up to `h λ ≈ 2.785`; above `h λ = 1` it is inaccurate. (Section 2.5's network: about
+/// 1.9e3 1/s from robot 4, as SCENARIOS.md estimates.)
+fn stiffness_warning(plan: &mut Plan, dt: f64) {
+    let mut worst = (0.0_f64, 0usize);
+    for (i, r) in plan.robots.iter().enumerate() {
+        let w_in: f64 = plan
+            .edges
+            .iter()
+            .filter(|e| e.to == i)
+            .map(|e| match plan.law {
+                Law::None => 0.0,
+                Law::L2_33 | Law::L2_36 => e.weight,
+                Law::L3_22 => 0.5 * e.d * e.d + 0.5,
+                _ => 1.0,
+            })
+            .sum();
+        let mut mm = nalgebra::DMatrix::zeros(r.n, r.n);
+        let mut jj = nalgebra::DMatrix::zeros(r.m, r.n);
+        for q in [r.q0.clone(), vec![0.0; r.n]] {
+            r.model.mass_matrix(&q, mm.as_view_mut());
+            let mut b =
+                nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(r.k_t.clone()));
+            match r.kind {
+                ControllerKind::Joint => {
+                    for d in 0..r.n {
+                        b[(d, d)] += r.k_s * w_in;
+                    }
+                }
+                ControllerKind::Task => {
+                    r.model.jacobian(&q, jj.as_view_mut());
+                    let c = r.task_scale * r.task_scale * r.k_s * w_in;
+                    b += c * jj.transpose() * &jj;
+                }
+            }
+            let lam = r.lambda.iter().copied().fold(0.0, f64::max);
+            let rate = fastest_rate(&mm, &b).max(lam);
+            if rate > worst.0 {
+                worst = (rate, i);
+            }
+        }
+    }
+    let (rate, i) = worst;
+    if rate * dt > 1.0 {
+        plan.warnings.push(format!(
+            "dt = {dt} s is likely too large: the fastest mode is about {rate:.3e} 1/s (robot {i}), so h·λ ≈ {:.2} (RK4 is inaccurate above 1 and unstable above 2.8); use dt ≤ {:.2e} s",
+            rate * dt,
+            1.0 / rate
+        ));
+    }
+}
