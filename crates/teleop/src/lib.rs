@@ -1,0 +1,52 @@
+//! Semi-autonomous bilateral teleoperation with communication delays — the physics of Chapter 4
+//! of "Control of Networked Robotic Systems", as plain Rust (no Python).
+//!
+//! A master arm moved by a human and a redundant slave exchange `X_i`, `Ẋ_i` over channels
+//! with their own delays (any `netrobots_dde::Delay`). Each arm runs the task-space controller
+//! (4.5) with (4.7) (ERRATA 12 for `d/dt J⁺`), the coordinating control (4.10) and, optionally,
+//! the adaptation (4.11) (`Θ̂' = −Γ Yᵀ s`, ERRATA 6). The slave uses its redundancy for
+//! sub-tasks through ψ_s (4.38): singularity avoidance (4.39), joint limits (4.40), joint
+//! targets, collision avoidance (4.41)–(4.43), and weighted sums.
+//!
+//! - [`scenario`]: the input ([`TeleopScenario`], [`ArmConfig`], [`HumanModel`],
+//!   [`Environment`]).
+//! - [`subtask`]: ψ_s and its objectives.
+//! - [`gains`]: the conditions of Theorems 4.2, 4.3 and (4.29).
+//! - [`mod@run`]: [`TeleopSim`] / [`run()`] and the [`TeleopResult`] (signals, storage
+//!   functionals of Theorems 4.1–4.3, status).
+//! - [`presets`]: the Section 4.5 data and the base-placement resolution.
+//!
+//! ```
+//! use netrobots_teleop::presets::{ch4_teleop_damping, Uncertainty};
+//! use netrobots_teleop::{run, TeleopStatus};
+//! let mut sc = ch4_teleop_damping(Uncertainty::Known, 1.0);
+//! sc.dt_secs = 5e-3;
+//! let res = run(sc)?;
+//! assert_eq!(res.status, TeleopStatus::Finished);
+//! assert!(res.gains.theorem_4_2.as_ref().unwrap().satisfied);
+//! # Ok::<(), netrobots_teleop::TeleopError>(())
+//! ```
+
+// Index loops read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
+pub mod error;
+pub mod gains;
+pub mod presets;
+pub mod run;
+pub mod scenario;
+pub mod subtask;
+mod system;
+
+pub use error::TeleopError;
+pub use gains::{GainReport, Inequality429Check, Theorem42Check, Theorem43Check, check_gains};
+pub use run::{
+    ArmRole, Series, StorageSeries, TeleopDivergence, TeleopResult, TeleopSim, TeleopStatus, run,
+};
+pub use scenario::{
+    ArmConfig, Environment, ForceTrace, HumanModel, SetPoint, TeleopScenario, Wall,
+};
+pub use subtask::{
+    JointLimit, JointTarget, Obstacle, ProtectedPoint, SubTask, SubTaskSet, WeightedSubTask,
+    avoidance_coefficient, avoidance_value, clearance,
+};

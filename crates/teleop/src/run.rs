@@ -1,0 +1,560 @@
+//! Running a [`TeleopScenario`]: [`TeleopSim`] (step by step, for a caller that drives the
+//! clock) and [`run`] (to the end), producing a [`TeleopResult`] with every recorded signal, the
+//! storage functionals of Theorems 4.1–4.3, the [`GainReport`] and a [`TeleopStatus`].
+//!
+//! Setup allocates (history, recording capacity); a step does not (tested with a counting
+//! allocator). A run that goes wrong numerically ends as `Diverged { t_secs, reason }` and keeps
+//! every finite sample recorded before; nothing NaN is ever recorded.
+//!
+//! # Singularities
+//! After every step both arms' manipulability `sqrt(det(J Jᵀ))` is checked against
+//! [`TeleopScenario::min_manipulability`]: below it the run stops with
+//! [`TeleopDivergence::Singular`] naming the arm — the literal Section 4.5 data (both bases at
+//! the origin) ends so, with the master stretched out (SCENARIOS.md, "Not given").
+
+use nalgebra::DMatrix;
+use netrobots_dde::{
+    ChannelKind, DelayModel, Divergence, History, Integrator, Layout, Params, StepOutcome,
+};
+
+use crate::error::TeleopError;
+use crate::gains::{GainReport, check_gains};
+use crate::scenario::{ArmConfig, Environment, HumanModel, TeleopScenario, check_spd, check_vec};
+use crate::subtask::SubTaskSet;
+use crate::system::{Arm, Diag, TeleopSystem};
+
+/// Which arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ArmRole {
+    /// Arm 1, moved by the human.
+    Master,
+    /// Arm 2, in the remote environment.
+    Slave,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TeleopDivergence {
+    /// An arm reached (numerically) a kinematic singularity: its manipulability fell below
+    /// [`TeleopScenario::min_manipulability`].
+    Singular {
+        /// The arm.
+        arm: ArmRole,
+        /// Its manipulability at the stop.
+        manipulability: f64,
+    },
+    /// The integrator saw a non-finite or too large state.
+    Integrator(Divergence),
+    /// A control or force signal became non-finite.
+    NonFinite,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TeleopStatus {
+    /// Reached `t_final_secs`.
+    Finished,
+    /// Stopped at `t_secs`.
+    Diverged {
+        /// Time of the stop, seconds.
+        t_secs: f64,
+        /// Why.
+        reason: TeleopDivergence,
+    },
+}
+
+/// A recorded vector signal: one row of `dim` values per sample, row-major.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Series {
+    /// Components per sample.
+    pub dim: usize,
+    /// `len × dim` values.
+    pub data: Vec<f64>,
+}
+
+impl Series {
+    fn with_capacity(dim: usize, n: usize) -> Self {
+        Self {
+            dim,
+            data: Vec::with_capacity(dim * n),
+        }
+    }
+    /// Sample `i`.
+    pub fn row(&self, i: usize) -> &[f64] {
+        &self.data[i * self.dim..(i + 1) * self.dim]
+    }
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.data.len().checked_div(self.dim).unwrap_or(0)
+    }
+    /// Whether empty.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+    /// Euclidean norm of sample `i`.
+    pub fn norm(&self, i: usize) -> f64 {
+        self.row(i).iter().map(|x| x * x).sum::<f64>().sqrt()
+    }
+}
+
+/// The storage functionals along the run (one value per sample).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StorageSeries {
+    /// Theorem 4.1: `½ Σ (sᵀMs + Θ̃ᵀΓ⁻¹Θ̃ + λ eᵀK_J e + ∫_{t−T_i}^t Ẋᵀ K_J Ẋ)` (the Θ̃ term
+    /// only for adaptive arms).
+    pub thm_4_1: Vec<f64>,
+    /// Theorem 4.2, (4.22): `thm_4_1 + λ k_r |X1 − X2|²`.
+    pub thm_4_2: Vec<f64>,
+    /// Theorem 4.3: `½ Σ (sᵀMs + λ eᵀK_J e + ∫ Ẋᵀ K_J Ẋ) + λ k_r Σ ∫_{t−T_i}^t (θ − t + T_i)|Ẋ|² dθ
+    /// + λ k_r |X1 − X2|²` (no Θ̃: no uncertainty in that theorem).
+    pub thm_4_3: Vec<f64>,
+}
+
+/// Everything a run produces. Task-space signals are in the world frame; `F1`, `F2` in the
+/// conventions of (4.1) (see [`crate::scenario`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TeleopResult {
+    /// Sample times, seconds.
+    pub t_secs: Vec<f64>,
+    /// Master joints `q_1`, rad.
+    pub q1: Series,
+    /// Master rates, rad/s.
+    pub qd1: Series,
+    /// Slave joints `q_2`, rad.
+    pub q2: Series,
+    /// Slave rates, rad/s.
+    pub qd2: Series,
+    /// Master tip `X_1`, m.
+    pub x1: Series,
+    /// Slave tip `X_2`, m.
+    pub x2: Series,
+    /// Master tip velocity, m/s.
+    pub xd1: Series,
+    /// Slave tip velocity, m/s.
+    pub xd2: Series,
+    /// Master torques τ_1 of (4.5), N·m.
+    pub tau1: Series,
+    /// Slave torques τ_2, N·m.
+    pub tau2: Series,
+    /// Human force `F1`, N.
+    pub f1: Series,
+    /// Environment force `F2` (slave on environment), N.
+    pub f2: Series,
+    /// Master estimate Θ̂_1 (canonical ordering).
+    pub theta_hat1: Series,
+    /// Slave estimate Θ̂_2.
+    pub theta_hat2: Series,
+    /// `s_1` of (4.7), rad/s.
+    pub s1: Series,
+    /// `s_2` of (4.7), rad/s.
+    pub s2: Series,
+    /// `e_1` of (4.3), m.
+    pub e1: Series,
+    /// `e_2`, m.
+    pub e2: Series,
+    /// `ė_1`, m/s.
+    pub ed1: Series,
+    /// `ė_2`, m/s.
+    pub ed2: Series,
+    /// Slave manipulability `sqrt(det(J2 J2ᵀ))`.
+    pub manipulability_slave: Vec<f64>,
+    /// Master manipulability.
+    pub manipulability_master: Vec<f64>,
+    /// Smallest `d − r` of the slave's collision-avoidance points (`+inf` without that
+    /// sub-task), m.
+    pub min_clearance_m: Vec<f64>,
+    /// Storage functionals.
+    pub storage: StorageSeries,
+    /// How the run ended.
+    pub status: TeleopStatus,
+    /// Gain checks of Theorems 4.2/4.3 and (4.29).
+    pub gains: GainReport,
+    /// Gain warnings and events of the run (singular stop, a protected point inside `r`).
+    pub warnings: Vec<String>,
+}
+
+/// A run in progress.
+#[derive(Debug)]
+pub struct TeleopSim {
+    sys: TeleopSystem,
+    integ: Integrator,
+    res: TeleopResult,
+    dt: f64,
+    t_final: f64,
+    record_every: usize,
+    min_manip: f64,
+    warn_manip: f64,
+    done: Option<TeleopStatus>,
+    warned_clearance: bool,
+    warned_manip: [bool; 2],
+}
+
+fn build_arm(cfg: ArmConfig, field: &str, off: usize) -> Result<(Arm, Vec<f64>), TeleopError> {
+    let r = &*cfg.robot;
+    let (n, nt, p) = (r.dof(), r.task_dim(), r.n_params());
+    check_vec(&format!("{field}.base_m"), &cfg.base_m, nt)?;
+    check_vec(&format!("{field}.q0_rad"), &cfg.q0_rad, n)?;
+    check_vec(&format!("{field}.qd0_radps"), &cfg.qd0_radps, n)?;
+    check_vec(&format!("{field}.theta_hat0"), &cfg.theta_hat0, p)?;
+    check_spd(&format!("{field}.k_s"), &cfg.k_s, n, true)?;
+    if let Some(g) = &cfg.gamma {
+        check_spd(&format!("{field}.gamma"), g, p, false)?;
+    }
+    let subtasks = SubTaskSet::new(r, &cfg.base_m, cfg.subtasks, field)?;
+    let mut x0 = Vec::with_capacity(2 * n + p + 3);
+    x0.extend_from_slice(&cfg.q0_rad);
+    x0.extend_from_slice(&cfg.qd0_radps);
+    x0.extend_from_slice(&cfg.theta_hat0);
+    x0.extend_from_slice(&[0.0; 3]);
+    let mut jac = DMatrix::zeros(nt, n);
+    r.jacobian(&cfg.q0_rad, jac.as_view_mut());
+    let xd0: Vec<f64> = (0..nt)
+        .map(|k| (0..n).map(|i| jac[(k, i)] * cfg.qd0_radps[i]).sum())
+        .collect();
+    let mut arm = Arm::new(cfg.robot, cfg.base_m, cfg.k_s, cfg.gamma, subtasks, off);
+    arm.xd0 = xd0;
+    Ok((arm, x0))
+}
+
+impl TeleopSim {
+    /// Validates the scenario, builds the delay system and evaluates `t = 0`.
+    pub fn new(scenario: TeleopScenario) -> Result<Self, TeleopError> {
+        scenario.validate_common()?;
+        let TeleopScenario {
+            master,
+            slave,
+            lambda,
+            k_r,
+            k_j,
+            delay_master_to_slave,
+            delay_slave_to_master,
+            human,
+            mut environment,
+            dt_secs,
+            t_final_secs,
+            record_every,
+            min_manipulability,
+            warn_manipulability,
+            max_abs_state,
+        } = scenario;
+        let t_bar = delay_master_to_slave.max_delay_secs() + delay_slave_to_master.max_delay_secs();
+        let k_d = match &human {
+            HumanModel::Damping { k_d } => Some(*k_d),
+            _ => None,
+        };
+        let hard = matches!(
+            environment,
+            Environment::Walls(_) | Environment::Passive { .. }
+        ) || matches!(human, HumanModel::NonPassive { .. });
+        let gains = check_gains(lambda, k_r, k_d, t_bar, hard);
+        if let Environment::Walls(ws) = &mut environment {
+            for w in ws {
+                let nrm = w.normal.iter().map(|x| x * x).sum::<f64>().sqrt();
+                w.normal.iter_mut().for_each(|x| *x /= nrm);
+            }
+        }
+        let (m, mut x0) = build_arm(master, "master", 0)?;
+        let (s, xs0) = build_arm(slave, "slave", m.state_len())?;
+        x0.extend_from_slice(&xs0);
+        let nt = m.nt;
+        let mut layout = Layout::new();
+        let chm = layout.add_channel(
+            "master",
+            2 * nt + 3,
+            ChannelKind::State,
+            History::InitialState,
+        )?;
+        let chs = layout.add_channel(
+            "slave",
+            2 * nt + 3,
+            ChannelKind::State,
+            History::InitialState,
+        )?;
+        let rd_m = layout.add_reader(chs, delay_slave_to_master)?;
+        let rd_s = layout.add_reader(chm, delay_master_to_slave)?;
+        let params = Params {
+            dt_secs,
+            record_every: usize::MAX,
+            max_abs_state,
+            record_channels: false,
+            ..Params::default()
+        };
+        let mut integ = Integrator::new(layout, params)?;
+        let (nm, ns, pm, ps) = (m.n, s.n, m.p, s.p);
+        let state_dim = x0.len();
+        let mut sys = TeleopSystem {
+            arms: [m, s],
+            lambda,
+            k_r,
+            k_j,
+            human,
+            environment,
+            ch: [chm, chs],
+            rd: [rd_m, rd_s],
+            remote: [vec![0.0; 2 * nt + 3], vec![0.0; 2 * nt + 3]],
+            state_dim,
+            diag: Diag::default(),
+        };
+        integ.reset(&mut sys, &x0, t_final_secs)?;
+        let cap = ((t_final_secs / dt_secs).ceil() as usize) / record_every + 3;
+        let res = TeleopResult {
+            t_secs: Vec::with_capacity(cap),
+            q1: Series::with_capacity(nm, cap),
+            qd1: Series::with_capacity(nm, cap),
+            q2: Series::with_capacity(ns, cap),
+            qd2: Series::with_capacity(ns, cap),
+            x1: Series::with_capacity(nt, cap),
+            x2: Series::with_capacity(nt, cap),
+            xd1: Series::with_capacity(nt, cap),
+            xd2: Series::with_capacity(nt, cap),
+            tau1: Series::with_capacity(nm, cap),
+            tau2: Series::with_capacity(ns, cap),
+            f1: Series::with_capacity(nt, cap),
+            f2: Series::with_capacity(nt, cap),
+            theta_hat1: Series::with_capacity(pm, cap),
+            theta_hat2: Series::with_capacity(ps, cap),
+            s1: Series::with_capacity(nm, cap),
+            s2: Series::with_capacity(ns, cap),
+            e1: Series::with_capacity(nt, cap),
+            e2: Series::with_capacity(nt, cap),
+            ed1: Series::with_capacity(nt, cap),
+            ed2: Series::with_capacity(nt, cap),
+            manipulability_slave: Vec::with_capacity(cap),
+            manipulability_master: Vec::with_capacity(cap),
+            min_clearance_m: Vec::with_capacity(cap),
+            storage: StorageSeries {
+                thm_4_1: Vec::with_capacity(cap),
+                thm_4_2: Vec::with_capacity(cap),
+                thm_4_3: Vec::with_capacity(cap),
+            },
+            status: TeleopStatus::Finished,
+            warnings: gains.warnings.clone(),
+            gains,
+        };
+        let mut sim = Self {
+            sys,
+            integ,
+            res,
+            dt: dt_secs,
+            t_final: t_final_secs,
+            record_every,
+            min_manip: min_manipulability,
+            warn_manip: warn_manipulability,
+            done: None,
+            warned_clearance: false,
+            warned_manip: [false; 2],
+        };
+        sim.reach_warnings();
+        if let Some(st) = sim.check(0.0) {
+            sim.done = Some(st);
+        } else {
+            sim.record(0.0);
+        }
+        Ok(sim)
+    }
+
+    /// Static reachability warnings: set-points, and the other arm's initial tip, farther from
+    /// an arm's base than the sum of its link lengths (the literal Section 4.5 data).
+    fn reach_warnings(&mut self) {
+        let [m, s] = &self.sys.arms;
+        let reach = |a: &Arm| {
+            (0..a.robot.n_links())
+                .map(|k| a.robot.link_length(k))
+                .sum::<f64>()
+        };
+        let dist = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let (rm, rs) = (reach(m), reach(s));
+        let mut w = Vec::new();
+        if let HumanModel::SpringDamper { schedule, .. } = &self.sys.human {
+            for (k, sp) in schedule.iter().enumerate() {
+                let d = dist(&sp.target_m, &m.base);
+                if d > rm {
+                    w.push(format!(
+                        "human set-point {k} {:?} is {d:.3} m from the master base, beyond its reach {rm:.3} m: the master will be driven into its stretched-out singularity",
+                        sp.target_m
+                    ));
+                }
+            }
+        }
+        let d = dist(&s.x_tip, &m.base);
+        if d > rm {
+            w.push(format!("the slave's initial tip is {d:.3} m from the master base, beyond the master's reach {rm:.3} m"));
+        }
+        let d = dist(&m.x_tip, &s.base);
+        if d > rs {
+            w.push(format!("the master's initial tip is {d:.3} m from the slave base, beyond the slave's reach {rs:.3} m"));
+        }
+        self.res.warnings.extend(w);
+    }
+
+    /// The gain checks.
+    pub fn gains(&self) -> &GainReport {
+        &self.res.gains
+    }
+
+    /// Current time, seconds.
+    pub fn time_secs(&self) -> f64 {
+        self.integ.time_secs()
+    }
+
+    /// The samples recorded so far.
+    pub fn result(&self) -> &TeleopResult {
+        &self.res
+    }
+
+    /// Whether a status has been reached.
+    pub fn status(&self) -> Option<TeleopStatus> {
+        self.done
+    }
+
+    fn check(&self, t: f64) -> Option<TeleopStatus> {
+        for (i, a) in self.sys.arms.iter().enumerate() {
+            if a.manip < self.min_manip {
+                let arm = if i == 0 {
+                    ArmRole::Master
+                } else {
+                    ArmRole::Slave
+                };
+                return Some(TeleopStatus::Diverged {
+                    t_secs: t,
+                    reason: TeleopDivergence::Singular {
+                        arm,
+                        manipulability: a.manip,
+                    },
+                });
+            }
+            if !a.manip.is_finite() || a.tau.iter().any(|x| !x.is_finite()) {
+                return Some(TeleopStatus::Diverged {
+                    t_secs: t,
+                    reason: TeleopDivergence::NonFinite,
+                });
+            }
+        }
+        if self.sys.diag.v.iter().any(|x| !x.is_finite()) {
+            return Some(TeleopStatus::Diverged {
+                t_secs: t,
+                reason: TeleopDivergence::NonFinite,
+            });
+        }
+        None
+    }
+
+    fn record(&mut self, t: f64) {
+        let x = self.integ.state();
+        let r = &mut self.res;
+        let [m, s] = &mut self.sys.arms;
+        let nt = m.nt;
+        r.t_secs.push(t);
+        r.q1.data.extend_from_slice(&x[m.off..m.off + m.n]);
+        r.qd1
+            .data
+            .extend_from_slice(&x[m.off + m.n..m.off + 2 * m.n]);
+        r.theta_hat1
+            .data
+            .extend_from_slice(&x[m.off + 2 * m.n..m.off + 2 * m.n + m.p]);
+        r.q2.data.extend_from_slice(&x[s.off..s.off + s.n]);
+        r.qd2
+            .data
+            .extend_from_slice(&x[s.off + s.n..s.off + 2 * s.n]);
+        r.theta_hat2
+            .data
+            .extend_from_slice(&x[s.off + 2 * s.n..s.off + 2 * s.n + s.p]);
+        r.x1.data.extend_from_slice(&m.x_tip);
+        r.x2.data.extend_from_slice(&s.x_tip);
+        r.xd1.data.extend_from_slice(&m.xd);
+        r.xd2.data.extend_from_slice(&s.xd);
+        r.tau1.data.extend_from_slice(&m.tau);
+        r.tau2.data.extend_from_slice(&s.tau);
+        r.s1.data.extend_from_slice(&m.s);
+        r.s2.data.extend_from_slice(&s.s);
+        r.e1.data.extend_from_slice(&m.e);
+        r.e2.data.extend_from_slice(&s.e);
+        r.ed1.data.extend_from_slice(&m.ed);
+        r.ed2.data.extend_from_slice(&s.ed);
+        r.f1.data.extend_from_slice(&self.sys.diag.f1[..nt]);
+        r.f2.data.extend_from_slice(&self.sys.diag.f2[..nt]);
+        r.manipulability_master.push(m.manip);
+        r.manipulability_slave.push(s.manip);
+        let q2 = &x[s.off..s.off + s.n];
+        let c = s.subtasks.min_clearance(&*s.robot, q2);
+        r.min_clearance_m.push(c);
+        if c < 0.0 && !self.warned_clearance {
+            self.warned_clearance = true;
+            // The only allocation outside setup: a one-time warning text.
+            r.warnings.push(format!(
+                "a protected point entered a safe circle (d − r = {c:.4} m) at t = {t:.3} s"
+            ));
+        }
+        for (i, w) in [m.manip, s.manip].into_iter().enumerate() {
+            if w < self.warn_manip && !self.warned_manip[i] {
+                self.warned_manip[i] = true;
+                let who = if i == 0 { "master" } else { "slave" };
+                // One-time warning text.
+                r.warnings.push(format!(
+                    "{who} near its kinematic singularity: manipulability {w:.4} < {} at t = {t:.3} s", self.warn_manip
+                ));
+            }
+        }
+        r.storage.thm_4_1.push(self.sys.diag.v[0]);
+        r.storage.thm_4_2.push(self.sys.diag.v[1]);
+        r.storage.thm_4_3.push(self.sys.diag.v[2]);
+    }
+
+    /// Advances one step. Returns the status once the run is over (then further calls return
+    /// it again). Never allocates (except the one-time text of a clearance warning).
+    pub fn step(&mut self) -> Result<Option<TeleopStatus>, TeleopError> {
+        if let Some(st) = self.done {
+            return Ok(Some(st));
+        }
+        let outcome = self.integ.step(&mut self.sys)?;
+        let t = self.integ.time_secs();
+        if let Some(st) = self.check(t) {
+            self.done = Some(st);
+            return Ok(self.done);
+        }
+        if let StepOutcome::Done(netrobots_dde::Status::Diverged { t_secs, reason }) = outcome {
+            self.done = Some(TeleopStatus::Diverged {
+                t_secs,
+                reason: TeleopDivergence::Integrator(reason),
+            });
+            return Ok(self.done);
+        }
+        let k = (t / self.dt).round();
+        let regular = (t - k * self.dt).abs() <= 1e-9 * self.dt;
+        let last = matches!(outcome, StepOutcome::Done(_)) || t >= self.t_final - 1e-9 * self.dt;
+        if last || (regular && (k as usize) % self.record_every == 0) {
+            self.record(t);
+        }
+        if let StepOutcome::Done(_) = outcome {
+            self.done = Some(TeleopStatus::Finished);
+        }
+        Ok(self.done)
+    }
+
+    /// Runs to the end and returns the result.
+    pub fn run(mut self) -> Result<TeleopResult, TeleopError> {
+        let st = loop {
+            if let Some(st) = self.step()? {
+                break st;
+            }
+        };
+        self.res.status = st;
+        if let TeleopStatus::Diverged { t_secs, reason } = st {
+            self.res
+                .warnings
+                .push(format!("run stopped at t = {t_secs:.3} s: {reason:?}"));
+        }
+        Ok(self.res)
+    }
+}
+
+/// Runs `scenario` to its end.
+pub fn run(scenario: TeleopScenario) -> Result<TeleopResult, TeleopError> {
+    TeleopSim::new(scenario)?.run()
+}
