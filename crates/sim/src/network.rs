@@ -355,20 +355,36 @@ impl Agent {
                     self.psid[k] = -gain * qd[k];
                 }
             }
-            SubtaskPlan::Manipulability { gain } | SubtaskPlan::DetJjt { gain } => {
-                let manip = matches!(st, SubtaskPlan::Manipulability { .. });
+            SubtaskPlan::Quadratic { gain, w, center } => {
+                for a in 0..n {
+                    let row = &w[a * n..(a + 1) * n];
+                    self.psi[a] = -gain * (0..n).map(|b| row[b] * (q[b] - center[b])).sum::<f64>();
+                    self.psid[a] = -gain * (0..n).map(|b| row[b] * qd[b]).sum::<f64>();
+                }
+            }
+            SubtaskPlan::Manipulability { gain }
+            | SubtaskPlan::DetJjt { gain }
+            | SubtaskPlan::Custom { gain, .. } => {
                 let grad = |model: &dyn Robot, q: &[f64], ws: &mut Workspace, out: &mut [f64]| {
-                    if manip {
-                        model.manipulability_gradient(q, ws, out);
-                    } else {
-                        model.det_jjt_gradient(q, ws, out);
+                    match st {
+                        SubtaskPlan::Manipulability { .. } => model.manipulability_gradient(q, ws, out),
+                        SubtaskPlan::Custom { psi, .. } => psi.psi(q, out),
+                        _ => model.det_jjt_gradient(q, ws, out),
                     }
                 };
                 grad(self.model.as_ref(), q, &mut self.ws, &mut self.psi);
                 for v in self.psi.iter_mut() {
                     *v *= gain;
                 }
-                if acc {
+                let exact_rate = match st {
+                    SubtaskPlan::Custom { psi, .. } if acc => psi.psi_dot(q, qd, &mut self.psid),
+                    _ => false,
+                };
+                if exact_rate {
+                    for v in self.psid.iter_mut() {
+                        *v *= gain;
+                    }
+                } else if acc {
                     let vmax = qd.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
                     if vmax > 0.0 && vmax.is_finite() {
                         let eps = 1e-6 / vmax;

@@ -396,6 +396,30 @@ pub enum Subtask {
         #[serde(default = "one")]
         gain: f64,
     },
+    /// A user-given potential `f(q) = ½ (q − center)ᵀ W (q − center)`: `ψ = −gain ∇f =
+    /// −gain W_sym (q − center)` (joint limits, preferred postures, any weighted target).
+    Quadratic {
+        /// Default 1.
+        #[serde(default = "one")]
+        gain: f64,
+        /// W: a number, a diagonal (n entries) or a full matrix (n rows of n); its symmetric
+        /// part is used.
+        weights: Weights,
+        /// The preferred configuration, rad (n entries).
+        center: Vec<f64>,
+    },
+}
+
+/// The weight matrix of a [`Subtask::Quadratic`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Weights {
+    /// `c I`.
+    Scalar(f64),
+    /// `diag(v)`.
+    Diagonal(Vec<f64>),
+    /// Rows of a full matrix.
+    Matrix(Vec<Vec<f64>>),
 }
 
 /// Human torque (2.22): piecewise linear in time, held after the last time.

@@ -11,7 +11,7 @@ use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot};
 use crate::error::{SimError, show_vec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::scenario::{
-    ControllerKind, DelaySpec, Gain, Law, ModelSpec, Scenario, SignalHistory, Space, Subtask,
+    ControllerKind, DelaySpec, Gain, Law, ModelSpec, Scenario, SignalHistory, Space, Subtask, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 
@@ -27,7 +27,7 @@ pub const MAX_WEIGHT: f64 = 1e100;
 pub const MAX_ROBOTS: usize = 1000;
 
 /// The sub-task of (3.17), checked.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub enum SubtaskPlan {
     /// `ψ_k = −gain (q_k − target_k)` for `(k, target_k)` in `joints`.
     JointTarget {
@@ -46,6 +46,36 @@ pub enum SubtaskPlan {
         /// Gain.
         gain: f64,
     },
+    /// `ψ = −gain W (q − center)`, W symmetric (n × n, row-major).
+    Quadratic {
+        /// Gain.
+        gain: f64,
+        /// Symmetric weights, row-major.
+        w: Vec<f64>,
+        /// Preferred configuration.
+        center: Vec<f64>,
+    },
+    /// A sub-task velocity given in Rust: `ψ = gain · ψ_user(q)`.
+    Custom {
+        /// Gain.
+        gain: f64,
+        /// The user's ψ.
+        psi: Arc<dyn SubtaskPsi>,
+    },
+}
+
+/// A user-defined sub-task velocity ψ(q) of (3.17) (typically the negative gradient of a cost),
+/// for Rust callers that build a [`Plan`] and set [`RobotPlan::subtask`] themselves.
+/// Evaluated inside integration steps: it must not allocate.
+pub trait SubtaskPsi: Send + Sync + std::fmt::Debug {
+    /// Writes ψ(q) (length n).
+    fn psi(&self, q: &[f64], out: &mut [f64]);
+    /// Writes dψ/dt = (∂ψ/∂q) q̇ and returns true, or returns false to let the engine take a
+    /// central difference of [`SubtaskPsi::psi`] along q̇ (the default).
+    fn psi_dot(&self, q: &[f64], qd: &[f64], out: &mut [f64]) -> bool {
+        let _ = (q, qd, out);
+        false
+    }
 }
 
 /// One robot, checked and built.
@@ -223,7 +253,7 @@ fn model_field(robot: usize, field: &str) -> String {
     format!("robots.{robot}.model.{f}")
 }
 
-fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
+pub(crate) fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
     let map = |e: netrobots_dynamics::ModelError| match e {
         netrobots_dynamics::ModelError::Invalid {
             field,
@@ -686,6 +716,40 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
                     Subtask::DetJjt { gain } => SubtaskPlan::DetJjt {
                         gain: finite(&format!("{sp}.gain"), *gain)?,
                     },
+                    Subtask::Quadratic { gain, weights, center } => {
+                        let gain = finite(&format!("{sp}.gain"), *gain)?;
+                        finite_vec(&format!("{sp}.center"), center, n, "one per joint")?;
+                        let wp = format!("{sp}.weights");
+                        let mut w = vec![0.0; n * n];
+                        match weights {
+                            Weights::Scalar(c) => {
+                                finite(&wp, *c)?;
+                                (0..n).for_each(|k| w[k * n + k] = *c);
+                            }
+                            Weights::Diagonal(d) => {
+                                finite_vec(&wp, d, n, "one per joint (or a number, or n rows)")?;
+                                (0..n).for_each(|k| w[k * n + k] = d[k]);
+                            }
+                            Weights::Matrix(rows) => {
+                                if rows.len() != n {
+                                    return Err(SimError::invalid(
+                                        wp,
+                                        format!("{} rows", rows.len()),
+                                        format!("a full weight matrix has {n} rows of {n}"),
+                                    ));
+                                }
+                                for (a, row) in rows.iter().enumerate() {
+                                    finite_vec(&format!("{wp}.{a}"), row, n, "one per joint")?;
+                                }
+                                for a in 0..n {
+                                    for b in 0..n {
+                                        w[a * n + b] = 0.5 * (rows[a][b] + rows[b][a]);
+                                    }
+                                }
+                            }
+                        }
+                        SubtaskPlan::Quadratic { gain, w, center: center.clone() }
+                    }
                 })
             }
         };
