@@ -13,7 +13,7 @@ The robot models:
 
 from __future__ import annotations
 
-from netrobots._native import MAX_DOF, Omni, PlanarArm, RobotModel, __version__
+from netrobots._native import MAX_DOF, Graph, Omni, PlanarArm, RobotModel, __version__
 from netrobots._presets import list_presets, preset
 from netrobots.errors import InvalidInput, MissingDependency, NetRobotsError
 from netrobots.result import Result, simulate
@@ -21,6 +21,7 @@ from netrobots.scenario import Scenario
 
 __all__ = [
     "MAX_DOF",
+    "Graph",
     "InvalidInput",
     "MissingDependency",
     "NetRobotsError",

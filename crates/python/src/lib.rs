@@ -3,6 +3,7 @@
 
 mod convert;
 mod errors;
+mod graph;
 mod robots;
 mod sim;
 
@@ -11,6 +12,8 @@ use pyo3::prelude::*;
 /// Native core of netrobots (private: import `netrobots`).
 #[pymodule]
 mod _native {
+    #[pymodule_export]
+    use crate::graph::Graph;
     #[pymodule_export]
     use crate::robots::{Omni, PlanarArm, RobotModel};
     #[pymodule_export]

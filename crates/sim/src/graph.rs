@@ -76,6 +76,45 @@ impl Graph {
         Ok(Self { n, edges })
     }
 
+    /// Builds a graph from a weighted adjacency matrix: `a[i][j] = w_ji`, the weight agent i gives
+    /// its in-neighbour j (zero: no edge), i.e. the negated off-diagonal of `L_w`. The diagonal
+    /// must be zero.
+    pub fn from_adjacency(a: &DMatrix<f64>) -> Result<Self, GraphError> {
+        let n = a.nrows();
+        if a.ncols() != n {
+            return Err(GraphError::Invalid {
+                field: "adjacency".into(),
+                value: format!("{}x{}", a.nrows(), a.ncols()),
+                reason: "must be square".into(),
+            });
+        }
+        let mut edges = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let w = a[(i, j)];
+                if i == j {
+                    if w != 0.0 {
+                        return Err(GraphError::Invalid {
+                            field: format!("adjacency[{i}][{i}]"),
+                            value: w.to_string(),
+                            reason: "the diagonal must be zero (no self-loops)".into(),
+                        });
+                    }
+                } else if w != 0.0 {
+                    if !w.is_finite() || w < 0.0 {
+                        return Err(GraphError::Invalid {
+                            field: format!("adjacency[{i}][{j}]"),
+                            value: w.to_string(),
+                            reason: "weights must be finite and non-negative".into(),
+                        });
+                    }
+                    edges.push(Edge { from: j, to: i, weight: w });
+                }
+            }
+        }
+        Self::from_edges(n, edges)
+    }
+
     /// Builds a graph from a weighted Laplacian (row i: the weights agent i gives its
     /// in-neighbours, negated off the diagonal). The diagonal must equal the row's weight sum.
     pub fn from_laplacian(l: &DMatrix<f64>) -> Result<Self, GraphError> {
@@ -241,6 +280,16 @@ mod tests {
         let residual = gamma.transpose() * lw();
         assert!(residual.norm() < 1e-12);
         assert_eq!(g.laplacian(), lw());
+    }
+
+    #[test]
+    fn adjacency_is_the_negated_off_diagonal_of_the_laplacian() {
+        let l = lw();
+        let a = DMatrix::from_fn(5, 5, |i, j| if i == j { 0.0 } else { -l[(i, j)] });
+        let g = Graph::from_adjacency(&a).unwrap();
+        assert_eq!(g.laplacian(), l);
+        assert!(Graph::from_adjacency(&DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 0.0])).is_err());
+        assert!(Graph::from_adjacency(&DMatrix::from_row_slice(2, 2, &[0.0, -1.0, 1.0, 0.0])).is_err());
     }
 
     #[test]
