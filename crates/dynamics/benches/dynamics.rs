@@ -36,6 +36,10 @@ fn bench_model(c: &mut Criterion, label: &str, robot: &dyn Robot) {
             robot.gravity(&q, &mut g);
         })
     });
+    let mut qdd = vec![0.0; n];
+    group.bench_function("forward_dynamics", |b| {
+        b.iter(|| robot.forward_dynamics(black_box(&q), &qd, &a, &mut ws, &mut qdd))
+    });
     group.bench_function("inverse_dynamics", |b| {
         b.iter(|| robot.inverse_dynamics(black_box(&q), &qd, &v, &a, &mut ws, &mut tau))
     });

@@ -242,9 +242,9 @@ impl PlanarArm {
 
     /// Cosines and sines of the absolute angles φ_a.
     #[inline]
-    fn trig(&self, q: &[f64]) -> ([f64; MAX_DOF], [f64; MAX_DOF]) {
-        let mut c = [0.0; MAX_DOF];
-        let mut s = [0.0; MAX_DOF];
+    fn trig<const N: usize>(&self, q: &[f64]) -> ([f64; N], [f64; N]) {
+        let mut c = [0.0; N];
+        let mut s = [0.0; N];
         let mut phi = 0.0;
         for a in 0..self.dof() {
             phi += q[a];
@@ -273,8 +273,8 @@ fn tri(n: usize, a: usize, b: usize) -> usize {
 }
 
 #[inline]
-fn cumsum(x: &[f64], n: usize) -> [f64; MAX_DOF] {
-    let mut out = [0.0; MAX_DOF];
+fn cumsum<const N: usize>(x: &[f64], n: usize) -> [f64; N] {
+    let mut out = [0.0; N];
     let mut acc = 0.0;
     for i in 0..n {
         acc += x[i];
@@ -293,6 +293,230 @@ fn suffix_sum_both(out: &mut MatMut<'_>, n: usize) {
     for i in 0..n {
         for j in (0..n - 1).rev() {
             out[(i, j)] += out[(i, j + 1)];
+        }
+    }
+}
+
+/// Calls a size-specialised kernel with the smallest stack-array size that holds `n` joints.
+macro_rules! by_size {
+    ($n:expr, $N:ident => $call:expr) => {{
+        let n = $n;
+        if n <= 4 {
+            const $N: usize = 4;
+            $call
+        } else if n <= 16 {
+            const $N: usize = 16;
+            $call
+        } else {
+            const $N: usize = MAX_DOF;
+            $call
+        }
+    }};
+}
+
+/// Size-specialised kernels: per-joint scratch lives in `[f64; N]` on the stack, with `N` the
+/// smallest of 4, 16 or [`MAX_DOF`] that fits, so small arms do not pay for `MAX_DOF`.
+impl PlanarArm {
+    fn mass_matrix_n<const N: usize>(&self, q: &[f64], out: MatMut<'_>) {
+        let (c, s) = self.trig::<N>(q);
+        self.fill_mass(&c, &s, out);
+    }
+
+    /// `M = Tᵀ (P ∘ cos(φ_a − φ_b)) T` from the absolute angles' cosines and sines.
+    fn fill_mass(&self, c: &[f64], s: &[f64], mut out: MatMut<'_>) {
+        let n = self.dof();
+        for a in 0..n {
+            out[(a, a)] = self.pij(a, a);
+            for b in a + 1..n {
+                // cos(φ_a − φ_b)
+                let v = self.pij(a, b) * (c[a] * c[b] + s[a] * s[b]);
+                out[(a, b)] = v;
+                out[(b, a)] = v;
+            }
+        }
+        suffix_sum_both(&mut out, n);
+    }
+
+    /// Forward dynamics with one evaluation of the angles: `M` into the workspace, the bias
+    /// `C q̇ + g = Tᵀ w` with `w_a = Σ_b P_ab sin(φ_a − φ_b) φ̇_b² + |g| G_a (u_x sin φ_a −
+    /// u_y cos φ_a)` as a vector (no C matrix), then the Cholesky solve.
+    fn forward_dynamics_n<const N: usize>(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ws: &mut crate::Workspace,
+        qdd: &mut [f64],
+    ) {
+        let n = self.dof();
+        let (c, s) = self.trig::<N>(q);
+        let phid = cumsum::<N>(qd, n);
+        self.fill_mass(&c, &s, ws.m.as_view_mut());
+        let mut acc = 0.0;
+        for a in (0..n).rev() {
+            let mut w = self.first_moment[a] * self.gravity_column(c[a], s[a]);
+            for b in 0..n {
+                if b != a {
+                    let sab = s[a] * c[b] - c[a] * s[b];
+                    w += self.pij(a, b) * sab * phid[b] * phid[b];
+                }
+            }
+            acc += w;
+            qdd[a] = tau[a] - acc;
+        }
+        if !crate::linalg::cholesky_solve_in_place(ws.m.as_mut_slice(), n, &mut qdd[..n]) {
+            qdd[..n].fill(f64::NAN);
+        }
+    }
+
+    fn coriolis_n<const N: usize>(&self, q: &[f64], qd: &[f64], mut out: MatMut<'_>) {
+        let n = self.dof();
+        let (c, s) = self.trig::<N>(q);
+        let phid = cumsum::<N>(qd, n);
+        for a in 0..n {
+            out[(a, a)] = 0.0;
+            for b in a + 1..n {
+                // P_ab sin(φ_a − φ_b) φ̇_b and P_ba sin(φ_b − φ_a) φ̇_a
+                let ps = self.pij(a, b) * (s[a] * c[b] - c[a] * s[b]);
+                out[(a, b)] = ps * phid[b];
+                out[(b, a)] = -ps * phid[a];
+            }
+        }
+        suffix_sum_both(&mut out, n);
+    }
+
+    fn gravity_n<const N: usize>(&self, q: &[f64], out: &mut [f64]) {
+        let n = self.dof();
+        let (c, s) = self.trig::<N>(q);
+        let mut acc = 0.0;
+        for a in (0..n).rev() {
+            acc += self.first_moment[a] * self.gravity_column(c[a], s[a]);
+            out[a] = acc;
+        }
+    }
+
+    fn potential_energy_n<const N: usize>(&self, q: &[f64]) -> f64 {
+        let (c, s) = self.trig::<N>(q);
+        -self.g
+            * (0..self.dof())
+                .map(|a| self.first_moment[a] * (self.dir[0] * c[a] + self.dir[1] * s[a]))
+                .sum::<f64>()
+    }
+
+    fn kinetic_energy_n<const N: usize>(&self, q: &[f64], qd: &[f64], _ws: &mut crate::Workspace) -> f64 {
+        let n = self.dof();
+        let (c, s) = self.trig::<N>(q);
+        let w = cumsum::<N>(qd, n);
+        let mut e = 0.0;
+        for a in 0..n {
+            e += 0.5 * self.pij(a, a) * w[a] * w[a];
+            for b in a + 1..n {
+                e += self.pij(a, b) * (c[a] * c[b] + s[a] * s[b]) * w[a] * w[b];
+            }
+        }
+        e
+    }
+
+    fn regressor_n<const N: usize>(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], mut out: MatMut<'_>) {
+        let n = self.dof();
+        let (c, s) = self.trig::<N>(q);
+        let phid = cumsum::<N>(qd, n);
+        let nu = cumsum::<N>(v, n);
+        let alpha = cumsum::<N>(a, n);
+        out.fill(0.0);
+        // Y_iθ = Σ_{k≥i} ∂w_k/∂θ, w the generalized force on absolute angle k.
+        for i in 0..n {
+            // D_c: w_c gains D_c α_c, w_{c−1} loses D_c α_{c−1} (P_cc = D_c − D_{c+1}).
+            for cc in i..n {
+                out[(i, tri(n, cc, cc))] = if cc == i { alpha[i] } else { a[cc] };
+            }
+        }
+        for ia in 0..n {
+            for ib in ia + 1..n {
+                let cab = c[ia] * c[ib] + s[ia] * s[ib]; // cos(φ_a − φ_b)
+                let sab = s[ia] * c[ib] - c[ia] * s[ib]; // sin(φ_a − φ_b)
+                let on_a = cab * alpha[ib] + sab * phid[ib] * nu[ib];
+                let on_b = cab * alpha[ia] - sab * phid[ia] * nu[ia];
+                let col = tri(n, ia, ib);
+                for i in 0..=ib {
+                    out[(i, col)] = if i <= ia { on_a + on_b } else { on_b };
+                }
+            }
+        }
+        let g0 = n * (n + 1) / 2;
+        for ka in 0..n {
+            let gc = self.gravity_column(c[ka], s[ka]);
+            for i in 0..=ka {
+                out[(i, g0 + ka)] = gc;
+            }
+        }
+    }
+
+    fn point_n<const N: usize>(&self, q: &[f64], link: usize, at_m: f64, out: &mut [f64]) {
+        self.check_point(link);
+        let (c, s) = self.trig::<N>(q);
+        let (mut x, mut y) = (0.0, 0.0);
+        for j in 0..=link {
+            let r = if j < link { self.params.lengths_m[j] } else { at_m };
+            x += r * c[j];
+            y += r * s[j];
+        }
+        out[0] = x;
+        out[1] = y;
+    }
+
+    fn point_jacobian_n<const N: usize>(&self, q: &[f64], link: usize, at_m: f64, mut out: MatMut<'_>) {
+        self.check_point(link);
+        let (c, s) = self.trig::<N>(q);
+        out.fill(0.0);
+        // Column i: Σ_{a=i..link} ρ_a e⊥(φ_a), e⊥ = (−sin, cos).
+        let (mut x, mut y) = (0.0, 0.0);
+        for i in (0..=link).rev() {
+            let r = if i < link { self.params.lengths_m[i] } else { at_m };
+            x -= r * s[i];
+            y += r * c[i];
+            out[(0, i)] = x;
+            out[(1, i)] = y;
+        }
+    }
+
+    fn point_jacobian_dot_n<const N: usize>(&self, q: &[f64], qd: &[f64], link: usize, at_m: f64, mut out: MatMut<'_>) {
+        self.check_point(link);
+        let (c, s) = self.trig::<N>(q);
+        let phid = cumsum::<N>(qd, self.dof());
+        out.fill(0.0);
+        // d/dt e⊥(φ_a) = −e(φ_a) φ̇_a.
+        let (mut x, mut y) = (0.0, 0.0);
+        for i in (0..=link).rev() {
+            let r = if i < link { self.params.lengths_m[i] } else { at_m };
+            x -= r * c[i] * phid[i];
+            y -= r * s[i] * phid[i];
+            out[(0, i)] = x;
+            out[(1, i)] = y;
+        }
+    }
+
+    fn point_jacobian_partial_n<const N: usize>(
+        &self,
+        q: &[f64],
+        link: usize,
+        at_m: f64,
+        joint: usize,
+        mut out: MatMut<'_>,
+    ) {
+        self.check_point(link);
+        let (c, s) = self.trig::<N>(q);
+        out.fill(0.0);
+        // ∂/∂q_j of column i: −Σ_{a=max(i,j)..link} ρ_a e(φ_a).
+        let (mut x, mut y) = (0.0, 0.0);
+        for a in (0..=link).rev() {
+            let r = if a < link { self.params.lengths_m[a] } else { at_m };
+            if a >= joint {
+                x -= r * c[a];
+                y -= r * s[a];
+            }
+            out[(0, a)] = x;
+            out[(1, a)] = y;
         }
     }
 }
@@ -345,146 +569,51 @@ impl Robot for PlanarArm {
         theta[n * (n + 1) / 2..n * (n + 1) / 2 + n].copy_from_slice(&self.first_moment);
     }
 
-    fn mass_matrix(&self, q: &[f64], mut out: MatMut<'_>) {
-        let n = self.dof();
-        let (c, s) = self.trig(q);
-        for a in 0..n {
-            out[(a, a)] = self.pij(a, a);
-            for b in a + 1..n {
-                // cos(φ_a − φ_b)
-                let v = self.pij(a, b) * (c[a] * c[b] + s[a] * s[b]);
-                out[(a, b)] = v;
-                out[(b, a)] = v;
-            }
-        }
-        suffix_sum_both(&mut out, n);
+    fn mass_matrix(&self, q: &[f64], out: MatMut<'_>) {
+        by_size!(self.dof(), N => self.mass_matrix_n::<N>(q, out))
     }
 
-    fn coriolis(&self, q: &[f64], qd: &[f64], mut out: MatMut<'_>) {
-        let n = self.dof();
-        let (c, s) = self.trig(q);
-        let phid = cumsum(qd, n);
-        for a in 0..n {
-            out[(a, a)] = 0.0;
-            for b in a + 1..n {
-                // P_ab sin(φ_a − φ_b) φ̇_b and P_ba sin(φ_b − φ_a) φ̇_a
-                let ps = self.pij(a, b) * (s[a] * c[b] - c[a] * s[b]);
-                out[(a, b)] = ps * phid[b];
-                out[(b, a)] = -ps * phid[a];
-            }
-        }
-        suffix_sum_both(&mut out, n);
+    fn coriolis(&self, q: &[f64], qd: &[f64], out: MatMut<'_>) {
+        by_size!(self.dof(), N => self.coriolis_n::<N>(q, qd, out))
     }
 
     fn gravity(&self, q: &[f64], out: &mut [f64]) {
-        let n = self.dof();
-        let (c, s) = self.trig(q);
-        let mut acc = 0.0;
-        for a in (0..n).rev() {
-            acc += self.first_moment[a] * self.gravity_column(c[a], s[a]);
-            out[a] = acc;
-        }
+        by_size!(self.dof(), N => self.gravity_n::<N>(q, out))
     }
 
     fn potential_energy(&self, q: &[f64]) -> f64 {
-        let (c, s) = self.trig(q);
-        -self.g
-            * (0..self.dof())
-                .map(|a| self.first_moment[a] * (self.dir[0] * c[a] + self.dir[1] * s[a]))
-                .sum::<f64>()
+        by_size!(self.dof(), N => self.potential_energy_n::<N>(q))
     }
 
     fn kinetic_energy(&self, q: &[f64], qd: &[f64], _ws: &mut crate::Workspace) -> f64 {
-        let n = self.dof();
-        let (c, s) = self.trig(q);
-        let w = cumsum(qd, n);
-        let mut e = 0.0;
-        for a in 0..n {
-            e += 0.5 * self.pij(a, a) * w[a] * w[a];
-            for b in a + 1..n {
-                e += self.pij(a, b) * (c[a] * c[b] + s[a] * s[b]) * w[a] * w[b];
-            }
-        }
-        e
+        by_size!(self.dof(), N => self.kinetic_energy_n::<N>(q, qd, _ws))
     }
 
-    fn regressor(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], mut out: MatMut<'_>) {
-        let n = self.dof();
-        let (c, s) = self.trig(q);
-        let phid = cumsum(qd, n);
-        let nu = cumsum(v, n);
-        let alpha = cumsum(a, n);
-        out.fill(0.0);
-        // Y_iθ = Σ_{k≥i} ∂w_k/∂θ, w the generalized force on absolute angle k.
-        for i in 0..n {
-            // D_c: w_c gains D_c α_c, w_{c−1} loses D_c α_{c−1} (P_cc = D_c − D_{c+1}).
-            for cc in i..n {
-                out[(i, tri(n, cc, cc))] = if cc == i { alpha[i] } else { a[cc] };
-            }
-        }
-        for ia in 0..n {
-            for ib in ia + 1..n {
-                let cab = c[ia] * c[ib] + s[ia] * s[ib]; // cos(φ_a − φ_b)
-                let sab = s[ia] * c[ib] - c[ia] * s[ib]; // sin(φ_a − φ_b)
-                let on_a = cab * alpha[ib] + sab * phid[ib] * nu[ib];
-                let on_b = cab * alpha[ia] - sab * phid[ia] * nu[ia];
-                let col = tri(n, ia, ib);
-                for i in 0..=ib {
-                    out[(i, col)] = if i <= ia { on_a + on_b } else { on_b };
-                }
-            }
-        }
-        let g0 = n * (n + 1) / 2;
-        for ka in 0..n {
-            let gc = self.gravity_column(c[ka], s[ka]);
-            for i in 0..=ka {
-                out[(i, g0 + ka)] = gc;
-            }
-        }
+    fn forward_dynamics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ws: &mut crate::Workspace,
+        qdd: &mut [f64],
+    ) {
+        by_size!(self.dof(), N => self.forward_dynamics_n::<N>(q, qd, tau, ws, qdd))
+    }
+
+    fn regressor(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], out: MatMut<'_>) {
+        by_size!(self.dof(), N => self.regressor_n::<N>(q, qd, v, a, out))
     }
 
     fn point(&self, q: &[f64], link: usize, at_m: f64, out: &mut [f64]) {
-        self.check_point(link);
-        let (c, s) = self.trig(q);
-        let (mut x, mut y) = (0.0, 0.0);
-        for j in 0..=link {
-            let r = if j < link { self.params.lengths_m[j] } else { at_m };
-            x += r * c[j];
-            y += r * s[j];
-        }
-        out[0] = x;
-        out[1] = y;
+        by_size!(self.dof(), N => self.point_n::<N>(q, link, at_m, out))
     }
 
-    fn point_jacobian(&self, q: &[f64], link: usize, at_m: f64, mut out: MatMut<'_>) {
-        self.check_point(link);
-        let (c, s) = self.trig(q);
-        out.fill(0.0);
-        // Column i: Σ_{a=i..link} ρ_a e⊥(φ_a), e⊥ = (−sin, cos).
-        let (mut x, mut y) = (0.0, 0.0);
-        for i in (0..=link).rev() {
-            let r = if i < link { self.params.lengths_m[i] } else { at_m };
-            x -= r * s[i];
-            y += r * c[i];
-            out[(0, i)] = x;
-            out[(1, i)] = y;
-        }
+    fn point_jacobian(&self, q: &[f64], link: usize, at_m: f64, out: MatMut<'_>) {
+        by_size!(self.dof(), N => self.point_jacobian_n::<N>(q, link, at_m, out))
     }
 
-    fn point_jacobian_dot(&self, q: &[f64], qd: &[f64], link: usize, at_m: f64, mut out: MatMut<'_>) {
-        self.check_point(link);
-        let (c, s) = self.trig(q);
-        let phid = cumsum(qd, self.dof());
-        out.fill(0.0);
-        // d/dt e⊥(φ_a) = −e(φ_a) φ̇_a.
-        let (mut x, mut y) = (0.0, 0.0);
-        for i in (0..=link).rev() {
-            let r = if i < link { self.params.lengths_m[i] } else { at_m };
-            x -= r * c[i] * phid[i];
-            y -= r * s[i] * phid[i];
-            out[(0, i)] = x;
-            out[(1, i)] = y;
-        }
+    fn point_jacobian_dot(&self, q: &[f64], qd: &[f64], link: usize, at_m: f64, out: MatMut<'_>) {
+        by_size!(self.dof(), N => self.point_jacobian_dot_n::<N>(q, qd, link, at_m, out))
     }
 
     fn point_jacobian_partial(
@@ -493,21 +622,8 @@ impl Robot for PlanarArm {
         link: usize,
         at_m: f64,
         joint: usize,
-        mut out: MatMut<'_>,
+        out: MatMut<'_>,
     ) {
-        self.check_point(link);
-        let (c, s) = self.trig(q);
-        out.fill(0.0);
-        // ∂/∂q_j of column i: −Σ_{a=max(i,j)..link} ρ_a e(φ_a).
-        let (mut x, mut y) = (0.0, 0.0);
-        for a in (0..=link).rev() {
-            let r = if a < link { self.params.lengths_m[a] } else { at_m };
-            if a >= joint {
-                x -= r * c[a];
-                y -= r * s[a];
-            }
-            out[(0, a)] = x;
-            out[(1, a)] = y;
-        }
+        by_size!(self.dof(), N => self.point_jacobian_partial_n::<N>(q, link, at_m, joint, out))
     }
 }

@@ -226,10 +226,10 @@ pub trait Robot: Send + Sync + std::fmt::Debug {
 /// robot so that evaluating them allocates nothing. Make one per robot (or per thread) and reuse it.
 #[derive(Debug, Clone)]
 pub struct Workspace {
-    m: DMatrix<f64>,
-    c: DMatrix<f64>,
-    j: DMatrix<f64>,
-    dj: DMatrix<f64>,
+    pub(crate) m: DMatrix<f64>,
+    pub(crate) c: DMatrix<f64>,
+    pub(crate) j: DMatrix<f64>,
+    pub(crate) dj: DMatrix<f64>,
 }
 
 impl Workspace {

@@ -330,3 +330,25 @@ fn unforced_motion_conserves_energy() {
         assert!(drift < 1e-8, "{} n={n}: relative energy drift {drift:e} over 10 s", robot.name());
     }
 }
+
+#[test]
+fn forward_dynamics_inverts_inverse_dynamics() {
+    // Models may override forward_dynamics with a fused kernel; it must agree with the
+    // matrices: q̈ = M⁻¹ (τ − C q̇ − g) for τ = M a + C q̇ + g.
+    let mut rng = StdRng::seed_from_u64(9);
+    for robot in models() {
+        let n = robot.dof();
+        let mut ws = Workspace::new(robot.as_ref());
+        for _ in 0..20 {
+            let q = rand_vec(n, &mut rng, 3.0);
+            let qd = rand_vec(n, &mut rng, 2.0);
+            let a = rand_vec(n, &mut rng, 5.0);
+            let mut tau = vec![0.0; n];
+            robot.inverse_dynamics(&q, &qd, &qd, &a, &mut ws, &mut tau);
+            let mut qdd = vec![0.0; n];
+            robot.forward_dynamics(&q, &qd, &tau, &mut ws, &mut qdd);
+            let e = rel_err(&qdd, &a);
+            assert!(e < 1e-10, "{} n={n}: forward ∘ inverse dynamics, relative error {e:e}", robot.name());
+        }
+    }
+}
