@@ -18,6 +18,7 @@ from netrobots._presets import list_presets, preset
 from netrobots.errors import InvalidInput, MissingDependency, NetRobotsError
 from netrobots.result import Result, simulate
 from netrobots.scenario import Scenario
+from netrobots.sweep import grid, log_uniform, normal, sweep, truncated_normal, uniform
 
 __all__ = [
     "MAX_DOF",
@@ -35,6 +36,7 @@ __all__ = [
     "models",
     "preset",
     "simulate",
+    "sweep", "grid", "uniform", "log_uniform", "normal", "truncated_normal",
 ]
 
 

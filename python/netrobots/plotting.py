@@ -7,6 +7,9 @@ errors per axis (Figs 3.6, 3.7), joint angles of the redundant agents (Fig 3.3),
 the agents with a manipulability sub-task (Fig 3.4), estimates. Every run: the control torques
 (Fig 3.9b shows only their synchronizing part, which is not recorded separately) and the storage
 function.
+Set-point runs (Chapter 5, Figs 5.7–5.10): the configuration q against the set point q_d (with the
+controller state x_c), the torque τ_s applied to the robot, and the storage functional with the
+energy the channels hold and the dissipation ∫K1|u_c|² of (5.8).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from netrobots.errors import require
-from netrobots.result import Result
+from netrobots.result import Result, SetpointResult
 
 __all__ = ["plot_result"]
 
@@ -31,7 +34,7 @@ def _plt() -> Any:
     return plt
 
 
-def _title(result: Result, what: str) -> str:
+def _title(result: Result | SetpointResult, what: str) -> str:
     fig = result.scenario.figure
     head = f"{fig} — " if fig else ""
     return f"{head}{result.scenario.name}: {what}"
@@ -50,12 +53,18 @@ def _save(plt: Any, fig: Any, out: Path, name: str, saved: list[Path]) -> None:
     saved.append(path)
 
 
-def plot_result(result: Result, out_dir: str | os.PathLike[str]) -> list[Path]:
+def plot_result(result: Result | SetpointResult, out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write the standard PNG plots of ``result`` into ``out_dir``; returns their paths."""
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     saved: list[Path] = []
+    if isinstance(result, SetpointResult):
+        _setpoint_plots(plt, result, out, saved)
+        return saved
+    if "teleop" in result.scenario.to_dict():  # Chapter 4 (netrobots._teleop.TeleopResult)
+        _teleop_plots(plt, result, out, saved)
+        return saved
     if result.scenario.space == "task":
         _task_plots(plt, result, out, saved)
     else:
@@ -212,4 +221,202 @@ def _storage(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r.storage_name or "V")
     ax.set_title(_title(r, f"storage function {r.storage_name}"), fontsize=9)
+    _save(plt, fig, out, "storage.png", saved)
+
+
+def _setpoint_plots(plt: Any, r: SetpointResult, out: Path, saved: list[Path]) -> None:
+    """Figs 5.7–5.10: (a) configuration q with q_d, (b) the torque applied to the robot."""
+    t, q, qd = r.t, r.signal("q"), r.desired()
+    n = q.shape[1]
+    unit = "mN·m" if r.scenario.get("robots.0.model.kind") == "omni" else "N·m"
+    status = "" if r.status == "finished" else f" (diverged at {r.diverged_at:.3g} s)"
+    fig, axes = _axes(plt, n)
+    for k, ax in enumerate(axes):
+        ax.plot(t, q[:, k], lw=1.2, label=f"$q_{k + 1}$")
+        ax.plot(t, r.signal("x_c")[:, k], ":", lw=1, label=f"$x_{{c,{k + 1}}}$")
+        ax.plot(t, qd[:, k], "k--", lw=1, label=f"$q_{{d,{k + 1}}}$")
+        ax.set_ylabel(f"joint {k + 1} [rad]")
+        ax.legend(ncol=3, fontsize=7, loc="lower right")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, f"(a) configuration, {r.architecture}{status}"), fontsize=9)
+    _save(plt, fig, out, "configuration.png", saved)
+
+    fig, axes = _axes(plt, n)
+    tau = r.signal("tau")
+    for k, ax in enumerate(axes):
+        ax.plot(t, tau[:, k], lw=1)
+        ax.set_ylabel(f"$\\tau_{{s,{k + 1}}}$ [{unit}]")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, "(b) torque applied to the robot"), fontsize=9)
+    _save(plt, fig, out, "torque.png", saved)
+
+    fig, ax = plt.subplots(figsize=(7.0, 3.2))
+    ax.plot(t, r.signal("total"), lw=1.2, label=f"S ({r.storage_name})")
+    ax.plot(t, r.signal("channel"), lw=1, label="channels")
+    ax.plot(t, r.signal("dissipated_control"), lw=1, label="$\\int K_1 |u_c|^2$")
+    ax.set_xlabel("t [s]")
+    ax.legend(fontsize=7)
+    ax.set_title(_title(r, "storage functional and dissipation"), fontsize=9)
+    _save(plt, fig, out, "storage.png", saved)
+
+
+# --- Chapter 4: teleoperation (netrobots._teleop.TeleopResult) ----------------------------------
+
+
+def _teleop_links(r: Any, robot: int, q: np.ndarray) -> np.ndarray:
+    """The joint positions (base, joints, tip) of ``robots.<robot>`` at ``q``, world frame, (n+1, 2)."""
+    model = r.scenario.model(robot)
+    base = np.asarray(r.scenario.get(f"robots.{robot}.base"), dtype=float)
+    pts = [base]
+    for k, length in enumerate(model.link_lengths):
+        pts.append(base + np.asarray(model.fk(q, link=k, at=length), dtype=float)[:2])
+    return np.array(pts)
+
+
+def _teleop_scene(ax: Any, r: Any) -> None:
+    """Walls (hatched on the closed side), obstacles (R dashed, r filled), set-points (×)."""
+    tp = r.scenario.get("teleop")
+    env = tp.get("environment", {})
+    lim = 3.2
+    for w in env.get("walls", []) if env.get("kind") == "walls" else []:
+        p, n = np.asarray(w["point"], float), np.asarray(w["normal"], float)
+        n = n / np.linalg.norm(n)
+        d = np.array([-n[1], n[0]])
+        a, b = p - lim * d, p + lim * d
+        ax.plot([a[0], b[0]], [a[1], b[1]], "k-", lw=1.5)
+        ax.fill([a[0], b[0], b[0] - 0.15 * n[0], a[0] - 0.15 * n[0]],
+                [a[1], b[1], b[1] - 0.15 * n[1], a[1] - 0.15 * n[1]], color="0.8", hatch="//", lw=0)
+    for i in range(2):
+        for st in r.scenario.get(f"robots.{i}.subtasks") or []:
+            if st.get("kind") != "collision":
+                continue
+            for o in st["obstacles"]:
+                c = o["center"]
+                ax.add_patch(_circle(c, o["R"], fill=False, ls="--", color="tab:red", lw=0.8))
+                ax.add_patch(_circle(c, o["r"], fill=True, color="tab:red", alpha=0.25))
+    human = tp.get("human", {})
+    for k, sp in enumerate(human.get("schedule", []) if human.get("kind") == "spring_damper" else []):
+        ax.plot(*sp["target"], "kx", ms=7)
+        ax.annotate(f"X*{k + 1}", sp["target"], fontsize=7, xytext=(3, 3), textcoords="offset points")
+
+
+def _circle(center: Any, radius: float, **kw: Any) -> Any:
+    from matplotlib.patches import Circle
+
+    return Circle(tuple(center), radius, **kw)
+
+
+def _teleop_obstacles_of(r: Any) -> list[dict[str, Any]]:
+    out = []
+    for st in r.scenario.get("robots.1.subtasks") or []:
+        if st.get("kind") == "collision":
+            out += st["obstacles"]
+    return out
+
+
+def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
+    """Figs 4.3–4.7: (a) tip paths with walls / obstacles / set-points and arm snapshots,
+    (b) errors e_i and ė_i, (c) slave joint angles with their limits, manipulability, forces,
+    storage functionals."""
+    t = r.t
+    x1, x2 = r.signal("x1"), r.signal("x2")
+    # (a) paths of the tips in the plane, the scene, and snapshots of the arms (Fig 4.5b / 4.6b)
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 5.0))
+    ax = axes[0]
+    _teleop_scene(ax, r)
+    ax.plot(x1[:, 0], x1[:, 1], lw=1.2, label="master $X_1$")
+    ax.plot(x2[:, 0], x2[:, 1], lw=1.2, label="slave $X_2$")
+    ax.plot(x1[0, 0], x1[0, 1], "o", ms=4, color="tab:blue")
+    ax.plot(x2[0, 0], x2[0, 1], "o", ms=4, color="tab:orange")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=7)
+    ax.set_title(_title(r, "(a) tip paths"), fontsize=9)
+    ax = axes[1]
+    _teleop_scene(ax, r)
+    picks = np.unique(np.linspace(0, t.size - 1, 9).round().astype(int))
+    cmap = plt.get_cmap("viridis")
+    for j, k in enumerate(picks):
+        color = cmap(j / max(1, len(picks) - 1))
+        pts = _teleop_links(r, 1, r.signal("q2")[k])
+        ax.plot(pts[:, 0], pts[:, 1], "-o", ms=2.5, lw=1.2, color=color, label=f"t = {t[k]:.0f} s")
+        mp = _teleop_links(r, 0, r.signal("q1")[k])
+        ax.plot(mp[:, 0], mp[:, 1], ":", lw=0.8, color=color)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.legend(fontsize=6, ncol=2, loc="lower left")
+    ax.set_title("(b) slave (solid) and master (dotted) configurations over time", fontsize=9)
+    _save(plt, fig, out, "paths.png", saved)
+
+    # errors (4.3): components of e_i and ė_i (Figs 4.3a, 4.4a)
+    fig, axes = _axes(plt, 4, height=1.5)
+    for ax, name, label in zip(axes, ("e1", "e2", "ed1", "ed2"), ("$e_1$ [m]", "$e_2$ [m]", "$\\dot e_1$ [m/s]", "$\\dot e_2$ [m/s]")):
+        sig = r.signal(name)
+        for k in range(sig.shape[1]):
+            ax.plot(t, sig[:, k], lw=1, label="xyz"[k])
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, "position and velocity errors (4.3)"), fontsize=9)
+    _save(plt, fig, out, "errors.png", saved)
+
+    # joint angles with limits (Fig 4.3b, c)
+    q2 = r.signal("q2")
+    limits: dict[int, tuple[float, float]] = {}
+    for st in r.scenario.get("robots.1.subtasks") or []:
+        if st.get("kind") == "joint_limits":
+            limits.update({lim["joint"]: (lim["min"], lim["max"]) for lim in st["limits"]})
+    fig, axes = _axes(plt, q2.shape[1] + 1, height=1.4)
+    q1 = r.signal("q1")
+    for k in range(q1.shape[1]):
+        axes[0].plot(t, q1[:, k], lw=1, label=f"$q_{{1{k + 1}}}$")
+    axes[0].set_ylabel("master [rad]")
+    axes[0].legend(fontsize=7, loc="upper right")
+    for k, ax in enumerate(axes[1:]):
+        ax.plot(t, q2[:, k], lw=1)
+        if k in limits:
+            for v in limits[k]:
+                ax.axhline(v, color="k", ls="--", lw=0.8)
+        ax.set_ylabel(f"$q_{{2{k + 1}}}$ [rad]")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, "joint angles (dashed: limits of (4.40))"), fontsize=9)
+    _save(plt, fig, out, "joints.png", saved)
+
+    # manipulability (Fig 4.7) and clearance to the obstacles
+    rows = 2 if _teleop_obstacles_of(r) else 1
+    fig, axes = _axes(plt, rows, height=2.0)
+    axes[0].plot(t, r.signal("manipulability_slave"), lw=1, label="slave")
+    axes[0].plot(t, r.signal("manipulability_master"), lw=1, label="master")
+    axes[0].set_ylabel("$\\sqrt{\\det J J^T}$")
+    axes[0].legend(fontsize=7)
+    if rows == 2:
+        axes[1].plot(t, r.signal("min_clearance"), lw=1)
+        axes[1].axhline(0.0, color="k", ls="--", lw=0.8)
+        axes[1].set_ylabel("min $d - r$ [m]")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, "manipulability"), fontsize=9)
+    _save(plt, fig, out, "manipulability.png", saved)
+
+    # forces: human F1 and environment F2 (force reflection, (4.36))
+    fig, axes = _axes(plt, 2, height=1.8)
+    for ax, name, label in zip(axes, ("f1", "f2"), ("human $F_1$ [N]", "environment $F_2$ [N]")):
+        sig = r.signal(name)
+        for k in range(sig.shape[1]):
+            ax.plot(t, sig[:, k], lw=1, label="xyz"[k])
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, "forces"), fontsize=9)
+    _save(plt, fig, out, "forces.png", saved)
+
+    # storage functionals of Theorems 4.1–4.3
+    fig, ax = plt.subplots(figsize=(7.0, 3.0))
+    for key in ("thm_4_1", "thm_4_2", "thm_4_3"):
+        ax.plot(t, r.signal(f"storage.{key}"), lw=1.6 if key == r.storage_name else 0.8,
+                label=key.replace("thm_", "Theorem ").replace("_", ".") + (" (applies)" if key == r.storage_name else ""))
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("V")
+    ax.legend(fontsize=7)
+    ax.set_title(_title(r, "storage functionals"), fontsize=9)
     _save(plt, fig, out, "storage.png", saved)

@@ -3,10 +3,18 @@
 ``netrobots.simulate(scenario)`` returns a :class:`Result`. Per-robot signals are ``"q"``,
 ``"qd"``, ``"X"``, ``"tau"``, ``"theta_hat"`` and the exchanged output ``"s"`` (joint space) or
 ``"r"`` (task space); ``"storage"`` is the theorem's storage function (one per run).
+
+A set-point scenario (Chapter 5, a ``[setpoint]`` table) gives a :class:`SetpointResult`
+instead: one robot's ``"q"``, ``"qd"``, ``"tau"`` (the torque τ_s applied to it), the controller's
+``"x_c"``, ``"u_c"``, ``"y_c"``, the waves ``"v1"``, ``"z1"``, ``"z2"``, ``"v2"``, the terms of the
+storage functional (``"kinetic"``, ``"potential"``, ``"channel"``, ``"total"`` = ``"storage"``,
+``"dissipated_control"``, ``"dissipated_natural"``, ``"external_work"``, ``"balance"``) and the
+theorems' ``bounds``.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from typing import Any
 
@@ -15,7 +23,7 @@ import numpy as np
 from netrobots.errors import InvalidInput, NetRobotsError, require
 from netrobots.scenario import Scenario
 
-__all__ = ["Result", "simulate", "ROBOT_SIGNALS"]
+__all__ = ["Result", "SetpointResult", "simulate", "ROBOT_SIGNALS", "SETPOINT_SIGNALS", "STORAGE_TERMS"]
 
 ROBOT_SIGNALS = ("q", "qd", "X", "tau", "theta_hat", "signal")
 _DIMS = {
@@ -252,17 +260,182 @@ class Result:
         )
 
 
+SETPOINT_SIGNALS = ("q", "qd", "tau", "x_c", "u_c", "y_c", "v1", "z1", "z2", "v2")
+STORAGE_TERMS = ("kinetic", "potential", "channel", "total", "dissipated_control", "dissipated_natural",
+                 "external_work", "balance")  # fmt: skip
+# the storage functional each architecture's theorem uses (docs/scenario.md)
+_STORAGE_NAMES = {"direct": "direct", "scattering": "5.6-5.7", "rate_scaled": "5.26",
+                  "position_feedback": "theorem-5.3"}  # fmt: skip
+
+
+class SetpointResult:
+    """What ``simulate`` returns for a set-point (Chapter 5) scenario. Arrays are read-only.
+
+    ``signal(name)``: (T, n) for ``SETPOINT_SIGNALS``, (T,) for ``STORAGE_TERMS`` and ``"storage"``
+    (the theorem's functional, = ``"total"``). ``bounds`` is the dict of the sufficient conditions
+    (``T_M``, ``round_trip``, ``K2_max_thm_5_3``, ``K2_max_cor_5_1``, ``B_n_min_cor_5_1``,
+    ``d_max_5_24``, ``predicted_final_q``, ``violations``, …)."""
+
+    __slots__ = ("scenario", "_raw", "t", "_signals", "_storage", "q_d")
+
+    def __init__(self, raw: Mapping[str, Any], scenario: Scenario) -> None:
+        self.scenario = scenario
+        self._raw = dict(raw)
+        self.t = _frozen(np.asarray(raw["t"], dtype=float))
+        t_len = self.t.shape[0]
+        self._signals: dict[str, np.ndarray] = {}
+        for key in SETPOINT_SIGNALS:
+            arr = np.asarray(raw[key], dtype=float)
+            if arr.ndim == 1:
+                arr = arr.reshape(t_len, -1)
+            if arr.shape[0] != t_len:  # pragma: no cover - a native bug
+                raise NetRobotsError(f"{key} has {arr.shape[0]} rows for {t_len} times")
+            self._signals[key] = _frozen(arr)
+        self._storage = {k: _frozen(np.asarray(raw["storage"][k], dtype=float).reshape(-1)) for k in STORAGE_TERMS}
+        self.q_d = _frozen(np.asarray(raw["q_d"], dtype=float))
+
+    # --- status -------------------------------------------------------------------------------
+
+    @property
+    def status(self) -> str:
+        """``"finished"`` or ``"diverged"``."""
+        return str(self._raw["status"])
+
+    @property
+    def diverged_at(self) -> float | None:
+        value = self._raw.get("diverged_at")
+        return None if value is None else float(value)
+
+    @property
+    def reason(self) -> str | None:
+        value = self._raw.get("reason")
+        return None if value is None else str(value)
+
+    @property
+    def metrics(self) -> dict[str, float]:
+        return {k: float(v) for k, v in self._raw.get("metrics", {}).items()}
+
+    @property
+    def bounds(self) -> dict[str, Any]:
+        return copy.deepcopy(dict(self._raw["bounds"]))
+
+    @property
+    def warnings(self) -> list[str]:
+        return [str(w) for w in self._raw.get("warnings", [])]
+
+    @property
+    def wall_time(self) -> float:
+        return float(self._raw.get("wall_time", float("nan")))
+
+    @property
+    def architecture(self) -> str:
+        return str(self._raw["architecture"])
+
+    @property
+    def storage_name(self) -> str:
+        """The theorem's functional: ``"5.6-5.7"`` (Thm 5.1), ``"5.26"`` (Thm 5.2),
+        ``"theorem-5.3"`` (Thm 5.3), ``"direct"`` (no theorem)."""
+        return _STORAGE_NAMES.get(self.architecture, self.architecture)
+
+    @property
+    def storage(self) -> np.ndarray:
+        return self._storage["total"]
+
+    @property
+    def n_robots(self) -> int:
+        return 1
+
+    # --- signals ------------------------------------------------------------------------------
+
+    def signal(self, name: str) -> np.ndarray:
+        """A recorded signal: (T, n) for q, qd, tau, x_c, u_c, y_c, v1, z1, z2, v2; (T,) for a
+        storage term or ``"storage"``."""
+        if name in self._signals:
+            return self._signals[name]
+        if name == "storage":
+            return self.storage
+        if name in self._storage:
+            return self._storage[name]
+        raise InvalidInput(f"signal {name!r}: expected one of {', '.join(self.signal_names())}")
+
+    def signal_names(self) -> list[str]:
+        return [*SETPOINT_SIGNALS, "storage", *STORAGE_TERMS]
+
+    def desired(self) -> np.ndarray:
+        """q_d at the recorded times, shape (T, n)."""
+        return _frozen(np.broadcast_to(self.q_d, (self.t.size, self.q_d.size)))
+
+    def error(self) -> np.ndarray:
+        """|q(t) − q_d| (Euclidean) per recorded time."""
+        return np.asarray(np.linalg.norm(self._signals["q"] - self.q_d, axis=1), dtype=float)
+
+    def window(self, start: float, stop: float | None = None) -> np.ndarray:
+        """A boolean mask of the recorded times in [start, stop]."""
+        stop = self.t[-1] if stop is None else stop
+        return (self.t >= start) & (self.t <= stop)
+
+    # --- views --------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """Flat arrays for ``np.savez``: t, q_d, every signal and storage term."""
+        out: dict[str, Any] = {"t": self.t, "q_d": self.q_d}
+        out.update(self._signals)
+        out.update({f"storage_{k}": v for k, v in self._storage.items()})
+        return out
+
+    def save_npz(self, path: str) -> None:
+        """Write ``to_dict()`` to a compressed ``.npz`` file."""
+        try:
+            np.savez_compressed(path, **self.to_dict())
+        except OSError as err:
+            raise InvalidInput(f"{path}: cannot write the result: {err.strerror or err}") from None
+
+    def to_pandas(self, form: str = "long") -> Any:
+        """A pandas DataFrame: ``form="wide"`` (index t, columns ``{signal}.{joint}`` and the storage
+        terms) or ``"long"`` (columns t, signal, index, value; storage terms have index 0)."""
+        pd: Any = require("pandas", "SetpointResult.to_pandas()")
+        if form not in ("long", "wide"):
+            raise InvalidInput(f"form = {form!r}: expected 'long' or 'wide'")
+        columns: dict[str, np.ndarray] = {}
+        for key, arr in self._signals.items():
+            for k in range(arr.shape[1]):
+                columns[f"{key}.{k}"] = arr[:, k]
+        columns.update(self._storage)
+        wide = pd.DataFrame(columns, index=pd.Index(self.t, name="t"))
+        if form == "wide":
+            return wide
+        long = wide.reset_index().melt(id_vars="t", var_name="column", value_name="value")
+        parts = long["column"].str.split(".", expand=True).reindex(columns=range(2))
+        long["signal"] = parts[0]
+        long["index"] = pd.to_numeric(parts[1], errors="coerce").fillna(0).astype(int)
+        return long[["t", "signal", "index", "value"]]
+
+    def __repr__(self) -> str:
+        extra = f", diverged_at={self.diverged_at:.4g}" if self.diverged_at is not None else ""
+        return (
+            f"SetpointResult({self.scenario.name!r}, {self.architecture}, status={self.status!r}{extra}, "
+            f"samples={self.t.size})"
+        )
+
+
 def _frozen(arr: np.ndarray) -> np.ndarray:
     arr = np.ascontiguousarray(arr)
     arr.setflags(write=False)
     return arr
 
 
-def simulate(scenario: Scenario | Mapping[str, Any]) -> Result:
-    """Run a scenario (a :class:`Scenario` or a dict) with the native engine."""
+def simulate(scenario: Scenario | Mapping[str, Any]) -> Result | SetpointResult:
+    """Run a scenario (a :class:`Scenario` or a dict) with the native engine: a
+    :class:`Result`, or a :class:`SetpointResult` for a set-point (Chapter 5) scenario."""
     from netrobots.scenario import _native_fn
 
     if not isinstance(scenario, Scenario):
         scenario = Scenario(scenario)
+    if scenario.is_setpoint:
+        return SetpointResult(_native_fn("simulate_setpoint")(scenario.to_dict()), scenario)
+    if "teleop" in scenario.to_dict():  # Chapter 4: a TeleopResult (netrobots._teleop)
+        from netrobots._teleop import TeleopResult
+
+        return TeleopResult(_native_fn("simulate_teleop")(scenario.to_dict()), scenario)  # type: ignore[return-value]
     raw = _native_fn("simulate")(scenario.to_dict())
     return Result(raw, scenario)

@@ -205,7 +205,11 @@ class Scenario:
             raise InvalidInput(f"{source}: {err}") from None
 
     def _validated(self, raw: dict[str, Any]) -> dict[str, Any]:
-        filled = _native_fn("validate_scenario")(copy.deepcopy(raw))
+        # a top-level [setpoint] table makes a Chapter-5 scenario (docs/scenario.md)
+        check = "validate_setpoint" if "setpoint" in raw else "validate_scenario"
+        if "teleop" in raw:  # a top-level [teleop] table makes a Chapter-4 scenario
+            check = "validate_teleop"
+        filled = _native_fn(check)(copy.deepcopy(raw))
         if not isinstance(filled, Mapping):  # pragma: no cover - a native bug
             raise NetRobotsError(f"validate_scenario returned {type(filled).__name__}, not a dict")
         return _plain(filled, "")
@@ -283,9 +287,22 @@ class Scenario:
         return len(self._filled.get("robots", []))
 
     @property
+    def is_setpoint(self) -> bool:
+        """Whether this is a set-point scenario (Chapter 5: a ``[setpoint]`` table, one robot)."""
+        return "setpoint" in self._filled
+
+    @property
     def space(self) -> str:
-        """``"joint"`` (Chapter 2) or ``"task"`` (Chapter 3)."""
+        """``"joint"`` (Chapter 2, and set-point scenarios) or ``"task"`` (Chapter 3)."""
         return str(self._filled.get("trajectory", {}).get("space", "joint"))
+
+    def setpoint_delays(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """Set-point scenarios: ``(T1(t), T2(t))``, the forward (robot → controller) and backward
+        (controller → robot) delays, seconds."""
+        if not self.is_setpoint:
+            raise InvalidInput(f"scenario {self.name!r} has no [setpoint] table")
+        sp = self._filled["setpoint"]
+        return delay_value(sp["delay_forward"], t), delay_value(sp["delay_backward"], t)
 
     def edges(self) -> list[tuple[int, int]]:
         """The edges as (j, i) pairs of 0-based robot indices: robot i receives robot j's output."""
@@ -311,7 +328,11 @@ class Scenario:
         return _native.PlanarArm(lengths, masses, inertias, **known)
 
     def desired(self, t: np.ndarray | float) -> np.ndarray:
-        """The shared desired trajectory q_d(t) or X_d(t), shape (len(t), dim)."""
+        """The shared desired trajectory q_d(t) or X_d(t), shape (len(t), dim); for a set-point
+        scenario the constant ``setpoint.q_d``."""
+        if self.is_setpoint:
+            q_d = np.asarray(self._filled["setpoint"]["q_d"], dtype=float)
+            return np.broadcast_to(q_d, (np.atleast_1d(np.asarray(t)).shape[0], q_d.size)).copy()
         return trajectory_value(self._filled.get("trajectory", {}), t)
 
     # --- value semantics ----------------------------------------------------------------------
@@ -341,6 +362,11 @@ class Scenario:
 
     def __repr__(self) -> str:
         f = self._filled
+        if self.is_setpoint:
+            return (
+                f"Scenario(name={self.name!r}, setpoint={f['setpoint']['architecture']!r}, "
+                f"t_final={f.get('t_final')!r}, dt={f.get('dt')!r})"
+            )
         law = f.get("coupling", {}).get("law", "none")
         return (
             f"Scenario(name={self.name!r}, robots={self.n_robots}, edges={len(f.get('edges', {}))}, "
@@ -408,7 +434,7 @@ class _TomlWriter:
     """The scenario layout of docs/scenario.md: tables and arrays of tables for the structure,
     vectors on one line, delays as inline tables. Scalars and keys are quoted by tomli-w."""
 
-    _INLINE = ("delay",)
+    _INLINE = ("delay", "delay_forward", "delay_backward")
 
     def __init__(self) -> None:
         self._tomli_w: Any = require("tomli_w", "Scenario.to_toml()")

@@ -5,7 +5,10 @@ mod convert;
 mod errors;
 mod graph;
 mod robots;
+mod setpoint;
 mod sim;
+mod teleop;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -18,6 +21,12 @@ mod _native {
     use crate::robots::{Omni, PlanarArm, RobotModel};
     #[pymodule_export]
     use crate::sim::{simulate, validate_scenario};
+    #[pymodule_export]
+    use crate::sweep::sweep_chunk;
+    #[pymodule_export]
+    use crate::setpoint::{simulate_setpoint, validate_setpoint};
+    #[pymodule_export]
+    use crate::teleop::{simulate_teleop, validate_teleop};
 
     use pyo3::prelude::*;
 

@@ -49,7 +49,7 @@ fn find_non_finite(obj: &Bound<'_, PyAny>, path: &mut Vec<String>) -> Option<(St
     None
 }
 
-fn to_value(data: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
+pub(crate) fn to_value(data: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
     let py = data.py();
     if !data.is_instance_of::<PyDict>() {
         return Err(invalid_input(
@@ -69,7 +69,7 @@ fn to_value(data: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
     pythonize::depythonize(data).map_err(|e| invalid_input(py, format!("(scenario): {e}")))
 }
 
-fn sim_error(py: Python<'_>, e: SimError) -> PyErr {
+pub(crate) fn sim_error(py: Python<'_>, e: SimError) -> PyErr {
     invalid_input(py, e.to_string())
 }
 
@@ -85,7 +85,7 @@ pub fn validate_scenario<'py>(
     pythonize::pythonize(py, &out).map_err(|e| invalid_input(py, format!("(scenario): {e}")))
 }
 
-fn matrix<'py>(
+pub(crate) fn matrix<'py>(
     py: Python<'py>,
     rows: usize,
     cols: usize,

@@ -49,7 +49,9 @@ pub mod graph;
 pub mod network;
 pub mod normalize;
 pub mod scenario;
+pub mod setpoint;
 pub mod simulate;
+pub mod teleop;
 pub mod trajectory;
 pub mod validate;
 

@@ -1,0 +1,744 @@
+//! Chapter-5 scenarios: one robot and its set-point controller on two sides of a delayed
+//! network (docs/scenario.md, "Set-point scenarios (Chapter 5)").
+//!
+//! A set-point scenario is told apart from a Chapter 2–3 one by its top-level `[setpoint]` table.
+//! It has exactly one `[[robots]]` entry (`model` as in Chapters 2–3 and `q0`, no controller), no
+//! `coupling`, `trajectory` or `edges`:
+//!
+//! ```text
+//! serde_json::Value ──SetpointDoc::from_value──► SetpointDoc ──validate_setpoint──►
+//!     SetpointPlan (a netrobots_waves::SetpointScenario) ──run_setpoint──► SetpointRun
+//! ```
+//!
+//! The robot model and the delay tables are those of [`crate::scenario`] (`ModelSpec`,
+//! `DelaySpec`), built by the same code as for Chapters 2–3; the physics is `netrobots-waves`
+//! (Figs 5.3–5.6, Theorems 5.1–5.3, Corollary 5.1). Every error names its field path
+//! (`setpoint.K2.1`, `setpoint.delay_forward.mean`, `robots.0.model.masses.1`).
+//!
+//! ```
+//! use netrobots_sim::setpoint::{run_setpoint, validate_setpoint_value};
+//! let v = serde_json::json!({
+//!     "name": "scattering", "t_final": 2.0, "dt": 2e-3, "record_every": 10,
+//!     "robots": [{"model": {"kind": "omni"}}],
+//!     "setpoint": {"architecture": "scattering", "K1": 40.0, "K2": [400.0, 600.0, 600.0],
+//!                  "b": 40.0, "q_d": [0.4, 0.5, 0.3],
+//!                  "delay_forward": {"kind": "constant", "value": 0.3},
+//!                  "delay_backward": {"kind": "constant", "value": 0.2}},
+//! });
+//! let plan = validate_setpoint_value(&v)?;
+//! let run = run_setpoint(&plan)?;
+//! assert!(!run.result.status.is_diverged());
+//! // Theorem 5.1: the storage decreases by exactly ∫ K1 |u_c|² (5.8).
+//! assert!(run.metrics["energy_balance_residual"] < 1e-3);
+//! // A wrong value names its field:
+//! let mut bad = v.clone();
+//! bad["setpoint"]["K2"][1] = serde_json::json!(-1.0);
+//! assert_eq!(validate_setpoint_value(&bad).unwrap_err().path(), "setpoint.K2.1");
+//! # Ok::<(), netrobots_sim::SimError>(())
+//! ```
+
+use std::collections::BTreeMap;
+
+use netrobots_dde::{Delay, DelayModel};
+use serde::{Deserialize, Serialize};
+
+pub use netrobots_waves::{
+    Architecture, Bounds, DivergenceReason, RunStatus as SetpointStatus, SetpointResult,
+    SetpointScenario, StorageTrace, WavesError,
+};
+
+use crate::error::{SimError, show_vec};
+use crate::scenario::{DelaySpec, Gain, HumanSpec, ModelSpec, brief};
+use crate::validate::{
+    MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, MAX_STEPS, build_model, convert_delay,
+};
+
+fn one_u64() -> u64 {
+    1
+}
+fn default_divergence_limit() -> f64 {
+    1e3
+}
+
+/// A Chapter-5 scenario (docs/scenario.md). Field names follow the file format exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetpointDoc {
+    /// Free text, required.
+    pub name: String,
+    /// Optional free text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    /// Optional: the dissertation figure it redraws.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub figure: Option<String>,
+    /// Simulated time span, s (> 0).
+    pub t_final: f64,
+    /// Fixed RK4 step, s (> 0, ≤ t_final, ≤ the smallest delay).
+    pub dt: f64,
+    /// Record every k steps (≥ 1). Default 1.
+    #[serde(default = "one_u64")]
+    pub record_every: u64,
+    /// Exactly one robot.
+    pub robots: Vec<SetpointRobot>,
+    /// The controller and the network.
+    pub setpoint: SetpointSpec,
+}
+
+/// The `[[robots]]` entry of a set-point scenario: a model and its initial configuration
+/// (it starts at rest).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetpointRobot {
+    /// `q(0)`, rad. Default zeros.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q0: Option<Vec<f64>>,
+    /// The plant (as in Chapters 2–3).
+    pub model: ModelSpec,
+}
+
+/// Which of Figs 5.3–5.6 connects the robot and its controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArchitectureSpec {
+    /// Fig 5.3, no scattering.
+    Direct,
+    /// Fig 5.4, Theorem 5.1.
+    Scattering,
+    /// Fig 5.5, (5.25), Theorem 5.2.
+    RateScaled,
+    /// Fig 5.6, (5.28)–(5.31), Theorem 5.3 / Corollary 5.1.
+    PositionFeedback,
+}
+
+impl From<ArchitectureSpec> for Architecture {
+    fn from(a: ArchitectureSpec) -> Self {
+        match a {
+            ArchitectureSpec::Direct => Self::Direct,
+            ArchitectureSpec::Scattering => Self::Scattering,
+            ArchitectureSpec::RateScaled => Self::RateScaled,
+            ArchitectureSpec::PositionFeedback => Self::PositionFeedback,
+        }
+    }
+}
+
+/// The `[setpoint]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetpointSpec {
+    /// `"direct"` | `"scattering"` | `"rate_scaled"` | `"position_feedback"`.
+    pub architecture: ArchitectureSpec,
+    /// Damping gain `K1` of (5.2)/(5.28): a number or n entries, > 0.
+    #[serde(rename = "K1")]
+    pub k1: Gain,
+    /// Stiffness gain `K2`: a number or n entries, > 0.
+    #[serde(rename = "K2")]
+    pub k2: Gain,
+    /// Wave impedance `b` of (5.4), > 0; required unless `architecture = "direct"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub b: Option<f64>,
+    /// `[d1, d2]` of (5.25), each in (0, 1]; required for `"rate_scaled"`, refused otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub d: Option<Vec<f64>>,
+    /// Natural damping `B_n` of (5.37): a number or n entries, ≥ 0. Default 0.
+    #[serde(rename = "B_n", default, skip_serializing_if = "Option::is_none")]
+    pub b_n: Option<Gain>,
+    /// Set point, rad, n entries.
+    pub q_d: Vec<f64>,
+    /// Controller state `x_c(0)`, rad. Default `q0`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_c0: Option<Vec<f64>>,
+    /// `T1(t)`, robot → controller.
+    pub delay_forward: DelaySpec,
+    /// `T2(t)`, controller → robot.
+    pub delay_backward: DelaySpec,
+    /// External torque `τ_e(t)` of (5.1): piecewise linear, held outside. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external_torque: Option<HumanSpec>,
+    /// Stop as diverged when some `|q_i|` (rad) or `|q̇_i|` (rad/s) exceeds this. Default 1e3.
+    #[serde(default = "default_divergence_limit")]
+    pub divergence_limit: f64,
+}
+
+/// Whether a JSON-like scenario is a set-point (Chapter 5) one: it has a `setpoint` table.
+pub fn is_setpoint(value: &serde_json::Value) -> bool {
+    value.get("setpoint").is_some()
+}
+
+impl SetpointDoc {
+    /// Reads a set-point scenario: unknown fields (`coupling`, `edges`, a robot's
+    /// `controller`, …), missing fields and wrong types are errors naming the field path.
+    pub fn from_value(value: &serde_json::Value) -> Result<Self, SimError> {
+        serde_path_to_error::deserialize(value).map_err(|e| read_error(value, e))
+    }
+
+    /// The scenario as a JSON value (the inverse of [`SetpointDoc::from_value`]).
+    pub fn to_value(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("a set-point scenario always serializes")
+    }
+}
+
+/// A validated set-point scenario, ready to run.
+#[derive(Debug, Clone)]
+pub struct SetpointPlan {
+    /// What the user gave.
+    pub doc: SetpointDoc,
+    /// The physics.
+    pub scenario: SetpointScenario,
+    /// Bypassed theorem assumptions (the bounds' violations), in words.
+    pub warnings: Vec<String>,
+}
+
+/// A run: the physics' result and the metrics of docs/scenario.md.
+#[derive(Debug, Clone)]
+pub struct SetpointRun {
+    /// Everything recorded.
+    pub result: SetpointResult,
+    /// `final_error`, `peak_error`, `error_after_half`, `storage_max_increase`,
+    /// `energy_balance_residual`, `energy_balance_max`, `dissipated_control`, `round_trip`.
+    pub metrics: BTreeMap<String, f64>,
+    /// As [`SetpointPlan::warnings`].
+    pub warnings: Vec<String>,
+}
+
+fn finite(path: &str, x: f64) -> Result<f64, SimError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be finite"))
+    }
+}
+
+fn positive(path: &str, x: f64) -> Result<f64, SimError> {
+    finite(path, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be positive"))
+    }
+}
+
+fn joint_vec(path: &str, v: &[f64], n: usize) -> Result<Vec<f64>, SimError> {
+    if v.len() != n {
+        return Err(SimError::invalid(
+            path,
+            show_vec(v),
+            format!("must have {n} entries (one per joint), has {}", v.len()),
+        ));
+    }
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{path}.{i}"), *x)?;
+    }
+    Ok(v.to_vec())
+}
+
+/// A diagonal gain of `n` entries, each > 0 (`strict`) or ≥ 0.
+fn joint_gain(path: &str, g: &Gain, n: usize, strict: bool) -> Result<Vec<f64>, SimError> {
+    let Some(v) = g.diagonal(n) else {
+        return Err(SimError::invalid(
+            path,
+            show_vec(g.entries()),
+            format!(
+                "must be a number or have {n} entries (one per joint), has {}",
+                g.entries().len()
+            ),
+        ));
+    };
+    for (i, x) in g.entries().iter().enumerate() {
+        let p = match g {
+            Gain::Scalar(_) => path.to_owned(),
+            Gain::Diagonal(_) => format!("{path}.{i}"),
+        };
+        finite(&p, *x)?;
+        if strict && *x <= 0.0 {
+            return Err(SimError::invalid(p, x, "must be positive"));
+        }
+        if !strict && *x < 0.0 {
+            return Err(SimError::invalid(p, x, "must be non-negative"));
+        }
+    }
+    Ok(v)
+}
+
+fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
+    let Some(d) = convert_delay(path, spec)? else {
+        return Err(SimError::invalid(
+            path,
+            "{kind = \"none\"}",
+            "Chapter 5 needs a delay on each direction (at least dt)",
+        ));
+    };
+    if d.min_delay_secs() < dt * (1.0 - 1e-12) {
+        return Err(SimError::invalid(
+            path,
+            format!("min {} s", d.min_delay_secs()),
+            format!("the delay must be at least dt = {dt} s at all times"),
+        ));
+    }
+    if d.max_rate() >= 1.0 {
+        return Err(SimError::invalid(
+            path,
+            format!("max |dT/dt| = {}", d.max_rate()),
+            "the delay's rate must stay below 1 (signals must arrive in order)",
+        ));
+    }
+    if d.max_delay_secs() / dt > MAX_DELAY_STEPS {
+        return Err(SimError::invalid(
+            path,
+            format!("max {} s", d.max_delay_secs()),
+            format!("T_max / dt exceeds the limit {MAX_DELAY_STEPS:.0e}"),
+        ));
+    }
+    Ok(d)
+}
+
+/// Maps a field name of [`SetpointScenario`] (`k2[1]`, `t1`, …) to the format's path.
+fn scenario_path(field: &str) -> String {
+    let (head, rest) = match field.find(['[', '.']) {
+        Some(k) => field.split_at(k),
+        None => (field, ""),
+    };
+    let rest = rest.replace('[', ".").replace(']', "");
+    let base = match head {
+        "k1" => "setpoint.K1",
+        "k2" => "setpoint.K2",
+        "b" => "setpoint.b",
+        "d1" => "setpoint.d.0",
+        "d2" => "setpoint.d.1",
+        "b_n" => "setpoint.B_n",
+        "q0" => "robots.0.q0",
+        "x_c0" => "setpoint.x_c0",
+        "q_d" => "setpoint.q_d",
+        "t1" => "setpoint.delay_forward",
+        "t2" => "setpoint.delay_backward",
+        "external_torque" => "setpoint.external_torque",
+        "dt_secs" => "dt",
+        "t_final_secs" => "t_final",
+        "record_every" => "record_every",
+        "divergence_limit" => "setpoint.divergence_limit",
+        other => other,
+    };
+    format!("{base}{rest}")
+}
+
+fn waves_error(e: WavesError) -> SimError {
+    match e {
+        WavesError::WrongLength {
+            field,
+            expected,
+            got,
+        } => SimError::invalid(
+            scenario_path(&field),
+            format!("{got} entries"),
+            format!("must have {expected} entries (one per joint)"),
+        ),
+        WavesError::InvalidValue { field, value, why } => {
+            SimError::invalid(scenario_path(&field), value, why)
+        }
+        WavesError::Invalid { field, why } => {
+            SimError::invalid(scenario_path(&field), "(see reason)", why)
+        }
+        WavesError::Dde(e) => SimError::Integrator(e),
+    }
+}
+
+/// Reads and validates a JSON-like set-point scenario.
+pub fn validate_setpoint_value(value: &serde_json::Value) -> Result<SetpointPlan, SimError> {
+    validate_setpoint(&SetpointDoc::from_value(value)?)
+}
+
+/// Every semantic check of a set-point scenario (each failure names the field path), giving
+/// the physics' [`SetpointScenario`].
+pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
+    let t_final = positive("t_final", doc.t_final)?;
+    let dt = positive("dt", doc.dt)?;
+    if dt > t_final {
+        return Err(SimError::invalid(
+            "dt",
+            dt,
+            format!("must be ≤ t_final = {t_final}"),
+        ));
+    }
+    let steps = t_final / dt;
+    if steps > MAX_STEPS {
+        return Err(SimError::invalid(
+            "dt",
+            dt,
+            format!("t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}"),
+        ));
+    }
+    if doc.record_every == 0 {
+        return Err(SimError::invalid("record_every", 0, "must be ≥ 1"));
+    }
+    if doc.robots.len() != 1 {
+        return Err(SimError::invalid(
+            "robots",
+            format!("{} robots", doc.robots.len()),
+            "a set-point scenario has exactly one robot",
+        ));
+    }
+    let spec = &doc.robots[0];
+    let robot = build_model(0, &spec.model)?;
+    let n = robot.dof();
+    let recorded = (steps / doc.record_every as f64 + 2.0) * (11 * n + 7) as f64;
+    if recorded > MAX_RECORDED_FLOATS {
+        return Err(SimError::invalid(
+            "record_every",
+            doc.record_every,
+            format!("{recorded:.3e} recorded numbers exceed the limit {MAX_RECORDED_FLOATS:.0e}"),
+        ));
+    }
+    let q0 = match &spec.q0 {
+        Some(v) => joint_vec("robots.0.q0", v, n)?,
+        None => vec![0.0; n],
+    };
+    let sp = &doc.setpoint;
+    let arch: Architecture = sp.architecture.into();
+    let k1 = joint_gain("setpoint.K1", &sp.k1, n, true)?;
+    let k2 = joint_gain("setpoint.K2", &sp.k2, n, true)?;
+    let b = match sp.b {
+        Some(b) => positive("setpoint.b", b)?,
+        None if arch == Architecture::Direct => k1[0],
+        None => {
+            return Err(SimError::invalid(
+                "setpoint.b",
+                "(missing)",
+                format!(
+                    "the wave impedance is required for architecture {:?}",
+                    arch.name()
+                ),
+            ));
+        }
+    };
+    let (d1, d2) = match (&sp.d, arch) {
+        (Some(d), Architecture::RateScaled) => {
+            if d.len() != 2 {
+                return Err(SimError::invalid(
+                    "setpoint.d",
+                    show_vec(d),
+                    "must be [d1, d2] (robot → controller, controller → robot)",
+                ));
+            }
+            for (i, x) in d.iter().enumerate() {
+                let p = format!("setpoint.d.{i}");
+                positive(&p, *x)?;
+                if *x > 1.0 {
+                    return Err(SimError::invalid(p, x, "must lie in (0, 1]"));
+                }
+            }
+            (d[0], d[1])
+        }
+        (None, Architecture::RateScaled) => {
+            return Err(SimError::invalid(
+                "setpoint.d",
+                "(missing)",
+                "rate_scaled needs d = [d1, d2] of (5.25), checked against (5.24)",
+            ));
+        }
+        (Some(d), _) => {
+            return Err(SimError::invalid(
+                "setpoint.d",
+                show_vec(d),
+                format!(
+                    "only architecture \"rate_scaled\" uses d (this is {:?})",
+                    arch.name()
+                ),
+            ));
+        }
+        (None, _) => (1.0, 1.0),
+    };
+    let b_n = match &sp.b_n {
+        Some(g) => joint_gain("setpoint.B_n", g, n, false)?,
+        None => vec![0.0; n],
+    };
+    let q_d = joint_vec("setpoint.q_d", &sp.q_d, n)?;
+    let x_c0 = match &sp.x_c0 {
+        Some(v) => joint_vec("setpoint.x_c0", v, n)?,
+        None => q0.clone(),
+    };
+    let t1 = delay("setpoint.delay_forward", &sp.delay_forward, dt)?;
+    let t2 = delay("setpoint.delay_backward", &sp.delay_backward, dt)?;
+    let external_torque = match &sp.external_torque {
+        None => None,
+        Some(h) => Some(external_torque(h, n)?),
+    };
+    let limit = positive("setpoint.divergence_limit", sp.divergence_limit)?;
+
+    let mut s = SetpointScenario::new(robot, arch, k1, k2, b, q_d, t1, t2);
+    s.d1 = d1;
+    s.d2 = d2;
+    s.b_n = b_n;
+    s.q0 = q0;
+    s.x_c0 = x_c0;
+    s.external_torque = external_torque;
+    s.dt_secs = dt;
+    s.t_final_secs = t_final;
+    s.record_every = doc.record_every as usize;
+    s.divergence_limit = limit;
+    s.validate().map_err(waves_error)?;
+    let warnings = Bounds::of(&s)
+        .violations
+        .into_iter()
+        .map(|v| format!("{}: {v}", arch.name()))
+        .collect();
+    Ok(SetpointPlan {
+        doc: doc.clone(),
+        scenario: s,
+        warnings,
+    })
+}
+
+fn external_torque(h: &HumanSpec, n: usize) -> Result<netrobots_waves::ExternalTorque, SimError> {
+    let path = "setpoint.external_torque";
+    if h.times.is_empty() {
+        return Err(SimError::invalid(
+            format!("{path}.times"),
+            "[]",
+            "needs at least one time",
+        ));
+    }
+    if h.values.len() != h.times.len() {
+        return Err(SimError::invalid(
+            format!("{path}.values"),
+            format!("{} rows", h.values.len()),
+            format!("must have one row per time ({})", h.times.len()),
+        ));
+    }
+    for (i, t) in h.times.iter().enumerate() {
+        finite(&format!("{path}.times.{i}"), *t)?;
+        if i > 0 && *t <= h.times[i - 1] {
+            return Err(SimError::invalid(
+                format!("{path}.times.{i}"),
+                t,
+                "times must be strictly increasing",
+            ));
+        }
+    }
+    for (i, row) in h.values.iter().enumerate() {
+        joint_vec(&format!("{path}.values.{i}"), row, n)?;
+    }
+    netrobots_waves::ExternalTorque::new(h.times.clone(), h.values.clone()).map_err(waves_error)
+}
+
+/// The plan's scenario with every default filled in (`record_every`, `q0`, `b`, `B_n`,
+/// `x_c0`, `divergence_limit`; gains as given, the model as given).
+pub fn normalized_setpoint(plan: &SetpointPlan) -> SetpointDoc {
+    let mut out = plan.doc.clone();
+    let s = &plan.scenario;
+    out.robots[0].q0 = Some(s.q0.clone());
+    let sp = &mut out.setpoint;
+    sp.b = Some(s.b);
+    if sp.b_n.is_none() {
+        sp.b_n = Some(Gain::Scalar(0.0));
+    }
+    sp.x_c0 = Some(s.x_c0.clone());
+    out
+}
+
+/// Validates `doc` and returns it with every default filled in.
+pub fn normalize_setpoint(doc: &SetpointDoc) -> Result<SetpointDoc, SimError> {
+    Ok(normalized_setpoint(&validate_setpoint(doc)?))
+}
+
+/// Largest rise of `v` over any earlier value.
+fn max_increase(v: &[f64]) -> f64 {
+    let mut low = f64::INFINITY;
+    let mut rise = 0.0f64;
+    for &x in v {
+        low = low.min(x);
+        rise = rise.max(x - low);
+    }
+    rise
+}
+
+/// Runs a validated plan (the closed loop is stepped by `netrobots-waves`; instability is a
+/// status, not an error) and computes the metrics.
+///
+/// Metrics: `final_error` (`|q − q_d|`, Euclidean, at the last sample), `peak_error`,
+/// `error_after_half` (peak over `t ≥ t_end / 2`), `storage_max_increase` (largest rise of the
+/// theorem's storage functional over any earlier value), `energy_balance_residual`
+/// (`max_t |S(t) − S(0) + D_c + D_n − W_e|` over `max(D_c + D_n + |W_e|)`, the relative error
+/// of (5.8); zero for Theorem 5.1, `≤ 0` in sign for Theorem 5.2, see `energy_balance_max`),
+/// `energy_balance_max` (the same without the absolute value), `dissipated_control`
+/// (`∫ K1 |u_c|²` at the end), `round_trip` (s).
+pub fn run_setpoint(plan: &SetpointPlan) -> Result<SetpointRun, SimError> {
+    let r = plan.scenario.run().map_err(waves_error)?;
+    let q_d = &plan.scenario.q_d;
+    let err: Vec<f64> = (0..r.len())
+        .map(|i| {
+            r.row(&r.q, i)
+                .iter()
+                .zip(q_d)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    let t_end = r.t_secs.last().copied().unwrap_or(0.0);
+    let after_half = (0..r.len())
+        .filter(|&i| r.t_secs[i] >= 0.5 * t_end)
+        .map(|i| err[i])
+        .fold(0.0, f64::max);
+    let st = &r.storage;
+    let scale = (0..r.len())
+        .map(|i| st.dissipated_control[i] + st.dissipated_natural[i] + st.external_work[i].abs())
+        .fold(0.0, f64::max);
+    let (mut res_abs, mut res_max) = (0.0f64, f64::NEG_INFINITY);
+    for i in 0..r.len() {
+        let b = st.balance(i);
+        res_abs = res_abs.max(b.abs());
+        res_max = res_max.max(b);
+    }
+    let rel = |x: f64| if scale > 0.0 { x / scale } else { x };
+    let mut metrics = BTreeMap::new();
+    metrics.insert(
+        "final_error".into(),
+        err.last().copied().unwrap_or(f64::NAN),
+    );
+    metrics.insert("peak_error".into(), err.iter().copied().fold(0.0, f64::max));
+    metrics.insert("error_after_half".into(), after_half);
+    metrics.insert("storage_max_increase".into(), max_increase(&st.total));
+    metrics.insert("energy_balance_residual".into(), rel(res_abs));
+    metrics.insert("energy_balance_max".into(), rel(res_max));
+    metrics.insert(
+        "dissipated_control".into(),
+        st.dissipated_control.last().copied().unwrap_or(0.0),
+    );
+    metrics.insert("round_trip".into(), r.bounds.round_trip_secs);
+    Ok(SetpointRun {
+        result: r,
+        metrics,
+        warnings: plan.warnings.clone(),
+    })
+}
+
+/// A serde error as a [`SimError`] naming the field path, as [`Scenario::from_value`] does
+/// for Chapter 2–3 scenarios (dotted path; unknown and missing fields named themselves).
+fn read_error(
+    root: &serde_json::Value,
+    e: serde_path_to_error::Error<serde_json::Error>,
+) -> SimError {
+    use serde_path_to_error::Segment;
+    let mut parts: Vec<String> = Vec::new();
+    for seg in e.path().iter() {
+        parts.push(match seg {
+            Segment::Seq { index } => index.to_string(),
+            Segment::Map { key } => key.clone(),
+            Segment::Enum { variant } => variant.clone(),
+            Segment::Unknown => "?".into(),
+        });
+    }
+    let path = parts.join(".");
+    let msg = e.inner().to_string();
+    let named = |field: &str| {
+        if path == field || path.ends_with(&format!(".{field}")) {
+            path.clone()
+        } else if path.is_empty() {
+            field.to_owned()
+        } else {
+            format!("{path}.{field}")
+        }
+    };
+    let quoted = |prefix: &str| {
+        msg.strip_prefix(prefix)
+            .and_then(|r| r.split('`').next())
+            .map(str::to_owned)
+    };
+    if let Some(field) = quoted("unknown field `") {
+        return SimError::invalid(named(&field), "(unknown field)", msg);
+    }
+    if let Some(field) = quoted("missing field `") {
+        return SimError::invalid(named(&field), "(missing)", "required field is missing");
+    }
+    let mut v = Some(root);
+    for p in &parts {
+        v = v.and_then(|x| match x {
+            serde_json::Value::Object(m) => m.get(p),
+            serde_json::Value::Array(a) => p.parse::<usize>().ok().and_then(|k| a.get(k)),
+            _ => None,
+        });
+    }
+    let shown = v.map(brief).unwrap_or_else(|| "(missing)".into());
+    let path = if path.is_empty() {
+        "(scenario)".into()
+    } else {
+        path
+    };
+    SimError::invalid(path, shown, msg)
+}
+
+/// Why a set-point run stopped early, in words (`"|qdot_2| = 1.2e3 rad/s exceeded
+/// divergence_limit"`).
+pub fn divergence_text(reason: &DivergenceReason) -> String {
+    match reason {
+        DivergenceReason::LimitExceeded { what, joint, value } => {
+            let unit = if *what == "q" { "rad" } else { "rad/s" };
+            format!("|{what}_{joint}| = {value:.4e} {unit} exceeded setpoint.divergence_limit")
+        }
+        DivergenceReason::Integrator(d) => format!("integrator: {d}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use netrobots_waves::presets;
+    use serde_json::json;
+
+    fn position_feedback() -> serde_json::Value {
+        let w = 2.0 * std::f64::consts::PI / 3.0;
+        json!({
+            "name": "pf", "t_final": 20.0, "dt": 1e-3, "record_every": 10,
+            "robots": [{"model": {"kind": "omni"}}],
+            "setpoint": {"architecture": "position_feedback", "K1": 50.0,
+                         "K2": [250.0, 330.0, 370.0], "b": 50.0, "B_n": 40.0,
+                         "q_d": [0.4, 0.5, 0.3],
+                         "delay_forward": {"kind": "sinusoid", "mean": 0.15, "amplitude": 0.10,
+                                           "omega": w},
+                         "delay_backward": {"kind": "sinusoid", "mean": 0.15,
+                                            "amplitude": -0.10, "omega": w}},
+        })
+    }
+
+    #[test]
+    fn the_format_builds_the_physics_preset() {
+        let plan = validate_setpoint_value(&position_feedback()).unwrap();
+        let (s, p) = (&plan.scenario, presets::ch5_position_feedback(presets::PRESET_B_N));
+        assert_eq!(s.architecture, p.architecture);
+        assert_eq!((&s.k1, &s.k2, &s.b_n, &s.q_d), (&p.k1, &p.k2, &p.b_n, &p.q_d));
+        assert_eq!((&s.q0, &s.x_c0, s.b, s.d1, s.d2), (&p.q0, &p.x_c0, p.b, p.d1, p.d2));
+        assert_eq!(Bounds::of(s), Bounds::of(&p));
+        assert!(plan.warnings.iter().any(|w| w.contains("Corollary 5.1")));
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let cases: [(&str, serde_json::Value, &str); 6] = [
+            ("/setpoint/K2/2", json!(0.0), "setpoint.K2.2"),
+            ("/setpoint/delay_forward/mean", json!(0.05), "setpoint.delay_forward.amplitude"),
+            ("/setpoint/x_c0", json!([0.0, 0.0]), "setpoint.x_c0"),
+            ("/setpoint/divergence_limit", json!(-1.0), "setpoint.divergence_limit"),
+            ("/robots/0/q0", json!([0.0, "a", 0.0]), "robots.0.q0.1"),
+            ("/setpoint/external_torque", json!({"times": [0.0, 0.0], "values": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]}),
+             "setpoint.external_torque.times.1"),
+        ];
+        for (ptr, value, path) in cases {
+            let mut v = position_feedback();
+            match v.pointer_mut(ptr) {
+                Some(slot) => *slot = value,
+                None => {
+                    let (parent, key) = ptr.rsplit_once('/').unwrap();
+                    v.pointer_mut(parent)
+                        .and_then(|p| p.as_object_mut())
+                        .unwrap_or_else(|| panic!("no {parent}"))
+                        .insert(key.into(), value);
+                }
+            }
+            let err = validate_setpoint_value(&v).unwrap_err();
+            assert_eq!(err.path(), path, "{err}");
+        }
+        let mut v = position_feedback();
+        v["edges"] = json!({});
+        assert_eq!(validate_setpoint_value(&v).unwrap_err().path(), "edges");
+    }
+}

@@ -1,0 +1,1273 @@
+//! Chapter-4 scenarios: semi-autonomous bilateral teleoperation of a master arm (moved by a
+//! human) and a redundant slave over two delayed channels (docs/scenario.md, "Teleoperation
+//! scenarios (Chapter 4)").
+//!
+//! A teleoperation scenario is told apart from a Chapter 2–3 one by its top-level `[teleop]`
+//! table. It has exactly two `[[robots]]` entries (index 0 the master, 1 the slave), each with a
+//! `model` as in Chapters 2–3 plus its base, gain `K_i`, adaptation and sub-tasks; no
+//! `coupling`, `trajectory` or `edges`:
+//!
+//! ```text
+//! serde_json::Value ──TeleopDoc::from_value──► TeleopDoc ──validate_teleop──► TeleopPlan
+//!     ──TeleopPlan::scenario──► netrobots_teleop::TeleopScenario ──run_teleop──► TeleopRun
+//! ```
+//!
+//! The robot models and delay tables are those of [`crate::scenario`] (`ModelSpec`,
+//! `DelaySpec`); the physics — (4.3), (4.5), (4.7), (4.10), (4.11), the human and environment
+//! models, the sub-tasks (4.38)–(4.43), the gain checks and the storage functionals of
+//! Theorems 4.1–4.3 — is `netrobots-teleop`. Every error names its field path
+//! (`teleop.lambda`, `robots.1.subtasks.0.limits.1.min`, `teleop.human.schedule.0.target`).
+//!
+//! ```
+//! use netrobots_sim::teleop::{run_teleop, validate_teleop_value};
+//! let master = serde_json::json!({"kind": "planar", "lengths": [1.04, 0.96],
+//!     "masses": [3.14, 2.26], "inertias": [0.16, 0.07]});
+//! let slave = serde_json::json!({"kind": "planar", "lengths": [1.08, 0.98, 0.94],
+//!     "masses": [3.12, 1.85, 1.02], "inertias": [0.12, 0.07, 0.04]});
+//! let v = serde_json::json!({
+//!     "name": "damping", "t_final": 1.0, "dt": 5e-3, "record_every": 2,
+//!     "robots": [{"model": master, "q0": [1.2, 0.8], "base": [0.9, 0.6], "K": 2.0},
+//!                {"model": slave, "q0": [0.5, -0.3, 0.3], "K": 2.0}],
+//!     "teleop": {"lambda": 0.8, "k_r": 8.0, "K_J": 5.0,
+//!                "delay_master_to_slave": {"kind": "constant", "value": 0.3},
+//!                "delay_slave_to_master": {"kind": "constant", "value": 0.4},
+//!                "human": {"kind": "damping", "k_d": 12.0}},
+//! });
+//! let plan = validate_teleop_value(&v)?;
+//! let run = run_teleop(&plan, &mut |_| true)?;
+//! assert!(run.result.gains.theorem_4_2.as_ref().unwrap().satisfied);
+//! assert!(run.metrics["storage_max_over_initial"] <= 1.0 + 1e-9);
+//! // A wrong value names its field:
+//! let mut bad = v.clone();
+//! bad["robots"][1]["q0"][2] = serde_json::json!("x");
+//! assert_eq!(validate_teleop_value(&bad).unwrap_err().path(), "robots.1.q0.2");
+//! # Ok::<(), netrobots_sim::SimError>(())
+//! ```
+
+use std::collections::BTreeMap;
+
+use nalgebra::DMatrix;
+use netrobots_dde::{Delay, DelayModel};
+use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot, ThetaConvention};
+use serde::{Deserialize, Serialize};
+
+pub use netrobots_teleop::{
+    ArmRole, GainReport, TeleopDivergence, TeleopError, TeleopResult, TeleopStatus,
+};
+use netrobots_teleop::{
+    ArmConfig, Environment, ForceTrace, HumanModel, JointLimit, JointTarget, Obstacle,
+    ProtectedPoint, SetPoint, SubTask, TeleopScenario, TeleopSim, Wall, WeightedSubTask,
+};
+
+use crate::error::{SimError, show_vec};
+use crate::scenario::{DelaySpec, Gain, ModelSpec, brief};
+use crate::validate::{MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, MAX_STEPS, build_model, convert_delay};
+
+fn one() -> f64 {
+    1.0
+}
+fn one_u64() -> u64 {
+    1
+}
+fn default_min_manipulability() -> f64 {
+    1e-2
+}
+fn default_warn_manipulability() -> f64 {
+    0.2
+}
+fn default_max_abs_state() -> f64 {
+    1e6
+}
+
+/// A Chapter-4 scenario (docs/scenario.md). Field names follow the file format exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeleopDoc {
+    /// Free text, required.
+    pub name: String,
+    /// Optional free text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    /// Optional: the dissertation figure it redraws.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub figure: Option<String>,
+    /// Simulated time span, s (> 0).
+    pub t_final: f64,
+    /// Fixed RK4 step, s (> 0, ≤ t_final, ≤ the smallest delay).
+    pub dt: f64,
+    /// Record every k steps (≥ 1). Default 1.
+    #[serde(default = "one_u64")]
+    pub record_every: u64,
+    /// Exactly two robots: index 0 the master, 1 the slave.
+    pub robots: Vec<TeleopRobot>,
+    /// The gains, channels, human, environment and thresholds.
+    pub teleop: TeleopSpec,
+}
+
+/// How `theta0` is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ThetaConventionSpec {
+    /// The model's canonical ordering (gravity entries are first moments, kg·m). Default.
+    #[default]
+    Canonical,
+    /// Section 4.5's printed numbers: gravity entries multiplied by g (ERRATA 7; planar only).
+    GravityTimesG,
+}
+
+/// One arm of the pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeleopRobot {
+    /// The plant (as in Chapters 2–3).
+    pub model: ModelSpec,
+    /// `q_i(0)`, rad. Default zeros.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q0: Option<Vec<f64>>,
+    /// `q̇_i(0)`, rad/s. Default zeros.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub qd0: Option<Vec<f64>>,
+    /// Base position in the world frame, m (task dimension). Default the origin.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<Vec<f64>>,
+    /// `K_i` of (4.5): a number (× I) or n diagonal entries, ≥ 0.
+    #[serde(rename = "K")]
+    pub k: Gain,
+    /// Adapt Θ̂ with (4.11). Default false (Θ̂ ≡ theta0).
+    #[serde(default)]
+    pub adapt: bool,
+    /// Adaptation gain Γ_i of `Θ̂' = −Γ Yᵀ s` (ERRATA 6): a number or p entries, > 0.
+    /// Required when `adapt = true`.
+    #[serde(rename = "Gamma", default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<Gain>,
+    /// `Θ̂_i(0)` (p entries) in `theta0_convention`. Default the model's true Θ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta0: Option<Vec<f64>>,
+    /// How `theta0` is written. Default `"canonical"`.
+    #[serde(default)]
+    pub theta0_convention: ThetaConventionSpec,
+    /// Null-space sub-tasks through ψ (4.38), summed with their weights. Default none.
+    #[serde(default)]
+    pub subtasks: Vec<SubtaskSpec>,
+}
+
+/// One limited joint of (4.40).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointLimitSpec {
+    /// Joint index, 0-based.
+    pub joint: usize,
+    /// `q_min` < 0, rad.
+    pub min: f64,
+    /// `q_max` > 0, rad.
+    pub max: f64,
+}
+
+/// One joint target (the function after (4.40)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointTargetSpec {
+    /// Joint index, 0-based.
+    pub joint: usize,
+    /// Target angle, rad.
+    pub target: f64,
+    /// Coefficient c_j > 0. Default 1.
+    #[serde(default = "one")]
+    pub coefficient: f64,
+}
+
+/// A protected point: `at` metres along link `link` (0-based) from its proximal joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    /// Link index, 0-based.
+    pub link: usize,
+    /// Distance along the link, m (0 ≤ at ≤ length).
+    pub at: f64,
+}
+
+/// A circular obstacle of (4.41).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Centre `X_o`, world frame, m.
+    pub center: Vec<f64>,
+    /// Avoidance distance R, m (> r).
+    #[serde(rename = "R")]
+    pub big_r: f64,
+    /// Safe distance r, m (≥ 0).
+    pub r: f64,
+}
+
+/// A sub-task of (4.38) with its weight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SubtaskSpec {
+    /// (4.39): raise `sqrt(det(J Jᵀ))`.
+    Singularity {
+        /// Weight ≥ 0. Default 1.
+        #[serde(default = "one")]
+        weight: f64,
+    },
+    /// (4.40) on the listed joints.
+    JointLimits {
+        /// The limited joints.
+        limits: Vec<JointLimitSpec>,
+        /// Weight ≥ 0. Default 1.
+        #[serde(default = "one")]
+        weight: f64,
+    },
+    /// `f = Σ c_j (q_j − q_j*)²`.
+    JointTargets {
+        /// The targets.
+        targets: Vec<JointTargetSpec>,
+        /// Weight ≥ 0. Default 1.
+        #[serde(default = "one")]
+        weight: f64,
+    },
+    /// (4.41)–(4.43): every point against every obstacle.
+    Collision {
+        /// Protected points.
+        points: Vec<PointSpec>,
+        /// Obstacles.
+        obstacles: Vec<ObstacleSpec>,
+        /// Weight ≥ 0. Default 1.
+        #[serde(default = "one")]
+        weight: f64,
+    },
+}
+
+/// One segment of a spring-damper schedule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetPointSpec {
+    /// Start, s.
+    pub start: f64,
+    /// End, s (> start). Default: never ends.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end: Option<f64>,
+    /// Target of the master tip, world frame, m.
+    pub target: Vec<f64>,
+}
+
+/// The human operator's force F1 on the master tip.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum HumanSpec {
+    /// F1 = 0 (Theorem 4.1). Default.
+    #[default]
+    None,
+    /// F1 = −k_d Ẋ1 (Theorem 4.2).
+    Damping {
+        /// N·s/m, ≥ 0.
+        k_d: f64,
+    },
+    /// F1 = K (X* − X1) − B Ẋ1 while a segment is active, 0 otherwise (Section 4.5).
+    SpringDamper {
+        /// K, N/m, ≥ 0.
+        stiffness: f64,
+        /// B, N·s/m, ≥ 0.
+        damping: f64,
+        /// Active segments.
+        schedule: Vec<SetPointSpec>,
+    },
+    /// F1 = K_f − k_h r1 (4.30).
+    NonPassive {
+        /// Constant force, N (task dimension).
+        #[serde(rename = "K_f")]
+        k_f: Vec<f64>,
+        /// ≥ 0.
+        k_h: f64,
+    },
+    /// A recorded force trace, linear between samples, zero outside: either `file` (a text
+    /// table `t, f_1, …, f_m` per line, `#` comments; relative paths from the working
+    /// directory) or `times` and `forces`.
+    Trace {
+        /// Path of the table.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        file: Option<String>,
+        /// Strictly increasing times, s.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        times: Option<Vec<f64>>,
+        /// One row of m forces (N) per time.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        forces: Option<Vec<Vec<f64>>>,
+    },
+}
+
+/// A half-plane wall: free side `(X − point)·normal ≥ 0`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSpec {
+    /// A point on the surface, m.
+    pub point: Vec<f64>,
+    /// Normal into the free side (non-zero; normalised).
+    pub normal: Vec<f64>,
+    /// N/m, ≥ 0.
+    pub stiffness: f64,
+    /// N·s/m, ≥ 0.
+    pub damping: f64,
+}
+
+/// The slave's environment (F2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EnvironmentSpec {
+    /// F2 = 0. Default.
+    #[default]
+    Free,
+    /// Spring-damper walls acting on penetration only; their forces add.
+    Walls {
+        /// At least one.
+        walls: Vec<WallSpec>,
+    },
+    /// The passive environment of (4.30), F2 = k_e r2.
+    Passive {
+        /// ≥ 0.
+        k_e: f64,
+    },
+}
+
+/// The `[teleop]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeleopSpec {
+    /// λ of (4.7), 1/s, > 0.
+    pub lambda: f64,
+    /// `k_r` of (4.10), > 0.
+    pub k_r: f64,
+    /// `K_J` of (4.10): a number or m diagonal entries, > 0.
+    #[serde(rename = "K_J")]
+    pub k_j: Gain,
+    /// T1, master → slave (a delay table as on edges; at least dt at all times).
+    pub delay_master_to_slave: DelaySpec,
+    /// T2, slave → master.
+    pub delay_slave_to_master: DelaySpec,
+    /// The operator. Default `{kind = "none"}`.
+    #[serde(default)]
+    pub human: HumanSpec,
+    /// The slave's environment. Default `{kind = "free"}`.
+    #[serde(default)]
+    pub environment: EnvironmentSpec,
+    /// Stop as singular below this manipulability `sqrt(det(J Jᵀ))`. Default 1e-2.
+    #[serde(default = "default_min_manipulability")]
+    pub min_manipulability: f64,
+    /// Warn (once per arm) below this manipulability. Default 0.2.
+    #[serde(default = "default_warn_manipulability")]
+    pub warn_manipulability: f64,
+    /// Stop as diverged when a state component exceeds this. Default 1e6.
+    #[serde(default = "default_max_abs_state")]
+    pub max_abs_state: f64,
+}
+
+/// Whether a JSON-like scenario is a teleoperation (Chapter 4) one: it has a `teleop` table.
+pub fn is_teleop(value: &serde_json::Value) -> bool {
+    value.get("teleop").is_some()
+}
+
+impl TeleopDoc {
+    /// Reads a teleoperation scenario: unknown fields, missing fields and wrong types are
+    /// errors naming the field path.
+    pub fn from_value(value: &serde_json::Value) -> Result<Self, SimError> {
+        serde_path_to_error::deserialize(value).map_err(|e| read_error(value, e))
+    }
+
+    /// The scenario as a JSON value (the inverse of [`TeleopDoc::from_value`]).
+    pub fn to_value(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("a teleoperation scenario always serializes")
+    }
+}
+
+/// A validated teleoperation scenario.
+#[derive(Debug, Clone)]
+pub struct TeleopPlan {
+    /// What the user gave.
+    pub doc: TeleopDoc,
+    /// The same with every default filled in (`q0`, `qd0`, `base`, canonical `theta0`, …).
+    pub normalized: TeleopDoc,
+    /// The recorded force trace when `human.file` is given (read once, at validation).
+    trace: Option<ForceTrace>,
+    /// The gain checks (Theorems 4.2, 4.3, (4.29)).
+    pub gains: GainReport,
+    /// Gain warnings and static reachability warnings.
+    pub warnings: Vec<String>,
+}
+
+/// A run: the physics' result, the metrics of docs/scenario.md and the warnings.
+#[derive(Debug, Clone)]
+pub struct TeleopRun {
+    /// Everything recorded.
+    pub result: TeleopResult,
+    /// See [`run_teleop`].
+    pub metrics: BTreeMap<String, f64>,
+    /// The storage functional that applies: `"thm_4_1"` (no human, free space), `"thm_4_2"`
+    /// (human damping, free space) or `"thm_4_3"` (otherwise).
+    pub storage_name: &'static str,
+    /// Gain warnings and events of the run.
+    pub warnings: Vec<String>,
+}
+
+fn finite(path: &str, x: f64) -> Result<f64, SimError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be finite"))
+    }
+}
+
+fn positive(path: &str, x: f64) -> Result<f64, SimError> {
+    finite(path, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be positive"))
+    }
+}
+
+fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
+    finite(path, x)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be non-negative"))
+    }
+}
+
+fn vec_len(path: &str, v: &[f64], n: usize, what: &str) -> Result<Vec<f64>, SimError> {
+    if v.len() != n {
+        return Err(SimError::invalid(
+            path,
+            show_vec(v),
+            format!("must have {n} entries ({what}), has {}", v.len()),
+        ));
+    }
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{path}.{i}"), *x)?;
+    }
+    Ok(v.to_vec())
+}
+
+/// A diagonal gain of `n` entries, each > 0 (`strict`) or ≥ 0.
+fn diag_gain(path: &str, g: &Gain, n: usize, what: &str, strict: bool) -> Result<Vec<f64>, SimError> {
+    let Some(v) = g.diagonal(n) else {
+        return Err(SimError::invalid(
+            path,
+            show_vec(g.entries()),
+            format!("must be a number or have {n} entries ({what}), has {}", g.entries().len()),
+        ));
+    };
+    for (i, x) in g.entries().iter().enumerate() {
+        let p = match g {
+            Gain::Scalar(_) => path.to_owned(),
+            Gain::Diagonal(_) => format!("{path}.{i}"),
+        };
+        if strict {
+            positive(&p, *x)?;
+        } else {
+            non_negative(&p, *x)?;
+        }
+    }
+    Ok(v)
+}
+
+fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
+    let Some(d) = convert_delay(path, spec)? else {
+        return Err(SimError::invalid(
+            path,
+            "{kind = \"none\"}",
+            "each teleoperation channel needs a delay (at least dt)",
+        ));
+    };
+    if d.min_delay_secs() < dt * (1.0 - 1e-12) {
+        return Err(SimError::invalid(
+            path,
+            format!("min {} s", d.min_delay_secs()),
+            format!("the delay must be at least dt = {dt} s at all times"),
+        ));
+    }
+    if d.max_delay_secs() / dt > MAX_DELAY_STEPS {
+        return Err(SimError::invalid(
+            path,
+            format!("max {} s", d.max_delay_secs()),
+            format!("T_max / dt exceeds the limit {MAX_DELAY_STEPS:.0e}"),
+        ));
+    }
+    Ok(d)
+}
+
+/// The model of `robots.<i>` as a boxed robot (validated by [`build_model`], which names the
+/// offending field), and the planar arm itself when it is one (for ERRATA 7's convention).
+fn build_box(i: usize, spec: &ModelSpec) -> Result<(Box<dyn Robot>, Option<PlanarArm>), SimError> {
+    build_model(i, spec)?;
+    let bug = |e: netrobots_dynamics::ModelError| SimError::invalid(format!("robots.{i}.model"), "", e.to_string());
+    Ok(match spec {
+        ModelSpec::Planar {
+            lengths,
+            masses,
+            inertias,
+            com,
+            gravity,
+            gravity_direction,
+        } => {
+            let arm = PlanarArm::new(PlanarArmParams {
+                lengths_m: lengths.clone(),
+                masses_kg: masses.clone(),
+                inertias_kgm2: inertias.clone(),
+                com_m: com.clone(),
+                gravity_mps2: *gravity,
+                gravity_direction: *gravity_direction,
+            })
+            .map_err(bug)?;
+            (Box::new(arm.clone()), Some(arm))
+        }
+        ModelSpec::Omni {
+            l1,
+            l2,
+            m2,
+            m3,
+            com2,
+            com3,
+            inertia1,
+            inertia2,
+            inertia3,
+            gravity,
+        } => {
+            let d = OmniParams::default();
+            let omni = Omni::new(OmniParams {
+                l1_m: l1.unwrap_or(d.l1_m),
+                l2_m: l2.unwrap_or(d.l2_m),
+                m2_g: m2.unwrap_or(d.m2_g),
+                m3_g: m3.unwrap_or(d.m3_g),
+                com2_m: com2.or(d.com2_m),
+                com3_m: com3.or(d.com3_m),
+                inertia1_gm2: inertia1.unwrap_or(d.inertia1_gm2),
+                inertia2_gm2: inertia2.unwrap_or(d.inertia2_gm2),
+                inertia3_gm2: inertia3.unwrap_or(d.inertia3_gm2),
+                gravity_mps2: gravity.unwrap_or(d.gravity_mps2),
+            })
+            .map_err(bug)?;
+            (Box::new(omni), None)
+        }
+    })
+}
+
+/// One arm checked, with its normalized spec.
+fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmConfig, TeleopRobot), SimError> {
+    let p0 = format!("robots.{i}");
+    let (robot, planar) = build_box(i, &spec.model)?;
+    let (n, nt, p) = (robot.dof(), robot.task_dim(), robot.n_params());
+    if let Some(m) = nt_expected
+        && m != nt
+    {
+        return Err(SimError::invalid(
+            format!("{p0}.model"),
+            format!("task dimension {nt}"),
+            format!("must equal the master's task dimension {m}"),
+        ));
+    }
+    let q0 = match &spec.q0 {
+        Some(v) => vec_len(&format!("{p0}.q0"), v, n, "one per joint")?,
+        None => vec![0.0; n],
+    };
+    let qd0 = match &spec.qd0 {
+        Some(v) => vec_len(&format!("{p0}.qd0"), v, n, "one per joint")?,
+        None => vec![0.0; n],
+    };
+    let base = match &spec.base {
+        Some(v) => vec_len(&format!("{p0}.base"), v, nt, "the task dimension")?,
+        None => vec![0.0; nt],
+    };
+    let k = diag_gain(&format!("{p0}.K"), &spec.k, n, "one per joint", false)?;
+    let mut truth = vec![0.0; p];
+    robot.params(&mut truth);
+    let theta0 = match &spec.theta0 {
+        None => truth.clone(),
+        Some(v) => {
+            let v = vec_len(&format!("{p0}.theta0"), v, p, "one per model parameter")?;
+            match (spec.theta0_convention, &planar) {
+                (ThetaConventionSpec::Canonical, _) => v,
+                (ThetaConventionSpec::GravityTimesG, Some(arm)) => {
+                    arm.theta_from_convention(&v, ThetaConvention::GravityTimesG)
+                }
+                (ThetaConventionSpec::GravityTimesG, None) => {
+                    return Err(SimError::invalid(
+                        format!("{p0}.theta0_convention"),
+                        "\"gravity_times_g\"",
+                        "only planar arms have Chapter 4's gravity-times-g convention",
+                    ));
+                }
+            }
+        }
+    };
+    let gamma = match (spec.adapt, &spec.gamma) {
+        (true, Some(g)) => Some(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag_gain(
+            &format!("{p0}.Gamma"),
+            g,
+            p,
+            "one per model parameter",
+            true,
+        )?))),
+        (true, None) => {
+            return Err(SimError::invalid(
+                format!("{p0}.Gamma"),
+                "(missing)",
+                "adapt = true needs the adaptation gain Gamma of (4.11)",
+            ));
+        }
+        (false, Some(g)) => {
+            // Checked, unused (documented): lets a user flip `adapt` alone.
+            diag_gain(&format!("{p0}.Gamma"), g, p, "one per model parameter", true)?;
+            None
+        }
+        (false, None) => None,
+    };
+    let mut subtasks = Vec::with_capacity(spec.subtasks.len());
+    for (k_, st) in spec.subtasks.iter().enumerate() {
+        let ps = format!("{p0}.subtasks.{k_}");
+        let (weight, task) = match st {
+            SubtaskSpec::Singularity { weight } => (*weight, SubTask::SingularityAvoidance),
+            SubtaskSpec::JointLimits { limits, weight } => {
+                let mut out = Vec::with_capacity(limits.len());
+                for (j, l) in limits.iter().enumerate() {
+                    let pl = format!("{ps}.limits.{j}");
+                    if l.joint >= n {
+                        return Err(SimError::invalid(
+                            format!("{pl}.joint"),
+                            l.joint,
+                            format!("the arm has {n} joints (0-based)"),
+                        ));
+                    }
+                    let lo = finite(&format!("{pl}.min"), l.min)?;
+                    let hi = finite(&format!("{pl}.max"), l.max)?;
+                    if lo >= 0.0 {
+                        return Err(SimError::invalid(format!("{pl}.min"), lo, "(4.40) needs min < 0 < max"));
+                    }
+                    if hi <= 0.0 {
+                        return Err(SimError::invalid(format!("{pl}.max"), hi, "(4.40) needs min < 0 < max"));
+                    }
+                    out.push(JointLimit {
+                        joint: l.joint,
+                        min_rad: lo,
+                        max_rad: hi,
+                    });
+                }
+                (*weight, SubTask::JointLimits(out))
+            }
+            SubtaskSpec::JointTargets { targets, weight } => {
+                let mut out = Vec::with_capacity(targets.len());
+                for (j, t) in targets.iter().enumerate() {
+                    let pt = format!("{ps}.targets.{j}");
+                    if t.joint >= n {
+                        return Err(SimError::invalid(
+                            format!("{pt}.joint"),
+                            t.joint,
+                            format!("the arm has {n} joints (0-based)"),
+                        ));
+                    }
+                    out.push(JointTarget {
+                        joint: t.joint,
+                        target_rad: finite(&format!("{pt}.target"), t.target)?,
+                        coefficient: positive(&format!("{pt}.coefficient"), t.coefficient)?,
+                    });
+                }
+                (*weight, SubTask::JointTargets(out))
+            }
+            SubtaskSpec::Collision {
+                points,
+                obstacles,
+                weight,
+            } => {
+                let mut pts = Vec::with_capacity(points.len());
+                for (j, pt) in points.iter().enumerate() {
+                    let pp = format!("{ps}.points.{j}");
+                    if pt.link >= robot.n_links() {
+                        return Err(SimError::invalid(
+                            format!("{pp}.link"),
+                            pt.link,
+                            format!("the arm has {} links (0-based)", robot.n_links()),
+                        ));
+                    }
+                    let len = robot.link_length(pt.link);
+                    let at = non_negative(&format!("{pp}.at"), pt.at)?;
+                    if at > len * (1.0 + 1e-12) {
+                        return Err(SimError::invalid(format!("{pp}.at"), at, format!("must lie in [0, {len}] (the link's length)")));
+                    }
+                    pts.push(ProtectedPoint { link: pt.link, at_m: at.min(len) });
+                }
+                let mut obs = Vec::with_capacity(obstacles.len());
+                for (j, o) in obstacles.iter().enumerate() {
+                    let po = format!("{ps}.obstacles.{j}");
+                    let c = vec_len(&format!("{po}.center"), &o.center, nt, "the task dimension")?;
+                    let r = non_negative(&format!("{po}.r"), o.r)?;
+                    let big = finite(&format!("{po}.R"), o.big_r)?;
+                    if big <= r {
+                        return Err(SimError::invalid(format!("{po}.R"), big, format!("must exceed r = {r}")));
+                    }
+                    obs.push(Obstacle { center_m: c, avoid_radius_m: big, safe_radius_m: r });
+                }
+                (*weight, SubTask::CollisionAvoidance { points: pts, obstacles: obs })
+            }
+        };
+        let weight = non_negative(&format!("{ps}.weight"), weight)?;
+        subtasks.push(WeightedSubTask { weight, task });
+    }
+    let mut norm = spec.clone();
+    norm.q0 = Some(q0.clone());
+    norm.qd0 = Some(qd0.clone());
+    norm.base = Some(base.clone());
+    norm.theta0 = Some(theta0.clone());
+    norm.theta0_convention = ThetaConventionSpec::Canonical;
+    let cfg = ArmConfig {
+        robot,
+        base_m: base,
+        q0_rad: q0,
+        qd0_radps: qd0,
+        k_s: DMatrix::from_diagonal(&nalgebra::DVector::from_vec(k)),
+        theta_hat0: theta0,
+        gamma,
+        subtasks,
+    };
+    Ok((cfg, norm))
+}
+
+fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<HumanModel, SimError> {
+    let p = "teleop.human";
+    Ok(match spec {
+        HumanSpec::None => HumanModel::None,
+        HumanSpec::Damping { k_d } => HumanModel::Damping {
+            k_d: non_negative(&format!("{p}.k_d"), *k_d)?,
+        },
+        HumanSpec::SpringDamper {
+            stiffness,
+            damping,
+            schedule,
+        } => {
+            let mut segs = Vec::with_capacity(schedule.len());
+            for (k, s) in schedule.iter().enumerate() {
+                let ps = format!("{p}.schedule.{k}");
+                let start = finite(&format!("{ps}.start"), s.start)?;
+                let end = match s.end {
+                    Some(e) => {
+                        finite(&format!("{ps}.end"), e)?;
+                        if e <= start {
+                            return Err(SimError::invalid(format!("{ps}.end"), e, format!("must be after start = {start}")));
+                        }
+                        e
+                    }
+                    None => f64::INFINITY,
+                };
+                segs.push(SetPoint {
+                    start_secs: start,
+                    end_secs: end,
+                    target_m: vec_len(&format!("{ps}.target"), &s.target, nt, "the task dimension")?,
+                });
+            }
+            HumanModel::SpringDamper {
+                stiffness_n_per_m: non_negative(&format!("{p}.stiffness"), *stiffness)?,
+                damping_ns_per_m: non_negative(&format!("{p}.damping"), *damping)?,
+                schedule: segs,
+            }
+        }
+        HumanSpec::NonPassive { k_f, k_h } => HumanModel::NonPassive {
+            k_f_n: vec_len(&format!("{p}.K_f"), k_f, nt, "the task dimension")?,
+            k_h: non_negative(&format!("{p}.k_h"), *k_h)?,
+        },
+        HumanSpec::Trace { file, times, forces } => {
+            let tr = match (file, times, forces) {
+                (Some(_), None, None) => trace.clone().expect("read at validation"),
+                (None, Some(ts), Some(fs)) => ForceTrace {
+                    times_secs: ts.clone(),
+                    forces_n: fs.clone(),
+                },
+                _ => {
+                    return Err(SimError::invalid(
+                        p,
+                        "{kind = \"trace\"}",
+                        "give either file = \"path\" or both times and forces",
+                    ));
+                }
+            };
+            let pt = if file.is_some() { format!("{p}.file") } else { p.to_owned() };
+            check_trace(&tr, nt, &pt)?;
+            HumanModel::Trace(tr)
+        }
+    })
+}
+
+fn check_trace(tr: &ForceTrace, nt: usize, p: &str) -> Result<(), SimError> {
+    let file = p.ends_with(".file");
+    let tp = if file { p.to_owned() } else { format!("{p}.times") };
+    if tr.times_secs.is_empty() {
+        return Err(SimError::invalid(tp, "[]", "a force trace needs at least one sample"));
+    }
+    if !file && tr.forces_n.len() != tr.times_secs.len() {
+        return Err(SimError::invalid(
+            format!("{p}.forces"),
+            format!("{} rows", tr.forces_n.len()),
+            format!("must have one row per time ({})", tr.times_secs.len()),
+        ));
+    }
+    for (i, t) in tr.times_secs.iter().enumerate() {
+        let pi = if file { format!("{p} (sample {})", i + 1) } else { format!("{p}.times.{i}") };
+        finite(&pi, *t)?;
+        if i > 0 && *t <= tr.times_secs[i - 1] {
+            return Err(SimError::invalid(pi, t, "times must be strictly increasing"));
+        }
+    }
+    for (i, row) in tr.forces_n.iter().enumerate() {
+        let pi = if file { format!("{p} (sample {})", i + 1) } else { format!("{p}.forces.{i}") };
+        vec_len(&pi, row, nt, "the task dimension")?;
+    }
+    Ok(())
+}
+
+fn environment(spec: &EnvironmentSpec, nt: usize) -> Result<Environment, SimError> {
+    let p = "teleop.environment";
+    Ok(match spec {
+        EnvironmentSpec::Free => Environment::FreeSpace,
+        EnvironmentSpec::Passive { k_e } => Environment::Passive {
+            k_e: non_negative(&format!("{p}.k_e"), *k_e)?,
+        },
+        EnvironmentSpec::Walls { walls } => {
+            if walls.is_empty() {
+                return Err(SimError::invalid(format!("{p}.walls"), "[]", "needs at least one wall (or kind = \"free\")"));
+            }
+            let mut out = Vec::with_capacity(walls.len());
+            for (k, w) in walls.iter().enumerate() {
+                let pw = format!("{p}.walls.{k}");
+                let normal = vec_len(&format!("{pw}.normal"), &w.normal, nt, "the task dimension")?;
+                if normal.iter().all(|x| *x == 0.0) {
+                    return Err(SimError::invalid(format!("{pw}.normal"), show_vec(&normal), "must be non-zero"));
+                }
+                out.push(Wall {
+                    point_m: vec_len(&format!("{pw}.point"), &w.point, nt, "the task dimension")?,
+                    normal,
+                    stiffness_n_per_m: non_negative(&format!("{pw}.stiffness"), w.stiffness)?,
+                    damping_ns_per_m: non_negative(&format!("{pw}.damping"), w.damping)?,
+                });
+            }
+            Environment::Walls(out)
+        }
+    })
+}
+
+/// Maps a field path of `netrobots_teleop` (`slave.subtasks[0].limits[1]`, `human.k_d`, …) to
+/// the format's path (`robots.1.subtasks.0.limits.1`, `teleop.human.k_d`).
+fn format_path(field: &str) -> String {
+    let dotted = field.replace('[', ".").replace(']', "");
+    let (head, rest) = match dotted.find('.') {
+        Some(k) => dotted.split_at(k),
+        None => (dotted.as_str(), ""),
+    };
+    let rest = rest
+        .replace(".q0_rad", ".q0")
+        .replace(".qd0_radps", ".qd0")
+        .replace(".base_m", ".base")
+        .replace(".theta_hat0", ".theta0")
+        .replace(".k_s", ".K")
+        .replace(".gamma", ".Gamma")
+        .replace(".at_m", ".at")
+        .replace(".center_m", ".center")
+        .replace(".point_m", ".point")
+        .replace(".target_m", ".target")
+        .replace(".k_f_n", ".K_f")
+        .replace(".stiffness_n_per_m", ".stiffness")
+        .replace(".damping_ns_per_m", ".damping");
+    let base = match head {
+        "master" => "robots.0",
+        "slave" => "robots.1",
+        "human" => "teleop.human",
+        "environment" => "teleop.environment",
+        "lambda" => "teleop.lambda",
+        "k_r" => "teleop.k_r",
+        "k_j" => "teleop.K_J",
+        "dt_secs" => "dt",
+        "t_final_secs" => "t_final",
+        "record_every" => "record_every",
+        "min_manipulability" => "teleop.min_manipulability",
+        "warn_manipulability" => "teleop.warn_manipulability",
+        "max_abs_state" => "teleop.max_abs_state",
+        other => other,
+    };
+    format!("{base}{rest}")
+}
+
+/// A `netrobots_teleop` error as a [`SimError`] naming the format's path.
+pub fn teleop_error(e: TeleopError) -> SimError {
+    match e {
+        TeleopError::Invalid { field, value, reason } => SimError::Invalid {
+            path: format_path(&field),
+            value,
+            reason,
+        },
+        TeleopError::Dde(e) => SimError::Integrator(e),
+    }
+}
+
+/// Reads and validates a JSON-like teleoperation scenario.
+pub fn validate_teleop_value(value: &serde_json::Value) -> Result<TeleopPlan, SimError> {
+    validate_teleop(&TeleopDoc::from_value(value)?)
+}
+
+fn read_trace_file(doc: &TeleopDoc) -> Result<Option<ForceTrace>, SimError> {
+    let HumanSpec::Trace { file: Some(f), .. } = &doc.teleop.human else {
+        return Ok(None);
+    };
+    let p = "teleop.human.file";
+    let text = std::fs::read_to_string(f)
+        .map_err(|e| SimError::invalid(p, format!("{f:?}"), format!("cannot read the force trace: {e}")))?;
+    ForceTrace::parse(&text)
+        .map(Some)
+        .map_err(|e| SimError::invalid(p, format!("{f:?}"), e.to_string()))
+}
+
+fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<(TeleopScenario, TeleopDoc), SimError> {
+    let t_final = positive("t_final", doc.t_final)?;
+    let dt = positive("dt", doc.dt)?;
+    if dt > t_final {
+        return Err(SimError::invalid("dt", dt, format!("must be ≤ t_final = {t_final}")));
+    }
+    let steps = t_final / dt;
+    if steps > MAX_STEPS {
+        return Err(SimError::invalid(
+            "dt",
+            dt,
+            format!("t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}"),
+        ));
+    }
+    if doc.record_every == 0 {
+        return Err(SimError::invalid("record_every", 0, "must be ≥ 1"));
+    }
+    if doc.robots.len() != 2 {
+        return Err(SimError::invalid(
+            "robots",
+            format!("{} robots", doc.robots.len()),
+            "a teleoperation scenario has exactly two robots: 0 the master, 1 the slave",
+        ));
+    }
+    let (master, nm) = arm(0, &doc.robots[0], None)?;
+    let nt = master.robot.task_dim();
+    let (slave, ns) = arm(1, &doc.robots[1], Some(nt))?;
+    let per_sample = 2 * (3 * master.robot.dof() + 5 * nt + master.robot.n_params())
+        + 2 * (slave.robot.dof() + slave.robot.n_params())
+        + 8;
+    let recorded = (steps / doc.record_every as f64 + 3.0) * per_sample as f64;
+    if recorded > MAX_RECORDED_FLOATS {
+        return Err(SimError::invalid(
+            "record_every",
+            doc.record_every,
+            format!("{recorded:.3e} recorded numbers exceed the limit {MAX_RECORDED_FLOATS:.0e}"),
+        ));
+    }
+    let tp = &doc.teleop;
+    let lambda = positive("teleop.lambda", tp.lambda)?;
+    let k_r = positive("teleop.k_r", tp.k_r)?;
+    let k_j = diag_gain("teleop.K_J", &tp.k_j, nt, "the task dimension", true)?;
+    let t1 = delay("teleop.delay_master_to_slave", &tp.delay_master_to_slave, dt)?;
+    let t2 = delay("teleop.delay_slave_to_master", &tp.delay_slave_to_master, dt)?;
+    let human = human(&tp.human, nt, trace)?;
+    let environment = environment(&tp.environment, nt)?;
+    let min_manipulability = non_negative("teleop.min_manipulability", tp.min_manipulability)?;
+    let warn_manipulability = non_negative("teleop.warn_manipulability", tp.warn_manipulability)?;
+    let max_abs_state = positive("teleop.max_abs_state", tp.max_abs_state)?;
+    let sc = TeleopScenario {
+        master,
+        slave,
+        lambda,
+        k_r,
+        k_j: DMatrix::from_diagonal(&nalgebra::DVector::from_vec(k_j)),
+        delay_master_to_slave: t1,
+        delay_slave_to_master: t2,
+        human,
+        environment,
+        dt_secs: dt,
+        t_final_secs: t_final,
+        record_every: doc.record_every as usize,
+        min_manipulability,
+        warn_manipulability,
+        max_abs_state,
+    };
+    let mut norm = doc.clone();
+    norm.robots = vec![nm, ns];
+    Ok((sc, norm))
+}
+
+/// Every semantic check of a teleoperation scenario (each failure names the field path); the
+/// physics' own setup (`TeleopSim::new`) runs too, so a plan that validates also runs.
+pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
+    let trace = read_trace_file(doc)?;
+    let (sc, normalized) = build(doc, &trace)?;
+    let sim = TeleopSim::new(sc).map_err(teleop_error)?;
+    let gains = sim.gains().clone();
+    let warnings = sim.result().warnings.clone();
+    Ok(TeleopPlan {
+        doc: doc.clone(),
+        normalized,
+        trace,
+        gains,
+        warnings,
+    })
+}
+
+impl TeleopPlan {
+    /// The physics' scenario (built afresh: robot models are not `Clone` behind `dyn Robot`).
+    pub fn scenario(&self) -> Result<TeleopScenario, SimError> {
+        Ok(build(&self.doc, &self.trace)?.0)
+    }
+
+    /// The storage functional of the theorem that covers this scenario.
+    pub fn storage_name(&self) -> &'static str {
+        let tp = &self.doc.teleop;
+        match (&tp.human, &tp.environment) {
+            (HumanSpec::None, EnvironmentSpec::Free) => "thm_4_1",
+            (HumanSpec::Damping { .. }, EnvironmentSpec::Free) => "thm_4_2",
+            _ => "thm_4_3",
+        }
+    }
+}
+
+/// Validates `doc` and returns it with every default filled in.
+pub fn normalize_teleop(doc: &TeleopDoc) -> Result<TeleopDoc, SimError> {
+    Ok(validate_teleop(doc)?.normalized)
+}
+
+fn max_over_initial(v: &[f64]) -> f64 {
+    let v0 = v.first().copied().unwrap_or(f64::NAN);
+    let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if v0 > 0.0 { m / v0 } else { f64::NAN }
+}
+
+fn max_increase(v: &[f64]) -> f64 {
+    v.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max)
+}
+
+/// Why a run stopped early, in words.
+pub fn divergence_text(reason: &TeleopDivergence) -> String {
+    match reason {
+        TeleopDivergence::Singular { arm, manipulability } => format!(
+            "{} reached its kinematic singularity: manipulability {manipulability:.4e} < teleop.min_manipulability",
+            match arm {
+                ArmRole::Master => "master",
+                ArmRole::Slave => "slave",
+            }
+        ),
+        TeleopDivergence::Integrator(d) => format!("integrator: {d:?}"),
+        TeleopDivergence::NonFinite => "a control or force signal became non-finite".into(),
+    }
+}
+
+/// Runs a validated plan; `on_chunk(t)` is called every 0.5 simulated seconds and stops the
+/// run (as [`SimError::Interrupted`]) when it returns false. Divergence and singular stops
+/// are a status, not an error.
+///
+/// Metrics: `e1_final`, `e1_peak`, `e2_final`, `e2_peak`, `ed1_final`, `ed1_peak`,
+/// `ed2_final`, `ed2_peak` (Euclidean norms of (4.3)'s errors and their rates at the last
+/// sample / over the run); `storage_max_over_initial` (max V / V(0) of the applicable
+/// functional, see [`TeleopRun::storage_name`]) and `storage_max_increase` (largest rise
+/// between samples), also per theorem as `thm_4_k_max_over_initial`, `thm_4_k_max_increase`;
+/// `manipulability_slave_min`, `manipulability_slave_mean`, `manipulability_master_min`;
+/// with walls `contact_time` (first sample with the slave tip on a wall's closed side, `inf`
+/// when never); with a collision sub-task `min_clearance_minus_r` (smallest `d − r`).
+pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> Result<TeleopRun, SimError> {
+    let sc = plan.scenario()?;
+    let dt = sc.dt_secs;
+    let chunk_steps = ((0.5 / dt).round() as usize).max(1);
+    let mut sim = TeleopSim::new(sc).map_err(teleop_error)?;
+    let mut k = 0usize;
+    let status = loop {
+        if let Some(st) = sim.step().map_err(teleop_error)? {
+            break st;
+        }
+        k += 1;
+        if k % chunk_steps == 0 && !on_chunk(sim.time_secs()) {
+            return Err(SimError::Interrupted { t: sim.time_secs() });
+        }
+    };
+    let mut r = sim.result().clone();
+    r.status = status;
+    if let TeleopStatus::Diverged { t_secs, reason } = status {
+        r.warnings.push(format!("run stopped at t = {t_secs:.3} s: {}", divergence_text(&reason)));
+    }
+    let mut m = BTreeMap::new();
+    for (name, s) in [("e1", &r.e1), ("e2", &r.e2), ("ed1", &r.ed1), ("ed2", &r.ed2)] {
+        let n = s.len();
+        m.insert(format!("{name}_final"), if n > 0 { s.norm(n - 1) } else { f64::NAN });
+        m.insert(format!("{name}_peak"), (0..n).map(|i| s.norm(i)).fold(0.0, f64::max));
+    }
+    let storage_name = plan.storage_name();
+    for (name, v) in [
+        ("thm_4_1", &r.storage.thm_4_1),
+        ("thm_4_2", &r.storage.thm_4_2),
+        ("thm_4_3", &r.storage.thm_4_3),
+    ] {
+        m.insert(format!("{name}_max_over_initial"), max_over_initial(v));
+        m.insert(format!("{name}_max_increase"), max_increase(v));
+        if name == storage_name {
+            m.insert("storage_max_over_initial".into(), max_over_initial(v));
+            m.insert("storage_max_increase".into(), max_increase(v));
+        }
+    }
+    let ms = &r.manipulability_slave;
+    m.insert("manipulability_slave_min".into(), ms.iter().copied().fold(f64::INFINITY, f64::min));
+    m.insert(
+        "manipulability_slave_mean".into(),
+        if ms.is_empty() { f64::NAN } else { ms.iter().sum::<f64>() / ms.len() as f64 },
+    );
+    m.insert(
+        "manipulability_master_min".into(),
+        r.manipulability_master.iter().copied().fold(f64::INFINITY, f64::min),
+    );
+    if let EnvironmentSpec::Walls { walls } = &plan.doc.teleop.environment {
+        let mut contact = f64::INFINITY;
+        'outer: for i in 0..r.t_secs.len() {
+            let x = r.x2.row(i);
+            for w in walls {
+                let side: f64 = x.iter().zip(&w.point).zip(&w.normal).map(|((a, b), c)| (a - b) * c).sum();
+                if side < 0.0 {
+                    contact = r.t_secs[i];
+                    break 'outer;
+                }
+            }
+        }
+        m.insert("contact_time".into(), contact);
+    }
+    let has_collision = plan
+        .doc
+        .robots
+        .iter()
+        .any(|rb| rb.subtasks.iter().any(|s| matches!(s, SubtaskSpec::Collision { .. })));
+    if has_collision {
+        m.insert(
+            "min_clearance_minus_r".into(),
+            r.min_clearance_m.iter().copied().fold(f64::INFINITY, f64::min),
+        );
+    }
+    let warnings = r.warnings.clone();
+    Ok(TeleopRun {
+        result: r,
+        metrics: m,
+        storage_name,
+        warnings,
+    })
+}
+
+/// A serde error as a [`SimError`] naming the field path (dotted; unknown and missing fields
+/// named themselves), as for the other scenario kinds.
+fn read_error(root: &serde_json::Value, e: serde_path_to_error::Error<serde_json::Error>) -> SimError {
+    use serde_path_to_error::Segment;
+    let mut parts: Vec<String> = Vec::new();
+    for seg in e.path().iter() {
+        parts.push(match seg {
+            Segment::Seq { index } => index.to_string(),
+            Segment::Map { key } => key.clone(),
+            Segment::Enum { variant } => variant.clone(),
+            Segment::Unknown => "?".into(),
+        });
+    }
+    let path = parts.join(".");
+    let msg = e.inner().to_string();
+    let named = |field: &str| {
+        if path == field || path.ends_with(&format!(".{field}")) {
+            path.clone()
+        } else if path.is_empty() {
+            field.to_owned()
+        } else {
+            format!("{path}.{field}")
+        }
+    };
+    let quoted = |prefix: &str| msg.strip_prefix(prefix).and_then(|r| r.split('`').next()).map(str::to_owned);
+    if let Some(field) = quoted("unknown field `") {
+        return SimError::invalid(named(&field), "(unknown field)", msg);
+    }
+    if let Some(field) = quoted("missing field `") {
+        return SimError::invalid(named(&field), "(missing)", "required field is missing");
+    }
+    let mut v = Some(root);
+    for p in &parts {
+        v = v.and_then(|x| match x {
+            serde_json::Value::Object(m) => m.get(p),
+            serde_json::Value::Array(a) => p.parse::<usize>().ok().and_then(|k| a.get(k)),
+            _ => None,
+        });
+    }
+    let shown = v.map(brief).unwrap_or_else(|| "(missing)".into());
+    let path = if path.is_empty() { "(scenario)".into() } else { path };
+    SimError::invalid(path, shown, msg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn doc() -> serde_json::Value {
+        serde_json::json!({
+            "name": "t", "t_final": 0.5, "dt": 5e-3,
+            "robots": [
+                {"model": {"kind": "planar", "lengths": [1.04, 0.96], "masses": [3.14, 2.26],
+                           "inertias": [0.16, 0.07]}, "q0": [1.2, 0.8], "base": [0.9, 0.6], "K": 2.0},
+                {"model": {"kind": "planar", "lengths": [1.08, 0.98, 0.94],
+                           "masses": [3.12, 1.85, 1.02], "inertias": [0.12, 0.07, 0.04]},
+                 "q0": [0.5, -0.3, 0.3], "K": 2.0, "adapt": true, "Gamma": 0.75,
+                 "theta0": [7.0, 3.0, 1.0, 3.0, 1.0, 1.0, 60.0, 30.0, 10.0],
+                 "theta0_convention": "gravity_times_g",
+                 "subtasks": [{"kind": "joint_limits", "limits": [{"joint": 0, "min": -0.5, "max": 0.5}]}]},
+            ],
+            "teleop": {"lambda": 0.8, "k_r": 8.0, "K_J": 5.0,
+                       "delay_master_to_slave": {"kind": "constant", "value": 0.3},
+                       "delay_slave_to_master": {"kind": "constant", "value": 0.4},
+                       "human": {"kind": "damping", "k_d": 12.0}},
+        })
+    }
+
+    #[test]
+    fn errors_name_their_paths() {
+        let cases: Vec<(&str, serde_json::Value, &str)> = vec![
+            ("/teleop/lambda", serde_json::json!(-1.0), "teleop.lambda"),
+            ("/teleop/K_J", serde_json::json!([1.0]), "teleop.K_J"),
+            ("/robots/1/subtasks/0/limits/0/min", serde_json::json!(0.2), "robots.1.subtasks.0.limits.0.min"),
+            ("/robots/1/subtasks/0/limits/0/joint", serde_json::json!(7), "robots.1.subtasks.0.limits.0.joint"),
+            ("/robots/1/theta0", serde_json::json!([1.0]), "robots.1.theta0"),
+            ("/robots/0/base", serde_json::json!([0.0]), "robots.0.base"),
+            ("/teleop/delay_slave_to_master", serde_json::json!({"kind": "none"}), "teleop.delay_slave_to_master"),
+            ("/teleop/delay_master_to_slave/value", serde_json::json!(1e-3), "teleop.delay_master_to_slave"),
+            ("/teleop/human", serde_json::json!({"kind": "spring_damper", "stiffness": 1.0, "damping": 1.0,
+                "schedule": [{"start": 0.0, "target": [1.0]}]}), "teleop.human.schedule.0.target"),
+            ("/teleop/environment", serde_json::json!({"kind": "walls", "walls": [{"point": [0.0, 0.0],
+                "normal": [0.0, 0.0], "stiffness": 1.0, "damping": 0.0}]}), "teleop.environment.walls.0.normal"),
+            ("/teleop/bogus", serde_json::json!(1), "teleop.bogus"),
+            ("/robots/0/Gamma", serde_json::json!(-1.0), "robots.0.Gamma"),
+        ];
+        for (ptr, val, want) in cases {
+            let mut v = doc();
+            let (parent, key) = ptr.rsplit_once('/').unwrap();
+            v.pointer_mut(parent).unwrap()[key] = val;
+            let e = validate_teleop_value(&v).unwrap_err();
+            assert_eq!(e.path(), want, "{ptr}: {e}");
+        }
+        let mut v = doc();
+        v["robots"][1]["adapt"] = serde_json::json!(true);
+        v["robots"][1].as_object_mut().unwrap().remove("Gamma");
+        assert_eq!(validate_teleop_value(&v).unwrap_err().path(), "robots.1.Gamma");
+    }
+
+    #[test]
+    fn normalized_theta0_is_canonical_and_round_trips() {
+        let plan = validate_teleop_value(&doc()).unwrap();
+        let n = &plan.normalized;
+        assert_eq!(n.robots[1].theta0_convention, ThetaConventionSpec::Canonical);
+        let th = n.robots[1].theta0.as_ref().unwrap();
+        assert!((th[6] - 60.0 / 9.8).abs() < 1e-12 && th[0] == 7.0);
+        assert_eq!(n.robots[1].base.as_deref(), Some(&[0.0, 0.0][..]));
+        let again = validate_teleop_value(&n.to_value()).unwrap();
+        assert_eq!(again.normalized, *n);
+        assert!(plan.gains.theorem_4_2.as_ref().unwrap().satisfied);
+    }
+
+    #[test]
+    fn format_paths_of_the_physics() {
+        assert_eq!(format_path("slave.subtasks[0].limits[1]"), "robots.1.subtasks.0.limits.1");
+        assert_eq!(format_path("master.q0_rad"), "robots.0.q0");
+        assert_eq!(format_path("environment.walls[2].point_m"), "teleop.environment.walls.2.point");
+        assert_eq!(format_path("k_j"), "teleop.K_J");
+    }
+}

@@ -1,0 +1,464 @@
+//! Sweeps over scenario fields: many runs of one base scenario, each with a few fields changed,
+//! executed in parallel with rayon and reduced to their metrics.
+//!
+//! ```text
+//! base serde_json::Value ─┬─ run 0: clone, assign (path, value)… ─ validate ─ simulate ─► RunOutcome
+//!                         ├─ run 1: …                                                   ► RunOutcome
+//!                         └─ …  (rayon, one thread pool per call)
+//! ```
+//!
+//! Each run depends only on the base, its own assignments and its own run index (which gives
+//! its seed by [`run_seed`]), so the outcomes are identical whatever the thread count or the way
+//! the runs are split into calls. A run keeps only its metrics, status and wall time (and, when
+//! asked, a decimated trace); its full history is dropped as soon as the metrics are computed,
+//! so the memory of a sweep is bounded by one run per thread. A run that is invalid, diverges,
+//! or panics gets a status saying so; it never stops the other runs.
+//!
+//! ```
+//! use netrobots_sweep::{sweep, RunSpec, SweepControl, SweepOptions};
+//! let arm = serde_json::json!({"kind": "planar", "lengths": [1.0, 1.0],
+//!                              "masses": [1.0, 1.0], "inertias": [0.01, 0.01]});
+//! let ctrl = serde_json::json!({"kind": "joint", "Lambda": 2.0, "K_t": 3.0, "adapt": false});
+//! let base = serde_json::json!({
+//!     "name": "two arms", "t_final": 0.5, "dt": 1e-3, "coupling": {"law": "2.20"},
+//!     "trajectory": {"space": "joint", "offset": [0.2, 0.3]},
+//!     "robots": [{"model": arm, "controller": ctrl}, {"model": arm, "controller": ctrl}],
+//!     "edges": {"1->2": {"delay": {"kind": "constant", "value": 0.1}},
+//!               "2->1": {"delay": {"kind": "constant", "value": 0.1}}},
+//! });
+//! let runs: Vec<RunSpec> = [0.05, 0.2, -1.0, 7.0].iter().enumerate().map(|(i, &d)| RunSpec {
+//!     index: i as u64,
+//!     assignments: vec![("edges.1->2.delay.value".into(), serde_json::json!(d))],
+//! }).collect();
+//! let mut bad = runs[3].clone();
+//! bad.assignments[0].0 = "edges.1->3.delay.value".into();
+//! let runs = [&runs[..3], &[bad]].concat();
+//! let out = sweep(&base, &runs, &SweepOptions::default(), &SweepControl::default(), Some(2)).unwrap();
+//! assert_eq!(out[0].status, "finished");
+//! assert!(out[0].metrics.contains_key("tracking_error_final"));
+//! assert!(out[2].status.starts_with("invalid: edges.1->2.delay.value"));
+//! assert_eq!(out[3].status, "invalid: path edges.1->3.delay.value does not exist (no field 1->3 in edges)");
+//! ```
+
+use std::collections::BTreeMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use netrobots_sim::{RunControl, RunStatus, SimError, setpoint, simulate_plan, teleop, validate_value};
+use rayon::prelude::*;
+use serde_json::Value;
+
+/// One run of a sweep: its global index (which fixes its seed) and the fields it changes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// Index of the run in the whole sweep (not in the current call), from 0.
+    pub index: u64,
+    /// `(path, value)` pairs applied in order to a copy of the base scenario; paths as in
+    /// docs/scenario.md (`robots.0.controller.K_s`, `edges.1->2.delay.mean`).
+    pub assignments: Vec<(String, Value)>,
+}
+
+/// Options shared by every run of a sweep.
+///
+/// ```
+/// let opts = netrobots_sweep::SweepOptions { seed: 7, ..Default::default() };
+/// assert_eq!(opts.trace_every, None);
+/// ```
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SweepOptions {
+    /// Seed of the sweep; run `i` gets `run_seed(seed, i)`. Default 0.
+    pub seed: u64,
+    /// Keep a trace of every k-th recorded sample (time, storage, each robot's `q`); `None`
+    /// (default) keeps no trace at all.
+    pub trace_every: Option<usize>,
+}
+
+/// Shared state of a running sweep: a counter of finished runs (for progress reports from
+/// another thread) and a cancel flag (runs not yet started are skipped, running ones stop at
+/// their next 0.5 s chunk with status `"cancelled"`).
+#[derive(Debug, Default)]
+pub struct SweepControl {
+    /// Runs finished so far (any status).
+    pub done: AtomicUsize,
+    /// Set to stop the sweep early.
+    pub cancel: AtomicBool,
+}
+
+/// A decimated trace of one run (every `trace_every`-th recorded sample).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trace {
+    /// Times, s.
+    pub t_secs: Vec<f64>,
+    /// The storage function.
+    pub storage: Vec<f64>,
+    /// Per robot, `q` row-major (samples × n), rad.
+    pub q: Vec<Vec<f64>>,
+}
+
+/// What a sweep keeps of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutcome {
+    /// The run's index in the sweep.
+    pub index: u64,
+    /// The run's seed, `run_seed(sweep seed, index)`.
+    pub seed: u64,
+    /// `"finished"`, `"diverged"`, `"invalid: <why>"`, `"error: <what>"` or `"cancelled"`.
+    pub status: String,
+    /// For `"diverged"`: the time, s.
+    pub diverged_at: Option<f64>,
+    /// For `"diverged"`: what happened.
+    pub reason: Option<String>,
+    /// The metrics of docs/scenario.md (empty unless the run was simulated).
+    pub metrics: BTreeMap<String, f64>,
+    /// Validation and run warnings.
+    pub warnings: Vec<String>,
+    /// Integration steps taken.
+    pub steps: usize,
+    /// Wall-clock time of the run (assignment, validation, simulation), s.
+    pub wall_secs: f64,
+    /// The decimated trace, if asked for.
+    pub trace: Option<Trace>,
+}
+
+/// A path that names no field of the scenario.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("path {path} does not exist ({why})")]
+pub struct PathError {
+    /// The full path.
+    pub path: String,
+    /// Which segment failed.
+    pub why: String,
+}
+
+/// Errors of a whole sweep call (a single run never fails the call).
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The rayon thread pool could not be built.
+    #[error("cannot start {threads} threads: {source}")]
+    ThreadPool {
+        /// Threads asked for.
+        threads: usize,
+        /// Why.
+        source: rayon::ThreadPoolBuildError,
+    },
+}
+
+/// SplitMix64's finaliser (Steele, Lea & Flood, "Fast splittable pseudorandom number
+/// generators", OOPSLA 2014).
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The seed of run `index` of a sweep seeded with `sweep_seed`: two rounds of SplitMix64, so
+/// neighbouring runs and neighbouring sweep seeds get unrelated seeds.
+///
+/// ```
+/// use netrobots_sweep::run_seed;
+/// assert_eq!(run_seed(0, 3), run_seed(0, 3));
+/// assert_ne!(run_seed(0, 3), run_seed(0, 4));
+/// assert_ne!(run_seed(1, 3), run_seed(0, 3));
+/// ```
+pub fn run_seed(sweep_seed: u64, index: u64) -> u64 {
+    splitmix64(splitmix64(sweep_seed) ^ index)
+}
+
+/// Sets the field at `path` (dot-separated keys; numeric segments index arrays) to `new`.
+/// The field must exist: a sweep changes fields, it does not invent them.
+///
+/// ```
+/// let mut v = serde_json::json!({"edges": {"1->2": {"d": 0.5}}, "robots": [{"q0": [0.0, 1.0]}]});
+/// netrobots_sweep::assign(&mut v, "edges.1->2.d", serde_json::json!(0.7)).unwrap();
+/// netrobots_sweep::assign(&mut v, "robots.0.q0.1", serde_json::json!(2.0)).unwrap();
+/// assert_eq!(v["edges"]["1->2"]["d"], 0.7);
+/// assert_eq!(v["robots"][0]["q0"][1], 2.0);
+/// assert!(netrobots_sweep::assign(&mut v, "robots.1.q0", serde_json::json!(0)).is_err());
+/// ```
+pub fn assign(value: &mut Value, path: &str, new: Value) -> Result<(), PathError> {
+    let fail = |why: String| PathError {
+        path: path.to_owned(),
+        why,
+    };
+    if path.is_empty() {
+        return Err(fail("empty path".into()));
+    }
+    let mut node = value;
+    let mut walked = String::new();
+    for part in path.split('.') {
+        let here = if walked.is_empty() {
+            "the scenario".to_owned()
+        } else {
+            walked.clone()
+        };
+        node = match node {
+            Value::Object(map) => map
+                .get_mut(part)
+                .ok_or_else(|| fail(format!("no field {part} in {here}")))?,
+            Value::Array(items) => {
+                let len = items.len();
+                let i: usize = part
+                    .parse()
+                    .map_err(|_| fail(format!("{part} is not an index into {here}")))?;
+                items
+                    .get_mut(i)
+                    .ok_or_else(|| fail(format!("index {i} out of range: {here} has {len}")))?
+            }
+            other => {
+                return Err(fail(format!(
+                    "{here} is {}, it has no fields",
+                    brief(other)
+                )));
+            }
+        };
+        if !walked.is_empty() {
+            walked.push('.');
+        }
+        walked.push_str(part);
+    }
+    *node = new;
+    Ok(())
+}
+
+fn brief(v: &Value) -> String {
+    let s = v.to_string();
+    if s.chars().count() > 40 {
+        format!("{}…", s.chars().take(40).collect::<String>())
+    } else {
+        s
+    }
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "panic".to_owned()
+    }
+}
+
+fn empty_outcome(run: &RunSpec, seed: u64, status: String) -> RunOutcome {
+    RunOutcome {
+        index: run.index,
+        seed,
+        status,
+        diverged_at: None,
+        reason: None,
+        metrics: BTreeMap::new(),
+        warnings: Vec::new(),
+        steps: 0,
+        wall_secs: 0.0,
+        trace: None,
+    }
+}
+
+fn run_inner(
+    base: &Value,
+    run: &RunSpec,
+    seed: u64,
+    opts: &SweepOptions,
+    cancel: &AtomicBool,
+) -> RunOutcome {
+    let mut value = base.clone();
+    for (path, new) in &run.assignments {
+        if let Err(e) = assign(&mut value, path, new.clone()) {
+            return empty_outcome(run, seed, format!("invalid: {e}"));
+        }
+    }
+    // The v1 format has no seed field; a format that gains one gets the run's seed.
+    if let Value::Object(map) = &mut value {
+        if map.contains_key("seed") {
+            map.insert("seed".into(), Value::from(seed));
+        }
+    }
+    if setpoint::is_setpoint(&value) {
+        return run_setpoint_doc(&value, run, seed);
+    }
+    if teleop::is_teleop(&value) {
+        return run_teleop_doc(&value, run, seed, cancel);
+    }
+    let plan = match validate_value(&value) {
+        Ok(p) => p,
+        Err(e) => return empty_outcome(run, seed, format!("invalid: {e}")),
+    };
+    drop(value);
+    let mut check = |_t: f64| !cancel.load(Ordering::Relaxed);
+    let mut control = RunControl {
+        chunk_secs: 0.5,
+        on_chunk: Some(&mut check),
+    };
+    let r = match simulate_plan(&plan, &mut control) {
+        Ok(r) => r,
+        Err(SimError::Interrupted { .. }) => {
+            return empty_outcome(run, seed, "cancelled".into());
+        }
+        Err(e @ SimError::Invalid { .. }) => {
+            return empty_outcome(run, seed, format!("invalid: {e}"));
+        }
+        Err(e) => return empty_outcome(run, seed, format!("error: {e}")),
+    };
+    let trace = opts.trace_every.map(|k| {
+        let k = k.max(1);
+        let keep: Vec<usize> = (0..r.t.len()).step_by(k).collect();
+        Trace {
+            t_secs: keep.iter().map(|&s| r.t[s]).collect(),
+            storage: keep.iter().map(|&s| r.storage[s]).collect(),
+            q: r.robots
+                .iter()
+                .map(|rr| {
+                    keep.iter()
+                        .flat_map(|&s| rr.q[s * rr.n..(s + 1) * rr.n].iter().copied())
+                        .collect()
+                })
+                .collect(),
+        }
+    });
+    let (status, diverged_at, reason) = match r.status {
+        RunStatus::Finished => ("finished".to_owned(), None, None),
+        RunStatus::Diverged { t, reason } => ("diverged".to_owned(), Some(t), Some(reason)),
+    };
+    RunOutcome {
+        index: run.index,
+        seed,
+        status,
+        diverged_at,
+        reason,
+        metrics: r.metrics,
+        warnings: r.warnings,
+        steps: r.steps,
+        wall_secs: 0.0,
+        trace,
+    }
+    // `r` (the full history) is dropped here.
+}
+
+/// The outcome of a finished engine call, whatever the chapter.
+fn outcome_of(
+    run: &RunSpec,
+    seed: u64,
+    status: Result<(), (f64, String)>,
+    metrics: BTreeMap<String, f64>,
+    warnings: Vec<String>,
+    steps: usize,
+) -> RunOutcome {
+    let (status, diverged_at, reason) = match status {
+        Ok(()) => ("finished".to_owned(), None, None),
+        Err((t, why)) => ("diverged".to_owned(), Some(t), Some(why)),
+    };
+    RunOutcome {
+        index: run.index,
+        seed,
+        status,
+        diverged_at,
+        reason,
+        metrics,
+        warnings,
+        steps,
+        wall_secs: 0.0,
+        trace: None,
+    }
+}
+
+fn sim_failure(run: &RunSpec, seed: u64, e: SimError) -> RunOutcome {
+    match e {
+        SimError::Interrupted { .. } => empty_outcome(run, seed, "cancelled".into()),
+        e @ SimError::Invalid { .. } => empty_outcome(run, seed, format!("invalid: {e}")),
+        e => empty_outcome(run, seed, format!("error: {e}")),
+    }
+}
+
+/// A Chapter-5 set-point document (a `setpoint` table): one run of `netrobots_waves`.
+fn run_setpoint_doc(value: &Value, run: &RunSpec, seed: u64) -> RunOutcome {
+    let done = setpoint::validate_setpoint_value(value).and_then(|plan| setpoint::run_setpoint(&plan));
+    match done {
+        Ok(r) => {
+            let status = match &r.result.status {
+                netrobots_waves::RunStatus::Finished => Ok(()),
+                netrobots_waves::RunStatus::Diverged { t_secs, reason } => {
+                    Err((*t_secs, setpoint::divergence_text(reason)))
+                }
+            };
+            outcome_of(run, seed, status, r.metrics, r.warnings, r.result.steps)
+        }
+        Err(e) => sim_failure(run, seed, e),
+    }
+}
+
+/// A Chapter-4 teleoperation document (a `teleop` table): one run of `netrobots_teleop`.
+fn run_teleop_doc(value: &Value, run: &RunSpec, seed: u64, cancel: &AtomicBool) -> RunOutcome {
+    let mut check = |_t: f64| !cancel.load(Ordering::Relaxed);
+    let dt = value.get("dt").and_then(Value::as_f64).unwrap_or(f64::NAN);
+    let done = teleop::validate_teleop_value(value).and_then(|plan| teleop::run_teleop(&plan, &mut check));
+    match done {
+        Ok(r) => {
+            let status = match &r.result.status {
+                netrobots_teleop::TeleopStatus::Finished => Ok(()),
+                netrobots_teleop::TeleopStatus::Diverged { t_secs, reason } => {
+                    Err((*t_secs, teleop::divergence_text(reason)))
+                }
+            };
+            let t_end = r.result.t_secs.last().copied().unwrap_or(0.0);
+            let steps = (t_end / dt).round() as usize;
+            outcome_of(run, seed, status, r.metrics, r.warnings, steps)
+        }
+        Err(e) => sim_failure(run, seed, e),
+    }
+}
+
+/// Runs one run of a sweep; never panics (a panic in the engine becomes status `"error: …"`).
+pub fn run_one(
+    base: &Value,
+    run: &RunSpec,
+    opts: &SweepOptions,
+    control: &SweepControl,
+) -> RunOutcome {
+    let seed = run_seed(opts.seed, run.index);
+    let start = Instant::now();
+    let mut out = if control.cancel.load(Ordering::Relaxed) {
+        empty_outcome(run, seed, "cancelled".into())
+    } else {
+        catch_unwind(AssertUnwindSafe(|| {
+            run_inner(base, run, seed, opts, &control.cancel)
+        }))
+        .unwrap_or_else(|p| {
+            empty_outcome(run, seed, format!("error: panic: {}", panic_message(&*p)))
+        })
+    };
+    out.wall_secs = start.elapsed().as_secs_f64();
+    control.done.fetch_add(1, Ordering::Relaxed);
+    out
+}
+
+/// Runs `runs` over `base`, in the order given, on `threads` threads (`None`: rayon's default,
+/// one per core; `Some(1)`: sequentially on the calling thread, no pool). One thread pool is
+/// built per call. Outcomes come back in the order of `runs`.
+pub fn sweep(
+    base: &Value,
+    runs: &[RunSpec],
+    opts: &SweepOptions,
+    control: &SweepControl,
+    threads: Option<usize>,
+) -> Result<Vec<RunOutcome>, SweepError> {
+    if threads == Some(1) || runs.len() <= 1 {
+        return Ok(runs
+            .iter()
+            .map(|r| run_one(base, r, opts, control))
+            .collect());
+    }
+    let n = threads.unwrap_or(0);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .thread_name(|i| format!("netrobots-sweep-{i}"))
+        .build()
+        .map_err(|source| SweepError::ThreadPool { threads: n, source })?;
+    Ok(pool.install(|| {
+        runs.par_iter()
+            .with_max_len(1)
+            .map(|r| run_one(base, r, opts, control))
+            .collect()
+    }))
+}

@@ -1,0 +1,651 @@
+"""Sweeps: many runs of one scenario over a space of field values, in Rust, on every core.
+
+``netrobots.sweep(scenario, space, n=...)`` builds one run per point of the space (grids form a
+Cartesian product; distributions are sampled ``n`` times with ``numpy.random.default_rng(seed)``;
+with both, every grid point is combined with every sample), sends the runs in chunks to the
+native engine (``_native.sweep_chunk``: rayon, the GIL released, only metrics kept), and returns
+one pandas DataFrame with a row per run:
+
+``run`` (index), a column per swept path, ``sample`` (the sample number, with ``n``), ``seed``
+(the run's own seed), every metric, ``status`` (``"finished"``, ``"diverged"``,
+``"invalid: why"``, ``"error: what"``), ``diverged_at``, ``reason``, ``steps``, ``warnings`` and
+``wall_time``. ``df.attrs["sweep"]`` holds the spec.
+
+With ``out=DIR`` every finished chunk is written as a Parquet file (``part-<first>-<end>.parquet``,
+written to a temporary name and renamed) next to ``manifest.json``; calling the same sweep again
+resumes, recomputing nothing finished. ``client=`` (a ``distributed.Client``) runs the chunks as
+Dask tasks.
+
+>>> import netrobots
+>>> sc = netrobots.preset("ch2.planar5_sync_delay").set("t_final", 0.2)
+>>> df = netrobots.sweep(sc, {"robots.0.controller.K_s": netrobots.grid([0.5, 1.0])}, verbose=False)
+>>> df["status"].tolist()
+['finished', 'finished']
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from netrobots import _native
+from netrobots.errors import InvalidInput, MissingDependency, NetRobotsError
+from netrobots.scenario import Scenario
+
+__all__ = [
+    "Distribution",
+    "Grid",
+    "grid",
+    "log_uniform",
+    "normal",
+    "sweep",
+    "to_xarray",
+    "truncated_normal",
+    "uniform",
+]
+
+_FORMAT = 1
+_TAIL = ["seed", "status", "diverged_at", "reason", "steps", "warnings", "wall_time"]
+
+
+# --- the space -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A list of values; grids of a space form a Cartesian product."""
+
+    values: tuple[Any, ...]
+
+    def spec(self) -> dict[str, Any]:
+        return {"grid": [_jsonable(v) for v in self.values]}
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A distribution sampled ``n`` times with the sweep's seed."""
+
+    kind: str
+    params: tuple[float, ...]
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        p = self.params
+        if self.kind == "uniform":
+            return rng.uniform(p[0], p[1], n)
+        if self.kind == "log_uniform":
+            return np.exp(rng.uniform(math.log(p[0]), math.log(p[1]), n))
+        if self.kind == "normal":
+            return rng.normal(p[0], p[1], n)
+        if self.kind == "truncated_normal":
+            # Inverse-CDF sampling on [lo, hi]: exactly n draws, no rejection loop.
+            from statistics import NormalDist
+
+            mu, sigma, lo, hi = p
+            dist = NormalDist(mu, sigma)
+            a, b = dist.cdf(lo), dist.cdf(hi)
+            u = rng.uniform(a, b, n)
+            return np.clip(np.array([dist.inv_cdf(min(max(x, 1e-300), 1 - 1e-16)) for x in u]), lo, hi)
+        raise NetRobotsError(f"unknown distribution {self.kind!r}")  # pragma: no cover
+
+    def spec(self) -> dict[str, Any]:
+        return {self.kind: list(self.params)}
+
+
+def _finite(name: str, *xs: float) -> tuple[float, ...]:
+    out = []
+    for x in xs:
+        try:
+            f = float(x)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"{name}: {x!r}: expected a number") from None
+        if not math.isfinite(f):
+            raise InvalidInput(f"{name}: {x!r}: must be finite")
+        out.append(f)
+    return tuple(out)
+
+
+def grid(*values: Any) -> Grid:
+    """A grid axis: ``grid([0.1, 0.2])``, ``grid(0.1, 0.2)`` or ``grid(np.linspace(...))``."""
+    if len(values) == 1 and isinstance(values[0], (list, tuple, np.ndarray, range)):
+        items = list(values[0])
+    else:
+        items = list(values)
+    if not items:
+        raise InvalidInput("grid: needs at least one value")
+    return Grid(tuple(_plain_value(v) for v in items))
+
+
+def uniform(lo: float, hi: float) -> Distribution:
+    """Uniform on [lo, hi)."""
+    lo, hi = _finite("uniform", lo, hi)
+    if not lo < hi:
+        raise InvalidInput(f"uniform({lo}, {hi}): needs lo < hi")
+    return Distribution("uniform", (lo, hi))
+
+
+def log_uniform(lo: float, hi: float) -> Distribution:
+    """``exp`` of a uniform on [log lo, log hi); needs 0 < lo < hi."""
+    lo, hi = _finite("log_uniform", lo, hi)
+    if not 0 < lo < hi:
+        raise InvalidInput(f"log_uniform({lo}, {hi}): needs 0 < lo < hi")
+    return Distribution("log_uniform", (lo, hi))
+
+
+def normal(mu: float, sigma: float) -> Distribution:
+    """Normal with mean ``mu`` and standard deviation ``sigma`` > 0."""
+    mu, sigma = _finite("normal", mu, sigma)
+    if not sigma > 0:
+        raise InvalidInput(f"normal({mu}, {sigma}): needs sigma > 0")
+    return Distribution("normal", (mu, sigma))
+
+
+def truncated_normal(mu: float, sigma: float, lo: float, hi: float) -> Distribution:
+    """Normal(mu, sigma) conditioned on [lo, hi]."""
+    mu, sigma, lo, hi = _finite("truncated_normal", mu, sigma, lo, hi)
+    if not sigma > 0 or not lo < hi:
+        raise InvalidInput(f"truncated_normal({mu}, {sigma}, {lo}, {hi}): needs sigma > 0 and lo < hi")
+    return Distribution("truncated_normal", (mu, sigma, lo, hi))
+
+
+def _plain_value(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return [_plain_value(x) for x in v.tolist()]
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (list, tuple)):
+        return [_plain_value(x) for x in v]
+    return v
+
+
+def _jsonable(v: Any) -> Any:
+    v = _plain_value(v)
+    if isinstance(v, float) and not math.isfinite(v):
+        return repr(v)
+    if isinstance(v, list):
+        return [_jsonable(x) for x in v]
+    return v
+
+
+def _axis(path: str, spec: Any) -> Grid | Distribution:
+    if isinstance(spec, (Grid, Distribution)):
+        return spec
+    if isinstance(spec, (list, tuple, np.ndarray, range)):
+        return grid(spec)
+    raise InvalidInput(
+        f"space[{path!r}]: {spec!r:.60}: expected a list, netrobots.grid(...) or a distribution "
+        "(netrobots.uniform, log_uniform, normal, truncated_normal)"
+    )
+
+
+def _exists(node: Any, parts: Sequence[str]) -> bool:
+    for part in parts:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        else:
+            return False
+    return True
+
+
+def _expand(path: str, base: Mapping[str, Any]) -> list[str]:
+    """Concrete paths of ``path``; a ``*`` segment stands for every key or index at that level."""
+    if not isinstance(path, str) or not path or any(p == "" for p in path.split(".")):
+        raise InvalidInput(f"space: {path!r}: expected a dotted field path such as 'edges.1->2.delay.mean'")
+    parts = path.split(".")
+    if "*" not in parts:
+        return [path]
+    found: list[list[str]] = [[]]
+    for part in parts:
+        nxt: list[list[str]] = []
+        for prefix in found:
+            node: Any = base
+            for p in prefix:
+                node = node[int(p)] if isinstance(node, list) else node[p]
+            if part == "*":
+                keys = list(node) if isinstance(node, dict) else [str(i) for i in range(len(node))] if isinstance(node, list) else []
+                nxt += [prefix + [k] for k in keys]
+            elif _exists(node, [part]):
+                nxt.append(prefix + [part])
+            else:
+                where = ".".join(prefix) or "the scenario"
+                raise InvalidInput(f"space: {path}: {where} has no field {part!r}")
+        found = nxt
+    if not found:
+        raise InvalidInput(f"space: {path}: the wildcard matches no field")
+    return [".".join(p) for p in found]
+
+
+@dataclass
+class _Plan:
+    base: dict[str, Any]
+    columns: list[str]
+    targets: dict[str, list[str]]
+    values: list[tuple[Any, ...]]  # per run, one value per column
+    samples: list[int | None]
+    spec: dict[str, Any]
+
+    def assignments(self, run: int) -> list[tuple[str, Any]]:
+        return [(p, v) for col, v in zip(self.columns, self.values[run]) for p in self.targets[col]]
+
+
+def _as_scenario(scenario: Any) -> Scenario:
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, Mapping):
+        return Scenario(scenario)
+    if isinstance(scenario, (str, os.PathLike)):
+        from netrobots._presets import list_presets, preset
+
+        if isinstance(scenario, str) and scenario in list_presets():
+            return preset(scenario)
+        if Path(scenario).exists():
+            return Scenario.from_toml(scenario)
+        raise InvalidInput(f"scenario: {scenario!r}: neither a preset (netrobots list) nor a scenario file")
+    raise InvalidInput(f"scenario: expected a Scenario, a dict, a preset name or a TOML file, got {type(scenario).__name__}")
+
+
+def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, metrics: Sequence[str] | None) -> _Plan:
+    sc = _as_scenario(scenario)
+    if not isinstance(space, Mapping) or not space:
+        raise InvalidInput("space: expected a non-empty dict of field path → grid or distribution")
+    if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
+        raise InvalidInput(f"n: {n!r}: expected a positive integer")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
+        raise InvalidInput(f"seed: {seed!r}: expected an integer in [0, 2^64)")
+    base = sc.to_dict(filled=True)
+    axes = {str(path): _axis(str(path), spec) for path, spec in space.items()}
+    targets = {path: _expand(path, base) for path in axes}
+    grids = [p for p, a in axes.items() if isinstance(a, Grid)]
+    dists = [p for p, a in axes.items() if isinstance(a, Distribution)]
+    if dists and n is None:
+        raise InvalidInput(f"n: the space samples {', '.join(dists)}: give the number of samples n")
+    rng = np.random.default_rng(int(seed))
+    drawn = {p: axes[p].sample(rng, int(n)) for p in dists} if n else {}  # type: ignore[union-attr]
+    columns = grids + dists
+    values: list[tuple[Any, ...]] = []
+    samples: list[int | None] = []
+    grid_points = itertools.product(*(axes[p].values for p in grids))  # type: ignore[union-attr]
+    for point in grid_points:
+        for s in range(int(n) if n else 1):
+            values.append(tuple(point) + tuple(float(drawn[p][s]) for p in dists))
+            samples.append(s if n else None)
+    spec = {
+        "format": _FORMAT,
+        "scenario": base,
+        "space": {p: axes[p].spec() for p in axes},
+        "n": None if n is None else int(n),
+        "seed": int(seed),
+        "metrics": None if metrics is None else list(metrics),
+        "runs": len(values),
+    }
+    return _Plan(base, columns, targets, values, samples, spec)
+
+
+# --- running -------------------------------------------------------------------------------
+
+
+def _run_chunk(base: dict[str, Any], runs: list[list[tuple[str, Any]]], indices: list[int], seed: int,
+               threads: int | None) -> list[dict[str, Any]]:
+    """One chunk through the native engine (also what a Dask worker runs)."""
+    return list(_native.sweep_chunk(base, runs, threads, seed=seed, indices=indices))
+
+
+def _rows(plan: _Plan, indices: Sequence[int], raw: Sequence[Mapping[str, Any]],
+          metrics: Sequence[str] | None) -> list[dict[str, Any]]:
+    rows = []
+    for i, r in zip(indices, raw):
+        if int(r["index"]) != i:  # pragma: no cover - a native bug
+            raise NetRobotsError(f"sweep_chunk returned run {r['index']} for run {i}")
+        row: dict[str, Any] = {"run": i}
+        row.update(zip(plan.columns, plan.values[i]))
+        if plan.spec["n"] is not None:
+            row["sample"] = plan.samples[i]
+        m = r["metrics"]
+        for k in (metrics if metrics is not None else m):
+            row[k] = float(m.get(k, math.nan))
+        row["seed"] = int(r["seed"])
+        row["status"] = str(r["status"])
+        row["diverged_at"] = math.nan if r["diverged_at"] is None else float(r["diverged_at"])
+        row["reason"] = "" if r["reason"] is None else str(r["reason"])
+        row["steps"] = int(r["steps"])
+        row["warnings"] = "; ".join(r["warnings"])
+        row["wall_time"] = float(r["wall_time"])
+        rows.append(row)
+    return rows
+
+
+def _frame(rows: list[dict[str, Any]] | Any, plan: _Plan) -> Any:
+    """The table in its one canonical shape (column order, dtypes, sorted by run)."""
+    import pandas as pd
+
+    df = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(rows)
+    if len(df) == 0:
+        df = pd.DataFrame({"run": pd.Series([], dtype="int64")})
+    lead = ["run"] + plan.columns + (["sample"] if plan.spec["n"] is not None else [])
+    mcols = sorted(str(c) for c in df.columns if c not in lead and c not in _TAIL)
+    if plan.spec["metrics"] is not None:
+        mcols = list(plan.spec["metrics"])
+    for c in lead + mcols + _TAIL:
+        if c not in df.columns:
+            df[c] = math.nan
+    df = df[lead + mcols + _TAIL].sort_values("run", kind="stable").reset_index(drop=True)
+    df["run"] = df["run"].astype("int64")
+    if "sample" in df:
+        df["sample"] = df["sample"].astype("int64")
+    for c in mcols + ["diverged_at", "wall_time"]:
+        df[c] = df[c].astype("float64")
+    df["seed"] = df["seed"].astype("uint64")
+    df["steps"] = df["steps"].astype("int64")
+    for c in ("status", "reason", "warnings"):
+        df[c] = df[c].astype(object)
+    for c in plan.columns:
+        if all(isinstance(v, (int, float, np.number)) and not isinstance(v, bool) for v in df[c]):
+            df[c] = df[c].astype("float64")
+        else:
+            df[c] = [_plain_value(v) for v in df[c]]
+    df.attrs["sweep"] = {k: v for k, v in plan.spec.items() if k != "scenario"} | {
+        "scenario": plan.spec["scenario"].get("name", ""),
+        "paths": plan.targets,
+    }
+    return df
+
+
+def _chunks(todo: Sequence[int], size: int) -> Iterator[list[int]]:
+    """Consecutive runs in chunks of at most ``size``, never spanning a gap in ``todo``."""
+    chunk: list[int] = []
+    for i in todo:
+        if chunk and (len(chunk) >= size or i != chunk[-1] + 1):
+            yield chunk
+            chunk = []
+        chunk.append(i)
+    if chunk:
+        yield chunk
+
+
+class _Store:
+    """The Parquet dataset of a sweep: ``manifest.json`` and one ``part-A-B.parquet`` per chunk."""
+
+    def __init__(self, out: str | os.PathLike[str], plan: _Plan) -> None:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:  # pragma: no cover
+            raise MissingDependency("sweep(out=...) needs pyarrow: pip install pyarrow") from None
+        self.dir = Path(out)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        manifest = self.dir / "manifest.json"
+        spec = json.loads(json.dumps(plan.spec, default=_jsonable))
+        if manifest.exists():
+            try:
+                old = json.loads(manifest.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as err:
+                raise InvalidInput(f"out: {manifest}: unreadable manifest: {err}") from None
+            if old != spec:
+                diff = sorted(k for k in set(old) | set(spec) if old.get(k) != spec.get(k))
+                raise InvalidInput(
+                    f"out: {self.dir} holds a different sweep (differs in {', '.join(diff)}): "
+                    "choose another directory or delete it"
+                )
+        else:
+            self._atomic_write(manifest, json.dumps(spec, indent=1, sort_keys=True).encode())
+
+    def _atomic_write(self, path: Path, data: bytes) -> None:
+        fd, tmp = tempfile.mkstemp(dir=self.dir, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+    def parts(self) -> list[Path]:
+        return sorted(self.dir.glob("part-*.parquet"))
+
+    def finished(self) -> set[int]:
+        done: set[int] = set()
+        for p in self.parts():
+            a, b = p.stem.split("-")[1:3]
+            done.update(range(int(a), int(b)))
+        return done
+
+    def write(self, df: Any) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        first, last = int(df["run"].iloc[0]), int(df["run"].iloc[-1])
+        name = self.dir / f"part-{first:010d}-{last + 1:010d}.parquet"
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink)
+        self._atomic_write(name, sink.getvalue().to_pybytes())
+
+    def read(self) -> Any:
+        import pandas as pd
+
+        frames = [pd.read_parquet(p) for p in self.parts()]
+        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def _progress(total: int, initial: int, verbose: bool) -> Any:
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # pragma: no cover
+        if verbose:
+            raise MissingDependency("sweep progress needs tqdm: pip install tqdm (or verbose=False)") from None
+        tqdm = None
+    if tqdm is None:  # pragma: no cover
+        return None
+    return tqdm(total=total, initial=initial, disable=not verbose, unit="run", desc="sweep", smoothing=0.1)
+
+
+def sweep(
+    scenario: Scenario | Mapping[str, Any] | str | os.PathLike[str],
+    space: Mapping[str, Any],
+    *,
+    n: int | None = None,
+    seed: int = 0,
+    metrics: Sequence[str] | None = None,
+    workers: int | None = None,
+    out: str | os.PathLike[str] | None = None,
+    verbose: bool = True,
+    chunk_size: int | None = None,
+    client: Any = None,
+) -> Any:
+    """Run ``scenario`` over ``space``; returns a pandas DataFrame with one row per run.
+
+    - ``space``: field path (``robots.0.controller.K_s``; ``*`` for every key at a level, as in
+      ``edges.*.delay.mean``) → a list / :func:`grid` (Cartesian product) or a distribution
+      (:func:`uniform`, :func:`log_uniform`, :func:`normal`, :func:`truncated_normal`,
+      sampled ``n`` times with ``numpy.random.default_rng(seed)``).
+    - ``metrics``: the metric columns to keep (default: all).
+    - ``workers``: threads per native call (default: one per core); with ``client``, threads per
+      Dask task (default 1).
+    - ``out``: a directory for the Parquet dataset; rerunning the same call resumes.
+    - ``chunk_size``: runs per native call / Parquet file / Dask task.
+    """
+    import pandas as pd  # noqa: F401  (a dependency; fail early if missing)
+
+    plan = _plan(scenario, space, n, seed, metrics)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InvalidInput(f"workers: {workers!r}: expected a positive integer or None")
+    total = len(plan.values)
+    threads = workers if workers is not None else (1 if client is not None else None)
+    ncpu = workers or os.cpu_count() or 1
+    if chunk_size is None:
+        chunk_size = max(16 * ncpu, -(-total // 100))
+        chunk_size = min(chunk_size, 2000)
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise InvalidInput(f"chunk_size: {chunk_size!r}: expected a positive integer")
+    store = _Store(out, plan) if out is not None else None
+    done = store.finished() if store is not None else set()
+    todo = [i for i in range(total) if i not in done]
+    rows: list[dict[str, Any]] = []
+    bar = _progress(total, total - len(todo), verbose)
+
+    def finish(chunk: list[int], raw: Sequence[Mapping[str, Any]]) -> None:
+        chunk_rows = _rows(plan, chunk, raw, metrics)
+        if store is not None:
+            store.write(_frame(chunk_rows, plan))
+        else:
+            rows.extend(chunk_rows)
+        if bar is not None:
+            bar.update(len(chunk))
+
+    try:
+        chunks = list(_chunks(todo, chunk_size))
+        if client is None:
+            for chunk in chunks:
+                finish(chunk, _run_chunk(plan.base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"], threads))
+        else:
+            _dask_run(client, plan, chunks, threads, finish)
+    finally:
+        if bar is not None:
+            bar.close()
+    table = store.read() if store is not None else rows
+    return _frame(table, plan)
+
+
+def _dask_run(client: Any, plan: _Plan, chunks: list[list[int]], threads: int | None,
+              finish: Callable[[list[int], Sequence[Mapping[str, Any]]], None]) -> None:
+    try:
+        from distributed import as_completed
+    except ImportError:  # pragma: no cover
+        raise MissingDependency("sweep(client=...) needs distributed: pip install 'netrobots[cluster]'") from None
+    base = client.scatter(plan.base, broadcast=True)
+    futures = {}
+    for chunk in chunks:
+        fut = client.submit(_run_chunk, base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"],
+                            threads, pure=False)
+        futures[fut] = chunk
+    for fut in as_completed(futures):
+        finish(futures[fut], fut.result())
+
+
+def to_xarray(table: Any, metric: str | Iterable[str] | None = None) -> Any:
+    """A grid sweep's table as an ``xarray.Dataset`` over the swept paths (one dimension each;
+    with ``n`` samples, a ``sample`` dimension too). ``metric``: the variables to keep (default:
+    every numeric column)."""
+    spec = table.attrs.get("sweep", {})
+    if not spec:
+        raise InvalidInput("to_xarray: the table has no sweep spec (df.attrs['sweep'])")
+    dims = [p for p, axis in spec.get("space", {}).items() if "grid" in axis]
+    if spec.get("n") is not None:
+        dims.append("sample")
+    if metric is None:
+        keep = [c for c in table.columns if c not in dims and c != "run" and table[c].dtype.kind in "fiub"]
+    else:
+        keep = [metric] if isinstance(metric, str) else list(metric)
+    ds = table.set_index(dims)[keep + ["status"]].to_xarray()
+    ds.attrs = {"sweep": json.dumps(spec, default=_jsonable)}
+    return ds
+
+
+# --- the command line: ``netrobots sweep SPEC.toml --out DIR`` ------------------------------
+
+_SPEC_KEYS = {"scenario", "space", "n", "seed", "metrics", "set", "chunk_size", "workers"}
+
+
+def _axis_from_toml(path: str, spec: Any, where: str) -> Grid | Distribution:
+    if isinstance(spec, list):
+        return grid(spec)
+    if not isinstance(spec, dict) or len(spec) != 1:
+        raise InvalidInput(
+            f"{where}: space.{path!r}: expected a list or one of {{grid = [...]}}, {{uniform = [lo, hi]}}, "
+            "{log_uniform = [lo, hi]}, {normal = [mu, sigma]}, {truncated_normal = [mu, sigma, lo, hi]}"
+        )
+    ((kind, args),) = spec.items()
+    makers: dict[str, Callable[..., Grid | Distribution]] = {
+        "grid": grid, "uniform": uniform, "log_uniform": log_uniform, "normal": normal,
+        "truncated_normal": truncated_normal,
+    }  # fmt: skip
+    if kind not in makers or not isinstance(args, list):
+        raise InvalidInput(f"{where}: space.{path!r}: unknown axis {kind!r} (grid, uniform, log_uniform, normal, truncated_normal)")
+    try:
+        return makers[kind](args) if kind == "grid" else makers[kind](*args)
+    except TypeError as err:
+        raise InvalidInput(f"{where}: space.{path!r}: {kind} = {args!r}: {err}") from None
+
+
+def load_spec(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a sweep spec TOML file into keyword arguments of :func:`sweep` (plus ``scenario``)."""
+    import tomllib
+
+    name = os.fspath(path)
+    try:
+        with open(name, "rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as err:
+        raise InvalidInput(f"{name}: TOML syntax error: {err}") from None
+    except OSError as err:
+        raise InvalidInput(f"{name}: cannot read the sweep spec: {err.strerror or err}") from None
+    unknown = sorted(set(data) - _SPEC_KEYS)
+    if unknown:
+        raise InvalidInput(f"{name}: unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(_SPEC_KEYS))})")
+    if "scenario" not in data or "space" not in data:
+        raise InvalidInput(f"{name}: needs scenario = \"<preset or file>\" and a [space] table")
+    scenario: Any = data["scenario"]
+    from netrobots._presets import list_presets, preset
+
+    if scenario in list_presets():
+        sc = preset(scenario)
+    else:
+        file = Path(scenario)
+        if not file.is_absolute():
+            file = Path(name).parent / file
+        if not file.exists():
+            raise InvalidInput(f"{name}: scenario = {scenario!r}: neither a preset (netrobots list) nor a scenario file")
+        sc = Scenario.from_toml(file)
+    if data.get("set"):
+        sc = sc.update(data["set"])
+    space = {str(p): _axis_from_toml(str(p), s, name) for p, s in data["space"].items()}
+    kwargs: dict[str, Any] = {k: data[k] for k in ("n", "seed", "metrics", "chunk_size", "workers") if k in data}
+    return {"scenario": sc, "space": space, **kwargs}
+
+
+def _cli_add(sub: Any) -> None:
+    p = sub.add_parser("sweep", help="run a sweep spec (TOML) over a preset or scenario file")
+    p.add_argument("spec", metavar="SPEC.toml")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory: runs/ (Parquet parts, resumable), sweep.parquet, summary.json")
+    p.add_argument("--workers", type=int, help="threads (default: one per core)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _cli_run(args: Any) -> int:
+    spec = load_spec(args.spec)
+    if args.workers is not None:
+        spec["workers"] = args.workers
+    out = Path(args.out)
+    table = sweep(spec.pop("scenario"), spec.pop("space"), out=out / "runs", verbose=not args.quiet, **spec)
+    table.to_parquet(out / "sweep.parquet", index=False)
+    counts = table["status"].map(lambda s: s.split(":")[0]).value_counts().to_dict()
+    ok = table[table["status"] == "finished"]
+    fixed = set(["run", "sample", "seed", "steps", "diverged_at", "wall_time"]) | set(table.attrs["sweep"]["space"])
+    summary = {
+        "spec": os.fspath(args.spec),
+        "scenario": table.attrs["sweep"]["scenario"],
+        "runs": len(table),
+        "status": {str(k): int(v) for k, v in counts.items()},
+        "wall_time_total": float(table["wall_time"].sum()),
+        "metrics": {
+            c: {"min": float(ok[c].min()), "median": float(ok[c].median()), "max": float(ok[c].max())}
+            for c in table.columns
+            if c not in fixed and table[c].dtype.kind == "f" and len(ok)
+        },
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n", encoding="utf-8")
+    print(f"{summary['scenario']}: {len(table)} runs: " + ", ".join(f"{v} {k}" for k, v in summary["status"].items()))
+    print(f"wrote {out / 'sweep.parquet'}, {out / 'summary.json'} and the parts in {out / 'runs'}")
+    return 0
