@@ -94,7 +94,8 @@ def test_free_motion_storage_never_increases() -> None:
     print(f"V(0) = {v[0]:.6f}, V(15) = {v[-1]:.4e}, largest step increase {worst:.3e}")
     assert worst <= 1e-9 * v[0]
     assert v[-1] < 0.5 * v[0]  # and it does dissipate
-    assert res.metrics["storage_max_increase"] == pytest.approx(max(worst, 0.0), abs=1e-12)
+    rise = float(np.max(v - np.minimum.accumulate(v)))  # the largest rise over any earlier value
+    assert res.metrics["storage_max_increase"] == pytest.approx(rise, abs=1e-12)
 
 
 def test_joint_limits_hold_after_transient_and_tracking_converges() -> None:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from netrobots.errors import InvalidInput, require
+from netrobots.result import RunRecord
 from netrobots.scenario import Scenario
 
 __all__ = ["TeleopResult", "TELEOP_SIGNALS", "is_teleop"]
@@ -41,10 +42,10 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-class TeleopResult:
+class TeleopResult(RunRecord):
     """What ``simulate`` returns for a teleoperation scenario. Arrays are read-only."""
 
-    __slots__ = ("scenario", "_raw", "_signals", "_storage", "t")
+    __slots__ = ("_signals", "_storage", "t")
 
     def __init__(self, raw: Mapping[str, Any], scenario: Scenario) -> None:
         self.scenario = scenario
@@ -56,37 +57,10 @@ class TeleopResult:
     # --- status -------------------------------------------------------------------------------
 
     @property
-    def status(self) -> str:
-        """``"finished"`` or ``"diverged"`` (a singular stop is ``"diverged"`` with its reason)."""
-        return str(self._raw["status"])
-
-    @property
-    def diverged_at(self) -> float | None:
-        value = self._raw.get("diverged_at")
-        return None if value is None else float(value)
-
-    @property
-    def reason(self) -> str | None:
-        value = self._raw.get("reason")
-        return None if value is None else str(value)
-
-    @property
-    def metrics(self) -> dict[str, float]:
-        return {k: float(v) for k, v in self._raw.get("metrics", {}).items()}
-
-    @property
-    def warnings(self) -> list[str]:
-        return [str(w) for w in self._raw.get("warnings", [])]
-
-    @property
     def gains(self) -> dict[str, Any]:
         """The gain checks: ``theorem_4_2`` (``lambda_upper``, ``lambda_lower``, ``satisfied``; None
         without human damping), ``inequality_4_29``, ``theorem_4_3`` (``k_r_lower``, ...), ``warnings``."""
         return dict(self._raw["gains"])
-
-    @property
-    def wall_time(self) -> float:
-        return float(self._raw.get("wall_time", float("nan")))
 
     @property
     def storage_name(self) -> str:

@@ -23,7 +23,7 @@ import numpy as np
 from netrobots.errors import InvalidInput, NetRobotsError, require
 from netrobots.scenario import Scenario
 
-__all__ = ["Result", "SetpointResult", "simulate", "ROBOT_SIGNALS", "SETPOINT_SIGNALS", "STORAGE_TERMS"]
+__all__ = ["RunRecord", "Result", "SetpointResult", "simulate", "ROBOT_SIGNALS", "SETPOINT_SIGNALS", "STORAGE_TERMS"]
 
 ROBOT_SIGNALS = ("q", "qd", "X", "tau", "theta_hat", "signal")
 _DIMS = {
@@ -31,10 +31,51 @@ _DIMS = {
 }  # fmt: skip
 
 
-class Result:
+class RunRecord:
+    """What every result has: the scenario, the status and the run's metrics and warnings."""
+
+    __slots__ = ("scenario", "_raw")
+
+    scenario: Scenario
+    _raw: dict[str, Any]
+
+    @property
+    def status(self) -> str:
+        """``"finished"`` or ``"diverged"`` (see ``diverged_at`` and ``reason``)."""
+        return str(self._raw["status"])
+
+    @property
+    def diverged_at(self) -> float | None:
+        """The time (s) at which the run was stopped as diverged, or None."""
+        value = self._raw.get("diverged_at")
+        return None if value is None else float(value)
+
+    @property
+    def reason(self) -> str | None:
+        """Why the run was stopped, in words, or None."""
+        value = self._raw.get("reason")
+        return None if value is None else str(value)
+
+    @property
+    def metrics(self) -> dict[str, float]:
+        """The named metrics of docs/scenario.md."""
+        return {k: float(v) for k, v in self._raw.get("metrics", {}).items()}
+
+    @property
+    def warnings(self) -> list[str]:
+        """Validation warnings (bypassed assumptions, gain checks) and run events."""
+        return [str(w) for w in self._raw.get("warnings", [])]
+
+    @property
+    def wall_time(self) -> float:
+        """Wall-clock seconds of the native run."""
+        return float(self._raw.get("wall_time", float("nan")))
+
+
+class Result(RunRecord):
     """What ``simulate`` returns. Arrays are read-only numpy views."""
 
-    __slots__ = ("scenario", "_raw", "_robots", "t", "storage", "_desired")
+    __slots__ = ("_robots", "t", "storage", "_desired")
 
     def __init__(self, raw: Mapping[str, Any], scenario: Scenario) -> None:
         self.scenario = scenario
@@ -57,33 +98,6 @@ class Result:
         self._desired: np.ndarray | None = None
 
     # --- status -------------------------------------------------------------------------------
-
-    @property
-    def status(self) -> str:
-        """``"finished"`` or ``"diverged"``."""
-        return str(self._raw["status"])
-
-    @property
-    def diverged_at(self) -> float | None:
-        value = self._raw.get("diverged_at")
-        return None if value is None else float(value)
-
-    @property
-    def reason(self) -> str | None:
-        value = self._raw.get("reason")
-        return None if value is None else str(value)
-
-    @property
-    def metrics(self) -> dict[str, float]:
-        return {k: float(v) for k, v in self._raw.get("metrics", {}).items()}
-
-    @property
-    def warnings(self) -> list[str]:
-        return [str(w) for w in self._raw.get("warnings", [])]
-
-    @property
-    def wall_time(self) -> float:
-        return float(self._raw.get("wall_time", float("nan")))
 
     @property
     def storage_name(self) -> str:
@@ -259,7 +273,6 @@ class Result:
             f"robots={self.n_robots}, samples={self.t.size})"
         )
 
-
 SETPOINT_SIGNALS = ("q", "qd", "tau", "x_c", "u_c", "y_c", "v1", "z1", "z2", "v2")
 STORAGE_TERMS = ("kinetic", "potential", "channel", "total", "dissipated_control", "dissipated_natural",
                  "external_work", "balance")  # fmt: skip
@@ -267,8 +280,7 @@ STORAGE_TERMS = ("kinetic", "potential", "channel", "total", "dissipated_control
 _STORAGE_NAMES = {"direct": "direct", "scattering": "5.6-5.7", "rate_scaled": "5.26",
                   "position_feedback": "theorem-5.3"}  # fmt: skip
 
-
-class SetpointResult:
+class SetpointResult(RunRecord):
     """What ``simulate`` returns for a set-point (Chapter 5) scenario. Arrays are read-only.
 
     ``signal(name)``: (T, n) for ``SETPOINT_SIGNALS``, (T,) for ``STORAGE_TERMS`` and ``"storage"``
@@ -276,7 +288,7 @@ class SetpointResult:
     (``T_M``, ``round_trip``, ``K2_max_thm_5_3``, ``K2_max_cor_5_1``, ``B_n_min_cor_5_1``,
     ``d_max_5_24``, ``predicted_final_q``, ``violations``, …)."""
 
-    __slots__ = ("scenario", "_raw", "t", "_signals", "_storage", "q_d")
+    __slots__ = ("t", "_signals", "_storage", "q_d")
 
     def __init__(self, raw: Mapping[str, Any], scenario: Scenario) -> None:
         self.scenario = scenario
@@ -297,35 +309,8 @@ class SetpointResult:
     # --- status -------------------------------------------------------------------------------
 
     @property
-    def status(self) -> str:
-        """``"finished"`` or ``"diverged"``."""
-        return str(self._raw["status"])
-
-    @property
-    def diverged_at(self) -> float | None:
-        value = self._raw.get("diverged_at")
-        return None if value is None else float(value)
-
-    @property
-    def reason(self) -> str | None:
-        value = self._raw.get("reason")
-        return None if value is None else str(value)
-
-    @property
-    def metrics(self) -> dict[str, float]:
-        return {k: float(v) for k, v in self._raw.get("metrics", {}).items()}
-
-    @property
     def bounds(self) -> dict[str, Any]:
         return copy.deepcopy(dict(self._raw["bounds"]))
-
-    @property
-    def warnings(self) -> list[str]:
-        return [str(w) for w in self._raw.get("warnings", [])]
-
-    @property
-    def wall_time(self) -> float:
-        return float(self._raw.get("wall_time", float("nan")))
 
     @property
     def architecture(self) -> str:
@@ -416,7 +401,6 @@ class SetpointResult:
             f"SetpointResult({self.scenario.name!r}, {self.architecture}, status={self.status!r}{extra}, "
             f"samples={self.t.size})"
         )
-
 
 def _frozen(arr: np.ndarray) -> np.ndarray:
     arr = np.ascontiguousarray(arr)

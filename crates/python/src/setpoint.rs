@@ -2,8 +2,6 @@
 //! "Set-point scenarios") in, via `netrobots_sim::setpoint`; dicts of numpy arrays out. The run
 //! releases the GIL (the physics has no chunk callback: Ctrl-C is seen when it returns).
 
-use std::time::Instant;
-
 use netrobots_sim::setpoint::{
     Bounds, SetpointStatus, divergence_text, normalized_setpoint, run_setpoint,
     validate_setpoint_value,
@@ -13,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::errors::invalid_input;
-use crate::sim::{matrix, sim_error, to_value};
+use crate::sim::{matrix, run_released, set_outcome, sim_error, to_value};
 
 /// Checks a set-point scenario dict and returns it with every default filled in.
 #[pyfunction]
@@ -56,9 +54,8 @@ pub fn simulate_setpoint<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let value = to_value(data)?;
     let plan = validate_setpoint_value(&value).map_err(|e| sim_error(py, e))?;
-    let start = Instant::now();
-    let outcome = py.detach(|| run_setpoint(&plan));
-    let wall = start.elapsed().as_secs_f64();
+    // A set-point run is not chunked: a Ctrl-C during it is raised when it returns.
+    let (outcome, wall) = run_released(py, |_check| run_setpoint(&plan))?;
     py.check_signals()?;
     let run = outcome.map_err(|e| sim_error(py, e))?;
     let r = run.result;
@@ -100,28 +97,14 @@ pub fn simulate_setpoint<'py>(
         storage.set_item(key, v.into_pyarray(py))?;
     }
     out.set_item("storage", storage)?;
-    match &r.status {
-        SetpointStatus::Finished => {
-            out.set_item("status", "finished")?;
-            out.set_item("diverged_at", py.None())?;
-            out.set_item("reason", py.None())?;
-        }
-        SetpointStatus::Diverged { t_secs, reason } => {
-            out.set_item("status", "diverged")?;
-            out.set_item("diverged_at", *t_secs)?;
-            out.set_item("reason", divergence_text(reason))?;
-        }
-    }
+    let diverged = match &r.status {
+        SetpointStatus::Finished => None,
+        SetpointStatus::Diverged { t_secs, reason } => Some((*t_secs, divergence_text(reason))),
+    };
     out.set_item("bounds", bounds_dict(py, &r.bounds)?)?;
-    let metrics = PyDict::new(py);
-    for (k, v) in &run.metrics {
-        metrics.set_item(k, *v)?;
-    }
-    out.set_item("metrics", metrics)?;
+    set_outcome(&out, diverged, &run.metrics, &run.warnings, wall)?;
     out.set_item("architecture", plan.scenario.architecture.name())?;
     out.set_item("q_d", plan.scenario.q_d.clone().into_pyarray(py))?;
-    out.set_item("warnings", PyList::new(py, &run.warnings)?)?;
-    out.set_item("wall_time", wall)?;
     out.set_item("steps", r.steps)?;
     out.set_item("breaking_points", r.breaking_points)?;
     Ok(out)

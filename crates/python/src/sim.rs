@@ -96,14 +96,16 @@ pub(crate) fn matrix<'py>(
     Ok(a.into_pyarray(py).into_any())
 }
 
-/// Validates and runs a scenario dict; returns the result dict (see `_native.pyi`).
-#[pyfunction]
-pub fn simulate<'py>(py: Python<'py>, data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
-    let value = to_value(data)?;
-    let plan = validate_value(&value).map_err(|e| sim_error(py, e))?;
+/// Runs `work` with the GIL released, handing it a chunk callback that checks for Ctrl-C
+/// (a pending `KeyboardInterrupt` stops the run at its next chunk and is raised here).
+/// Returns the work's output and its wall-clock seconds.
+pub(crate) fn run_released<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&mut dyn FnMut(f64) -> bool) -> T + Send,
+) -> PyResult<(T, f64)> {
     let start = Instant::now();
     let mut interrupt: Option<PyErr> = None;
-    let outcome = py.detach(|| {
+    let out = py.detach(|| {
         let mut check = |_t: f64| -> bool {
             match Python::attach(|py| py.check_signals()) {
                 Ok(()) => true,
@@ -113,16 +115,59 @@ pub fn simulate<'py>(py: Python<'py>, data: &Bound<'py, PyAny>) -> PyResult<Boun
                 }
             }
         };
-        let mut control = RunControl {
-            chunk_secs: 0.5,
-            on_chunk: Some(&mut check),
-        };
-        simulate_plan(&plan, &mut control)
+        work(&mut check)
     });
     let wall = start.elapsed().as_secs_f64();
-    if let Some(e) = interrupt {
-        return Err(e);
+    match interrupt {
+        Some(e) => Err(e),
+        None => Ok((out, wall)),
     }
+}
+
+/// The keys every result dict has: `status`, `diverged_at`, `reason` (from `diverged`:
+/// `None` when finished, else the time and why), `metrics`, `warnings`, `wall_time`.
+pub(crate) fn set_outcome(
+    out: &Bound<'_, PyDict>,
+    diverged: Option<(f64, String)>,
+    metrics: &std::collections::BTreeMap<String, f64>,
+    warnings: &[String],
+    wall: f64,
+) -> PyResult<()> {
+    let py = out.py();
+    match diverged {
+        None => {
+            out.set_item("status", "finished")?;
+            out.set_item("diverged_at", py.None())?;
+            out.set_item("reason", py.None())?;
+        }
+        Some((t, reason)) => {
+            out.set_item("status", "diverged")?;
+            out.set_item("diverged_at", t)?;
+            out.set_item("reason", reason)?;
+        }
+    }
+    let m = PyDict::new(py);
+    for (k, v) in metrics {
+        m.set_item(k, *v)?;
+    }
+    out.set_item("metrics", m)?;
+    out.set_item("warnings", PyList::new(py, warnings)?)?;
+    out.set_item("wall_time", wall)?;
+    Ok(())
+}
+
+/// Validates and runs a scenario dict; returns the result dict (see `_native.pyi`).
+#[pyfunction]
+pub fn simulate<'py>(py: Python<'py>, data: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let value = to_value(data)?;
+    let plan = validate_value(&value).map_err(|e| sim_error(py, e))?;
+    let (outcome, wall) = run_released(py, |check| {
+        let mut control = RunControl {
+            chunk_secs: 0.5,
+            on_chunk: Some(check),
+        };
+        simulate_plan(&plan, &mut control)
+    })?;
     let r = outcome.map_err(|e| sim_error(py, e))?;
     let ns = r.t.len();
     let out = PyDict::new(py);
@@ -142,25 +187,11 @@ pub fn simulate<'py>(py: Python<'py>, data: &Bound<'py, PyAny>) -> PyResult<Boun
     out.set_item("robots", robots)?;
     out.set_item("storage", r.storage.into_pyarray(py))?;
     out.set_item("storage_name", r.storage_name)?;
-    match &r.status {
-        RunStatus::Finished => {
-            out.set_item("status", "finished")?;
-            out.set_item("diverged_at", py.None())?;
-            out.set_item("reason", py.None())?;
-        }
-        RunStatus::Diverged { t, reason } => {
-            out.set_item("status", "diverged")?;
-            out.set_item("diverged_at", *t)?;
-            out.set_item("reason", reason.as_str())?;
-        }
-    }
-    let metrics = PyDict::new(py);
-    for (k, v) in &r.metrics {
-        metrics.set_item(k, *v)?;
-    }
-    out.set_item("metrics", metrics)?;
-    out.set_item("warnings", PyList::new(py, &r.warnings)?)?;
-    out.set_item("wall_time", wall)?;
+    let diverged = match r.status {
+        RunStatus::Finished => None,
+        RunStatus::Diverged { t, reason } => Some((t, reason)),
+    };
+    set_outcome(&out, diverged, &r.metrics, &r.warnings, wall)?;
     out.set_item("steps", r.steps)?;
     Ok(out)
 }

@@ -2,8 +2,6 @@
 //! "Teleoperation scenarios") in, via `netrobots_sim::teleop`; dicts of numpy arrays out. The run
 //! releases the GIL and checks for Ctrl-C every 0.5 simulated seconds.
 
-use std::time::Instant;
-
 use netrobots_sim::teleop::{
     GainReport, TeleopStatus, divergence_text, run_teleop, validate_teleop_value,
 };
@@ -12,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::errors::invalid_input;
-use crate::sim::{matrix, sim_error, to_value};
+use crate::sim::{matrix, run_released, set_outcome, sim_error, to_value};
 
 /// Checks a teleoperation scenario dict and returns it with every default filled in.
 #[pyfunction]
@@ -70,24 +68,7 @@ pub fn simulate_teleop<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let value = to_value(data)?;
     let plan = validate_teleop_value(&value).map_err(|e| sim_error(py, e))?;
-    let start = Instant::now();
-    let mut interrupt: Option<PyErr> = None;
-    let outcome = py.detach(|| {
-        let mut check = |_t: f64| -> bool {
-            match Python::attach(|py| py.check_signals()) {
-                Ok(()) => true,
-                Err(e) => {
-                    interrupt = Some(e);
-                    false
-                }
-            }
-        };
-        run_teleop(&plan, &mut check)
-    });
-    let wall = start.elapsed().as_secs_f64();
-    if let Some(e) = interrupt {
-        return Err(e);
-    }
+    let (outcome, wall) = run_released(py, |check| run_teleop(&plan, check))?;
     let run = outcome.map_err(|e| sim_error(py, e))?;
     let r = run.result;
     let ns = r.t_secs.len();
@@ -127,25 +108,11 @@ pub fn simulate_teleop<'py>(
     storage.set_item("thm_4_3", r.storage.thm_4_3.into_pyarray(py))?;
     out.set_item("storage", storage)?;
     out.set_item("storage_name", run.storage_name)?;
-    match &r.status {
-        TeleopStatus::Finished => {
-            out.set_item("status", "finished")?;
-            out.set_item("diverged_at", py.None())?;
-            out.set_item("reason", py.None())?;
-        }
-        TeleopStatus::Diverged { t_secs, reason } => {
-            out.set_item("status", "diverged")?;
-            out.set_item("diverged_at", *t_secs)?;
-            out.set_item("reason", divergence_text(reason))?;
-        }
-    }
+    let diverged = match &r.status {
+        TeleopStatus::Finished => None,
+        TeleopStatus::Diverged { t_secs, reason } => Some((*t_secs, divergence_text(reason))),
+    };
     out.set_item("gains", gains_dict(py, &r.gains)?)?;
-    let metrics = PyDict::new(py);
-    for (k, v) in &run.metrics {
-        metrics.set_item(k, *v)?;
-    }
-    out.set_item("metrics", metrics)?;
-    out.set_item("warnings", PyList::new(py, &run.warnings)?)?;
-    out.set_item("wall_time", wall)?;
+    set_outcome(&out, diverged, &run.metrics, &run.warnings, wall)?;
     Ok(out)
 }

@@ -45,6 +45,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod error;
+mod check;
 pub mod graph;
 pub mod network;
 pub mod normalize;

@@ -500,16 +500,9 @@ fn dotted(path: &serde_path_to_error::Path) -> String {
     parts.join(".")
 }
 
-/// Pulls the field name out of serde's "unknown field `x`, expected …" messages.
-fn unknown_field(msg: &str) -> Option<&str> {
-    let rest = msg.strip_prefix("unknown field `")?;
-    rest.split('`').next()
-}
-
-/// Pulls the field name out of serde's "missing field `x`" messages.
-fn missing_field(msg: &str) -> Option<&str> {
-    let rest = msg.strip_prefix("missing field `")?;
-    rest.split('`').next()
+/// The field name quoted in serde's "unknown field `x`, expected …" or "missing field `x`".
+fn quoted_field<'m>(msg: &'m str, prefix: &str) -> Option<&'m str> {
+    msg.strip_prefix(prefix)?.split('`').next()
 }
 
 /// A short rendering of the JSON value at `path` (for the "value" part of an error).
@@ -528,6 +521,34 @@ fn value_at<'a>(root: &'a serde_json::Value, path: &str) -> Option<&'a serde_jso
     Some(v)
 }
 
+/// Reads any scenario document (Chapter 2–3, set-point, teleoperation) from a JSON-like value:
+/// unknown fields, missing required fields and wrong types become [`SimError::Invalid`] naming
+/// the dotted field path (an unknown or missing field is named itself) and the value found.
+pub(crate) fn read_doc<T: serde::de::DeserializeOwned>(value: &serde_json::Value) -> Result<T, SimError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = dotted(e.path());
+        let msg = e.inner().to_string();
+        let named = |field: &str| {
+            if path == field || path.ends_with(&format!(".{field}")) {
+                path.clone()
+            } else if path.is_empty() {
+                field.to_owned()
+            } else {
+                format!("{path}.{field}")
+            }
+        };
+        if let Some(field) = quoted_field(&msg, "unknown field `") {
+            return SimError::invalid(named(field), "(unknown field)", msg.clone());
+        }
+        if let Some(field) = quoted_field(&msg, "missing field `") {
+            return SimError::invalid(named(field), "(missing)", "required field is missing");
+        }
+        let shown = value_at(value, &path).map(brief).unwrap_or_else(|| "(missing)".into());
+        let path = if path.is_empty() { "(scenario)".into() } else { path };
+        SimError::invalid(path, shown, msg)
+    })
+}
+
 pub(crate) fn brief(v: &serde_json::Value) -> String {
     let s = v.to_string();
     if s.chars().count() > 80 {
@@ -542,43 +563,7 @@ impl Scenario {
     /// wrong types are errors naming the field path. No semantic checks (see
     /// [`crate::validate()`]).
     pub fn from_value(value: &serde_json::Value) -> Result<Self, SimError> {
-        serde_path_to_error::deserialize(value).map_err(|e| {
-            let mut path = dotted(e.path());
-            let msg = e.inner().to_string();
-            if let Some(field) = unknown_field(&msg) {
-                // Name the field itself (the path may or may not already end with it).
-                path = if path == field || path.ends_with(&format!(".{field}")) {
-                    path
-                } else if path.is_empty() {
-                    field.to_owned()
-                } else {
-                    format!("{path}.{field}")
-                };
-                return SimError::invalid(path, "(unknown field)", msg);
-            }
-            if let Some(field) = missing_field(&msg) {
-                path = if path == field || path.ends_with(&format!(".{field}")) {
-                    path
-                } else if path.is_empty() {
-                    field.to_owned()
-                } else {
-                    format!("{path}.{field}")
-                };
-                return SimError::invalid(path, "(missing)", "required field is missing");
-            }
-            let shown = value_at(value, &path)
-                .map(brief)
-                .unwrap_or_else(|| "(missing)".into());
-            SimError::invalid(
-                if path.is_empty() {
-                    "(scenario)".into()
-                } else {
-                    path
-                },
-                shown,
-                msg,
-            )
-        })
+        read_doc(value)
     }
 
     /// The scenario as a JSON value (the inverse of [`Scenario::from_value`]).

@@ -37,6 +37,7 @@
 //! # Ok::<(), netrobots_sim::SimError>(())
 //! ```
 
+use crate::check::{finite, finite_vec, gain, max_rise, positive};
 use std::collections::BTreeMap;
 
 use netrobots_dde::{Delay, DelayModel};
@@ -48,7 +49,7 @@ pub use netrobots_waves::{
 };
 
 use crate::error::{SimError, show_vec};
-use crate::scenario::{DelaySpec, Gain, HumanSpec, ModelSpec, brief};
+use crate::scenario::{DelaySpec, Gain, HumanSpec, ModelSpec};
 use crate::validate::{
     MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, MAX_STEPS, build_model, convert_delay,
 };
@@ -169,7 +170,7 @@ impl SetpointDoc {
     /// Reads a set-point scenario: unknown fields (`coupling`, `edges`, a robot's
     /// `controller`, …), missing fields and wrong types are errors naming the field path.
     pub fn from_value(value: &serde_json::Value) -> Result<Self, SimError> {
-        serde_path_to_error::deserialize(value).map_err(|e| read_error(value, e))
+        crate::scenario::read_doc(value)
     }
 
     /// The scenario as a JSON value (the inverse of [`SetpointDoc::from_value`]).
@@ -199,65 +200,6 @@ pub struct SetpointRun {
     pub metrics: BTreeMap<String, f64>,
     /// As [`SetpointPlan::warnings`].
     pub warnings: Vec<String>,
-}
-
-fn finite(path: &str, x: f64) -> Result<f64, SimError> {
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(SimError::invalid(path, x, "must be finite"))
-    }
-}
-
-fn positive(path: &str, x: f64) -> Result<f64, SimError> {
-    finite(path, x)?;
-    if x > 0.0 {
-        Ok(x)
-    } else {
-        Err(SimError::invalid(path, x, "must be positive"))
-    }
-}
-
-fn joint_vec(path: &str, v: &[f64], n: usize) -> Result<Vec<f64>, SimError> {
-    if v.len() != n {
-        return Err(SimError::invalid(
-            path,
-            show_vec(v),
-            format!("must have {n} entries (one per joint), has {}", v.len()),
-        ));
-    }
-    for (i, x) in v.iter().enumerate() {
-        finite(&format!("{path}.{i}"), *x)?;
-    }
-    Ok(v.to_vec())
-}
-
-/// A diagonal gain of `n` entries, each > 0 (`strict`) or ≥ 0.
-fn joint_gain(path: &str, g: &Gain, n: usize, strict: bool) -> Result<Vec<f64>, SimError> {
-    let Some(v) = g.diagonal(n) else {
-        return Err(SimError::invalid(
-            path,
-            show_vec(g.entries()),
-            format!(
-                "must be a number or have {n} entries (one per joint), has {}",
-                g.entries().len()
-            ),
-        ));
-    };
-    for (i, x) in g.entries().iter().enumerate() {
-        let p = match g {
-            Gain::Scalar(_) => path.to_owned(),
-            Gain::Diagonal(_) => format!("{path}.{i}"),
-        };
-        finite(&p, *x)?;
-        if strict && *x <= 0.0 {
-            return Err(SimError::invalid(p, x, "must be positive"));
-        }
-        if !strict && *x < 0.0 {
-            return Err(SimError::invalid(p, x, "must be non-negative"));
-        }
-    }
-    Ok(v)
 }
 
 fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
@@ -389,13 +331,13 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
         ));
     }
     let q0 = match &spec.q0 {
-        Some(v) => joint_vec("robots.0.q0", v, n)?,
+        Some(v) => finite_vec("robots.0.q0", v, n, "one per joint")?,
         None => vec![0.0; n],
     };
     let sp = &doc.setpoint;
     let arch: Architecture = sp.architecture.into();
-    let k1 = joint_gain("setpoint.K1", &sp.k1, n, true)?;
-    let k2 = joint_gain("setpoint.K2", &sp.k2, n, true)?;
+    let k1 = gain("setpoint.K1", &sp.k1, n, "one per joint", true)?;
+    let k2 = gain("setpoint.K2", &sp.k2, n, "one per joint", true)?;
     let b = match sp.b {
         Some(b) => positive("setpoint.b", b)?,
         None if arch == Architecture::Direct => k1[0],
@@ -448,12 +390,12 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
         (None, _) => (1.0, 1.0),
     };
     let b_n = match &sp.b_n {
-        Some(g) => joint_gain("setpoint.B_n", g, n, false)?,
+        Some(g) => gain("setpoint.B_n", g, n, "one per joint", false)?,
         None => vec![0.0; n],
     };
-    let q_d = joint_vec("setpoint.q_d", &sp.q_d, n)?;
+    let q_d = finite_vec("setpoint.q_d", &sp.q_d, n, "one per joint")?;
     let x_c0 = match &sp.x_c0 {
-        Some(v) => joint_vec("setpoint.x_c0", v, n)?,
+        Some(v) => finite_vec("setpoint.x_c0", v, n, "one per joint")?,
         None => q0.clone(),
     };
     let t1 = delay("setpoint.delay_forward", &sp.delay_forward, dt)?;
@@ -515,7 +457,7 @@ fn external_torque(h: &HumanSpec, n: usize) -> Result<netrobots_waves::ExternalT
         }
     }
     for (i, row) in h.values.iter().enumerate() {
-        joint_vec(&format!("{path}.values.{i}"), row, n)?;
+        finite_vec(&format!("{path}.values.{i}"), row, n, "one per joint")?;
     }
     netrobots_waves::ExternalTorque::new(h.times.clone(), h.values.clone()).map_err(waves_error)
 }
@@ -538,17 +480,6 @@ pub fn normalized_setpoint(plan: &SetpointPlan) -> SetpointDoc {
 /// Validates `doc` and returns it with every default filled in.
 pub fn normalize_setpoint(doc: &SetpointDoc) -> Result<SetpointDoc, SimError> {
     Ok(normalized_setpoint(&validate_setpoint(doc)?))
-}
-
-/// Largest rise of `v` over any earlier value.
-fn max_increase(v: &[f64]) -> f64 {
-    let mut low = f64::INFINITY;
-    let mut rise = 0.0f64;
-    for &x in v {
-        low = low.min(x);
-        rise = rise.max(x - low);
-    }
-    rise
 }
 
 /// Runs a validated plan (the closed loop is stepped by `netrobots-waves`; instability is a
@@ -597,7 +528,7 @@ pub fn run_setpoint(plan: &SetpointPlan) -> Result<SetpointRun, SimError> {
     );
     metrics.insert("peak_error".into(), err.iter().copied().fold(0.0, f64::max));
     metrics.insert("error_after_half".into(), after_half);
-    metrics.insert("storage_max_increase".into(), max_increase(&st.total));
+    metrics.insert("storage_max_increase".into(), max_rise(&st.total));
     metrics.insert("energy_balance_residual".into(), rel(res_abs));
     metrics.insert("energy_balance_max".into(), rel(res_max));
     metrics.insert(
@@ -610,61 +541,6 @@ pub fn run_setpoint(plan: &SetpointPlan) -> Result<SetpointRun, SimError> {
         metrics,
         warnings: plan.warnings.clone(),
     })
-}
-
-/// A serde error as a [`SimError`] naming the field path, as [`Scenario::from_value`] does
-/// for Chapter 2–3 scenarios (dotted path; unknown and missing fields named themselves).
-fn read_error(
-    root: &serde_json::Value,
-    e: serde_path_to_error::Error<serde_json::Error>,
-) -> SimError {
-    use serde_path_to_error::Segment;
-    let mut parts: Vec<String> = Vec::new();
-    for seg in e.path().iter() {
-        parts.push(match seg {
-            Segment::Seq { index } => index.to_string(),
-            Segment::Map { key } => key.clone(),
-            Segment::Enum { variant } => variant.clone(),
-            Segment::Unknown => "?".into(),
-        });
-    }
-    let path = parts.join(".");
-    let msg = e.inner().to_string();
-    let named = |field: &str| {
-        if path == field || path.ends_with(&format!(".{field}")) {
-            path.clone()
-        } else if path.is_empty() {
-            field.to_owned()
-        } else {
-            format!("{path}.{field}")
-        }
-    };
-    let quoted = |prefix: &str| {
-        msg.strip_prefix(prefix)
-            .and_then(|r| r.split('`').next())
-            .map(str::to_owned)
-    };
-    if let Some(field) = quoted("unknown field `") {
-        return SimError::invalid(named(&field), "(unknown field)", msg);
-    }
-    if let Some(field) = quoted("missing field `") {
-        return SimError::invalid(named(&field), "(missing)", "required field is missing");
-    }
-    let mut v = Some(root);
-    for p in &parts {
-        v = v.and_then(|x| match x {
-            serde_json::Value::Object(m) => m.get(p),
-            serde_json::Value::Array(a) => p.parse::<usize>().ok().and_then(|k| a.get(k)),
-            _ => None,
-        });
-    }
-    let shown = v.map(brief).unwrap_or_else(|| "(missing)".into());
-    let path = if path.is_empty() {
-        "(scenario)".into()
-    } else {
-        path
-    };
-    SimError::invalid(path, shown, msg)
 }
 
 /// Why a set-point run stopped early, in words (`"|qdot_2| = 1.2e3 rad/s exceeded

@@ -377,14 +377,6 @@ fn metrics(
         }
     };
     m.insert("time_to_converge".into(), ttc);
-    let mut lowest = f64::INFINITY;
-    let mut rise: f64 = 0.0;
-    for &v in storage {
-        if v.is_finite() {
-            lowest = lowest.min(v);
-            rise = rise.max(v - lowest);
-        }
-    }
-    m.insert("storage_max_increase".into(), rise);
+    m.insert("storage_max_increase".into(), crate::check::max_rise(storage));
     m
 }

@@ -44,11 +44,12 @@
 //! # Ok::<(), netrobots_sim::SimError>(())
 //! ```
 
+use crate::check::{finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive};
 use std::collections::BTreeMap;
 
 use nalgebra::DMatrix;
 use netrobots_dde::{Delay, DelayModel};
-use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot, ThetaConvention};
+use netrobots_dynamics::{PlanarArm, Robot, ThetaConvention};
 use serde::{Deserialize, Serialize};
 
 pub use netrobots_teleop::{
@@ -60,8 +61,8 @@ use netrobots_teleop::{
 };
 
 use crate::error::{SimError, show_vec};
-use crate::scenario::{DelaySpec, Gain, ModelSpec, brief};
-use crate::validate::{MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, MAX_STEPS, build_model, convert_delay};
+use crate::scenario::{DelaySpec, Gain, ModelSpec};
+use crate::validate::{MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, MAX_STEPS, BuiltModel, build_concrete_model, convert_delay};
 
 fn one() -> f64 {
     1.0
@@ -369,7 +370,7 @@ impl TeleopDoc {
     /// Reads a teleoperation scenario: unknown fields, missing fields and wrong types are
     /// errors naming the field path.
     pub fn from_value(value: &serde_json::Value) -> Result<Self, SimError> {
-        serde_path_to_error::deserialize(value).map_err(|e| read_error(value, e))
+        crate::scenario::read_doc(value)
     }
 
     /// The scenario as a JSON value (the inverse of [`TeleopDoc::from_value`]).
@@ -407,69 +408,6 @@ pub struct TeleopRun {
     pub warnings: Vec<String>,
 }
 
-fn finite(path: &str, x: f64) -> Result<f64, SimError> {
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(SimError::invalid(path, x, "must be finite"))
-    }
-}
-
-fn positive(path: &str, x: f64) -> Result<f64, SimError> {
-    finite(path, x)?;
-    if x > 0.0 {
-        Ok(x)
-    } else {
-        Err(SimError::invalid(path, x, "must be positive"))
-    }
-}
-
-fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
-    finite(path, x)?;
-    if x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(SimError::invalid(path, x, "must be non-negative"))
-    }
-}
-
-fn vec_len(path: &str, v: &[f64], n: usize, what: &str) -> Result<Vec<f64>, SimError> {
-    if v.len() != n {
-        return Err(SimError::invalid(
-            path,
-            show_vec(v),
-            format!("must have {n} entries ({what}), has {}", v.len()),
-        ));
-    }
-    for (i, x) in v.iter().enumerate() {
-        finite(&format!("{path}.{i}"), *x)?;
-    }
-    Ok(v.to_vec())
-}
-
-/// A diagonal gain of `n` entries, each > 0 (`strict`) or ≥ 0.
-fn diag_gain(path: &str, g: &Gain, n: usize, what: &str, strict: bool) -> Result<Vec<f64>, SimError> {
-    let Some(v) = g.diagonal(n) else {
-        return Err(SimError::invalid(
-            path,
-            show_vec(g.entries()),
-            format!("must be a number or have {n} entries ({what}), has {}", g.entries().len()),
-        ));
-    };
-    for (i, x) in g.entries().iter().enumerate() {
-        let p = match g {
-            Gain::Scalar(_) => path.to_owned(),
-            Gain::Diagonal(_) => format!("{path}.{i}"),
-        };
-        if strict {
-            positive(&p, *x)?;
-        } else {
-            non_negative(&p, *x)?;
-        }
-    }
-    Ok(v)
-}
-
 fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
     let Some(d) = convert_delay(path, spec)? else {
         return Err(SimError::invalid(
@@ -495,59 +433,12 @@ fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
     Ok(d)
 }
 
-/// The model of `robots.<i>` as a boxed robot (validated by [`build_model`], which names the
+/// The model of `robots.<i>` as a boxed robot (validated by [`build_concrete_model`], which names the
 /// offending field), and the planar arm itself when it is one (for ERRATA 7's convention).
 fn build_box(i: usize, spec: &ModelSpec) -> Result<(Box<dyn Robot>, Option<PlanarArm>), SimError> {
-    build_model(i, spec)?;
-    let bug = |e: netrobots_dynamics::ModelError| SimError::invalid(format!("robots.{i}.model"), "", e.to_string());
-    Ok(match spec {
-        ModelSpec::Planar {
-            lengths,
-            masses,
-            inertias,
-            com,
-            gravity,
-            gravity_direction,
-        } => {
-            let arm = PlanarArm::new(PlanarArmParams {
-                lengths_m: lengths.clone(),
-                masses_kg: masses.clone(),
-                inertias_kgm2: inertias.clone(),
-                com_m: com.clone(),
-                gravity_mps2: *gravity,
-                gravity_direction: *gravity_direction,
-            })
-            .map_err(bug)?;
-            (Box::new(arm.clone()), Some(arm))
-        }
-        ModelSpec::Omni {
-            l1,
-            l2,
-            m2,
-            m3,
-            com2,
-            com3,
-            inertia1,
-            inertia2,
-            inertia3,
-            gravity,
-        } => {
-            let d = OmniParams::default();
-            let omni = Omni::new(OmniParams {
-                l1_m: l1.unwrap_or(d.l1_m),
-                l2_m: l2.unwrap_or(d.l2_m),
-                m2_g: m2.unwrap_or(d.m2_g),
-                m3_g: m3.unwrap_or(d.m3_g),
-                com2_m: com2.or(d.com2_m),
-                com3_m: com3.or(d.com3_m),
-                inertia1_gm2: inertia1.unwrap_or(d.inertia1_gm2),
-                inertia2_gm2: inertia2.unwrap_or(d.inertia2_gm2),
-                inertia3_gm2: inertia3.unwrap_or(d.inertia3_gm2),
-                gravity_mps2: gravity.unwrap_or(d.gravity_mps2),
-            })
-            .map_err(bug)?;
-            (Box::new(omni), None)
-        }
+    Ok(match build_concrete_model(i, spec)? {
+        BuiltModel::Planar(arm) => (Box::new(arm.clone()), Some(arm)),
+        BuiltModel::Omni(omni) => (Box::new(omni), None),
     })
 }
 
@@ -566,24 +457,24 @@ fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmC
         ));
     }
     let q0 = match &spec.q0 {
-        Some(v) => vec_len(&format!("{p0}.q0"), v, n, "one per joint")?,
+        Some(v) => finite_vec(&format!("{p0}.q0"), v, n, "one per joint")?,
         None => vec![0.0; n],
     };
     let qd0 = match &spec.qd0 {
-        Some(v) => vec_len(&format!("{p0}.qd0"), v, n, "one per joint")?,
+        Some(v) => finite_vec(&format!("{p0}.qd0"), v, n, "one per joint")?,
         None => vec![0.0; n],
     };
     let base = match &spec.base {
-        Some(v) => vec_len(&format!("{p0}.base"), v, nt, "the task dimension")?,
+        Some(v) => finite_vec(&format!("{p0}.base"), v, nt, "the task dimension")?,
         None => vec![0.0; nt],
     };
-    let k = diag_gain(&format!("{p0}.K"), &spec.k, n, "one per joint", false)?;
+    let k = gain(&format!("{p0}.K"), &spec.k, n, "one per joint", false)?;
     let mut truth = vec![0.0; p];
     robot.params(&mut truth);
     let theta0 = match &spec.theta0 {
         None => truth.clone(),
         Some(v) => {
-            let v = vec_len(&format!("{p0}.theta0"), v, p, "one per model parameter")?;
+            let v = finite_vec(&format!("{p0}.theta0"), v, p, "one per model parameter")?;
             match (spec.theta0_convention, &planar) {
                 (ThetaConventionSpec::Canonical, _) => v,
                 (ThetaConventionSpec::GravityTimesG, Some(arm)) => {
@@ -600,7 +491,7 @@ fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmC
         }
     };
     let gamma = match (spec.adapt, &spec.gamma) {
-        (true, Some(g)) => Some(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag_gain(
+        (true, Some(g)) => Some(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(gain(
             &format!("{p0}.Gamma"),
             g,
             p,
@@ -616,7 +507,7 @@ fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmC
         }
         (false, Some(g)) => {
             // Checked, unused (documented): lets a user flip `adapt` alone.
-            diag_gain(&format!("{p0}.Gamma"), g, p, "one per model parameter", true)?;
+            gain(&format!("{p0}.Gamma"), g, p, "one per model parameter", true)?;
             None
         }
         (false, None) => None,
@@ -697,7 +588,7 @@ fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmC
                 let mut obs = Vec::with_capacity(obstacles.len());
                 for (j, o) in obstacles.iter().enumerate() {
                     let po = format!("{ps}.obstacles.{j}");
-                    let c = vec_len(&format!("{po}.center"), &o.center, nt, "the task dimension")?;
+                    let c = finite_vec(&format!("{po}.center"), &o.center, nt, "the task dimension")?;
                     let r = non_negative(&format!("{po}.r"), o.r)?;
                     let big = finite(&format!("{po}.R"), o.big_r)?;
                     if big <= r {
@@ -759,7 +650,7 @@ fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<Huma
                 segs.push(SetPoint {
                     start_secs: start,
                     end_secs: end,
-                    target_m: vec_len(&format!("{ps}.target"), &s.target, nt, "the task dimension")?,
+                    target_m: finite_vec(&format!("{ps}.target"), &s.target, nt, "the task dimension")?,
                 });
             }
             HumanModel::SpringDamper {
@@ -769,7 +660,7 @@ fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<Huma
             }
         }
         HumanSpec::NonPassive { k_f, k_h } => HumanModel::NonPassive {
-            k_f_n: vec_len(&format!("{p}.K_f"), k_f, nt, "the task dimension")?,
+            k_f_n: finite_vec(&format!("{p}.K_f"), k_f, nt, "the task dimension")?,
             k_h: non_negative(&format!("{p}.k_h"), *k_h)?,
         },
         HumanSpec::Trace { file, times, forces } => {
@@ -816,7 +707,7 @@ fn check_trace(tr: &ForceTrace, nt: usize, p: &str) -> Result<(), SimError> {
     }
     for (i, row) in tr.forces_n.iter().enumerate() {
         let pi = if file { format!("{p} (sample {})", i + 1) } else { format!("{p}.forces.{i}") };
-        vec_len(&pi, row, nt, "the task dimension")?;
+        finite_vec(&pi, row, nt, "the task dimension")?;
     }
     Ok(())
 }
@@ -835,12 +726,12 @@ fn environment(spec: &EnvironmentSpec, nt: usize) -> Result<Environment, SimErro
             let mut out = Vec::with_capacity(walls.len());
             for (k, w) in walls.iter().enumerate() {
                 let pw = format!("{p}.walls.{k}");
-                let normal = vec_len(&format!("{pw}.normal"), &w.normal, nt, "the task dimension")?;
+                let normal = finite_vec(&format!("{pw}.normal"), &w.normal, nt, "the task dimension")?;
                 if normal.iter().all(|x| *x == 0.0) {
                     return Err(SimError::invalid(format!("{pw}.normal"), show_vec(&normal), "must be non-zero"));
                 }
                 out.push(Wall {
-                    point_m: vec_len(&format!("{pw}.point"), &w.point, nt, "the task dimension")?,
+                    point_m: finite_vec(&format!("{pw}.point"), &w.point, nt, "the task dimension")?,
                     normal,
                     stiffness_n_per_m: non_negative(&format!("{pw}.stiffness"), w.stiffness)?,
                     damping_ns_per_m: non_negative(&format!("{pw}.damping"), w.damping)?,
@@ -962,7 +853,7 @@ fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<(TeleopScenario,
     let tp = &doc.teleop;
     let lambda = positive("teleop.lambda", tp.lambda)?;
     let k_r = positive("teleop.k_r", tp.k_r)?;
-    let k_j = diag_gain("teleop.K_J", &tp.k_j, nt, "the task dimension", true)?;
+    let k_j = gain("teleop.K_J", &tp.k_j, nt, "the task dimension", true)?;
     let t1 = delay("teleop.delay_master_to_slave", &tp.delay_master_to_slave, dt)?;
     let t2 = delay("teleop.delay_slave_to_master", &tp.delay_slave_to_master, dt)?;
     let human = human(&tp.human, nt, trace)?;
@@ -1031,16 +922,6 @@ pub fn normalize_teleop(doc: &TeleopDoc) -> Result<TeleopDoc, SimError> {
     Ok(validate_teleop(doc)?.normalized)
 }
 
-fn max_over_initial(v: &[f64]) -> f64 {
-    let v0 = v.first().copied().unwrap_or(f64::NAN);
-    let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if v0 > 0.0 { m / v0 } else { f64::NAN }
-}
-
-fn max_increase(v: &[f64]) -> f64 {
-    v.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max)
-}
-
 /// Why a run stopped early, in words.
 pub fn divergence_text(reason: &TeleopDivergence) -> String {
     match reason {
@@ -1064,7 +945,7 @@ pub fn divergence_text(reason: &TeleopDivergence) -> String {
 /// `ed2_final`, `ed2_peak` (Euclidean norms of (4.3)'s errors and their rates at the last
 /// sample / over the run); `storage_max_over_initial` (max V / V(0) of the applicable
 /// functional, see [`TeleopRun::storage_name`]) and `storage_max_increase` (largest rise
-/// between samples), also per theorem as `thm_4_k_max_over_initial`, `thm_4_k_max_increase`;
+/// over any earlier value), also per theorem as `thm_4_k_max_over_initial`, `thm_4_k_max_increase`;
 /// `manipulability_slave_min`, `manipulability_slave_mean`, `manipulability_master_min`;
 /// with walls `contact_time` (first sample with the slave tip on a wall's closed side, `inf`
 /// when never); with a collision sub-task `min_clearance_minus_r` (smallest `d − r`).
@@ -1101,10 +982,10 @@ pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> R
         ("thm_4_3", &r.storage.thm_4_3),
     ] {
         m.insert(format!("{name}_max_over_initial"), max_over_initial(v));
-        m.insert(format!("{name}_max_increase"), max_increase(v));
+        m.insert(format!("{name}_max_increase"), max_rise(v));
         if name == storage_name {
             m.insert("storage_max_over_initial".into(), max_over_initial(v));
-            m.insert("storage_max_increase".into(), max_increase(v));
+            m.insert("storage_max_increase".into(), max_rise(v));
         }
     }
     let ms = &r.manipulability_slave;
@@ -1149,50 +1030,6 @@ pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> R
         storage_name,
         warnings,
     })
-}
-
-/// A serde error as a [`SimError`] naming the field path (dotted; unknown and missing fields
-/// named themselves), as for the other scenario kinds.
-fn read_error(root: &serde_json::Value, e: serde_path_to_error::Error<serde_json::Error>) -> SimError {
-    use serde_path_to_error::Segment;
-    let mut parts: Vec<String> = Vec::new();
-    for seg in e.path().iter() {
-        parts.push(match seg {
-            Segment::Seq { index } => index.to_string(),
-            Segment::Map { key } => key.clone(),
-            Segment::Enum { variant } => variant.clone(),
-            Segment::Unknown => "?".into(),
-        });
-    }
-    let path = parts.join(".");
-    let msg = e.inner().to_string();
-    let named = |field: &str| {
-        if path == field || path.ends_with(&format!(".{field}")) {
-            path.clone()
-        } else if path.is_empty() {
-            field.to_owned()
-        } else {
-            format!("{path}.{field}")
-        }
-    };
-    let quoted = |prefix: &str| msg.strip_prefix(prefix).and_then(|r| r.split('`').next()).map(str::to_owned);
-    if let Some(field) = quoted("unknown field `") {
-        return SimError::invalid(named(&field), "(unknown field)", msg);
-    }
-    if let Some(field) = quoted("missing field `") {
-        return SimError::invalid(named(&field), "(missing)", "required field is missing");
-    }
-    let mut v = Some(root);
-    for p in &parts {
-        v = v.and_then(|x| match x {
-            serde_json::Value::Object(m) => m.get(p),
-            serde_json::Value::Array(a) => p.parse::<usize>().ok().and_then(|k| a.get(k)),
-            _ => None,
-        });
-    }
-    let shown = v.map(brief).unwrap_or_else(|| "(missing)".into());
-    let path = if path.is_empty() { "(scenario)".into() } else { path };
-    SimError::invalid(path, shown, msg)
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 //! with its models built, gains expanded to diagonals, edges parsed and delays converted,
 //! plus the warnings for assumptions the user chose to bypass.
 
+use crate::check::{finite, finite_vec, gain, non_negative, positive};
 use std::sync::Arc;
 
 use netrobots_dde::{Delay, DelayModel};
@@ -11,7 +12,7 @@ use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot};
 use crate::error::{SimError, show_vec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::scenario::{
-    ControllerKind, DelaySpec, Gain, Law, ModelSpec, Scenario, SignalHistory, Space, Subtask, Weights,
+    ControllerKind, DelaySpec, Law, ModelSpec, Scenario, SignalHistory, Space, Subtask, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 
@@ -180,80 +181,21 @@ impl Plan {
     }
 }
 
-fn finite(path: &str, x: f64) -> Result<f64, SimError> {
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(SimError::invalid(path, x, "must be finite"))
-    }
-}
-
-fn positive(path: &str, x: f64) -> Result<f64, SimError> {
-    finite(path, x)?;
-    if x > 0.0 {
-        Ok(x)
-    } else {
-        Err(SimError::invalid(path, x, "must be positive"))
-    }
-}
-
-fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
-    finite(path, x)?;
-    if x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(SimError::invalid(path, x, "must be non-negative"))
-    }
-}
-
-fn finite_vec(path: &str, v: &[f64], len: usize, what: &str) -> Result<(), SimError> {
-    if v.len() != len {
-        return Err(SimError::invalid(
-            path,
-            show_vec(v),
-            format!("must have {len} entries ({what}), has {}", v.len()),
-        ));
-    }
-    for (i, x) in v.iter().enumerate() {
-        finite(&format!("{path}.{i}"), *x)?;
-    }
-    Ok(())
-}
-
-/// A positive diagonal gain of `len` entries.
-fn gain(path: &str, g: &Gain, len: usize, what: &str, strict: bool) -> Result<Vec<f64>, SimError> {
-    let Some(v) = g.diagonal(len) else {
-        return Err(SimError::invalid(
-            path,
-            show_vec(g.entries()),
-            format!(
-                "must be a number or have {len} entries ({what}), has {}",
-                g.entries().len()
-            ),
-        ));
-    };
-    for (i, x) in g.entries().iter().enumerate() {
-        let p = if matches!(g, Gain::Scalar(_)) {
-            path.to_owned()
-        } else {
-            format!("{path}.{i}")
-        };
-        if strict {
-            positive(&p, *x)?;
-        } else {
-            non_negative(&p, *x)?;
-        }
-    }
-    Ok(v)
-}
-
 /// `masses[1]` → `masses.1`.
 fn model_field(robot: usize, field: &str) -> String {
     let f = field.replace('[', ".").replace(']', "");
     format!("robots.{robot}.model.{f}")
 }
 
-pub(crate) fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
+/// A robot model built from its spec, still of its concrete type.
+pub(crate) enum BuiltModel {
+    Planar(PlanarArm),
+    Omni(Omni),
+}
+
+/// Builds the model of `robots.<i>.model` (defaults of [`OmniParams::default`] for the Omni's
+/// unset fields); model errors name `robots.<i>.model.<field>`.
+pub(crate) fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, SimError> {
     let map = |e: netrobots_dynamics::ModelError| match e {
         netrobots_dynamics::ModelError::Invalid {
             field,
@@ -273,7 +215,7 @@ pub(crate) fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, 
             com,
             gravity,
             gravity_direction,
-        } => Arc::new(
+        } => BuiltModel::Planar(
             PlanarArm::new(PlanarArmParams {
                 lengths_m: lengths.clone(),
                 masses_kg: masses.clone(),
@@ -297,7 +239,7 @@ pub(crate) fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, 
             gravity,
         } => {
             let d = OmniParams::default();
-            Arc::new(
+            BuiltModel::Omni(
                 Omni::new(OmniParams {
                     l1_m: l1.unwrap_or(d.l1_m),
                     l2_m: l2.unwrap_or(d.l2_m),
@@ -313,6 +255,14 @@ pub(crate) fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, 
                 .map_err(map)?,
             )
         }
+    })
+}
+
+/// [`build_concrete_model`] behind the `Robot` trait.
+pub(crate) fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
+    Ok(match build_concrete_model(i, spec)? {
+        BuiltModel::Planar(arm) => Arc::new(arm),
+        BuiltModel::Omni(omni) => Arc::new(omni),
     })
 }
 

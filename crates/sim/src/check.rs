@@ -1,0 +1,110 @@
+//! Field checks shared by every document's validation (each error names the field path and
+//! the value), and the storage-function metrics every chapter reports.
+
+use crate::error::{SimError, show_vec};
+use crate::scenario::Gain;
+
+pub(crate) fn finite(path: &str, x: f64) -> Result<f64, SimError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be finite"))
+    }
+}
+
+pub(crate) fn positive(path: &str, x: f64) -> Result<f64, SimError> {
+    finite(path, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be positive"))
+    }
+}
+
+pub(crate) fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
+    finite(path, x)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(SimError::invalid(path, x, "must be non-negative"))
+    }
+}
+
+/// A vector of exactly `len` finite entries (`what` says what one entry is, for the message).
+pub(crate) fn finite_vec(path: &str, v: &[f64], len: usize, what: &str) -> Result<Vec<f64>, SimError> {
+    if v.len() != len {
+        return Err(SimError::invalid(
+            path,
+            show_vec(v),
+            format!("must have {len} entries ({what}), has {}", v.len()),
+        ));
+    }
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{path}.{i}"), *x)?;
+    }
+    Ok(v.to_vec())
+}
+
+/// A diagonal gain of `len` entries (a scalar is repeated), each > 0 (`strict`) or ≥ 0.
+pub(crate) fn gain(path: &str, g: &Gain, len: usize, what: &str, strict: bool) -> Result<Vec<f64>, SimError> {
+    let Some(v) = g.diagonal(len) else {
+        return Err(SimError::invalid(
+            path,
+            show_vec(g.entries()),
+            format!("must be a number or have {len} entries ({what}), has {}", g.entries().len()),
+        ));
+    };
+    for (i, x) in g.entries().iter().enumerate() {
+        let p = match g {
+            Gain::Scalar(_) => path.to_owned(),
+            Gain::Diagonal(_) => format!("{path}.{i}"),
+        };
+        if strict {
+            positive(&p, *x)?;
+        } else {
+            non_negative(&p, *x)?;
+        }
+    }
+    Ok(v)
+}
+
+/// The largest rise of a storage function over any earlier value, `max_t (V(t) − min_{s≤t} V(s))`
+/// (0 for a non-increasing one; non-finite samples are skipped).
+pub(crate) fn max_rise(v: &[f64]) -> f64 {
+    let mut lowest = f64::INFINITY;
+    let mut rise: f64 = 0.0;
+    for &x in v.iter().filter(|x| x.is_finite()) {
+        lowest = lowest.min(x);
+        rise = rise.max(x - lowest);
+    }
+    rise
+}
+
+/// `max_t V(t) / V(0)` (NaN when `V(0) ≤ 0`).
+pub(crate) fn max_over_initial(v: &[f64]) -> f64 {
+    let v0 = v.first().copied().unwrap_or(f64::NAN);
+    let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if v0 > 0.0 { m / v0 } else { f64::NAN }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rise_is_measured_from_the_lowest_earlier_value() {
+        assert_eq!(max_rise(&[3.0, 2.0, 2.5, 1.0, 1.75]), 0.75);
+        assert_eq!(max_rise(&[3.0, 2.0, 1.0]), 0.0);
+        assert_eq!(max_rise(&[1.0, f64::NAN, 1.5]), 0.5);
+        assert_eq!(max_over_initial(&[2.0, 3.0, 1.0]), 1.5);
+    }
+
+    #[test]
+    fn gains_name_the_entry() {
+        let g = Gain::Diagonal(vec![1.0, -2.0]);
+        let e = gain("K", &g, 2, "one per joint", true).unwrap_err();
+        assert_eq!(e.path(), "K.1");
+        assert!(gain("K", &Gain::Scalar(0.0), 3, "x", false).is_ok());
+        assert_eq!(finite_vec("q0", &[1.0], 2, "one per joint").unwrap_err().path(), "q0");
+    }
+}
