@@ -503,6 +503,35 @@ impl Robot for Omni {
         out[..3].copy_from_slice(&gravity_entries(&self.theta, &Trig::new(q)));
     }
 
+    /// `q̈ = M⁻¹(τ − C q̇ − g)` with the trigonometry evaluated once and M's structure used:
+    /// M12 = M13 = 0, so the base joint decouples and joints 2–3 are a 2 × 2 solve.
+    fn forward_dynamics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        _ws: &mut crate::Workspace,
+        qdd: &mut [f64],
+    ) {
+        let t = Trig::new(q);
+        let m = mass_entries(&self.theta, &t);
+        let c = coriolis_entries(&self.theta, &t, qd);
+        let g = gravity_entries(&self.theta, &t);
+        let mut b = [0.0; 3];
+        for i in 0..3 {
+            b[i] = tau[i] - (c[i][0] * qd[0] + c[i][1] * qd[1] + c[i][2] * qd[2]) - g[i];
+        }
+        let det23 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
+        if !(m[0][0] > 0.0 && m[1][1] > 0.0 && det23 > 0.0) {
+            // Not positive definite: only for non-finite q; let the integrator see it.
+            qdd[..3].fill(f64::NAN);
+            return;
+        }
+        qdd[0] = b[0] / m[0][0];
+        qdd[1] = (m[2][2] * b[1] - m[1][2] * b[2]) / det23;
+        qdd[2] = (m[1][1] * b[2] - m[2][1] * b[1]) / det23;
+    }
+
     /// `P = Θ8 sin θ2 + Θ7 (1 − cos(θ2 + θ3))`, zero at home (θ = 0), mN·m.
     fn potential_energy(&self, q: &[f64]) -> f64 {
         potential_entries(&self.theta, &Trig::new(q))
@@ -615,14 +644,16 @@ pub(super) struct Trig {
 }
 
 impl Trig {
+    /// Two `sin_cos` calls; the other angles by the sum and double-angle identities (exact up
+    /// to rounding, a few ulp).
     #[inline]
     pub(super) fn new(q: &[f64]) -> Self {
         let (s2, c2) = q[1].sin_cos();
         let (s3, c3) = q[2].sin_cos();
-        let (s23, c23) = (q[1] + q[2]).sin_cos();
-        let (s22, c22) = (2.0 * q[1]).sin_cos();
-        let (s22_3, c22_3) = (2.0 * q[1] + q[2]).sin_cos();
-        let (s22_23, c22_23) = (2.0 * (q[1] + q[2])).sin_cos();
+        let (s23, c23) = (s2 * c3 + c2 * s3, c2 * c3 - s2 * s3);
+        let (s22, c22) = (2.0 * s2 * c2, c2 * c2 - s2 * s2);
+        let (s22_3, c22_3) = (s22 * c3 + c22 * s3, c22 * c3 - s22 * s3);
+        let (s22_23, c22_23) = (2.0 * s23 * c23, c23 * c23 - s23 * s23);
         Self { c2, c22, c22_23, c22_3, c23, c3, s2, s22, s22_23, s22_3, s23, s3 }
     }
 }
