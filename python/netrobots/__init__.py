@@ -18,6 +18,7 @@ from netrobots._presets import list_presets, preset
 from netrobots.errors import InvalidInput, MissingDependency, NetRobotsError
 from netrobots.result import Result, simulate
 from netrobots.scenario import Scenario
+from netrobots.stability import stability_map
 from netrobots.sweep import grid, log_uniform, normal, sweep, truncated_normal, uniform
 
 __all__ = [
@@ -36,6 +37,7 @@ __all__ = [
     "models",
     "preset",
     "simulate",
+    "stability_map",
     "sweep", "grid", "uniform", "log_uniform", "normal", "truncated_normal",
 ]
 

@@ -12,6 +12,7 @@ from typing import Any
 
 import netrobots
 from netrobots.errors import InvalidInput, NetRobotsError
+from netrobots.reproduce import _cli_add as _reproduce_cli_add, _cli_run as _reproduce_cli_run
 from netrobots.sweep import _cli_add as _sweep_cli_add, _cli_run as _sweep_cli_run
 
 
@@ -121,6 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     run.add_argument("--t-final", type=float, help="shorthand for --set t_final=T")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     _sweep_cli_add(sub)
+    _reproduce_cli_add(sub)
     args = parser.parse_args(argv)
     try:
         if args.command == "info":
@@ -133,6 +135,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command == "sweep":
             return _sweep_cli_run(args)
+        if args.command == "reproduce":
+            return _reproduce_cli_run(args)
     except NetRobotsError as err:
         print(f"netrobots: error: {err}", file=sys.stderr)
         return 2
