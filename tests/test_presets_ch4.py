@@ -252,3 +252,13 @@ def test_cli_runs_the_wall_preset(tmp_path: object) -> None:
             "manipulability.png", "forces.png", "storage.png"} <= names  # fmt: skip
     again = netrobots.Scenario.from_toml(out / "scenario.toml")
     assert again.get("teleop.environment.walls.0.stiffness") == 80.0 and again.get("t_final") == 20.0
+
+
+def test_a_step_too_long_for_the_local_loop_is_named() -> None:
+    """A large λ makes each arm's own loop stiff: at dt = 2 ms the run blows up within steps,
+    long before any delayed signal arrives, and the warning says so; a 1 ms step runs."""
+    sc = netrobots.preset("ch4.teleop_damping").update({"teleop.lambda": 2.4, "t_final": 0.2})
+    res = netrobots.simulate(sc)
+    assert res.status == "diverged" and res.diverged_at < 0.3
+    assert any("before the first delayed signal arrived" in w and "smaller dt" in w for w in res.warnings)
+    assert netrobots.simulate(sc.set("dt", 1e-3)).status == "finished"

@@ -952,6 +952,7 @@ pub fn divergence_text(reason: &TeleopDivergence) -> String {
 pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> Result<TeleopRun, SimError> {
     let sc = plan.scenario()?;
     let dt = sc.dt_secs;
+    let first_arrival = sc.delay_master_to_slave.min_delay_secs().min(sc.delay_slave_to_master.min_delay_secs());
     let chunk_steps = ((0.5 / dt).round() as usize).max(1);
     let mut sim = TeleopSim::new(sc).map_err(teleop_error)?;
     let mut k = 0usize;
@@ -968,6 +969,14 @@ pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> R
     r.status = status;
     if let TeleopStatus::Diverged { t_secs, reason } = status {
         r.warnings.push(format!("run stopped at t = {t_secs:.3} s: {}", divergence_text(&reason)));
+        if t_secs < first_arrival {
+            // Nothing delayed had arrived yet: the local loop of each arm alone blew up.
+            r.warnings.push(format!(
+                "diverged at t = {t_secs:.4} s, before the first delayed signal arrived \
+                 (t = {first_arrival:.3} s): the local loop (λ, k_r, K) is too stiff for dt = {dt} s; \
+                 try a smaller dt"
+            ));
+        }
     }
     let mut m = BTreeMap::new();
     for (name, s) in [("e1", &r.e1), ("e2", &r.e2), ("ed1", &r.ed1), ("ed2", &r.ed2)] {
