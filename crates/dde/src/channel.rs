@@ -67,6 +67,8 @@ pub(crate) struct ChannelSpec {
     pub(crate) history: History,
     /// Offset of the first component in the flat vector of all channel values.
     pub(crate) offset: usize,
+    /// Whether any reader reads it (else only its values at the nodes matter: recording).
+    pub(crate) read: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -139,6 +141,7 @@ impl Layout {
             kind,
             history,
             offset: self.total_dim,
+            read: false,
         });
         self.total_dim += dim;
         Ok(id)
@@ -153,6 +156,7 @@ impl Layout {
             });
         }
         delay.validate()?;
+        self.channels[channel.0].read = true;
         let id = ReaderId(self.readers.len());
         self.readers.push(ReaderSpec {
             channel: channel.0,

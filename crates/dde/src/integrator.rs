@@ -42,6 +42,8 @@ macro_rules! delayed {
             channels: &$s.layout.channels,
             cache: &$s.cache,
             memo: &$s.memo,
+            values: &$s.read_values,
+            value_at: &$s.value_at,
             fault: &$s.fault,
         }
     };
@@ -217,6 +219,9 @@ pub struct Integrator {
     store: HistoryStore,
     cache: Vec<Cell<(usize, usize)>>,
     memo: Vec<Cell<Memo>>,
+    /// Per-reader copies of the last vector read (see `Delayed::values`), at `value_at[r]`.
+    read_values: Vec<Cell<f64>>,
+    value_at: Vec<usize>,
     /// Quintic Hermite weights at θ = 1/3, 2/3 for the last step-length ratio `a`.
     quintic_cache: (f64, [[f64; 6]; 2]),
     fault: Cell<Option<Fault>>,
@@ -265,8 +270,17 @@ impl Integrator {
         let memo = (0..layout.reader_count())
             .map(|_| Cell::new(Memo::EMPTY))
             .collect();
+        let mut value_at = Vec::with_capacity(layout.reader_count());
+        let mut total = 0;
+        for spec in &layout.readers {
+            value_at.push(total);
+            total += layout.channels[spec.channel].dim;
+        }
+        let read_values = (0..total).map(|_| Cell::new(0.0)).collect();
         Ok(Self {
             memo,
+            read_values,
+            value_at,
             layout,
             params,
             n: 0,
@@ -594,6 +608,8 @@ impl Integrator {
             channels: &self.layout.channels,
             cache: &self.cache,
             memo: &self.memo,
+            values: &self.read_values,
+            value_at: &self.value_at,
             fault: &self.fault,
         };
         let x: &[f64] = match sel {
@@ -607,10 +623,12 @@ impl Integrator {
             Dest::Y23 => &mut self.y23,
             Dest::YLeft => &mut self.y_left,
         };
+        let inner = matches!(dest, Dest::Y13 | Dest::Y23);
         let mut out = Outputs {
             values,
             channels: &self.layout.channels,
             fault: &self.fault,
+            inner,
         };
         sys.outputs(t, x, &d, &mut out);
     }
@@ -713,7 +731,11 @@ impl Integrator {
             let quintic = self.prev_valid && self.h_prev >= 0.5 * h;
             if quintic {
                 let a = -self.h_prev / h;
-                if a != self.quintic_cache.0 {
+                // Regular steps give the same ratio up to round-off in the node times: reuse
+                // the weights then. Node times t_j = j dt carry ulp(t) errors, so h does to ~1e-11
+                // relative at t ~ 1e3 s; moving a node by δ changes the quintic only in its O(h⁶)
+                // remainder, times δ/h, far below the method's own error.
+                if (a - self.quintic_cache.0).abs() > 1e-8 * a.abs() {
                     self.quintic_cache = (
                         a,
                         [

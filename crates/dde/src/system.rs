@@ -62,6 +62,8 @@ pub(crate) struct Memo {
     pub(crate) side: Side,
     pub(crate) count: usize,
     pub(crate) loc: Loc,
+    /// Whether the reader's value cache holds the whole vector read at this key.
+    pub(crate) filled: bool,
 }
 
 impl Memo {
@@ -70,6 +72,7 @@ impl Memo {
         side: Side::Right,
         count: usize::MAX,
         loc: Loc::History,
+        filled: false,
     };
 }
 
@@ -82,10 +85,22 @@ pub struct Delayed<'a> {
     pub(crate) channels: &'a [ChannelSpec],
     pub(crate) cache: &'a [Cell<(usize, usize)>],
     pub(crate) memo: &'a [Cell<Memo>],
+    /// Per reader, the last vector it read (at `value_at[r]..`), valid while its memo is.
+    /// RK4 reads every reader twice at `t_a + h/2` (stages 2 and 3) and twice at `t_b`
+    /// (stage 4 and the new node's derivative); the second read is a copy.
+    pub(crate) values: &'a [Cell<f64>],
+    pub(crate) value_at: &'a [usize],
     pub(crate) fault: &'a Cell<Option<Fault>>,
 }
 
 impl Delayed<'_> {
+    #[inline]
+    fn memo_hit(&self, r: ReaderId) -> Option<Memo> {
+        let m = self.memo.get(r.0)?.get();
+        (m.t.to_bits() == self.t.to_bits() && m.side == self.side && m.count == self.store.count)
+            .then_some(m)
+    }
+
     fn note(&self, f: Fault) {
         if self.fault.get().is_none() {
             self.fault.set(Some(f));
@@ -116,8 +131,7 @@ impl Delayed<'_> {
         };
         let ch = &self.channels[spec.channel];
         let memo = &self.memo[r.0];
-        let m = memo.get();
-        if m.t.to_bits() == self.t.to_bits() && m.side == self.side && m.count == self.store.count {
+        if let Some(m) = self.memo_hit(r) {
             return Some((ch, m.loc));
         }
         let s = self.t - spec.delay.delay_secs(self.t);
@@ -136,6 +150,7 @@ impl Delayed<'_> {
             side: self.side,
             count: self.store.count,
             loc,
+            filled: false,
         });
         Some((ch, loc))
     }
@@ -144,6 +159,16 @@ impl Delayed<'_> {
     /// dimension). On misuse `out` is filled with NaN and the step reports an error.
     #[inline]
     pub fn read_into(&self, r: ReaderId, out: &mut [f64]) {
+        if let Some(m) = self.memo_hit(r)
+            && m.filled
+            && out.len() == self.channels[self.readers[r.0].channel].dim
+        {
+            let (at, len) = (self.value_at[r.0], out.len());
+            for (o, v) in out.iter_mut().zip(&self.values[at..at + len]) {
+                *o = v.get();
+            }
+            return;
+        }
         let Some((ch, loc)) = self.locate(r) else {
             out.fill(f64::NAN);
             return;
@@ -166,6 +191,12 @@ impl Delayed<'_> {
             }
             Loc::Out { .. } => unreachable!("filtered in locate"),
         }
+        let at = self.value_at[r.0];
+        for (v, &o) in self.values[at..at + out.len()].iter().zip(out.iter()) {
+            v.set(o);
+        }
+        let memo = &self.memo[r.0];
+        memo.set(Memo { filled: true, ..memo.get() });
     }
 
     /// Component `i` of the delayed value seen by reader `r` (NaN and an error on misuse).
@@ -224,6 +255,8 @@ pub struct Outputs<'a> {
     pub(crate) values: &'a mut [f64],
     pub(crate) channels: &'a [ChannelSpec],
     pub(crate) fault: &'a Cell<Option<Fault>>,
+    /// An inner sample of a step (θ = 1/3, 2/3) rather than a node.
+    pub(crate) inner: bool,
 }
 
 impl Outputs<'_> {
@@ -231,6 +264,15 @@ impl Outputs<'_> {
         if self.fault.get().is_none() {
             self.fault.set(Some(f));
         }
+    }
+
+    /// Whether channel `c`'s value is used at this evaluation: always at a node (recording,
+    /// divergence checks); at the inner samples of a step only when some reader reads the
+    /// channel. A system may skip computing a channel that is not wanted (a storage function
+    /// recorded for output only, say); its stale value is never read.
+    #[inline]
+    pub fn wants(&self, c: ChannelId) -> bool {
+        !self.inner || self.channels.get(c.0).is_some_and(|ch| ch.read)
     }
 
     /// The channel's slice of values, to fill in place (empty and an error for an unknown id).

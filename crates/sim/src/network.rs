@@ -830,6 +830,8 @@ impl System for Network {
 
     fn outputs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, out: &mut Outputs<'_>) {
         self.phase1(t, x, false);
+        // The storage function is recorded, never read: skip it at a step's inner samples.
+        let want_storage = out.wants(self.storage_ch);
         let mut total = 0.0;
         for i in 0..self.agents.len() {
             let own = self.sig_off[i];
@@ -843,6 +845,9 @@ impl System for Network {
             if let Some(c) = self.agents[i].q_ch {
                 let o = self.agents[i].off;
                 out.set(c, &x[o..o + self.agents[i].n]);
+            }
+            if !want_storage {
+                continue;
             }
             let vi = self.agents[i].own_storage(x, &self.tb);
             total += self.agents[i].v_coef * vi;
@@ -891,6 +896,8 @@ impl System for Network {
             }
             self.agents[i].q_lag = q_lag;
         }
-        out.set_scalar(self.storage_ch, total);
+        if want_storage {
+            out.set_scalar(self.storage_ch, total);
+        }
     }
 }

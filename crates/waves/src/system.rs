@@ -313,6 +313,9 @@ impl System for WaveSystem {
         if let Some(c) = self.ids.q {
             out.set(c, q);
         }
+        if !out.wants(self.ids.monitor) {
+            return; // the monitor (torques, energies) is recorded, never read
+        }
         let kinetic = self.robot.kinetic_energy(q, qd, &mut self.ws);
         let pf = self.arch == Architecture::PositionFeedback;
         let mut potential = 0.0;
