@@ -20,6 +20,12 @@ steps are needed (and the channels are continuous there, so no right limits are 
 delay, so one lookup serves all channels; the read at t + h/2 (and at t + h) is reused by the
 second stage (and by f_new). The scalar problem is checked against its exact solution (method
 of steps) to show the two implementations integrate the same way.
+
+`integrate_multi` is the same scheme for several readers with different delays (one lookup per
+delay per stage time); `ProblemB` (two pendulums coupled through delayed position and velocity
+feedback) uses it, and benches/problem_b.py times it against the crate at equal dt. Breaking
+points off the grid are not landed on (the step after the node nearest to each one restarts
+the cubic Hermite), which changes the accuracy slightly, not the cost per step.
 """
 
 from __future__ import annotations
@@ -168,6 +174,94 @@ def integrate(p, dt: float, t_end: float, record: bool = False):
         if i + 1 in breaks:
             x_prev = None
         if record:
+            rec.append(x.copy())
+    return steps, rec
+
+
+class ProblemB:
+    """q̈_i = −9.81 sin q_i − 0.5 q̇_i + τ_i, pendulum 1 reading pendulum 2 through T1 (plus
+    sin(1.3 t)), pendulum 2 reading pendulum 1 through T2; constant past (0.5, 0, −0.3, 0)."""
+
+    n, m = 4, 4
+
+    def __init__(self, delays: tuple[float, float] = (0.3, 0.5)) -> None:
+        self.delays = tuple(delays)
+        self.x0 = np.array([0.5, 0.0, -0.3, 0.0])
+
+    def rhs(self, t: float, x: np.ndarray, zs: list[np.ndarray]) -> np.ndarray:
+        z1, z2 = zs  # all outputs seen through T1 and through T2
+        tau1 = 2.0 * (z1[2] - x[0]) + (z1[3] - x[1]) + np.sin(1.3 * t)
+        tau2 = 2.0 * (z2[0] - x[2]) + (z2[1] - x[3])
+        return np.array(
+            [x[1], -9.81 * np.sin(x[0]) - 0.5 * x[1] + tau1, x[3], -9.81 * np.sin(x[2]) - 0.5 * x[3] + tau2]
+        )
+
+    def outputs(self, t: float, x: np.ndarray) -> np.ndarray:
+        return x.copy()
+
+
+def integrate_multi(p, dt: float, t_end: float, record_every: int = 0):
+    """The scheme of `integrate` with one reader per entry of `p.delays` (initial-state
+    history). Returns (steps, recorded states every `record_every` steps, or None)."""
+    steps = round(t_end / dt)
+    delays = p.delays
+    x = p.x0.copy()
+    rec = [x.copy()] if record_every else None
+    cap = math.ceil(max(delays) / dt) + 3
+    coef = np.zeros((cap, p.m, 4))
+    count = 0
+    hist = p.outputs(0.0, x)
+
+    def read(t: float, T: float) -> np.ndarray:
+        s = t - T
+        if s <= 1e-12:
+            return hist
+        j = int(s / dt)
+        theta = s / dt - j
+        if j >= count:
+            j, theta = count - 1, 1.0
+        c = coef[j % cap]
+        return c[:, 0] + theta * (c[:, 1] + theta * (c[:, 2] + theta * c[:, 3]))
+
+    def reads(t: float) -> list[np.ndarray]:
+        return [read(t, T) for T in delays]
+
+    y = p.outputs(0.0, x)
+    f = p.rhs(0.0, x, reads(0.0))
+    x_prev = f_prev = None
+    # Breaking points: sums of one to three delays (initial-state history), at the nearest node.
+    sums = {0.0}
+    breaks = set()
+    for _ in range(3):
+        sums = {a + T for a in sums for T in delays}
+        breaks |= {round(b / dt) for b in sums}
+    for i in range(steps):
+        t, h = i * dt, dt
+        k1 = f
+        zh = reads(t + h / 2)
+        k2 = p.rhs(t + h / 2, x + h / 2 * k1, zh)
+        k3 = p.rhs(t + h / 2, x + h / 2 * k2, zh)
+        z1 = reads(t + h)
+        k4 = p.rhs(t + h, x + h * k3, z1)
+        x_new = x + h / 6 * (k1 + 2 * (k2 + k3) + k4)
+        f_new = p.rhs(t + h, x_new, z1)
+        if x_prev is not None:
+            data = np.stack((x_prev, h * f_prev, x, h * k1, x_new, h * f_new))
+            xs13, xs23 = Q13 @ data, Q23 @ data
+        else:
+            data = np.stack((x, h * k1, x_new, h * f_new))
+            xs13, xs23 = C13 @ data, C23 @ data
+        y0, y1, y2, y3 = y, p.outputs(t + h / 3, xs13), p.outputs(t + 2 * h / 3, xs23), p.outputs(t + h, x_new)
+        d1 = y1 - y0
+        d2 = y2 - 2 * y1 + y0
+        d3 = y3 - 3 * y2 + 3 * y1 - y0
+        c = coef[count % cap]
+        c[:, 0], c[:, 1], c[:, 2], c[:, 3] = y0, 3 * d1 - 1.5 * d2 + d3, 4.5 * (d2 - d3), 4.5 * d3
+        count += 1
+        x_prev, f_prev, x, f, y = x, k1, x_new, f_new, y3
+        if i + 1 in breaks:
+            x_prev = None
+        if record_every and (i + 1) % record_every == 0:
             rec.append(x.copy())
     return steps, rec
 

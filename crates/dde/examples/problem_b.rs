@@ -12,12 +12,14 @@
 //! ```text
 //! cargo run --release -p netrobots-dde --example problem_b -- \
 //!     --dt 0.01,0.001 --delays 0.3,0.5 [--t-end 20] [--every 0.05] [--repeat 7] \
-//!     [--min-batch 0.005] [--variant full|nobreaks|ode]
+//!     [--min-batch 0.005] [--variant full|nobreaks|ode|cheap|ode-cheap]
 //! ```
 //!
 //! `--variant nobreaks` turns breaking points off (`max_break_order: None`); `--variant ode`
 //! couples the pendulums without delay through an empty layout (plain RK4 of the same
-//! right-hand side), so the difference is the cost of the history. Prints one JSON object:
+//! right-hand side), so the difference is the cost of the history; `cheap` and `ode-cheap`
+//! replace `sin` by its argument (timing only: the cost of the three `sin` per evaluation).
+//! Prints one JSON object:
 //! `{"variant", "delays": [T1, T2], "t_end": .., "runs": [{"dt", "steps",
 //! "breaks", "median_secs", "secs": [..], "t": [..], "x": [[q1, q̇1, q2, q̇2], ..]}, ..]}` with
 //! samples every `--every` seconds (which must be a multiple of each `dt`). The timed part is
@@ -29,8 +31,8 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use netrobots_dde::{
-    ChannelId, ChannelKind, DdeError, Delay, Delayed, History, Integrator, Layout, Outputs,
-    Params, ReaderId, Status, System,
+    ChannelId, ChannelKind, DdeError, Delay, Delayed, History, Integrator, Layout, Outputs, Params,
+    ReaderId, Status, System,
 };
 
 const X0: [f64; 4] = [0.5, 0.0, -0.3, 0.0];
@@ -39,6 +41,8 @@ struct ProblemB {
     /// Reads the other pendulum's current state instead (no channels, no readers): the plain
     /// RK4 cost of the same right-hand side, for `--variant ode`.
     ode: bool,
+    /// Replaces `sin` by its argument (`--variant cheap`, a linear system: for timing only).
+    cheap: bool,
     ch1: ChannelId,
     ch2: ChannelId,
     /// Pendulum 1 reads pendulum 2 through `T1`.
@@ -58,6 +62,7 @@ impl ProblemB {
         Ok((
             Self {
                 ode: false,
+                cheap: false,
                 ch1,
                 ch2,
                 r1,
@@ -92,12 +97,13 @@ impl System for ProblemB {
             d.read_into(self.r2, &mut z2);
         }
         let (q1, v1, q2, v2) = (x[0], x[1], x[2], x[3]);
-        let tau1 = 2.0 * (z1[0] - q1) + (z1[1] - v1) + (1.3 * t).sin();
+        let sin = |a: f64| if self.cheap { a } else { a.sin() };
+        let tau1 = 2.0 * (z1[0] - q1) + (z1[1] - v1) + sin(1.3 * t);
         let tau2 = 2.0 * (z2[0] - q2) + (z2[1] - v2);
         dx[0] = v1;
-        dx[1] = -9.81 * q1.sin() - 0.5 * v1 + tau1;
+        dx[1] = -9.81 * sin(q1) - 0.5 * v1 + tau1;
         dx[2] = v2;
-        dx[3] = -9.81 * q2.sin() - 0.5 * v2 + tau2;
+        dx[3] = -9.81 * sin(q2) - 0.5 * v2 + tau2;
     }
 
     #[inline]
@@ -183,7 +189,17 @@ fn one_dt(args: &Args, dt: f64) -> Result<String, DdeError> {
     let (mut sys, layout) = match args.variant.as_str() {
         "full" | "nobreaks" => ProblemB::new(t1, t2)?,
         "ode" => ProblemB::ode(t1, t2)?,
-        other => panic!("unknown --variant {other} (full, nobreaks, ode)"),
+        "cheap" => {
+            let (mut sys, layout) = ProblemB::new(t1, t2)?;
+            sys.cheap = true;
+            (sys, layout)
+        }
+        "ode-cheap" => {
+            let (mut sys, layout) = ProblemB::ode(t1, t2)?;
+            sys.cheap = true;
+            (sys, layout)
+        }
+        other => panic!("unknown --variant {other} (full, nobreaks, ode, cheap, ode-cheap)"),
     };
     let params = Params {
         dt_secs: dt,
