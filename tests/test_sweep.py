@@ -271,3 +271,18 @@ def test_cli_sweep(tmp_path: Path) -> None:
     bad.write_text('scenario = "ch2.planar5_sync_delay"\n[space]\ndt = { poisson = [1] }\n')
     assert main(["sweep", str(bad), "--out", str(out / "x")]) == 2
     assert os.path.isdir(out / "runs")
+
+
+def test_decimated_trace_is_every_kth_recorded_sample(tmp_path: Path) -> None:
+    """trace_every = k keeps every k-th recorded sample: the same numbers as a full run, and
+    they survive the Parquet round trip."""
+    sc = _short(0.2)
+    df = netrobots.sweep(sc, {"robots.0.controller.K_s": [0.5, 2.0]}, trace_every=4, verbose=False,
+                         out=tmp_path / "runs")
+    full = netrobots.simulate(sc.set("robots.0.controller.K_s", 2.0))
+    row = df[df["robots.0.controller.K_s"] == 2.0].iloc[0]
+    np.testing.assert_array_equal(np.asarray(row["trace_t"]), full.t[::4])
+    np.testing.assert_array_equal(np.asarray(row["trace_storage"]), full.storage[::4])
+    q0 = np.asarray(row["trace_q"][0]).reshape(-1, 2)
+    np.testing.assert_array_equal(q0, full.signal("q", robot=0)[::4])
+    assert "trace_t" not in netrobots.sweep(sc, {"robots.0.controller.K_s": [0.5]}, verbose=False).columns

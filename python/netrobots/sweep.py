@@ -55,6 +55,9 @@ __all__ = [
 
 _FORMAT = 1
 _TAIL = ["seed", "status", "diverged_at", "reason", "steps", "warnings", "wall_time"]
+# With trace_every = k: every k-th recorded sample of time, storage and each robot's flattened
+# q (samples × n, row-major), as list columns (Chapter 2–3 runs; empty for the others).
+_TRACE = ["trace_t", "trace_storage", "trace_q"]
 
 
 # --- the space -----------------------------------------------------------------------------
@@ -254,8 +257,12 @@ def _as_scenario(scenario: Any) -> Scenario:
     raise InvalidInput(f"scenario: expected a Scenario, a dict, a preset name or a TOML file, got {type(scenario).__name__}")
 
 
-def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, metrics: Sequence[str] | None) -> _Plan:
+def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, metrics: Sequence[str] | None,
+          trace_every: int | None = None) -> _Plan:
     sc = _as_scenario(scenario)
+    if trace_every is not None and (isinstance(trace_every, bool) or not isinstance(trace_every, (int, np.integer))
+                                    or trace_every < 1):
+        raise InvalidInput(f"trace_every: {trace_every!r}: expected a positive integer or None")
     if not isinstance(space, Mapping) or not space:
         raise InvalidInput("space: expected a non-empty dict of field path → grid or distribution")
     if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
@@ -288,6 +295,8 @@ def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, met
         "metrics": None if metrics is None else list(metrics),
         "runs": len(values),
     }
+    if trace_every is not None:  # only then, so that older datasets' manifests still match
+        spec["trace_every"] = int(trace_every)
     return _Plan(base, columns, targets, values, samples, spec)
 
 
@@ -295,9 +304,9 @@ def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, met
 
 
 def _run_chunk(base: dict[str, Any], runs: list[list[tuple[str, Any]]], indices: list[int], seed: int,
-               threads: int | None) -> list[dict[str, Any]]:
+               threads: int | None, trace_every: int | None = None) -> list[dict[str, Any]]:
     """One chunk through the native engine (also what a Dask worker runs)."""
-    return list(_native.sweep_chunk(base, runs, threads, seed=seed, indices=indices))
+    return list(_native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every))
 
 
 def _rows(plan: _Plan, indices: Sequence[int], raw: Sequence[Mapping[str, Any]],
@@ -320,6 +329,11 @@ def _rows(plan: _Plan, indices: Sequence[int], raw: Sequence[Mapping[str, Any]],
         row["steps"] = int(r["steps"])
         row["warnings"] = "; ".join(r["warnings"])
         row["wall_time"] = float(r["wall_time"])
+        if "trace_every" in plan.spec:
+            tr = r.get("trace")
+            row["trace_t"] = [] if tr is None else [float(v) for v in tr["t"]]
+            row["trace_storage"] = [] if tr is None else [float(v) for v in tr["storage"]]
+            row["trace_q"] = [] if tr is None else [[float(v) for v in q] for q in tr["q"]]
         rows.append(row)
     return rows
 
@@ -332,13 +346,14 @@ def _frame(rows: list[dict[str, Any]] | Any, plan: _Plan) -> Any:
     if len(df) == 0:
         df = pd.DataFrame({"run": pd.Series([], dtype="int64")})
     lead = ["run"] + plan.columns + (["sample"] if plan.spec["n"] is not None else [])
-    mcols = sorted(str(c) for c in df.columns if c not in lead and c not in _TAIL)
+    tail = _TAIL + (_TRACE if "trace_every" in plan.spec else [])
+    mcols = sorted(str(c) for c in df.columns if c not in lead and c not in tail)
     if plan.spec["metrics"] is not None:
         mcols = list(plan.spec["metrics"])
-    for c in lead + mcols + _TAIL:
+    for c in lead + mcols + tail:
         if c not in df.columns:
-            df[c] = math.nan
-    df = df[lead + mcols + _TAIL].sort_values("run", kind="stable").reset_index(drop=True)
+            df[c] = [[] for _ in range(len(df))] if c in _TRACE else math.nan
+    df = df[lead + mcols + tail].sort_values("run", kind="stable").reset_index(drop=True)
     df["run"] = df["run"].astype("int64")
     if "sample" in df:
         df["sample"] = df["sample"].astype("int64")
@@ -462,6 +477,7 @@ def sweep(
     verbose: bool = True,
     chunk_size: int | None = None,
     client: Any = None,
+    trace_every: int | None = None,
 ) -> Any:
     """Run ``scenario`` over ``space``; returns a pandas DataFrame with one row per run.
 
@@ -474,10 +490,13 @@ def sweep(
       Dask task (default 1).
     - ``out``: a directory for the Parquet dataset; rerunning the same call resumes.
     - ``chunk_size``: runs per native call / Parquet file / Dask task.
+    - ``trace_every``: keep every k-th recorded sample of each run (``trace_t``,
+      ``trace_storage``, ``trace_q`` list columns; Chapter 2–3 scenarios), default none: a run
+      keeps only its metrics.
     """
     import pandas as pd  # noqa: F401  (a dependency; fail early if missing)
 
-    plan = _plan(scenario, space, n, seed, metrics)
+    plan = _plan(scenario, space, n, seed, metrics, trace_every)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise InvalidInput(f"workers: {workers!r}: expected a positive integer or None")
     total = len(plan.values)
@@ -507,7 +526,8 @@ def sweep(
         chunks = list(_chunks(todo, chunk_size))
         if client is None:
             for chunk in chunks:
-                finish(chunk, _run_chunk(plan.base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"], threads))
+                finish(chunk, _run_chunk(plan.base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"], threads,
+                                         trace_every))
         else:
             _dask_run(client, plan, chunks, threads, finish)
     finally:
@@ -527,7 +547,7 @@ def _dask_run(client: Any, plan: _Plan, chunks: list[list[int]], threads: int | 
     futures = {}
     for chunk in chunks:
         fut = client.submit(_run_chunk, base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"],
-                            threads, pure=False)
+                            threads, plan.spec.get("trace_every"), pure=False)
         futures[fut] = chunk
     for fut in as_completed(futures):
         finish(futures[fut], fut.result())
