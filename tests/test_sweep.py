@@ -162,9 +162,9 @@ def test_resume_after_sigkill(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
     asked: list[int] = []
     real = sweep_mod._run_chunk
 
-    def counting(base, runs, indices, seed, threads):
+    def counting(base, runs, indices, seed, threads, *rest):
         asked.extend(indices)
-        return real(base, runs, indices, seed, threads)
+        return real(base, runs, indices, seed, threads, *rest)
 
     monkeypatch.setattr(sweep_mod, "_run_chunk", counting)
     sc = _short(0.4)
