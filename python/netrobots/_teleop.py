@@ -96,11 +96,6 @@ class TeleopResult(RunRecord):
         """The Euclidean norm per sample of a vector signal, shape (T,)."""
         return np.linalg.norm(self.signal(name), axis=1)
 
-    def window(self, start: float, stop: float | None = None) -> np.ndarray:
-        """A boolean mask of the recorded times in [start, stop]."""
-        stop = self.t[-1] if stop is None else stop
-        return (self.t >= start) & (self.t <= stop)
-
     # --- views --------------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
@@ -108,13 +103,6 @@ class TeleopResult(RunRecord):
         out: dict[str, Any] = {"t": self.t, **self._signals}
         out.update({f"storage_{k}": v for k, v in self._storage.items()})
         return out
-
-    def save_npz(self, path: str) -> None:
-        """Write ``to_dict()`` to a compressed ``.npz`` file."""
-        try:
-            np.savez_compressed(path, **self.to_dict())
-        except OSError as err:
-            raise InvalidInput(f"{path}: cannot write the result: {err.strerror or err}") from None
 
     def to_pandas(self, form: str = "wide") -> Any:
         """A pandas DataFrame indexed by t: ``form="wide"`` (one column per ``{signal}.{index}``,

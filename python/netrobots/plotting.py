@@ -314,6 +314,21 @@ def _teleop_obstacles_of(r: Any) -> list[dict[str, Any]]:
     return out
 
 
+def _task_vector_panels(plt: Any, r: Any, names: tuple[str, ...], labels: tuple[str, ...], title: str,
+                        height: float, out: Path, file: str, saved: list[Path]) -> None:
+    """One panel per task-space signal, its components as x, y, z lines over time."""
+    fig, axes = _axes(plt, len(names), height=height)
+    for ax, name, label in zip(axes, names, labels):
+        sig = r.signal(name)
+        for k in range(sig.shape[1]):
+            ax.plot(r.t, sig[:, k], lw=1, label="xyz"[k])
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, title), fontsize=9)
+    _save(plt, fig, out, file, saved)
+
+
 def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     """Figs 4.3–4.7: (a) tip paths with walls / obstacles / set-points and arm snapshots,
     (b) errors e_i and ė_i, (c) slave joint angles with their limits, manipulability, forces,
@@ -350,16 +365,9 @@ def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "paths.png", saved)
 
     # errors (4.3): components of e_i and ė_i (Figs 4.3a, 4.4a)
-    fig, axes = _axes(plt, 4, height=1.5)
-    for ax, name, label in zip(axes, ("e1", "e2", "ed1", "ed2"), ("$e_1$ [m]", "$e_2$ [m]", "$\\dot e_1$ [m/s]", "$\\dot e_2$ [m/s]")):
-        sig = r.signal(name)
-        for k in range(sig.shape[1]):
-            ax.plot(t, sig[:, k], lw=1, label="xyz"[k])
-        ax.set_ylabel(label)
-    axes[0].legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(_title(r, "position and velocity errors (4.3)"), fontsize=9)
-    _save(plt, fig, out, "errors.png", saved)
+    _task_vector_panels(plt, r, ("e1", "e2", "ed1", "ed2"),
+                        ("$e_1$ [m]", "$e_2$ [m]", "$\\dot e_1$ [m/s]", "$\\dot e_2$ [m/s]"),
+                        "position and velocity errors (4.3)", 1.5, out, "errors.png", saved)
 
     # joint angles with limits (Fig 4.3b, c)
     q2 = r.signal("q2")
@@ -399,16 +407,8 @@ def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "manipulability.png", saved)
 
     # forces: human F1 and environment F2 (force reflection, (4.36))
-    fig, axes = _axes(plt, 2, height=1.8)
-    for ax, name, label in zip(axes, ("f1", "f2"), ("human $F_1$ [N]", "environment $F_2$ [N]")):
-        sig = r.signal(name)
-        for k in range(sig.shape[1]):
-            ax.plot(t, sig[:, k], lw=1, label="xyz"[k])
-        ax.set_ylabel(label)
-    axes[0].legend(fontsize=7, loc="upper right")
-    axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(_title(r, "forces"), fontsize=9)
-    _save(plt, fig, out, "forces.png", saved)
+    _task_vector_panels(plt, r, ("f1", "f2"), ("human $F_1$ [N]", "environment $F_2$ [N]"),
+                        "forces", 1.8, out, "forces.png", saved)
 
     # storage functionals of Theorems 4.1–4.3
     fig, ax = plt.subplots(figsize=(7.0, 3.0))

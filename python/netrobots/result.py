@@ -38,6 +38,10 @@ class RunRecord:
 
     scenario: Scenario
     _raw: dict[str, Any]
+    t: np.ndarray
+
+    def to_dict(self) -> dict[str, Any]:  # pragma: no cover - every result defines it
+        raise NotImplementedError
 
     @property
     def status(self) -> str:
@@ -70,6 +74,18 @@ class RunRecord:
     def wall_time(self) -> float:
         """Wall-clock seconds of the native run."""
         return float(self._raw.get("wall_time", float("nan")))
+
+    def window(self, start: float, stop: float | None = None) -> np.ndarray:
+        """A boolean mask of the recorded times in [start, stop]."""
+        stop = self.t[-1] if stop is None else stop
+        return (self.t >= start) & (self.t <= stop)
+
+    def save_npz(self, path: str) -> None:
+        """Write ``to_dict()`` to a compressed ``.npz`` file."""
+        try:
+            np.savez_compressed(path, **self.to_dict())
+        except OSError as err:
+            raise InvalidInput(f"{path}: cannot write the result: {err.strerror or err}") from None
 
 
 class Result(RunRecord):
@@ -196,11 +212,6 @@ class Result(RunRecord):
         out[np.isinf(out)] = np.nan
         return out
 
-    def window(self, start: float, stop: float | None = None) -> np.ndarray:
-        """A boolean mask of the recorded times in [start, stop]."""
-        stop = self.t[-1] if stop is None else stop
-        return (self.t >= start) & (self.t <= stop)
-
     # --- views --------------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
@@ -211,13 +222,6 @@ class Result(RunRecord):
                 name = rec["signal_name"] if key == "signal" else key
                 out[f"robot{i}_{name}"] = rec[key]
         return out
-
-    def save_npz(self, path: str) -> None:
-        """Write ``to_dict()`` to a compressed ``.npz`` file."""
-        try:
-            np.savez_compressed(path, **self.to_dict())
-        except OSError as err:
-            raise InvalidInput(f"{path}: cannot write the result: {err.strerror or err}") from None
 
     def to_pandas(self, form: str = "long") -> Any:
         """A pandas DataFrame: ``form="long"`` (columns t, robot, signal, index, value; storage rows
@@ -354,11 +358,6 @@ class SetpointResult(RunRecord):
         """|q(t) − q_d| (Euclidean) per recorded time."""
         return np.asarray(np.linalg.norm(self._signals["q"] - self.q_d, axis=1), dtype=float)
 
-    def window(self, start: float, stop: float | None = None) -> np.ndarray:
-        """A boolean mask of the recorded times in [start, stop]."""
-        stop = self.t[-1] if stop is None else stop
-        return (self.t >= start) & (self.t <= stop)
-
     # --- views --------------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
@@ -367,13 +366,6 @@ class SetpointResult(RunRecord):
         out.update(self._signals)
         out.update({f"storage_{k}": v for k, v in self._storage.items()})
         return out
-
-    def save_npz(self, path: str) -> None:
-        """Write ``to_dict()`` to a compressed ``.npz`` file."""
-        try:
-            np.savez_compressed(path, **self.to_dict())
-        except OSError as err:
-            raise InvalidInput(f"{path}: cannot write the result: {err.strerror or err}") from None
 
     def to_pandas(self, form: str = "long") -> Any:
         """A pandas DataFrame: ``form="wide"`` (index t, columns ``{signal}.{joint}`` and the storage

@@ -124,7 +124,9 @@ impl Delayed<'_> {
     }
 
     #[inline]
-    fn locate(&self, r: ReaderId) -> Option<(&ChannelSpec, Loc)> {
+    /// Where reader `r`'s delayed time falls (memoized per evaluation time); `fill` marks the
+    /// memo as holding the read vector, which the caller then writes into the value cache.
+    fn locate(&self, r: ReaderId, fill: bool) -> Option<(&ChannelSpec, Loc)> {
         let Some(spec) = self.readers.get(r.0) else {
             self.note(Fault::UnknownReader { index: r.0 });
             return None;
@@ -132,6 +134,9 @@ impl Delayed<'_> {
         let ch = &self.channels[spec.channel];
         let memo = &self.memo[r.0];
         if let Some(m) = self.memo_hit(r) {
+            if fill && !m.filled {
+                memo.set(Memo { filled: true, ..m });
+            }
             return Some((ch, m.loc));
         }
         let s = self.t - spec.delay.delay_secs(self.t);
@@ -150,7 +155,7 @@ impl Delayed<'_> {
             side: self.side,
             count: self.store.count,
             loc,
-            filled: false,
+            filled: fill,
         });
         Some((ch, loc))
     }
@@ -169,7 +174,7 @@ impl Delayed<'_> {
             }
             return;
         }
-        let Some((ch, loc)) = self.locate(r) else {
+        let Some((ch, loc)) = self.locate(r, true) else {
             out.fill(f64::NAN);
             return;
         };
@@ -195,14 +200,12 @@ impl Delayed<'_> {
         for (v, &o) in self.values[at..at + out.len()].iter().zip(out.iter()) {
             v.set(o);
         }
-        let memo = &self.memo[r.0];
-        memo.set(Memo { filled: true, ..memo.get() });
     }
 
     /// Component `i` of the delayed value seen by reader `r` (NaN and an error on misuse).
     #[inline]
     pub fn read_component(&self, r: ReaderId, i: usize) -> f64 {
-        let Some((ch, loc)) = self.locate(r) else {
+        let Some((ch, loc)) = self.locate(r, false) else {
             return f64::NAN;
         };
         if i >= ch.dim {
@@ -227,7 +230,7 @@ impl Delayed<'_> {
     /// Writes `dy/ds` at `s = t - T(t)` (the channel's own time derivative at the delayed time,
     /// not including the factor `1 - dT/dt`) into `out`. Zero in the history.
     pub fn read_rate_into(&self, r: ReaderId, out: &mut [f64]) {
-        let Some((ch, loc)) = self.locate(r) else {
+        let Some((ch, loc)) = self.locate(r, false) else {
             out.fill(f64::NAN);
             return;
         };

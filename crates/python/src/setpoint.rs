@@ -3,7 +3,7 @@
 //! releases the GIL (the physics has no chunk callback: Ctrl-C is seen when it returns).
 
 use netrobots_sim::setpoint::{
-    Bounds, SetpointStatus, divergence_text, normalized_setpoint, run_setpoint,
+    Bounds, normalized_setpoint, run_setpoint,
     validate_setpoint_value,
 };
 use numpy::IntoPyArray;
@@ -58,6 +58,7 @@ pub fn simulate_setpoint<'py>(
     let (outcome, wall) = run_released(py, |_check| run_setpoint(&plan))?;
     py.check_signals()?;
     let run = outcome.map_err(|e| sim_error(py, e))?;
+    let diverged = run.divergence();
     let r = run.result;
     let (ns, n) = (r.len(), r.dof);
     let out = PyDict::new(py);
@@ -97,10 +98,6 @@ pub fn simulate_setpoint<'py>(
         storage.set_item(key, v.into_pyarray(py))?;
     }
     out.set_item("storage", storage)?;
-    let diverged = match &r.status {
-        SetpointStatus::Finished => None,
-        SetpointStatus::Diverged { t_secs, reason } => Some((*t_secs, divergence_text(reason))),
-    };
     out.set_item("bounds", bounds_dict(py, &r.bounds)?)?;
     set_outcome(&out, diverged, &run.metrics, &run.warnings, wall)?;
     out.set_item("architecture", plan.scenario.architecture.name())?;

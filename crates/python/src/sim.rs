@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use netrobots_sim::normalize::normalized;
-use netrobots_sim::{RunControl, RunStatus, SimError, simulate_plan, validate_value};
+use netrobots_sim::{RunControl, SimError, simulate_plan, validate_value};
 use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
 use pyo3::prelude::*;
@@ -187,11 +187,7 @@ pub fn simulate<'py>(py: Python<'py>, data: &Bound<'py, PyAny>) -> PyResult<Boun
     out.set_item("robots", robots)?;
     out.set_item("storage", r.storage.into_pyarray(py))?;
     out.set_item("storage_name", r.storage_name)?;
-    let diverged = match r.status {
-        RunStatus::Finished => None,
-        RunStatus::Diverged { t, reason } => Some((t, reason)),
-    };
-    set_outcome(&out, diverged, &r.metrics, &r.warnings, wall)?;
+    set_outcome(&out, r.status.divergence(), &r.metrics, &r.warnings, wall)?;
     out.set_item("steps", r.steps)?;
     Ok(out)
 }

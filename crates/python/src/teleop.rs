@@ -3,7 +3,7 @@
 //! releases the GIL and checks for Ctrl-C every 0.5 simulated seconds.
 
 use netrobots_sim::teleop::{
-    GainReport, TeleopStatus, divergence_text, run_teleop, validate_teleop_value,
+    GainReport, run_teleop, validate_teleop_value,
 };
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -70,6 +70,7 @@ pub fn simulate_teleop<'py>(
     let plan = validate_teleop_value(&value).map_err(|e| sim_error(py, e))?;
     let (outcome, wall) = run_released(py, |check| run_teleop(&plan, check))?;
     let run = outcome.map_err(|e| sim_error(py, e))?;
+    let diverged = run.divergence();
     let r = run.result;
     let ns = r.t_secs.len();
     let out = PyDict::new(py);
@@ -108,10 +109,6 @@ pub fn simulate_teleop<'py>(
     storage.set_item("thm_4_3", r.storage.thm_4_3.into_pyarray(py))?;
     out.set_item("storage", storage)?;
     out.set_item("storage_name", run.storage_name)?;
-    let diverged = match &r.status {
-        TeleopStatus::Finished => None,
-        TeleopStatus::Diverged { t_secs, reason } => Some((*t_secs, divergence_text(reason))),
-    };
     out.set_item("gains", gains_dict(py, &r.gains)?)?;
     set_outcome(&out, diverged, &run.metrics, &run.warnings, wall)?;
     Ok(out)

@@ -2,7 +2,8 @@
 //! the value), and the storage-function metrics every chapter reports.
 
 use crate::error::{SimError, show_vec};
-use crate::scenario::Gain;
+use crate::scenario::{Gain, HumanSpec};
+use crate::validate::MAX_STEPS;
 
 pub(crate) fn finite(path: &str, x: f64) -> Result<f64, SimError> {
     if x.is_finite() {
@@ -66,6 +67,57 @@ pub(crate) fn gain(path: &str, g: &Gain, len: usize, what: &str, strict: bool) -
         }
     }
     Ok(v)
+}
+
+/// The time span every document has: `t_final > 0`, `0 < dt ≤ t_final`, at most
+/// [`MAX_STEPS`] steps, `record_every ≥ 1`. Returns the number of steps `t_final / dt`.
+pub(crate) fn time_span(t_final: f64, dt: f64, record_every: u64) -> Result<f64, SimError> {
+    positive("t_final", t_final)?;
+    positive("dt", dt)?;
+    if dt > t_final {
+        return Err(SimError::invalid("dt", dt, format!("must not exceed t_final = {t_final}")));
+    }
+    let steps = t_final / dt;
+    if steps > MAX_STEPS {
+        return Err(SimError::invalid(
+            "dt",
+            dt,
+            format!("t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}"),
+        ));
+    }
+    if record_every == 0 {
+        return Err(SimError::invalid("record_every", 0, "must be at least 1"));
+    }
+    Ok(steps)
+}
+
+/// A torque time table (`path.times`, `path.values`): at least one time, finite and strictly
+/// increasing, one row of `n` finite values per time.
+pub(crate) fn torque_table(path: &str, h: &HumanSpec, n: usize) -> Result<(), SimError> {
+    if h.times.is_empty() {
+        return Err(SimError::invalid(format!("{path}.times"), "[]", "needs at least one time"));
+    }
+    if h.values.len() != h.times.len() {
+        return Err(SimError::invalid(
+            format!("{path}.values"),
+            format!("{} rows", h.values.len()),
+            format!("must have one row per time ({})", h.times.len()),
+        ));
+    }
+    for (i, t) in h.times.iter().enumerate() {
+        finite(&format!("{path}.times.{i}"), *t)?;
+        if i > 0 && *t <= h.times[i - 1] {
+            return Err(SimError::invalid(
+                format!("{path}.times.{i}"),
+                t,
+                "times must be strictly increasing",
+            ));
+        }
+    }
+    for (i, row) in h.values.iter().enumerate() {
+        finite_vec(&format!("{path}.values.{i}"), row, n, "one torque per joint")?;
+    }
+    Ok(())
 }
 
 /// The largest rise of a storage function over any earlier value, `max_t (V(t) − min_{s≤t} V(s))`

@@ -15,10 +15,10 @@ use serde::{Deserialize, Serialize, Serializer};
 
 use crate::error::SimError;
 
-fn one() -> f64 {
+pub(crate) fn one() -> f64 {
     1.0
 }
-fn one_u64() -> u64 {
+pub(crate) fn one_u64() -> u64 {
     1
 }
 fn yes() -> bool {

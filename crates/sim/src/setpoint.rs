@@ -37,7 +37,8 @@
 //! # Ok::<(), netrobots_sim::SimError>(())
 //! ```
 
-use crate::check::{finite, finite_vec, gain, max_rise, positive};
+use crate::scenario::one_u64;
+use crate::check::{finite_vec, gain, max_rise, positive, time_span, torque_table};
 use std::collections::BTreeMap;
 
 use netrobots_dde::{Delay, DelayModel};
@@ -51,12 +52,9 @@ pub use netrobots_waves::{
 use crate::error::{SimError, show_vec};
 use crate::scenario::{DelaySpec, Gain, HumanSpec, ModelSpec};
 use crate::validate::{
-    MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, MAX_STEPS, build_model, convert_delay,
+    MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, build_model, convert_delay,
 };
 
-fn one_u64() -> u64 {
-    1
-}
 fn default_divergence_limit() -> f64 {
     1e3
 }
@@ -179,6 +177,16 @@ impl SetpointDoc {
     }
 }
 
+impl SetpointRun {
+    /// `None` when finished, else the time and the reason in words.
+    pub fn divergence(&self) -> Option<(f64, String)> {
+        match &self.result.status {
+            netrobots_waves::RunStatus::Finished => None,
+            netrobots_waves::RunStatus::Diverged { t_secs, reason } => Some((*t_secs, divergence_text(reason))),
+        }
+    }
+}
+
 /// A validated set-point scenario, ready to run.
 #[derive(Debug, Clone)]
 pub struct SetpointPlan {
@@ -292,26 +300,8 @@ pub fn validate_setpoint_value(value: &serde_json::Value) -> Result<SetpointPlan
 /// Every semantic check of a set-point scenario (each failure names the field path), giving
 /// the physics' [`SetpointScenario`].
 pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
-    let t_final = positive("t_final", doc.t_final)?;
-    let dt = positive("dt", doc.dt)?;
-    if dt > t_final {
-        return Err(SimError::invalid(
-            "dt",
-            dt,
-            format!("must be ≤ t_final = {t_final}"),
-        ));
-    }
-    let steps = t_final / dt;
-    if steps > MAX_STEPS {
-        return Err(SimError::invalid(
-            "dt",
-            dt,
-            format!("t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}"),
-        ));
-    }
-    if doc.record_every == 0 {
-        return Err(SimError::invalid("record_every", 0, "must be ≥ 1"));
-    }
+    let steps = time_span(doc.t_final, doc.dt, doc.record_every)?;
+    let (t_final, dt) = (doc.t_final, doc.dt);
     if doc.robots.len() != 1 {
         return Err(SimError::invalid(
             "robots",
@@ -431,34 +421,7 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
 }
 
 fn external_torque(h: &HumanSpec, n: usize) -> Result<netrobots_waves::ExternalTorque, SimError> {
-    let path = "setpoint.external_torque";
-    if h.times.is_empty() {
-        return Err(SimError::invalid(
-            format!("{path}.times"),
-            "[]",
-            "needs at least one time",
-        ));
-    }
-    if h.values.len() != h.times.len() {
-        return Err(SimError::invalid(
-            format!("{path}.values"),
-            format!("{} rows", h.values.len()),
-            format!("must have one row per time ({})", h.times.len()),
-        ));
-    }
-    for (i, t) in h.times.iter().enumerate() {
-        finite(&format!("{path}.times.{i}"), *t)?;
-        if i > 0 && *t <= h.times[i - 1] {
-            return Err(SimError::invalid(
-                format!("{path}.times.{i}"),
-                t,
-                "times must be strictly increasing",
-            ));
-        }
-    }
-    for (i, row) in h.values.iter().enumerate() {
-        finite_vec(&format!("{path}.values.{i}"), row, n, "one per joint")?;
-    }
+    torque_table("setpoint.external_torque", h, n)?;
     netrobots_waves::ExternalTorque::new(h.times.clone(), h.values.clone()).map_err(waves_error)
 }
 

@@ -52,6 +52,17 @@ pub enum RunStatus {
     },
 }
 
+impl RunStatus {
+    /// `None` when finished, else the time and the reason (the shape every chapter's result
+    /// reports in: see also `SetpointRun::divergence`, `TeleopRun::divergence`).
+    pub fn divergence(&self) -> Option<(f64, String)> {
+        match self {
+            Self::Finished => None,
+            Self::Diverged { t, reason } => Some((*t, reason.clone())),
+        }
+    }
+}
+
 /// Everything a run returns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimResult {

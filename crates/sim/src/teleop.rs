@@ -44,7 +44,8 @@
 //! # Ok::<(), netrobots_sim::SimError>(())
 //! ```
 
-use crate::check::{finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive};
+use crate::scenario::{one, one_u64};
+use crate::check::{finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive, time_span};
 use std::collections::BTreeMap;
 
 use nalgebra::DMatrix;
@@ -62,14 +63,8 @@ use netrobots_teleop::{
 
 use crate::error::{SimError, show_vec};
 use crate::scenario::{DelaySpec, Gain, ModelSpec};
-use crate::validate::{MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, MAX_STEPS, BuiltModel, build_concrete_model, convert_delay};
+use crate::validate::{MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, BuiltModel, build_concrete_model, convert_delay};
 
-fn one() -> f64 {
-    1.0
-}
-fn one_u64() -> u64 {
-    1
-}
 fn default_min_manipulability() -> f64 {
     1e-2
 }
@@ -376,6 +371,16 @@ impl TeleopDoc {
     /// The scenario as a JSON value (the inverse of [`TeleopDoc::from_value`]).
     pub fn to_value(&self) -> serde_json::Value {
         serde_json::to_value(self).expect("a teleoperation scenario always serializes")
+    }
+}
+
+impl TeleopRun {
+    /// `None` when finished, else the time and the reason in words.
+    pub fn divergence(&self) -> Option<(f64, String)> {
+        match &self.result.status {
+            TeleopStatus::Finished => None,
+            TeleopStatus::Diverged { t_secs, reason } => Some((*t_secs, divergence_text(reason))),
+        }
     }
 }
 
@@ -813,22 +818,8 @@ fn read_trace_file(doc: &TeleopDoc) -> Result<Option<ForceTrace>, SimError> {
 }
 
 fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<(TeleopScenario, TeleopDoc), SimError> {
-    let t_final = positive("t_final", doc.t_final)?;
-    let dt = positive("dt", doc.dt)?;
-    if dt > t_final {
-        return Err(SimError::invalid("dt", dt, format!("must be ≤ t_final = {t_final}")));
-    }
-    let steps = t_final / dt;
-    if steps > MAX_STEPS {
-        return Err(SimError::invalid(
-            "dt",
-            dt,
-            format!("t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}"),
-        ));
-    }
-    if doc.record_every == 0 {
-        return Err(SimError::invalid("record_every", 0, "must be ≥ 1"));
-    }
+    let steps = time_span(doc.t_final, doc.dt, doc.record_every)?;
+    let (t_final, dt) = (doc.t_final, doc.dt);
     if doc.robots.len() != 2 {
         return Err(SimError::invalid(
             "robots",

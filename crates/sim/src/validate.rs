@@ -3,7 +3,7 @@
 //! with its models built, gains expanded to diagonals, edges parsed and delays converted,
 //! plus the warnings for assumptions the user chose to bypass.
 
-use crate::check::{finite, finite_vec, gain, non_negative, positive};
+use crate::check::{finite, finite_vec, gain, non_negative, positive, time_span, torque_table};
 use std::sync::Arc;
 
 use netrobots_dde::{Delay, DelayModel};
@@ -401,26 +401,7 @@ fn graph_error(e: GraphError) -> SimError {
 /// Validates a scenario into a [`Plan`].
 pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
     let mut warnings = Vec::new();
-    positive("t_final", sc.t_final)?;
-    positive("dt", sc.dt)?;
-    if sc.dt > sc.t_final {
-        return Err(SimError::invalid(
-            "dt",
-            sc.dt,
-            format!("must not exceed t_final = {}", sc.t_final),
-        ));
-    }
-    let steps = sc.t_final / sc.dt;
-    if steps > MAX_STEPS {
-        return Err(SimError::invalid(
-            "dt",
-            sc.dt,
-            format!("t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}"),
-        ));
-    }
-    if sc.record_every == 0 {
-        return Err(SimError::invalid("record_every", 0, "must be at least 1"));
-    }
+    let steps = time_span(sc.t_final, sc.dt, sc.record_every)?;
     if sc.max_abs_state.is_nan() || sc.max_abs_state <= 0.0 {
         return Err(SimError::invalid(
             "max_abs_state",
@@ -706,34 +687,9 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
         let human = match &r.human {
             None => None,
             Some(h) => {
-                let hp = format!("{pre}.human");
-                if h.times.is_empty() {
-                    return Err(SimError::invalid(
-                        format!("{hp}.times"),
-                        "[]",
-                        "needs at least one time",
-                    ));
-                }
-                if h.values.len() != h.times.len() {
-                    return Err(SimError::invalid(
-                        format!("{hp}.values"),
-                        format!("{} rows", h.values.len()),
-                        format!("must have one row per time ({})", h.times.len()),
-                    ));
-                }
-                for (k, t) in h.times.iter().enumerate() {
-                    finite(&format!("{hp}.times.{k}"), *t)?;
-                    if k > 0 && *t <= h.times[k - 1] {
-                        return Err(SimError::invalid(
-                            format!("{hp}.times.{k}"),
-                            t,
-                            "times must be strictly increasing",
-                        ));
-                    }
-                }
+                torque_table(&format!("{pre}.human"), h, n)?;
                 let mut values = Vec::with_capacity(n * h.times.len());
-                for (k, row) in h.values.iter().enumerate() {
-                    finite_vec(&format!("{hp}.values.{k}"), row, n, "one torque per joint")?;
+                for row in &h.values {
                     values.extend_from_slice(row);
                 }
                 Some(Table {

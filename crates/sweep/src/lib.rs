@@ -45,7 +45,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-use netrobots_sim::{RunControl, RunStatus, SimError, setpoint, simulate_plan, teleop, validate_value};
+use netrobots_sim::{RunControl, SimError, setpoint, simulate_plan, teleop, validate_value};
 use rayon::prelude::*;
 use serde_json::Value;
 
@@ -293,13 +293,7 @@ fn run_inner(
     };
     let r = match simulate_plan(&plan, &mut control) {
         Ok(r) => r,
-        Err(SimError::Interrupted { .. }) => {
-            return empty_outcome(run, seed, "cancelled".into());
-        }
-        Err(e @ SimError::Invalid { .. }) => {
-            return empty_outcome(run, seed, format!("invalid: {e}"));
-        }
-        Err(e) => return empty_outcome(run, seed, format!("error: {e}")),
+        Err(e) => return sim_failure(run, seed, e),
     };
     let trace = opts.trace_every.map(|k| {
         let k = k.max(1);
@@ -317,22 +311,9 @@ fn run_inner(
                 .collect(),
         }
     });
-    let (status, diverged_at, reason) = match r.status {
-        RunStatus::Finished => ("finished".to_owned(), None, None),
-        RunStatus::Diverged { t, reason } => ("diverged".to_owned(), Some(t), Some(reason)),
-    };
-    RunOutcome {
-        index: run.index,
-        seed,
-        status,
-        diverged_at,
-        reason,
-        metrics: r.metrics,
-        warnings: r.warnings,
-        steps: r.steps,
-        wall_secs: 0.0,
-        trace,
-    }
+    let mut out = outcome_of(run, seed, r.status.divergence(), r.metrics, r.warnings, r.steps);
+    out.trace = trace;
+    out
     // `r` (the full history) is dropped here.
 }
 
@@ -340,14 +321,14 @@ fn run_inner(
 fn outcome_of(
     run: &RunSpec,
     seed: u64,
-    status: Result<(), (f64, String)>,
+    diverged: Option<(f64, String)>,
     metrics: BTreeMap<String, f64>,
     warnings: Vec<String>,
     steps: usize,
 ) -> RunOutcome {
-    let (status, diverged_at, reason) = match status {
-        Ok(()) => ("finished".to_owned(), None, None),
-        Err((t, why)) => ("diverged".to_owned(), Some(t), Some(why)),
+    let (status, diverged_at, reason) = match diverged {
+        None => ("finished".to_owned(), None, None),
+        Some((t, why)) => ("diverged".to_owned(), Some(t), Some(why)),
     };
     RunOutcome {
         index: run.index,
@@ -376,13 +357,7 @@ fn run_setpoint_doc(value: &Value, run: &RunSpec, seed: u64) -> RunOutcome {
     let done = setpoint::validate_setpoint_value(value).and_then(|plan| setpoint::run_setpoint(&plan));
     match done {
         Ok(r) => {
-            let status = match &r.result.status {
-                netrobots_waves::RunStatus::Finished => Ok(()),
-                netrobots_waves::RunStatus::Diverged { t_secs, reason } => {
-                    Err((*t_secs, setpoint::divergence_text(reason)))
-                }
-            };
-            outcome_of(run, seed, status, r.metrics, r.warnings, r.result.steps)
+            outcome_of(run, seed, r.divergence(), r.metrics, r.warnings, r.result.steps)
         }
         Err(e) => sim_failure(run, seed, e),
     }
@@ -395,15 +370,9 @@ fn run_teleop_doc(value: &Value, run: &RunSpec, seed: u64, cancel: &AtomicBool) 
     let done = teleop::validate_teleop_value(value).and_then(|plan| teleop::run_teleop(&plan, &mut check));
     match done {
         Ok(r) => {
-            let status = match &r.result.status {
-                netrobots_teleop::TeleopStatus::Finished => Ok(()),
-                netrobots_teleop::TeleopStatus::Diverged { t_secs, reason } => {
-                    Err((*t_secs, teleop::divergence_text(reason)))
-                }
-            };
             let t_end = r.result.t_secs.last().copied().unwrap_or(0.0);
             let steps = (t_end / dt).round() as usize;
-            outcome_of(run, seed, status, r.metrics, r.warnings, steps)
+            outcome_of(run, seed, r.divergence(), r.metrics, r.warnings, steps)
         }
         Err(e) => sim_failure(run, seed, e),
     }
