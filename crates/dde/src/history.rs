@@ -113,23 +113,64 @@ impl HistoryStore {
         self.t_start[slot] = ta;
         self.t_end[slot] = tb;
         let c = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
+        let m = c.len() / 4;
+        let (y0, y1, y2, y3) = (&y0[..m], &y1[..m], &y2[..m], &y3[..m]);
         for (k, out) in c.chunks_exact_mut(4).enumerate() {
             // Newton forward differences on the nodes s = 3θ = 0, 1, 2, 3, expanded in θ.
             let p0 = y0[k];
             let d1 = y1[k] - p0;
             let d2 = y2[k] - 2.0 * y1[k] + p0;
             let d3 = y3[k] - 3.0 * y2[k] + 3.0 * y1[k] - p0;
-            out[0] = p0;
-            out[1] = 3.0 * d1 - 1.5 * d2 + d3;
-            out[2] = 4.5 * (d2 - d3);
-            out[3] = 4.5 * d3;
+            out.copy_from_slice(&[p0, 3.0 * d1 - 1.5 * d2 + d3, 4.5 * (d2 - d3), 4.5 * d3]);
         }
         self.count += 1;
     }
 
-    /// Finds the interval holding time `s`, starting the walk at the reader's cached interval.
+    /// Finds the interval holding time `s`: the reader's cached interval or the next one when
+    /// `s` is inside it or on the node the side asks for (what regular steps with a constant
+    /// or slowly varying delay meet), else [`HistoryStore::locate_walk`].
     #[inline]
     pub(crate) fn locate(&self, s: f64, side: Side, cache: &Cell<(usize, usize)>) -> Loc {
+        let (j, slot) = cache.get();
+        let snap = self.snap;
+        if j < self.count && j + self.cap >= self.count {
+            let (a, b) = (self.t_start[slot], self.t_end[slot]);
+            let hit = match side {
+                Side::Right => s >= a - snap && s < b - snap,
+                Side::Left => s > a + snap && s <= b + snap,
+            };
+            if hit {
+                let h = b - a;
+                return Loc::At {
+                    slot,
+                    theta: ((s - a) / h).clamp(0.0, 1.0),
+                    h,
+                };
+            }
+            if j + 1 < self.count && s >= b - snap {
+                let next = if slot + 1 == self.cap { 0 } else { slot + 1 };
+                let (a, b) = (self.t_start[next], self.t_end[next]);
+                let hit = match side {
+                    Side::Right => s >= a - snap && s < b - snap,
+                    Side::Left => s > a + snap && s <= b + snap,
+                };
+                if hit {
+                    cache.set((j + 1, next));
+                    let h = b - a;
+                    return Loc::At {
+                        slot: next,
+                        theta: ((s - a) / h).clamp(0.0, 1.0),
+                        h,
+                    };
+                }
+            }
+        }
+        self.locate_walk(s, side, cache)
+    }
+
+    /// Finds the interval holding time `s`, walking from the reader's cached interval.
+    #[inline(never)]
+    pub(crate) fn locate_walk(&self, s: f64, side: Side, cache: &Cell<(usize, usize)>) -> Loc {
         let snap = self.snap;
         let in_history = match side {
             Side::Right => s < -snap,
@@ -222,6 +263,16 @@ impl HistoryStore {
     pub(crate) fn value(&self, slot: usize, k: usize, theta: f64) -> f64 {
         let c = &self.coef[slot * self.stride + 4 * k..slot * self.stride + 4 * k + 4];
         c[0] + theta * (c[1] + theta * (c[2] + theta * c[3]))
+    }
+
+    /// Values of components `offset..offset + out.len()` in a located interval.
+    #[inline]
+    pub(crate) fn values_into(&self, slot: usize, offset: usize, theta: f64, out: &mut [f64]) {
+        let at = slot * self.stride + 4 * offset;
+        let coef = &self.coef[at..at + 4 * out.len()];
+        for (o, c) in out.iter_mut().zip(coef.chunks_exact(4)) {
+            *o = c[0] + theta * (c[1] + theta * (c[2] + theta * c[3]));
+        }
     }
 
     /// Time derivative of component `k` in a located interval of length `h`.

@@ -29,21 +29,22 @@ use crate::breaks;
 use crate::channel::{History, Layout};
 use crate::error::{DdeError, Divergence};
 use crate::history::{HistoryStore, Side};
-use crate::system::{Delayed, Fault, Memo, Outputs, System};
+use crate::system::{Delayed, Fault, Memo, Outputs, ReadPlan, System};
 
 /// Builds the read view from disjoint fields, so the stage buffers can be borrowed mutably.
+/// `$point` numbers the evaluation point (see `Memo`): pass the same number only for the same
+/// time, side and stored history.
 macro_rules! delayed {
-    ($s:ident, $t:expr, $side:expr) => {
+    ($s:ident, $t:expr, $side:expr, $point:expr) => {
         Delayed {
             t: $t,
             side: $side,
+            point: $point,
             store: &$s.store,
             readers: &$s.layout.readers,
-            channels: &$s.layout.channels,
+            plan: &$s.plan,
             cache: &$s.cache,
             memo: &$s.memo,
-            values: &$s.read_values,
-            value_at: &$s.value_at,
             fault: &$s.fault,
         }
     };
@@ -219,9 +220,9 @@ pub struct Integrator {
     store: HistoryStore,
     cache: Vec<Cell<(usize, usize)>>,
     memo: Vec<Cell<Memo>>,
-    /// Per-reader copies of the last vector read (see `Delayed::values`), at `value_at[r]`.
-    read_values: Vec<Cell<f64>>,
-    value_at: Vec<usize>,
+    plan: Vec<ReadPlan>,
+    /// Number of the last evaluation point handed out (see `Memo`); never reset.
+    point: u64,
     /// Quintic Hermite weights at θ = 1/3, 2/3 for the last step-length ratio `a`.
     quintic_cache: (f64, [[f64; 6]; 2]),
     fault: Cell<Option<Fault>>,
@@ -270,17 +271,23 @@ impl Integrator {
         let memo = (0..layout.reader_count())
             .map(|_| Cell::new(Memo::EMPTY))
             .collect();
-        let mut value_at = Vec::with_capacity(layout.reader_count());
-        let mut total = 0;
+        let mut plan = Vec::with_capacity(layout.reader_count());
         for spec in &layout.readers {
-            value_at.push(total);
-            total += layout.channels[spec.channel].dim;
+            let ch = &layout.channels[spec.channel];
+            plan.push(ReadPlan {
+                channel: spec.channel,
+                offset: ch.offset,
+                dim: ch.dim,
+                constant_delay: match spec.delay {
+                    crate::Delay::Constant { delay_secs } => delay_secs,
+                    _ => f64::NAN,
+                },
+            });
         }
-        let read_values = (0..total).map(|_| Cell::new(0.0)).collect();
         Ok(Self {
             memo,
-            read_values,
-            value_at,
+            plan,
+            point: 0,
             layout,
             params,
             n: 0,
@@ -402,7 +409,23 @@ impl Integrator {
         }
     }
 
+    /// A fresh evaluation-point number (see `Memo`).
+    #[inline]
+    fn next_point(&mut self) -> u64 {
+        self.point += 1;
+        self.point
+    }
+
+    #[inline]
     fn take_fault(&mut self) -> Result<(), DdeError> {
+        if self.fault.get().is_none() {
+            return Ok(());
+        }
+        self.take_fault_slow()
+    }
+
+    #[cold]
+    fn take_fault_slow(&mut self) -> Result<(), DdeError> {
         match self.fault.take() {
             Some(f) => {
                 self.phase = Phase::Idle;
@@ -528,7 +551,9 @@ impl Integrator {
         let max_pass = if any_initial { 64 } else { 1 };
         let mut converged = !any_initial;
         for _ in 0..max_pass {
-            self.outputs_at(sys, 0.0, Side::Right, StateSel::X, Dest::YRight);
+            // Each pass sees different histories: a new evaluation point.
+            let g = self.next_point();
+            self.outputs_at(sys, 0.0, Side::Right, StateSel::X, Dest::YRight, g);
             self.take_fault()?;
             if !any_initial {
                 break;
@@ -567,7 +592,8 @@ impl Integrator {
             });
         }
         {
-            let d = delayed!(self, 0.0, Side::Right);
+            let g = self.next_point();
+            let d = delayed!(self, 0.0, Side::Right, g);
             sys.rhs(0.0, &self.x, &d, &mut self.f_right);
         }
         self.take_fault()?;
@@ -599,19 +625,9 @@ impl Integrator {
         side: Side,
         sel: StateSel,
         dest: Dest,
+        point: u64,
     ) {
-        let d = Delayed {
-            t,
-            side,
-            store: &self.store,
-            readers: &self.layout.readers,
-            channels: &self.layout.channels,
-            cache: &self.cache,
-            memo: &self.memo,
-            values: &self.read_values,
-            value_at: &self.value_at,
-            fault: &self.fault,
-        };
+        let d = delayed!(self, t, side, point);
         let x: &[f64] = match sel {
             StateSel::X => &self.x,
             StateSel::XNew => &self.x_new,
@@ -646,6 +662,15 @@ impl Integrator {
     }
 
     fn check_divergence(&self) -> Option<Divergence> {
+        // Fast path: a finite sum means every term is finite (an overflowing sum of finite
+        // values falls through to the search below, which then finds nothing).
+        let sum = self.x.iter().sum::<f64>() + self.y_right.iter().sum::<f64>();
+        if sum.is_finite()
+            && (self.params.max_abs_state == f64::INFINITY
+                || self.x.iter().all(|v| v.abs() <= self.params.max_abs_state))
+        {
+            return None;
+        }
         for (index, &v) in self.x.iter().enumerate() {
             if !v.is_finite() {
                 return Some(Divergence::NonFiniteState { index });
@@ -689,37 +714,33 @@ impl Integrator {
             _ => (t_reg, true, false),
         };
         let h = tb - ta;
-        let n = self.n;
+        let tm = ta + 0.5 * h;
+        let (p_mid, p_end) = (self.next_point(), self.next_point());
 
         // RK4 stages (k1 = f_right).
-        for i in 0..n {
-            self.xs[i] = self.x[i] + 0.5 * h * self.f_right[i];
-        }
+        axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.f_right);
         {
-            let d = delayed!(self, ta + 0.5 * h, Side::Right);
-            sys.rhs(ta + 0.5 * h, &self.xs, &d, &mut self.k2);
+            let d = delayed!(self, tm, Side::Right, p_mid);
+            sys.rhs(tm, &self.xs, &d, &mut self.k2);
         }
-        for i in 0..n {
-            self.xs[i] = self.x[i] + 0.5 * h * self.k2[i];
-        }
+        axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.k2);
         {
-            let d = delayed!(self, ta + 0.5 * h, Side::Right);
-            sys.rhs(ta + 0.5 * h, &self.xs, &d, &mut self.k3);
+            let d = delayed!(self, tm, Side::Right, p_mid);
+            sys.rhs(tm, &self.xs, &d, &mut self.k3);
         }
-        for i in 0..n {
-            self.xs[i] = self.x[i] + h * self.k3[i];
-        }
+        axpy_into(&mut self.xs, &self.x, h, &self.k3);
         {
-            let d = delayed!(self, tb, Side::Left);
+            let d = delayed!(self, tb, Side::Left, p_end);
             sys.rhs(tb, &self.xs, &d, &mut self.k4);
         }
-        let h6 = h / 6.0;
-        for i in 0..n {
-            self.x_new[i] =
-                self.x[i] + h6 * (self.f_right[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
-        }
+        rk4_combine(
+            &mut self.x_new,
+            &self.x,
+            h / 6.0,
+            [&self.f_right, &self.k2, &self.k3, &self.k4],
+        );
         {
-            let d = delayed!(self, tb, Side::Left);
+            let d = delayed!(self, tb, Side::Left, p_end);
             sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
         }
 
@@ -751,26 +772,33 @@ impl Integrator {
             {
                 if quintic {
                     let w = self.quintic_cache.1[k];
-                    for i in 0..n {
-                        self.xs[i] = w[0] * self.x_prev[i]
-                            + w[1] * h * self.f_prev[i]
-                            + w[2] * self.x[i]
-                            + w[3] * h * self.f_right[i]
-                            + w[4] * self.x_new[i]
-                            + w[5] * h * self.f_new[i];
-                    }
+                    let wh = [w[0], w[1] * h, w[2], w[3] * h, w[4], w[5] * h];
+                    combine6(
+                        &mut self.xs,
+                        wh,
+                        [
+                            &self.x_prev,
+                            &self.f_prev,
+                            &self.x,
+                            &self.f_right,
+                            &self.x_new,
+                            &self.f_new,
+                        ],
+                    );
                 } else {
                     let w = cubic_hermite_weights(th);
-                    for i in 0..n {
-                        self.xs[i] = w[0] * self.x[i]
-                            + w[1] * h * self.f_right[i]
-                            + w[2] * self.x_new[i]
-                            + w[3] * h * self.f_new[i];
-                    }
+                    let wh = [w[0], w[1] * h, w[2], w[3] * h];
+                    combine4(
+                        &mut self.xs,
+                        wh,
+                        [&self.x, &self.f_right, &self.x_new, &self.f_new],
+                    );
                 }
-                self.outputs_at(sys, ta + th * h, Side::Right, StateSel::Xs, dest);
+                let g = self.next_point();
+                self.outputs_at(sys, ta + th * h, Side::Right, StateSel::Xs, dest, g);
             }
-            self.outputs_at(sys, tb, Side::Left, StateSel::XNew, Dest::YLeft);
+            // Same time, side and history as stage 4: the same evaluation point.
+            self.outputs_at(sys, tb, Side::Left, StateSel::XNew, Dest::YLeft, p_end);
             self.take_fault()?;
             self.store
                 .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
@@ -785,11 +813,12 @@ impl Integrator {
         self.prev_valid = !is_break;
         self.t = tb;
         if is_break {
+            let g = self.next_point();
             {
-                let d = delayed!(self, tb, Side::Right);
+                let d = delayed!(self, tb, Side::Right, g);
                 sys.rhs(tb, &self.x, &d, &mut self.f_right);
             }
-            self.outputs_at(sys, tb, Side::Right, StateSel::X, Dest::YRight);
+            self.outputs_at(sys, tb, Side::Right, StateSel::X, Dest::YRight, g);
             self.take_fault()?;
         } else {
             std::mem::swap(&mut self.f_right, &mut self.f_new);
@@ -846,6 +875,44 @@ impl Integrator {
                 return Ok(st);
             }
         }
+    }
+}
+
+/// `out = x + a f` (slices of one length: separate borrows let the loop keep its pointers).
+#[inline]
+fn axpy_into(out: &mut [f64], x: &[f64], a: f64, f: &[f64]) {
+    for ((o, &xi), &fi) in out.iter_mut().zip(x).zip(f) {
+        *o = xi + a * fi;
+    }
+}
+
+/// The RK4 update `out = x + h6 (k1 + 2 (k2 + k3) + k4)`.
+#[inline]
+fn rk4_combine(out: &mut [f64], x: &[f64], h6: f64, k: [&[f64]; 4]) {
+    let n = out.len();
+    let (x, [k1, k2, k3, k4]) = (&x[..n], k.map(|s| &s[..n]));
+    for i in 0..n {
+        out[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    }
+}
+
+/// `out = Σ_j w_j v_j` over four vectors (the cubic Hermite interpolant).
+#[inline]
+fn combine4(out: &mut [f64], w: [f64; 4], v: [&[f64]; 4]) {
+    let n = out.len();
+    let [a, b, c, d] = v.map(|s| &s[..n]);
+    for i in 0..n {
+        out[i] = w[0] * a[i] + w[1] * b[i] + w[2] * c[i] + w[3] * d[i];
+    }
+}
+
+/// `out = Σ_j w_j v_j` over six vectors (the quintic Hermite interpolant).
+#[inline]
+fn combine6(out: &mut [f64], w: [f64; 6], v: [&[f64]; 6]) {
+    let n = out.len();
+    let [a, b, c, d, e, f] = v.map(|s| &s[..n]);
+    for i in 0..n {
+        out[i] = w[0] * a[i] + w[1] * b[i] + w[2] * c[i] + w[3] * d[i] + w[4] * e[i] + w[5] * f[i];
     }
 }
 

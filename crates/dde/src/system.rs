@@ -54,25 +54,34 @@ pub(crate) enum Fault {
     },
 }
 
-/// The last location found for a reader: RK4 reads twice at `t + h/2` and twice at `t + h`
-/// (stage 4 and the new node), so half the lookups are repeats.
+/// What a read needs of its reader, gathered at construction so a read chases no indices.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ReadPlan {
+    /// Index of the channel read.
+    pub(crate) channel: usize,
+    /// Offset of the channel in the flat channel vector.
+    pub(crate) offset: usize,
+    /// Channel dimension.
+    pub(crate) dim: usize,
+    /// The delay when it is constant (NaN otherwise: ask the model).
+    pub(crate) constant_delay: f64,
+}
+
+/// The last location found for a reader, valid for one evaluation point: RK4 reads twice at
+/// `t + h/2` (stages 2 and 3) and twice at `t + h` (stage 4 and the new node), so half the
+/// lookups are repeats. The integrator numbers its evaluation points (a new number whenever
+/// the time, the side or the stored history changes): a memo holds for the number it was
+/// made at.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Memo {
-    pub(crate) t: f64,
-    pub(crate) side: Side,
-    pub(crate) count: usize,
+    pub(crate) point: u64,
     pub(crate) loc: Loc,
-    /// Whether the reader's value cache holds the whole vector read at this key.
-    pub(crate) filled: bool,
 }
 
 impl Memo {
     pub(crate) const EMPTY: Self = Self {
-        t: f64::NAN,
-        side: Side::Right,
-        count: usize::MAX,
+        point: 0,
         loc: Loc::History,
-        filled: false,
     };
 }
 
@@ -80,27 +89,17 @@ impl Memo {
 pub struct Delayed<'a> {
     pub(crate) t: f64,
     pub(crate) side: Side,
+    /// Number of this evaluation point (never 0, which marks an empty memo).
+    pub(crate) point: u64,
     pub(crate) store: &'a HistoryStore,
     pub(crate) readers: &'a [ReaderSpec],
-    pub(crate) channels: &'a [ChannelSpec],
+    pub(crate) plan: &'a [ReadPlan],
     pub(crate) cache: &'a [Cell<(usize, usize)>],
     pub(crate) memo: &'a [Cell<Memo>],
-    /// Per reader, the last vector it read (at `value_at[r]..`), valid while its memo is.
-    /// RK4 reads every reader twice at `t_a + h/2` (stages 2 and 3) and twice at `t_b`
-    /// (stage 4 and the new node's derivative); the second read is a copy.
-    pub(crate) values: &'a [Cell<f64>],
-    pub(crate) value_at: &'a [usize],
     pub(crate) fault: &'a Cell<Option<Fault>>,
 }
 
 impl Delayed<'_> {
-    #[inline]
-    fn memo_hit(&self, r: ReaderId) -> Option<Memo> {
-        let m = self.memo.get(r.0)?.get();
-        (m.t.to_bits() == self.t.to_bits() && m.side == self.side && m.count == self.store.count)
-            .then_some(m)
-    }
-
     fn note(&self, f: Fault) {
         if self.fault.get().is_none() {
             self.fault.set(Some(f));
@@ -123,27 +122,33 @@ impl Delayed<'_> {
         }
     }
 
-    #[inline]
-    /// Where reader `r`'s delayed time falls (memoized per evaluation time); `fill` marks the
-    /// memo as holding the read vector, which the caller then writes into the value cache.
-    fn locate(&self, r: ReaderId, fill: bool) -> Option<(&ChannelSpec, Loc)> {
-        let Some(spec) = self.readers.get(r.0) else {
+    /// Where reader `r`'s delayed time falls (memoized per evaluation point).
+    #[inline(always)]
+    fn locate(&self, r: ReaderId) -> Option<(ReadPlan, Loc)> {
+        let (Some(&plan), Some(memo)) = (self.plan.get(r.0), self.memo.get(r.0)) else {
             self.note(Fault::UnknownReader { index: r.0 });
             return None;
         };
-        let ch = &self.channels[spec.channel];
-        let memo = &self.memo[r.0];
-        if let Some(m) = self.memo_hit(r) {
-            if fill && !m.filled {
-                memo.set(Memo { filled: true, ..m });
-            }
-            return Some((ch, m.loc));
+        let m = memo.get();
+        if m.point == self.point {
+            return Some((plan, m.loc));
         }
-        let s = self.t - spec.delay.delay_secs(self.t);
+        self.locate_new(r, plan, memo).map(|loc| (plan, loc))
+    }
+
+    /// The first lookup of reader `r` at this evaluation point.
+    #[inline(never)]
+    fn locate_new(&self, r: ReaderId, plan: ReadPlan, memo: &Cell<Memo>) -> Option<Loc> {
+        let delay = if plan.constant_delay.is_nan() {
+            self.readers[r.0].delay.delay_secs(self.t)
+        } else {
+            plan.constant_delay
+        };
+        let s = self.t - delay;
         let loc = self.store.locate(s, self.side, &self.cache[r.0]);
         if let Loc::Out { from, to } = loc {
             self.note(Fault::OutOfRange {
-                channel: spec.channel,
+                channel: plan.channel,
                 t: s,
                 from,
                 to,
@@ -151,72 +156,57 @@ impl Delayed<'_> {
             return None;
         }
         memo.set(Memo {
-            t: self.t,
-            side: self.side,
-            count: self.store.count,
+            point: self.point,
             loc,
-            filled: fill,
         });
-        Some((ch, loc))
+        Some(loc)
     }
 
     /// Writes the channel value `y(t - T(t))` seen by reader `r` into `out` (length = channel
     /// dimension). On misuse `out` is filled with NaN and the step reports an error.
-    #[inline]
+    #[inline(always)]
     pub fn read_into(&self, r: ReaderId, out: &mut [f64]) {
-        if let Some(m) = self.memo_hit(r)
-            && m.filled
-            && out.len() == self.channels[self.readers[r.0].channel].dim
-        {
-            let (at, len) = (self.value_at[r.0], out.len());
-            for (o, v) in out.iter_mut().zip(&self.values[at..at + len]) {
-                *o = v.get();
-            }
-            return;
-        }
-        let Some((ch, loc)) = self.locate(r, true) else {
-            out.fill(f64::NAN);
-            return;
-        };
-        if out.len() != ch.dim {
-            self.note(Fault::WrongLength {
-                channel: self.readers[r.0].channel,
-            });
-            out.fill(f64::NAN);
-            return;
-        }
-        match loc {
-            Loc::History => {
-                out.copy_from_slice(&self.store.hist_values[ch.offset..ch.offset + ch.dim])
-            }
-            Loc::At { slot, theta, .. } => {
-                for (i, o) in out.iter_mut().enumerate() {
-                    *o = self.store.value(slot, ch.offset + i, theta);
+        match self.locate(r) {
+            Some((plan, loc)) if out.len() == plan.dim => match loc {
+                Loc::History => {
+                    let hist = &self.store.hist_values[plan.offset..plan.offset + plan.dim];
+                    for (o, &v) in out.iter_mut().zip(hist) {
+                        *o = v;
+                    }
                 }
-            }
-            Loc::Out { .. } => unreachable!("filtered in locate"),
+                Loc::At { slot, theta, .. } => {
+                    self.store.values_into(slot, plan.offset, theta, out)
+                }
+                Loc::Out { .. } => unreachable!("filtered in locate"),
+            },
+            Some((plan, _)) => self.wrong_length(plan, out),
+            None => out.fill(f64::NAN),
         }
-        let at = self.value_at[r.0];
-        for (v, &o) in self.values[at..at + out.len()].iter().zip(out.iter()) {
-            v.set(o);
-        }
+    }
+
+    #[cold]
+    fn wrong_length(&self, plan: ReadPlan, out: &mut [f64]) {
+        self.note(Fault::WrongLength {
+            channel: plan.channel,
+        });
+        out.fill(f64::NAN);
     }
 
     /// Component `i` of the delayed value seen by reader `r` (NaN and an error on misuse).
     #[inline]
     pub fn read_component(&self, r: ReaderId, i: usize) -> f64 {
-        let Some((ch, loc)) = self.locate(r, false) else {
+        let Some((plan, loc)) = self.locate(r) else {
             return f64::NAN;
         };
-        if i >= ch.dim {
+        if i >= plan.dim {
             self.note(Fault::WrongLength {
-                channel: self.readers[r.0].channel,
+                channel: plan.channel,
             });
             return f64::NAN;
         }
         match loc {
-            Loc::History => self.store.hist_values[ch.offset + i],
-            Loc::At { slot, theta, .. } => self.store.value(slot, ch.offset + i, theta),
+            Loc::History => self.store.hist_values[plan.offset + i],
+            Loc::At { slot, theta, .. } => self.store.value(slot, plan.offset + i, theta),
             Loc::Out { .. } => unreachable!("filtered in locate"),
         }
     }
@@ -230,13 +220,13 @@ impl Delayed<'_> {
     /// Writes `dy/ds` at `s = t - T(t)` (the channel's own time derivative at the delayed time,
     /// not including the factor `1 - dT/dt`) into `out`. Zero in the history.
     pub fn read_rate_into(&self, r: ReaderId, out: &mut [f64]) {
-        let Some((ch, loc)) = self.locate(r, false) else {
+        let Some((plan, loc)) = self.locate(r) else {
             out.fill(f64::NAN);
             return;
         };
-        if out.len() != ch.dim {
+        if out.len() != plan.dim {
             self.note(Fault::WrongLength {
-                channel: self.readers[r.0].channel,
+                channel: plan.channel,
             });
             out.fill(f64::NAN);
             return;
@@ -245,7 +235,7 @@ impl Delayed<'_> {
             Loc::History => out.fill(0.0),
             Loc::At { slot, theta, h } => {
                 for (i, o) in out.iter_mut().enumerate() {
-                    *o = self.store.rate(slot, ch.offset + i, theta, h);
+                    *o = self.store.rate(slot, plan.offset + i, theta, h);
                 }
             }
             Loc::Out { .. } => unreachable!("filtered in locate"),
