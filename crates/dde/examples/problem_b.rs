@@ -37,12 +37,11 @@ use netrobots_dde::{
 
 const X0: [f64; 4] = [0.5, 0.0, -0.3, 0.0];
 
-struct ProblemB {
-    /// Reads the other pendulum's current state instead (no channels, no readers): the plain
-    /// RK4 cost of the same right-hand side, for `--variant ode`.
-    ode: bool,
-    /// Replaces `sin` by its argument (`--variant cheap`, a linear system: for timing only).
-    cheap: bool,
+/// Problem B; `ODE` couples the pendulums without delay (reads the other pendulum's current
+/// state; no channels, no readers: the plain RK4 cost of the same right-hand side, for
+/// `--variant ode`); `CHEAP` replaces `sin` by its argument (`--variant cheap`, a linear
+/// system: for timing only). Constant parameters, so each variant compiles to its own code.
+struct ProblemB<const ODE: bool, const CHEAP: bool> {
     ch1: ChannelId,
     ch2: ChannelId,
     /// Pendulum 1 reads pendulum 2 through `T1`.
@@ -51,7 +50,8 @@ struct ProblemB {
     r2: ReaderId,
 }
 
-impl ProblemB {
+impl<const ODE: bool, const CHEAP: bool> ProblemB<ODE, CHEAP> {
+    /// The system and its layout (empty for `ODE`).
     fn new(t1: f64, t2: f64) -> Result<(Self, Layout), DdeError> {
         let mut layout = Layout::new();
         // Channels (q_i, q̇_i); their past is the initial state, held constant.
@@ -59,28 +59,17 @@ impl ProblemB {
         let ch2 = layout.add_channel("p2", 2, ChannelKind::State, History::InitialState)?;
         let r1 = layout.add_reader(ch2, Delay::constant(t1)?)?;
         let r2 = layout.add_reader(ch1, Delay::constant(t2)?)?;
-        Ok((
-            Self {
-                ode: false,
-                cheap: false,
-                ch1,
-                ch2,
-                r1,
-                r2,
-            },
-            layout,
-        ))
+        let sys = Self { ch1, ch2, r1, r2 };
+        Ok((sys, if ODE { Layout::new() } else { layout }))
     }
 
-    /// The same right-hand side with undelayed coupling, as a plain ODE (empty layout).
-    fn ode(t1: f64, t2: f64) -> Result<(Self, Layout), DdeError> {
-        let (mut sys, _) = Self::new(t1, t2)?;
-        sys.ode = true;
-        Ok((sys, Layout::new()))
+    #[inline]
+    fn sin(a: f64) -> f64 {
+        if CHEAP { a } else { a.sin() }
     }
 }
 
-impl System for ProblemB {
+impl<const ODE: bool, const CHEAP: bool> System for ProblemB<ODE, CHEAP> {
     fn state_dim(&self) -> usize {
         4
     }
@@ -89,7 +78,7 @@ impl System for ProblemB {
     fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
         let mut z1 = [0.0; 2];
         let mut z2 = [0.0; 2];
-        if self.ode {
+        if ODE {
             z1.copy_from_slice(&x[2..4]);
             z2.copy_from_slice(&x[0..2]);
         } else {
@@ -97,22 +86,20 @@ impl System for ProblemB {
             d.read_into(self.r2, &mut z2);
         }
         let (q1, v1, q2, v2) = (x[0], x[1], x[2], x[3]);
-        let sin = |a: f64| if self.cheap { a } else { a.sin() };
-        let tau1 = 2.0 * (z1[0] - q1) + (z1[1] - v1) + sin(1.3 * t);
+        let tau1 = 2.0 * (z1[0] - q1) + (z1[1] - v1) + Self::sin(1.3 * t);
         let tau2 = 2.0 * (z2[0] - q2) + (z2[1] - v2);
         dx[0] = v1;
-        dx[1] = -9.81 * sin(q1) - 0.5 * v1 + tau1;
+        dx[1] = -9.81 * Self::sin(q1) - 0.5 * v1 + tau1;
         dx[2] = v2;
-        dx[3] = -9.81 * sin(q2) - 0.5 * v2 + tau2;
+        dx[3] = -9.81 * Self::sin(q2) - 0.5 * v2 + tau2;
     }
 
     #[inline]
     fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
-        if self.ode {
-            return;
+        if !ODE {
+            out.set(self.ch1, &x[0..2]);
+            out.set(self.ch2, &x[2..4]);
         }
-        out.set(self.ch1, &x[0..2]);
-        out.set(self.ch2, &x[2..4]);
     }
 }
 
@@ -186,21 +173,37 @@ fn one_dt(args: &Args, dt: f64) -> Result<String, DdeError> {
         args.every
     );
     let (t1, t2) = args.delays;
-    let (mut sys, layout) = match args.variant.as_str() {
-        "full" | "nobreaks" => ProblemB::new(t1, t2)?,
-        "ode" => ProblemB::ode(t1, t2)?,
-        "cheap" => {
-            let (mut sys, layout) = ProblemB::new(t1, t2)?;
-            sys.cheap = true;
-            (sys, layout)
-        }
-        "ode-cheap" => {
-            let (mut sys, layout) = ProblemB::ode(t1, t2)?;
-            sys.cheap = true;
-            (sys, layout)
-        }
+    match args.variant.as_str() {
+        "full" | "nobreaks" => timed(
+            args,
+            dt,
+            record_every,
+            ProblemB::<false, false>::new(t1, t2)?,
+        ),
+        "ode" => timed(
+            args,
+            dt,
+            record_every,
+            ProblemB::<true, false>::new(t1, t2)?,
+        ),
+        "cheap" => timed(
+            args,
+            dt,
+            record_every,
+            ProblemB::<false, true>::new(t1, t2)?,
+        ),
+        "ode-cheap" => timed(args, dt, record_every, ProblemB::<true, true>::new(t1, t2)?),
         other => panic!("unknown --variant {other} (full, nobreaks, ode, cheap, ode-cheap)"),
-    };
+    }
+}
+
+/// Runs one variant at one `dt`: the warm-up run (whose samples are printed), then the timing.
+fn timed<S: System>(
+    args: &Args,
+    dt: f64,
+    record_every: usize,
+    (mut sys, layout): (S, Layout),
+) -> Result<String, DdeError> {
     let params = Params {
         dt_secs: dt,
         record_every,

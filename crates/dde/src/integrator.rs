@@ -29,7 +29,7 @@ use crate::breaks;
 use crate::channel::{History, Layout};
 use crate::error::{DdeError, Divergence};
 use crate::history::{HistoryStore, Side};
-use crate::system::{Delayed, Fault, Memo, Outputs, ReadPlan, System};
+use crate::system::{Delayed, Fault, Memo, Outputs, ReaderState, System};
 
 /// Builds the read view from disjoint fields, so the stage buffers can be borrowed mutably.
 /// `$point` numbers the evaluation point (see `Memo`): pass the same number only for the same
@@ -42,9 +42,7 @@ macro_rules! delayed {
             point: $point,
             store: &$s.store,
             readers: &$s.layout.readers,
-            plan: &$s.plan,
-            cache: &$s.cache,
-            memo: &$s.memo,
+            state: &$s.reader_state,
             fault: &$s.fault,
         }
     };
@@ -218,9 +216,8 @@ pub struct Integrator {
     y_left: Vec<f64>,
     // history
     store: HistoryStore,
-    cache: Vec<Cell<(usize, usize)>>,
-    memo: Vec<Cell<Memo>>,
-    plan: Vec<ReadPlan>,
+    /// Per reader: channel slice, constant delay, memo, last interval.
+    reader_state: Vec<ReaderState>,
     /// Number of the last evaluation point handed out (see `Memo`); never reset.
     point: u64,
     /// Quintic Hermite weights at θ = 1/3, 2/3 for the last step-length ratio `a`.
@@ -265,28 +262,26 @@ impl Integrator {
             });
         }
         layout.check_step(dt)?;
-        let cache = (0..layout.reader_count())
-            .map(|_| Cell::new((0, 0)))
+        let reader_state = layout
+            .readers
+            .iter()
+            .map(|spec| {
+                let ch = &layout.channels[spec.channel];
+                ReaderState {
+                    channel: spec.channel,
+                    offset: ch.offset,
+                    dim: ch.dim,
+                    constant_delay: match spec.delay {
+                        crate::Delay::Constant { delay_secs } => delay_secs,
+                        _ => f64::NAN,
+                    },
+                    memo: Cell::new(Memo::EMPTY),
+                    interval: Cell::new((0, 0)),
+                }
+            })
             .collect();
-        let memo = (0..layout.reader_count())
-            .map(|_| Cell::new(Memo::EMPTY))
-            .collect();
-        let mut plan = Vec::with_capacity(layout.reader_count());
-        for spec in &layout.readers {
-            let ch = &layout.channels[spec.channel];
-            plan.push(ReadPlan {
-                channel: spec.channel,
-                offset: ch.offset,
-                dim: ch.dim,
-                constant_delay: match spec.delay {
-                    crate::Delay::Constant { delay_secs } => delay_secs,
-                    _ => f64::NAN,
-                },
-            });
-        }
         Ok(Self {
-            memo,
-            plan,
+            reader_state,
             point: 0,
             layout,
             params,
@@ -309,7 +304,6 @@ impl Integrator {
             y23: Vec::new(),
             y_left: Vec::new(),
             store: HistoryStore::default(),
-            cache,
             quintic_cache: (
                 -1.0,
                 [
@@ -494,11 +488,9 @@ impl Integrator {
         };
         let m = self.layout.total_dim;
         self.store.reset(cap, m, self.snap);
-        for c in &self.cache {
-            c.set((0, 0));
-        }
-        for m in &self.memo {
-            m.set(Memo::EMPTY);
+        for r in &self.reader_state {
+            r.interval.set((0, 0));
+            r.memo.set(Memo::EMPTY);
         }
         self.fault.set(None);
         for v in [
@@ -661,9 +653,10 @@ impl Integrator {
         }
     }
 
+    #[inline]
     fn check_divergence(&self) -> Option<Divergence> {
         // Fast path: a finite sum means every term is finite (an overflowing sum of finite
-        // values falls through to the search below, which then finds nothing).
+        // values falls through to the search, which then finds nothing).
         let sum = self.x.iter().sum::<f64>() + self.y_right.iter().sum::<f64>();
         if sum.is_finite()
             && (self.params.max_abs_state == f64::INFINITY
@@ -671,6 +664,11 @@ impl Integrator {
         {
             return None;
         }
+        self.find_divergence()
+    }
+
+    #[cold]
+    fn find_divergence(&self) -> Option<Divergence> {
         for (index, &v) in self.x.iter().enumerate() {
             if !v.is_finite() {
                 return Some(Divergence::NonFiniteState { index });

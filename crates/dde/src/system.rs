@@ -54,9 +54,10 @@ pub(crate) enum Fault {
     },
 }
 
-/// What a read needs of its reader, gathered at construction so a read chases no indices.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct ReadPlan {
+/// What a read needs of its reader, gathered at construction so a read chases no indices, and
+/// the reader's two caches (one bounds check and one cache line per read).
+#[derive(Debug, Clone)]
+pub(crate) struct ReaderState {
     /// Index of the channel read.
     pub(crate) channel: usize,
     /// Offset of the channel in the flat channel vector.
@@ -65,6 +66,10 @@ pub(crate) struct ReadPlan {
     pub(crate) dim: usize,
     /// The delay when it is constant (NaN otherwise: ask the model).
     pub(crate) constant_delay: f64,
+    /// Where this reader found its value at the last evaluation point.
+    pub(crate) memo: Cell<Memo>,
+    /// The interval of its last lookup, `(absolute number, slot)`: where the next walk starts.
+    pub(crate) interval: Cell<(usize, usize)>,
 }
 
 /// The last location found for a reader, valid for one evaluation point: RK4 reads twice at
@@ -93,9 +98,7 @@ pub struct Delayed<'a> {
     pub(crate) point: u64,
     pub(crate) store: &'a HistoryStore,
     pub(crate) readers: &'a [ReaderSpec],
-    pub(crate) plan: &'a [ReadPlan],
-    pub(crate) cache: &'a [Cell<(usize, usize)>],
-    pub(crate) memo: &'a [Cell<Memo>],
+    pub(crate) state: &'a [ReaderState],
     pub(crate) fault: &'a Cell<Option<Fault>>,
 }
 
@@ -124,38 +127,38 @@ impl Delayed<'_> {
 
     /// Where reader `r`'s delayed time falls (memoized per evaluation point).
     #[inline(always)]
-    fn locate(&self, r: ReaderId) -> Option<(ReadPlan, Loc)> {
-        let (Some(&plan), Some(memo)) = (self.plan.get(r.0), self.memo.get(r.0)) else {
+    fn locate(&self, r: ReaderId) -> Option<(&ReaderState, Loc)> {
+        let Some(st) = self.state.get(r.0) else {
             self.note(Fault::UnknownReader { index: r.0 });
             return None;
         };
-        let m = memo.get();
+        let m = st.memo.get();
         if m.point == self.point {
-            return Some((plan, m.loc));
+            return Some((st, m.loc));
         }
-        self.locate_new(r, plan, memo).map(|loc| (plan, loc))
+        self.locate_new(r, st).map(|loc| (st, loc))
     }
 
     /// The first lookup of reader `r` at this evaluation point.
-    #[inline(never)]
-    fn locate_new(&self, r: ReaderId, plan: ReadPlan, memo: &Cell<Memo>) -> Option<Loc> {
-        let delay = if plan.constant_delay.is_nan() {
+    #[inline]
+    fn locate_new(&self, r: ReaderId, st: &ReaderState) -> Option<Loc> {
+        let delay = if st.constant_delay.is_nan() {
             self.readers[r.0].delay.delay_secs(self.t)
         } else {
-            plan.constant_delay
+            st.constant_delay
         };
         let s = self.t - delay;
-        let loc = self.store.locate(s, self.side, &self.cache[r.0]);
+        let loc = self.store.locate(s, self.side, &st.interval);
         if let Loc::Out { from, to } = loc {
             self.note(Fault::OutOfRange {
-                channel: plan.channel,
+                channel: st.channel,
                 t: s,
                 from,
                 to,
             });
             return None;
         }
-        memo.set(Memo {
+        st.memo.set(Memo {
             point: self.point,
             loc,
         });
@@ -179,16 +182,14 @@ impl Delayed<'_> {
                 }
                 Loc::Out { .. } => unreachable!("filtered in locate"),
             },
-            Some((plan, _)) => self.wrong_length(plan, out),
+            Some((plan, _)) => self.wrong_length(plan.channel, out),
             None => out.fill(f64::NAN),
         }
     }
 
     #[cold]
-    fn wrong_length(&self, plan: ReadPlan, out: &mut [f64]) {
-        self.note(Fault::WrongLength {
-            channel: plan.channel,
-        });
+    fn wrong_length(&self, channel: usize, out: &mut [f64]) {
+        self.note(Fault::WrongLength { channel });
         out.fill(f64::NAN);
     }
 

@@ -21,7 +21,9 @@ fn bench_model(c: &mut Criterion, label: &str, robot: &dyn Robot) {
     let mut tau = vec![0.0; n];
     let mut ws = Workspace::new(robot);
     let mut group = c.benchmark_group(label);
-    group.bench_function("M", |b| b.iter(|| robot.mass_matrix(black_box(&q), m.as_view_mut())));
+    group.bench_function("M", |b| {
+        b.iter(|| robot.mass_matrix(black_box(&q), m.as_view_mut()))
+    });
     group.bench_function("C", |b| {
         b.iter(|| robot.coriolis(black_box(&q), black_box(&qd), cm.as_view_mut()))
     });

@@ -212,12 +212,20 @@ pub struct Omni {
 }
 
 fn check_finite(field: &str, x: f64) -> Result<(), ModelError> {
-    if x.is_finite() { Ok(()) } else { Err(ModelError::invalid(field, x, "must be finite")) }
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(ModelError::invalid(field, x, "must be finite"))
+    }
 }
 
 fn check_positive(field: &str, x: f64) -> Result<(), ModelError> {
     check_finite(field, x)?;
-    if x > 0.0 { Ok(()) } else { Err(ModelError::invalid(field, x, "must be positive")) }
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::invalid(field, x, "must be positive"))
+    }
 }
 
 /// Where a non-negative quadratic form `a cos²φ + b sin²φ` vanishes, as values of one of
@@ -266,7 +274,11 @@ impl Omni {
         }
         let g = p.gravity_mps2;
         if !g.is_finite() || g < 0.0 {
-            return Err(ModelError::invalid("gravity", g, "must be finite and non-negative"));
+            return Err(ModelError::invalid(
+                "gravity",
+                g,
+                "must be finite and non-negative",
+            ));
         }
         let (l1, m2, m3) = (p.l1_m, p.m2_g, p.m3_g);
         let [_, i1y, _] = p.inertia1_gm2;
@@ -283,7 +295,12 @@ impl Omni {
             g * m3 * lc3,
             g * (m2 * lc2 + m3 * l1),
         ];
-        let omni = Self { params, lc2, lc3, theta };
+        let omni = Self {
+            params,
+            lc2,
+            lc3,
+            theta,
+        };
         omni.check_positive_definite()?;
         Ok(omni)
     }
@@ -539,7 +556,9 @@ impl Robot for Omni {
 
     fn kinetic_energy(&self, q: &[f64], qd: &[f64], _ws: &mut crate::Workspace) -> f64 {
         let m = mass_entries(&self.theta, &Trig::new(q));
-        0.5 * (0..3).map(|i| qd[i] * (0..3).map(|j| m[i][j] * qd[j]).sum::<f64>()).sum::<f64>()
+        0.5 * (0..3)
+            .map(|i| qd[i] * (0..3).map(|j| m[i][j] * qd[j]).sum::<f64>())
+            .sum::<f64>()
     }
 
     fn regressor(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], mut out: MatMut<'_>) {
@@ -608,7 +627,10 @@ impl Robot for Omni {
         joint: usize,
         mut out: MatMut<'_>,
     ) {
-        assert!(joint < 3, "joint {joint} out of range for the Omni (joints 0, 1, 2)");
+        assert!(
+            joint < 3,
+            "joint {joint} out of range for the Omni (joints 0, 1, 2)"
+        );
         let ap = self.arm_plane(q, link, at_m);
         let (s1, c1) = q[0].sin_cos();
         let d = Self::jacobian_partial_rows(&ap, s1, c1, joint);
@@ -750,13 +772,21 @@ mod tests {
     }
 
     fn vec3(rng: &mut StdRng, r: f64) -> [f64; 3] {
-        [rng.random_range(-r..r), rng.random_range(-r..r), rng.random_range(-r..r)]
+        [
+            rng.random_range(-r..r),
+            rng.random_range(-r..r),
+            rng.random_range(-r..r),
+        ]
     }
 
     /// Random but valid physical data, centres of mass anywhere on (or behind) their links.
     fn random_params(rng: &mut StdRng) -> OmniParams {
         let mut pos3 = |lo: f64, hi: f64| {
-            [rng.random_range(lo..hi), rng.random_range(lo..hi), rng.random_range(lo..hi)]
+            [
+                rng.random_range(lo..hi),
+                rng.random_range(lo..hi),
+                rng.random_range(lo..hi),
+            ]
         };
         let (i1, i2, i3) = (pos3(0.01, 1.0), pos3(0.01, 1.0), pos3(0.01, 1.0));
         OmniParams {
@@ -834,7 +864,13 @@ mod tests {
                 let mut g = DMatrix::zeros(3, 1);
                 for (link, mass, lc, inertia, r) in [
                     (1, p.m2_g, omni.com2_m(), p.inertia2_gm2, &ry * rx(q[1])),
-                    (2, p.m3_g, omni.com3_m(), p.inertia3_gm2, &ry * rx(q[1] + q[2])),
+                    (
+                        2,
+                        p.m3_g,
+                        omni.com3_m(),
+                        p.inertia3_gm2,
+                        &ry * rx(q[1] + q[2]),
+                    ),
                 ] {
                     let jc = mat(|o| omni.point_jacobian(&q, link, lc, o), 3, 3);
                     let mut jw = DMatrix::zeros(3, 3);
@@ -856,7 +892,10 @@ mod tests {
                 let mut gg = [0.0; 3];
                 omni.gravity(&q, &mut gg);
                 let gg = DMatrix::from_column_slice(3, 1, &gg);
-                assert!((&gg - &g).norm() <= 1e-13 * (1.0 + g.norm()), "g: {gg} vs {g}");
+                assert!(
+                    (&gg - &g).norm() <= 1e-13 * (1.0 + g.norm()),
+                    "g: {gg} vs {g}"
+                );
             }
         }
     }
@@ -875,7 +914,10 @@ mod tests {
                 let c = mat(|o| omni.coriolis(&q, &qd, o), 3, 3);
                 let n = &mdot - 2.0 * &c;
                 let scale = mdot.norm() + c.norm() + 1e-12;
-                assert!((&n + n.transpose()).norm() < 1e-8 * scale, "Ṁ − 2C not skew: {n}");
+                assert!(
+                    (&n + n.transpose()).norm() < 1e-8 * scale,
+                    "Ṁ − 2C not skew: {n}"
+                );
                 // Christoffel symbols from central differences of M.
                 let dm: Vec<DMatrix<f64>> = (0..3)
                     .map(|i| {
@@ -896,7 +938,10 @@ mod tests {
                         }
                     }
                 }
-                assert!((&c - &cc).norm() < 1e-8 * scale, "C not Christoffel: {c} vs {cc}");
+                assert!(
+                    (&c - &cc).norm() < 1e-8 * scale,
+                    "C not Christoffel: {c} vs {cc}"
+                );
             }
         }
     }
@@ -929,7 +974,10 @@ mod tests {
                             / (2.0 * h);
                     }
                     let tol = 1e-8 * (1.0 + j.norm());
-                    assert!((&j - &jn).norm() < tol, "J link {link} at {at}: {j} vs {jn}");
+                    assert!(
+                        (&j - &jn).norm() < tol,
+                        "J link {link} at {at}: {j} vs {jn}"
+                    );
                     let mut jdot_n = DMatrix::zeros(3, 3);
                     for i in 0..3 {
                         let dj = mat(|o| omni.point_jacobian_partial(&q, link, at, i, o), 3, 3);
@@ -979,7 +1027,11 @@ mod tests {
                     qp[i] += h;
                     qm[i] -= h;
                     let d = (omni.potential_energy(&qp) - omni.potential_energy(&qm)) / (2.0 * h);
-                    assert!((d - g[i]).abs() < 1e-7 * (1.0 + g[i].abs()), "g[{i}] {} vs {d}", g[i]);
+                    assert!(
+                        (d - g[i]).abs() < 1e-7 * (1.0 + g[i].abs()),
+                        "g[{i}] {} vs {d}",
+                        g[i]
+                    );
                 }
             }
         }
@@ -1005,7 +1057,12 @@ mod tests {
                 let mut tip = [0.0; 3];
                 omni.tip(&q, &mut tip);
                 for r in 0..3 {
-                    assert!((tip[r] - want[r]).abs() < 1e-15, "p[{r}]: {} vs {}", tip[r], want[r]);
+                    assert!(
+                        (tip[r] - want[r]).abs() < 1e-15,
+                        "p[{r}]: {} vs {}",
+                        tip[r],
+                        want[r]
+                    );
                 }
                 // (B.11)–(B.12) as printed.
                 #[rustfmt::skip]
@@ -1103,7 +1160,11 @@ mod tests {
             ];
             let theta = omni.theta();
             for k in 0..8 {
-                assert!((theta[k] - want[k]).abs() < 1e-13 * (1.0 + want[k].abs()), "Θ{}", k + 1);
+                assert!(
+                    (theta[k] - want[k]).abs() < 1e-13 * (1.0 + want[k].abs()),
+                    "Θ{}",
+                    k + 1
+                );
             }
         }
     }
@@ -1133,17 +1194,72 @@ mod tests {
         let d = OmniParams::default;
         let cases: Vec<(OmniParams, &str)> = vec![
             (OmniParams { l1_m: 0.0, ..d() }, "l1"),
-            (OmniParams { l2_m: f64::NAN, ..d() }, "l2"),
+            (
+                OmniParams {
+                    l2_m: f64::NAN,
+                    ..d()
+                },
+                "l2",
+            ),
             (OmniParams { m2_g: -1.0, ..d() }, "m2"),
-            (OmniParams { m3_g: f64::INFINITY, ..d() }, "m3"),
-            (OmniParams { com2_m: Some(f64::NAN), ..d() }, "com2"),
-            (OmniParams { com3_m: Some(f64::NEG_INFINITY), ..d() }, "com3"),
-            (OmniParams { inertia1_gm2: [0.1, -0.1, 0.1], ..d() }, "inertia1[1]"),
-            (OmniParams { inertia2_gm2: [0.1, 0.1, f64::NAN], ..d() }, "inertia2[2]"),
-            (OmniParams { inertia3_gm2: [-1.0, 0.1, 0.1], ..d() }, "inertia3[0]"),
-            (OmniParams { gravity_mps2: -9.8, ..d() }, "gravity"),
+            (
+                OmniParams {
+                    m3_g: f64::INFINITY,
+                    ..d()
+                },
+                "m3",
+            ),
+            (
+                OmniParams {
+                    com2_m: Some(f64::NAN),
+                    ..d()
+                },
+                "com2",
+            ),
+            (
+                OmniParams {
+                    com3_m: Some(f64::NEG_INFINITY),
+                    ..d()
+                },
+                "com3",
+            ),
+            (
+                OmniParams {
+                    inertia1_gm2: [0.1, -0.1, 0.1],
+                    ..d()
+                },
+                "inertia1[1]",
+            ),
+            (
+                OmniParams {
+                    inertia2_gm2: [0.1, 0.1, f64::NAN],
+                    ..d()
+                },
+                "inertia2[2]",
+            ),
+            (
+                OmniParams {
+                    inertia3_gm2: [-1.0, 0.1, 0.1],
+                    ..d()
+                },
+                "inertia3[0]",
+            ),
+            (
+                OmniParams {
+                    gravity_mps2: -9.8,
+                    ..d()
+                },
+                "gravity",
+            ),
             // Singular M: forearm COM on joint 3 without inertia about its axis.
-            (OmniParams { com3_m: Some(0.0), inertia3_gm2: [0.0, 0.1, 0.1], ..d() }, "inertia3[0]"),
+            (
+                OmniParams {
+                    com3_m: Some(0.0),
+                    inertia3_gm2: [0.0, 0.1, 0.1],
+                    ..d()
+                },
+                "inertia3[0]",
+            ),
             // Point masses at mid-link: M11 vanishes at θ2 = π/2, θ3 = −π/2.
             (
                 OmniParams {
@@ -1160,7 +1276,13 @@ mod tests {
             assert_eq!(err.field(), field, "{err}");
         }
         // Zero turret inertia is fine when the links' own inertias keep M11 positive.
-        assert!(Omni::new(OmniParams { inertia1_gm2: [0.0; 3], ..d() }).is_ok());
+        assert!(
+            Omni::new(OmniParams {
+                inertia1_gm2: [0.0; 3],
+                ..d()
+            })
+            .is_ok()
+        );
     }
 
     #[test]
@@ -1175,7 +1297,11 @@ mod tests {
         };
         assert_eq!(Omni::new(p.clone()).unwrap_err().field(), "inertia1[1]");
         // ... and confirmed: M11 at θ = (0, π/2, −π/2) with a tiny turret inertia is that inertia.
-        let o = Omni::new(OmniParams { inertia1_gm2: [0.0, 1e-9, 0.0], ..p }).unwrap();
+        let o = Omni::new(OmniParams {
+            inertia1_gm2: [0.0, 1e-9, 0.0],
+            ..p
+        })
+        .unwrap();
         let m = mat(|out| o.mass_matrix(&[0.0, PI / 2.0, -PI / 2.0], out), 3, 3);
         assert!(m[(0, 0)].abs() < 1e-8, "{}", m[(0, 0)]);
         // With I2z > 0 (c2 cannot vanish) and I3y = 0 (s23 = 0), l1 c2 = 0 is impossible: accepted.

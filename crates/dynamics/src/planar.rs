@@ -119,7 +119,11 @@ fn check_finite_vec(field: &str, v: &[f64], n: usize) -> Result<(), ModelError> 
         ));
     }
     if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        return Err(ModelError::invalid(format!("{field}[{i}]"), x, "must be finite"));
+        return Err(ModelError::invalid(
+            format!("{field}[{i}]"),
+            x,
+            "must be finite",
+        ));
     }
     Ok(())
 }
@@ -138,13 +142,29 @@ impl PlanarArm {
         check_finite_vec("lengths", &params.lengths_m, n)?;
         check_finite_vec("masses", &params.masses_kg, n)?;
         check_finite_vec("inertias", &params.inertias_kgm2, n)?;
-        for (field, v) in [("lengths", &params.lengths_m), ("masses", &params.masses_kg)] {
+        for (field, v) in [
+            ("lengths", &params.lengths_m),
+            ("masses", &params.masses_kg),
+        ] {
             if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| **x <= 0.0) {
-                return Err(ModelError::invalid(format!("{field}[{i}]"), x, "must be positive"));
+                return Err(ModelError::invalid(
+                    format!("{field}[{i}]"),
+                    x,
+                    "must be positive",
+                ));
             }
         }
-        if let Some((i, x)) = params.inertias_kgm2.iter().enumerate().find(|(_, x)| **x < 0.0) {
-            return Err(ModelError::invalid(format!("inertias[{i}]"), x, "must be non-negative"));
+        if let Some((i, x)) = params
+            .inertias_kgm2
+            .iter()
+            .enumerate()
+            .find(|(_, x)| **x < 0.0)
+        {
+            return Err(ModelError::invalid(
+                format!("inertias[{i}]"),
+                x,
+                "must be non-negative",
+            ));
         }
         let com = match &params.com_m {
             Some(c) => {
@@ -164,7 +184,11 @@ impl PlanarArm {
         }
         let g = params.gravity_mps2;
         if !g.is_finite() || g < 0.0 {
-            return Err(ModelError::invalid("gravity", g, "must be finite and non-negative"));
+            return Err(ModelError::invalid(
+                "gravity",
+                g,
+                "must be finite and non-negative",
+            ));
         }
         let [dx, dy] = params.gravity_direction;
         let norm = dx.hypot(dy);
@@ -186,7 +210,14 @@ impl PlanarArm {
             }
         }
         let first_moment = (0..n).map(|a| m[a] * com[a] + l[a] * beyond(a)).collect();
-        Ok(Self { com, g, dir: [dx / norm, dy / norm], p, first_moment, params })
+        Ok(Self {
+            com,
+            g,
+            dir: [dx / norm, dy / norm],
+            p,
+            first_moment,
+            params,
+        })
     }
 
     /// The physical data the arm was built from.
@@ -261,7 +292,11 @@ impl PlanarArm {
     }
 
     fn check_point(&self, link: usize) {
-        assert!(link < self.dof(), "link {link} out of range for a {}-link arm", self.dof());
+        assert!(
+            link < self.dof(),
+            "link {link} out of range for a {}-link arm",
+            self.dof()
+        );
     }
 }
 
@@ -403,7 +438,12 @@ impl PlanarArm {
                 .sum::<f64>()
     }
 
-    fn kinetic_energy_n<const N: usize>(&self, q: &[f64], qd: &[f64], _ws: &mut crate::Workspace) -> f64 {
+    fn kinetic_energy_n<const N: usize>(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        _ws: &mut crate::Workspace,
+    ) -> f64 {
         let n = self.dof();
         let (c, s) = self.trig::<N>(q);
         let w = cumsum::<N>(qd, n);
@@ -417,7 +457,14 @@ impl PlanarArm {
         e
     }
 
-    fn regressor_n<const N: usize>(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], mut out: MatMut<'_>) {
+    fn regressor_n<const N: usize>(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        v: &[f64],
+        a: &[f64],
+        mut out: MatMut<'_>,
+    ) {
         let n = self.dof();
         let (c, s) = self.trig::<N>(q);
         let phid = cumsum::<N>(qd, n);
@@ -457,7 +504,11 @@ impl PlanarArm {
         let (c, s) = self.trig::<N>(q);
         let (mut x, mut y) = (0.0, 0.0);
         for j in 0..=link {
-            let r = if j < link { self.params.lengths_m[j] } else { at_m };
+            let r = if j < link {
+                self.params.lengths_m[j]
+            } else {
+                at_m
+            };
             x += r * c[j];
             y += r * s[j];
         }
@@ -465,14 +516,24 @@ impl PlanarArm {
         out[1] = y;
     }
 
-    fn point_jacobian_n<const N: usize>(&self, q: &[f64], link: usize, at_m: f64, mut out: MatMut<'_>) {
+    fn point_jacobian_n<const N: usize>(
+        &self,
+        q: &[f64],
+        link: usize,
+        at_m: f64,
+        mut out: MatMut<'_>,
+    ) {
         self.check_point(link);
         let (c, s) = self.trig::<N>(q);
         out.fill(0.0);
         // Column i: Σ_{a=i..link} ρ_a e⊥(φ_a), e⊥ = (−sin, cos).
         let (mut x, mut y) = (0.0, 0.0);
         for i in (0..=link).rev() {
-            let r = if i < link { self.params.lengths_m[i] } else { at_m };
+            let r = if i < link {
+                self.params.lengths_m[i]
+            } else {
+                at_m
+            };
             x -= r * s[i];
             y += r * c[i];
             out[(0, i)] = x;
@@ -480,7 +541,14 @@ impl PlanarArm {
         }
     }
 
-    fn point_jacobian_dot_n<const N: usize>(&self, q: &[f64], qd: &[f64], link: usize, at_m: f64, mut out: MatMut<'_>) {
+    fn point_jacobian_dot_n<const N: usize>(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        link: usize,
+        at_m: f64,
+        mut out: MatMut<'_>,
+    ) {
         self.check_point(link);
         let (c, s) = self.trig::<N>(q);
         let phid = cumsum::<N>(qd, self.dof());
@@ -488,7 +556,11 @@ impl PlanarArm {
         // d/dt e⊥(φ_a) = −e(φ_a) φ̇_a.
         let (mut x, mut y) = (0.0, 0.0);
         for i in (0..=link).rev() {
-            let r = if i < link { self.params.lengths_m[i] } else { at_m };
+            let r = if i < link {
+                self.params.lengths_m[i]
+            } else {
+                at_m
+            };
             x -= r * c[i] * phid[i];
             y -= r * s[i] * phid[i];
             out[(0, i)] = x;
@@ -510,7 +582,11 @@ impl PlanarArm {
         // ∂/∂q_j of column i: −Σ_{a=max(i,j)..link} ρ_a e(φ_a).
         let (mut x, mut y) = (0.0, 0.0);
         for a in (0..=link).rev() {
-            let r = if a < link { self.params.lengths_m[a] } else { at_m };
+            let r = if a < link {
+                self.params.lengths_m[a]
+            } else {
+                at_m
+            };
             if a >= joint {
                 x -= r * c[a];
                 y -= r * s[a];

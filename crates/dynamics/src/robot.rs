@@ -120,9 +120,11 @@ pub trait Robot: Send + Sync + std::fmt::Debug {
     fn kinetic_energy(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) -> f64 {
         let n = self.dof();
         self.mass_matrix(q, ws.m.as_view_mut());
-        0.5 * qd[..n].iter().enumerate().map(|(i, &qi)| {
-            qi * (0..n).map(|j| ws.m[(i, j)] * qd[j]).sum::<f64>()
-        }).sum::<f64>()
+        0.5 * qd[..n]
+            .iter()
+            .enumerate()
+            .map(|(i, &qi)| qi * (0..n).map(|j| ws.m[(i, j)] * qd[j]).sum::<f64>())
+            .sum::<f64>()
     }
 
     /// `M(q) a + C(q, q̇) v + g(q)` evaluated from the matrices (the right side of Property A.2).

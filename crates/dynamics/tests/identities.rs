@@ -26,8 +26,9 @@ fn random_arm(n: usize, rng: &mut StdRng) -> PlanarArm {
 
 fn models() -> Vec<Box<dyn Robot>> {
     let mut rng = StdRng::seed_from_u64(7);
-    let mut v: Vec<Box<dyn Robot>> =
-        (1..=6).map(|n| Box::new(random_arm(n, &mut rng)) as Box<dyn Robot>).collect();
+    let mut v: Vec<Box<dyn Robot>> = (1..=6)
+        .map(|n| Box::new(random_arm(n, &mut rng)) as Box<dyn Robot>)
+        .collect();
     v.push(Box::new(Omni::new(OmniParams::default()).unwrap()));
     v.push(Box::new(Omni::new(OmniParams::appendix_b()).unwrap()));
     v
@@ -42,7 +43,12 @@ fn mat(r: usize, c: usize) -> DMatrix<f64> {
 }
 
 fn rel_err(a: &[f64], b: &[f64]) -> f64 {
-    let num: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+    let num: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt();
     let den: f64 = b.iter().map(|y| y * y).sum::<f64>().sqrt().max(1e-300);
     num / den
 }
@@ -67,7 +73,11 @@ fn regressor_times_theta_is_inverse_dynamics() {
             let mut tau = vec![0.0; n];
             robot.inverse_dynamics(&q, &qd, &v, &a, &mut ws, &mut tau);
             let e = rel_err(yt.as_slice(), &tau);
-            assert!(e < 1e-12, "{} n={n}: Y Θ vs M a + C v + g, relative error {e:e}", robot.name());
+            assert!(
+                e < 1e-12,
+                "{} n={n}: Y Θ vs M a + C v + g, relative error {e:e}",
+                robot.name()
+            );
         }
     }
 }
@@ -91,7 +101,11 @@ fn mdot_minus_2c_is_skew_symmetric() {
             let s = &mdot - 2.0 * &c;
             let scale = mdot.norm().max(c.norm()).max(1e-12);
             let asym = (&s + s.transpose()).norm() / scale;
-            assert!(asym < 1e-8, "{} n={n}: |S + Sᵀ|/|Ṁ| = {asym:e}", robot.name());
+            assert!(
+                asym < 1e-8,
+                "{} n={n}: |S + Sᵀ|/|Ṁ| = {asym:e}",
+                robot.name()
+            );
             // Christoffel form also gives Ṁ = C + Cᵀ.
             let sym = (&mdot - (&c + c.transpose())).norm() / scale;
             assert!(sym < 1e-8, "{} n={n}: Ṁ vs C + Cᵀ: {sym:e}", robot.name());
@@ -109,7 +123,11 @@ fn mass_matrix_is_symmetric_positive_definite() {
             let mut m = mat(n, n);
             robot.mass_matrix(&q, m.as_view_mut());
             assert!((&m - m.transpose()).norm() < 1e-14 * m.norm());
-            assert!(m.clone().cholesky().is_some(), "{}: M not positive definite", robot.name());
+            assert!(
+                m.clone().cholesky().is_some(),
+                "{}: M not positive definite",
+                robot.name()
+            );
         }
     }
 }
@@ -134,7 +152,11 @@ fn gravity_is_gradient_of_potential() {
                 .collect();
             let scale = g.iter().map(|x| x.abs()).fold(1e-3, f64::max);
             for i in 0..n {
-                assert!((g[i] - fd[i]).abs() < 1e-7 * scale, "{} g[{i}]", robot.name());
+                assert!(
+                    (g[i] - fd[i]).abs() < 1e-7 * scale,
+                    "{} g[{i}]",
+                    robot.name()
+                );
             }
         }
     }
@@ -143,7 +165,9 @@ fn gravity_is_gradient_of_potential() {
 /// Central difference of `f` along a direction, 4th order.
 fn diff4(f: impl Fn(f64) -> Vec<f64>, h: f64) -> Vec<f64> {
     let (a, b, c, d) = (f(-2.0 * h), f(-h), f(h), f(2.0 * h));
-    (0..a.len()).map(|i| (a[i] - 8.0 * b[i] + 8.0 * c[i] - d[i]) / (12.0 * h)).collect()
+    (0..a.len())
+        .map(|i| (a[i] - 8.0 * b[i] + 8.0 * c[i] - d[i]) / (12.0 * h))
+        .collect()
 }
 
 #[test]
@@ -178,7 +202,11 @@ fn jacobians_match_differences_of_kinematics() {
                         h,
                     );
                     for r in 0..m {
-                        assert!((j[(r, i)] - col[r]).abs() < 1e-9, "{} J link {link}", robot.name());
+                        assert!(
+                            (j[(r, i)] - col[r]).abs() < 1e-9,
+                            "{} J link {link}",
+                            robot.name()
+                        );
                     }
                     // ∂J/∂q_i against differences of J.
                     let mut dj = mat(m, n);
@@ -191,7 +219,9 @@ fn jacobians_match_differences_of_kinematics() {
                         },
                         h,
                     );
-                    assert!(rel_err(dj.as_slice(), &fd) < 1e-8 || fd.iter().all(|x| x.abs() < 1e-9));
+                    assert!(
+                        rel_err(dj.as_slice(), &fd) < 1e-8 || fd.iter().all(|x| x.abs() < 1e-9)
+                    );
                 }
                 // J̇ = d/dt J(q + t q̇).
                 let mut jd = mat(m, n);
@@ -204,7 +234,11 @@ fn jacobians_match_differences_of_kinematics() {
                     h,
                 );
                 for (k, (x, y)) in jd.as_slice().iter().zip(&fd).enumerate() {
-                    assert!((x - y).abs() < 1e-8, "{} J̇ link {link} entry {k}", robot.name());
+                    assert!(
+                        (x - y).abs() < 1e-8,
+                        "{} J̇ link {link} entry {k}",
+                        robot.name()
+                    );
                 }
             }
             // The tip is the end of the last link.
@@ -238,14 +272,27 @@ fn manipulability_gradient_matches_differences() {
                     (robot.det_jjt(&qs, ws), robot.manipulability(&qs, ws))
                 };
                 let h = 1e-5;
-                let (a, b, c, d) = (f(-2.0 * h, &mut ws), f(-h, &mut ws), f(h, &mut ws), f(2.0 * h, &mut ws));
+                let (a, b, c, d) = (
+                    f(-2.0 * h, &mut ws),
+                    f(-h, &mut ws),
+                    f(h, &mut ws),
+                    f(2.0 * h, &mut ws),
+                );
                 let fd = (a.0 - 8.0 * b.0 + 8.0 * c.0 - d.0) / (12.0 * h);
                 let fdw = (a.1 - 8.0 * b.1 + 8.0 * c.1 - d.1) / (12.0 * h);
                 let scale = g.iter().map(|x| x.abs()).fold(1e-6, f64::max);
-                assert!((g[i] - fd).abs() < 1e-7 * scale, "{} ∂det/∂q[{i}]", robot.name());
+                assert!(
+                    (g[i] - fd).abs() < 1e-7 * scale,
+                    "{} ∂det/∂q[{i}]",
+                    robot.name()
+                );
                 if w > 1e-3 {
                     let sw = gw.iter().map(|x| x.abs()).fold(1e-6, f64::max);
-                    assert!((gw[i] - fdw).abs() < 1e-6 * sw, "{} ∂w/∂q[{i}]", robot.name());
+                    assert!(
+                        (gw[i] - fdw).abs() < 1e-6 * sw,
+                        "{} ∂w/∂q[{i}]",
+                        robot.name()
+                    );
                 }
             }
         }
@@ -271,9 +318,15 @@ fn planar_manipulability_of_two_links_is_l1_l2_sin_q2() {
     // gradient of det(J Jᵀ) = (l1 l2 sin q2)² vanishes there.
     let mut g = [f64::NAN; 2];
     arm.manipulability_gradient(&[0.3, 0.0], &mut ws, &mut g);
-    assert!(g.iter().all(|x| x.is_finite()), "gradient at the singularity: {g:?}");
+    assert!(
+        g.iter().all(|x| x.is_finite()),
+        "gradient at the singularity: {g:?}"
+    );
     arm.det_jjt_gradient(&[0.3, 0.0], &mut ws, &mut g);
-    assert!(g.iter().all(|x| x.abs() < 1e-14), "∂det/∂q at the singularity: {g:?}");
+    assert!(
+        g.iter().all(|x| x.abs() < 1e-14),
+        "∂det/∂q at the singularity: {g:?}"
+    );
 }
 
 /// Classic RK4 on the unforced arm `q̈ = M⁻¹(−C q̇ − g)`.
@@ -292,8 +345,13 @@ fn energy_drift(robot: &dyn Robot, q0: &[f64], qd0: &[f64], t_end: f64, dt: f64)
     };
     let e0 = energy(&x, &mut ws);
     let steps = (t_end / dt).round() as usize;
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) =
-        (vec![0.0; 2 * n], vec![0.0; 2 * n], vec![0.0; 2 * n], vec![0.0; 2 * n], vec![0.0; 2 * n]);
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+        vec![0.0; 2 * n],
+        vec![0.0; 2 * n],
+        vec![0.0; 2 * n],
+        vec![0.0; 2 * n],
+        vec![0.0; 2 * n],
+    );
     let mut worst: f64 = 0.0;
     for _ in 0..steps {
         f(&x, &mut ws, &mut k1);
@@ -327,7 +385,11 @@ fn unforced_motion_conserves_energy() {
         let q0 = rand_vec(n, &mut rng, 1.5);
         let qd0 = rand_vec(n, &mut rng, 1.0);
         let drift = energy_drift(robot.as_ref(), &q0, &qd0, 10.0, 1e-4);
-        assert!(drift < 1e-8, "{} n={n}: relative energy drift {drift:e} over 10 s", robot.name());
+        assert!(
+            drift < 1e-8,
+            "{} n={n}: relative energy drift {drift:e} over 10 s",
+            robot.name()
+        );
     }
 }
 
@@ -348,7 +410,11 @@ fn forward_dynamics_inverts_inverse_dynamics() {
             let mut qdd = vec![0.0; n];
             robot.forward_dynamics(&q, &qd, &tau, &mut ws, &mut qdd);
             let e = rel_err(&qdd, &a);
-            assert!(e < 1e-10, "{} n={n}: forward ∘ inverse dynamics, relative error {e:e}", robot.name());
+            assert!(
+                e < 1e-10,
+                "{} n={n}: forward ∘ inverse dynamics, relative error {e:e}",
+                robot.name()
+            );
         }
     }
 }

@@ -22,17 +22,47 @@ fn theta(l: [f64; 2], m: [f64; 2], i: [f64; 2]) -> Vec<f64> {
 fn printed_vectors_of_2_37() {
     let cases = [
         // (lengths, masses, inertias, printed Θ with ERRATA 2 applied)
-        ([1.2, 1.2], [1.1, 1.1], [0.01, 0.02], [2.406, 0.792, 0.416, 1.980, 0.660]),
-        ([0.6, 0.4], [1.2, 0.8], [0.12, 0.14], [0.688, 0.096, 0.172, 0.840, 0.160]),
-        ([1.0, 0.8], [1.2, 1.3], [0.10, 0.20], [2.108, 0.520, 0.408, 1.900, 0.520]),
-        ([1.0, 1.0], [1.0, 1.0], [0.01, 0.01], [1.520, 0.500, 0.260, 1.500, 0.500]),
-        ([1.3, 1.1], [0.9, 1.1], [0.02, 0.02], [2.612, 0.786, 0.353, 2.015, 0.605]),
+        (
+            [1.2, 1.2],
+            [1.1, 1.1],
+            [0.01, 0.02],
+            [2.406, 0.792, 0.416, 1.980, 0.660],
+        ),
+        (
+            [0.6, 0.4],
+            [1.2, 0.8],
+            [0.12, 0.14],
+            [0.688, 0.096, 0.172, 0.840, 0.160],
+        ),
+        (
+            [1.0, 0.8],
+            [1.2, 1.3],
+            [0.10, 0.20],
+            [2.108, 0.520, 0.408, 1.900, 0.520],
+        ),
+        (
+            [1.0, 1.0],
+            [1.0, 1.0],
+            [0.01, 0.01],
+            [1.520, 0.500, 0.260, 1.500, 0.500],
+        ),
+        (
+            [1.3, 1.1],
+            [0.9, 1.1],
+            [0.02, 0.02],
+            [2.612, 0.786, 0.353, 2.015, 0.605],
+        ),
     ];
     for (k, (l, m, i, printed)) in cases.into_iter().enumerate() {
         let t = theta(l, m, i);
         for (j, (got, want)) in t.iter().zip(printed).enumerate() {
             // Printed to three decimals.
-            assert!((got - want).abs() <= 5.1e-4, "Θ{} entry {}: {got} vs printed {want}", k + 1, j + 1);
+            assert!(
+                (got - want).abs() <= 5.1e-4,
+                "Θ{} entry {}: {got} vs printed {want}",
+                k + 1,
+                j + 1
+            );
         }
     }
 }
@@ -58,7 +88,11 @@ fn chapter_4_gravity_convention_round_trips() {
     .unwrap();
     let mut t = vec![0.0; arm.n_params()];
     arm.params(&mut t);
-    assert_eq!(t.len(), 9, "n + n(n−1)/2 + n = 9 for three links (Section 4.5)");
+    assert_eq!(
+        t.len(),
+        9,
+        "n + n(n−1)/2 + n = 9 for three links (Section 4.5)"
+    );
     let ch4 = arm.theta_to_convention(&t, ThetaConvention::GravityTimesG);
     // ERRATA 7: g × first moments of the Section 4.5 slave are about 46.9, 18.7, 4.7 N·m.
     for (got, want) in ch4[6..].iter().zip([46.9, 18.7, 4.7]) {

@@ -1,26 +1,39 @@
 //! numpy ⇄ Rust conversions with argument checking: every failure names the argument and value.
 
 use nalgebra::DMatrix;
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
 use numpy::ndarray::Array2;
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
 
 use crate::errors::invalid_input;
 
 fn describe(obj: &Bound<'_, PyAny>) -> String {
-    let repr = obj.repr().map(|r| r.to_string()).unwrap_or_else(|_| "<unprintable>".into());
-    if repr.chars().count() > 80 { format!("{}…", repr.chars().take(80).collect::<String>()) } else { repr }
+    let repr = obj
+        .repr()
+        .map(|r| r.to_string())
+        .unwrap_or_else(|_| "<unprintable>".into());
+    if repr.chars().count() > 80 {
+        format!("{}…", repr.chars().take(80).collect::<String>())
+    } else {
+        repr
+    }
 }
 
 /// A 1-D float vector of any length from any array-like, all entries finite.
 pub fn vector(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     let py = obj.py();
     let arr: PyArrayLike1<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
-        invalid_input(py, format!("{name} = {}: must be a 1-D array of numbers", describe(obj)))
+        invalid_input(
+            py,
+            format!("{name} = {}: must be a 1-D array of numbers", describe(obj)),
+        )
     })?;
     let v: Vec<f64> = arr.as_array().iter().copied().collect();
     if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        return Err(invalid_input(py, format!("{name}[{i}] = {x}: must be finite")));
+        return Err(invalid_input(
+            py,
+            format!("{name}[{i}] = {x}: must be finite"),
+        ));
     }
     Ok(v)
 }
@@ -39,11 +52,17 @@ pub fn vector_len(obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<Ve
 
 /// A finite scalar.
 pub fn scalar(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
-    let x: f64 = obj
-        .extract()
-        .map_err(|_| invalid_input(obj.py(), format!("{name} = {}: must be a number", describe(obj))))?;
+    let x: f64 = obj.extract().map_err(|_| {
+        invalid_input(
+            obj.py(),
+            format!("{name} = {}: must be a number", describe(obj)),
+        )
+    })?;
     if !x.is_finite() {
-        return Err(invalid_input(obj.py(), format!("{name} = {x}: must be finite")));
+        return Err(invalid_input(
+            obj.py(),
+            format!("{name} = {x}: must be finite"),
+        ));
     }
     Ok(x)
 }

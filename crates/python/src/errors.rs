@@ -7,9 +7,18 @@ use pyo3::types::PyType;
 
 static INVALID_INPUT: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
-fn class(py: Python<'_>, cell: &'static PyOnceLock<Py<PyType>>, name: &str) -> PyResult<Py<PyType>> {
+fn class(
+    py: Python<'_>,
+    cell: &'static PyOnceLock<Py<PyType>>,
+    name: &str,
+) -> PyResult<Py<PyType>> {
     cell.get_or_try_init(py, || {
-        Ok::<_, PyErr>(py.import("netrobots.errors")?.getattr(name)?.cast_into::<PyType>()?.unbind())
+        Ok::<_, PyErr>(
+            py.import("netrobots.errors")?
+                .getattr(name)?
+                .cast_into::<PyType>()?
+                .unbind(),
+        )
     })
     .map(|t| t.clone_ref(py))
 }

@@ -17,7 +17,10 @@ fn graph_error(py: Python<'_>, e: GraphError) -> PyErr {
 fn square(py: Python<'_>, rows: Vec<Vec<f64>>, name: &str) -> PyResult<DMatrix<f64>> {
     let n = rows.len();
     if n == 0 || rows.iter().any(|r| r.len() != n) {
-        return Err(invalid_input(py, format!("{name}: must be a non-empty square matrix")));
+        return Err(invalid_input(
+            py,
+            format!("{name}: must be a non-empty square matrix"),
+        ));
     }
     Ok(DMatrix::from_fn(n, n, |i, j| rows[i][j]))
 }
@@ -44,23 +47,33 @@ impl Graph {
                     format!("edges[{k}] = ({from}, {to}, {weight}): agents are numbered from 1"),
                 ));
             }
-            es.push(Edge { from: from - 1, to: to - 1, weight });
+            es.push(Edge {
+                from: from - 1,
+                to: to - 1,
+                weight,
+            });
         }
-        CoreGraph::from_edges(n, es).map(|inner| Self { inner }).map_err(|e| graph_error(py, e))
+        CoreGraph::from_edges(n, es)
+            .map(|inner| Self { inner })
+            .map_err(|e| graph_error(py, e))
     }
 
     /// From a weighted Laplacian L_w (list of rows or a 2-D array).
     #[staticmethod]
     fn from_laplacian(py: Python<'_>, laplacian: Vec<Vec<f64>>) -> PyResult<Self> {
         let l = square(py, laplacian, "laplacian")?;
-        CoreGraph::from_laplacian(&l).map(|inner| Self { inner }).map_err(|e| graph_error(py, e))
+        CoreGraph::from_laplacian(&l)
+            .map(|inner| Self { inner })
+            .map_err(|e| graph_error(py, e))
     }
 
     /// From a weighted adjacency matrix, `a[i][j] = w_ji` (agent i's weight for in-neighbour j).
     #[staticmethod]
     fn from_adjacency(py: Python<'_>, adjacency: Vec<Vec<f64>>) -> PyResult<Self> {
         let a = square(py, adjacency, "adjacency")?;
-        CoreGraph::from_adjacency(&a).map(|inner| Self { inner }).map_err(|e| graph_error(py, e))
+        CoreGraph::from_adjacency(&a)
+            .map(|inner| Self { inner })
+            .map_err(|e| graph_error(py, e))
     }
 
     /// Number of agents.
@@ -71,7 +84,11 @@ impl Graph {
 
     /// The edges `(from, to, weight)`, agents numbered from 1.
     fn edges(&self) -> Vec<(usize, usize, f64)> {
-        self.inner.edges().iter().map(|e| (e.from + 1, e.to + 1, e.weight)).collect()
+        self.inner
+            .edges()
+            .iter()
+            .map(|e| (e.from + 1, e.to + 1, e.weight))
+            .collect()
     }
 
     /// The weighted Laplacian L_w, shape (n, n).
@@ -92,7 +109,10 @@ impl Graph {
     /// The positive γ with γᵀ L_w = 0 and γ_1 = 1 (Lemma A.1); InvalidInput when the graph is
     /// not strongly connected.
     fn left_null_vector<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let g = self.inner.left_null_vector().map_err(|e| graph_error(py, e))?;
+        let g = self
+            .inner
+            .left_null_vector()
+            .map_err(|e| graph_error(py, e))?;
         Ok(vector_out(py, g.as_slice().to_vec()))
     }
 
@@ -108,6 +128,10 @@ impl Graph {
     }
 
     fn __repr__(&self) -> String {
-        format!("<netrobots.Graph n={} edges={}>", self.inner.n(), self.inner.edges().len())
+        format!(
+            "<netrobots.Graph n={} edges={}>",
+            self.inner.n(),
+            self.inner.edges().len()
+        )
     }
 }

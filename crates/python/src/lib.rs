@@ -7,8 +7,8 @@ mod graph;
 mod robots;
 mod setpoint;
 mod sim;
-mod teleop;
 mod sweep;
+mod teleop;
 
 use pyo3::prelude::*;
 
@@ -20,11 +20,11 @@ mod _native {
     #[pymodule_export]
     use crate::robots::{Omni, PlanarArm, RobotModel};
     #[pymodule_export]
+    use crate::setpoint::{simulate_setpoint, validate_setpoint};
+    #[pymodule_export]
     use crate::sim::{simulate, validate_scenario};
     #[pymodule_export]
     use crate::sweep::sweep_chunk;
-    #[pymodule_export]
-    use crate::setpoint::{simulate_setpoint, validate_setpoint};
     #[pymodule_export]
     use crate::teleop::{simulate_teleop, validate_teleop};
 

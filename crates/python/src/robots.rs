@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
 use crate::convert::{matrix_out, scalar, vector, vector_len, vector_out};
-use crate::errors::{invalid_input, CoreError};
+use crate::errors::{CoreError, invalid_input};
 
 /// An Euler–Lagrange robot model: `M(q) q̈ + C(q, q̇) q̇ + g(q) = τ`.
 ///
@@ -28,13 +28,21 @@ impl RobotModel {
     }
 
     /// Resolves `link=None, at=None` to the tip; checks the link index and the distance.
-    fn point_args(&self, py: Python<'_>, link: Option<i64>, at: Option<&Bound<'_, PyAny>>) -> PyResult<(usize, f64)> {
+    fn point_args(
+        &self,
+        py: Python<'_>,
+        link: Option<i64>,
+        at: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<(usize, f64)> {
         let n_links = self.robot.n_links();
         let link = match link {
             None => n_links - 1,
             Some(l) if l >= 0 && (l as usize) < n_links => l as usize,
             Some(l) => {
-                return Err(invalid_input(py, format!("link = {l}: must be in 0..{n_links}")));
+                return Err(invalid_input(
+                    py,
+                    format!("link = {l}: must be in 0..{n_links}"),
+                ));
             }
         };
         let at = match at {
@@ -80,7 +88,9 @@ impl RobotModel {
     /// Lengths of the links (metres).
     #[getter]
     fn link_lengths(&self) -> Vec<f64> {
-        (0..self.robot.n_links()).map(|l| self.robot.link_length(l)).collect()
+        (0..self.robot.n_links())
+            .map(|l| self.robot.link_length(l))
+            .collect()
     }
 
     /// The model's true parameter vector Θ, ordered as `param_names`.
@@ -91,7 +101,11 @@ impl RobotModel {
     }
 
     /// Inertia matrix M(q), shape (dof, dof).
-    fn mass_matrix<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn mass_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = self.q(q, "q")?;
         let n = self.robot.dof();
         let mut m = self.mat(n, n);
@@ -100,7 +114,12 @@ impl RobotModel {
     }
 
     /// Coriolis matrix C(q, q̇) in the Christoffel form, shape (dof, dof).
-    fn coriolis<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, qd: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn coriolis<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (q, qd) = (self.q(q, "q")?, self.q(qd, "qd")?);
         let n = self.robot.dof();
         let mut c = self.mat(n, n);
@@ -109,7 +128,11 @@ impl RobotModel {
     }
 
     /// Gravity torque g(q), shape (dof,).
-    fn gravity<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn gravity<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self.q(q, "q")?;
         let mut g = vec![0.0; self.robot.dof()];
         self.robot.gravity(&q, &mut g);
@@ -125,7 +148,12 @@ impl RobotModel {
         v: &Bound<'py, PyAny>,
         a: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (q, qd, v, a) = (self.q(q, "q")?, self.q(qd, "qd")?, self.q(v, "v")?, self.q(a, "a")?);
+        let (q, qd, v, a) = (
+            self.q(q, "q")?,
+            self.q(qd, "qd")?,
+            self.q(v, "v")?,
+            self.q(a, "a")?,
+        );
         let mut y = self.mat(self.robot.dof(), self.robot.n_params());
         self.robot.regressor(&q, &qd, &v, &a, y.as_view_mut());
         Ok(matrix_out(py, &y))
@@ -140,10 +168,16 @@ impl RobotModel {
         v: &Bound<'py, PyAny>,
         a: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (q, qd, v, a) = (self.q(q, "q")?, self.q(qd, "qd")?, self.q(v, "v")?, self.q(a, "a")?);
+        let (q, qd, v, a) = (
+            self.q(q, "q")?,
+            self.q(qd, "qd")?,
+            self.q(v, "v")?,
+            self.q(a, "a")?,
+        );
         let mut tau = vec![0.0; self.robot.dof()];
         let mut ws = Workspace::new(self.robot.as_ref());
-        self.robot.inverse_dynamics(&q, &qd, &v, &a, &mut ws, &mut tau);
+        self.robot
+            .inverse_dynamics(&q, &qd, &v, &a, &mut ws, &mut tau);
         Ok(vector_out(py, tau))
     }
 
@@ -158,7 +192,8 @@ impl RobotModel {
         let (q, qd, tau) = (self.q(q, "q")?, self.q(qd, "qd")?, self.q(tau, "tau")?);
         let mut qdd = vec![0.0; self.robot.dof()];
         let mut ws = Workspace::new(self.robot.as_ref());
-        self.robot.forward_dynamics(&q, &qd, &tau, &mut ws, &mut qdd);
+        self.robot
+            .forward_dynamics(&q, &qd, &tau, &mut ws, &mut qdd);
         Ok(vector_out(py, qdd))
     }
 
@@ -166,13 +201,22 @@ impl RobotModel {
     fn energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
         let (q, qd) = (self.q(q, "q")?, self.q(qd, "qd")?);
         let mut ws = Workspace::new(self.robot.as_ref());
-        Ok((self.robot.kinetic_energy(&q, &qd, &mut ws), self.robot.potential_energy(&q)))
+        Ok((
+            self.robot.kinetic_energy(&q, &qd, &mut ws),
+            self.robot.potential_energy(&q),
+        ))
     }
 
     /// Position of a point: the tip by default, or `at` metres along link `link` (0-based; `at`
     /// defaults to the link's length). Shape (task_dim,).
     #[pyo3(signature = (q, link=None, at=None))]
-    fn fk<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, link: Option<i64>, at: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn fk<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        link: Option<i64>,
+        at: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self.q(q, "q")?;
         let (link, at) = self.point_args(py, link, at)?;
         let mut x = vec![0.0; self.robot.task_dim()];
@@ -182,7 +226,13 @@ impl RobotModel {
 
     /// Jacobian ∂p/∂q of the point named as in `fk`, shape (task_dim, dof).
     #[pyo3(signature = (q, link=None, at=None))]
-    fn jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, link: Option<i64>, at: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        link: Option<i64>,
+        at: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let q = self.q(q, "q")?;
         let (link, at) = self.point_args(py, link, at)?;
         let mut j = self.mat(self.robot.task_dim(), self.robot.dof());
@@ -203,7 +253,8 @@ impl RobotModel {
         let (q, qd) = (self.q(q, "q")?, self.q(qd, "qd")?);
         let (link, at) = self.point_args(py, link, at)?;
         let mut j = self.mat(self.robot.task_dim(), self.robot.dof());
-        self.robot.point_jacobian_dot(&q, &qd, link, at, j.as_view_mut());
+        self.robot
+            .point_jacobian_dot(&q, &qd, link, at, j.as_view_mut());
         Ok(matrix_out(py, &j))
     }
 
@@ -215,7 +266,11 @@ impl RobotModel {
     }
 
     /// Exact gradient of the manipulability in q (zeros at an exact singularity), shape (dof,).
-    fn manipulability_gradient<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn manipulability_gradient<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self.q(q, "q")?;
         let mut ws = Workspace::new(self.robot.as_ref());
         let mut g = vec![0.0; self.robot.dof()];
@@ -224,7 +279,11 @@ impl RobotModel {
     }
 
     /// Exact gradient of det(J Jᵀ) in q (smooth through singularities), shape (dof,).
-    fn det_jjt_gradient<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn det_jjt_gradient<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = self.q(q, "q")?;
         let mut ws = Workspace::new(self.robot.as_ref());
         let mut g = vec![0.0; self.robot.dof()];
@@ -233,7 +292,12 @@ impl RobotModel {
     }
 
     fn __repr__(&self) -> String {
-        format!("<netrobots.{} dof={} params={}>", self.robot.name(), self.robot.dof(), self.robot.n_params())
+        format!(
+            "<netrobots.{} dof={} params={}>",
+            self.robot.name(),
+            self.robot.dof(),
+            self.robot.n_params()
+        )
     }
 }
 
@@ -273,7 +337,10 @@ impl PlanarArm {
             gravity_direction,
         };
         let arm = dynamics::PlanarArm::new(params).map_err(CoreError::from)?;
-        Ok(PyClassInitializer::from(RobotModel { robot: Box::new(arm) }).add_subclass(PlanarArm))
+        Ok(PyClassInitializer::from(RobotModel {
+            robot: Box::new(arm),
+        })
+        .add_subclass(PlanarArm))
     }
 }
 
@@ -346,6 +413,9 @@ impl Omni {
 impl Omni {
     fn build(params: dynamics::OmniParams) -> PyResult<PyClassInitializer<Self>> {
         let omni = dynamics::Omni::new(params).map_err(CoreError::from)?;
-        Ok(PyClassInitializer::from(RobotModel { robot: Box::new(omni) }).add_subclass(Omni))
+        Ok(PyClassInitializer::from(RobotModel {
+            robot: Box::new(omni),
+        })
+        .add_subclass(Omni))
     }
 }

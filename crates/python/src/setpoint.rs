@@ -2,10 +2,7 @@
 //! "Set-point scenarios") in, via `netrobots_sim::setpoint`; dicts of numpy arrays out. The run
 //! releases the GIL (the physics has no chunk callback: Ctrl-C is seen when it returns).
 
-use netrobots_sim::setpoint::{
-    Bounds, normalized_setpoint, run_setpoint,
-    validate_setpoint_value,
-};
+use netrobots_sim::setpoint::{Bounds, normalized_setpoint, run_setpoint, validate_setpoint_value};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};

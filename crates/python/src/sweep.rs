@@ -106,10 +106,16 @@ pub fn sweep_chunk<'py>(
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
     if threads == Some(0) {
-        return Err(invalid_input(py, "threads: 0: must be ≥ 1 (or None for one per core)"));
+        return Err(invalid_input(
+            py,
+            "threads: 0: must be ≥ 1 (or None for one per core)",
+        ));
     }
     if trace_every == Some(0) {
-        return Err(invalid_input(py, "trace_every: 0: must be ≥ 1 (or None for no trace)"));
+        return Err(invalid_input(
+            py,
+            "trace_every: 0: must be ≥ 1 (or None for no trace)",
+        ));
     }
     if let Some(ix) = &indices {
         if ix.len() != runs.len() {
@@ -120,7 +126,10 @@ pub fn sweep_chunk<'py>(
         }
     }
     if let Some(x) = non_finite(base.as_any()) {
-        return Err(invalid_input(py, format!("base: {x}: every number must be finite")));
+        return Err(invalid_input(
+            py,
+            format!("base: {x}: every number must be finite"),
+        ));
     }
     let base_value = depythonize(base.as_any(), "base")?;
     let opts = SweepOptions { seed, trace_every };
@@ -134,7 +143,10 @@ pub fn sweep_chunk<'py>(
         for item in run.try_iter()? {
             let item = item?;
             let (path, value): (String, Bound<'py, PyAny>) = item.extract().map_err(|_| {
-                invalid_input(py, format!("runs.{k}: each assignment must be a (path, value) pair"))
+                invalid_input(
+                    py,
+                    format!("runs.{k}: each assignment must be a (path, value) pair"),
+                )
             })?;
             if bad.is_none() {
                 if let Some(x) = non_finite(&value) {
@@ -149,7 +161,10 @@ pub fn sweep_chunk<'py>(
             Some(status) => {
                 let mut o = netrobots_sweep::run_one(
                     &serde_json::Value::Null,
-                    &RunSpec { index, assignments: Vec::new() },
+                    &RunSpec {
+                        index,
+                        assignments: Vec::new(),
+                    },
                     &opts,
                     &SweepControl::default(),
                 );
@@ -168,9 +183,8 @@ pub fn sweep_chunk<'py>(
     let mut interrupt: Option<PyErr> = None;
     let result = py.detach(|| {
         std::thread::scope(|scope| {
-            let worker = scope.spawn(|| {
-                netrobots_sweep::sweep(&base_value, &only, &opts, &control, threads)
-            });
+            let worker = scope
+                .spawn(|| netrobots_sweep::sweep(&base_value, &only, &opts, &control, threads));
             loop {
                 let finished = worker.is_finished();
                 let done = control.done.load(Ordering::Relaxed);
@@ -204,7 +218,12 @@ pub fn sweep_chunk<'py>(
     let outcomes = match result {
         Ok(Ok(v)) => v,
         Ok(Err(e)) => return Err(invalid_input(py, e.to_string())),
-        Err(_) => return Err(invalid_input(py, "internal error: the sweep thread panicked")),
+        Err(_) => {
+            return Err(invalid_input(
+                py,
+                "internal error: the sweep thread panicked",
+            ));
+        }
     };
     let mut ordered: Vec<Option<RunOutcome>> = (0..runs.len()).map(|_| None).collect();
     for ((k, _), o) in specs.iter().zip(outcomes) {

@@ -2,9 +2,7 @@
 //! "Teleoperation scenarios") in, via `netrobots_sim::teleop`; dicts of numpy arrays out. The run
 //! releases the GIL and checks for Ctrl-C every 0.5 simulated seconds.
 
-use netrobots_sim::teleop::{
-    GainReport, run_teleop, validate_teleop_value,
-};
+use netrobots_sim::teleop::{GainReport, run_teleop, validate_teleop_value};
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -100,8 +98,14 @@ pub fn simulate_teleop<'py>(
         let dim = s.dim;
         out.set_item(key, matrix(py, ns, dim, s.data)?)?;
     }
-    out.set_item("manipulability_slave", r.manipulability_slave.into_pyarray(py))?;
-    out.set_item("manipulability_master", r.manipulability_master.into_pyarray(py))?;
+    out.set_item(
+        "manipulability_slave",
+        r.manipulability_slave.into_pyarray(py),
+    )?;
+    out.set_item(
+        "manipulability_master",
+        r.manipulability_master.into_pyarray(py),
+    )?;
     out.set_item("min_clearance", r.min_clearance_m.into_pyarray(py))?;
     let storage = PyDict::new(py);
     storage.set_item("thm_4_1", r.storage.thm_4_1.into_pyarray(py))?;

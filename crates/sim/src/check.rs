@@ -32,7 +32,12 @@ pub(crate) fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
 }
 
 /// A vector of exactly `len` finite entries (`what` says what one entry is, for the message).
-pub(crate) fn finite_vec(path: &str, v: &[f64], len: usize, what: &str) -> Result<Vec<f64>, SimError> {
+pub(crate) fn finite_vec(
+    path: &str,
+    v: &[f64],
+    len: usize,
+    what: &str,
+) -> Result<Vec<f64>, SimError> {
     if v.len() != len {
         return Err(SimError::invalid(
             path,
@@ -47,12 +52,21 @@ pub(crate) fn finite_vec(path: &str, v: &[f64], len: usize, what: &str) -> Resul
 }
 
 /// A diagonal gain of `len` entries (a scalar is repeated), each > 0 (`strict`) or ≥ 0.
-pub(crate) fn gain(path: &str, g: &Gain, len: usize, what: &str, strict: bool) -> Result<Vec<f64>, SimError> {
+pub(crate) fn gain(
+    path: &str,
+    g: &Gain,
+    len: usize,
+    what: &str,
+    strict: bool,
+) -> Result<Vec<f64>, SimError> {
     let Some(v) = g.diagonal(len) else {
         return Err(SimError::invalid(
             path,
             show_vec(g.entries()),
-            format!("must be a number or have {len} entries ({what}), has {}", g.entries().len()),
+            format!(
+                "must be a number or have {len} entries ({what}), has {}",
+                g.entries().len()
+            ),
         ));
     };
     for (i, x) in g.entries().iter().enumerate() {
@@ -75,7 +89,11 @@ pub(crate) fn time_span(t_final: f64, dt: f64, record_every: u64) -> Result<f64,
     positive("t_final", t_final)?;
     positive("dt", dt)?;
     if dt > t_final {
-        return Err(SimError::invalid("dt", dt, format!("must not exceed t_final = {t_final}")));
+        return Err(SimError::invalid(
+            "dt",
+            dt,
+            format!("must not exceed t_final = {t_final}"),
+        ));
     }
     let steps = t_final / dt;
     if steps > MAX_STEPS {
@@ -95,7 +113,11 @@ pub(crate) fn time_span(t_final: f64, dt: f64, record_every: u64) -> Result<f64,
 /// increasing, one row of `n` finite values per time.
 pub(crate) fn torque_table(path: &str, h: &HumanSpec, n: usize) -> Result<(), SimError> {
     if h.times.is_empty() {
-        return Err(SimError::invalid(format!("{path}.times"), "[]", "needs at least one time"));
+        return Err(SimError::invalid(
+            format!("{path}.times"),
+            "[]",
+            "needs at least one time",
+        ));
     }
     if h.values.len() != h.times.len() {
         return Err(SimError::invalid(
@@ -115,7 +137,12 @@ pub(crate) fn torque_table(path: &str, h: &HumanSpec, n: usize) -> Result<(), Si
         }
     }
     for (i, row) in h.values.iter().enumerate() {
-        finite_vec(&format!("{path}.values.{i}"), row, n, "one torque per joint")?;
+        finite_vec(
+            &format!("{path}.values.{i}"),
+            row,
+            n,
+            "one torque per joint",
+        )?;
     }
     Ok(())
 }
@@ -157,6 +184,11 @@ mod tests {
         let e = gain("K", &g, 2, "one per joint", true).unwrap_err();
         assert_eq!(e.path(), "K.1");
         assert!(gain("K", &Gain::Scalar(0.0), 3, "x", false).is_ok());
-        assert_eq!(finite_vec("q0", &[1.0], 2, "one per joint").unwrap_err().path(), "q0");
+        assert_eq!(
+            finite_vec("q0", &[1.0], 2, "one per joint")
+                .unwrap_err()
+                .path(),
+            "q0"
+        );
     }
 }

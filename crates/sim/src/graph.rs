@@ -20,7 +20,11 @@ use nalgebra::{DMatrix, DVector};
 pub enum GraphError {
     /// A field has an impossible value.
     #[error("{field} = {value}: {reason}")]
-    Invalid { field: String, value: String, reason: String },
+    Invalid {
+        field: String,
+        value: String,
+        reason: String,
+    },
     /// The graph is not strongly connected (Lemma A.1 and every synchronization theorem need it).
     #[error("the graph is not strongly connected: agent {from} cannot reach agent {to}")]
     NotStronglyConnected { from: usize, to: usize },
@@ -61,13 +65,22 @@ impl Graph {
                 reason: reason.into(),
             };
             if e.from >= n || e.to >= n {
-                return Err(bad(format!("edge {k}"), "names an agent that does not exist"));
+                return Err(bad(
+                    format!("edge {k}"),
+                    "names an agent that does not exist",
+                ));
             }
             if e.from == e.to {
-                return Err(bad(format!("edge {k}"), "a self-loop carries no information"));
+                return Err(bad(
+                    format!("edge {k}"),
+                    "a self-loop carries no information",
+                ));
             }
             if !e.weight.is_finite() || e.weight <= 0.0 {
-                return Err(bad(e.weight.to_string(), "a weight must be finite and positive"));
+                return Err(bad(
+                    e.weight.to_string(),
+                    "a weight must be finite and positive",
+                ));
             }
             if edges[..k].iter().any(|o| o.from == e.from && o.to == e.to) {
                 return Err(bad(format!("edge {k}"), "the edge is given twice"));
@@ -108,7 +121,11 @@ impl Graph {
                             reason: "weights must be finite and non-negative".into(),
                         });
                     }
-                    edges.push(Edge { from: j, to: i, weight: w });
+                    edges.push(Edge {
+                        from: j,
+                        to: i,
+                        weight: w,
+                    });
                 }
             }
         }
@@ -140,7 +157,11 @@ impl Graph {
                         });
                     }
                     sum += w;
-                    edges.push(Edge { from: j, to: i, weight: w });
+                    edges.push(Edge {
+                        from: j,
+                        to: i,
+                        weight: w,
+                    });
                 }
             }
             if (l[(i, i)] - sum).abs() > 1e-12 * sum.max(1.0) {
@@ -189,7 +210,9 @@ impl Graph {
             scale[e.to] += e.weight;
             scale[e.from] += e.weight;
         }
-        net.iter().zip(&scale).all(|(d, s)| d.abs() <= 1e-12 * s.max(1.0))
+        net.iter()
+            .zip(&scale)
+            .all(|(d, s)| d.abs() <= 1e-12 * s.max(1.0))
     }
 
     /// `Ok` when every agent reaches every other; otherwise the first unreachable pair.
@@ -200,7 +223,11 @@ impl Graph {
             seen[0] = true;
             while let Some(k) = stack.pop() {
                 for e in &self.edges {
-                    let (a, b) = if forward { (e.from, e.to) } else { (e.to, e.from) };
+                    let (a, b) = if forward {
+                        (e.from, e.to)
+                    } else {
+                        (e.to, e.from)
+                    };
                     if a == k && !seen[b] {
                         seen[b] = true;
                         stack.push(b);
@@ -240,8 +267,9 @@ impl Graph {
             .ok_or_else(|| GraphError::Invalid {
                 field: "edges".into(),
                 value: "weights".into(),
-                reason: "the weighted Laplacian has no positive left null vector (weights too large?)"
-                    .into(),
+                reason:
+                    "the weighted Laplacian has no positive left null vector (weights too large?)"
+                        .into(),
             })?;
         Ok(gamma)
     }
@@ -288,14 +316,25 @@ mod tests {
         let a = DMatrix::from_fn(5, 5, |i, j| if i == j { 0.0 } else { -l[(i, j)] });
         let g = Graph::from_adjacency(&a).unwrap();
         assert_eq!(g.laplacian(), l);
-        assert!(Graph::from_adjacency(&DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 0.0])).is_err());
-        assert!(Graph::from_adjacency(&DMatrix::from_row_slice(2, 2, &[0.0, -1.0, 1.0, 0.0])).is_err());
+        assert!(
+            Graph::from_adjacency(&DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 0.0])).is_err()
+        );
+        assert!(
+            Graph::from_adjacency(&DMatrix::from_row_slice(2, 2, &[0.0, -1.0, 1.0, 0.0])).is_err()
+        );
     }
 
     #[test]
     fn ring_is_balanced_and_gamma_is_ones() {
-        let g = Graph::from_edges(3, (0..3).map(|i| Edge { from: i, to: (i + 1) % 3, weight: 2.0 }))
-            .unwrap();
+        let g = Graph::from_edges(
+            3,
+            (0..3).map(|i| Edge {
+                from: i,
+                to: (i + 1) % 3,
+                weight: 2.0,
+            }),
+        )
+        .unwrap();
         assert!(g.is_balanced() && g.is_strongly_connected());
         let gamma = g.left_null_vector().unwrap();
         assert!(gamma.iter().all(|x| (x - 1.0).abs() < 1e-14));
@@ -303,9 +342,26 @@ mod tests {
 
     #[test]
     fn chain_is_not_strongly_connected() {
-        let g = Graph::from_edges(3, [Edge { from: 0, to: 1, weight: 1.0 }, Edge { from: 1, to: 2, weight: 1.0 }])
-            .unwrap();
-        assert_eq!(g.check_strongly_connected(), Err(GraphError::NotStronglyConnected { from: 1, to: 0 }));
+        let g = Graph::from_edges(
+            3,
+            [
+                Edge {
+                    from: 0,
+                    to: 1,
+                    weight: 1.0,
+                },
+                Edge {
+                    from: 1,
+                    to: 2,
+                    weight: 1.0,
+                },
+            ],
+        )
+        .unwrap();
+        assert_eq!(
+            g.check_strongly_connected(),
+            Err(GraphError::NotStronglyConnected { from: 1, to: 0 })
+        );
         assert!(g.left_null_vector().is_err());
     }
 

@@ -44,8 +44,8 @@
 // Index loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-pub mod error;
 mod check;
+pub mod error;
 pub mod graph;
 pub mod network;
 pub mod normalize;

@@ -365,13 +365,14 @@ impl Agent {
             SubtaskPlan::Manipulability { gain }
             | SubtaskPlan::DetJjt { gain }
             | SubtaskPlan::Custom { gain, .. } => {
-                let grad = |model: &dyn Robot, q: &[f64], ws: &mut Workspace, out: &mut [f64]| {
-                    match st {
-                        SubtaskPlan::Manipulability { .. } => model.manipulability_gradient(q, ws, out),
+                let grad =
+                    |model: &dyn Robot, q: &[f64], ws: &mut Workspace, out: &mut [f64]| match st {
+                        SubtaskPlan::Manipulability { .. } => {
+                            model.manipulability_gradient(q, ws, out)
+                        }
                         SubtaskPlan::Custom { psi, .. } => psi.psi(q, out),
                         _ => model.det_jjt_gradient(q, ws, out),
-                    }
-                };
+                    };
                 grad(self.model.as_ref(), q, &mut self.ws, &mut self.psi);
                 for v in self.psi.iter_mut() {
                     *v *= gain;

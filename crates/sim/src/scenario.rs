@@ -524,7 +524,9 @@ fn value_at<'a>(root: &'a serde_json::Value, path: &str) -> Option<&'a serde_jso
 /// Reads any scenario document (Chapter 2–3, set-point, teleoperation) from a JSON-like value:
 /// unknown fields, missing required fields and wrong types become [`SimError::Invalid`] naming
 /// the dotted field path (an unknown or missing field is named itself) and the value found.
-pub(crate) fn read_doc<T: serde::de::DeserializeOwned>(value: &serde_json::Value) -> Result<T, SimError> {
+pub(crate) fn read_doc<T: serde::de::DeserializeOwned>(
+    value: &serde_json::Value,
+) -> Result<T, SimError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = dotted(e.path());
         let msg = e.inner().to_string();
@@ -543,8 +545,14 @@ pub(crate) fn read_doc<T: serde::de::DeserializeOwned>(value: &serde_json::Value
         if let Some(field) = quoted_field(&msg, "missing field `") {
             return SimError::invalid(named(field), "(missing)", "required field is missing");
         }
-        let shown = value_at(value, &path).map(brief).unwrap_or_else(|| "(missing)".into());
-        let path = if path.is_empty() { "(scenario)".into() } else { path };
+        let shown = value_at(value, &path)
+            .map(brief)
+            .unwrap_or_else(|| "(missing)".into());
+        let path = if path.is_empty() {
+            "(scenario)".into()
+        } else {
+            path
+        };
         SimError::invalid(path, shown, msg)
     })
 }

@@ -37,8 +37,8 @@
 //! # Ok::<(), netrobots_sim::SimError>(())
 //! ```
 
-use crate::scenario::one_u64;
 use crate::check::{finite_vec, gain, max_rise, positive, time_span, torque_table};
+use crate::scenario::one_u64;
 use std::collections::BTreeMap;
 
 use netrobots_dde::{Delay, DelayModel};
@@ -51,9 +51,7 @@ pub use netrobots_waves::{
 
 use crate::error::{SimError, show_vec};
 use crate::scenario::{DelaySpec, Gain, HumanSpec, ModelSpec};
-use crate::validate::{
-    MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, build_model, convert_delay,
-};
+use crate::validate::{MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, build_model, convert_delay};
 
 fn default_divergence_limit() -> f64 {
     1e3
@@ -182,7 +180,9 @@ impl SetpointRun {
     pub fn divergence(&self) -> Option<(f64, String)> {
         match &self.result.status {
             netrobots_waves::RunStatus::Finished => None,
-            netrobots_waves::RunStatus::Diverged { t_secs, reason } => Some((*t_secs, divergence_text(reason))),
+            netrobots_waves::RunStatus::Diverged { t_secs, reason } => {
+                Some((*t_secs, divergence_text(reason)))
+            }
         }
     }
 }
@@ -542,10 +542,19 @@ mod tests {
     #[test]
     fn the_format_builds_the_physics_preset() {
         let plan = validate_setpoint_value(&position_feedback()).unwrap();
-        let (s, p) = (&plan.scenario, presets::ch5_position_feedback(presets::PRESET_B_N));
+        let (s, p) = (
+            &plan.scenario,
+            presets::ch5_position_feedback(presets::PRESET_B_N),
+        );
         assert_eq!(s.architecture, p.architecture);
-        assert_eq!((&s.k1, &s.k2, &s.b_n, &s.q_d), (&p.k1, &p.k2, &p.b_n, &p.q_d));
-        assert_eq!((&s.q0, &s.x_c0, s.b, s.d1, s.d2), (&p.q0, &p.x_c0, p.b, p.d1, p.d2));
+        assert_eq!(
+            (&s.k1, &s.k2, &s.b_n, &s.q_d),
+            (&p.k1, &p.k2, &p.b_n, &p.q_d)
+        );
+        assert_eq!(
+            (&s.q0, &s.x_c0, s.b, s.d1, s.d2),
+            (&p.q0, &p.x_c0, p.b, p.d1, p.d2)
+        );
         assert_eq!(Bounds::of(s), Bounds::of(&p));
         assert!(plan.warnings.iter().any(|w| w.contains("Corollary 5.1")));
     }
@@ -554,12 +563,23 @@ mod tests {
     fn errors_name_the_field() {
         let cases: [(&str, serde_json::Value, &str); 6] = [
             ("/setpoint/K2/2", json!(0.0), "setpoint.K2.2"),
-            ("/setpoint/delay_forward/mean", json!(0.05), "setpoint.delay_forward.amplitude"),
+            (
+                "/setpoint/delay_forward/mean",
+                json!(0.05),
+                "setpoint.delay_forward.amplitude",
+            ),
             ("/setpoint/x_c0", json!([0.0, 0.0]), "setpoint.x_c0"),
-            ("/setpoint/divergence_limit", json!(-1.0), "setpoint.divergence_limit"),
+            (
+                "/setpoint/divergence_limit",
+                json!(-1.0),
+                "setpoint.divergence_limit",
+            ),
             ("/robots/0/q0", json!([0.0, "a", 0.0]), "robots.0.q0.1"),
-            ("/setpoint/external_torque", json!({"times": [0.0, 0.0], "values": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]}),
-             "setpoint.external_torque.times.1"),
+            (
+                "/setpoint/external_torque",
+                json!({"times": [0.0, 0.0], "values": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]}),
+                "setpoint.external_torque.times.1",
+            ),
         ];
         for (ptr, value, path) in cases {
             let mut v = position_feedback();

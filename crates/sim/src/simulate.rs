@@ -388,6 +388,9 @@ fn metrics(
         }
     };
     m.insert("time_to_converge".into(), ttc);
-    m.insert("storage_max_increase".into(), crate::check::max_rise(storage));
+    m.insert(
+        "storage_max_increase".into(),
+        crate::check::max_rise(storage),
+    );
     m
 }

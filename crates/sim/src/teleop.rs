@@ -44,8 +44,10 @@
 //! # Ok::<(), netrobots_sim::SimError>(())
 //! ```
 
+use crate::check::{
+    finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive, time_span,
+};
 use crate::scenario::{one, one_u64};
-use crate::check::{finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive, time_span};
 use std::collections::BTreeMap;
 
 use nalgebra::DMatrix;
@@ -53,17 +55,19 @@ use netrobots_dde::{Delay, DelayModel};
 use netrobots_dynamics::{PlanarArm, Robot, ThetaConvention};
 use serde::{Deserialize, Serialize};
 
-pub use netrobots_teleop::{
-    ArmRole, GainReport, TeleopDivergence, TeleopError, TeleopResult, TeleopStatus,
-};
 use netrobots_teleop::{
     ArmConfig, Environment, ForceTrace, HumanModel, JointLimit, JointTarget, Obstacle,
     ProtectedPoint, SetPoint, SubTask, TeleopScenario, TeleopSim, Wall, WeightedSubTask,
 };
+pub use netrobots_teleop::{
+    ArmRole, GainReport, TeleopDivergence, TeleopError, TeleopResult, TeleopStatus,
+};
 
 use crate::error::{SimError, show_vec};
 use crate::scenario::{DelaySpec, Gain, ModelSpec};
-use crate::validate::{MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, BuiltModel, build_concrete_model, convert_delay};
+use crate::validate::{
+    BuiltModel, MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, build_concrete_model, convert_delay,
+};
 
 fn default_min_manipulability() -> f64 {
     1e-2
@@ -448,7 +452,11 @@ fn build_box(i: usize, spec: &ModelSpec) -> Result<(Box<dyn Robot>, Option<Plana
 }
 
 /// One arm checked, with its normalized spec.
-fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmConfig, TeleopRobot), SimError> {
+fn arm(
+    i: usize,
+    spec: &TeleopRobot,
+    nt_expected: Option<usize>,
+) -> Result<(ArmConfig, TeleopRobot), SimError> {
     let p0 = format!("robots.{i}");
     let (robot, planar) = build_box(i, &spec.model)?;
     let (n, nt, p) = (robot.dof(), robot.task_dim(), robot.n_params());
@@ -512,7 +520,13 @@ fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmC
         }
         (false, Some(g)) => {
             // Checked, unused (documented): lets a user flip `adapt` alone.
-            gain(&format!("{p0}.Gamma"), g, p, "one per model parameter", true)?;
+            gain(
+                &format!("{p0}.Gamma"),
+                g,
+                p,
+                "one per model parameter",
+                true,
+            )?;
             None
         }
         (false, None) => None,
@@ -536,10 +550,18 @@ fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmC
                     let lo = finite(&format!("{pl}.min"), l.min)?;
                     let hi = finite(&format!("{pl}.max"), l.max)?;
                     if lo >= 0.0 {
-                        return Err(SimError::invalid(format!("{pl}.min"), lo, "(4.40) needs min < 0 < max"));
+                        return Err(SimError::invalid(
+                            format!("{pl}.min"),
+                            lo,
+                            "(4.40) needs min < 0 < max",
+                        ));
                     }
                     if hi <= 0.0 {
-                        return Err(SimError::invalid(format!("{pl}.max"), hi, "(4.40) needs min < 0 < max"));
+                        return Err(SimError::invalid(
+                            format!("{pl}.max"),
+                            hi,
+                            "(4.40) needs min < 0 < max",
+                        ));
                     }
                     out.push(JointLimit {
                         joint: l.joint,
@@ -586,22 +608,44 @@ fn arm(i: usize, spec: &TeleopRobot, nt_expected: Option<usize>) -> Result<(ArmC
                     let len = robot.link_length(pt.link);
                     let at = non_negative(&format!("{pp}.at"), pt.at)?;
                     if at > len * (1.0 + 1e-12) {
-                        return Err(SimError::invalid(format!("{pp}.at"), at, format!("must lie in [0, {len}] (the link's length)")));
+                        return Err(SimError::invalid(
+                            format!("{pp}.at"),
+                            at,
+                            format!("must lie in [0, {len}] (the link's length)"),
+                        ));
                     }
-                    pts.push(ProtectedPoint { link: pt.link, at_m: at.min(len) });
+                    pts.push(ProtectedPoint {
+                        link: pt.link,
+                        at_m: at.min(len),
+                    });
                 }
                 let mut obs = Vec::with_capacity(obstacles.len());
                 for (j, o) in obstacles.iter().enumerate() {
                     let po = format!("{ps}.obstacles.{j}");
-                    let c = finite_vec(&format!("{po}.center"), &o.center, nt, "the task dimension")?;
+                    let c =
+                        finite_vec(&format!("{po}.center"), &o.center, nt, "the task dimension")?;
                     let r = non_negative(&format!("{po}.r"), o.r)?;
                     let big = finite(&format!("{po}.R"), o.big_r)?;
                     if big <= r {
-                        return Err(SimError::invalid(format!("{po}.R"), big, format!("must exceed r = {r}")));
+                        return Err(SimError::invalid(
+                            format!("{po}.R"),
+                            big,
+                            format!("must exceed r = {r}"),
+                        ));
                     }
-                    obs.push(Obstacle { center_m: c, avoid_radius_m: big, safe_radius_m: r });
+                    obs.push(Obstacle {
+                        center_m: c,
+                        avoid_radius_m: big,
+                        safe_radius_m: r,
+                    });
                 }
-                (*weight, SubTask::CollisionAvoidance { points: pts, obstacles: obs })
+                (
+                    *weight,
+                    SubTask::CollisionAvoidance {
+                        points: pts,
+                        obstacles: obs,
+                    },
+                )
             }
         };
         let weight = non_negative(&format!("{ps}.weight"), weight)?;
@@ -646,7 +690,11 @@ fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<Huma
                     Some(e) => {
                         finite(&format!("{ps}.end"), e)?;
                         if e <= start {
-                            return Err(SimError::invalid(format!("{ps}.end"), e, format!("must be after start = {start}")));
+                            return Err(SimError::invalid(
+                                format!("{ps}.end"),
+                                e,
+                                format!("must be after start = {start}"),
+                            ));
                         }
                         e
                     }
@@ -655,7 +703,12 @@ fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<Huma
                 segs.push(SetPoint {
                     start_secs: start,
                     end_secs: end,
-                    target_m: finite_vec(&format!("{ps}.target"), &s.target, nt, "the task dimension")?,
+                    target_m: finite_vec(
+                        &format!("{ps}.target"),
+                        &s.target,
+                        nt,
+                        "the task dimension",
+                    )?,
                 });
             }
             HumanModel::SpringDamper {
@@ -668,7 +721,11 @@ fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<Huma
             k_f_n: finite_vec(&format!("{p}.K_f"), k_f, nt, "the task dimension")?,
             k_h: non_negative(&format!("{p}.k_h"), *k_h)?,
         },
-        HumanSpec::Trace { file, times, forces } => {
+        HumanSpec::Trace {
+            file,
+            times,
+            forces,
+        } => {
             let tr = match (file, times, forces) {
                 (Some(_), None, None) => trace.clone().expect("read at validation"),
                 (None, Some(ts), Some(fs)) => ForceTrace {
@@ -683,7 +740,11 @@ fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<Huma
                     ));
                 }
             };
-            let pt = if file.is_some() { format!("{p}.file") } else { p.to_owned() };
+            let pt = if file.is_some() {
+                format!("{p}.file")
+            } else {
+                p.to_owned()
+            };
             check_trace(&tr, nt, &pt)?;
             HumanModel::Trace(tr)
         }
@@ -692,9 +753,17 @@ fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<Huma
 
 fn check_trace(tr: &ForceTrace, nt: usize, p: &str) -> Result<(), SimError> {
     let file = p.ends_with(".file");
-    let tp = if file { p.to_owned() } else { format!("{p}.times") };
+    let tp = if file {
+        p.to_owned()
+    } else {
+        format!("{p}.times")
+    };
     if tr.times_secs.is_empty() {
-        return Err(SimError::invalid(tp, "[]", "a force trace needs at least one sample"));
+        return Err(SimError::invalid(
+            tp,
+            "[]",
+            "a force trace needs at least one sample",
+        ));
     }
     if !file && tr.forces_n.len() != tr.times_secs.len() {
         return Err(SimError::invalid(
@@ -704,14 +773,26 @@ fn check_trace(tr: &ForceTrace, nt: usize, p: &str) -> Result<(), SimError> {
         ));
     }
     for (i, t) in tr.times_secs.iter().enumerate() {
-        let pi = if file { format!("{p} (sample {})", i + 1) } else { format!("{p}.times.{i}") };
+        let pi = if file {
+            format!("{p} (sample {})", i + 1)
+        } else {
+            format!("{p}.times.{i}")
+        };
         finite(&pi, *t)?;
         if i > 0 && *t <= tr.times_secs[i - 1] {
-            return Err(SimError::invalid(pi, t, "times must be strictly increasing"));
+            return Err(SimError::invalid(
+                pi,
+                t,
+                "times must be strictly increasing",
+            ));
         }
     }
     for (i, row) in tr.forces_n.iter().enumerate() {
-        let pi = if file { format!("{p} (sample {})", i + 1) } else { format!("{p}.forces.{i}") };
+        let pi = if file {
+            format!("{p} (sample {})", i + 1)
+        } else {
+            format!("{p}.forces.{i}")
+        };
         finite_vec(&pi, row, nt, "the task dimension")?;
     }
     Ok(())
@@ -726,17 +807,31 @@ fn environment(spec: &EnvironmentSpec, nt: usize) -> Result<Environment, SimErro
         },
         EnvironmentSpec::Walls { walls } => {
             if walls.is_empty() {
-                return Err(SimError::invalid(format!("{p}.walls"), "[]", "needs at least one wall (or kind = \"free\")"));
+                return Err(SimError::invalid(
+                    format!("{p}.walls"),
+                    "[]",
+                    "needs at least one wall (or kind = \"free\")",
+                ));
             }
             let mut out = Vec::with_capacity(walls.len());
             for (k, w) in walls.iter().enumerate() {
                 let pw = format!("{p}.walls.{k}");
-                let normal = finite_vec(&format!("{pw}.normal"), &w.normal, nt, "the task dimension")?;
+                let normal =
+                    finite_vec(&format!("{pw}.normal"), &w.normal, nt, "the task dimension")?;
                 if normal.iter().all(|x| *x == 0.0) {
-                    return Err(SimError::invalid(format!("{pw}.normal"), show_vec(&normal), "must be non-zero"));
+                    return Err(SimError::invalid(
+                        format!("{pw}.normal"),
+                        show_vec(&normal),
+                        "must be non-zero",
+                    ));
                 }
                 out.push(Wall {
-                    point_m: finite_vec(&format!("{pw}.point"), &w.point, nt, "the task dimension")?,
+                    point_m: finite_vec(
+                        &format!("{pw}.point"),
+                        &w.point,
+                        nt,
+                        "the task dimension",
+                    )?,
                     normal,
                     stiffness_n_per_m: non_negative(&format!("{pw}.stiffness"), w.stiffness)?,
                     damping_ns_per_m: non_negative(&format!("{pw}.damping"), w.damping)?,
@@ -791,7 +886,11 @@ fn format_path(field: &str) -> String {
 /// A `netrobots_teleop` error as a [`SimError`] naming the format's path.
 pub fn teleop_error(e: TeleopError) -> SimError {
     match e {
-        TeleopError::Invalid { field, value, reason } => SimError::Invalid {
+        TeleopError::Invalid {
+            field,
+            value,
+            reason,
+        } => SimError::Invalid {
             path: format_path(&field),
             value,
             reason,
@@ -810,14 +909,22 @@ fn read_trace_file(doc: &TeleopDoc) -> Result<Option<ForceTrace>, SimError> {
         return Ok(None);
     };
     let p = "teleop.human.file";
-    let text = std::fs::read_to_string(f)
-        .map_err(|e| SimError::invalid(p, format!("{f:?}"), format!("cannot read the force trace: {e}")))?;
+    let text = std::fs::read_to_string(f).map_err(|e| {
+        SimError::invalid(
+            p,
+            format!("{f:?}"),
+            format!("cannot read the force trace: {e}"),
+        )
+    })?;
     ForceTrace::parse(&text)
         .map(Some)
         .map_err(|e| SimError::invalid(p, format!("{f:?}"), e.to_string()))
 }
 
-fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<(TeleopScenario, TeleopDoc), SimError> {
+fn build(
+    doc: &TeleopDoc,
+    trace: &Option<ForceTrace>,
+) -> Result<(TeleopScenario, TeleopDoc), SimError> {
     let steps = time_span(doc.t_final, doc.dt, doc.record_every)?;
     let (t_final, dt) = (doc.t_final, doc.dt);
     if doc.robots.len() != 2 {
@@ -845,8 +952,16 @@ fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<(TeleopScenario,
     let lambda = positive("teleop.lambda", tp.lambda)?;
     let k_r = positive("teleop.k_r", tp.k_r)?;
     let k_j = gain("teleop.K_J", &tp.k_j, nt, "the task dimension", true)?;
-    let t1 = delay("teleop.delay_master_to_slave", &tp.delay_master_to_slave, dt)?;
-    let t2 = delay("teleop.delay_slave_to_master", &tp.delay_slave_to_master, dt)?;
+    let t1 = delay(
+        "teleop.delay_master_to_slave",
+        &tp.delay_master_to_slave,
+        dt,
+    )?;
+    let t2 = delay(
+        "teleop.delay_slave_to_master",
+        &tp.delay_slave_to_master,
+        dt,
+    )?;
     let human = human(&tp.human, nt, trace)?;
     let environment = environment(&tp.environment, nt)?;
     let min_manipulability = non_negative("teleop.min_manipulability", tp.min_manipulability)?;
@@ -916,7 +1031,10 @@ pub fn normalize_teleop(doc: &TeleopDoc) -> Result<TeleopDoc, SimError> {
 /// Why a run stopped early, in words.
 pub fn divergence_text(reason: &TeleopDivergence) -> String {
     match reason {
-        TeleopDivergence::Singular { arm, manipulability } => format!(
+        TeleopDivergence::Singular {
+            arm,
+            manipulability,
+        } => format!(
             "{} reached its kinematic singularity: manipulability {manipulability:.4e} < teleop.min_manipulability",
             match arm {
                 ArmRole::Master => "master",
@@ -940,10 +1058,16 @@ pub fn divergence_text(reason: &TeleopDivergence) -> String {
 /// `manipulability_slave_min`, `manipulability_slave_mean`, `manipulability_master_min`;
 /// with walls `contact_time` (first sample with the slave tip on a wall's closed side, `inf`
 /// when never); with a collision sub-task `min_clearance_minus_r` (smallest `d − r`).
-pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> Result<TeleopRun, SimError> {
+pub fn run_teleop(
+    plan: &TeleopPlan,
+    on_chunk: &mut dyn FnMut(f64) -> bool,
+) -> Result<TeleopRun, SimError> {
     let sc = plan.scenario()?;
     let dt = sc.dt_secs;
-    let first_arrival = sc.delay_master_to_slave.min_delay_secs().min(sc.delay_slave_to_master.min_delay_secs());
+    let first_arrival = sc
+        .delay_master_to_slave
+        .min_delay_secs()
+        .min(sc.delay_slave_to_master.min_delay_secs());
     let chunk_steps = ((0.5 / dt).round() as usize).max(1);
     let mut sim = TeleopSim::new(sc).map_err(teleop_error)?;
     let mut k = 0usize;
@@ -959,7 +1083,10 @@ pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> R
     let mut r = sim.result().clone();
     r.status = status;
     if let TeleopStatus::Diverged { t_secs, reason } = status {
-        r.warnings.push(format!("run stopped at t = {t_secs:.3} s: {}", divergence_text(&reason)));
+        r.warnings.push(format!(
+            "run stopped at t = {t_secs:.3} s: {}",
+            divergence_text(&reason)
+        ));
         if t_secs < first_arrival {
             // Nothing delayed had arrived yet: the local loop of each arm alone blew up.
             r.warnings.push(format!(
@@ -970,10 +1097,21 @@ pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> R
         }
     }
     let mut m = BTreeMap::new();
-    for (name, s) in [("e1", &r.e1), ("e2", &r.e2), ("ed1", &r.ed1), ("ed2", &r.ed2)] {
+    for (name, s) in [
+        ("e1", &r.e1),
+        ("e2", &r.e2),
+        ("ed1", &r.ed1),
+        ("ed2", &r.ed2),
+    ] {
         let n = s.len();
-        m.insert(format!("{name}_final"), if n > 0 { s.norm(n - 1) } else { f64::NAN });
-        m.insert(format!("{name}_peak"), (0..n).map(|i| s.norm(i)).fold(0.0, f64::max));
+        m.insert(
+            format!("{name}_final"),
+            if n > 0 { s.norm(n - 1) } else { f64::NAN },
+        );
+        m.insert(
+            format!("{name}_peak"),
+            (0..n).map(|i| s.norm(i)).fold(0.0, f64::max),
+        );
     }
     let storage_name = plan.storage_name();
     for (name, v) in [
@@ -989,21 +1127,36 @@ pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> R
         }
     }
     let ms = &r.manipulability_slave;
-    m.insert("manipulability_slave_min".into(), ms.iter().copied().fold(f64::INFINITY, f64::min));
+    m.insert(
+        "manipulability_slave_min".into(),
+        ms.iter().copied().fold(f64::INFINITY, f64::min),
+    );
     m.insert(
         "manipulability_slave_mean".into(),
-        if ms.is_empty() { f64::NAN } else { ms.iter().sum::<f64>() / ms.len() as f64 },
+        if ms.is_empty() {
+            f64::NAN
+        } else {
+            ms.iter().sum::<f64>() / ms.len() as f64
+        },
     );
     m.insert(
         "manipulability_master_min".into(),
-        r.manipulability_master.iter().copied().fold(f64::INFINITY, f64::min),
+        r.manipulability_master
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min),
     );
     if let EnvironmentSpec::Walls { walls } = &plan.doc.teleop.environment {
         let mut contact = f64::INFINITY;
         'outer: for i in 0..r.t_secs.len() {
             let x = r.x2.row(i);
             for w in walls {
-                let side: f64 = x.iter().zip(&w.point).zip(&w.normal).map(|((a, b), c)| (a - b) * c).sum();
+                let side: f64 = x
+                    .iter()
+                    .zip(&w.point)
+                    .zip(&w.normal)
+                    .map(|((a, b), c)| (a - b) * c)
+                    .sum();
                 if side < 0.0 {
                     contact = r.t_secs[i];
                     break 'outer;
@@ -1012,15 +1165,18 @@ pub fn run_teleop(plan: &TeleopPlan, on_chunk: &mut dyn FnMut(f64) -> bool) -> R
         }
         m.insert("contact_time".into(), contact);
     }
-    let has_collision = plan
-        .doc
-        .robots
-        .iter()
-        .any(|rb| rb.subtasks.iter().any(|s| matches!(s, SubtaskSpec::Collision { .. })));
+    let has_collision = plan.doc.robots.iter().any(|rb| {
+        rb.subtasks
+            .iter()
+            .any(|s| matches!(s, SubtaskSpec::Collision { .. }))
+    });
     if has_collision {
         m.insert(
             "min_clearance_minus_r".into(),
-            r.min_clearance_m.iter().copied().fold(f64::INFINITY, f64::min),
+            r.min_clearance_m
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min),
         );
     }
     let warnings = r.warnings.clone();
@@ -1061,16 +1217,44 @@ mod tests {
         let cases: Vec<(&str, serde_json::Value, &str)> = vec![
             ("/teleop/lambda", serde_json::json!(-1.0), "teleop.lambda"),
             ("/teleop/K_J", serde_json::json!([1.0]), "teleop.K_J"),
-            ("/robots/1/subtasks/0/limits/0/min", serde_json::json!(0.2), "robots.1.subtasks.0.limits.0.min"),
-            ("/robots/1/subtasks/0/limits/0/joint", serde_json::json!(7), "robots.1.subtasks.0.limits.0.joint"),
-            ("/robots/1/theta0", serde_json::json!([1.0]), "robots.1.theta0"),
+            (
+                "/robots/1/subtasks/0/limits/0/min",
+                serde_json::json!(0.2),
+                "robots.1.subtasks.0.limits.0.min",
+            ),
+            (
+                "/robots/1/subtasks/0/limits/0/joint",
+                serde_json::json!(7),
+                "robots.1.subtasks.0.limits.0.joint",
+            ),
+            (
+                "/robots/1/theta0",
+                serde_json::json!([1.0]),
+                "robots.1.theta0",
+            ),
             ("/robots/0/base", serde_json::json!([0.0]), "robots.0.base"),
-            ("/teleop/delay_slave_to_master", serde_json::json!({"kind": "none"}), "teleop.delay_slave_to_master"),
-            ("/teleop/delay_master_to_slave/value", serde_json::json!(1e-3), "teleop.delay_master_to_slave"),
-            ("/teleop/human", serde_json::json!({"kind": "spring_damper", "stiffness": 1.0, "damping": 1.0,
-                "schedule": [{"start": 0.0, "target": [1.0]}]}), "teleop.human.schedule.0.target"),
-            ("/teleop/environment", serde_json::json!({"kind": "walls", "walls": [{"point": [0.0, 0.0],
-                "normal": [0.0, 0.0], "stiffness": 1.0, "damping": 0.0}]}), "teleop.environment.walls.0.normal"),
+            (
+                "/teleop/delay_slave_to_master",
+                serde_json::json!({"kind": "none"}),
+                "teleop.delay_slave_to_master",
+            ),
+            (
+                "/teleop/delay_master_to_slave/value",
+                serde_json::json!(1e-3),
+                "teleop.delay_master_to_slave",
+            ),
+            (
+                "/teleop/human",
+                serde_json::json!({"kind": "spring_damper", "stiffness": 1.0, "damping": 1.0,
+                "schedule": [{"start": 0.0, "target": [1.0]}]}),
+                "teleop.human.schedule.0.target",
+            ),
+            (
+                "/teleop/environment",
+                serde_json::json!({"kind": "walls", "walls": [{"point": [0.0, 0.0],
+                "normal": [0.0, 0.0], "stiffness": 1.0, "damping": 0.0}]}),
+                "teleop.environment.walls.0.normal",
+            ),
             ("/teleop/bogus", serde_json::json!(1), "teleop.bogus"),
             ("/robots/0/Gamma", serde_json::json!(-1.0), "robots.0.Gamma"),
         ];
@@ -1084,14 +1268,20 @@ mod tests {
         let mut v = doc();
         v["robots"][1]["adapt"] = serde_json::json!(true);
         v["robots"][1].as_object_mut().unwrap().remove("Gamma");
-        assert_eq!(validate_teleop_value(&v).unwrap_err().path(), "robots.1.Gamma");
+        assert_eq!(
+            validate_teleop_value(&v).unwrap_err().path(),
+            "robots.1.Gamma"
+        );
     }
 
     #[test]
     fn normalized_theta0_is_canonical_and_round_trips() {
         let plan = validate_teleop_value(&doc()).unwrap();
         let n = &plan.normalized;
-        assert_eq!(n.robots[1].theta0_convention, ThetaConventionSpec::Canonical);
+        assert_eq!(
+            n.robots[1].theta0_convention,
+            ThetaConventionSpec::Canonical
+        );
         let th = n.robots[1].theta0.as_ref().unwrap();
         assert!((th[6] - 60.0 / 9.8).abs() < 1e-12 && th[0] == 7.0);
         assert_eq!(n.robots[1].base.as_deref(), Some(&[0.0, 0.0][..]));
@@ -1102,9 +1292,15 @@ mod tests {
 
     #[test]
     fn format_paths_of_the_physics() {
-        assert_eq!(format_path("slave.subtasks[0].limits[1]"), "robots.1.subtasks.0.limits.1");
+        assert_eq!(
+            format_path("slave.subtasks[0].limits[1]"),
+            "robots.1.subtasks.0.limits.1"
+        );
         assert_eq!(format_path("master.q0_rad"), "robots.0.q0");
-        assert_eq!(format_path("environment.walls[2].point_m"), "teleop.environment.walls.2.point");
+        assert_eq!(
+            format_path("environment.walls[2].point_m"),
+            "teleop.environment.walls.2.point"
+        );
         assert_eq!(format_path("k_j"), "teleop.K_J");
     }
 }

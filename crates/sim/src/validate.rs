@@ -647,7 +647,11 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
                     Subtask::DetJjt { gain } => SubtaskPlan::DetJjt {
                         gain: finite(&format!("{sp}.gain"), *gain)?,
                     },
-                    Subtask::Quadratic { gain, weights, center } => {
+                    Subtask::Quadratic {
+                        gain,
+                        weights,
+                        center,
+                    } => {
                         let gain = finite(&format!("{sp}.gain"), *gain)?;
                         finite_vec(&format!("{sp}.center"), center, n, "one per joint")?;
                         let wp = format!("{sp}.weights");
@@ -679,7 +683,11 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
                                 }
                             }
                         }
-                        SubtaskPlan::Quadratic { gain, w, center: center.clone() }
+                        SubtaskPlan::Quadratic {
+                            gain,
+                            w,
+                            center: center.clone(),
+                        }
                     }
                 })
             }

@@ -29,24 +29,42 @@ fn run(v: &Value) -> SimResult {
 }
 
 fn max_diff(a: &SimResult, b: &SimResult) -> f64 {
-    a.robots[0].q.iter().zip(&b.robots[0].q).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.robots[0]
+        .q
+        .iter()
+        .zip(&b.robots[0].q)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
 fn quadratic_potential_equals_the_joint_target() {
-    let target = run(&scenario(json!({"kind": "joint_target", "gain": 20.0, "joints": [0], "target": [1.0]})));
+    let target = run(&scenario(
+        json!({"kind": "joint_target", "gain": 20.0, "joints": [0], "target": [1.0]}),
+    ));
     // Diagonal weights, and a full (non-symmetric) matrix whose symmetric part is diag(1, 0, 0).
     let diag = run(&scenario(
         json!({"kind": "quadratic", "gain": 20.0, "weights": [1.0, 0.0, 0.0], "center": [1.0, 5.0, -3.0]}),
     ));
     let full = run(&scenario(json!({"kind": "quadratic", "gain": 20.0,
         "weights": [[1.0, 0.4, 0.0], [-0.4, 0.0, 0.0], [0.0, 0.0, 0.0]], "center": [1.0, 0.0, 0.0]})));
-    assert!(max_diff(&target, &diag) < 1e-12, "{}", max_diff(&target, &diag));
-    assert!(max_diff(&target, &full) < 1e-12, "{}", max_diff(&target, &full));
+    assert!(
+        max_diff(&target, &diag) < 1e-12,
+        "{}",
+        max_diff(&target, &diag)
+    );
+    assert!(
+        max_diff(&target, &full) < 1e-12,
+        "{}",
+        max_diff(&target, &full)
+    );
     // And the sub-task does something: without it q11 ends elsewhere.
     let none = run(&{
         let mut v = scenario(Value::Null);
-        v["robots"][0]["controller"].as_object_mut().unwrap().remove("subtask");
+        v["robots"][0]["controller"]
+            .as_object_mut()
+            .unwrap()
+            .remove("subtask");
         v
     });
     assert!(max_diff(&target, &none) > 1e-2);
@@ -78,22 +96,40 @@ fn rust_subtask_equals_the_joint_target() {
     let target = run(&v);
     for exact_rate in [true, false] {
         let mut plan = validate(&Scenario::from_value(&v).unwrap()).unwrap();
-        plan.robots[0].subtask =
-            Some(SubtaskPlan::Custom { gain: 20.0, psi: Arc::new(PullFirstJoint { exact_rate }) });
+        plan.robots[0].subtask = Some(SubtaskPlan::Custom {
+            gain: 20.0,
+            psi: Arc::new(PullFirstJoint { exact_rate }),
+        });
         let custom = simulate_plan(&plan, &mut RunControl::default()).unwrap();
         // The exact rate reproduces the built-in path; the central difference of a linear ψ is
         // exact up to rounding.
         let tol = if exact_rate { 1e-12 } else { 1e-7 };
-        assert!(max_diff(&target, &custom) < tol, "exact_rate {exact_rate}: {}", max_diff(&target, &custom));
+        assert!(
+            max_diff(&target, &custom) < tol,
+            "exact_rate {exact_rate}: {}",
+            max_diff(&target, &custom)
+        );
     }
 }
 
 #[test]
 fn quadratic_weights_are_checked() {
     for (weights, center, path) in [
-        (json!([1.0, 0.0]), json!([1.0, 0.0, 0.0]), "robots.0.controller.subtask.weights"),
-        (json!([[1.0, 0.0, 0.0]]), json!([1.0, 0.0, 0.0]), "robots.0.controller.subtask.weights"),
-        (json!([1.0, 0.0, 0.0]), json!([1.0, 0.0]), "robots.0.controller.subtask.center"),
+        (
+            json!([1.0, 0.0]),
+            json!([1.0, 0.0, 0.0]),
+            "robots.0.controller.subtask.weights",
+        ),
+        (
+            json!([[1.0, 0.0, 0.0]]),
+            json!([1.0, 0.0, 0.0]),
+            "robots.0.controller.subtask.weights",
+        ),
+        (
+            json!([1.0, 0.0, 0.0]),
+            json!([1.0, 0.0]),
+            "robots.0.controller.subtask.center",
+        ),
     ] {
         let v = scenario(json!({"kind": "quadratic", "weights": weights, "center": center}));
         let err = netrobots_sim::validate_value(&v).unwrap_err();

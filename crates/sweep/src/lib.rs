@@ -311,7 +311,14 @@ fn run_inner(
                 .collect(),
         }
     });
-    let mut out = outcome_of(run, seed, r.status.divergence(), r.metrics, r.warnings, r.steps);
+    let mut out = outcome_of(
+        run,
+        seed,
+        r.status.divergence(),
+        r.metrics,
+        r.warnings,
+        r.steps,
+    );
     out.trace = trace;
     out
     // `r` (the full history) is dropped here.
@@ -354,11 +361,17 @@ fn sim_failure(run: &RunSpec, seed: u64, e: SimError) -> RunOutcome {
 
 /// A Chapter-5 set-point document (a `setpoint` table): one run of `netrobots_waves`.
 fn run_setpoint_doc(value: &Value, run: &RunSpec, seed: u64) -> RunOutcome {
-    let done = setpoint::validate_setpoint_value(value).and_then(|plan| setpoint::run_setpoint(&plan));
+    let done =
+        setpoint::validate_setpoint_value(value).and_then(|plan| setpoint::run_setpoint(&plan));
     match done {
-        Ok(r) => {
-            outcome_of(run, seed, r.divergence(), r.metrics, r.warnings, r.result.steps)
-        }
+        Ok(r) => outcome_of(
+            run,
+            seed,
+            r.divergence(),
+            r.metrics,
+            r.warnings,
+            r.result.steps,
+        ),
         Err(e) => sim_failure(run, seed, e),
     }
 }
@@ -367,7 +380,8 @@ fn run_setpoint_doc(value: &Value, run: &RunSpec, seed: u64) -> RunOutcome {
 fn run_teleop_doc(value: &Value, run: &RunSpec, seed: u64, cancel: &AtomicBool) -> RunOutcome {
     let mut check = |_t: f64| !cancel.load(Ordering::Relaxed);
     let dt = value.get("dt").and_then(Value::as_f64).unwrap_or(f64::NAN);
-    let done = teleop::validate_teleop_value(value).and_then(|plan| teleop::run_teleop(&plan, &mut check));
+    let done =
+        teleop::validate_teleop_value(value).and_then(|plan| teleop::run_teleop(&plan, &mut check));
     match done {
         Ok(r) => {
             let t_end = r.result.t_secs.last().copied().unwrap_or(0.0);

@@ -31,8 +31,14 @@ fn runs(n: u64) -> Vec<RunSpec> {
         .map(|i| RunSpec {
             index: i,
             assignments: vec![
-                ("robots.1.controller.K_s".into(), json!(0.5 + 0.25 * i as f64)),
-                ("edges.2->3.delay.mean".into(), json!(0.06 + 0.02 * i as f64)),
+                (
+                    "robots.1.controller.K_s".into(),
+                    json!(0.5 + 0.25 * i as f64),
+                ),
+                (
+                    "edges.2->3.delay.mean".into(),
+                    json!(0.06 + 0.02 * i as f64),
+                ),
                 ("robots.2.q0.1".into(), json!(0.1 * i as f64)),
             ],
         })
@@ -43,7 +49,10 @@ fn runs(n: u64) -> Vec<RunSpec> {
 fn outcomes_do_not_depend_on_threads_or_chunks() {
     let base = base();
     let runs = runs(10);
-    let opts = SweepOptions { seed: 42, trace_every: Some(50) };
+    let opts = SweepOptions {
+        seed: 42,
+        trace_every: Some(50),
+    };
     let one = sweep(&base, &runs, &opts, &SweepControl::default(), Some(1)).unwrap();
     let two = sweep(&base, &runs, &opts, &SweepControl::default(), Some(2)).unwrap();
     let mut chunked = Vec::new();
@@ -74,8 +83,12 @@ fn outcomes_do_not_depend_on_threads_or_chunks() {
 fn bad_runs_get_a_status_and_the_others_finish() {
     let base = base();
     let mut rs = runs(5);
-    rs[1].assignments.push(("edges.1->3.delay.value".into(), json!(0.1)));
-    rs[2].assignments.push(("edges.1->2.delay.value".into(), json!(-0.1)));
+    rs[1]
+        .assignments
+        .push(("edges.1->3.delay.value".into(), json!(0.1)));
+    rs[2]
+        .assignments
+        .push(("edges.1->2.delay.value".into(), json!(-0.1)));
     rs[3].assignments.push(("robots.0.q0.7".into(), json!(0.0)));
     rs[4].assignments.push(("dt.x".into(), json!(0.0)));
     let control = SweepControl::default();
@@ -86,10 +99,30 @@ fn bad_runs_get_a_status_and_the_others_finish() {
         out[1].status,
         "invalid: path edges.1->3.delay.value does not exist (no field 1->3 in edges)"
     );
-    assert!(out[2].status.starts_with("invalid: edges.1->2.delay.value: -0.1"), "{}", out[2].status);
-    assert!(out[3].status.contains("index 7 out of range: robots.0.q0 has 2"), "{}", out[3].status);
-    assert!(out[4].status.contains("dt is 0.001, it has no fields"), "{}", out[4].status);
-    assert!(out[1..].iter().all(|o| o.metrics.is_empty() && o.steps == 0));
+    assert!(
+        out[2]
+            .status
+            .starts_with("invalid: edges.1->2.delay.value: -0.1"),
+        "{}",
+        out[2].status
+    );
+    assert!(
+        out[3]
+            .status
+            .contains("index 7 out of range: robots.0.q0 has 2"),
+        "{}",
+        out[3].status
+    );
+    assert!(
+        out[4].status.contains("dt is 0.001, it has no fields"),
+        "{}",
+        out[4].status
+    );
+    assert!(
+        out[1..]
+            .iter()
+            .all(|o| o.metrics.is_empty() && o.steps == 0)
+    );
 }
 
 #[test]
@@ -99,7 +132,14 @@ fn a_diverging_run_is_reported_with_its_time() {
         index: 0,
         assignments: vec![("max_abs_state".into(), json!(0.5))],
     }];
-    let out = sweep(&base, &rs, &SweepOptions::default(), &SweepControl::default(), None).unwrap();
+    let out = sweep(
+        &base,
+        &rs,
+        &SweepOptions::default(),
+        &SweepControl::default(),
+        None,
+    )
+    .unwrap();
     assert_eq!(out[0].status, "diverged");
     assert!(out[0].diverged_at.unwrap() >= 0.0);
     assert!(out[0].reason.as_deref().unwrap().contains("max_abs_state"));
@@ -135,12 +175,23 @@ fn set_point_documents_sweep_over_the_architecture() {
             assignments: vec![("setpoint.architecture".into(), json!(a))],
         })
         .collect();
-    let out = sweep(&base, &runs, &SweepOptions::default(), &SweepControl::default(), Some(2)).unwrap();
+    let out = sweep(
+        &base,
+        &runs,
+        &SweepOptions::default(),
+        &SweepControl::default(),
+        Some(2),
+    )
+    .unwrap();
     assert_eq!(out[0].status, "diverged", "{:?}", out[0]);
     assert!(out[0].diverged_at.unwrap() < 20.0);
     assert_eq!(out[1].status, "finished", "{:?}", out[1]);
     assert!(out[1].metrics["final_error"] < 1e-2, "{:?}", out[1].metrics);
-    assert!(out[2].status.starts_with("invalid: setpoint.architecture"), "{}", out[2].status);
+    assert!(
+        out[2].status.starts_with("invalid: setpoint.architecture"),
+        "{}",
+        out[2].status
+    );
 }
 
 /// Chapter 4 documents too: the `ch4.teleop_damping` pair (human damping, free space) keeps
@@ -165,10 +216,21 @@ fn teleop_documents_sweep_over_the_delays() {
             ],
         })
         .collect();
-    let out = sweep(&base, &runs, &SweepOptions::default(), &SweepControl::default(), Some(2)).unwrap();
+    let out = sweep(
+        &base,
+        &runs,
+        &SweepOptions::default(),
+        &SweepControl::default(),
+        Some(2),
+    )
+    .unwrap();
     for o in &out {
         assert_eq!(o.status, "finished", "{o:?}");
         assert_eq!(o.steps, 2000);
-        assert!(o.metrics["storage_max_over_initial"] <= 1.0 + 1e-9, "{:?}", o.metrics);
+        assert!(
+            o.metrics["storage_max_over_initial"] <= 1.0 + 1e-9,
+            "{:?}",
+            o.metrics
+        );
     }
 }
