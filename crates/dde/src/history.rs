@@ -56,6 +56,8 @@ pub(crate) struct HistoryStore {
     pub(crate) count: usize,
     t_start: Vec<f64>,
     t_end: Vec<f64>,
+    /// `1 / (t_end - t_start)` per slot (a read multiplies instead of dividing).
+    inv_h: Vec<f64>,
     /// `cap * stride` cubic coefficients; `stride = 4 * total_dim`.
     coef: Vec<f64>,
     stride: usize,
@@ -75,6 +77,8 @@ impl HistoryStore {
         self.t_start.resize(self.cap, 0.0);
         self.t_end.clear();
         self.t_end.resize(self.cap, 0.0);
+        self.inv_h.clear();
+        self.inv_h.resize(self.cap, 0.0);
         self.coef.clear();
         self.coef.resize(self.cap * self.stride, 0.0);
         self.hist_values.clear();
@@ -112,6 +116,7 @@ impl HistoryStore {
         let slot = self.count % self.cap;
         self.t_start[slot] = ta;
         self.t_end[slot] = tb;
+        self.inv_h[slot] = 1.0 / (tb - ta);
         let c = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
         let m = c.len() / 4;
         let (y0, y1, y2, y3) = (&y0[..m], &y1[..m], &y2[..m], &y3[..m]);
@@ -140,11 +145,10 @@ impl HistoryStore {
                 Side::Left => s > a + snap && s <= b + snap,
             };
             if hit {
-                let h = b - a;
                 return Loc::At {
                     slot,
-                    theta: ((s - a) / h).clamp(0.0, 1.0),
-                    h,
+                    theta: ((s - a) * self.inv_h[slot]).clamp(0.0, 1.0),
+                    h: b - a,
                 };
             }
             if j + 1 < self.count && s >= b - snap {
@@ -156,11 +160,10 @@ impl HistoryStore {
                 };
                 if hit {
                     cache.set((j + 1, next));
-                    let h = b - a;
                     return Loc::At {
                         slot: next,
-                        theta: ((s - a) / h).clamp(0.0, 1.0),
-                        h,
+                        theta: ((s - a) * self.inv_h[next]).clamp(0.0, 1.0),
+                        h: b - a,
                     };
                 }
             }
@@ -250,11 +253,10 @@ impl HistoryStore {
             _ => {}
         }
         cache.set((j, slot));
-        let h = b - a;
         Loc::At {
             slot,
-            theta: ((s - a) / h).clamp(0.0, 1.0),
-            h,
+            theta: ((s - a) * self.inv_h[slot]).clamp(0.0, 1.0),
+            h: b - a,
         }
     }
 

@@ -140,7 +140,7 @@ impl Delayed<'_> {
     }
 
     /// The first lookup of reader `r` at this evaluation point.
-    #[inline]
+    #[inline(always)]
     fn locate_new(&self, r: ReaderId, st: &ReaderState) -> Option<Loc> {
         let delay = if st.constant_delay.is_nan() {
             self.readers[r.0].delay.delay_secs(self.t)
