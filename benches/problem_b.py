@@ -28,11 +28,16 @@ Rows:
 
 Error: max over the output grid (every 0.05 s) and the four states of |x − x_ref|, with the
 reference netrobots at dt = 1e-4; the reference is cross-checked against JiTCDDE at rtol 1e-10.
-Times: --repeat interleaved rounds, each timing every netrobots dt (--rust-repeat samples), every
-numpy dt and every JiTCDDE rtol once, so all methods see the same load; the tables give the
-median over all samples, and the fastest sample ("best"), which is less affected by other load. Ratios:
-numpy / netrobots at equal dt; JiTCDDE / netrobots at equal error, netrobots' time interpolated log-linearly in
-log(error) between its two bracketing dt (or, outside its range, its nearest point, marked).
+Times: --repeat rounds. The machine's speed changes over seconds (other load, a shared host:
+the same binary runs at 0.45 or 0.85 µs/step from one second to the next), so ratios are taken
+between measurements made back to back: each numpy run is bracketed by netrobots runs at the
+same dt (--rust-repeat samples before and after, together lasting about as long as the numpy
+run, at most 1 s), and each JiTCDDE run by netrobots runs at every dt; a pair's ratio is the other
+tool's time over netrobots' mean time around it, and the table gives the median of the pairs'
+ratios over the rounds ("paired"), beside the ratio of the fastest samples ("best"). Ratios:
+numpy / netrobots at equal dt; JiTCDDE / netrobots at equal error, netrobots' time interpolated
+log-linearly in log(error) between its two bracketing dt (or, outside its range, its nearest
+point, marked). The netrobots rows give the median and fastest of all their samples.
 Writes the table to stdout and `problem_b_work_precision.png` + `problem_b.json` to --out.
 
 The dt are 0.05 … 0.001 chosen to divide the 0.05 s output grid (0.025 and 0.0025 in place of
@@ -87,7 +92,8 @@ def build_example(name: str) -> Path:
     return target_dir() / "release" / "examples" / name
 
 
-def run_rust(binary: Path, dts: list[float], delays: tuple[float, float], repeat: int, variant: str = "full") -> list[dict]:
+def run_rust(binary: Path, dts: list[float], delays: tuple[float, float], repeat: int, variant: str = "full",
+             min_batch: float = 0.005) -> list[dict]:
     cmd = [
         str(binary),
         "--dt",
@@ -102,6 +108,8 @@ def run_rust(binary: Path, dts: list[float], delays: tuple[float, float], repeat
         str(repeat),
         "--variant",
         variant,
+        "--min-batch",
+        repr(min_batch),
     ]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
     runs = json.loads(out)["runs"]
@@ -265,23 +273,45 @@ def main() -> int:
         ode_s: dict[float, list[float]] = {dt: [] for dt in DTS}
         np_s: dict[float, list[float]] = {dt: [] for dt in np_dts}
         jit_s: dict[float, list[float]] = {rtol: [] for rtol in RTOLS}
-        rust_first, np_first, jit_first = {}, {}, {}
-        for _ in range(rounds):
-            for r in run_rust(binary, DTS, delays, args.rust_repeat):
+        # Paired measurements: (other tool's time, netrobots' mean time around it).
+        np_pairs: dict[float, list[tuple[float, float]]] = {dt: [] for dt in np_dts}
+        jit_pairs: dict[float, list[tuple[float, dict[float, float]]]] = {rtol: [] for rtol in RTOLS}
+        rust_first = {r["dt"]: r for r in run_rust(binary, DTS, delays, 1)}
+        np_first, jit_first = {}, {}
+
+        def rust_around(dts: list[float], secs_hint: float) -> list[dict]:
+            """netrobots samples lasting about half of `secs_hint` (at most 0.5 s): one call."""
+            n = args.rust_repeat
+            batch = max(0.005, min(0.5, secs_hint / 2) / (n * len(dts)))
+            runs = run_rust(binary, dts, delays, n, min_batch=batch)
+            for r in runs:
                 rust_s[r["dt"]] += r["secs"]
-                rust_first.setdefault(r["dt"], r)
-            for r in run_rust(binary, DTS, delays, args.rust_repeat, variant="ode"):
-                ode_s[r["dt"]] += r["secs"]
+            return runs
+
+        for _ in range(rounds):
             for dt in np_dts:
+                hint = 250e-6 * T_END / dt  # rough numpy time: sets how long netrobots runs around it
+                before = rust_around([dt], hint)[0]["secs"]
                 start = time.perf_counter()
                 steps, rec = npb.integrate_multi(npb.ProblemB(delays), dt, T_END, record_every=round(EVERY / dt))
-                np_s[dt].append(time.perf_counter() - start)
+                wall = time.perf_counter() - start
+                after = rust_around([dt], hint)[0]["secs"]
+                np_s[dt].append(wall)
+                np_pairs[dt].append((wall, statistics.fmean(before + after)))
                 np_first.setdefault(dt, (steps, np.asarray(rec)))
+            for r in run_rust(binary, DTS, delays, args.rust_repeat, variant="ode"):
+                ode_s[r["dt"]] += r["secs"]
             if dde is not None:
                 for rtol in RTOLS:
+                    before = rust_around(DTS, 0.02)
                     x, wall = run_jitcdde(dde, delays, rtol, grid, X0)
+                    after = rust_around(DTS, 0.02)
+                    means = {b["dt"]: statistics.fmean(b["secs"] + a["secs"]) for b, a in zip(before, after)}
                     jit_s[rtol].append(wall)
+                    jit_pairs[rtol].append((wall, means))
                     jit_first.setdefault(rtol, x)
+            else:
+                rust_around(DTS, 0.02)
         steps_of = {dt: rust_first[dt]["steps"] for dt in DTS}
         rows = [
             dict(method="netrobots", param=dt, steps=steps_of[dt], err=max_err(rust_first[dt]["x"], ref),
@@ -307,7 +337,7 @@ def main() -> int:
         if check is not None:
             print(f"cross-check: max |netrobots(dt=1e-4) − JiTCDDE(rtol={RTOL_CHECK:g}, atol={RTOL_CHECK * 1e-2:g})| = {check:.2e}")
             print(f"JiTCDDE compile time (once, not in the times below): {compile_secs:.2f} s")
-        hdr = f"{'method':<10}{'dt / rtol':>10}{'steps':>7}{'max error':>11}{'median ms':>11}{'best ms':>10}{'µs/step':>9}  ratio (median; best)"
+        hdr = f"{'method':<10}{'dt / rtol':>10}{'steps':>7}{'max error':>11}{'median ms':>11}{'best ms':>10}{'µs/step':>9}  ratio (paired median; best)"
         print(hdr)
         print("-" * (len(hdr) + 40))
 
@@ -320,14 +350,17 @@ def main() -> int:
             line(r, str(r["steps"]), f"{r['secs'] / r['steps'] * 1e6:.2f}", extra)
         for r in np_rows:
             rr = rust_by_dt[r["param"]]
-            r["ratio"], r["ratio_best"] = r["secs"] / rr["secs"], r["best"] / rr["best"]
+            r["ratio"] = statistics.median(w / m for w, m in np_pairs[r["param"]])
+            r["ratio_best"] = r["best"] / rr["best"]
             line(r, str(r["steps"]), f"{r['secs'] / r['steps'] * 1e6:.1f}",
                  f"numpy/netrobots at equal dt: {r['ratio']:.0f}x; {r['ratio_best']:.0f}x")
         best_curve = [(r["err"], r["best"]) for r in rows]
         for r in jit_rows:
             w, how = interp_time(r["err"], curve)
             wb, _ = interp_time(r["err"], best_curve)
-            r["ratio"], r["ratio_best"], r["how"] = r["secs"] / w, r["best"] / wb, how
+            paired = [wall / interp_time(r["err"], [(q["err"], means[q["param"]]) for q in rows])[0]
+                      for wall, means in jit_pairs[r["param"]]]
+            r["ratio"], r["ratio_best"], r["how"] = statistics.median(paired), r["best"] / wb, how
             line(r, "-", "-", f"JiTCDDE/netrobots at equal error: {r['ratio']:.1f}x; {r['ratio_best']:.1f}x "
                  f"({how}; netrobots {w * 1e3:.3f} ms)")
         for key, label, goal in (("numpy", "numpy at equal dt", 300), ("jitcdde", "JiTCDDE at equal error", 10)):
@@ -336,7 +369,7 @@ def main() -> int:
                 continue
             med = [r["ratio"] for r in pts]
             bst = [r["ratio_best"] for r in pts]
-            print(f"target >= {goal}x {label}: median-time ratios {min(med):.1f}-{max(med):.1f}x (median {statistics.median(med):.1f}x), "
+            print(f"target >= {goal}x {label}: paired ratios {min(med):.1f}-{max(med):.1f}x (median {statistics.median(med):.1f}x), "
                   f"best-time ratios {min(bst):.1f}-{max(bst):.1f}x -> {'met' if min(med) >= goal else 'NOT met at every point'}")
         report["delay_sets"].append(
             dict(delays=delays, check=check, rows=rows, numpy=np_rows, jitcdde=jit_rows,

@@ -31,8 +31,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use netrobots_dde::{
-    ChannelId, ChannelKind, DdeError, Delay, Delayed, History, Integrator, Layout, Outputs, Params,
-    ReaderId, Status, System,
+    DdeError, Delay, Delayed, History, Integrator, Layout, Params, ReaderId, Status, System,
 };
 
 const X0: [f64; 4] = [0.5, 0.0, -0.3, 0.0];
@@ -42,8 +41,6 @@ const X0: [f64; 4] = [0.5, 0.0, -0.3, 0.0];
 /// `--variant ode`); `CHEAP` replaces `sin` by its argument (`--variant cheap`, a linear
 /// system: for timing only). Constant parameters, so each variant compiles to its own code.
 struct ProblemB<const ODE: bool, const CHEAP: bool> {
-    ch1: ChannelId,
-    ch2: ChannelId,
     /// Pendulum 1 reads pendulum 2 through `T1`.
     r1: ReaderId,
     /// Pendulum 2 reads pendulum 1 through `T2`.
@@ -54,12 +51,13 @@ impl<const ODE: bool, const CHEAP: bool> ProblemB<ODE, CHEAP> {
     /// The system and its layout (empty for `ODE`).
     fn new(t1: f64, t2: f64) -> Result<(Self, Layout), DdeError> {
         let mut layout = Layout::new();
-        // Channels (q_i, q̇_i); their past is the initial state, held constant.
-        let ch1 = layout.add_channel("p1", 2, ChannelKind::State, History::InitialState)?;
-        let ch2 = layout.add_channel("p2", 2, ChannelKind::State, History::InitialState)?;
+        // Channels (q_i, q̇_i) = state slices x[0..2], x[2..4] (the integrator fills them, so
+        // the system has no `outputs`); their past is the initial state, held constant.
+        let ch1 = layout.add_state_channel("p1", 0, 2, History::InitialState)?;
+        let ch2 = layout.add_state_channel("p2", 2, 2, History::InitialState)?;
         let r1 = layout.add_reader(ch2, Delay::constant(t1)?)?;
         let r2 = layout.add_reader(ch1, Delay::constant(t2)?)?;
-        let sys = Self { ch1, ch2, r1, r2 };
+        let sys = Self { r1, r2 };
         Ok((sys, if ODE { Layout::new() } else { layout }))
     }
 
@@ -92,14 +90,6 @@ impl<const ODE: bool, const CHEAP: bool> System for ProblemB<ODE, CHEAP> {
         dx[1] = -9.81 * Self::sin(q1) - 0.5 * v1 + tau1;
         dx[2] = v2;
         dx[3] = -9.81 * Self::sin(q2) - 0.5 * v2 + tau2;
-    }
-
-    #[inline]
-    fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
-        if !ODE {
-            out.set(self.ch1, &x[0..2]);
-            out.set(self.ch2, &x[2..4]);
-        }
     }
 }
 

@@ -69,6 +69,9 @@ pub(crate) struct ChannelSpec {
     pub(crate) offset: usize,
     /// Whether any reader reads it (else only its values at the nodes matter: recording).
     pub(crate) read: bool,
+    /// For a channel that is a slice of the state, the first state index: the integrator
+    /// copies `x[start..start + dim]` itself and [`crate::System::outputs`] need not write it.
+    pub(crate) state_slice: Option<usize>,
 }
 
 #[derive(Debug, Clone)]
@@ -142,9 +145,46 @@ impl Layout {
             history,
             offset: self.total_dim,
             read: false,
+            state_slice: None,
         });
         self.total_dim += dim;
         Ok(id)
+    }
+
+    /// Adds a channel that is the slice `x[start..start + dim]` of the state (a delayed state
+    /// component, the common case). The integrator fills it from the state at every
+    /// evaluation point, so [`crate::System::outputs`] need not write it; when every channel is
+    /// such a slice, `outputs` is not called at all. Its kind is [`ChannelKind::State`]; the
+    /// slice is checked against the state dimension when a run starts.
+    ///
+    /// ```
+    /// use netrobots_dde::{History, Layout};
+    /// let mut layout = Layout::new();
+    /// let q = layout.add_state_channel("q", 2, 3, History::InitialState).unwrap();
+    /// assert_eq!(layout.channel_dim(q), Some(3));
+    /// assert_eq!(layout.channel_state_slice(q), Some(2..5));
+    /// ```
+    pub fn add_state_channel(
+        &mut self,
+        name: &str,
+        start: usize,
+        dim: usize,
+        history: History,
+    ) -> Result<ChannelId, DdeError> {
+        let id = self.add_channel(name, dim, ChannelKind::State, history)?;
+        self.channels[id.0].state_slice = Some(start);
+        Ok(id)
+    }
+
+    /// The state range a channel added by [`Layout::add_state_channel`] copies.
+    pub fn channel_state_slice(&self, c: ChannelId) -> Option<std::ops::Range<usize>> {
+        let ch = self.channels.get(c.0)?;
+        ch.state_slice.map(|s| s..s + ch.dim)
+    }
+
+    /// Whether every channel is a state slice (then the integrator never calls `outputs`).
+    pub(crate) fn all_state_slices(&self) -> bool {
+        self.channels.iter().all(|c| c.state_slice.is_some())
     }
 
     /// Adds a reader of `channel` through `delay`.

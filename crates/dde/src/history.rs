@@ -134,7 +134,7 @@ impl HistoryStore {
     /// Finds the interval holding time `s`: the reader's cached interval or the next one when
     /// `s` is inside it or on the node the side asks for (what regular steps with a constant
     /// or slowly varying delay meet), else [`HistoryStore::locate_walk`].
-    #[inline]
+    #[inline(always)]
     pub(crate) fn locate(&self, s: f64, side: Side, cache: &Cell<(usize, usize)>) -> Loc {
         let (j, slot) = cache.get();
         let snap = self.snap;

@@ -218,6 +218,10 @@ pub struct Integrator {
     store: HistoryStore,
     /// Per reader: channel slice, constant delay, memo, last interval.
     reader_state: Vec<ReaderState>,
+    /// Channels that are state slices: `(state start, channel offset, dim)`.
+    state_slices: Vec<(usize, usize, usize)>,
+    /// Whether some channel is not a state slice (then `System::outputs` is called).
+    call_outputs: bool,
     /// Number of the last evaluation point handed out (see `Memo`); never reset.
     point: u64,
     /// Quintic Hermite weights at θ = 1/3, 2/3 for the last step-length ratio `a`.
@@ -280,8 +284,16 @@ impl Integrator {
                 }
             })
             .collect();
+        let state_slices = layout
+            .channels
+            .iter()
+            .filter_map(|c| c.state_slice.map(|start| (start, c.offset, c.dim)))
+            .collect();
+        let call_outputs = !layout.all_state_slices();
         Ok(Self {
             reader_state,
+            state_slices,
+            call_outputs,
             point: 0,
             layout,
             params,
@@ -463,6 +475,23 @@ impl Integrator {
                 got: x0.len(),
             });
         }
+        if let Some(c) = self
+            .layout
+            .channels
+            .iter()
+            .find(|c| c.state_slice.is_some_and(|s| s + c.dim > n))
+        {
+            let start = c.state_slice.unwrap_or(0);
+            return Err(DdeError::DimensionMismatch {
+                what: format!(
+                    "state slice {start}..{} of channel '{}' (the state's dimension)",
+                    start + c.dim,
+                    c.name
+                ),
+                expected: n,
+                got: start + c.dim,
+            });
+        }
         self.n = n;
         self.t_end = t_end_secs;
         self.last_node = ((t_end_secs / dt) - 1e-9).ceil().max(1.0) as usize;
@@ -619,7 +648,6 @@ impl Integrator {
         dest: Dest,
         point: u64,
     ) {
-        let d = delayed!(self, t, side, point);
         let x: &[f64] = match sel {
             StateSel::X => &self.x,
             StateSel::XNew => &self.x_new,
@@ -631,14 +659,20 @@ impl Integrator {
             Dest::Y23 => &mut self.y23,
             Dest::YLeft => &mut self.y_left,
         };
-        let inner = matches!(dest, Dest::Y13 | Dest::Y23);
-        let mut out = Outputs {
-            values,
-            channels: &self.layout.channels,
-            fault: &self.fault,
-            inner,
-        };
-        sys.outputs(t, x, &d, &mut out);
+        if self.call_outputs {
+            let d = delayed!(self, t, side, point);
+            let inner = matches!(dest, Dest::Y13 | Dest::Y23);
+            let mut out = Outputs {
+                values: &mut *values,
+                channels: &self.layout.channels,
+                fault: &self.fault,
+                inner,
+            };
+            sys.outputs(t, x, &d, &mut out);
+        }
+        for &(start, offset, dim) in &self.state_slices {
+            copy_short(&mut values[offset..offset + dim], &x[start..start + dim]);
+        }
     }
 
     fn record(&mut self) {
@@ -873,6 +907,25 @@ impl Integrator {
                 return Ok(st);
             }
         }
+    }
+}
+
+/// `dst.copy_from_slice(src)` without a `memcpy` call for the short slices channels are
+/// (a call per channel and evaluation point costs more than the copy).
+#[inline]
+fn copy_short(dst: &mut [f64], src: &[f64]) {
+    fn fixed<const N: usize>(dst: &mut [f64], src: &[f64]) {
+        let s: &[f64; N] = src.try_into().expect("same length");
+        let d: &mut [f64; N] = dst.try_into().expect("same length");
+        *d = *s;
+    }
+    match dst.len() {
+        1 => fixed::<1>(dst, src),
+        2 => fixed::<2>(dst, src),
+        3 => fixed::<3>(dst, src),
+        4 => fixed::<4>(dst, src),
+        6 => fixed::<6>(dst, src),
+        _ => dst.copy_from_slice(src),
     }
 }
 

@@ -24,7 +24,9 @@ pub trait System {
     /// Writes `dx/dt = f(t, x, delayed channels)` into `dxdt` (same length as `x`).
     fn rhs(&mut self, t_secs: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]);
 
-    /// Writes the value of **every** channel at time `t_secs` into `out`.
+    /// Writes the value of **every** channel at time `t_secs` into `out`, except channels added
+    /// by [`crate::Layout::add_state_channel`], which the integrator fills from the state (and
+    /// when every channel is one of those, this is never called).
     ///
     /// State channels depend on `(t, x)`; algebraic channels may also read other channels
     /// through `delayed` (never their own current value: every loop needs a positive delay).

@@ -1,5 +1,5 @@
 //! History window bound, refusals with typed errors, divergence status, chunked driving, and
-//! vector channels.
+//! vector and state-slice channels.
 
 use netrobots_dde::test_problems::{DelayLine, Manufactured, OscillatorChain, ScalarLag};
 use netrobots_dde::{
@@ -380,4 +380,73 @@ fn constant_history_and_send() {
     .unwrap();
     integ.run(&mut Reads(r, c), &[1.0], 0.5).unwrap();
     assert!((integ.state()[0] - 0.0).abs() < 1e-13);
+}
+
+/// `u' = 0`, `x' = −x(t − 1)` with `x = 1` for `t ≤ 0`, the delayed `x` taken from the channel
+/// `x[1..2]`, filled either by the integrator (a state-slice channel, no `outputs`) or by the
+/// system's `outputs`. Method of steps: `x(2) = 1 − 2 + 2²/2 − ... = −1/2` exactly on `[1, 2]`
+/// (`x(t) = 1 − t + (t − 1)²/2`).
+#[test]
+fn state_slice_channels_need_no_outputs() {
+    struct Lag {
+        r: ReaderId,
+        ch: Option<netrobots_dde::ChannelId>,
+    }
+    impl System for Lag {
+        fn state_dim(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, _t: f64, _x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+            dx[0] = 0.0;
+            dx[1] = -d.read(self.r);
+        }
+        fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+            // Only the plain-channel variant writes; a state-slice run never calls this.
+            match self.ch {
+                Some(ch) => out.set(ch, &x[1..2]),
+                None => panic!("outputs called although every channel is a state slice"),
+            }
+        }
+    }
+    let run = |slice: bool| {
+        let mut layout = Layout::new();
+        let ch = if slice {
+            layout.add_state_channel("x", 1, 1, History::InitialState)
+        } else {
+            layout.add_channel("x", 1, ChannelKind::State, History::InitialState)
+        }
+        .unwrap();
+        assert_eq!(layout.channel_state_slice(ch), slice.then_some(1..2));
+        let r = layout.add_reader(ch, Delay::constant(1.0).unwrap()).unwrap();
+        let mut sys = Lag {
+            r,
+            ch: (!slice).then_some(ch),
+        };
+        let params = Params {
+            dt_secs: 0.01,
+            ..Params::default()
+        };
+        let mut integ = Integrator::new(layout, params).unwrap();
+        assert_eq!(integ.run(&mut sys, &[7.0, 1.0], 2.0).unwrap(), Status::Finished);
+        (integ.state().to_vec(), integ.recording().channels().to_vec())
+    };
+    let (x_slice, y_slice) = run(true);
+    let (x_plain, y_plain) = run(false);
+    assert!((x_slice[1] + 0.5).abs() < 1e-10, "x(2) = {}", x_slice[1]);
+    assert_eq!(x_slice[0], 7.0);
+    // The same numbers either way, and the recorded channel is the state component.
+    assert_eq!(x_slice, x_plain);
+    assert_eq!(y_slice, y_plain);
+
+    // A slice past the end of the state is refused when the run starts, naming the channel.
+    let mut layout = Layout::new();
+    let ch = layout
+        .add_state_channel("tail", 1, 2, History::InitialState)
+        .unwrap();
+    let r = layout.add_reader(ch, Delay::constant(1.0).unwrap()).unwrap();
+    let mut integ = Integrator::new(layout, Params::default()).unwrap();
+    let err = integ
+        .run(&mut Lag { r, ch: None }, &[0.0, 1.0], 1.0)
+        .unwrap_err();
+    assert!(err.to_string().contains("'tail'"), "{err}");
 }
