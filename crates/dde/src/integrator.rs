@@ -284,11 +284,15 @@ impl Integrator {
                 }
             })
             .collect();
-        let state_slices = layout
-            .channels
-            .iter()
-            .filter_map(|c| c.state_slice.map(|start| (start, c.offset, c.dim)))
-            .collect();
+        // Adjacent slices that continue each other in both vectors are copied as one.
+        let mut state_slices: Vec<(usize, usize, usize)> = Vec::new();
+        for c in &layout.channels {
+            let Some(start) = c.state_slice else { continue };
+            match state_slices.last_mut() {
+                Some((s, o, d)) if *s + *d == start && *o + *d == c.offset => *d += c.dim,
+                _ => state_slices.push((start, c.offset, c.dim)),
+            }
+        }
         let call_outputs = !layout.all_state_slices();
         Ok(Self {
             reader_state,
@@ -651,7 +655,8 @@ impl Integrator {
         let x: &[f64] = match sel {
             StateSel::X => &self.x,
             StateSel::XNew => &self.x_new,
-            StateSel::Xs => &self.xs,
+            StateSel::K2 => &self.k2,
+            StateSel::K3 => &self.k3,
         };
         let values: &mut [f64] = match dest {
             Dest::YRight => &mut self.y_right,
@@ -798,36 +803,37 @@ impl Integrator {
                     );
                 }
             }
-            for (k, (th, dest)) in [(1.0 / 3.0, Dest::Y13), (2.0 / 3.0, Dest::Y23)]
-                .into_iter()
-                .enumerate()
-            {
-                if quintic {
-                    let w = self.quintic_cache.1[k];
-                    let wh = [w[0], w[1] * h, w[2], w[3] * h, w[4], w[5] * h];
-                    combine6(
-                        &mut self.xs,
-                        wh,
-                        [
-                            &self.x_prev,
-                            &self.f_prev,
-                            &self.x,
-                            &self.f_right,
-                            &self.x_new,
-                            &self.f_new,
-                        ],
-                    );
-                } else {
-                    let w = cubic_hermite_weights(th);
-                    let wh = [w[0], w[1] * h, w[2], w[3] * h];
-                    combine4(
-                        &mut self.xs,
-                        wh,
-                        [&self.x, &self.f_right, &self.x_new, &self.f_new],
-                    );
-                }
+            // Both samples in one pass, into the stage buffers k2, k3 (free once x_b is known).
+            if quintic {
+                let scale = |w: [f64; 6]| [w[0], w[1] * h, w[2], w[3] * h, w[4], w[5] * h];
+                let [w13, w23] = self.quintic_cache.1.map(scale);
+                combine6_pair(
+                    (&mut self.k2, &mut self.k3),
+                    (w13, w23),
+                    [
+                        &self.x_prev,
+                        &self.f_prev,
+                        &self.x,
+                        &self.f_right,
+                        &self.x_new,
+                        &self.f_new,
+                    ],
+                );
+            } else {
+                let scale = |w: [f64; 4]| [w[0], w[1] * h, w[2], w[3] * h];
+                let [w13, w23] = [1.0 / 3.0, 2.0 / 3.0].map(|th| scale(cubic_hermite_weights(th)));
+                combine4_pair(
+                    (&mut self.k2, &mut self.k3),
+                    (w13, w23),
+                    [&self.x, &self.f_right, &self.x_new, &self.f_new],
+                );
+            }
+            for (th, sel, dest) in [
+                (1.0 / 3.0, StateSel::K2, Dest::Y13),
+                (2.0 / 3.0, StateSel::K3, Dest::Y23),
+            ] {
                 let g = self.next_point();
-                self.outputs_at(sys, ta + th * h, Side::Right, StateSel::Xs, dest, g);
+                self.outputs_at(sys, ta + th * h, Side::Right, sel, dest, g);
             }
             // Same time, side and history as stage 4: the same evaluation point.
             self.outputs_at(sys, tb, Side::Left, StateSel::XNew, Dest::YLeft, p_end);
@@ -947,23 +953,30 @@ fn rk4_combine(out: &mut [f64], x: &[f64], h6: f64, k: [&[f64]; 4]) {
     }
 }
 
-/// `out = Σ_j w_j v_j` over four vectors (the cubic Hermite interpolant).
+/// `out.0 = Σ_j w.0_j v_j`, `out.1 = Σ_j w.1_j v_j` over four vectors (the cubic Hermite
+/// interpolant at two points).
 #[inline]
-fn combine4(out: &mut [f64], w: [f64; 4], v: [&[f64]; 4]) {
-    let n = out.len();
+fn combine4_pair(out: (&mut [f64], &mut [f64]), w: ([f64; 4], [f64; 4]), v: [&[f64]; 4]) {
+    let n = out.0.len();
+    let (o1, o2) = (&mut out.0[..n], &mut out.1[..n]);
     let [a, b, c, d] = v.map(|s| &s[..n]);
+    let (p, q) = w;
     for i in 0..n {
-        out[i] = w[0] * a[i] + w[1] * b[i] + w[2] * c[i] + w[3] * d[i];
+        o1[i] = p[0] * a[i] + p[1] * b[i] + p[2] * c[i] + p[3] * d[i];
+        o2[i] = q[0] * a[i] + q[1] * b[i] + q[2] * c[i] + q[3] * d[i];
     }
 }
 
-/// `out = Σ_j w_j v_j` over six vectors (the quintic Hermite interpolant).
+/// The same over six vectors (the quintic Hermite interpolant at two points).
 #[inline]
-fn combine6(out: &mut [f64], w: [f64; 6], v: [&[f64]; 6]) {
-    let n = out.len();
+fn combine6_pair(out: (&mut [f64], &mut [f64]), w: ([f64; 6], [f64; 6]), v: [&[f64]; 6]) {
+    let n = out.0.len();
+    let (o1, o2) = (&mut out.0[..n], &mut out.1[..n]);
     let [a, b, c, d, e, f] = v.map(|s| &s[..n]);
+    let (p, q) = w;
     for i in 0..n {
-        out[i] = w[0] * a[i] + w[1] * b[i] + w[2] * c[i] + w[3] * d[i] + w[4] * e[i] + w[5] * f[i];
+        o1[i] = p[0] * a[i] + p[1] * b[i] + p[2] * c[i] + p[3] * d[i] + p[4] * e[i] + p[5] * f[i];
+        o2[i] = q[0] * a[i] + q[1] * b[i] + q[2] * c[i] + q[3] * d[i] + q[4] * e[i] + q[5] * f[i];
     }
 }
 
@@ -1043,7 +1056,9 @@ mod tests {
 enum StateSel {
     X,
     XNew,
-    Xs,
+    /// The Hermite samples at θ = 1/3, 2/3 (kept in the stage buffers k2, k3).
+    K2,
+    K3,
 }
 
 #[derive(Clone, Copy)]

@@ -417,7 +417,9 @@ fn state_slice_channels_need_no_outputs() {
         }
         .unwrap();
         assert_eq!(layout.channel_state_slice(ch), slice.then_some(1..2));
-        let r = layout.add_reader(ch, Delay::constant(1.0).unwrap()).unwrap();
+        let r = layout
+            .add_reader(ch, Delay::constant(1.0).unwrap())
+            .unwrap();
         let mut sys = Lag {
             r,
             ch: (!slice).then_some(ch),
@@ -427,8 +429,14 @@ fn state_slice_channels_need_no_outputs() {
             ..Params::default()
         };
         let mut integ = Integrator::new(layout, params).unwrap();
-        assert_eq!(integ.run(&mut sys, &[7.0, 1.0], 2.0).unwrap(), Status::Finished);
-        (integ.state().to_vec(), integ.recording().channels().to_vec())
+        assert_eq!(
+            integ.run(&mut sys, &[7.0, 1.0], 2.0).unwrap(),
+            Status::Finished
+        );
+        (
+            integ.state().to_vec(),
+            integ.recording().channels().to_vec(),
+        )
     };
     let (x_slice, y_slice) = run(true);
     let (x_plain, y_plain) = run(false);
@@ -443,7 +451,9 @@ fn state_slice_channels_need_no_outputs() {
     let ch = layout
         .add_state_channel("tail", 1, 2, History::InitialState)
         .unwrap();
-    let r = layout.add_reader(ch, Delay::constant(1.0).unwrap()).unwrap();
+    let r = layout
+        .add_reader(ch, Delay::constant(1.0).unwrap())
+        .unwrap();
     let mut integ = Integrator::new(layout, Params::default()).unwrap();
     let err = integ
         .run(&mut Lag { r, ch: None }, &[0.0, 1.0], 1.0)
