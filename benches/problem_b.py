@@ -26,13 +26,13 @@ Rows:
   jitcdde 1.8.3's method adds each propagated delay to the *current* time, i.e. lands on
   cumulative sums — 0.3, 0.8 instead of 0.3, 0.5 — see `land_on_discontinuities`).
 
-Error: max over the output grid (every 0.05 s) and the four states of |x − x_ref|, with the
+Error: max over the output grid (every 0.1 s) and the four states of |x − x_ref|, with the
 reference netrobots at dt = 1e-4; the reference is cross-checked against JiTCDDE at rtol 1e-10.
 Times: --repeat rounds. The machine's speed changes over seconds (other load, a shared host:
 the same binary runs at 0.45 or 0.85 µs/step from one second to the next), so ratios are taken
-between measurements made back to back: each numpy run is bracketed by netrobots runs at the
-same dt (--rust-repeat samples before and after, together lasting about as long as the numpy
-run, at most 1 s), and each JiTCDDE run by netrobots runs at every dt; a pair's ratio is the other
+between measurements made back to back: each numpy run (repeated to last >= 0.5 s when one
+run is shorter) is bracketed by netrobots runs at the same dt (--rust-repeat samples before and
+after, together lasting about as long as the numpy runs, at most 1 s), and each JiTCDDE run by netrobots runs at every dt; a pair's ratio is the other
 tool's time over netrobots' mean time around it, and the table gives the median of the pairs'
 ratios over the rounds ("paired"), beside the ratio of the fastest samples ("best"). Ratios:
 numpy / netrobots at equal dt; JiTCDDE / netrobots at equal error, netrobots' time interpolated
@@ -40,8 +40,9 @@ log-linearly in log(error) between its two bracketing dt (or, outside its range,
 point, marked). The netrobots rows give the median and fastest of all their samples.
 Writes the table to stdout and `problem_b_work_precision.png` + `problem_b.json` to --out.
 
-The dt are 0.05 … 0.001 chosen to divide the 0.05 s output grid (0.025 and 0.0025 in place of
-0.02 and 0.002). The "plain-ODE" note on the netrobots rows is the same right-hand side coupled
+The dt are 0.1 … 0.001 chosen to divide the 0.1 s output grid (0.025 and 0.0025 in place of
+0.02 and 0.002); the coarsest is there so that JiTCDDE's loosest tolerance (error ~1.6e-4) falls
+between two netrobots points instead of beyond them. The "plain-ODE" note on the netrobots rows is the same right-hand side coupled
 without delay through an empty layout (`--variant ode` of the example): the difference is the
 cost of the history. Wall times depend on the machine and its load; the ratios are what the
 run compares.
@@ -68,9 +69,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import dde_numpy_baseline as npb  # noqa: E402
 
 T_END = 20.0
-EVERY = 0.05
+EVERY = 0.1
 X0 = [0.5, 0.0, -0.3, 0.0]
-DTS = [0.05, 0.025, 0.01, 0.005, 0.0025, 0.001]
+DTS = [0.1, 0.05, 0.025, 0.01, 0.005, 0.0025, 0.001]
 DT_REF = 1e-4
 RTOLS = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
 RTOL_CHECK = 1e-10
@@ -290,14 +291,18 @@ def main() -> int:
 
         for _ in range(rounds):
             for dt in np_dts:
-                hint = 250e-6 * T_END / dt  # rough numpy time: sets how long netrobots runs around it
-                before = rust_around([dt], hint)[0]["secs"]
-                start = time.perf_counter()
-                steps, rec = npb.integrate_multi(npb.ProblemB(delays), dt, T_END, record_every=round(EVERY / dt))
-                wall = time.perf_counter() - start
-                after = rust_around([dt], hint)[0]["secs"]
-                np_s[dt].append(wall)
-                np_pairs[dt].append((wall, statistics.fmean(before + after)))
+                hint = 250e-6 * T_END / dt  # rough numpy time per run
+                # Short numpy runs are repeated so that a pair compares windows of >= 0.5 s.
+                n_np = max(1, round(0.5 / hint))
+                before = rust_around([dt], hint * n_np)[0]["secs"]
+                walls = []
+                for _ in range(n_np):
+                    start = time.perf_counter()
+                    steps, rec = npb.integrate_multi(npb.ProblemB(delays), dt, T_END, record_every=round(EVERY / dt))
+                    walls.append(time.perf_counter() - start)
+                after = rust_around([dt], hint * n_np)[0]["secs"]
+                np_s[dt] += walls
+                np_pairs[dt].append((statistics.fmean(walls), statistics.fmean(before + after)))
                 np_first.setdefault(dt, (steps, np.asarray(rec)))
             for r in run_rust(binary, DTS, delays, args.rust_repeat, variant="ode"):
                 ode_s[r["dt"]] += r["secs"]
