@@ -149,7 +149,7 @@ impl Graph {
             for j in 0..n {
                 if i != j && l[(i, j)] != 0.0 {
                     let w = -l[(i, j)];
-                    if !(w > 0.0) || !w.is_finite() {
+                    if !w.is_finite() || w <= 0.0 {
                         return Err(GraphError::Invalid {
                             field: format!("laplacian[{i}][{j}]"),
                             value: l[(i, j)].to_string(),

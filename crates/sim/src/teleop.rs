@@ -1192,6 +1192,7 @@ pub fn run_teleop(
 mod tests {
     use super::*;
 
+    #[allow(clippy::approx_constant)] // 3.14 is a link mass in kg (the preset data), not π
     fn doc() -> serde_json::Value {
         serde_json::json!({
             "name": "t", "t_final": 0.5, "dt": 5e-3,

@@ -13,7 +13,7 @@ fn scenario(subtask: Value) -> Value {
     json!({
         "name": "user sub-task", "t_final": 2.0, "dt": 1e-3,
         "trajectory": {"space": "task", "offset": [1.2, 1.0],
-                       "terms": [{"amplitude": [0.5, 0.3], "omega": [1.0, 1.0], "phase": [0.0, 1.5707963267948966]}]},
+                       "terms": [{"amplitude": [0.5, 0.3], "omega": [1.0, 1.0], "phase": [0.0, std::f64::consts::FRAC_PI_2]}]},
         "robots": [{
             "q0": [0.8, 1.2, 0.4],
             "model": {"kind": "planar", "lengths": [1.2, 0.9, 0.8], "masses": [1.1, 0.8, 0.5],
