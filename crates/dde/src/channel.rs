@@ -182,11 +182,6 @@ impl Layout {
         ch.state_slice.map(|s| s..s + ch.dim)
     }
 
-    /// Whether every channel is a state slice (then the integrator never calls `outputs`).
-    pub(crate) fn all_state_slices(&self) -> bool {
-        self.channels.iter().all(|c| c.state_slice.is_some())
-    }
-
     /// Adds a reader of `channel` through `delay`.
     pub fn add_reader(&mut self, channel: ChannelId, delay: Delay) -> Result<ReaderId, DdeError> {
         if channel.0 >= self.channels.len() {

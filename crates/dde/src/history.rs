@@ -137,38 +137,43 @@ impl HistoryStore {
     #[inline(always)]
     pub(crate) fn locate(&self, s: f64, side: Side, cache: &Cell<(usize, usize)>) -> Loc {
         let (j, slot) = cache.get();
-        let snap = self.snap;
         if j < self.count && j + self.cap >= self.count {
-            let (a, b) = (self.t_start[slot], self.t_end[slot]);
-            let hit = match side {
-                Side::Right => s >= a - snap && s < b - snap,
-                Side::Left => s > a + snap && s <= b + snap,
-            };
-            if hit {
-                return Loc::At {
-                    slot,
-                    theta: ((s - a) * self.inv_h[slot]).clamp(0.0, 1.0),
-                    h: b - a,
-                };
+            if let Some(loc) = self.at_if_inside(slot, s, side) {
+                return loc;
             }
-            if j + 1 < self.count && s >= b - snap {
-                let next = if slot + 1 == self.cap { 0 } else { slot + 1 };
-                let (a, b) = (self.t_start[next], self.t_end[next]);
-                let hit = match side {
-                    Side::Right => s >= a - snap && s < b - snap,
-                    Side::Left => s > a + snap && s <= b + snap,
-                };
-                if hit {
-                    cache.set((j + 1, next));
-                    return Loc::At {
-                        slot: next,
-                        theta: ((s - a) * self.inv_h[next]).clamp(0.0, 1.0),
-                        h: b - a,
-                    };
-                }
+            let next = if slot + 1 == self.cap { 0 } else { slot + 1 };
+            if j + 1 < self.count
+                && let Some(loc) = self.at_if_inside(next, s, side)
+            {
+                cache.set((j + 1, next));
+                return loc;
             }
         }
         self.locate_walk(s, side, cache)
+    }
+
+    /// `s` located in interval `slot` if it lies there as `side` sees the interval's ends (a
+    /// right limit belongs to the interval starting at a node, a left limit to the one ending
+    /// there).
+    #[inline(always)]
+    fn at_if_inside(&self, slot: usize, s: f64, side: Side) -> Option<Loc> {
+        let (a, b, snap) = (self.t_start[slot], self.t_end[slot], self.snap);
+        let inside = match side {
+            Side::Right => s >= a - snap && s < b - snap,
+            Side::Left => s > a + snap && s <= b + snap,
+        };
+        inside.then(|| self.at(slot, s))
+    }
+
+    /// `s` as a fraction of interval `slot` (clamped: `s` may miss the ends by round-off).
+    #[inline(always)]
+    fn at(&self, slot: usize, s: f64) -> Loc {
+        let a = self.t_start[slot];
+        Loc::At {
+            slot,
+            theta: ((s - a) * self.inv_h[slot]).clamp(0.0, 1.0),
+            h: self.t_end[slot] - a,
+        }
     }
 
     /// Finds the interval holding time `s`, walking from the reader's cached interval.
@@ -222,14 +227,10 @@ impl HistoryStore {
             }
         }
         if s < a - snap || s > b + snap {
-            // Before the first interval ever stored: s is in [-snap, 0).
+            // Before the first interval ever stored: s is in [-snap, 0), read at θ = 0.
             if j == 0 && s < a && s >= -snap {
                 cache.set((j, slot));
-                return Loc::At {
-                    slot,
-                    theta: 0.0,
-                    h: b - a,
-                };
+                return self.at(slot, s);
             }
             let from = self.t_start[oldest % cap];
             let to = self.t_end[newest % cap];
@@ -241,23 +242,15 @@ impl HistoryStore {
             Side::Right if b - s <= snap && j < newest => {
                 j += 1;
                 slot = if slot + 1 == cap { 0 } else { slot + 1 };
-                a = self.t_start[slot];
-                b = self.t_end[slot];
             }
             Side::Left if s - a <= snap && j > oldest => {
                 j -= 1;
                 slot = if slot == 0 { cap - 1 } else { slot - 1 };
-                a = self.t_start[slot];
-                b = self.t_end[slot];
             }
             _ => {}
         }
         cache.set((j, slot));
-        Loc::At {
-            slot,
-            theta: ((s - a) * self.inv_h[slot]).clamp(0.0, 1.0),
-            h: b - a,
-        }
+        self.at(slot, s)
     }
 
     /// Value of component `k` (flat index) in a located interval.

@@ -293,7 +293,7 @@ impl Integrator {
                 _ => state_slices.push((start, c.offset, c.dim)),
             }
         }
-        let call_outputs = !layout.all_state_slices();
+        let call_outputs = layout.channels.iter().any(|c| c.state_slice.is_none());
         Ok(Self {
             reader_state,
             state_slices,
@@ -479,22 +479,20 @@ impl Integrator {
                 got: x0.len(),
             });
         }
-        if let Some(c) = self
-            .layout
-            .channels
-            .iter()
-            .find(|c| c.state_slice.is_some_and(|s| s + c.dim > n))
-        {
-            let start = c.state_slice.unwrap_or(0);
-            return Err(DdeError::DimensionMismatch {
-                what: format!(
-                    "state slice {start}..{} of channel '{}' (the state's dimension)",
-                    start + c.dim,
-                    c.name
-                ),
-                expected: n,
-                got: start + c.dim,
-            });
+        for c in &self.layout.channels {
+            if let Some(start) = c.state_slice
+                && start + c.dim > n
+            {
+                return Err(DdeError::DimensionMismatch {
+                    what: format!(
+                        "state slice {start}..{} of channel '{}' (the state's dimension)",
+                        start + c.dim,
+                        c.name
+                    ),
+                    expected: n,
+                    got: start + c.dim,
+                });
+            }
         }
         self.n = n;
         self.t_end = t_end_secs;

@@ -172,19 +172,17 @@ impl Delayed<'_> {
     #[inline(always)]
     pub fn read_into(&self, r: ReaderId, out: &mut [f64]) {
         match self.locate(r) {
-            Some((plan, loc)) if out.len() == plan.dim => match loc {
+            Some((st, loc)) if out.len() == st.dim => match loc {
                 Loc::History => {
-                    let hist = &self.store.hist_values[plan.offset..plan.offset + plan.dim];
+                    let hist = &self.store.hist_values[st.offset..st.offset + st.dim];
                     for (o, &v) in out.iter_mut().zip(hist) {
                         *o = v;
                     }
                 }
-                Loc::At { slot, theta, .. } => {
-                    self.store.values_into(slot, plan.offset, theta, out)
-                }
+                Loc::At { slot, theta, .. } => self.store.values_into(slot, st.offset, theta, out),
                 Loc::Out { .. } => unreachable!("filtered in locate"),
             },
-            Some((plan, _)) => self.wrong_length(plan.channel, out),
+            Some((st, _)) => self.wrong_length(st.channel, out),
             None => out.fill(f64::NAN),
         }
     }
@@ -198,18 +196,18 @@ impl Delayed<'_> {
     /// Component `i` of the delayed value seen by reader `r` (NaN and an error on misuse).
     #[inline]
     pub fn read_component(&self, r: ReaderId, i: usize) -> f64 {
-        let Some((plan, loc)) = self.locate(r) else {
+        let Some((st, loc)) = self.locate(r) else {
             return f64::NAN;
         };
-        if i >= plan.dim {
+        if i >= st.dim {
             self.note(Fault::WrongLength {
-                channel: plan.channel,
+                channel: st.channel,
             });
             return f64::NAN;
         }
         match loc {
-            Loc::History => self.store.hist_values[plan.offset + i],
-            Loc::At { slot, theta, .. } => self.store.value(slot, plan.offset + i, theta),
+            Loc::History => self.store.hist_values[st.offset + i],
+            Loc::At { slot, theta, .. } => self.store.value(slot, st.offset + i, theta),
             Loc::Out { .. } => unreachable!("filtered in locate"),
         }
     }
@@ -223,13 +221,13 @@ impl Delayed<'_> {
     /// Writes `dy/ds` at `s = t - T(t)` (the channel's own time derivative at the delayed time,
     /// not including the factor `1 - dT/dt`) into `out`. Zero in the history.
     pub fn read_rate_into(&self, r: ReaderId, out: &mut [f64]) {
-        let Some((plan, loc)) = self.locate(r) else {
+        let Some((st, loc)) = self.locate(r) else {
             out.fill(f64::NAN);
             return;
         };
-        if out.len() != plan.dim {
+        if out.len() != st.dim {
             self.note(Fault::WrongLength {
-                channel: plan.channel,
+                channel: st.channel,
             });
             out.fill(f64::NAN);
             return;
@@ -238,7 +236,7 @@ impl Delayed<'_> {
             Loc::History => out.fill(0.0),
             Loc::At { slot, theta, h } => {
                 for (i, o) in out.iter_mut().enumerate() {
-                    *o = self.store.rate(slot, plan.offset + i, theta, h);
+                    *o = self.store.rate(slot, st.offset + i, theta, h);
                 }
             }
             Loc::Out { .. } => unreachable!("filtered in locate"),
