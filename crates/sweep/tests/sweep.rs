@@ -3,8 +3,20 @@
 
 use std::sync::atomic::Ordering;
 
-use netrobots_sweep::{RunSpec, SweepControl, SweepOptions, run_seed, sweep};
+use netrobots_sweep::{RunOutcome, RunSpec, SweepControl, SweepOptions, run_seed, sweep};
 use serde_json::{Value, json};
+
+/// `sweep` with the default options and a control nobody cancels.
+fn sweep_defaults(base: &Value, runs: &[RunSpec], threads: Option<usize>) -> Vec<RunOutcome> {
+    sweep(
+        base,
+        runs,
+        &SweepOptions::default(),
+        &SweepControl::default(),
+        threads,
+    )
+    .unwrap()
+}
 
 fn base() -> Value {
     let arm = json!({"kind": "planar", "lengths": [1.0, 1.0], "masses": [1.0, 1.0],
@@ -132,14 +144,7 @@ fn a_diverging_run_is_reported_with_its_time() {
         index: 0,
         assignments: vec![("max_abs_state".into(), json!(0.5))],
     }];
-    let out = sweep(
-        &base,
-        &rs,
-        &SweepOptions::default(),
-        &SweepControl::default(),
-        None,
-    )
-    .unwrap();
+    let out = sweep_defaults(&base, &rs, None);
     assert_eq!(out[0].status, "diverged");
     assert!(out[0].diverged_at.unwrap() >= 0.0);
     assert!(out[0].reason.as_deref().unwrap().contains("max_abs_state"));
@@ -175,14 +180,7 @@ fn set_point_documents_sweep_over_the_architecture() {
             assignments: vec![("setpoint.architecture".into(), json!(a))],
         })
         .collect();
-    let out = sweep(
-        &base,
-        &runs,
-        &SweepOptions::default(),
-        &SweepControl::default(),
-        Some(2),
-    )
-    .unwrap();
+    let out = sweep_defaults(&base, &runs, Some(2));
     assert_eq!(out[0].status, "diverged", "{:?}", out[0]);
     assert!(out[0].diverged_at.unwrap() < 20.0);
     assert_eq!(out[1].status, "finished", "{:?}", out[1]);
@@ -216,14 +214,7 @@ fn teleop_documents_sweep_over_the_delays() {
             ],
         })
         .collect();
-    let out = sweep(
-        &base,
-        &runs,
-        &SweepOptions::default(),
-        &SweepControl::default(),
-        Some(2),
-    )
-    .unwrap();
+    let out = sweep_defaults(&base, &runs, Some(2));
     for o in &out {
         assert_eq!(o.status, "finished", "{o:?}");
         assert_eq!(o.steps, 2000);
