@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from problem_b import compile_outside_repo, have_jitcdde, interp_time, land_on_discontinuities, sums_of_delays  # noqa: E402
+from problem_b import compile_outside_repo, have_jitcdde, interp_time, run_jitcdde  # noqa: E402
 
 import netrobots  # noqa: E402
 
@@ -242,22 +242,6 @@ def build_jitcdde(data: dict):
     return f, x0, sorted(delays), q_idx
 
 
-def run_jit(dde, x0, delays, grid, rtol) -> tuple[np.ndarray, float]:
-    import warnings
-
-    dde.purge_past()
-    dde.constant_past(list(x0), time=0.0)
-    dde.set_integration_parameters(rtol=rtol, atol=rtol * 1e-2, min_step=1e-16, first_step=1e-4)
-    breaks = [b for b in sums_of_delays(delays, 3) if b < grid[-1]]
-    start = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        out = land_on_discontinuities(dde, breaks, grid)
-        for T in grid[len(out) :]:
-            out.append(dde.integrate(T))
-    return np.asarray(out), time.perf_counter() - start
-
-
 def netrobots_q(res) -> np.ndarray:
     return np.concatenate([res.signal("q", robot=i) for i in range(res.n_robots)], axis=1)
 
@@ -350,7 +334,7 @@ def main() -> int:
     for _ in range(args.repeat):
         nr_walls.append(netrobots.simulate(sc).wall_time)
         for rtol in rtols:
-            x, wall = run_jit(dde, x0, delays, t_grid, rtol)
+            x, wall = run_jitcdde(dde, delays, rtol, t_grid, x0, min_step=1e-16, first_step=1e-4)
             jit_walls[rtol].append(wall)
             jit_x.setdefault(rtol, x)
     nr_secs, nr_best = statistics.median(nr_walls), min(nr_walls)

@@ -199,12 +199,14 @@ def compile_outside_repo(dde, **kwargs) -> None:
             os.chdir(here)
 
 
-def run_jitcdde(dde, delays, rtol: float, grid: np.ndarray, x0, depth: int = 3) -> tuple[np.ndarray, float]:
-    """One integration over the grid; returns (samples, wall seconds)."""
+def run_jitcdde(dde, delays, rtol: float, grid: np.ndarray, x0, depth: int = 3,
+                min_step: float = 1e-14, first_step: float = 1e-3) -> tuple[np.ndarray, float]:
+    """One integration over the grid from a constant past `x0`, landing on the sums of up to
+    `depth` delays before the grid's end; returns (samples, wall seconds)."""
     dde.purge_past()
     dde.constant_past(list(x0), time=0.0)
-    dde.set_integration_parameters(rtol=rtol, atol=rtol * 1e-2, min_step=1e-14, first_step=1e-3)
-    breaks = sums_of_delays(list(delays), depth)
+    dde.set_integration_parameters(rtol=rtol, atol=rtol * 1e-2, min_step=min_step, first_step=first_step)
+    breaks = [b for b in sums_of_delays(list(delays), depth) if b < grid[-1]]
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
