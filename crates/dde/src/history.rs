@@ -48,16 +48,25 @@ pub(crate) enum Loc {
     Out { from: f64, to: f64 },
 }
 
+/// The time span of one stored interval.
+#[derive(Debug, Default, Clone, Copy)]
+struct Span {
+    a: f64,
+    b: f64,
+    /// `1 / (b - a)` (a read multiplies instead of dividing).
+    inv_h: f64,
+}
+
 #[derive(Debug, Default)]
 pub(crate) struct HistoryStore {
     /// Maximum number of intervals kept.
     pub(crate) cap: usize,
     /// Intervals ever pushed since reset.
     pub(crate) count: usize,
-    t_start: Vec<f64>,
-    t_end: Vec<f64>,
-    /// `1 / (t_end - t_start)` per slot (a read multiplies instead of dividing).
-    inv_h: Vec<f64>,
+    /// The slot the next push writes (`count % cap`, kept without a division).
+    head: usize,
+    /// Per slot; a slot not yet written is the empty span `[0, 0]`, which holds no time.
+    spans: Vec<Span>,
     /// `cap * stride` cubic coefficients; `stride = 4 * total_dim`.
     coef: Vec<f64>,
     stride: usize,
@@ -72,13 +81,10 @@ impl HistoryStore {
     pub(crate) fn reset(&mut self, cap: usize, total_dim: usize, snap: f64) {
         self.cap = cap.max(1);
         self.count = 0;
+        self.head = 0;
         self.stride = 4 * total_dim;
-        self.t_start.clear();
-        self.t_start.resize(self.cap, 0.0);
-        self.t_end.clear();
-        self.t_end.resize(self.cap, 0.0);
-        self.inv_h.clear();
-        self.inv_h.resize(self.cap, 0.0);
+        self.spans.clear();
+        self.spans.resize(self.cap, Span::default());
         self.coef.clear();
         self.coef.resize(self.cap * self.stride, 0.0);
         self.hist_values.clear();
@@ -98,8 +104,8 @@ impl HistoryStore {
         }
         let oldest = self.count - self.len();
         Some((
-            self.t_start[oldest % self.cap],
-            self.t_end[(self.count - 1) % self.cap],
+            self.spans[oldest % self.cap].a,
+            self.spans[(self.count - 1) % self.cap].b,
         ))
     }
 
@@ -113,43 +119,120 @@ impl HistoryStore {
         y2: &[f64],
         y3: &[f64],
     ) {
-        let slot = self.count % self.cap;
-        self.t_start[slot] = ta;
-        self.t_end[slot] = tb;
-        self.inv_h[slot] = 1.0 / (tb - ta);
-        let c = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
-        let m = c.len() / 4;
+        let m = self.stride / 4;
         let (y0, y1, y2, y3) = (&y0[..m], &y1[..m], &y2[..m], &y3[..m]);
+        self.push_samples(ta, tb, |k| [y0[k], y1[k], y2[k], y3[k]]);
+    }
+
+    /// Stores the interval `[ta, tb]` of channels that are one state slice, from the state's
+    /// Hermite data: the samples at θ = 1/3, 2/3 are `Σ_j w13_j v_j`, `Σ_j w23_j v_j` and the
+    /// ends `x_a`, `x_b` (every slice already cut to the channels' range). The same numbers as
+    /// sampling into buffers and calling [`HistoryStore::push`], in one pass.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn push_hermite<const N: usize>(
+        &mut self,
+        ta: f64,
+        tb: f64,
+        w13: &[f64; N],
+        w23: &[f64; N],
+        v: [&[f64]; N],
+        x_a: &[f64],
+        x_b: &[f64],
+    ) {
+        let m = self.stride / 4;
+        let (x_a, x_b, v) = (&x_a[..m], &x_b[..m], v.map(|s| &s[..m]));
+        self.push_samples(ta, tb, |k| {
+            let (mut y1, mut y2) = (w13[0] * v[0][k], w23[0] * v[0][k]);
+            for j in 1..N {
+                y1 += w13[j] * v[j][k];
+                y2 += w23[j] * v[j][k];
+            }
+            [x_a[k], y1, y2, x_b[k]]
+        });
+    }
+
+    /// Stores `[ta, tb]` with component `k`'s samples at θ = 0, 1/3, 2/3, 1 from `sample(k)`.
+    #[inline(always)]
+    fn push_samples(&mut self, ta: f64, tb: f64, sample: impl Fn(usize) -> [f64; 4]) {
+        let slot = self.head;
+        self.spans[slot] = Span {
+            a: ta,
+            b: tb,
+            inv_h: 1.0 / (tb - ta),
+        };
+        let c = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
         for (k, out) in c.chunks_exact_mut(4).enumerate() {
             // Newton forward differences on the nodes s = 3θ = 0, 1, 2, 3, expanded in θ.
-            let p0 = y0[k];
-            let d1 = y1[k] - p0;
-            let d2 = y2[k] - 2.0 * y1[k] + p0;
-            let d3 = y3[k] - 3.0 * y2[k] + 3.0 * y1[k] - p0;
+            let [p0, y1, y2, y3] = sample(k);
+            let d1 = y1 - p0;
+            let d2 = y2 - 2.0 * y1 + p0;
+            let d3 = y3 - 3.0 * y2 + 3.0 * y1 - p0;
             out.copy_from_slice(&[p0, 3.0 * d1 - 1.5 * d2 + d3, 4.5 * (d2 - d3), 4.5 * d3]);
         }
         self.count += 1;
+        self.head = if slot + 1 == self.cap { 0 } else { slot + 1 };
     }
 
-    /// Finds the interval holding time `s`: the reader's cached interval or the next one when
-    /// `s` is inside it or on the node the side asks for (what regular steps with a constant
-    /// or slowly varying delay meet), else [`HistoryStore::locate_walk`].
+    /// Finds the interval holding time `s`: the reader's cached slot or the next one when `s`
+    /// is inside it or on the node the side asks for (what regular steps with a constant or
+    /// slowly varying delay meet), else [`HistoryStore::locate_walk`]. Any slot holding `s`
+    /// is the right one (stored intervals never overlap), so the cache is only a slot.
     #[inline(always)]
-    pub(crate) fn locate(&self, s: f64, side: Side, cache: &Cell<(usize, usize)>) -> Loc {
-        let (j, slot) = cache.get();
-        if j < self.count && j + self.cap >= self.count {
-            if let Some(loc) = self.at_if_inside(slot, s, side) {
-                return loc;
-            }
-            let next = if slot + 1 == self.cap { 0 } else { slot + 1 };
-            if j + 1 < self.count
-                && let Some(loc) = self.at_if_inside(next, s, side)
-            {
-                cache.set((j + 1, next));
-                return loc;
-            }
+    pub(crate) fn locate(&self, s: f64, side: Side, cache: &Cell<usize>) -> Loc {
+        let slot = cache.get();
+        if let Some(loc) = self.at_if_inside(slot, s, side) {
+            return loc;
+        }
+        let next = if slot + 1 >= self.cap { 0 } else { slot + 1 };
+        if let Some(loc) = self.at_if_inside(next, s, side) {
+            cache.set(next);
+            return loc;
         }
         self.locate_walk(s, side, cache)
+    }
+
+    /// The fast path of a read: when `s` lies in the cached slot or the next one (see
+    /// [`HistoryStore::locate`]), writes components `offset..offset + out.len()` there into
+    /// `out` and returns true; else returns false and changes nothing.
+    #[inline(always)]
+    pub(crate) fn read_cached(
+        &self,
+        s: f64,
+        side: Side,
+        cache: &Cell<usize>,
+        offset: usize,
+        out: &[Cell<f64>],
+    ) -> bool {
+        let holds = |slot: usize| {
+            self.spans
+                .get(slot)
+                .filter(|sp| Self::inside(sp, s, side, self.snap))
+        };
+        let slot = cache.get();
+        let (slot, span) = match holds(slot) {
+            Some(sp) => (slot, sp),
+            None => {
+                let next = if slot + 1 >= self.cap { 0 } else { slot + 1 };
+                match holds(next) {
+                    Some(sp) => {
+                        cache.set(next);
+                        (next, sp)
+                    }
+                    None => return false,
+                }
+            }
+        };
+        let theta = ((s - span.a) * span.inv_h).clamp(0.0, 1.0);
+        self.values_into(slot, offset, theta, out);
+        true
+    }
+
+    #[inline(always)]
+    fn inside(span: &Span, s: f64, side: Side, snap: f64) -> bool {
+        match side {
+            Side::Right => s >= span.a - snap && s < span.b - snap,
+            Side::Left => s > span.a + snap && s <= span.b + snap,
+        }
     }
 
     /// `s` located in interval `slot` if it lies there as `side` sees the interval's ends (a
@@ -157,28 +240,23 @@ impl HistoryStore {
     /// there).
     #[inline(always)]
     fn at_if_inside(&self, slot: usize, s: f64, side: Side) -> Option<Loc> {
-        let (a, b, snap) = (self.t_start[slot], self.t_end[slot], self.snap);
-        let inside = match side {
-            Side::Right => s >= a - snap && s < b - snap,
-            Side::Left => s > a + snap && s <= b + snap,
-        };
-        inside.then(|| self.at(slot, s))
+        let span = self.spans.get(slot)?;
+        Self::inside(span, s, side, self.snap).then(|| Self::at(slot, span, s))
     }
 
     /// `s` as a fraction of interval `slot` (clamped: `s` may miss the ends by round-off).
     #[inline(always)]
-    fn at(&self, slot: usize, s: f64) -> Loc {
-        let a = self.t_start[slot];
+    fn at(slot: usize, span: &Span, s: f64) -> Loc {
         Loc::At {
             slot,
-            theta: ((s - a) * self.inv_h[slot]).clamp(0.0, 1.0),
-            h: self.t_end[slot] - a,
+            theta: ((s - span.a) * span.inv_h).clamp(0.0, 1.0),
+            h: span.b - span.a,
         }
     }
 
-    /// Finds the interval holding time `s`, walking from the reader's cached interval.
+    /// Finds the interval holding time `s`, walking from the reader's cached slot.
     #[inline(never)]
-    pub(crate) fn locate_walk(&self, s: f64, side: Side, cache: &Cell<(usize, usize)>) -> Loc {
+    pub(crate) fn locate_walk(&self, s: f64, side: Side, cache: &Cell<usize>) -> Loc {
         let snap = self.snap;
         let in_history = match side {
             Side::Right => s < -snap,
@@ -194,27 +272,30 @@ impl HistoryStore {
                 Loc::Out { from: 0.0, to: 0.0 }
             };
         }
+        let cap = self.cap;
         let oldest = self.count - self.len();
         let newest = self.count - 1;
-        // The cache holds (absolute interval number, slot); walking keeps them in step, so
-        // the modulo is only needed when the cached interval has left the window.
-        let (mut j, mut slot) = cache.get();
-        if j < oldest || j > newest {
-            j = j.clamp(oldest, newest);
-            slot = j % self.cap;
-        }
-        let cap = self.cap;
-        let (mut a, mut b);
+        // Absolute interval number of the cached slot (the oldest if the slot is unwritten);
+        // walking keeps number and slot in step.
+        let mut slot = cache.get().min(cap - 1);
+        let back = (newest % cap + cap - slot) % cap;
+        let mut j = match newest.checked_sub(back) {
+            Some(j) if j >= oldest => j,
+            _ => {
+                slot = oldest % cap;
+                oldest
+            }
+        };
+        let mut span;
         loop {
-            a = self.t_start[slot];
-            b = self.t_end[slot];
+            span = self.spans[slot];
             let below = match side {
-                Side::Right => s < a,
-                Side::Left => s <= a,
+                Side::Right => s < span.a,
+                Side::Left => s <= span.a,
             };
             let above = match side {
-                Side::Right => s >= b,
-                Side::Left => s > b,
+                Side::Right => s >= span.b,
+                Side::Left => s > span.b,
             };
             if below && j > oldest {
                 j -= 1;
@@ -226,47 +307,49 @@ impl HistoryStore {
                 break;
             }
         }
-        if s < a - snap || s > b + snap {
+        if s < span.a - snap || s > span.b + snap {
             // Before the first interval ever stored: s is in [-snap, 0), read at θ = 0.
-            if j == 0 && s < a && s >= -snap {
-                cache.set((j, slot));
-                return self.at(slot, s);
+            if j == 0 && s < span.a && s >= -snap {
+                cache.set(slot);
+                return Self::at(slot, &span, s);
             }
-            let from = self.t_start[oldest % cap];
-            let to = self.t_end[newest % cap];
+            let from = self.spans[oldest % cap].a;
+            let to = self.spans[newest % cap].b;
             return Loc::Out { from, to };
         }
         // A delayed time that should sit exactly on a node may miss it by round-off; take the
         // requested side's interval then.
         match side {
-            Side::Right if b - s <= snap && j < newest => {
-                j += 1;
+            Side::Right if span.b - s <= snap && j < newest => {
                 slot = if slot + 1 == cap { 0 } else { slot + 1 };
             }
-            Side::Left if s - a <= snap && j > oldest => {
-                j -= 1;
+            Side::Left if s - span.a <= snap && j > oldest => {
                 slot = if slot == 0 { cap - 1 } else { slot - 1 };
             }
             _ => {}
         }
-        cache.set((j, slot));
-        self.at(slot, s)
-    }
-
-    /// Value of component `k` (flat index) in a located interval.
-    #[inline]
-    pub(crate) fn value(&self, slot: usize, k: usize, theta: f64) -> f64 {
-        let c = &self.coef[slot * self.stride + 4 * k..slot * self.stride + 4 * k + 4];
-        c[0] + theta * (c[1] + theta * (c[2] + theta * c[3]))
+        cache.set(slot);
+        Self::at(slot, &self.spans[slot], s)
     }
 
     /// Values of components `offset..offset + out.len()` in a located interval.
-    #[inline]
-    pub(crate) fn values_into(&self, slot: usize, offset: usize, theta: f64, out: &mut [f64]) {
+    #[inline(always)]
+    pub(crate) fn values_into(&self, slot: usize, offset: usize, theta: f64, out: &[Cell<f64>]) {
         let at = slot * self.stride + 4 * offset;
         let coef = &self.coef[at..at + 4 * out.len()];
-        for (o, c) in out.iter_mut().zip(coef.chunks_exact(4)) {
-            *o = c[0] + theta * (c[1] + theta * (c[2] + theta * c[3]));
+        let eval = |c: &[f64]| c[0] + theta * (c[1] + theta * (c[2] + theta * c[3]));
+        // Channels of one or two components (most of them) without the general loop's setup.
+        match out {
+            [o] => o.set(eval(coef)),
+            [o0, o1] => {
+                o0.set(eval(&coef[..4]));
+                o1.set(eval(&coef[4..]));
+            }
+            _ => {
+                for (o, c) in out.iter().zip(coef.chunks_exact(4)) {
+                    o.set(eval(c));
+                }
+            }
         }
     }
 

@@ -29,17 +29,17 @@ use crate::breaks;
 use crate::channel::{History, Layout};
 use crate::error::{DdeError, Divergence};
 use crate::history::{HistoryStore, Side};
-use crate::system::{Delayed, Fault, Memo, Outputs, ReaderState, System};
+use crate::system::{Delayed, Fault, Gather, Outputs, ReaderState, System};
 
 /// Builds the read view from disjoint fields, so the stage buffers can be borrowed mutably.
-/// `$point` numbers the evaluation point (see `Memo`): pass the same number only for the same
-/// time, side and stored history.
+/// `$gather` holds the point's reads: the same gather serves only the same time, side and
+/// stored history (mark it stale otherwise, see [`Integrator::stale`]).
 macro_rules! delayed {
-    ($s:ident, $t:expr, $side:expr, $point:expr) => {
+    ($s:ident, $t:expr, $side:expr, $gather:expr) => {
         Delayed {
             t: $t,
             side: $side,
-            point: $point,
+            gather: $gather,
             store: &$s.store,
             readers: &$s.layout.readers,
             state: &$s.reader_state,
@@ -216,14 +216,20 @@ pub struct Integrator {
     y_left: Vec<f64>,
     // history
     store: HistoryStore,
-    /// Per reader: channel slice, constant delay, memo, last interval.
+    /// Per reader: channel slice, constant delay, last interval.
     reader_state: Vec<ReaderState>,
+    /// Reads at the step's midpoint `t_a + h/2` (stages 2, 3), at its end `t_b` (stage 4, the
+    /// new node) and at any other point (inner samples, breaking points, reset).
+    g_mid: Gather,
+    g_end: Gather,
+    g_aux: Gather,
     /// Channels that are state slices: `(state start, channel offset, dim)`.
     state_slices: Vec<(usize, usize, usize)>,
     /// Whether some channel is not a state slice (then `System::outputs` is called).
     call_outputs: bool,
-    /// Number of the last evaluation point handed out (see `Memo`); never reset.
-    point: u64,
+    /// `Some(start)` when the channels, in order, are exactly `x[start..start + total_dim]`:
+    /// the step's interval is then stored straight from the state's Hermite data.
+    whole_slice: Option<usize>,
     /// Quintic Hermite weights at θ = 1/3, 2/3 for the last step-length ratio `a`.
     quintic_cache: (f64, [[f64; 6]; 2]),
     fault: Cell<Option<Fault>>,
@@ -231,6 +237,8 @@ pub struct Integrator {
     t_end: f64,
     last_node: usize,
     node: usize,
+    /// Regular steps until the next recorded node.
+    to_record: usize,
     breaks: Vec<f64>,
     next_break: usize,
     snap: f64,
@@ -266,21 +274,23 @@ impl Integrator {
             });
         }
         layout.check_step(dt)?;
-        let reader_state = layout
+        let mut at = 0;
+        let reader_state: Vec<ReaderState> = layout
             .readers
             .iter()
             .map(|spec| {
                 let ch = &layout.channels[spec.channel];
+                at += ch.dim;
                 ReaderState {
                     channel: spec.channel,
                     offset: ch.offset,
                     dim: ch.dim,
+                    at: at - ch.dim,
                     constant_delay: match spec.delay {
                         crate::Delay::Constant { delay_secs } => delay_secs,
                         _ => f64::NAN,
                     },
-                    memo: Cell::new(Memo::EMPTY),
-                    interval: Cell::new((0, 0)),
+                    slot: Cell::new(0),
                 }
             })
             .collect();
@@ -294,11 +304,18 @@ impl Integrator {
             }
         }
         let call_outputs = layout.channels.iter().any(|c| c.state_slice.is_none());
+        let whole_slice = match state_slices[..] {
+            [(start, 0, dim)] if !call_outputs && dim == layout.total_dim => Some(start),
+            _ => None,
+        };
         Ok(Self {
+            g_mid: Gather::new(&reader_state),
+            g_end: Gather::new(&reader_state),
+            g_aux: Gather::new(&reader_state),
             reader_state,
             state_slices,
             call_outputs,
-            point: 0,
+            whole_slice,
             layout,
             params,
             n: 0,
@@ -331,6 +348,7 @@ impl Integrator {
             t_end: 0.0,
             last_node: 0,
             node: 0,
+            to_record: 1,
             breaks: Vec::new(),
             next_break: 0,
             snap: 0.0,
@@ -419,11 +437,10 @@ impl Integrator {
         }
     }
 
-    /// A fresh evaluation-point number (see `Memo`).
+    /// Marks a gather stale: the next read through it gathers the new point.
     #[inline]
-    fn next_point(&mut self) -> u64 {
-        self.point += 1;
-        self.point
+    fn stale(g: &Gather) {
+        g.ready.set(false);
     }
 
     #[inline]
@@ -520,8 +537,7 @@ impl Integrator {
         let m = self.layout.total_dim;
         self.store.reset(cap, m, self.snap);
         for r in &self.reader_state {
-            r.interval.set((0, 0));
-            r.memo.set(Memo::EMPTY);
+            r.slot.set(0);
         }
         self.fault.set(None);
         for v in [
@@ -551,6 +567,7 @@ impl Integrator {
         self.x.copy_from_slice(x0);
         self.t = 0.0;
         self.node = 0;
+        self.to_record = self.params.record_every;
         self.steps = 0;
         self.prev_valid = false;
         self.h_prev = 0.0;
@@ -575,8 +592,8 @@ impl Integrator {
         let mut converged = !any_initial;
         for _ in 0..max_pass {
             // Each pass sees different histories: a new evaluation point.
-            let g = self.next_point();
-            self.outputs_at(sys, 0.0, Side::Right, StateSel::X, Dest::YRight, g);
+            Self::stale(&self.g_aux);
+            self.outputs_at(sys, 0.0, Side::Right, StateSel::X, Dest::YRight, G::Aux);
             self.take_fault()?;
             if !any_initial {
                 break;
@@ -615,8 +632,8 @@ impl Integrator {
             });
         }
         {
-            let g = self.next_point();
-            let d = delayed!(self, 0.0, Side::Right, g);
+            Self::stale(&self.g_aux);
+            let d = delayed!(self, 0.0, Side::Right, &self.g_aux);
             sys.rhs(0.0, &self.x, &d, &mut self.f_right);
         }
         self.take_fault()?;
@@ -648,7 +665,7 @@ impl Integrator {
         side: Side,
         sel: StateSel,
         dest: Dest,
-        point: u64,
+        gather: G,
     ) {
         let x: &[f64] = match sel {
             StateSel::X => &self.x,
@@ -663,7 +680,11 @@ impl Integrator {
             Dest::YLeft => &mut self.y_left,
         };
         if self.call_outputs {
-            let d = delayed!(self, t, side, point);
+            let gather = match gather {
+                G::End => &self.g_end,
+                G::Aux => &self.g_aux,
+            };
+            let d = delayed!(self, t, side, gather);
             let inner = matches!(dest, Dest::Y13 | Dest::Y23);
             let mut out = Outputs {
                 values: &mut *values,
@@ -750,22 +771,33 @@ impl Integrator {
         };
         let h = tb - ta;
         let tm = ta + 0.5 * h;
-        let (p_mid, p_end) = (self.next_point(), self.next_point());
+        // Every read of the step's stages falls in stored intervals (each delay is at least
+        // one step): gather both points now.
+        if !self.reader_state.is_empty() {
+            Gather::fill_step(
+                &self.g_mid,
+                &self.g_end,
+                (tm, tb),
+                &self.store,
+                &self.layout.readers,
+                &self.reader_state,
+            );
+        }
 
         // RK4 stages (k1 = f_right).
         axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.f_right);
         {
-            let d = delayed!(self, tm, Side::Right, p_mid);
+            let d = delayed!(self, tm, Side::Right, &self.g_mid);
             sys.rhs(tm, &self.xs, &d, &mut self.k2);
         }
         axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.k2);
         {
-            let d = delayed!(self, tm, Side::Right, p_mid);
+            let d = delayed!(self, tm, Side::Right, &self.g_mid);
             sys.rhs(tm, &self.xs, &d, &mut self.k3);
         }
         axpy_into(&mut self.xs, &self.x, h, &self.k3);
         {
-            let d = delayed!(self, tb, Side::Left, p_end);
+            let d = delayed!(self, tb, Side::Left, &self.g_end);
             sys.rhs(tb, &self.xs, &d, &mut self.k4);
         }
         rk4_combine(
@@ -775,7 +807,7 @@ impl Integrator {
             [&self.f_right, &self.k2, &self.k3, &self.k4],
         );
         {
-            let d = delayed!(self, tb, Side::Left, p_end);
+            let d = delayed!(self, tb, Side::Left, &self.g_end);
             sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
         }
 
@@ -801,43 +833,59 @@ impl Integrator {
                     );
                 }
             }
-            // Both samples in one pass, into the stage buffers k2, k3 (free once x_b is known).
-            if quintic {
-                let scale = |w: [f64; 6]| [w[0], w[1] * h, w[2], w[3] * h, w[4], w[5] * h];
-                let [w13, w23] = self.quintic_cache.1.map(scale);
-                combine6_pair(
-                    (&mut self.k2, &mut self.k3),
-                    (w13, w23),
-                    [
-                        &self.x_prev,
-                        &self.f_prev,
-                        &self.x,
-                        &self.f_right,
-                        &self.x_new,
-                        &self.f_new,
-                    ],
-                );
+            // Weights of [x_p, h f_p, x_a, h f_a, x_b, h f_b] (the cubic's with zeros for the
+            // previous node), scaled by h.
+            let [w13, w23] = if quintic {
+                self.quintic_cache.1
             } else {
-                let scale = |w: [f64; 4]| [w[0], w[1] * h, w[2], w[3] * h];
-                let [w13, w23] = [1.0 / 3.0, 2.0 / 3.0].map(|th| scale(cubic_hermite_weights(th)));
-                combine4_pair(
-                    (&mut self.k2, &mut self.k3),
-                    (w13, w23),
-                    [&self.x, &self.f_right, &self.x_new, &self.f_new],
+                [1.0 / 3.0, 2.0 / 3.0].map(|th| {
+                    let [c0, c1, c2, c3] = cubic_hermite_weights(th);
+                    [0.0, 0.0, c0, c1, c2, c3]
+                })
+            }
+            .map(|w| [w[0], w[1] * h, w[2], w[3] * h, w[4], w[5] * h]);
+            let v = [
+                &self.x_prev,
+                &self.f_prev,
+                &self.x,
+                &self.f_right,
+                &self.x_new,
+                &self.f_new,
+            ];
+            if let Some(s0) = self.whole_slice {
+                let r = s0..s0 + self.layout.total_dim;
+                let v = v.map(|s| &s[r.clone()]);
+                let (xa, xb) = (&self.x[r.clone()], &self.x_new[r]);
+                self.store.push_hermite(ta, tb, &w13, &w23, v, xa, xb);
+            } else {
+                // Both samples in one pass, into the stage buffers k2, k3 (free once x_b is
+                // known), then the channels there.
+                let [v0, v1, v2, v3, v4, v5] = v;
+                combine6_pair(
+                    &mut self.k2,
+                    &mut self.k3,
+                    &w13,
+                    &w23,
+                    v0,
+                    v1,
+                    v2,
+                    v3,
+                    v4,
+                    v5,
                 );
+                for (th, sel, dest) in [
+                    (1.0 / 3.0, StateSel::K2, Dest::Y13),
+                    (2.0 / 3.0, StateSel::K3, Dest::Y23),
+                ] {
+                    Self::stale(&self.g_aux);
+                    self.outputs_at(sys, ta + th * h, Side::Right, sel, dest, G::Aux);
+                }
+                // Same time, side and history as stage 4: the same evaluation point.
+                self.outputs_at(sys, tb, Side::Left, StateSel::XNew, Dest::YLeft, G::End);
+                self.take_fault()?;
+                self.store
+                    .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
             }
-            for (th, sel, dest) in [
-                (1.0 / 3.0, StateSel::K2, Dest::Y13),
-                (2.0 / 3.0, StateSel::K3, Dest::Y23),
-            ] {
-                let g = self.next_point();
-                self.outputs_at(sys, ta + th * h, Side::Right, sel, dest, g);
-            }
-            // Same time, side and history as stage 4: the same evaluation point.
-            self.outputs_at(sys, tb, Side::Left, StateSel::XNew, Dest::YLeft, p_end);
-            self.take_fault()?;
-            self.store
-                .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
         }
         self.take_fault()?;
 
@@ -849,22 +897,32 @@ impl Integrator {
         self.prev_valid = !is_break;
         self.t = tb;
         if is_break {
-            let g = self.next_point();
+            Self::stale(&self.g_aux);
             {
-                let d = delayed!(self, tb, Side::Right, g);
+                let d = delayed!(self, tb, Side::Right, &self.g_aux);
                 sys.rhs(tb, &self.x, &d, &mut self.f_right);
             }
-            self.outputs_at(sys, tb, Side::Right, StateSel::X, Dest::YRight, g);
+            self.outputs_at(sys, tb, Side::Right, StateSel::X, Dest::YRight, G::Aux);
             self.take_fault()?;
         } else {
             std::mem::swap(&mut self.f_right, &mut self.f_new);
-            std::mem::swap(&mut self.y_right, &mut self.y_left);
+            match self.whole_slice {
+                // y_left was not evaluated: the channels are the new state's slice.
+                Some(s0) => {
+                    let m = self.y_right.len();
+                    copy_short(&mut self.y_right, &self.x[s0..s0 + m]);
+                }
+                None => std::mem::swap(&mut self.y_right, &mut self.y_left),
+            }
         }
         self.steps += 1;
         let finished = regular && self.node + 1 >= self.last_node;
         if regular {
             self.node += 1;
-            if self.node % self.params.record_every == 0 || finished {
+            // A countdown instead of `node % record_every` (an integer division per step).
+            self.to_record -= 1;
+            if self.to_record == 0 || finished {
+                self.to_record = self.params.record_every;
                 self.record();
             }
         }
@@ -951,27 +1009,34 @@ fn rk4_combine(out: &mut [f64], x: &[f64], h6: f64, k: [&[f64]; 4]) {
     }
 }
 
-/// `out.0 = Σ_j w.0_j v_j`, `out.1 = Σ_j w.1_j v_j` over four vectors (the cubic Hermite
-/// interpolant at two points).
-#[inline]
-fn combine4_pair(out: (&mut [f64], &mut [f64]), w: ([f64; 4], [f64; 4]), v: [&[f64]; 4]) {
-    let n = out.0.len();
-    let (o1, o2) = (&mut out.0[..n], &mut out.1[..n]);
-    let [a, b, c, d] = v.map(|s| &s[..n]);
-    let (p, q) = w;
-    for i in 0..n {
-        o1[i] = p[0] * a[i] + p[1] * b[i] + p[2] * c[i] + p[3] * d[i];
-        o2[i] = q[0] * a[i] + q[1] * b[i] + q[2] * c[i] + q[3] * d[i];
-    }
-}
-
-/// The same over six vectors (the quintic Hermite interpolant at two points).
-#[inline]
-fn combine6_pair(out: (&mut [f64], &mut [f64]), w: ([f64; 6], [f64; 6]), v: [&[f64]; 6]) {
-    let n = out.0.len();
-    let (o1, o2) = (&mut out.0[..n], &mut out.1[..n]);
-    let [a, b, c, d, e, f] = v.map(|s| &s[..n]);
-    let (p, q) = w;
+/// `o1 = Σ_j p_j v_j`, `o2 = Σ_j q_j v_j` over six vectors (the Hermite interpolant at two
+/// points). Not inlined:
+/// as a function of separate slice arguments the compiler knows they do not overlap (inlined,
+/// the vector loop checks every pair of them at run time).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn combine6_pair(
+    o1: &mut [f64],
+    o2: &mut [f64],
+    p: &[f64; 6],
+    q: &[f64; 6],
+    a: &[f64],
+    b: &[f64],
+    c: &[f64],
+    d: &[f64],
+    e: &[f64],
+    f: &[f64],
+) {
+    let n = o1.len();
+    let (o2, a, b, c, d, e, f) = (
+        &mut o2[..n],
+        &a[..n],
+        &b[..n],
+        &c[..n],
+        &d[..n],
+        &e[..n],
+        &f[..n],
+    );
     for i in 0..n {
         o1[i] = p[0] * a[i] + p[1] * b[i] + p[2] * c[i] + p[3] * d[i] + p[4] * e[i] + p[5] * f[i];
         o2[i] = q[0] * a[i] + q[1] * b[i] + q[2] * c[i] + q[3] * d[i] + q[4] * e[i] + q[5] * f[i];
@@ -1065,4 +1130,12 @@ enum Dest {
     Y13,
     Y23,
     YLeft,
+}
+
+/// Which gather an output evaluation reads through: the step's end (same point as stage 4)
+/// or the auxiliary one (any other point).
+#[derive(Clone, Copy)]
+enum G {
+    End,
+    Aux,
 }

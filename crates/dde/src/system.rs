@@ -56,8 +56,7 @@ pub(crate) enum Fault {
     },
 }
 
-/// What a read needs of its reader, gathered at construction so a read chases no indices, and
-/// the reader's two caches (one bounds check and one cache line per read).
+/// What a read needs of its reader, gathered at construction so a read chases no indices.
 #[derive(Debug, Clone)]
 pub(crate) struct ReaderState {
     /// Index of the channel read.
@@ -66,41 +65,157 @@ pub(crate) struct ReaderState {
     pub(crate) offset: usize,
     /// Channel dimension.
     pub(crate) dim: usize,
+    /// Offset of this reader's values in a [`Gather`].
+    pub(crate) at: usize,
     /// The delay when it is constant (NaN otherwise: ask the model).
     pub(crate) constant_delay: f64,
-    /// Where this reader found its value at the last evaluation point.
-    pub(crate) memo: Cell<Memo>,
-    /// The interval of its last lookup, `(absolute number, slot)`: where the next walk starts.
-    pub(crate) interval: Cell<(usize, usize)>,
+    /// The history slot of its last lookup: where the next one starts.
+    pub(crate) slot: Cell<usize>,
 }
 
-/// The last location found for a reader, valid for one evaluation point: RK4 reads twice at
-/// `t + h/2` (stages 2 and 3) and twice at `t + h` (stage 4 and the new node), so half the
-/// lookups are repeats. The integrator numbers its evaluation points (a new number whenever
-/// the time, the side or the stored history changes): a memo holds for the number it was
-/// made at.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Memo {
-    pub(crate) point: u64,
-    pub(crate) loc: Loc,
+impl ReaderState {
+    /// This reader's delay at `t` (`r` is its index in `specs`).
+    #[inline(always)]
+    fn delay(&self, t: f64, specs: &[ReaderSpec], r: usize) -> f64 {
+        if self.constant_delay.is_nan() {
+            specs[r].delay.delay_secs(t)
+        } else {
+            self.constant_delay
+        }
+    }
+
+    /// Where this reader's delayed time `t - T(t)` falls (`r` is its index in `specs`).
+    #[inline(always)]
+    fn locate(
+        &self,
+        t: f64,
+        side: Side,
+        store: &HistoryStore,
+        specs: &[ReaderSpec],
+        r: usize,
+    ) -> Loc {
+        store.locate(t - self.delay(t, specs, r), side, &self.slot)
+    }
 }
 
-impl Memo {
-    pub(crate) const EMPTY: Self = Self {
-        point: 0,
-        loc: Loc::History,
-    };
+/// Every reader's delayed value at one evaluation point, located and interpolated in one
+/// pass: RK4 reads twice at `t + h/2` (stages 2 and 3) and twice at `t + h` (stage 4 and the
+/// new node), so each of those points is gathered once, when the step starts, and its reads
+/// are copies. Other points (the inner samples of a step, breaking points, `t = 0`) are
+/// gathered on their first read, if any: the integrator marks that gather stale whenever the
+/// time, the side or the stored history changes.
+#[derive(Debug, Default)]
+pub(crate) struct Gather {
+    /// Whether `values` hold the current point's reads.
+    pub(crate) ready: Cell<bool>,
+    /// Whether some reader's delayed time fell outside the stored window (its values are NaN;
+    /// reading it is a fault).
+    any_out: Cell<bool>,
+    /// Flat over readers: reader `r` at `state[r].at .. + dim`.
+    values: Vec<Cell<f64>>,
+}
+
+impl Gather {
+    /// Sizes the buffers for `readers` (allocates; called from construction only).
+    pub(crate) fn new(state: &[ReaderState]) -> Self {
+        let len = state.last().map_or(0, |st| st.at + st.dim);
+        Self {
+            ready: Cell::new(false),
+            any_out: Cell::new(false),
+            values: vec![Cell::new(0.0); len],
+        }
+    }
+
+    /// Locates and interpolates every reader at time `t` (as `side` sees a node).
+    #[inline(always)]
+    pub(crate) fn fill(
+        &self,
+        t: f64,
+        side: Side,
+        store: &HistoryStore,
+        specs: &[ReaderSpec],
+        state: &[ReaderState],
+    ) {
+        let mut any_out = false;
+        for (r, st) in state.iter().enumerate() {
+            any_out |= self.fill_one(st, t, side, store, specs, r);
+        }
+        self.any_out.set(any_out);
+        self.ready.set(true);
+    }
+
+    /// The reads of a regular step in one pass: `mid` at `tm` (right limits) and `end` at
+    /// `tb` (left limits).
+    #[inline(always)]
+    pub(crate) fn fill_step(
+        mid: &Self,
+        end: &Self,
+        (tm, tb): (f64, f64),
+        store: &HistoryStore,
+        specs: &[ReaderSpec],
+        state: &[ReaderState],
+    ) {
+        let (mut out_mid, mut out_end) = (false, false);
+        for (r, st) in state.iter().enumerate() {
+            out_mid |= mid.fill_one(st, tm, Side::Right, store, specs, r);
+            out_end |= end.fill_one(st, tb, Side::Left, store, specs, r);
+        }
+        for (g, out) in [(mid, out_mid), (end, out_end)] {
+            g.any_out.set(out);
+            g.ready.set(true);
+        }
+    }
+
+    /// Writes reader `r`'s values at `t`; true when its delayed time is outside the window.
+    #[inline(always)]
+    fn fill_one(
+        &self,
+        st: &ReaderState,
+        t: f64,
+        side: Side,
+        store: &HistoryStore,
+        specs: &[ReaderSpec],
+        r: usize,
+    ) -> bool {
+        let out = &self.values[st.at..st.at + st.dim];
+        let s = t - st.delay(t, specs, r);
+        if store.read_cached(s, side, &st.slot, st.offset, out) {
+            return false;
+        }
+        Self::fill_located(out, st, store.locate(s, side, &st.slot), store)
+    }
+
+    /// [`Gather::fill_one`] off the fast path: the history, a walk, or outside the window.
+    #[inline(never)]
+    fn fill_located(out: &[Cell<f64>], st: &ReaderState, loc: Loc, store: &HistoryStore) -> bool {
+        match loc {
+            Loc::History => {
+                let hist = &store.hist_values[st.offset..st.offset + st.dim];
+                for (o, &v) in out.iter().zip(hist) {
+                    o.set(v);
+                }
+            }
+            Loc::At { slot, theta, .. } => store.values_into(slot, st.offset, theta, out),
+            Loc::Out { .. } => {
+                for o in out {
+                    o.set(f64::NAN);
+                }
+                return true;
+            }
+        }
+        false
+    }
 }
 
 /// Read access to delayed channel values at the current evaluation time.
 pub struct Delayed<'a> {
     pub(crate) t: f64,
     pub(crate) side: Side,
-    /// Number of this evaluation point (never 0, which marks an empty memo).
-    pub(crate) point: u64,
     pub(crate) store: &'a HistoryStore,
     pub(crate) readers: &'a [ReaderSpec],
     pub(crate) state: &'a [ReaderState],
+    /// This point's gathered reads (filled on the first read when stale).
+    pub(crate) gather: &'a Gather,
     pub(crate) fault: &'a Cell<Option<Fault>>,
 }
 
@@ -127,61 +242,60 @@ impl Delayed<'_> {
         }
     }
 
-    /// Where reader `r`'s delayed time falls (memoized per evaluation point).
+    /// Reader `r`'s record and its gathered values at this point, or `None` (and a fault) for
+    /// an unknown reader or a delayed time outside the stored window.
     #[inline(always)]
-    fn locate(&self, r: ReaderId) -> Option<(&ReaderState, Loc)> {
+    fn gathered(&self, r: ReaderId) -> Option<(&ReaderState, &[Cell<f64>])> {
         let Some(st) = self.state.get(r.0) else {
             self.note(Fault::UnknownReader { index: r.0 });
             return None;
         };
-        let m = st.memo.get();
-        if m.point == self.point {
-            return Some((st, m.loc));
+        let g = self.gather;
+        if !g.ready.get() {
+            self.fill();
         }
-        self.locate_new(r, st).map(|loc| (st, loc))
-    }
-
-    /// The first lookup of reader `r` at this evaluation point.
-    #[inline(always)]
-    fn locate_new(&self, r: ReaderId, st: &ReaderState) -> Option<Loc> {
-        let delay = if st.constant_delay.is_nan() {
-            self.readers[r.0].delay.delay_secs(self.t)
-        } else {
-            st.constant_delay
-        };
-        let s = self.t - delay;
-        let loc = self.store.locate(s, self.side, &st.interval);
-        if let Loc::Out { from, to } = loc {
-            self.note(Fault::OutOfRange {
-                channel: st.channel,
-                t: s,
-                from,
-                to,
-            });
+        if g.any_out.get() && self.out_of_range(r, st) {
             return None;
         }
-        st.memo.set(Memo {
-            point: self.point,
-            loc,
+        Some((st, &g.values[st.at..st.at + st.dim]))
+    }
+
+    /// Gathers this point (one copy of the loop per side, so the side tests fold away).
+    #[inline(never)]
+    fn fill(&self) {
+        let (g, t) = (self.gather, self.t);
+        match self.side {
+            Side::Left => g.fill(t, Side::Left, self.store, self.readers, self.state),
+            Side::Right => g.fill(t, Side::Right, self.store, self.readers, self.state),
+        }
+    }
+
+    /// Whether reader `r`'s delayed time fell outside the window (noted as a fault).
+    #[cold]
+    fn out_of_range(&self, r: ReaderId, st: &ReaderState) -> bool {
+        let Loc::Out { from, to } = st.locate(self.t, self.side, self.store, self.readers, r.0)
+        else {
+            return false;
+        };
+        self.note(Fault::OutOfRange {
+            channel: st.channel,
+            t: self.t - self.readers[r.0].delay.delay_secs(self.t),
+            from,
+            to,
         });
-        Some(loc)
+        true
     }
 
     /// Writes the channel value `y(t - T(t))` seen by reader `r` into `out` (length = channel
     /// dimension). On misuse `out` is filled with NaN and the step reports an error.
     #[inline(always)]
     pub fn read_into(&self, r: ReaderId, out: &mut [f64]) {
-        match self.locate(r) {
-            Some((st, loc)) if out.len() == st.dim => match loc {
-                Loc::History => {
-                    let hist = &self.store.hist_values[st.offset..st.offset + st.dim];
-                    for (o, &v) in out.iter_mut().zip(hist) {
-                        *o = v;
-                    }
+        match self.gathered(r) {
+            Some((_, v)) if out.len() == v.len() => {
+                for (o, c) in out.iter_mut().zip(v) {
+                    *o = c.get();
                 }
-                Loc::At { slot, theta, .. } => self.store.values_into(slot, st.offset, theta, out),
-                Loc::Out { .. } => unreachable!("filtered in locate"),
-            },
+            }
             Some((st, _)) => self.wrong_length(st.channel, out),
             None => out.fill(f64::NAN),
         }
@@ -196,19 +310,17 @@ impl Delayed<'_> {
     /// Component `i` of the delayed value seen by reader `r` (NaN and an error on misuse).
     #[inline]
     pub fn read_component(&self, r: ReaderId, i: usize) -> f64 {
-        let Some((st, loc)) = self.locate(r) else {
+        let Some((st, v)) = self.gathered(r) else {
             return f64::NAN;
         };
-        if i >= st.dim {
-            self.note(Fault::WrongLength {
-                channel: st.channel,
-            });
-            return f64::NAN;
-        }
-        match loc {
-            Loc::History => self.store.hist_values[st.offset + i],
-            Loc::At { slot, theta, .. } => self.store.value(slot, st.offset + i, theta),
-            Loc::Out { .. } => unreachable!("filtered in locate"),
+        match v.get(i) {
+            Some(c) => c.get(),
+            None => {
+                self.note(Fault::WrongLength {
+                    channel: st.channel,
+                });
+                f64::NAN
+            }
         }
     }
 
@@ -221,7 +333,7 @@ impl Delayed<'_> {
     /// Writes `dy/ds` at `s = t - T(t)` (the channel's own time derivative at the delayed time,
     /// not including the factor `1 - dT/dt`) into `out`. Zero in the history.
     pub fn read_rate_into(&self, r: ReaderId, out: &mut [f64]) {
-        let Some((st, loc)) = self.locate(r) else {
+        let Some((st, _)) = self.gathered(r) else {
             out.fill(f64::NAN);
             return;
         };
@@ -232,14 +344,14 @@ impl Delayed<'_> {
             out.fill(f64::NAN);
             return;
         }
-        match loc {
+        match st.locate(self.t, self.side, self.store, self.readers, r.0) {
             Loc::History => out.fill(0.0),
             Loc::At { slot, theta, h } => {
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = self.store.rate(slot, st.offset + i, theta, h);
                 }
             }
-            Loc::Out { .. } => unreachable!("filtered in locate"),
+            Loc::Out { .. } => unreachable!("filtered in gathered"),
         }
     }
 }
