@@ -119,41 +119,6 @@ impl HistoryStore {
         y2: &[f64],
         y3: &[f64],
     ) {
-        let m = self.stride / 4;
-        let (y0, y1, y2, y3) = (&y0[..m], &y1[..m], &y2[..m], &y3[..m]);
-        self.push_samples(ta, tb, |k| [y0[k], y1[k], y2[k], y3[k]]);
-    }
-
-    /// Stores the interval `[ta, tb]` of channels that are one state slice, from the state's
-    /// Hermite data: the samples at θ = 1/3, 2/3 are `Σ_j w13_j v_j`, `Σ_j w23_j v_j` and the
-    /// ends `x_a`, `x_b` (every slice already cut to the channels' range). The same numbers as
-    /// sampling into buffers and calling [`HistoryStore::push`], in one pass.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn push_hermite<const N: usize>(
-        &mut self,
-        ta: f64,
-        tb: f64,
-        w13: &[f64; N],
-        w23: &[f64; N],
-        v: [&[f64]; N],
-        x_a: &[f64],
-        x_b: &[f64],
-    ) {
-        let m = self.stride / 4;
-        let (x_a, x_b, v) = (&x_a[..m], &x_b[..m], v.map(|s| &s[..m]));
-        self.push_samples(ta, tb, |k| {
-            let (mut y1, mut y2) = (w13[0] * v[0][k], w23[0] * v[0][k]);
-            for j in 1..N {
-                y1 += w13[j] * v[j][k];
-                y2 += w23[j] * v[j][k];
-            }
-            [x_a[k], y1, y2, x_b[k]]
-        });
-    }
-
-    /// Stores `[ta, tb]` with component `k`'s samples at θ = 0, 1/3, 2/3, 1 from `sample(k)`.
-    #[inline(always)]
-    fn push_samples(&mut self, ta: f64, tb: f64, sample: impl Fn(usize) -> [f64; 4]) {
         let slot = self.head;
         self.spans[slot] = Span {
             a: ta,
@@ -161,12 +126,14 @@ impl HistoryStore {
             inv_h: 1.0 / (tb - ta),
         };
         let c = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
+        let m = c.len() / 4;
+        let (y0, y1, y2, y3) = (&y0[..m], &y1[..m], &y2[..m], &y3[..m]);
         for (k, out) in c.chunks_exact_mut(4).enumerate() {
             // Newton forward differences on the nodes s = 3θ = 0, 1, 2, 3, expanded in θ.
-            let [p0, y1, y2, y3] = sample(k);
-            let d1 = y1 - p0;
-            let d2 = y2 - 2.0 * y1 + p0;
-            let d3 = y3 - 3.0 * y2 + 3.0 * y1 - p0;
+            let p0 = y0[k];
+            let d1 = y1[k] - p0;
+            let d2 = y2[k] - 2.0 * y1[k] + p0;
+            let d3 = y3[k] - 3.0 * y2[k] + 3.0 * y1[k] - p0;
             out.copy_from_slice(&[p0, 3.0 * d1 - 1.5 * d2 + d3, 4.5 * (d2 - d3), 4.5 * d3]);
         }
         self.count += 1;

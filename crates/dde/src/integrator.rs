@@ -834,45 +834,30 @@ impl Integrator {
                 }
             }
             // Weights of [x_p, h f_p, x_a, h f_a, x_b, h f_b] (the cubic's with zeros for the
-            // previous node), scaled by h.
+            // previous node). Both samples in one pass, into the stage buffers k2, k3 (free
+            // once x_b is known).
             let [w13, w23] = if quintic {
-                self.quintic_cache.1
+                &self.quintic_cache.1
             } else {
-                [1.0 / 3.0, 2.0 / 3.0].map(|th| {
-                    let [c0, c1, c2, c3] = cubic_hermite_weights(th);
-                    [0.0, 0.0, c0, c1, c2, c3]
-                })
-            }
-            .map(|w| [w[0], w[1] * h, w[2], w[3] * h, w[4], w[5] * h]);
-            let v = [
+                &CUBIC_SAMPLE_WEIGHTS
+            };
+            combine6_pair(
+                (&mut self.k2, &mut self.k3),
+                (w13, w23, h),
                 &self.x_prev,
                 &self.f_prev,
                 &self.x,
                 &self.f_right,
                 &self.x_new,
                 &self.f_new,
-            ];
+            );
             if let Some(s0) = self.whole_slice {
+                // The channels are x[s0..]: their samples are the state's.
                 let r = s0..s0 + self.layout.total_dim;
-                let v = v.map(|s| &s[r.clone()]);
-                let (xa, xb) = (&self.x[r.clone()], &self.x_new[r]);
-                self.store.push_hermite(ta, tb, &w13, &w23, v, xa, xb);
+                let (y0, y1) = (&self.x[r.clone()], &self.k2[r.clone()]);
+                let (y2, y3) = (&self.k3[r.clone()], &self.x_new[r]);
+                self.store.push(ta, tb, y0, y1, y2, y3);
             } else {
-                // Both samples in one pass, into the stage buffers k2, k3 (free once x_b is
-                // known), then the channels there.
-                let [v0, v1, v2, v3, v4, v5] = v;
-                combine6_pair(
-                    &mut self.k2,
-                    &mut self.k3,
-                    &w13,
-                    &w23,
-                    v0,
-                    v1,
-                    v2,
-                    v3,
-                    v4,
-                    v5,
-                );
                 for (th, sel, dest) in [
                     (1.0 / 3.0, StateSel::K2, Dest::Y13),
                     (2.0 / 3.0, StateSel::K3, Dest::Y23),
@@ -1009,17 +994,15 @@ fn rk4_combine(out: &mut [f64], x: &[f64], h6: f64, k: [&[f64]; 4]) {
     }
 }
 
-/// `o1 = Σ_j p_j v_j`, `o2 = Σ_j q_j v_j` over six vectors (the Hermite interpolant at two
-/// points). Not inlined:
-/// as a function of separate slice arguments the compiler knows they do not overlap (inlined,
-/// the vector loop checks every pair of them at run time).
+/// `o1 = Σ_j p_j v_j`, `o2 = Σ_j q_j v_j` over the six vectors `[x_p, f_p, x_a, f_a, x_b, f_b]`
+/// with the derivatives' weights times `h` (the Hermite interpolant at two points). Not
+/// inlined: as a function of separate slice arguments the compiler knows they do not overlap
+/// (inlined, the vector loop checks every pair of them at run time).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn combine6_pair(
-    o1: &mut [f64],
-    o2: &mut [f64],
-    p: &[f64; 6],
-    q: &[f64; 6],
+    (o1, o2): (&mut [f64], &mut [f64]),
+    (p, q, h): (&[f64; 6], &[f64; 6], f64),
     a: &[f64],
     b: &[f64],
     c: &[f64],
@@ -1037,14 +1020,24 @@ fn combine6_pair(
         &e[..n],
         &f[..n],
     );
+    let scale = |w: &[f64; 6]| [w[0], w[1] * h, w[2], w[3] * h, w[4], w[5] * h];
+    let (p, q) = (scale(p), scale(q));
     for i in 0..n {
         o1[i] = p[0] * a[i] + p[1] * b[i] + p[2] * c[i] + p[3] * d[i] + p[4] * e[i] + p[5] * f[i];
         o2[i] = q[0] * a[i] + q[1] * b[i] + q[2] * c[i] + q[3] * d[i] + q[4] * e[i] + q[5] * f[i];
     }
 }
 
+/// The cubic Hermite weights at θ = 1/3, 2/3 as weights of `[x_p, h f_p, x_a, h f_a, x_b,
+/// h f_b]` (zero for the previous node), used after a breaking point.
+const CUBIC_SAMPLE_WEIGHTS: [[f64; 6]; 2] = {
+    let [a0, a1, a2, a3] = cubic_hermite_weights(1.0 / 3.0);
+    let [b0, b1, b2, b3] = cubic_hermite_weights(2.0 / 3.0);
+    [[0.0, 0.0, a0, a1, a2, a3], [0.0, 0.0, b0, b1, b2, b3]]
+};
+
 /// Weights of `[x_a, h f_a, x_b, h f_b]` in the cubic Hermite interpolant at `θ`.
-fn cubic_hermite_weights(th: f64) -> [f64; 4] {
+const fn cubic_hermite_weights(th: f64) -> [f64; 4] {
     let (t2, t3) = (th * th, th * th * th);
     [
         2.0 * t3 - 3.0 * t2 + 1.0,
