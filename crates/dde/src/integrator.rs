@@ -842,8 +842,11 @@ impl Integrator {
                 &CUBIC_SAMPLE_WEIGHTS
             };
             combine6_pair(
-                (&mut self.k2, &mut self.k3),
-                (w13, w23, h),
+                &mut self.k2,
+                &mut self.k3,
+                w13,
+                w23,
+                h,
                 &self.x_prev,
                 &self.f_prev,
                 &self.x,
@@ -1001,8 +1004,11 @@ fn rk4_combine(out: &mut [f64], x: &[f64], h6: f64, k: [&[f64]; 4]) {
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn combine6_pair(
-    (o1, o2): (&mut [f64], &mut [f64]),
-    (p, q, h): (&[f64; 6], &[f64; 6], f64),
+    o1: &mut [f64],
+    o2: &mut [f64],
+    p: &[f64; 6],
+    q: &[f64; 6],
+    h: f64,
     a: &[f64],
     b: &[f64],
     c: &[f64],
