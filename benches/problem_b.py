@@ -29,7 +29,7 @@ Rows:
 Error: max over the output grid (every 0.1 s) and the four states of |x − x_ref|, with the
 reference netrobots at dt = 1e-4; the reference is cross-checked against JiTCDDE at rtol 1e-10.
 Times: --repeat rounds. The machine's speed changes over seconds (other load, a shared host:
-the same binary runs at 0.45 or 0.85 µs/step from one second to the next), so ratios are taken
+the same binary runs at 0.36 or 0.8 µs/step from one second to the next), so ratios are taken
 between measurements made back to back: each numpy run (repeated to last >= 0.5 s when one
 run is shorter) is bracketed by netrobots runs at the same dt (--rust-repeat samples before and
 after, together lasting about as long as the numpy runs, at most 1 s), and each JiTCDDE run by netrobots runs at every dt; a pair's ratio is the other
