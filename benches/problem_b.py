@@ -1,7 +1,7 @@
 """Integrator work–precision on "problem B": netrobots' RK4 (crates/dde) against JiTCDDE and a
 plain numpy RK4, measured in the same run.
 
-    python3 benches/problem_b.py [--out out/bench/] [--repeat 5] [--rust-repeat 5] [--no-jitcdde] [--quick]
+    python3 benches/problem_b.py [--out out/bench/] [--repeat 7] [--rust-repeat 5] [--no-jitcdde] [--quick]
 
 Problem B: two damped pendulums coupled through delayed position and velocity feedback,
 
@@ -239,7 +239,7 @@ def interp_time(err: float, curve: list[tuple[float, float]]) -> tuple[float, st
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default="out/bench/", help="directory for the PNG and JSON (default out/bench/)")
-    parser.add_argument("--repeat", type=int, default=5, help="timing rounds (default 5)")
+    parser.add_argument("--repeat", type=int, default=7, help="timing rounds (default 7)")
     parser.add_argument("--rust-repeat", type=int, default=5, help="netrobots samples per round (default 5)")
     parser.add_argument("--no-jitcdde", action="store_true", help="skip the JiTCDDE rows")
     parser.add_argument("--quick", action="store_true", help="numpy only at dt >= 0.005, one round")
