@@ -142,25 +142,18 @@ impl HistoryStore {
 
     /// Finds the interval holding time `s`: the reader's cached slot or the next one when `s`
     /// is inside it or on the node the side asks for (what regular steps with a constant or
-    /// slowly varying delay meet), else [`HistoryStore::locate_walk`]. Any slot holding `s`
-    /// is the right one (stored intervals never overlap), so the cache is only a slot.
+    /// slowly varying delay meet), else [`HistoryStore::locate_walk`].
     #[inline(always)]
     pub(crate) fn locate(&self, s: f64, side: Side, cache: &Cell<usize>) -> Loc {
-        let slot = cache.get();
-        if let Some(loc) = self.at_if_inside(slot, s, side) {
-            return loc;
+        match self.cached_span(s, side, cache) {
+            Some((slot, span)) => Self::at(slot, span, s),
+            None => self.locate_walk(s, side, cache),
         }
-        let next = if slot + 1 >= self.cap { 0 } else { slot + 1 };
-        if let Some(loc) = self.at_if_inside(next, s, side) {
-            cache.set(next);
-            return loc;
-        }
-        self.locate_walk(s, side, cache)
     }
 
-    /// The fast path of a read: when `s` lies in the cached slot or the next one (see
-    /// [`HistoryStore::locate`]), writes components `offset..offset + out.len()` there into
-    /// `out` and returns true; else returns false and changes nothing.
+    /// The fast path of a read: when `s` lies in the cached slot or the next one, writes
+    /// components `offset..offset + out.len()` there into `out` and returns true; else
+    /// returns false and changes nothing (the caller then walks, [`HistoryStore::locate_walk`]).
     #[inline(always)]
     pub(crate) fn read_cached(
         &self,
@@ -170,45 +163,44 @@ impl HistoryStore {
         offset: usize,
         out: &[Cell<f64>],
     ) -> bool {
-        let holds = |slot: usize| {
-            self.spans
-                .get(slot)
-                .filter(|sp| Self::inside(sp, s, side, self.snap))
-        };
-        let slot = cache.get();
-        let (slot, span) = match holds(slot) {
-            Some(sp) => (slot, sp),
-            None => {
-                let next = if slot + 1 >= self.cap { 0 } else { slot + 1 };
-                match holds(next) {
-                    Some(sp) => {
-                        cache.set(next);
-                        (next, sp)
-                    }
-                    None => return false,
-                }
-            }
+        let Some((slot, span)) = self.cached_span(s, side, cache) else {
+            return false;
         };
         let theta = ((s - span.a) * span.inv_h).clamp(0.0, 1.0);
         self.values_into(slot, offset, theta, out);
         true
     }
 
+    /// The reader's cached slot or the next one, whichever holds `s` (the cache follows);
+    /// any slot holding `s` is the right one (stored intervals never overlap), so the cache is
+    /// only a slot.
+    #[inline(always)]
+    fn cached_span(&self, s: f64, side: Side, cache: &Cell<usize>) -> Option<(usize, &Span)> {
+        let holds = |slot: usize| {
+            self.spans
+                .get(slot)
+                .filter(|sp| Self::inside(sp, s, side, self.snap))
+                .map(|sp| (slot, sp))
+        };
+        let slot = cache.get();
+        holds(slot).or_else(|| {
+            let next = if slot + 1 >= self.cap { 0 } else { slot + 1 };
+            let hit = holds(next);
+            if hit.is_some() {
+                cache.set(next);
+            }
+            hit
+        })
+    }
+
+    /// Whether `s` lies in `span` as `side` sees its ends (a right limit belongs to the
+    /// interval starting at a node, a left limit to the one ending there).
     #[inline(always)]
     fn inside(span: &Span, s: f64, side: Side, snap: f64) -> bool {
         match side {
             Side::Right => s >= span.a - snap && s < span.b - snap,
             Side::Left => s > span.a + snap && s <= span.b + snap,
         }
-    }
-
-    /// `s` located in interval `slot` if it lies there as `side` sees the interval's ends (a
-    /// right limit belongs to the interval starting at a node, a left limit to the one ending
-    /// there).
-    #[inline(always)]
-    fn at_if_inside(&self, slot: usize, s: f64, side: Side) -> Option<Loc> {
-        let span = self.spans.get(slot)?;
-        Self::inside(span, s, side, self.snap).then(|| Self::at(slot, span, s))
     }
 
     /// `s` as a fraction of interval `slot` (clamped: `s` may miss the ends by round-off).

@@ -182,7 +182,7 @@ impl Gather {
         if store.read_cached(s, side, &st.slot, st.offset, out) {
             return false;
         }
-        Self::fill_located(out, st, store.locate(s, side, &st.slot), store)
+        Self::fill_located(out, st, store.locate_walk(s, side, &st.slot), store)
     }
 
     /// [`Gather::fill_one`] off the fast path: the history, a walk, or outside the window.
@@ -279,7 +279,7 @@ impl Delayed<'_> {
         };
         self.note(Fault::OutOfRange {
             channel: st.channel,
-            t: self.t - self.readers[r.0].delay.delay_secs(self.t),
+            t: self.t - st.delay(self.t, self.readers, r.0),
             from,
             to,
         });
