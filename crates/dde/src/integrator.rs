@@ -773,16 +773,9 @@ impl Integrator {
         let tm = ta + 0.5 * h;
         // Every read of the step's stages falls in stored intervals (each delay is at least
         // one step): gather both points now.
-        if !self.reader_state.is_empty() {
-            Gather::fill_step(
-                &self.g_mid,
-                &self.g_end,
-                (tm, tb),
-                &self.store,
-                &self.layout.readers,
-                &self.reader_state,
-            );
-        }
+        let (store, specs, state) = (&self.store, &self.layout.readers, &self.reader_state[..]);
+        self.g_mid.fill(tm, Side::Right, store, specs, state);
+        self.g_end.fill(tb, Side::Left, store, specs, state);
 
         // RK4 stages (k1 = f_right).
         axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.f_right);

@@ -144,28 +144,6 @@ impl Gather {
         self.ready.set(true);
     }
 
-    /// The reads of a regular step in one pass: `mid` at `tm` (right limits) and `end` at
-    /// `tb` (left limits).
-    #[inline(always)]
-    pub(crate) fn fill_step(
-        mid: &Self,
-        end: &Self,
-        (tm, tb): (f64, f64),
-        store: &HistoryStore,
-        specs: &[ReaderSpec],
-        state: &[ReaderState],
-    ) {
-        let (mut out_mid, mut out_end) = (false, false);
-        for (r, st) in state.iter().enumerate() {
-            out_mid |= mid.fill_one(st, tm, Side::Right, store, specs, r);
-            out_end |= end.fill_one(st, tb, Side::Left, store, specs, r);
-        }
-        for (g, out) in [(mid, out_mid), (end, out_end)] {
-            g.any_out.set(out);
-            g.ready.set(true);
-        }
-    }
-
     /// Writes reader `r`'s values at `t`; true when its delayed time is outside the window.
     #[inline(always)]
     fn fill_one(
