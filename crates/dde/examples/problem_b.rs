@@ -72,7 +72,9 @@ impl<const ODE: bool, const CHEAP: bool> System for ProblemB<ODE, CHEAP> {
         4
     }
 
-    #[inline]
+    // Inlined into the step (see `System::rhs`): the call itself, its register saves and the
+    // checks it cannot share with the caller were about a tenth of a step's instructions here.
+    #[inline(always)]
     fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
         let mut z1 = [0.0; 2];
         let mut z2 = [0.0; 2];

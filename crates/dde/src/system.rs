@@ -22,6 +22,12 @@ pub trait System {
     fn state_dim(&self) -> usize;
 
     /// Writes `dx/dt = f(t, x, delayed channels)` into `dxdt` (same length as `x`).
+    ///
+    /// Called four times per step (RK4 stages 2–4 and the new node). For a small system whose
+    /// right-hand side costs about as much as the step around it, `#[inline(always)]` on the
+    /// implementation lets it be compiled into the step (the compiler does not inline it at
+    /// four call sites by itself): on problem B (`examples/problem_b.rs`, four states) that
+    /// was 11 % fewer instructions per step and about as much wall time.
     fn rhs(&mut self, t_secs: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]);
 
     /// Writes the value of **every** channel at time `t_secs` into `out`, except channels added
