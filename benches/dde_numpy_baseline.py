@@ -200,9 +200,14 @@ class ProblemB:
         return x.copy()
 
 
-def integrate_multi(p, dt: float, t_end: float, record_every: int = 0):
+def integrate_multi(p, dt: float, t_end: float, record_every: int = 0, laps: list | None = None,
+                    lap_steps: int = 0):
     """The scheme of `integrate` with one reader per entry of `p.delays` (initial-state
-    history). Returns (steps, recorded states every `record_every` steps, or None)."""
+    history). Returns (steps, recorded states every `record_every` steps, or None).
+
+    With `laps` (a list) and `lap_steps` > 0, appends `(step, time.perf_counter())` before every
+    `lap_steps`-th step and after the last one, so that a timing can take stretches of a run
+    as short as another tool's whole runs (benches/problem_b.py)."""
     steps = round(t_end / dt)
     delays = p.delays
     x = p.x0.copy()
@@ -235,7 +240,12 @@ def integrate_multi(p, dt: float, t_end: float, record_every: int = 0):
     for _ in range(3):
         sums = {a + T for a in sums for T in delays}
         breaks |= {round(b / dt) for b in sums}
+    timed = laps is not None and lap_steps > 0
+    next_lap = 0 if timed else steps + 1
     for i in range(steps):
+        if i == next_lap:
+            laps.append((i, time.perf_counter()))
+            next_lap += lap_steps
         t, h = i * dt, dt
         k1 = f
         zh = reads(t + h / 2)
@@ -263,6 +273,8 @@ def integrate_multi(p, dt: float, t_end: float, record_every: int = 0):
             x_prev = None
         if record_every and (i + 1) % record_every == 0:
             rec.append(x.copy())
+    if timed:
+        laps.append((steps, time.perf_counter()))
     return steps, rec
 
 

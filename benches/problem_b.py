@@ -34,7 +34,14 @@ between measurements made back to back: each numpy run (repeated to last >= 0.5 
 run is shorter) is bracketed by netrobots runs at the same dt (--rust-repeat samples before and
 after, together lasting about as long as the numpy runs, at most 1 s), and each JiTCDDE run by netrobots runs at every dt; a pair's ratio is the other
 tool's time over netrobots' mean time around it, and the table gives the median of the pairs'
-ratios over the rounds ("paired"), beside the ratio of the fastest samples ("best"). Ratios:
+ratios over the rounds ("paired", the criterion for the targets), beside the ratio of the
+fastest samples ("best") and, for numpy, a "stretch" ratio. "Best" favours netrobots: its
+samples (5–100 ms) can fall inside a quiet second of the machine, numpy's runs at small dt
+(1–5 s) cannot. "Stretch" compares like with like: each numpy run is timed in stretches of
+LAP_STEPS steps (12–20 ms, about one netrobots sample; `laps` of `integrate_multi`), and
+numpy's time is the sum over the stretches of the fastest time each one took in any round,
+over the fastest netrobots sample; both are then estimates of the tool's speed on a quiet
+core. Ratios:
 numpy / netrobots at equal dt; JiTCDDE / netrobots at equal error, netrobots' time interpolated
 log-linearly in log(error) between its two bracketing dt (or, outside its range, its nearest
 point, marked). The netrobots rows give the median and fastest of all their samples.
@@ -75,6 +82,7 @@ DTS = [0.1, 0.05, 0.025, 0.01, 0.005, 0.0025, 0.001]
 DT_REF = 1e-4
 RTOLS = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
 RTOL_CHECK = 1e-10
+LAP_STEPS = 80  # numpy steps per timed stretch (12–20 ms here, like one netrobots sample)
 DELAY_SETS = [(0.3, 0.5), (0.3137, 0.5071)]
 
 
@@ -275,6 +283,8 @@ def main() -> int:
         rust_s: dict[float, list[float]] = {dt: [] for dt in DTS}
         ode_s: dict[float, list[float]] = {dt: [] for dt in DTS}
         np_s: dict[float, list[float]] = {dt: [] for dt in np_dts}
+        # Per numpy run, the durations of its stretches of LAP_STEPS steps (the same steps in every run).
+        np_laps: dict[float, list[list[float]]] = {dt: [] for dt in np_dts}
         jit_s: dict[float, list[float]] = {rtol: [] for rtol in RTOLS}
         # Paired measurements: (other tool's time, netrobots' mean time around it).
         np_pairs: dict[float, list[tuple[float, float]]] = {dt: [] for dt in np_dts}
@@ -299,9 +309,12 @@ def main() -> int:
                 before = rust_around([dt], hint * n_np)[0]["secs"]
                 walls = []
                 for _ in range(n_np):
+                    laps: list[tuple[int, float]] = []
                     start = time.perf_counter()
-                    steps, rec = npb.integrate_multi(npb.ProblemB(delays), dt, T_END, record_every=round(EVERY / dt))
+                    steps, rec = npb.integrate_multi(npb.ProblemB(delays), dt, T_END, record_every=round(EVERY / dt),
+                                                     laps=laps, lap_steps=LAP_STEPS)
                     walls.append(time.perf_counter() - start)
+                    np_laps[dt].append([t1 - t0 for (_, t0), (_, t1) in zip(laps, laps[1:])])
                 after = rust_around([dt], hint * n_np)[0]["secs"]
                 np_s[dt] += walls
                 np_pairs[dt].append((statistics.fmean(walls), statistics.fmean(before + after)))
@@ -330,7 +343,7 @@ def main() -> int:
         curve = [(r["err"], r["secs"]) for r in rows]
         np_rows = [
             dict(method="numpy", param=dt, steps=np_first[dt][0], err=max_err(np_first[dt][1], ref),
-                 secs=statistics.median(np_s[dt]), best=min(np_s[dt]))
+                 secs=statistics.median(np_s[dt]), best=min(np_s[dt]), best_stretch=sum(map(min, zip(*np_laps[dt]))))
             for dt in np_dts
         ]
         jit_rows = [
@@ -344,7 +357,8 @@ def main() -> int:
         if check is not None:
             print(f"cross-check: max |netrobots(dt=1e-4) − JiTCDDE(rtol={RTOL_CHECK:g}, atol={RTOL_CHECK * 1e-2:g})| = {check:.2e}")
             print(f"JiTCDDE compile time (once, not in the times below): {compile_secs:.2f} s")
-        hdr = f"{'method':<10}{'dt / rtol':>10}{'steps':>7}{'max error':>11}{'median ms':>11}{'best ms':>10}{'µs/step':>9}  ratio (paired median; best)"
+        hdr = (f"{'method':<10}{'dt / rtol':>10}{'steps':>7}{'max error':>11}{'median ms':>11}{'best ms':>10}{'µs/step':>9}"
+               "  ratio (paired median; best; numpy stretch)")
         print(hdr)
         print("-" * (len(hdr) + 40))
 
@@ -359,8 +373,9 @@ def main() -> int:
             rr = rust_by_dt[r["param"]]
             r["ratio"] = statistics.median(w / m for w, m in np_pairs[r["param"]])
             r["ratio_best"] = r["best"] / rr["best"]
+            r["ratio_stretch"] = r["best_stretch"] / rr["best"]
             line(r, str(r["steps"]), f"{r['secs'] / r['steps'] * 1e6:.1f}",
-                 f"numpy/netrobots at equal dt: {r['ratio']:.0f}x; {r['ratio_best']:.0f}x")
+                 f"numpy/netrobots at equal dt: {r['ratio']:.0f}x; {r['ratio_best']:.0f}x; {r['ratio_stretch']:.0f}x")
         best_curve = [(r["err"], r["best"]) for r in rows]
         for r in jit_rows:
             w, how = interp_time(r["err"], curve)
@@ -376,8 +391,10 @@ def main() -> int:
                 continue
             med = [r["ratio"] for r in pts]
             bst = [r["ratio_best"] for r in pts]
+            stretch = [r["ratio_stretch"] for r in pts if "ratio_stretch" in r]
+            extra = f", stretch ratios {min(stretch):.1f}-{max(stretch):.1f}x" if stretch else ""
             print(f"target >= {goal}x {label}: paired ratios {min(med):.1f}-{max(med):.1f}x (median {statistics.median(med):.1f}x), "
-                  f"best-time ratios {min(bst):.1f}-{max(bst):.1f}x -> {'met' if min(med) >= goal else 'NOT met at every point'}")
+                  f"best-time ratios {min(bst):.1f}-{max(bst):.1f}x{extra} -> {'met' if min(med) >= goal else 'NOT met at every point'}")
         report["delay_sets"].append(
             dict(delays=delays, check=check, rows=rows, numpy=np_rows, jitcdde=jit_rows,
                  ode={str(k): v["median_secs"] for k, v in ode.items()})
