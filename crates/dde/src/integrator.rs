@@ -777,30 +777,24 @@ impl Integrator {
         self.g_mid.fill(tm, Side::Right, store, specs, state);
         self.g_end.fill(tb, Side::Left, store, specs, state);
 
-        // RK4 stages (k1 = f_right).
-        axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.f_right);
+        // RK4 stages (k1 = f_right); one read view per evaluation point.
         {
             let d = delayed!(self, tm, Side::Right, &self.g_mid);
+            axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.f_right);
             sys.rhs(tm, &self.xs, &d, &mut self.k2);
-        }
-        axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.k2);
-        {
-            let d = delayed!(self, tm, Side::Right, &self.g_mid);
+            axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.k2);
             sys.rhs(tm, &self.xs, &d, &mut self.k3);
         }
-        axpy_into(&mut self.xs, &self.x, h, &self.k3);
         {
             let d = delayed!(self, tb, Side::Left, &self.g_end);
+            axpy_into(&mut self.xs, &self.x, h, &self.k3);
             sys.rhs(tb, &self.xs, &d, &mut self.k4);
-        }
-        rk4_combine(
-            &mut self.x_new,
-            &self.x,
-            h / 6.0,
-            [&self.f_right, &self.k2, &self.k3, &self.k4],
-        );
-        {
-            let d = delayed!(self, tb, Side::Left, &self.g_end);
+            rk4_combine(
+                &mut self.x_new,
+                &self.x,
+                h / 6.0,
+                [&self.f_right, &self.k2, &self.k3, &self.k4],
+            );
             sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
         }
 
