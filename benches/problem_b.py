@@ -15,7 +15,8 @@ constant past (q1, q̇1, q2, q̇2) = (0.5, 0, −0.3, 0), t ∈ [0, 20], once wi
 Rows:
 - netrobots: the crate's RK4 at several dt, run by the Rust example
   crates/dde/examples/problem_b.rs (built here with `cargo build --release`; the timed part is
-  `Integrator::run`, inside Rust, not process start; each timing sample repeats the run until it
+  `Integrator::run`, inside Rust, not process start; each call first runs the problem untimed
+  for 0.1 s, the example's `--warm-up`, then each timing sample repeats the run until it
   lasts ≥ 5 ms).
 - numpy: the same scheme in plain numpy (`integrate_multi` of benches/dde_numpy_baseline.py).
 - JiTCDDE (if installed): adaptive Bogacki–Shampine with Hermite past, rtol 1e-4 … 1e-8,

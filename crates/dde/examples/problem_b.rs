@@ -12,7 +12,7 @@
 //! ```text
 //! cargo run --release -p netrobots-dde --example problem_b -- \
 //!     --dt 0.01,0.001 --delays 0.3,0.5 [--t-end 20] [--every 0.05] [--repeat 7] \
-//!     [--min-batch 0.005] [--variant full|nobreaks|ode|cheap|ode-cheap]
+//!     [--min-batch 0.005] [--warm-up 0.1] [--variant full|nobreaks|ode|cheap|ode-cheap]
 //! ```
 //!
 //! `--variant nobreaks` turns breaking points off (`max_break_order: None`); `--variant ode`
@@ -25,7 +25,9 @@
 //! samples every `--every` seconds (which must be a multiple of each `dt`). The timed part is
 //! `Integrator::run` (reset — breaking-point schedule, history sizing — plus all steps); each
 //! timing sample runs the problem as many times as needed to last `--min-batch` seconds and
-//! reports the time per run; `median_secs` is the median over `--repeat` samples.
+//! reports the time per run; `median_secs` is the median over `--repeat` samples. Before the
+//! first sample of each `dt` the problem runs untimed for `--warm-up` seconds (without it the
+//! first sample of a fresh process was often the slowest of its call here).
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -102,6 +104,7 @@ struct Args {
     every: f64,
     repeat: usize,
     min_batch: f64,
+    warm_up: f64,
     variant: String,
 }
 
@@ -123,6 +126,7 @@ fn parse_args() -> Args {
         every: 0.05,
         repeat: 7,
         min_batch: 0.005,
+        warm_up: 0.1,
         variant: "full".into(),
     };
     let argv: Vec<String> = std::env::args().skip(1).collect();
@@ -142,6 +146,7 @@ fn parse_args() -> Args {
             "--every" => a.every = val.parse().expect("--every"),
             "--repeat" => a.repeat = val.parse().expect("--repeat"),
             "--min-batch" => a.min_batch = val.parse().expect("--min-batch"),
+            "--warm-up" => a.warm_up = val.parse().expect("--warm-up"),
             "--variant" => a.variant = val.clone(),
             other => panic!("unknown argument {other}"),
         }
@@ -219,10 +224,18 @@ fn timed<S: System>(
     let steps = integ.steps_taken();
     let breaks = integ.breaking_points().len();
 
-    // Runs per timing sample, so that one sample lasts about `min_batch` seconds.
+    // Untimed runs for `warm_up` seconds, then runs per timing sample, so that one sample
+    // lasts about `min_batch` seconds.
     let start = Instant::now();
-    integ.run(&mut sys, &X0, args.t_end)?;
-    let once = start.elapsed().as_secs_f64().max(1e-9);
+    let mut runs = 0usize;
+    loop {
+        black_box(integ.run(&mut sys, black_box(&X0), args.t_end)?);
+        runs += 1;
+        if start.elapsed().as_secs_f64() >= args.warm_up {
+            break;
+        }
+    }
+    let once = (start.elapsed().as_secs_f64() / runs as f64).max(1e-9);
     let inner = ((args.min_batch / once).ceil() as usize).max(1);
     let mut secs = Vec::with_capacity(args.repeat);
     for _ in 0..args.repeat {
