@@ -216,7 +216,7 @@ pub struct Integrator {
     y_left: Vec<f64>,
     // history
     store: HistoryStore,
-    /// Per reader: channel slice, constant delay, last interval.
+    /// Per reader: channel slice, constant delay, last history slot.
     reader_state: Vec<ReaderState>,
     /// Reads at the step's midpoint `t_a + h/2` (stages 2, 3), at its end `t_b` (stage 4, the
     /// new node) and at any other point (inner samples, breaking points, reset).

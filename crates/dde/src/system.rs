@@ -230,10 +230,7 @@ impl Delayed<'_> {
     /// an unknown reader or a delayed time outside the stored window.
     #[inline(always)]
     fn gathered(&self, r: ReaderId) -> Option<(&ReaderState, &[Cell<f64>])> {
-        let Some(st) = self.state.get(r.0) else {
-            self.note(Fault::UnknownReader { index: r.0 });
-            return None;
-        };
+        let st = self.reader(r)?;
         let g = self.gather;
         if !g.ready.get() {
             self.fill();
@@ -242,6 +239,16 @@ impl Delayed<'_> {
             return None;
         }
         Some((st, &g.values[st.at..st.at + st.dim]))
+    }
+
+    /// Reader `r`'s record, or `None` and a fault for an id from another layout.
+    #[inline(always)]
+    fn reader(&self, r: ReaderId) -> Option<&ReaderState> {
+        let st = self.state.get(r.0);
+        if st.is_none() {
+            self.note(Fault::UnknownReader { index: r.0 });
+        }
+        st
     }
 
     /// Gathers this point (one copy of the loop per side, so the side tests fold away).
@@ -261,13 +268,19 @@ impl Delayed<'_> {
         else {
             return false;
         };
+        self.note_out(r, st, from, to);
+        true
+    }
+
+    /// Notes that reader `r`'s delayed time lies outside the stored window `[from, to]`.
+    #[cold]
+    fn note_out(&self, r: ReaderId, st: &ReaderState, from: f64, to: f64) {
         self.note(Fault::OutOfRange {
             channel: st.channel,
             t: self.t - st.delay(self.t, self.readers, r.0),
             from,
             to,
         });
-        true
     }
 
     /// Writes the channel value `y(t - T(t))` seen by reader `r` into `out` (length = channel
@@ -317,25 +330,29 @@ impl Delayed<'_> {
     /// Writes `dy/ds` at `s = t - T(t)` (the channel's own time derivative at the delayed time,
     /// not including the factor `1 - dT/dt`) into `out`. Zero in the history.
     pub fn read_rate_into(&self, r: ReaderId, out: &mut [f64]) {
-        let Some((st, _)) = self.gathered(r) else {
+        // One lookup for this reader (the point's gather holds values, not rates).
+        let Some(st) = self.reader(r) else {
             out.fill(f64::NAN);
             return;
         };
-        if out.len() != st.dim {
-            self.note(Fault::WrongLength {
-                channel: st.channel,
-            });
+        let loc = st.locate(self.t, self.side, self.store, self.readers, r.0);
+        if let Loc::Out { from, to } = loc {
+            self.note_out(r, st, from, to);
             out.fill(f64::NAN);
             return;
         }
-        match st.locate(self.t, self.side, self.store, self.readers, r.0) {
+        if out.len() != st.dim {
+            self.wrong_length(st.channel, out);
+            return;
+        }
+        match loc {
             Loc::History => out.fill(0.0),
             Loc::At { slot, theta, h } => {
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = self.store.rate(slot, st.offset + i, theta, h);
                 }
             }
-            Loc::Out { .. } => unreachable!("filtered in gathered"),
+            Loc::Out { .. } => unreachable!("handled above"),
         }
     }
 }

@@ -460,3 +460,70 @@ fn state_slice_channels_need_no_outputs() {
         .unwrap_err();
     assert!(err.to_string().contains("'tail'"), "{err}");
 }
+
+/// `read_rate_into` on x = sin t (x' = cos t, x = 0 before 0): the delayed rate is
+/// cos(t − T) once t > T, zero in the history, and a wrong length is an error.
+#[test]
+fn delayed_rates_follow_the_channel_derivative() {
+    struct Rates {
+        r: ReaderId,
+        c: netrobots_dde::ChannelId,
+        seen: Vec<(f64, f64)>,
+        wrong_length: bool,
+    }
+    impl System for Rates {
+        fn state_dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, t: f64, _x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+            if self.wrong_length {
+                d.read_rate_into(self.r, &mut [0.0; 2]);
+            }
+            let mut rate = [f64::NAN];
+            d.read_rate_into(self.r, &mut rate);
+            self.seen.push((t, rate[0]));
+            dx[0] = t.cos();
+        }
+        fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+            out.set(self.c, x);
+        }
+    }
+    const T: f64 = 0.5;
+    let mut layout = Layout::new();
+    let c = layout
+        .add_channel("x", 1, ChannelKind::State, History::InitialState)
+        .unwrap();
+    let r = layout.add_reader(c, Delay::constant(T).unwrap()).unwrap();
+    let params = Params {
+        dt_secs: 0.01,
+        ..Params::default()
+    };
+    let mut sys = Rates {
+        r,
+        c,
+        seen: Vec::new(),
+        wrong_length: false,
+    };
+    let mut integ = Integrator::new(layout.clone(), params.clone()).unwrap();
+    assert_eq!(integ.run(&mut sys, &[0.0], 3.0).unwrap(), Status::Finished);
+    let (mut max_err, mut checked) = (0.0f64, 0);
+    for &(t, rate) in &sys.seen {
+        if t < T - 1e-9 {
+            assert_eq!(rate, 0.0, "history rate at t = {t}");
+        } else if t > T + 1e-9 {
+            max_err = max_err.max((rate - (t - T).cos()).abs());
+            checked += 1;
+        }
+    }
+    assert!(checked > 500, "{checked} reads checked");
+    // The stored cubic's derivative: O(dt^3) against the exact rate.
+    assert!(max_err < 1e-5, "max |rate - cos(t - T)| = {max_err:e}");
+
+    sys.wrong_length = true;
+    let mut integ = Integrator::new(layout, params).unwrap();
+    let err = integ.run(&mut sys, &[0.0], 3.0).unwrap_err();
+    assert!(
+        matches!(err, DdeError::BadAccess { ref channel, .. } if channel == "x"),
+        "{err}"
+    );
+}
