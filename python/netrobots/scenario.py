@@ -177,25 +177,24 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> Scenario:
-        """Load a TOML file; syntax and field errors raise InvalidInput naming the file and field."""
+        """Load a TOML file; syntax and field errors raise InvalidInput naming the file and field.
+
+        The file is read safely (``netrobots._files``): binary data, text that is not UTF-8, a
+        file over 16 MiB or nesting deeper than 64 levels is an InvalidInput naming the file."""
+        from netrobots._files import read_toml
+
         name = os.fspath(path)
-        try:
-            with open(name, "rb") as f:
-                data = tomllib.load(f)
-        except tomllib.TOMLDecodeError as err:
-            raise InvalidInput(f"{name}: TOML syntax error: {err}") from None
-        except OSError as err:
-            raise InvalidInput(f"{name}: cannot read the scenario file: {err.strerror or err}") from None
-        return cls._from_loaded(data, name)
+        return cls._from_loaded(read_toml(name, "scenario file"), name)
 
     @classmethod
     def from_toml_string(cls, text: str, *, source: str = "<string>") -> Scenario:
-        """Parse a scenario from TOML text (errors name ``source``)."""
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise InvalidInput(f"{source}: TOML syntax error: {err}") from None
-        return cls._from_loaded(data, source)
+        """Parse a scenario from TOML text (errors name ``source``; nesting bounded as in
+        :meth:`from_toml`)."""
+        from netrobots._files import parse_toml
+
+        if not isinstance(text, str):
+            raise InvalidInput(f"{source}: expected TOML text (str), got {type(text).__name__}")
+        return cls._from_loaded(parse_toml(text, source), source)
 
     @classmethod
     def _from_loaded(cls, data: dict[str, Any], source: str) -> Scenario:
