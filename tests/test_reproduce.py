@@ -37,7 +37,7 @@ def test_only_filters_presets_and_maps() -> None:
     with pytest.raises(netrobots.InvalidInput, match="matches no preset"):
         rp._select("ch9.*")
     # grouped presets stay together, and only when both are selected
-    jobs = rp._jobs(*rp._select("ch2.planar5_*,ch5.scaled"))
+    jobs = rp.pool._jobs(*rp._select("ch2.planar5_*,ch5.scaled"))
     assert ("group", ("ch2.planar5_nosync", "ch2.planar5_sync")) in jobs
     assert ("preset", "ch5.scaled") in jobs and ("preset", "ch2.planar5_sync_delay") in jobs
 
@@ -83,9 +83,9 @@ def test_a_failed_claim_is_reported_and_exits_0_a_crash_exits_1(tmp_path: Path, 
 
 def test_a_small_map_in_the_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """map.thm_5_3 shrunk to 2 × 2 runs of 3 s: the picture, the table and the two shares."""
-    monkeypatch.setattr(rp, "_C_540", [0.5, 1.5])
-    monkeypatch.setattr(rp, "_K2", [60.0, 900.0])
-    monkeypatch.setattr(rp, "_MAP5_T", 3.0)
+    monkeypatch.setattr(rp.maps, "_C_540", [0.5, 1.5])
+    monkeypatch.setattr(rp.maps, "_K2", [60.0, 900.0])
+    monkeypatch.setattr(rp.maps, "_MAP5_T", 3.0)
     out = tmp_path / "m"
     summary = rp.reproduce(out=out, only="map.thm_5_3", verbose=False, workers=1)
     (m,) = summary["maps"]
