@@ -2,7 +2,8 @@
 
 The robot models and the simulation engine live in a Rust core (``netrobots._native``); this
 package holds scenarios (:class:`Scenario`, TOML), the presets of the dissertation
-(:func:`preset`, :func:`list_presets`), results (:func:`simulate` → :class:`Result`) and plots.
+(:func:`preset`, :func:`list_presets`), results (:func:`simulate` → :class:`Result`, the same for
+every chapter) and plots.
 The robot models:
 
 >>> import netrobots
@@ -15,14 +16,15 @@ from __future__ import annotations
 
 from netrobots._native import MAX_DOF, Graph, Omni, PlanarArm, RobotModel, __version__
 from netrobots._presets import list_presets, preset
-from netrobots.errors import InvalidInput, MissingDependency, NetRobotsError
-from netrobots.result import Result, simulate
+from netrobots.errors import FieldError, InvalidInput, MissingDependency, NetRobotsError, SimulationError
+from netrobots.result import Result, SignalInfo, simulate
 from netrobots.scenario import Scenario
 from netrobots.stability import stability_map
 from netrobots.sweep import grid, log_uniform, normal, sweep, truncated_normal, uniform
 
 __all__ = [
     "MAX_DOF",
+    "FieldError",
     "Graph",
     "InvalidInput",
     "MissingDependency",
@@ -32,6 +34,8 @@ __all__ = [
     "Result",
     "RobotModel",
     "Scenario",
+    "SignalInfo",
+    "SimulationError",
     "__version__",
     "list_presets",
     "models",

@@ -1,7 +1,7 @@
 """Type stubs of the native core (``netrobots._native``)."""
 
 from collections.abc import Callable, Sequence
-from typing import TypeAlias, final
+from typing import Any, Literal, TypeAlias, TypedDict, final, type_check_only
 
 import numpy as np
 import numpy.typing as npt
@@ -86,44 +86,6 @@ class Omni(RobotModel):
     @staticmethod
     def appendix_b() -> Omni: ...
 
-def validate_scenario(data: dict[str, object]) -> dict[str, object]:
-    """Checks a scenario dict (docs/scenario.md); returns it with every default filled in.
-
-    Raises ``netrobots.InvalidInput`` with ``"path: value: reason"``.
-    """
-    ...
-
-def simulate(data: dict[str, object]) -> dict[str, object]:
-    """Validates and runs a scenario dict with the GIL released (Ctrl-C raises KeyboardInterrupt).
-
-    Returns ``{"t": (T,), "robots": [{"q": (T,n), "qd": (T,n), "X": (T,m), "tau": (T,n),
-    "theta_hat": (T,p), "signal": (T,k), "signal_name": "s"|"r"}, ...], "storage": (T,),
-    "storage_name": str, "status": "finished"|"diverged", "diverged_at": float|None,
-    "reason": str|None, "metrics": dict[str, float], "warnings": list[str],
-    "wall_time": float, "steps": int}``.
-    """
-    ...
-
-def validate_setpoint(data: dict[str, object]) -> dict[str, object]:
-    """Checks a set-point (Chapter 5) scenario dict (docs/scenario.md, "Set-point scenarios");
-    returns it with every default filled in.
-
-    Raises ``netrobots.InvalidInput`` with ``"path: value: reason"``.
-    """
-    ...
-
-def simulate_setpoint(data: dict[str, object]) -> dict[str, object]:
-    """Validates and runs a set-point scenario dict with the GIL released.
-
-    Returns ``{"t": (T,), "q", "qd", "tau", "x_c", "u_c", "y_c", "v1", "z1", "z2", "v2": (T,n),
-    "storage": {"kinetic", "potential", "channel", "total", "dissipated_control",
-    "dissipated_natural", "external_work", "balance": (T,)}, "status": "finished"|"diverged",
-    "diverged_at": float|None, "reason": str|None, "bounds": dict, "metrics": dict[str, float],
-    "architecture": str, "q_d": (n,), "warnings": list[str], "wall_time": float, "steps": int,
-    "breaking_points": int}``.
-    """
-    ...
-
 @final
 class Graph:
     """A directed weighted communication graph on agents 1..n (Appendix A)."""
@@ -142,8 +104,122 @@ class Graph:
     def left_null_vector(self) -> _FloatArray: ...
     def edges_table(self) -> dict[str, dict[str, float]]: ...
 
+# --- one pipeline for every chapter: validate -> simulate -> RunDict ------------------------
+
+_Kind: TypeAlias = Literal["network", "teleop", "setpoint"]
+_RunStatus: TypeAlias = Literal["finished", "diverged", "cancelled"]
+_OutcomeStatus: TypeAlias = Literal["finished", "diverged", "invalid", "cancelled", "error"]
+
+@type_check_only
+class SignalDict(TypedDict):
+    """One recorded signal: ``data`` is (T, k), or (T,) for one number per sample."""
+
+    name: str
+    robot: int | None
+    unit: str
+    data: _FloatArray
+
+@type_check_only
+class RunInfo(TypedDict, total=False):
+    """The chapter's extras: ``signal_name`` (network: ``"s"`` joint space, ``"r"`` task space);
+    ``gains`` (teleop: the checks of Theorems 4.2, 4.3 and (4.29)); ``bounds``, ``architecture``,
+    ``q_d``, ``breaking_points`` (setpoint)."""
+
+    signal_name: Literal["s", "r"]
+    gains: dict[str, Any]
+    bounds: dict[str, Any]
+    architecture: str
+    q_d: list[float]
+    breaking_points: int
+
+@type_check_only
+class RunDict(TypedDict):
+    """What ``simulate`` returns, the same keys for every chapter."""
+
+    kind: _Kind
+    t: _FloatArray
+    signals: list[SignalDict]
+    storage_name: str
+    status: _RunStatus
+    diverged_at: float | None
+    reason: str | None
+    stopped_at: float
+    metrics: dict[str, float]
+    warnings: list[str]
+    steps: int
+    wall_time: float
+    info: RunInfo
+
+@type_check_only
+class SweepTrace(TypedDict):
+    """A thinned record of one sweep run: (S,) times and storage, each robot's (S, n_i) q."""
+
+    t: _FloatArray
+    storage: _FloatArray
+    q: list[_FloatArray]
+
+@type_check_only
+class SweepOutcome(TypedDict):
+    """One run of ``sweep_chunk``: its metrics and status, the message in ``reason`` (for
+    ``"invalid"`` and ``"error"`` too)."""
+
+    index: int
+    seed: int
+    status: _OutcomeStatus
+    diverged_at: float | None
+    reason: str | None
+    metrics: dict[str, float]
+    warnings: list[str]
+    steps: int
+    wall_time: float
+    trace: SweepTrace | None
+
+@final
+class Validated:
+    """A scenario document read once, its kind decided once and every field checked
+    (``validate``); ``simulate`` and ``sweep_chunk`` take it instead of the dict. Picklable (by
+    its document)."""
+
+    @property
+    def kind(self) -> _Kind: ...
+    @property
+    def warnings(self) -> list[str]: ...
+    def normalized(self) -> dict[str, Any]:
+        """The document with every default filled in."""
+        ...
+    def document(self) -> dict[str, Any]:
+        """The document as given."""
+        ...
+
+@final
+class CancelFlag:
+    """A thread-safe flag that stops a run (or a sweep chunk) at its next check, every 0.5
+    simulated s; set it from another thread or from a ``progress`` callback."""
+
+    def __new__(cls) -> CancelFlag: ...
+    def set(self) -> None: ...
+    def clear(self) -> None: ...
+    def is_set(self) -> bool: ...
+
+def validate(doc: dict[str, Any]) -> Validated:
+    """Reads a scenario document once, decides its kind and checks every field
+    (docs/scenario.md). Raises ``netrobots.InvalidInput`` with ``path``, ``value``, ``reason``."""
+    ...
+
+def simulate(
+    doc: dict[str, Any] | Validated,
+    *,
+    cancel: CancelFlag | None = None,
+    progress: Callable[[float], object] | None = None,
+) -> RunDict:
+    """Runs a scenario (validating a dict first) with the GIL released. Every 0.5 simulated s it
+    checks Ctrl-C and ``cancel`` and calls ``progress(t)``. A set ``cancel`` stops the run with
+    status ``"cancelled"`` and what was recorded so far; Ctrl-C raises ``KeyboardInterrupt``
+    whose ``partial`` is that RunDict. A fault of the engine raises ``netrobots.SimulationError``."""
+    ...
+
 def sweep_chunk(
-    base: dict[str, object],
+    base: dict[str, Any] | Validated,
     runs: list[list[tuple[str, object]]],
     threads: int | None = None,
     *,
@@ -151,40 +227,13 @@ def sweep_chunk(
     indices: list[int] | None = None,
     trace_every: int | None = None,
     progress: Callable[[int], object] | None = None,
-) -> list[dict[str, object]]:
+) -> list[SweepOutcome]:
     """Runs a chunk of a sweep (``netrobots.sweep`` drives it): each run applies its
     ``(path, value)`` assignments to a copy of ``base``, validates and simulates it, keeping only
-    metrics. Runs go in parallel on a pool of ``threads`` (None: one per core) with the GIL
+    metrics (and, with ``trace_every``, every ``trace_every``-th recorded sample of t, storage
+    and q). Runs go in parallel on a pool of ``threads`` (None: one per core) with the GIL
     released; Ctrl-C cancels the rest and raises KeyboardInterrupt; ``progress(k)`` is called with
     the number of runs finished since its last call. Run ``k`` has index ``indices[k]``
-    (default ``k``) and seed ``splitmix64``-derived from ``(seed, index)``.
-
-    Returns, in the order of ``runs``, ``{"index": int, "seed": int, "status": "finished" |
-    "diverged" | "invalid: …" | "error: …" | "cancelled", "diverged_at": float | None,
-    "reason": str | None, "metrics": dict[str, float], "warnings": list[str], "steps": int,
-    "wall_time": float, "trace": None | {"t": (T,), "storage": (T,), "q": [(T*n,), ...]}}``.
-    """
-    ...
-
-def validate_teleop(data: dict[str, object]) -> dict[str, object]:
-    """Checks a teleoperation (Chapter 4, ``[teleop]`` table) scenario dict; returns it with every
-    default filled in (``q0``, ``qd0``, ``base``, ``theta0`` in the canonical ordering, ...).
-
-    Raises ``netrobots.InvalidInput`` with ``"path: value: reason"``.
-    """
-    ...
-
-def simulate_teleop(data: dict[str, object]) -> dict[str, object]:
-    """Validates and runs a teleoperation scenario dict with the GIL released (Ctrl-C raises
-    KeyboardInterrupt).
-
-    Returns ``{"t": (T,), "q1", "qd1", "tau1", "s1": (T,n1), "q2", "qd2", "tau2", "s2": (T,n2),
-    "x1", "x2", "xd1", "xd2", "f1", "f2", "e1", "e2", "ed1", "ed2": (T,m), "theta_hat1": (T,p1),
-    "theta_hat2": (T,p2), "manipulability_slave", "manipulability_master", "min_clearance": (T,),
-    "storage": {"thm_4_1", "thm_4_2", "thm_4_3": (T,)}, "storage_name": str,
-    "status": "finished"|"diverged", "diverged_at": float|None, "reason": str|None,
-    "gains": {"lambda", "k_r", "t_bar": float, "theorem_4_2": dict|None,
-    "inequality_4_29": dict|None, "theorem_4_3": dict, "warnings": list[str]},
-    "metrics": dict[str, float], "warnings": list[str], "wall_time": float}``.
-    """
+    (default ``k``) and seed ``splitmix64``-derived from ``(seed, index)``. Returns the outcomes
+    in the order of ``runs``."""
     ...

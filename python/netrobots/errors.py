@@ -1,16 +1,93 @@
-"""The exception tree of netrobots: every error the package raises derives from NetRobotsError."""
+"""The exception tree of netrobots: every error the package raises derives from NetRobotsError.
+
+Bad input is :class:`InvalidInput` (also a ``ValueError``), structured like the engine's own
+error: the field ``path`` (``"edges.1->2.delay"``), the offending ``value`` as text and the
+``reason`` in words, with ``errors`` listing every wrong field (one :class:`FieldError` each, the
+first equal to path / value / reason). ``str(err)`` is ``"{path}: {value}: {reason}"``:
+
+>>> err = InvalidInput("setpoint.K2.1: -600: must be positive")
+>>> err.path, err.value, err.reason
+('setpoint.K2.1', '-600', 'must be positive')
+>>> err.errors[0] == FieldError("setpoint.K2.1", "-600", "must be positive")
+True
+
+A fault of the engine itself (not of the user's input) is a :class:`SimulationError`.
+"""
 
 from __future__ import annotations
 
-__all__ = ["NetRobotsError", "InvalidInput", "MissingDependency"]
+from collections.abc import Sequence
+from typing import NamedTuple
+
+__all__ = ["NetRobotsError", "InvalidInput", "FieldError", "SimulationError", "MissingDependency", "require"]
 
 
 class NetRobotsError(Exception):
     """Base class of every exception raised by netrobots."""
 
 
+class FieldError(NamedTuple):
+    """One wrong field: its dotted ``path``, the ``value`` as given (as text) and the ``reason``."""
+
+    path: str
+    value: str
+    reason: str
+
+
+def _parse(message: str) -> FieldError:
+    """``"path: value: reason"`` → its three parts; ``"path: reason"`` has no value; a message
+    without ``": "`` is all reason."""
+    parts = message.split(": ", 2)
+    if len(parts) == 3:
+        return FieldError(*parts)
+    if len(parts) == 2:
+        return FieldError(parts[0], "", parts[1])
+    return FieldError("", "", message)
+
+
+def _join(field: FieldError) -> str:
+    return ": ".join(part for part in field if part)
+
+
 class InvalidInput(NetRobotsError, ValueError):
-    """An argument or field has a wrong shape, type or value; the message names it and the value."""
+    """An argument or field has a wrong shape, type or value.
+
+    ``InvalidInput(message, *, path="", value="", reason="", errors=None)``: when ``path``,
+    ``value`` and ``reason`` are all empty they are read from a ``"path: value: reason"``
+    message (or from ``errors[0]`` when given); ``errors`` defaults to that one field."""
+
+    path: str
+    value: str
+    reason: str
+    errors: list[FieldError]
+
+    def __init__(
+        self,
+        message: str = "",
+        *,
+        path: str = "",
+        value: str = "",
+        reason: str = "",
+        errors: Sequence[FieldError | tuple[str, str, str]] | None = None,
+    ) -> None:
+        listed = [FieldError(*(str(part) for part in e)) for e in errors] if errors else []
+        if path or value or reason:
+            first = FieldError(str(path), str(value), str(reason))
+            message = _join(first)
+        elif listed:
+            first = listed[0]
+            message = str(message) or _join(first)
+        else:
+            first = _parse(str(message))
+        if not listed or listed[0] != first:
+            listed.insert(0, first)
+        super().__init__(str(message))
+        self.path, self.value, self.reason = first
+        self.errors = listed
+
+
+class SimulationError(NetRobotsError, RuntimeError):
+    """The engine itself failed (an integrator fault or a bug), not the user's input."""
 
 
 class MissingDependency(NetRobotsError, ImportError):

@@ -1,202 +1,373 @@
-"""The result of a simulation: recorded time series as numpy arrays, status and metrics.
+"""The result of a simulation, one class for every chapter: recorded time series as read-only
+numpy arrays, the status, the metrics and the chapter's extras.
 
-``netrobots.simulate(scenario)`` returns a :class:`Result`. Per-robot signals are ``"q"``,
-``"qd"``, ``"X"``, ``"tau"``, ``"theta_hat"`` and the exchanged output ``"s"`` (joint space) or
-``"r"`` (task space); ``"storage"`` is the theorem's storage function (one per run).
+``netrobots.simulate(scenario)`` returns a :class:`Result`. Its signals are named, belong to a
+robot (counted from 0 in every chapter; in Chapter 4 the master is robot 0 and the slave robot 1)
+or to the whole run, and carry a unit (``signal_info``):
 
-A set-point scenario (Chapter 5, a ``[setpoint]`` table) gives a :class:`SetpointResult`
-instead: one robot's ``"q"``, ``"qd"``, ``"tau"`` (the torque τ_s applied to it), the controller's
-``"x_c"``, ``"u_c"``, ``"y_c"``, the waves ``"v1"``, ``"z1"``, ``"z2"``, ``"v2"``, the terms of the
-storage functional (``"kinetic"``, ``"potential"``, ``"channel"``, ``"total"`` = ``"storage"``,
-``"dissipated_control"``, ``"dissipated_natural"``, ``"external_work"``, ``"balance"``) and the
-theorems' ``bounds``.
+- network (Chapters 2–3), each robot: ``q`` (rad), ``qd``, ``X`` (task position as the
+  controller sees it, task_scale × tip), ``tau``, ``theta_hat`` and the exchanged ``s`` (joint
+  space) or ``r`` (task space); the run: ``storage``.
+- teleop (Chapter 4), each robot: ``q``, ``qd``, ``X``, ``Xd`` (tip position and velocity, world
+  frame), ``tau``, ``F`` (robot 0: the human's force on the master; robot 1: the slave's force on
+  the environment), ``theta_hat``, ``s`` (4.7), ``e``, ``ed`` (4.3), ``manipulability``; robot 1:
+  ``min_clearance``; the run: ``storage`` and ``storage.thm_4_1`` … ``storage.thm_4_3``.
+- setpoint (Chapter 5), robot 0: ``q``, ``qd``, ``tau`` (τ_s); the run: the controller's
+  ``x_c``, ``u_c``, ``y_c``, the waves ``v1``, ``z1``, ``z2``, ``v2``, ``storage`` (the theorem's
+  total) and its terms ``storage.kinetic``, ``storage.potential``, ``storage.channel``,
+  ``storage.dissipated_control``, ``storage.dissipated_natural``, ``storage.external_work``,
+  ``storage.balance``.
+
+``signal(name, robot=i)`` is robot i's (T, k) array ((T,) for one number per sample);
+``signal(name)`` stacks a robot signal over the robots that have it, (N, T, k), and returns a
+signal of the run as it is. The chapter's extras exist only where they mean something (elsewhere
+they raise :class:`~netrobots.InvalidInput` naming the kind that has them): network
+``signal_name``, ``desired()``, ``tracking_error()``, ``sync_error()``; setpoint ``bounds``,
+``architecture``, ``q_d``, ``desired()``, ``error()``; teleop ``gains``, ``norm()``.
 """
 
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
-from typing import Any
+import os
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any, Literal, TypedDict
 
 import numpy as np
 
-from netrobots.errors import InvalidInput, NetRobotsError, require
-from netrobots.scenario import Scenario
+from netrobots import _native
+from netrobots.errors import InvalidInput, SimulationError, require
+from netrobots.scenario import Kind, Scenario
 
-__all__ = ["RunRecord", "Result", "SetpointResult", "simulate", "ROBOT_SIGNALS", "SETPOINT_SIGNALS", "STORAGE_TERMS"]
+if TYPE_CHECKING:
+    from netrobots._native import RunDict
 
-ROBOT_SIGNALS = ("q", "qd", "X", "tau", "theta_hat", "signal")
-_DIMS = {
-    "q": "joint", "qd": "joint", "tau": "joint", "s": "joint", "X": "task", "r": "task", "theta_hat": "param",
-}  # fmt: skip
+__all__ = ["Kind", "Result", "SignalInfo", "Status", "simulate"]
+
+Status = Literal["finished", "diverged", "cancelled"]
+_KIND_WORDS = {"network": "network (Chapters 2–3)", "teleop": "teleop (Chapter 4)", "setpoint": "setpoint (Chapter 5)"}
 
 
-class RunRecord:
-    """What every result has: the scenario, the status and the run's metrics and warnings."""
+class SignalInfo(TypedDict):
+    """What ``Result.signal_info(name)`` tells about a signal.
 
-    __slots__ = ("scenario", "_raw")
+    ``robots``: the robots that have it (None for a signal of the whole run); ``columns``: the
+    number of columns k of each of those robots' (T, k) arrays, in the order of ``robots`` (one
+    entry for a signal of the run), 0 for one number per sample (shape (T,))."""
+
+    name: str
+    robots: list[int] | None
+    unit: str
+    columns: list[int]
+
+
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    arr = np.ascontiguousarray(arr, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+def _columns(arr: np.ndarray) -> int:
+    return 0 if arr.ndim == 1 else int(arr.shape[1])
+
+
+class Result:
+    """What ``simulate`` returns, for every chapter. Arrays are read-only numpy arrays."""
+
+    __slots__ = ("scenario", "t", "_raw", "_signals", "_units", "_stacked")
 
     scenario: Scenario
-    _raw: dict[str, Any]
     t: np.ndarray
 
-    def to_dict(self) -> dict[str, Any]:  # pragma: no cover - every result defines it
-        raise NotImplementedError
-
-    @property
-    def status(self) -> str:
-        """``"finished"`` or ``"diverged"`` (see ``diverged_at`` and ``reason``)."""
-        return str(self._raw["status"])
-
-    @property
-    def diverged_at(self) -> float | None:
-        """The time (s) at which the run was stopped as diverged, or None."""
-        value = self._raw.get("diverged_at")
-        return None if value is None else float(value)
-
-    @property
-    def reason(self) -> str | None:
-        """Why the run was stopped, in words, or None."""
-        value = self._raw.get("reason")
-        return None if value is None else str(value)
-
-    @property
-    def metrics(self) -> dict[str, float]:
-        """The named metrics of docs/scenario.md."""
-        return {k: float(v) for k, v in self._raw.get("metrics", {}).items()}
-
-    @property
-    def warnings(self) -> list[str]:
-        """Validation warnings (bypassed assumptions, gain checks) and run events."""
-        return [str(w) for w in self._raw.get("warnings", [])]
-
-    @property
-    def wall_time(self) -> float:
-        """Wall-clock seconds of the native run."""
-        return float(self._raw.get("wall_time", float("nan")))
-
-    def window(self, start: float, stop: float | None = None) -> np.ndarray:
-        """A boolean mask of the recorded times in [start, stop]."""
-        stop = self.t[-1] if stop is None else stop
-        return (self.t >= start) & (self.t <= stop)
-
-    def save_npz(self, path: str) -> None:
-        """Write ``to_dict()`` to a compressed ``.npz`` file."""
-        try:
-            np.savez_compressed(path, **self.to_dict())
-        except OSError as err:
-            raise InvalidInput(f"{path}: cannot write the result: {err.strerror or err}") from None
-
-
-class Result(RunRecord):
-    """What ``simulate`` returns. Arrays are read-only numpy views."""
-
-    __slots__ = ("_robots", "t", "storage", "_desired")
-
-    def __init__(self, raw: Mapping[str, Any], scenario: Scenario) -> None:
+    def __init__(self, raw: RunDict, scenario: Scenario) -> None:
         self.scenario = scenario
-        self._raw = dict(raw)
-        self.t = _frozen(np.asarray(raw["t"], dtype=float))
-        t_len = self.t.shape[0]
-        self._robots: list[dict[str, Any]] = []
-        for i, robot in enumerate(raw["robots"]):
-            rec: dict[str, Any] = {}
-            for key in ROBOT_SIGNALS:
-                arr = np.asarray(robot[key], dtype=float)
-                if arr.ndim == 1:
-                    arr = arr.reshape(t_len, -1)
-                if arr.shape[0] != t_len:  # pragma: no cover - a native bug
-                    raise NetRobotsError(f"robots.{i}.{key} has {arr.shape[0]} rows for {t_len} times")
-                rec[key] = _frozen(arr)
-            rec["signal_name"] = str(robot.get("signal_name", "s"))
-            self._robots.append(rec)
-        self.storage = _frozen(np.asarray(raw["storage"], dtype=float).reshape(-1))
-        self._desired: np.ndarray | None = None
+        self._raw = raw
+        self.t = _frozen(np.asarray(raw["t"], dtype=float).reshape(-1))
+        n_t = self.t.shape[0]
+        # name -> {robot (None: the run) -> array}, in record order
+        self._signals: dict[str, dict[int | None, np.ndarray]] = {}
+        self._units: dict[str, str] = {}
+        self._stacked: dict[str, np.ndarray] = {}
+        for sig in raw["signals"]:
+            name, robot = str(sig["name"]), sig["robot"]
+            arr = np.asarray(sig["data"], dtype=float)
+            if arr.ndim not in (1, 2) or arr.shape[0] != n_t:
+                raise SimulationError(f"signal {name!r} (robot {robot}) has shape {arr.shape} for {n_t} recorded times")
+            entry = self._signals.setdefault(name, {})
+            if robot in entry or (entry and (robot is None) != (None in entry)):
+                raise SimulationError(f"signal {name!r} recorded twice for robot {robot}")
+            entry[None if robot is None else int(robot)] = _frozen(arr)
+            self._units[name] = str(sig["unit"])
 
     # --- status -------------------------------------------------------------------------------
 
     @property
-    def storage_name(self) -> str:
-        return str(self._raw.get("storage_name", ""))
+    def kind(self) -> Kind:
+        """``"network"`` (Chapters 2–3), ``"teleop"`` (Chapter 4) or ``"setpoint"`` (Chapter 5)."""
+        return self._raw["kind"]
+
+    @property
+    def status(self) -> Status:
+        """``"finished"``, ``"diverged"`` (see ``diverged_at``, ``reason``) or ``"cancelled"``
+        (a cancel flag or Ctrl-C; the arrays hold what was recorded up to ``stopped_at``)."""
+        return self._raw["status"]
+
+    @property
+    def diverged_at(self) -> float | None:
+        """The time (s) at which the run was stopped as diverged, or None."""
+        value = self._raw["diverged_at"]
+        return None if value is None else float(value)
+
+    @property
+    def reason(self) -> str | None:
+        """Why the run diverged or was cancelled, in words, or None."""
+        value = self._raw["reason"]
+        return None if value is None else str(value)
+
+    @property
+    def stopped_at(self) -> float:
+        """The last simulated time reached (s): ``t_final`` unless stopped early."""
+        return float(self._raw["stopped_at"])
+
+    @property
+    def metrics(self) -> dict[str, float]:
+        """The chapter's named metrics (docs/scenario.md)."""
+        return {str(k): float(v) for k, v in self._raw["metrics"].items()}
+
+    @property
+    def warnings(self) -> list[str]:
+        """Validation warnings (bypassed assumptions, gain checks) and run events."""
+        return [str(w) for w in self._raw["warnings"]]
+
+    @property
+    def steps(self) -> int:
+        """Integration steps taken (t_final / dt on a plain grid, more with breaking points)."""
+        return int(self._raw["steps"])
+
+    @property
+    def wall_time(self) -> float:
+        """Wall-clock seconds of the native run."""
+        return float(self._raw["wall_time"])
+
+    @property
+    def info(self) -> dict[str, Any]:
+        """The chapter's extras as the engine returned them (a copy)."""
+        return copy.deepcopy(dict(self._raw["info"]))
 
     @property
     def n_robots(self) -> int:
-        return len(self._robots)
+        """The number of robots that have signals."""
+        robots = [r for entry in self._signals.values() for r in entry if r is not None]
+        return 1 + max(robots) if robots else 0
 
     @property
-    def signal_name(self) -> str:
-        """The exchanged output: ``"s"`` (joint space) or ``"r"`` (task space)."""
-        return self._robots[0]["signal_name"] if self._robots else "s"
+    def storage_name(self) -> str:
+        """The theorem's storage functional (``"2.21"``, ``"3.16-delayed"``, ``"thm_4_2"``,
+        ``"5.6-5.7"``, …), recorded as the signal ``"storage"``."""
+        return str(self._raw["storage_name"])
+
+    @property
+    def storage(self) -> np.ndarray:
+        """The theorem's storage functional over time, (T,): ``signal("storage")``."""
+        return self.signal("storage")
+
+    @property
+    def storage_terms(self) -> dict[str, np.ndarray]:
+        """The ``storage.*`` signals by name without the prefix (Chapter 5's terms, Chapter 4's
+        functionals of each theorem); empty when the run records none."""
+        return {name[len("storage."):]: entry[None] for name, entry in self._signals.items()
+                if name.startswith("storage.") and None in entry}  # fmt: skip
 
     # --- signals ------------------------------------------------------------------------------
 
-    def signal(self, name: str, robot: int | None = None) -> np.ndarray:
-        """A recorded signal: shape (T, k) for one robot (0-based), (N, T, k) stacked over robots
-        (robot=None; refused when the robots' sizes differ), (T,) for ``"storage"``."""
-        if name == "storage":
-            if robot is not None:
-                raise InvalidInput(f"robot = {robot!r}: the storage function belongs to the whole network")
-            return self.storage
-        key = self._key(name)
-        if robot is None:
-            arrays = [rec[key] for rec in self._robots]
-            shapes = {a.shape for a in arrays}
-            if len(shapes) > 1:
-                sizes = [a.shape[1] for a in arrays]
-                raise InvalidInput(
-                    f"signal {name!r}: the robots' sizes differ ({sizes}); ask for one robot with robot=i"
-                )
-            return _frozen(np.stack(arrays)) if arrays else np.empty((0, self.t.size, 0))
-        if not isinstance(robot, (int, np.integer)) or not 0 <= robot < self.n_robots:
-            raise InvalidInput(f"robot = {robot!r}: expected an index 0..{self.n_robots - 1}")
-        return self._robots[int(robot)][key]
-
-    def _key(self, name: str) -> str:
-        if name in ("q", "qd", "X", "tau", "theta_hat"):
-            return name
-        if name in ("s", "r", "signal"):
-            if name != "signal" and self._robots and name != self.signal_name:
-                raise InvalidInput(
-                    f"signal {name!r}: this run exchanges {self.signal_name!r} "
-                    f"({'joint' if self.signal_name == 's' else 'task'} space)"
-                )
-            return "signal"
-        raise InvalidInput(
-            f"signal {name!r}: expected one of q, qd, X, tau, theta_hat, {self.signal_name}, storage"
-        )
-
     def signal_names(self) -> list[str]:
-        return ["q", "qd", "X", "tau", "theta_hat", self.signal_name, "storage"]
+        """Every recorded signal's name, once each, in record order."""
+        return list(self._signals)
 
-    # --- derived errors (computed from the recorded data) ---------------------------------------
+    def _entry(self, name: str) -> dict[int | None, np.ndarray]:
+        entry = self._signals.get(name) if isinstance(name, str) else None
+        if entry is None:
+            raise InvalidInput(
+                path="name", value=repr(name),
+                reason=f"no such signal in this {self.kind} run; expected one of {', '.join(self._signals)}",
+            )  # fmt: skip
+        return entry
+
+    def signal_info(self, name: str) -> SignalInfo:
+        """The signal's robots (None for a signal of the run), unit and columns per robot."""
+        entry = self._entry(name)
+        robots = None if None in entry else [r for r in entry if r is not None]
+        return SignalInfo(name=name, robots=robots, unit=self._units[name],
+                          columns=[_columns(a) for a in entry.values()])  # fmt: skip
+
+    def signal(self, name: str, robot: int | None = None) -> np.ndarray:
+        """A recorded signal: robot ``robot``'s (T, k) array, or (T,) for one number per sample;
+        with ``robot=None`` a robot signal stacked over the robots that have it, (N, T, k)
+        (refused when their sizes differ), or a signal of the whole run, (T, k) or (T,)."""
+        entry = self._entry(name)
+        if None in entry:
+            if robot is not None:
+                raise InvalidInput(
+                    path="robot", value=repr(robot),
+                    reason=f"{name!r} is a signal of the whole run: ask for it without robot",
+                )  # fmt: skip
+            return entry[None]
+        if robot is None:
+            stacked = self._stacked.get(name)
+            if stacked is None:
+                arrays = list(entry.values())
+                if len({a.shape for a in arrays}) > 1:
+                    sizes = ", ".join(f"robot {r}: {_columns(a)}" for r, a in entry.items())
+                    raise InvalidInput(
+                        path="robot", value="None",
+                        reason=f"the robots' sizes of {name!r} differ ({sizes}): ask for one robot with robot=i",
+                    )  # fmt: skip
+                stacked = self._stacked[name] = _frozen(np.stack(arrays))
+            return stacked
+        if isinstance(robot, (int, np.integer)) and not isinstance(robot, bool) and int(robot) in entry:
+            return entry[int(robot)]
+        have = [r for r in entry if r is not None]
+        raise InvalidInput(path="robot", value=repr(robot), reason=f"{name!r} is recorded for robots {have}")
+
+    def window(self, start: float, stop: float | None = None) -> np.ndarray:
+        """A boolean mask of the recorded times in [start, stop] (stop: the last time)."""
+        end = self.t[-1] if stop is None else stop
+        return np.asarray((self.t >= start) & (self.t <= end))
+
+    # --- views --------------------------------------------------------------------------------
+
+    def _items(self) -> list[tuple[str, int | None, np.ndarray]]:
+        return [(name, robot, arr) for name, entry in self._signals.items() for robot, arr in entry.items()]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Flat arrays for ``np.savez``: ``t``, ``{name}`` for a signal of the run and
+        ``{name}.{robot}`` for a robot's."""
+        out: dict[str, Any] = {"t": self.t}
+        for name, robot, arr in self._items():
+            out[name if robot is None else f"{name}.{robot}"] = arr
+        return out
+
+    def save_npz(self, path: str | os.PathLike[str]) -> None:
+        """Write ``to_dict()`` to a compressed ``.npz`` file."""
+        try:
+            np.savez_compressed(path, **self.to_dict())
+        except OSError as err:
+            raise InvalidInput(path=os.fspath(path), value="(result)",
+                               reason=f"cannot write the result: {err.strerror or err}") from None  # fmt: skip
+
+    def to_pandas(self, form: str = "long") -> Any:
+        """A pandas DataFrame. ``form="long"`` (the default, every chapter): columns ``t``,
+        ``signal``, ``robot`` (pandas Int64, <NA> for a signal of the run), ``index`` (the
+        column, 0 for a scalar signal), ``value``. ``form="wide"``: index ``t``, one column per
+        ``{name}.{robot}.{index}`` (robot signals; ``{name}.{robot}`` when scalar),
+        ``{name}.{index}`` or ``{name}`` (signals of the run)."""
+        pd: Any = require("pandas", "Result.to_pandas()")
+        if form not in ("long", "wide"):
+            raise InvalidInput(path="form", value=repr(form), reason="expected 'long' or 'wide'")
+        n_t = self.t.size
+        if form == "wide":
+            columns: dict[str, np.ndarray] = {}
+            for name, robot, arr in self._items():
+                head = name if robot is None else f"{name}.{robot}"
+                if arr.ndim == 1:
+                    columns[head] = arr
+                else:
+                    columns.update({f"{head}.{k}": arr[:, k] for k in range(arr.shape[1])})
+            return pd.DataFrame(columns, index=pd.Index(self.t, name="t"))
+        t, names, robots, index, value = [], [], [], [], []
+        for name, robot, arr in self._items():
+            k = max(_columns(arr), 1)
+            t.append(np.tile(self.t, k))
+            names.append(np.full(n_t * k, name, dtype=object))
+            robots.append(np.full(n_t * k, -1 if robot is None else robot, dtype=np.int64))
+            index.append(np.repeat(np.arange(k, dtype=np.int64), n_t))
+            value.append(arr.reshape(n_t, k).T.reshape(-1))
+        robot_col = np.concatenate(robots) if robots else np.empty(0, dtype=np.int64)
+        return pd.DataFrame({
+            "t": np.concatenate(t) if t else np.empty(0),
+            "signal": np.concatenate(names) if names else np.empty(0, dtype=object),
+            "robot": pd.arrays.IntegerArray(robot_col, robot_col < 0),
+            "index": np.concatenate(index) if index else np.empty(0, dtype=np.int64),
+            "value": np.concatenate(value) if value else np.empty(0),
+        })  # fmt: skip
+
+    def to_xarray(self) -> Any:
+        """An xarray Dataset over time ``t``: a robot signal stacked as (robot, t, ``{name}_index``)
+        when every robot has it with the same size, else one variable ``{name}.{robot}`` per
+        robot; a signal of the run over (t,) or (t, ``{name}_index``). Each variable's ``unit``
+        is in its ``attrs``; the Dataset's ``attrs`` carry kind, status, steps and metrics."""
+        xr: Any = require("xarray", "Result.to_xarray()")
+        n = self.n_robots
+        data_vars: dict[str, Any] = {}
+        for name, entry in self._signals.items():
+            attrs = {"unit": self._units[name]}
+            dim = f"{name}_index"
+            if None in entry:
+                arr = entry[None]
+                data_vars[name] = (("t",) if arr.ndim == 1 else ("t", dim), arr, attrs)
+            elif list(entry) == list(range(n)) and len({a.shape for a in entry.values()}) == 1:
+                arr = self.signal(name)
+                data_vars[name] = (("robot", "t") if arr.ndim == 2 else ("robot", "t", dim), arr, attrs)
+            else:
+                for robot, arr in entry.items():
+                    dims = ("t",) if arr.ndim == 1 else ("t", f"{name}.{robot}_index")
+                    data_vars[f"{name}.{robot}"] = (dims, arr, attrs)
+        attrs_ds: dict[str, Any] = {
+            "scenario": self.scenario.name, "kind": self.kind, "status": self.status,
+            "storage_name": self.storage_name, "steps": self.steps, "stopped_at": self.stopped_at,
+        }  # fmt: skip
+        if self.diverged_at is not None:
+            attrs_ds["diverged_at"] = self.diverged_at
+        attrs_ds.update({f"metric_{k}": v for k, v in self.metrics.items()})
+        coords = {"t": self.t, "robot": np.arange(n)}
+        return xr.Dataset(data_vars, coords=coords, attrs=attrs_ds)
+
+    # --- chapter extras -------------------------------------------------------------------------
+
+    def _only(self, what: str, *kinds: Kind) -> None:
+        if self.kind not in kinds:
+            have = " and ".join(_KIND_WORDS[k] for k in kinds)
+            raise InvalidInput(path=what, value=f"a {self.kind} result", reason=f"only {have} results have it")
+
+    @property
+    def signal_name(self) -> str:
+        """Network: the exchanged output, ``"s"`` (joint space) or ``"r"`` (task space)."""
+        self._only("signal_name", "network")
+        return str(self._raw["info"]["signal_name"])
 
     def desired(self) -> np.ndarray:
-        """q_d(t) (joint space) or X_d(t) (task space, the controller's units, as X) at the recorded times."""
-        if self._desired is None:
-            self._desired = _frozen(self.scenario.desired(self.t))
-        return self._desired
+        """Network: q_d(t) (joint space) or X_d(t) (task space, in the controller's units, as X);
+        setpoint: the constant q_d. Shape (T, dim) at the recorded times."""
+        self._only("desired", "network", "setpoint")
+        cached = self._stacked.get("(desired)")
+        if cached is None:
+            cached = self._stacked["(desired)"] = _frozen(self.scenario.desired(self.t))
+        return cached
 
     def _output(self, robot: int) -> np.ndarray:
         # X is recorded in the controller's units (task_scale × tip position)
-        return self._robots[robot]["X" if self.scenario.space == "task" else "q"]
+        return self.signal("X" if self.signal_name == "r" else "q", robot=robot)
 
     def tracking_error(self, robot: int | None = None) -> np.ndarray:
-        """|q_i − q_d| (joint) or |X_i − X_d| (task, controller units) per time; (N, T) for robot=None."""
+        """Network: |q_i − q_d| (joint) or |X_i − X_d| (task, controller units) per time, (T,);
+        (N, T) for robot=None."""
+        self._only("tracking_error", "network")
         if robot is None:
             return np.stack([self.tracking_error(i) for i in range(self.n_robots)])
-        return np.linalg.norm(self._output(robot) - self.desired(), axis=1)
+        return np.asarray(np.linalg.norm(self._output(robot) - self.desired(), axis=1))
 
     def sync_error(self, edge: tuple[int, int] | None = None, *, delayed: bool = False) -> np.ndarray:
-        """|y_j − y_i| of edge j→i (0-based), y = q or X; for ``delayed=True`` the delay-output error
-        (2.18) |s_j(t − T_ji) − s_i(t)| on the exchanged signal (NaN before t = T_ji).
-        ``edge=None``: the max over edges, shape (T,)."""
+        """Network: |y_j − y_i| of edge j→i (0-based), y = q or X; with ``delayed=True`` the
+        delay-output error (2.18) |s_j(t − T_ji) − s_i(t)| of the exchanged signal (NaN before
+        t = T_ji). ``edge=None``: the max over edges, shape (T,)."""
+        self._only("sync_error", "network")
         edges = self.scenario.edges() if edge is None else [edge]
         if not edges:
             return np.zeros_like(self.t)
         rows = []
         for j, i in edges:
             if delayed:
-                sj, si = self._robots[j]["signal"], self._robots[i]["signal"]
+                sj, si = (self.signal(self.signal_name, robot=r) for r in (j, i))
                 shifted = self.t - self.scenario.delay(j, i, self.t)
                 late = np.column_stack([np.interp(shifted, self.t, sj[:, k]) for k in range(sj.shape[1])])
                 err = np.linalg.norm(late - si, axis=1)
@@ -206,212 +377,77 @@ class Result(RunRecord):
             rows.append(err)
         stacked = np.vstack(rows)
         if edge is not None:
-            return stacked[0]
+            return np.asarray(stacked[0])
         with np.errstate(all="ignore"):
             out = np.nanmax(np.where(np.isnan(stacked), -np.inf, stacked), axis=0)
         out[np.isinf(out)] = np.nan
-        return out
-
-    # --- views --------------------------------------------------------------------------------
-
-    def to_dict(self) -> dict[str, Any]:
-        """Flat arrays for ``np.savez``: t, storage, robot{i}_{signal}."""
-        out: dict[str, Any] = {"t": self.t, "storage": self.storage}
-        for i, rec in enumerate(self._robots):
-            for key in ROBOT_SIGNALS:
-                name = rec["signal_name"] if key == "signal" else key
-                out[f"robot{i}_{name}"] = rec[key]
-        return out
-
-    def to_pandas(self, form: str = "long") -> Any:
-        """A pandas DataFrame: ``form="long"`` (columns t, robot, signal, index, value; storage rows
-        have robot −1) or ``"wide"`` (index t, one column per ``{signal}.{robot}.{index}``)."""
-        pd: Any = require("pandas", "Result.to_pandas()")
-        if form not in ("long", "wide"):
-            raise InvalidInput(f"form = {form!r}: expected 'long' or 'wide'")
-        columns: dict[str, np.ndarray] = {}
-        for i, rec in enumerate(self._robots):
-            for key in ROBOT_SIGNALS:
-                name = rec["signal_name"] if key == "signal" else key
-                for k in range(rec[key].shape[1]):
-                    columns[f"{name}.{i}.{k}"] = rec[key][:, k]
-        columns["storage"] = self.storage
-        wide = pd.DataFrame(columns, index=pd.Index(self.t, name="t"))
-        if form == "wide":
-            return wide
-        long = wide.reset_index().melt(id_vars="t", var_name="column", value_name="value")
-        parts = long["column"].str.split(".", expand=True)
-        if parts.shape[1] < 3:  # only storage
-            parts = parts.reindex(columns=range(3))
-        long["signal"] = parts[0]
-        long["robot"] = pd.to_numeric(parts[1], errors="coerce").fillna(-1).astype(int)
-        long["index"] = pd.to_numeric(parts[2], errors="coerce").fillna(0).astype(int)
-        return long[["t", "robot", "signal", "index", "value"]]
-
-    def to_xarray(self) -> Any:
-        """An xarray Dataset over time ``t``: each signal stacked as (robot, t, joint|task|param)
-        when every robot has the same size, else one variable ``{signal}_{i}`` per robot over
-        (t, ``{dim}_{i}``); ``storage`` over (t,); ``attrs`` carry status and metrics."""
-        xr: Any = require("xarray", "Result.to_xarray()")
-        data_vars: dict[str, Any] = {"storage": (("t",), self.storage)}
-        for key in ROBOT_SIGNALS:
-            name = self.signal_name if key == "signal" else key
-            dim = _DIMS[name]
-            arrays = [rec[key] for rec in self._robots]
-            if arrays and len({a.shape for a in arrays}) == 1:
-                data_vars[name] = (("robot", "t", dim), np.stack(arrays))
-            else:
-                for i, arr in enumerate(arrays):
-                    data_vars[f"{name}_{i}"] = (("t", f"{dim}_{i}"), arr)
-        attrs: dict[str, Any] = {"scenario": self.scenario.name, "status": self.status}
-        attrs.update({f"metric_{k}": v for k, v in self.metrics.items()})
-        if self.diverged_at is not None:
-            attrs["diverged_at"] = self.diverged_at
-        coords = {"t": self.t, "robot": np.arange(self.n_robots)}
-        return xr.Dataset(data_vars, coords=coords, attrs=attrs)
-
-    def __repr__(self) -> str:
-        extra = f", diverged_at={self.diverged_at:.4g}" if self.diverged_at is not None else ""
-        return (
-            f"Result({self.scenario.name!r}, status={self.status!r}{extra}, "
-            f"robots={self.n_robots}, samples={self.t.size})"
-        )
-
-SETPOINT_SIGNALS = ("q", "qd", "tau", "x_c", "u_c", "y_c", "v1", "z1", "z2", "v2")
-STORAGE_TERMS = ("kinetic", "potential", "channel", "total", "dissipated_control", "dissipated_natural",
-                 "external_work", "balance")  # fmt: skip
-# the storage functional each architecture's theorem uses (docs/scenario.md)
-_STORAGE_NAMES = {"direct": "direct", "scattering": "5.6-5.7", "rate_scaled": "5.26",
-                  "position_feedback": "theorem-5.3"}  # fmt: skip
-
-class SetpointResult(RunRecord):
-    """What ``simulate`` returns for a set-point (Chapter 5) scenario. Arrays are read-only.
-
-    ``signal(name)``: (T, n) for ``SETPOINT_SIGNALS``, (T,) for ``STORAGE_TERMS`` and ``"storage"``
-    (the theorem's functional, = ``"total"``). ``bounds`` is the dict of the sufficient conditions
-    (``T_M``, ``round_trip``, ``K2_max_thm_5_3``, ``K2_max_cor_5_1``, ``B_n_min_cor_5_1``,
-    ``d_max_5_24``, ``predicted_final_q``, ``violations``, …)."""
-
-    __slots__ = ("t", "_signals", "_storage", "q_d")
-
-    def __init__(self, raw: Mapping[str, Any], scenario: Scenario) -> None:
-        self.scenario = scenario
-        self._raw = dict(raw)
-        self.t = _frozen(np.asarray(raw["t"], dtype=float))
-        t_len = self.t.shape[0]
-        self._signals: dict[str, np.ndarray] = {}
-        for key in SETPOINT_SIGNALS:
-            arr = np.asarray(raw[key], dtype=float)
-            if arr.ndim == 1:
-                arr = arr.reshape(t_len, -1)
-            if arr.shape[0] != t_len:  # pragma: no cover - a native bug
-                raise NetRobotsError(f"{key} has {arr.shape[0]} rows for {t_len} times")
-            self._signals[key] = _frozen(arr)
-        self._storage = {k: _frozen(np.asarray(raw["storage"][k], dtype=float).reshape(-1)) for k in STORAGE_TERMS}
-        self.q_d = _frozen(np.asarray(raw["q_d"], dtype=float))
-
-    # --- status -------------------------------------------------------------------------------
+        return np.asarray(out)
 
     @property
     def bounds(self) -> dict[str, Any]:
-        return copy.deepcopy(dict(self._raw["bounds"]))
+        """Setpoint: the sufficient conditions of the theorems (``T_M``, ``round_trip``,
+        ``K2_max_thm_5_3``, ``K2_max_cor_5_1``, ``B_n_min_cor_5_1``, ``d_max_5_24``,
+        ``predicted_final_q``, ``violations``, …)."""
+        self._only("bounds", "setpoint")
+        return copy.deepcopy(dict(self._raw["info"]["bounds"]))
 
     @property
     def architecture(self) -> str:
-        return str(self._raw["architecture"])
+        """Setpoint: ``"direct"``, ``"scattering"``, ``"rate_scaled"`` or ``"position_feedback"``."""
+        self._only("architecture", "setpoint")
+        return str(self._raw["info"]["architecture"])
 
     @property
-    def storage_name(self) -> str:
-        """The theorem's functional: ``"5.6-5.7"`` (Thm 5.1), ``"5.26"`` (Thm 5.2),
-        ``"theorem-5.3"`` (Thm 5.3), ``"direct"`` (no theorem)."""
-        return _STORAGE_NAMES.get(self.architecture, self.architecture)
-
-    @property
-    def storage(self) -> np.ndarray:
-        return self._storage["total"]
-
-    @property
-    def n_robots(self) -> int:
-        return 1
-
-    # --- signals ------------------------------------------------------------------------------
-
-    def signal(self, name: str) -> np.ndarray:
-        """A recorded signal: (T, n) for q, qd, tau, x_c, u_c, y_c, v1, z1, z2, v2; (T,) for a
-        storage term or ``"storage"``."""
-        if name in self._signals:
-            return self._signals[name]
-        if name == "storage":
-            return self.storage
-        if name in self._storage:
-            return self._storage[name]
-        raise InvalidInput(f"signal {name!r}: expected one of {', '.join(self.signal_names())}")
-
-    def signal_names(self) -> list[str]:
-        return [*SETPOINT_SIGNALS, "storage", *STORAGE_TERMS]
-
-    def desired(self) -> np.ndarray:
-        """q_d at the recorded times, shape (T, n)."""
-        return _frozen(np.broadcast_to(self.q_d, (self.t.size, self.q_d.size)))
+    def q_d(self) -> np.ndarray:
+        """Setpoint: the set point q_d, (n,)."""
+        self._only("q_d", "setpoint")
+        return _frozen(np.asarray(self._raw["info"]["q_d"], dtype=float))
 
     def error(self) -> np.ndarray:
-        """|q(t) − q_d| (Euclidean) per recorded time."""
-        return np.asarray(np.linalg.norm(self._signals["q"] - self.q_d, axis=1), dtype=float)
+        """Setpoint: |q(t) − q_d| (Euclidean) per recorded time, (T,)."""
+        self._only("error", "setpoint")
+        return np.asarray(np.linalg.norm(self.signal("q", robot=0) - self.q_d, axis=1))
 
-    # --- views --------------------------------------------------------------------------------
+    @property
+    def gains(self) -> dict[str, Any]:
+        """Teleop: the gain checks, ``theorem_4_2`` (``lambda_upper``, ``lambda_lower``,
+        ``satisfied``; None without human damping), ``inequality_4_29``, ``theorem_4_3``
+        (``k_r_lower``, …), ``lambda``, ``k_r``, ``t_bar``, ``warnings``."""
+        self._only("gains", "teleop")
+        return copy.deepcopy(dict(self._raw["info"]["gains"]))
 
-    def to_dict(self) -> dict[str, Any]:
-        """Flat arrays for ``np.savez``: t, q_d, every signal and storage term."""
-        out: dict[str, Any] = {"t": self.t, "q_d": self.q_d}
-        out.update(self._signals)
-        out.update({f"storage_{k}": v for k, v in self._storage.items()})
-        return out
-
-    def to_pandas(self, form: str = "long") -> Any:
-        """A pandas DataFrame: ``form="wide"`` (index t, columns ``{signal}.{joint}`` and the storage
-        terms) or ``"long"`` (columns t, signal, index, value; storage terms have index 0)."""
-        pd: Any = require("pandas", "SetpointResult.to_pandas()")
-        if form not in ("long", "wide"):
-            raise InvalidInput(f"form = {form!r}: expected 'long' or 'wide'")
-        columns: dict[str, np.ndarray] = {}
-        for key, arr in self._signals.items():
-            for k in range(arr.shape[1]):
-                columns[f"{key}.{k}"] = arr[:, k]
-        columns.update(self._storage)
-        wide = pd.DataFrame(columns, index=pd.Index(self.t, name="t"))
-        if form == "wide":
-            return wide
-        long = wide.reset_index().melt(id_vars="t", var_name="column", value_name="value")
-        parts = long["column"].str.split(".", expand=True).reindex(columns=range(2))
-        long["signal"] = parts[0]
-        long["index"] = pd.to_numeric(parts[1], errors="coerce").fillna(0).astype(int)
-        return long[["t", "signal", "index", "value"]]
+    def norm(self, name: str, robot: int) -> np.ndarray:
+        """Teleop: the Euclidean norm per sample of robot ``robot``'s vector signal, (T,)."""
+        self._only("norm", "teleop")
+        return np.asarray(np.linalg.norm(self.signal(name, robot=robot).reshape(self.t.size, -1), axis=1))
 
     def __repr__(self) -> str:
         extra = f", diverged_at={self.diverged_at:.4g}" if self.diverged_at is not None else ""
+        if self.status == "cancelled":
+            extra = f", stopped_at={self.stopped_at:.4g}"
         return (
-            f"SetpointResult({self.scenario.name!r}, {self.architecture}, status={self.status!r}{extra}, "
-            f"samples={self.t.size})"
+            f"Result({self.scenario.name!r}, kind={self.kind!r}, status={self.status!r}{extra}, "
+            f"robots={self.n_robots}, samples={self.t.size})"
         )
 
-def _frozen(arr: np.ndarray) -> np.ndarray:
-    arr = np.ascontiguousarray(arr)
-    arr.setflags(write=False)
-    return arr
 
-
-def simulate(scenario: Scenario | Mapping[str, Any]) -> Result | SetpointResult:
-    """Run a scenario (a :class:`Scenario` or a dict) with the native engine: a
-    :class:`Result`, or a :class:`SetpointResult` for a set-point (Chapter 5) scenario."""
-    from netrobots.scenario import _native_fn
-
-    if not isinstance(scenario, Scenario):
-        scenario = Scenario(scenario)
-    if scenario.is_setpoint:
-        return SetpointResult(_native_fn("simulate_setpoint")(scenario.to_dict()), scenario)
-    if "teleop" in scenario.to_dict():  # Chapter 4: a TeleopResult (netrobots._teleop)
-        from netrobots._teleop import TeleopResult
-
-        return TeleopResult(_native_fn("simulate_teleop")(scenario.to_dict()), scenario)  # type: ignore[return-value]
-    raw = _native_fn("simulate")(scenario.to_dict())
-    return Result(raw, scenario)
+def simulate(
+    scenario: Scenario | Mapping[str, Any],
+    *,
+    cancel: _native.CancelFlag | None = None,
+    progress: Callable[[float], object] | None = None,
+) -> Result:
+    """Run a scenario (a :class:`Scenario` or a dict) with the native engine; every chapter
+    gives a :class:`Result`. Every 0.5 simulated s the run checks ``cancel`` (a
+    ``netrobots._native.CancelFlag``: once set, the run stops with status ``"cancelled"``) and
+    calls ``progress(t)``. On Ctrl-C it raises ``KeyboardInterrupt`` whose ``result`` is the
+    partial :class:`Result` (status ``"cancelled"``)."""
+    sc = scenario if isinstance(scenario, Scenario) else Scenario(scenario)
+    try:
+        raw = _native.simulate(sc.handle, cancel=cancel, progress=progress)
+    except KeyboardInterrupt as err:
+        partial = getattr(err, "partial", None)
+        if partial is not None:
+            setattr(err, "result", Result(partial, sc))
+        raise
+    return Result(raw, sc)

@@ -1,7 +1,10 @@
 """Scenarios: immutable values over the nested table of ``docs/scenario.md``.
 
 A :class:`Scenario` holds the data the user gave (``to_dict()``, written by ``to_toml``) and the
-same data with every default filled in by the native validator (``to_dict(filled=True)``). Every
+same data with every default filled in by the native validator (``to_dict(filled=True)``). The
+document is validated once, by ``netrobots._native.validate``, which also decides its ``kind``
+(``"network"``, ``"teleop"`` or ``"setpoint"``); the scenario keeps that handle, and
+``netrobots.simulate`` runs it without validating again. Every
 field has a *path*: table keys and array indices joined by dots, e.g. ``"dt"``,
 ``"robots.0.controller.K_s"``, ``"edges.1->2.delay.mean"`` (edge names contain ``-`` and ``>``
 but never ``.``). ``set`` returns a new, validated scenario; nothing ever changes in place.
@@ -22,23 +25,16 @@ import math
 import os
 import tomllib
 from collections.abc import Iterator, Mapping
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from netrobots import _native
-from netrobots.errors import InvalidInput, NetRobotsError, require
+from netrobots.errors import InvalidInput, require
 
-__all__ = ["Scenario", "delay_value", "trajectory_value"]
+__all__ = ["Kind", "Scenario", "delay_value", "trajectory_value"]
 
-
-def _native_fn(name: str) -> Any:
-    fn = getattr(_native, name, None)
-    if fn is None:
-        raise NetRobotsError(
-            f"this build of netrobots._native has no {name}(): reinstall the package (pip install .)"
-        )
-    return fn
+Kind = Literal["network", "teleop", "setpoint"]
 
 
 def _plain(value: Any, path: str) -> Any:
@@ -121,9 +117,10 @@ def delay_value(delay: Mapping[str, Any] | None, t: np.ndarray | float) -> np.nd
     if kind == "constant":
         return np.full_like(t_arr, _as_float(delay["value"]))
     if kind == "sinusoid":
-        return delay["mean"] + delay["amplitude"] * np.sin(delay["omega"] * t_arr + delay.get("phase", 0.0))
+        wave = delay["mean"] + delay["amplitude"] * np.sin(delay["omega"] * t_arr + delay.get("phase", 0.0))
+        return np.asarray(wave, dtype=float)
     if kind == "table":
-        return np.interp(t_arr, np.asarray(delay["times"], float), np.asarray(delay["values"], float))
+        return np.asarray(np.interp(t_arr, np.asarray(delay["times"], float), np.asarray(delay["values"], float)))
     if kind == "sum":
         return sum((delay_value(term, t_arr) for term in delay["terms"]), np.zeros_like(t_arr))
     raise InvalidInput(f"delay.kind: unknown delay model {kind!r}")
@@ -147,26 +144,33 @@ def trajectory_value(trajectory: Mapping[str, Any], t: np.ndarray | float) -> np
 class Scenario:
     """An immutable, validated scenario (``docs/scenario.md``).
 
-    ``Scenario(data)`` validates ``data`` with the native engine and raises
+    ``Scenario(data)`` validates ``data`` with the native engine (once) and raises
     :class:`netrobots.InvalidInput` naming the field path and the value when it is wrong.
     """
 
-    __slots__ = ("_data", "_filled", "_source")
+    __slots__ = ("_data", "_filled", "_source", "_kind", "_handle")
 
     _data: dict[str, Any]
     _filled: dict[str, Any]
     _source: str | None
+    _kind: Kind
+    _handle: _native.Validated | None
 
     def __init__(self, data: Mapping[str, Any] | Scenario, *, _source: str | None = None) -> None:
-        if isinstance(data, Scenario):
-            raw = copy.deepcopy(data._data)
-        elif isinstance(data, Mapping):
-            raw = _plain(data, "")
-        else:
+        if isinstance(data, Scenario):  # already validated: share it
+            for slot in ("_data", "_filled", "_kind", "_handle"):
+                object.__setattr__(self, slot, getattr(data, slot))
+            object.__setattr__(self, "_source", _source if _source is not None else data._source)
+            return
+        if not isinstance(data, Mapping):
             raise InvalidInput(f"scenario: expected a table (dict), got {type(data).__name__} {data!r:.80}")
+        raw = _plain(data, "")
+        handle = _native.validate(raw)
         object.__setattr__(self, "_data", raw)
         object.__setattr__(self, "_source", _source)
-        object.__setattr__(self, "_filled", self._validated(raw))
+        object.__setattr__(self, "_handle", handle)
+        object.__setattr__(self, "_kind", handle.kind)
+        object.__setattr__(self, "_filled", _plain(handle.normalized(), ""))
 
     # --- construction -------------------------------------------------------------------------
 
@@ -203,16 +207,6 @@ class Scenario:
         except InvalidInput as err:
             raise InvalidInput(f"{source}: {err}") from None
 
-    def _validated(self, raw: dict[str, Any]) -> dict[str, Any]:
-        # a top-level [setpoint] table makes a Chapter-5 scenario (docs/scenario.md)
-        check = "validate_setpoint" if "setpoint" in raw else "validate_scenario"
-        if "teleop" in raw:  # a top-level [teleop] table makes a Chapter-4 scenario
-            check = "validate_teleop"
-        filled = _native_fn(check)(copy.deepcopy(raw))
-        if not isinstance(filled, Mapping):  # pragma: no cover - a native bug
-            raise NetRobotsError(f"validate_scenario returned {type(filled).__name__}, not a dict")
-        return _plain(filled, "")
-
     # --- serialization ------------------------------------------------------------------------
 
     def to_dict(self, *, filled: bool = False) -> dict[str, Any]:
@@ -236,8 +230,17 @@ class Scenario:
 
     def validate(self) -> Scenario:
         """Validate again with the native engine (done on construction too); returns ``self``."""
-        self._validated(self._data)
+        _native.validate(self._data)
         return self
+
+    @property
+    def handle(self) -> _native.Validated:
+        """The native validated document that ``netrobots.simulate`` and sweeps run (kept from
+        construction; re-created on first use after unpickling)."""
+        if self._handle is None:
+            object.__setattr__(self, "_handle", _native.validate(self._data))
+        assert self._handle is not None
+        return self._handle
 
     def paths(self) -> list[str]:
         """Every settable leaf field path (defaults included), in document order.
@@ -286,9 +289,15 @@ class Scenario:
         return len(self._filled.get("robots", []))
 
     @property
+    def kind(self) -> Kind:
+        """What the native validator read the document as: ``"network"`` (Chapters 2–3),
+        ``"teleop"`` (Chapter 4) or ``"setpoint"`` (Chapter 5)."""
+        return self._kind
+
+    @property
     def is_setpoint(self) -> bool:
-        """Whether this is a set-point scenario (Chapter 5: a ``[setpoint]`` table, one robot)."""
-        return "setpoint" in self._filled
+        """Whether this is a set-point scenario (Chapter 5, ``kind == "setpoint"``)."""
+        return self._kind == "setpoint"
 
     @property
     def space(self) -> str:
@@ -357,13 +366,19 @@ class Scenario:
         return self
 
     def __reduce__(self) -> tuple[Any, ...]:
-        return (Scenario, (self._data,))
+        # the native handle is not pickled: re-created on first use (``handle``)
+        return (_restore, (self._data, self._filled, self._kind, self._source))
 
     def __repr__(self) -> str:
         f = self._filled
-        if self.is_setpoint:
+        if self._kind == "setpoint":
             return (
                 f"Scenario(name={self.name!r}, setpoint={f['setpoint']['architecture']!r}, "
+                f"t_final={f.get('t_final')!r}, dt={f.get('dt')!r})"
+            )
+        if self._kind == "teleop":
+            return (
+                f"Scenario(name={self.name!r}, teleop, robots={self.n_robots}, "
                 f"t_final={f.get('t_final')!r}, dt={f.get('dt')!r})"
             )
         law = f.get("coupling", {}).get("law", "none")
@@ -371,6 +386,14 @@ class Scenario:
             f"Scenario(name={self.name!r}, robots={self.n_robots}, edges={len(f.get('edges', {}))}, "
             f"coupling={law!r}, t_final={f.get('t_final')!r}, dt={f.get('dt')!r})"
         )
+
+
+def _restore(data: dict[str, Any], filled: dict[str, Any], kind: Kind, source: str | None) -> Scenario:
+    """Unpickle a scenario validated before it was pickled (its handle is made on first use)."""
+    sc = object.__new__(Scenario)
+    for slot, value in (("_data", data), ("_filled", filled), ("_kind", kind), ("_source", source), ("_handle", None)):
+        object.__setattr__(sc, slot, value)
+    return sc
 
 
 def _assign(raw: Any, filled: Any, parts: list[str], path: str, value: Any) -> None:
@@ -402,15 +425,15 @@ def _assign(raw: Any, filled: Any, parts: list[str], path: str, value: Any) -> N
                         "(a number is a gain × identity: set the whole vector instead)"
                     )
         elif isinstance(node, list):
-            index = int(_child_index(node, part, path))
+            index = _child_index(node, part, path)
             if last:
                 node[index] = value
                 return
-            part = index  # type: ignore[assignment]
+            node, fnode = node[index], fchild
+            continue
         else:
             raise InvalidInput(f"{path}: {'.'.join(parts[:depth])} = {node!r} has no fields")
-        node = node[part]  # type: ignore[index]
-        fnode = fchild
+        node, fnode = node[part], fchild
 
 
 def _child_index(node: list[Any], part: str, path: str) -> int:

@@ -12,7 +12,7 @@ theorem holds when *every* entry is True):
   :func:`corollary_5_1`, :func:`k2_max_corollary_5_1`.
   ``T_M`` is the printed definition, the bound of the *sum* of the two delays,
   ``T_M = max_t (T1(t) + T2(t))`` (:func:`t_m`; also ``crates/waves/src/bounds.rs`` and
-  ``SetpointResult.bounds["T_M"]``). The round trip the robot actually closes,
+  ``Result.bounds["T_M"]`` of a set-point run). The round trip the robot actually closes,
   ``T2(t) + T1(t − T2(t))``, can be longer (:func:`round_trip`: 0.340 s against T_M = 0.3 s
   for (5.40)); the bounds here use T_M, as the theorem does.
 - Theorem 4.2, teleoperation with a damping human ``F1 = −k_d Ẋ1``:
