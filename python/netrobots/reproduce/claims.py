@@ -8,6 +8,13 @@ its :class:`Context`, which caches every run per process so a group of presets t
 with each other runs each simulation once (:mod:`netrobots.reproduce.pool` keeps such groups in
 one job).
 
+The checks read the one ``netrobots.Result`` of every chapter: robot signals by
+``signal(name, robot=i)`` (robots counted from 0; in Chapter 4 the master is robot 0 and the
+slave robot 1, so the text's e1, q2, F2 are ``signal("e", robot=0)``, ``signal("q", robot=1)``,
+``signal("F", robot=1)``), signals of the whole run (``storage``, Chapter 5's controller and
+channel) without a robot, and the chapter extras (``sync_error``, ``tracking_error``,
+``desired`` on networks; ``gains``, ``norm`` on teleoperation; ``q_d`` on set points).
+
 The measured text joins one part per condition; a part that fails is marked ✗
 (:func:`_verdict`).
 """
@@ -89,11 +96,6 @@ def _peak(res: Any, x: np.ndarray, start: float, stop: float | None = None) -> f
 def _mean(res: Any, x: np.ndarray, start: float, stop: float | None = None) -> float:
     """Mean of ``x`` (last axis: time) over ``start ≤ t ≤ stop``."""
     return float(np.nanmean(x[..., res.window(start, stop)]))
-
-
-def _norms(res: Any, name: str) -> np.ndarray:
-    """|signal| per recorded time."""
-    return np.asarray(np.linalg.norm(res.signal(name), axis=1), dtype=float)
 
 
 def _verdict(parts: Sequence[tuple[str, bool]]) -> tuple[str, bool]:
@@ -296,12 +298,13 @@ def _omni3_tv(res: Any, ctx: Context) -> tuple[str, bool]:
 
 # --- Chapter 4: bilateral teleoperation (master robot 0, slave robot 1) -------------------------
 
-_FINAL = ("e1", "e2", "ed1", "ed2")
+# the errors (4.3) as the text names them: e1, ė1 on the master (robot 0), e2, ė2 on the slave
+_FINAL = {"e1": ("e", 0), "e2": ("e", 1), "ed1": ("ed", 0), "ed2": ("ed", 1)}
 
 
 def _finals(res: Any, limit: float) -> tuple[str, bool]:
     """The errors (4.3) e_i, ė_i of both robots at the end are below ``limit``."""
-    f = {s: float(_norms(res, s)[-1]) for s in _FINAL}
+    f = {label: float(res.norm(name, robot=robot)[-1]) for label, (name, robot) in _FINAL.items()}
     text = "at the end " + ", ".join(f"|{s}| {v:.1e}" for s, v in f.items()) + f" (< {limit:g})"
     return text, all(v < limit for v in f.values())
 
@@ -326,7 +329,7 @@ def _teleop_damping(res: Any, ctx: Context) -> tuple[str, bool]:
 def _teleop_joint_limits(res: Any, ctx: Context) -> tuple[str, bool]:
     """Figs 4.3b, c, 4.4b: with the joint-limit sub-task the slave's joints stay in range after
     5 s and tracking is kept."""
-    q2 = res.signal("q2")[res.window(5.0)]
+    q2 = res.signal("q", robot=1)[res.window(5.0)]
     lo, hi = q2.min(axis=0), q2.max(axis=0)
     return _verdict([
         _finished(res),
@@ -337,13 +340,14 @@ def _teleop_joint_limits(res: Any, ctx: Context) -> tuple[str, bool]:
 
 
 def _clearance(res: Any) -> np.ndarray:
-    """min over the protected points (far ends of slave links 1 and 2) of |X_k − X_o| − r, from q2
-    (obstacle of SCENARIOS.md: X_o = [0.1, 0.9], r = 0.35). Computed here rather than read from
-    the run because the run without the collision sub-task has no obstacle to measure against."""
+    """min over the protected points (far ends of slave links 1 and 2) of |X_k − X_o| − r, from the
+    slave's q (obstacle of SCENARIOS.md: X_o = [0.1, 0.9], r = 0.35). Computed here rather than
+    read from the run (``min_clearance``) because the run without the collision sub-task has no
+    obstacle to measure against."""
     model = res.scenario.model(1)
     centre, r = np.array([0.1, 0.9]), 0.35
     out = np.empty(res.t.size)
-    for i, q in enumerate(res.signal("q2")):
+    for i, q in enumerate(res.signal("q", robot=1)):
         pts = [np.asarray(model.fk(q, link=k, at=model.link_lengths[k])) for k in (0, 1)]
         out[i] = min(np.linalg.norm(p - centre) for p in pts) - r
     return out
@@ -353,7 +357,7 @@ def _teleop_obstacle(res: Any, ctx: Context, *, avoid: bool) -> tuple[str, bool]
     """Figs 4.5, 4.6: without the collision sub-task a slave link enters the safe circle; with it
     the links stay outside r, and tracking is kept either way."""
     c = _clearance(res)
-    e_end = max(_norms(res, "e1")[-1], _norms(res, "e2")[-1])
+    e_end = max(res.norm("e", robot=0)[-1], res.norm("e", robot=1)[-1])
     where = f"min d − r = {c.min() * 100:+.1f} cm at t = {res.t[c.argmin()]:.1f} s"
     return _verdict([
         _finished(res),
@@ -367,24 +371,23 @@ def _teleop_wall(res: Any, ctx: Context) -> tuple[str, bool]:
     """Fig 4.7: the slave touches the wall near t = 19 s, the contact force is reflected to the
     master (held back, pushed against), errors stay bounded, and the manipulability sub-task (4.39)
     keeps the slave's manipulability above the run without it."""
-    x2 = res.signal("x2")
+    x2 = res.signal("X", robot=1)
     contact = float(res.t[np.argmax(x2[:, 0] < 0.0)])
     pull = res.window(22.0, 29.98)
-    x1, f1, f2 = res.signal("x1")[pull], res.signal("f1")[pull], res.signal("f2")[pull]
-    emax = max(_norms(res, "e1").max(), _norms(res, "e2").max())
-    e0 = _norms(res, "e1")[0]
+    x1, f1, f2 = res.signal("X", robot=0)[pull], res.signal("F", robot=0)[pull], res.signal("F", robot=1)[pull]
+    e1, e2 = res.norm("e", robot=0), res.norm("e", robot=1)
+    emax, e0 = max(e1.max(), e2.max()), e1[0]
     off = ctx.run("ch4.teleop_wall", {"robots.1.subtasks": []})
-    m_on = float(res.signal("manipulability_slave")[res.window(15.0)].mean())
-    m_off = float(off.signal("manipulability_slave")[off.window(15.0)].mean())
+    m_on = float(res.signal("manipulability", robot=1)[res.window(15.0)].mean())
+    m_off = float(off.signal("manipulability", robot=1)[off.window(15.0)].mean())
     return _verdict([
         _finished(res),
         (f"first contact at t = {contact:.2f} s (18-20.5)", bool(x2[:, 0].min() < 0.0 and 18.0 <= contact <= 20.5)),
         (f"t ∈ [22, 30): master x1 ≥ {x1[:, 0].min():.3f} m (held back, > −0.42), F1x ≤ {f1[:, 0].max():.2f} N (< −3), "
          f"F2x ≤ {f2[:, 0].max():.2f} N (< −2)",
          bool(x1[:, 0].min() > -0.42 and f1[:, 0].max() < -3.0 and f2[:, 0].max() < -2.0)),
-        (f"bounded: max |e_i| {emax:.3f} ≤ |e1(0)| {e0:.3f}; |e1|, |e2| at the end {_norms(res, 'e1')[-1]:.1e}, "
-         f"{_norms(res, 'e2')[-1]:.1e} (< 5e-3)",
-         bool(emax <= e0 * (1 + 1e-9) and _norms(res, "e1")[-1] < 5e-3 and _norms(res, "e2")[-1] < 5e-3)),
+        (f"bounded: max |e_i| {emax:.3f} ≤ |e1(0)| {e0:.3f}; |e1|, |e2| at the end {e1[-1]:.1e}, {e2[-1]:.1e} (< 5e-3)",
+         bool(emax <= e0 * (1 + 1e-9) and e1[-1] < 5e-3 and e2[-1] < 5e-3)),
         (f"slave manipulability mean after 15 s {m_on:.3f} with (4.39) vs {m_off:.3f} without (> +0.05)", m_on > m_off + 0.05),
     ])
 
@@ -394,7 +397,7 @@ def _teleop_wall(res: Any, ctx: Context) -> tuple[str, bool]:
 
 def _final_error(res: Any) -> float:
     """max_j |q_j − q_d,j| at the end."""
-    return float(np.max(np.abs(res.signal("q")[-1] - res.q_d)))
+    return float(np.max(np.abs(res.signal("q", robot=0)[-1] - res.q_d)))
 
 
 def _direct(res: Any, ctx: Context) -> tuple[str, bool]:
@@ -411,7 +414,7 @@ def _scattering(res: Any, ctx: Context) -> tuple[str, bool]:
     x_c0 = [0.1, -0.1, 0.2]
     off = ctx.run("ch5.scattering", {"setpoint.x_c0": x_c0, "t_final": 80.0, "record_every": 100})
     want = np.asarray(res.scenario.get("robots.0.q0"), float) + res.q_d - np.array(x_c0)
-    dev = float(np.max(np.abs(off.signal("q")[-1] - want)))
+    dev = float(np.max(np.abs(off.signal("q", robot=0)[-1] - want)))
     return _verdict([
         _finished(res),
         (f"final max_j |q_j − q_d,j| = {_final_error(res):.1e} rad (< 1e-3)", _final_error(res) < 1e-3),
@@ -425,7 +428,7 @@ def _scaled(res: Any, ctx: Context) -> tuple[str, bool]:
     error over 100× position feedback's, ``ch5.position_feedback``)."""
     pf = ctx.run("ch5.position_feedback")
     err, err_p = _final_error(res), _final_error(pf)
-    peak = float(np.max(np.abs(res.signal("q") - res.q_d)))
+    peak = float(np.max(np.abs(res.signal("q", robot=0) - res.q_d)))
     return _verdict([
         _finished(res),
         (f"bounded: peak |q − q_d| {peak:.3f} rad (< 1)", peak < 1.0),
@@ -437,7 +440,7 @@ def _scaled(res: Any, ctx: Context) -> tuple[str, bool]:
 def _position_feedback(res: Any, ctx: Context) -> tuple[str, bool]:
     """Figs 5.9, 5.10 (Theorem 5.3): position feedback regulates q to q_d, and stays there."""
     err = _final_error(res)
-    tail = float(np.max(np.abs(res.signal("q")[res.window(res.t[-1] - 2.0)] - res.q_d)))
+    tail = float(np.max(np.abs(res.signal("q", robot=0)[res.window(res.t[-1] - 2.0)] - res.q_d)))
     return _verdict([
         _finished(res),
         (f"final error {err:.1e} rad (< 1e-3), over the last 2 s {tail:.1e} (< 2e-3)", err < 1e-3 and tail < 2e-3),
