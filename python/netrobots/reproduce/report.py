@@ -38,22 +38,35 @@ def _md_cell(text: str) -> str:
 
 
 def write(root: Path, s: dict[str, Any]) -> None:
-    """Write ``root/report.md`` and ``root/index.html`` from the summary ``s``: a header line, the
-    preset table (claim, measured, result, run time), the map table (bound and its two shares),
-    then a section per preset (its plots) and per map (its picture and table)."""
+    """Write ``root/report.md`` and ``root/index.html`` from the summary ``s`` (the same content:
+    a header line, the preset table, the map table, a section per preset and per map)."""
+    (root / "report.md").write_text(_markdown(s), encoding="utf-8")
+    (root / "index.html").write_text(_html(s), encoding="utf-8")
+
+
+_STABLE_RULE = (f"A run counts as *stable* when it finished and its late error is below {st.STABLE_THRESHOLD:g}× its peak "
+                "error: Chapter 5 `error_after_half / peak_error`, Chapter 4 `max(e1,e2,ė1,ė2 at the end) / max(e1,e2 peak)`, "
+                "Chapter 3 `sync_error_peak_after_transient / sync_error_peak` (netrobots.stability.classify). "
+                "Finished runs that do not meet it are *not converged* (their error grew or had not settled).")
+
+
+def _header(s: dict[str, Any]) -> str:
+    """When, by which version, how long; presets passed / failed / crashed; number of maps."""
     import netrobots
 
     presets, maps = s["presets"], s["maps"]
     npass = sum(1 for r in presets if r["passed"] is True)
     nfail = sum(1 for r in presets if r["passed"] is False)
-    head = (f"Generated {s['generated']} by `netrobots reproduce` (netrobots {netrobots.__version__}) in "
+    return (f"Generated {s['generated']} by `netrobots reproduce` (netrobots {netrobots.__version__}) in "
             f"{s['wall_time']:.1f} s with {s['processes']} process(es) ({s['cpu_time_jobs']:.0f} CPU-seconds in the jobs). Presets: {len(presets)} — {npass} pass, {nfail} fail"
             f"{', ' + str(sum(1 for r in presets if r['error'])) + ' crashed' if any(r['error'] for r in presets) else ''}. "
             f"Stability maps: {len(maps)}.")
-    stable_rule = (f"A run counts as *stable* when it finished and its late error is below {st.STABLE_THRESHOLD:g}× its peak "
-                   "error: Chapter 5 `error_after_half / peak_error`, Chapter 4 `max(e1,e2,ė1,ė2 at the end) / max(e1,e2 peak)`, "
-                   "Chapter 3 `sync_error_peak_after_transient / sync_error_peak` (netrobots.stability.classify). "
-                   "Finished runs that do not meet it are *not converged* (their error grew or had not settled).")
+
+
+def _markdown(s: dict[str, Any]) -> str:
+    """``report.md``: tables of the presets and maps, then a section per preset (claim, measured,
+    run time, plots) and per map (settings, shares, picture, table)."""
+    presets, maps, head, stable_rule = s["presets"], s["maps"], _header(s), _STABLE_RULE
     md = ["# netrobots reproduce", "", head, ""]
     md += ["## Presets", "", "| preset | figure | claim | measured | result | run time |", "|---|---|---|---|---|---|"]
     for r in presets:
@@ -88,8 +101,12 @@ def write(root: Path, s: dict[str, Any]) -> None:
                    "", f"![{r['title']}]({r['plots'][0]})"]
         else:
             md += ["", "```", r["error"].rstrip(), "```"]
-    (root / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")
+    return "\n".join(md) + "\n"
 
+
+def _html(s: dict[str, Any]) -> str:
+    """``index.html``: the content of ``report.md`` as one page, the plots as linked images."""
+    presets, maps, head, stable_rule = s["presets"], s["maps"], _header(s), _STABLE_RULE
     e = html.escape
     css = ("body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}table{border-collapse:collapse;font-size:90%}"
            "td,th{border:1px solid #ccc;padding:4px;vertical-align:top}.PASS{color:#2e7d32;font-weight:bold}"
@@ -134,7 +151,7 @@ def write(root: Path, s: dict[str, Any]) -> None:
         else:
             h.append(f"<pre>{e(r['error'])}</pre>")
     h.append("</body></html>")
-    (root / "index.html").write_text("\n".join(h) + "\n", encoding="utf-8")
+    return "\n".join(h) + "\n"
 
 
 def _last_line(text: str | None) -> str:
