@@ -26,6 +26,26 @@ def test_every_preset_has_a_claim() -> None:
     assert set(rp.MAPS) == {"map.thm_5_3", "map.cor_5_1", "map.thm_4_2", "map.eq_3_21"}
 
 
+def test_every_claim_cites_the_dissertation() -> None:
+    """Each claim names the figure, theorem or passage of the dissertation it reproduces."""
+    for name, claim in rp.CLAIMS.items():
+        assert any(w in claim.text for w in ("Fig", "Theorem", "the text")), (name, claim.text)
+    assert "0.96–1.17 rad" in rp.CLAIMS["ch3.planar4_sync"].text and "→ 1" not in rp.CLAIMS["ch3.planar4_sync"].text
+
+
+@pytest.mark.parametrize("name", ["ch3.planar4_sync", "ch4.teleop_damping", "ch4.teleop_joint_limits",
+                                  "ch4.teleop_obstacle", "ch4.teleop_obstacle_off", "ch4.teleop_wall", "ch5.direct",
+                                  "ch5.scattering", "ch5.scaled", "ch5.position_feedback"])
+def test_claims_read_the_one_result(name: str) -> None:
+    """The checks of Chapters 4 and 5 (robots by ``signal(name, robot=i)``) and the reworded
+    Chapter 3 claim pass on the result of ``netrobots.simulate``, without plots."""
+    res = netrobots.simulate(netrobots.preset(name))
+    rp.Context.clear()
+    measured, passed = rp.CLAIMS[name].check(res, rp.Context(name, res))
+    assert passed, measured
+    assert "✗" not in measured
+
+
 def test_only_filters_presets_and_maps() -> None:
     presets, maps = rp._select("ch5.*")
     assert presets == [n for n in netrobots.list_presets() if n.startswith("ch5.")] and maps == []
