@@ -1,8 +1,8 @@
-//! `netrobots.Graph`: the communication graphs of `netrobots_sim::graph` (Appendix A) — built
+//! `netrobots.Graph`: the communication graphs of `netrobots_network::graph` (Appendix A) — built
 //! from edges, an adjacency matrix or a Laplacian, with the checks the theorems need.
 
 use nalgebra::DMatrix;
-use netrobots_sim::{Graph as CoreGraph, GraphError, graph::Edge};
+use netrobots_network::{Graph as CoreGraph, GraphError, graph::Edge};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

@@ -5,10 +5,8 @@ mod convert;
 mod errors;
 mod graph;
 mod robots;
-mod setpoint;
-mod sim;
+mod run;
 mod sweep;
-mod teleop;
 
 use pyo3::prelude::*;
 
@@ -20,13 +18,9 @@ mod _native {
     #[pymodule_export]
     use crate::robots::{Omni, PlanarArm, RobotModel};
     #[pymodule_export]
-    use crate::setpoint::{simulate_setpoint, validate_setpoint};
-    #[pymodule_export]
-    use crate::sim::{simulate, validate_scenario};
+    use crate::run::{CancelFlag, PyValidated, simulate, validate};
     #[pymodule_export]
     use crate::sweep::sweep_chunk;
-    #[pymodule_export]
-    use crate::teleop::{simulate_teleop, validate_teleop};
 
     use pyo3::prelude::*;
 
@@ -34,6 +28,8 @@ mod _native {
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
         m.add("MAX_DOF", netrobots_dynamics::MAX_DOF)?;
+        m.add("MAX_DEPTH", netrobots_sim::MAX_DEPTH)?;
+        m.add("MAX_THREADS", netrobots_sweep::max_threads())?;
         Ok(())
     }
 }

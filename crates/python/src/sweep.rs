@@ -11,10 +11,12 @@ use std::time::Duration;
 
 use netrobots_sweep::{RunOutcome, RunSpec, SweepControl, SweepOptions};
 use numpy::IntoPyArray;
+use numpy::ndarray::Array2;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyFloat, PyList};
+use pyo3::types::{PyDict, PyList};
 
-use crate::errors::invalid_input;
+use crate::errors::{invalid_at, invalid_input};
+use crate::run::{json_of, scan};
 
 static USED_THREADS: AtomicBool = AtomicBool::new(false);
 static IN_FORKED_CHILD: AtomicBool = AtomicBool::new(false);
@@ -40,25 +42,6 @@ fn threads_for_call(threads: Option<usize>) -> Option<usize> {
     threads
 }
 
-fn depythonize(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<serde_json::Value> {
-    pythonize::depythonize(obj).map_err(|e| invalid_input(obj.py(), format!("{what}: {e}")))
-}
-
-/// A float that JSON cannot carry, anywhere inside `obj` (lists and dicts searched).
-fn non_finite(obj: &Bound<'_, PyAny>) -> Option<f64> {
-    if let Ok(f) = obj.cast::<PyFloat>() {
-        let x = f.value();
-        return (!x.is_finite()).then_some(x);
-    }
-    if let Ok(l) = obj.cast::<PyList>() {
-        return l.iter().find_map(|v| non_finite(&v));
-    }
-    if let Ok(d) = obj.cast::<PyDict>() {
-        return d.values().iter().find_map(|v| non_finite(&v));
-    }
-    None
-}
-
 fn outcome_dict<'py>(py: Python<'py>, o: RunOutcome) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("index", o.index)?;
@@ -81,8 +64,11 @@ fn outcome_dict<'py>(py: Python<'py>, o: RunOutcome) -> PyResult<Bound<'py, PyDi
             t.set_item("t", tr.t_secs.into_pyarray(py))?;
             t.set_item("storage", tr.storage.into_pyarray(py))?;
             let q = PyList::empty(py);
-            for qi in tr.q {
-                q.append(qi.into_pyarray(py))?;
+            for (qi, n) in tr.q.into_iter().zip(tr.dof) {
+                let rows = if n == 0 { 0 } else { qi.len() / n };
+                let a = Array2::from_shape_vec((rows, n), qi)
+                    .map_err(|e| invalid_input(py, format!("internal shape error: {e}")))?;
+                q.append(a.into_pyarray(py))?;
             }
             t.set_item("q", q)?;
             d.set_item("trace", t)?;
@@ -106,9 +92,22 @@ pub fn sweep_chunk<'py>(
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
     if threads == Some(0) {
-        return Err(invalid_input(
+        return Err(invalid_at(
             py,
-            "threads: 0: must be ≥ 1 (or None for one per core)",
+            "threads",
+            0,
+            "must be at least 1 (or None for one per core)",
+        ));
+    }
+    if let Some(t) = threads.filter(|&t| t > netrobots_sweep::max_threads()) {
+        return Err(invalid_at(
+            py,
+            "threads",
+            t,
+            &format!(
+                "at most {} (4 per core of this machine)",
+                netrobots_sweep::max_threads()
+            ),
         ));
     }
     if trace_every == Some(0) {
@@ -125,13 +124,7 @@ pub fn sweep_chunk<'py>(
             ));
         }
     }
-    if let Some(x) = non_finite(base.as_any()) {
-        return Err(invalid_input(
-            py,
-            format!("base: {x}: every number must be finite"),
-        ));
-    }
-    let base_value = depythonize(base.as_any(), "base")?;
+    let base_value = json_of(base.as_any(), "")?;
     let opts = SweepOptions { seed, trace_every };
     // Runs whose values JSON cannot carry are answered here; the others go to the engine.
     let mut specs = Vec::with_capacity(runs.len());
@@ -149,16 +142,18 @@ pub fn sweep_chunk<'py>(
                 )
             })?;
             if bad.is_none() {
-                if let Some(x) = non_finite(&value) {
-                    bad = Some(format!("invalid: {path}: {x}: must be finite"));
+                if let Some((p, v, why)) = scan(&value, &path) {
+                    bad = Some(format!("{p}: {v}: {why}"));
+                    continue;
                 }
             }
-            let v = depythonize(&value, &format!("runs.{k}: {path}"))?;
-            assignments.push((path, v));
+            if bad.is_none() {
+                assignments.push((path.clone(), json_of(&value, &path)?));
+            }
         }
         let spec = RunSpec { index, assignments };
         match bad {
-            Some(status) => {
+            Some(reason) => {
                 let mut o = netrobots_sweep::run_one(
                     &serde_json::Value::Null,
                     &RunSpec {
@@ -168,7 +163,8 @@ pub fn sweep_chunk<'py>(
                     &opts,
                     &SweepControl::default(),
                 );
-                o.status = status;
+                o.status = "invalid";
+                o.reason = Some(reason);
                 o.wall_secs = 0.0;
                 early.push((k, o));
             }

@@ -1,65 +1,104 @@
-//! The simulation engine of netrobots: scenarios (docs/scenario.md), communication graphs,
-//! the synchronization controllers of Chapters 2 and 3, turned into one delay system for
-//! `netrobots-dde`, run, and summarised in metrics.
+//! Any netrobots document to its [`Run`]: the one road every chapter takes.
 //!
 //! ```text
-//! serde_json::Value ──Scenario::from_value──► Scenario ──validate──► Plan ──Network::build──►
-//!     (System, Layout) ──netrobots_dde::Integrator──► Recording ──► SimResult (+ metrics)
+//! serde_json::Value ──Document::read (kind decided once)──► Document
+//!     ──validate──► Validated ─┬─ Network(netrobots_network::Plan)      Chapters 2–3
+//!                              ├─ Teleop(netrobots_teleop::doc::TeleopPlan)  Chapter 4
+//!                              └─ Setpoint(netrobots_waves::doc::SetpointPlan) Chapter 5
+//!     ──Validated::run (the driver of netrobots-experiment: chunks, Ctrl-C, cancel)──► Run
 //! ```
 //!
-//! - [`Scenario`]: the format as serde structs (unknown fields and wrong types are errors
-//!   with their path).
-//! - [`validate()`]: every semantic check, giving a [`Plan`] (or a [`SimError`] naming the
-//!   field); [`normalize()`] writes the scenario back with every default filled in.
-//! - [`Network`]: the controllers and storage functions as a `netrobots_dde::System`.
-//! - [`simulate()`]: runs a scenario to a [`SimResult`].
+//! Each chapter crate owns its section of the format, its checks (every error naming the
+//! user's field path), its engine and its metrics; this crate only dispatches on the kind.
 //!
 //! ```
-//! use netrobots_sim::{simulate, RunStatus, Scenario};
-//! let arm = serde_json::json!({"kind": "planar", "lengths": [1.0, 1.0],
-//!                              "masses": [1.0, 1.0], "inertias": [0.01, 0.01]});
-//! let ctrl = serde_json::json!({"kind": "joint", "Lambda": 2.0, "K_t": 3.0, "K_s": 2.0,
-//!                               "adapt": false});
-//! let sc = Scenario::from_value(&serde_json::json!({
-//!     "name": "two arms, (2.20)", "t_final": 1.0, "dt": 1e-3,
-//!     "coupling": {"law": "2.20"},
-//!     "trajectory": {"space": "joint", "offset": [0.2, 0.3]},
-//!     "robots": [{"model": arm, "controller": ctrl},
-//!                {"model": arm, "controller": ctrl, "q0": [0.5, -0.2]}],
-//!     "edges": {"1->2": {"delay": {"kind": "constant", "value": 0.3}},
-//!               "2->1": {"delay": {"kind": "constant", "value": 0.2}}},
+//! use netrobots_sim::{Document, Kind, validate};
+//! let doc = Document::read(serde_json::json!({
+//!     "name": "scattering", "t_final": 1.0, "dt": 2e-3, "record_every": 10,
+//!     "robots": [{"model": {"kind": "omni"}}],
+//!     "setpoint": {"architecture": "scattering", "K1": 40.0, "K2": 400.0, "b": 40.0,
+//!                  "q_d": [0.4, 0.5, 0.3],
+//!                  "delay_forward": {"kind": "constant", "value": 0.3},
+//!                  "delay_backward": {"kind": "constant", "value": 0.2}},
 //! }))?;
-//! let r = simulate(&sc)?;
-//! assert_eq!(r.status, RunStatus::Finished);
-//! assert_eq!(r.storage_name, "2.21");
-//! assert!(r.metrics["storage_max_increase"] < 1e-9 * r.storage[0]);
-//! // A wrong value names its field:
-//! let mut bad = sc.to_value();
-//! bad["edges"]["1->2"]["delay"]["value"] = serde_json::json!(-0.3);
-//! let err = netrobots_sim::validate_value(&bad).unwrap_err();
-//! assert_eq!(err.path(), "edges.1->2.delay.value");
+//! let plan = validate(&doc)?;
+//! assert_eq!(plan.kind(), Kind::Setpoint);
+//! let run = plan.run(&mut Default::default())?;
+//! assert_eq!(run.signal("q", Some(0)).unwrap().cols, 3);
+//! assert_eq!(run.steps, 500);
 //! # Ok::<(), netrobots_sim::SimError>(())
 //! ```
 
-// Index loops read like the formulas they implement.
-#![allow(clippy::needless_range_loop)]
+pub use netrobots_experiment::{
+    Control, Document, Experiment, Kind, MAX_DEPTH, Run, Signal, SimError, Status,
+};
 
-mod check;
-pub mod error;
-pub mod graph;
-pub mod network;
-pub mod normalize;
-pub mod scenario;
-pub mod setpoint;
-pub mod simulate;
-pub mod teleop;
-pub mod trajectory;
-pub mod validate;
+use netrobots_network::Plan;
+use netrobots_teleop::doc::{TeleopDoc, TeleopPlan, validate_teleop};
+use netrobots_waves::doc::{SetpointDoc, SetpointPlan, validate_setpoint};
 
-pub use error::SimError;
-pub use graph::{Graph, GraphError};
-pub use network::{Network, StorageKind};
-pub use normalize::{normalize, validate_value};
-pub use scenario::Scenario;
-pub use simulate::{RobotResult, RunControl, RunStatus, SimResult, simulate, simulate_plan};
-pub use validate::{Plan, validate};
+/// A document validated by its chapter: ready to run any number of times.
+#[derive(Debug, Clone)]
+pub enum Validated {
+    /// Chapters 2–3.
+    Network(Box<Plan>),
+    /// Chapter 4.
+    Teleop(Box<TeleopPlan>),
+    /// Chapter 5.
+    Setpoint(Box<SetpointPlan>),
+}
+
+/// Reads the document's section of its chapter and checks every field.
+pub fn validate(doc: &Document) -> Result<Validated, SimError> {
+    let v = doc.value();
+    Ok(match doc.kind() {
+        Kind::Network => Validated::Network(Box::new(netrobots_network::validate_value(v)?)),
+        Kind::Teleop => Validated::Teleop(Box::new(validate_teleop(&TeleopDoc::from_value(v)?)?)),
+        Kind::Setpoint => {
+            Validated::Setpoint(Box::new(validate_setpoint(&SetpointDoc::from_value(v)?)?))
+        }
+    })
+}
+
+/// Reads a JSON-like value as a document and validates it.
+pub fn validate_value(value: serde_json::Value) -> Result<Validated, SimError> {
+    validate(&Document::read(value)?)
+}
+
+impl Validated {
+    /// The chapter.
+    pub fn kind(&self) -> Kind {
+        match self {
+            Self::Network(p) => p.kind(),
+            Self::Teleop(p) => p.kind(),
+            Self::Setpoint(p) => p.kind(),
+        }
+    }
+
+    /// Warnings of validation.
+    pub fn warnings(&self) -> &[String] {
+        match self {
+            Self::Network(p) => p.warnings(),
+            Self::Teleop(p) => p.warnings(),
+            Self::Setpoint(p) => p.warnings(),
+        }
+    }
+
+    /// The document with every default filled in.
+    pub fn normalized(&self) -> serde_json::Value {
+        match self {
+            Self::Network(p) => p.normalized(),
+            Self::Teleop(p) => p.normalized(),
+            Self::Setpoint(p) => p.normalized(),
+        }
+    }
+
+    /// Runs it to the end, or until `control` stops it (status cancelled).
+    pub fn run(&self, control: &mut Control<'_>) -> Result<Run, SimError> {
+        match self {
+            Self::Network(p) => p.run(control),
+            Self::Teleop(p) => p.run(control),
+            Self::Setpoint(p) => p.run(control),
+        }
+    }
+}

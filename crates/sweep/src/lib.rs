@@ -36,8 +36,9 @@
 //! let out = sweep(&base, &runs, &SweepOptions::default(), &SweepControl::default(), Some(2)).unwrap();
 //! assert_eq!(out[0].status, "finished");
 //! assert!(out[0].metrics.contains_key("tracking_error_final"));
-//! assert!(out[2].status.starts_with("invalid: edges.1->2.delay.value"));
-//! assert_eq!(out[3].status, "invalid: path edges.1->3.delay.value does not exist (no field 1->3 in edges)");
+//! assert_eq!(out[2].status, "invalid");
+//! assert!(out[2].reason.as_deref().unwrap().starts_with("edges.1->2.delay.value"));
+//! assert_eq!(out[3].reason.as_deref(), Some("path edges.1->3.delay.value does not exist (no field 1->3 in edges)"));
 //! ```
 
 use std::collections::BTreeMap;
@@ -45,7 +46,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-use netrobots_sim::{RunControl, SimError, setpoint, simulate_plan, teleop, validate_value};
+use netrobots_sim::{Control, Run, SimError, Status, validate_value};
 use rayon::prelude::*;
 use serde_json::Value;
 
@@ -94,6 +95,8 @@ pub struct Trace {
     pub storage: Vec<f64>,
     /// Per robot, `q` row-major (samples × n), rad.
     pub q: Vec<Vec<f64>>,
+    /// Per robot, its number of joints n.
+    pub dof: Vec<usize>,
 }
 
 /// What a sweep keeps of one run.
@@ -103,11 +106,11 @@ pub struct RunOutcome {
     pub index: u64,
     /// The run's seed, `run_seed(sweep seed, index)`.
     pub seed: u64,
-    /// `"finished"`, `"diverged"`, `"invalid: <why>"`, `"error: <what>"` or `"cancelled"`.
-    pub status: String,
+    /// One of [`STATUSES`]: `"finished"`, `"diverged"`, `"invalid"`, `"cancelled"`, `"error"`.
+    pub status: &'static str,
     /// For `"diverged"`: the time, s.
     pub diverged_at: Option<f64>,
-    /// For `"diverged"`: what happened.
+    /// Why, in words, for every status but `"finished"`.
     pub reason: Option<String>,
     /// The metrics of docs/scenario.md (empty unless the run was simulated).
     pub metrics: BTreeMap<String, f64>,
@@ -120,6 +123,9 @@ pub struct RunOutcome {
     /// The decimated trace, if asked for.
     pub trace: Option<Trace>,
 }
+
+/// Every status a run of a sweep can end with.
+pub const STATUSES: [&str; 5] = ["finished", "diverged", "invalid", "cancelled", "error"];
 
 /// A path that names no field of the scenario.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -134,6 +140,14 @@ pub struct PathError {
 /// Errors of a whole sweep call (a single run never fails the call).
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// More threads asked for than [`max_threads`] allows.
+    #[error("threads: {threads}: at most {limit} (4 per core of this machine)")]
+    TooManyThreads {
+        /// Threads asked for.
+        threads: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// The rayon thread pool could not be built.
     #[error("cannot start {threads} threads: {source}")]
     ThreadPool {
@@ -241,13 +255,13 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-fn empty_outcome(run: &RunSpec, seed: u64, status: String) -> RunOutcome {
+fn empty_outcome(run: &RunSpec, seed: u64, status: &'static str, reason: String) -> RunOutcome {
     RunOutcome {
         index: run.index,
         seed,
         status,
         diverged_at: None,
-        reason: None,
+        reason: Some(reason),
         metrics: BTreeMap::new(),
         warnings: Vec::new(),
         steps: 0,
@@ -266,7 +280,7 @@ fn run_inner(
     let mut value = base.clone();
     for (path, new) in &run.assignments {
         if let Err(e) = assign(&mut value, path, new.clone()) {
-            return empty_outcome(run, seed, format!("invalid: {e}"));
+            return empty_outcome(run, seed, "invalid", e.to_string());
         }
     }
     // The v1 format has no seed field; a format that gains one gets the run's seed.
@@ -275,67 +289,32 @@ fn run_inner(
             map.insert("seed".into(), Value::from(seed));
         }
     }
-    if setpoint::is_setpoint(&value) {
-        return run_setpoint_doc(&value, run, seed);
-    }
-    if teleop::is_teleop(&value) {
-        return run_teleop_doc(&value, run, seed, cancel);
-    }
-    let plan = match validate_value(&value) {
+    let plan = match validate_value(value) {
         Ok(p) => p,
-        Err(e) => return empty_outcome(run, seed, format!("invalid: {e}")),
-    };
-    drop(value);
-    let mut check = |_t: f64| !cancel.load(Ordering::Relaxed);
-    let mut control = RunControl {
-        chunk_secs: 0.5,
-        on_chunk: Some(&mut check),
-    };
-    let r = match simulate_plan(&plan, &mut control) {
-        Ok(r) => r,
         Err(e) => return sim_failure(run, seed, e),
     };
-    let trace = opts.trace_every.map(|k| {
-        let k = k.max(1);
-        let keep: Vec<usize> = (0..r.t.len()).step_by(k).collect();
-        Trace {
-            t_secs: keep.iter().map(|&s| r.t[s]).collect(),
-            storage: keep.iter().map(|&s| r.storage[s]).collect(),
-            q: r.robots
-                .iter()
-                .map(|rr| {
-                    keep.iter()
-                        .flat_map(|&s| rr.q[s * rr.n..(s + 1) * rr.n].iter().copied())
-                        .collect()
-                })
-                .collect(),
-        }
-    });
-    let mut out = outcome_of(
-        run,
-        seed,
-        r.status.divergence(),
-        r.metrics,
-        r.warnings,
-        r.steps,
-    );
-    out.trace = trace;
-    out
-    // `r` (the full history) is dropped here.
+    let mut control = Control {
+        cancel: Some(cancel),
+        ..Control::default()
+    };
+    match plan.run(&mut control) {
+        Ok(r) => outcome_of(run, seed, r, opts.trace_every),
+        Err(e) => sim_failure(run, seed, e),
+    }
+    // The full history is dropped here.
 }
 
-/// The outcome of a finished engine call, whatever the chapter.
-fn outcome_of(
-    run: &RunSpec,
-    seed: u64,
-    diverged: Option<(f64, String)>,
-    metrics: BTreeMap<String, f64>,
-    warnings: Vec<String>,
-    steps: usize,
-) -> RunOutcome {
-    let (status, diverged_at, reason) = match diverged {
-        None => ("finished".to_owned(), None, None),
-        Some((t, why)) => ("diverged".to_owned(), Some(t), Some(why)),
+/// What a sweep keeps of a finished engine call, whatever the chapter.
+fn outcome_of(run: &RunSpec, seed: u64, r: Run, trace_every: Option<usize>) -> RunOutcome {
+    let trace = trace_every.map(|k| trace_of(&r, k.max(1)));
+    let (status, diverged_at, reason) = match r.status {
+        Status::Finished => ("finished", None, None),
+        Status::Diverged { t_secs, reason } => ("diverged", Some(t_secs), Some(reason)),
+        Status::Cancelled { t_secs } => (
+            "cancelled",
+            None,
+            Some(format!("cancelled at t = {t_secs} s")),
+        ),
     };
     RunOutcome {
         index: run.index,
@@ -343,52 +322,40 @@ fn outcome_of(
         status,
         diverged_at,
         reason,
-        metrics,
-        warnings,
-        steps,
+        metrics: r.metrics,
+        warnings: r.warnings,
+        steps: r.steps,
         wall_secs: 0.0,
-        trace: None,
+        trace,
+    }
+}
+
+/// Every `k`-th recorded sample of the time, the storage functional and each robot's `q`.
+fn trace_of(r: &Run, k: usize) -> Trace {
+    let keep: Vec<usize> = (0..r.len()).step_by(k).collect();
+    let storage = r.signal("storage", None);
+    let robots: Vec<_> = (0..r.n_robots())
+        .filter_map(|i| r.signal("q", Some(i)))
+        .collect();
+    Trace {
+        t_secs: keep.iter().map(|&s| r.t_secs[s]).collect(),
+        storage: keep
+            .iter()
+            .map(|&s| storage.map_or(f64::NAN, |v| v.row(s)[0]))
+            .collect(),
+        q: robots
+            .iter()
+            .map(|q| keep.iter().flat_map(|&s| q.row(s).iter().copied()).collect())
+            .collect(),
+        dof: robots.iter().map(|q| q.cols).collect(),
     }
 }
 
 fn sim_failure(run: &RunSpec, seed: u64, e: SimError) -> RunOutcome {
-    match e {
-        SimError::Interrupted { .. } => empty_outcome(run, seed, "cancelled".into()),
-        e @ SimError::Invalid { .. } => empty_outcome(run, seed, format!("invalid: {e}")),
-        e => empty_outcome(run, seed, format!("error: {e}")),
-    }
-}
-
-/// A Chapter-5 set-point document (a `setpoint` table): one run of `netrobots_waves`.
-fn run_setpoint_doc(value: &Value, run: &RunSpec, seed: u64) -> RunOutcome {
-    let done =
-        setpoint::validate_setpoint_value(value).and_then(|plan| setpoint::run_setpoint(&plan));
-    match done {
-        Ok(r) => outcome_of(
-            run,
-            seed,
-            r.divergence(),
-            r.metrics,
-            r.warnings,
-            r.result.steps,
-        ),
-        Err(e) => sim_failure(run, seed, e),
-    }
-}
-
-/// A Chapter-4 teleoperation document (a `teleop` table): one run of `netrobots_teleop`.
-fn run_teleop_doc(value: &Value, run: &RunSpec, seed: u64, cancel: &AtomicBool) -> RunOutcome {
-    let mut check = |_t: f64| !cancel.load(Ordering::Relaxed);
-    let dt = value.get("dt").and_then(Value::as_f64).unwrap_or(f64::NAN);
-    let done =
-        teleop::validate_teleop_value(value).and_then(|plan| teleop::run_teleop(&plan, &mut check));
-    match done {
-        Ok(r) => {
-            let t_end = r.result.t_secs.last().copied().unwrap_or(0.0);
-            let steps = (t_end / dt).round() as usize;
-            outcome_of(run, seed, r.divergence(), r.metrics, r.warnings, steps)
-        }
-        Err(e) => sim_failure(run, seed, e),
+    if e.is_invalid_input() {
+        empty_outcome(run, seed, "invalid", e.to_string())
+    } else {
+        empty_outcome(run, seed, "error", e.to_string())
     }
 }
 
@@ -402,18 +369,23 @@ pub fn run_one(
     let seed = run_seed(opts.seed, run.index);
     let start = Instant::now();
     let mut out = if control.cancel.load(Ordering::Relaxed) {
-        empty_outcome(run, seed, "cancelled".into())
+        empty_outcome(run, seed, "cancelled", "cancelled before it started".into())
     } else {
         catch_unwind(AssertUnwindSafe(|| {
             run_inner(base, run, seed, opts, &control.cancel)
         }))
         .unwrap_or_else(|p| {
-            empty_outcome(run, seed, format!("error: panic: {}", panic_message(&*p)))
+            empty_outcome(run, seed, "error", format!("panic: {}", panic_message(&*p)))
         })
     };
     out.wall_secs = start.elapsed().as_secs_f64();
     control.done.fetch_add(1, Ordering::Relaxed);
     out
+}
+
+/// The most threads a sweep may use: 4 per core of this machine.
+pub fn max_threads() -> usize {
+    4 * std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// Runs `runs` over `base`, in the order given, on `threads` threads (`None`: rayon's default,
@@ -426,6 +398,12 @@ pub fn sweep(
     control: &SweepControl,
     threads: Option<usize>,
 ) -> Result<Vec<RunOutcome>, SweepError> {
+    if let Some(t) = threads {
+        let limit = max_threads();
+        if t > limit {
+            return Err(SweepError::TooManyThreads { threads: t, limit });
+        }
+    }
     if threads == Some(1) || runs.len() <= 1 {
         return Ok(runs
             .iter()

@@ -15,6 +15,8 @@
 //! - [`mod@run`]: [`TeleopSim`] / [`run()`] and the [`TeleopResult`] (signals, storage
 //!   functionals of Theorems 4.1–4.3, status).
 //! - [`presets`]: the Section 4.5 data and the base-placement resolution.
+//! - [`doc`]: the chapter's section of the scenario format (`[teleop]`), its validation into a
+//!   [`doc::TeleopPlan`] (the chapter's `Experiment`) and its `Run`.
 //!
 //! ```
 //! use netrobots_teleop::presets::{ch4_teleop_damping, Uncertainty};
@@ -30,6 +32,7 @@
 // Index loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod doc;
 pub mod error;
 pub mod gains;
 pub mod presets;

@@ -408,6 +408,17 @@ impl TeleopSim {
         &self.res
     }
 
+    /// Integration steps taken so far.
+    pub fn steps_taken(&self) -> usize {
+        self.integ.steps_taken()
+    }
+
+    /// What was recorded so far (the status field as set by [`TeleopSim::run`]: call that to
+    /// run to the end).
+    pub fn into_result(self) -> TeleopResult {
+        self.res
+    }
+
     /// Whether a status has been reached.
     pub fn status(&self) -> Option<TeleopStatus> {
         self.done

@@ -34,13 +34,15 @@
 //! algebraic channels with zero history that jump at switch-on and at every round trip after;
 //! the integrator lands steps on those jumps (see [`SetpointScenario::run`]).
 //!
-//! Modules: [`scenario`] (inputs), [`bounds`] (the theorems' conditions), [`presets`]
+//! Modules: [`doc`] (the `[setpoint]` section of the scenario format, validated into the
+//! chapter's `Experiment`), [`scenario`] (inputs), [`bounds`] (the theorems' conditions), [`presets`]
 //! (the `ch5.*` scenarios), `system` (the closed loop), `run` (results), [`error`].
 
 // Index loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
 pub mod bounds;
+pub mod doc;
 pub mod error;
 pub mod presets;
 mod run;
@@ -49,5 +51,5 @@ mod system;
 
 pub use bounds::Bounds;
 pub use error::WavesError;
-pub use run::{DivergenceReason, RunStatus, SetpointResult, StorageTrace};
+pub use run::{DivergenceReason, RunStatus, SetpointResult, StorageTrace, WaveRun};
 pub use scenario::{Architecture, ExternalTorque, SetpointScenario};

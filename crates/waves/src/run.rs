@@ -177,16 +177,28 @@ impl SetpointScenario {
     /// As [`SetpointScenario::run`] with the integrator's breaking-point depth (`None`: a plain
     /// fixed grid that steps across the wave jumps; for comparisons).
     pub fn run_with(&self, max_break_order: Option<u32>) -> Result<SetpointResult, WavesError> {
+        let mut run = self.start(max_break_order)?;
+        let status = loop {
+            if let Some(status) = run.step()? {
+                break status;
+            }
+        };
+        Ok(run.finish(status))
+    }
+
+    /// Validates, builds the delay system and its integrator at `t = 0`: a run to step
+    /// ([`WaveRun::step`]) and collect ([`WaveRun::finish`]).
+    pub fn start(&self, max_break_order: Option<u32>) -> Result<WaveRun<'_>, WavesError> {
         self.validate()?;
         let bounds = Bounds::of(self);
         let (mut sys, layout) = WaveSystem::new(self)?;
         let n = sys.n;
         let ids = sys.ids;
-        let (up_off, down_off, mon_off) = (
+        let offsets = [
             layout.channel_offset(ids.up).unwrap_or(0),
             layout.channel_offset(ids.down).unwrap_or(0),
             layout.channel_offset(ids.monitor).unwrap_or(0),
-        );
+        ];
         let params = Params {
             dt_secs: self.dt_secs,
             record_every: self.record_every,
@@ -199,35 +211,72 @@ impl SetpointScenario {
         x0[..n].copy_from_slice(&self.q0);
         x0[2 * n..3 * n].copy_from_slice(&self.x_c0);
         integ.reset(&mut sys, &x0, self.t_final_secs)?;
-        let limit = self.divergence_limit;
-        let status = loop {
-            let outcome = integ.step(&mut sys)?;
-            let x = integ.state();
-            let over = (0..2 * n).find(|&k| x[k].is_nan() || x[k].abs() > limit);
-            if let Some(k) = over {
-                if x[k].is_finite() {
-                    break RunStatus::Diverged {
-                        t_secs: integ.time_secs(),
-                        reason: DivergenceReason::LimitExceeded {
-                            what: if k < n { "q" } else { "qdot" },
-                            joint: k % n,
-                            value: x[k],
-                        },
-                    };
-                }
-            }
-            match outcome {
-                StepOutcome::Continue => {}
-                StepOutcome::Done(Status::Finished) => break RunStatus::Finished,
-                StepOutcome::Done(Status::Diverged { t_secs, reason }) => {
-                    break RunStatus::Diverged {
-                        t_secs,
-                        reason: DivergenceReason::Integrator(reason),
-                    };
-                }
-            }
-        };
+        Ok(WaveRun {
+            scenario: self,
+            sys,
+            integ,
+            bounds,
+            offsets,
+        })
+    }
+}
 
+/// A Chapter-5 run in progress (see [`SetpointScenario::start`]).
+pub struct WaveRun<'a> {
+    scenario: &'a SetpointScenario,
+    sys: WaveSystem,
+    integ: Integrator,
+    bounds: Bounds,
+    /// Offsets of the up, down and monitor channels in a recorded sample's channel values.
+    offsets: [usize; 3],
+}
+
+impl WaveRun<'_> {
+    /// Simulated time reached, s.
+    pub fn time_secs(&self) -> f64 {
+        self.integ.time_secs()
+    }
+
+    /// Integration steps taken so far.
+    pub fn steps_taken(&self) -> usize {
+        self.integ.steps_taken()
+    }
+
+    /// One integration step; the status once the run has ended (finished, or diverged past
+    /// the scenario's `divergence_limit` or to a non-finite value).
+    pub fn step(&mut self) -> Result<Option<RunStatus>, WavesError> {
+        let n = self.sys.n;
+        let outcome = self.integ.step(&mut self.sys)?;
+        let x = self.integ.state();
+        let limit = self.scenario.divergence_limit;
+        let over = (0..2 * n).find(|&k| x[k].is_nan() || x[k].abs() > limit);
+        if let Some(k) = over {
+            if x[k].is_finite() {
+                return Ok(Some(RunStatus::Diverged {
+                    t_secs: self.integ.time_secs(),
+                    reason: DivergenceReason::LimitExceeded {
+                        what: if k < n { "q" } else { "qdot" },
+                        joint: k % n,
+                        value: x[k],
+                    },
+                }));
+            }
+        }
+        Ok(match outcome {
+            StepOutcome::Continue => None,
+            StepOutcome::Done(Status::Finished) => Some(RunStatus::Finished),
+            StepOutcome::Done(Status::Diverged { t_secs, reason }) => Some(RunStatus::Diverged {
+                t_secs,
+                reason: DivergenceReason::Integrator(reason),
+            }),
+        })
+    }
+
+    /// What was recorded, ending with `status`.
+    pub fn finish(self, status: RunStatus) -> SetpointResult {
+        let n = self.sys.n;
+        let [up_off, down_off, mon_off] = self.offsets;
+        let integ = self.integ;
         let rec = integ.recording();
         let len = rec.len();
         let mut r = SetpointResult {
@@ -245,11 +294,11 @@ impl SetpointScenario {
             v2: Vec::with_capacity(len * n),
             storage: StorageTrace::default(),
             status,
-            bounds,
+            bounds: self.bounds,
             breaking_points: integ.breaking_points().len(),
             steps: integ.steps_taken(),
         };
-        let waves = self.architecture.uses_waves();
+        let waves = self.scenario.architecture.uses_waves();
         for i in 0..len {
             let x = rec.state(i);
             let c = rec.channel_values(i);
@@ -281,6 +330,6 @@ impl SetpointScenario {
             st.dissipated_natural.push(s[ST_DN]);
             st.external_work.push(s[ST_WE]);
         }
-        Ok(r)
+        r
     }
 }

@@ -7,16 +7,17 @@
 //!
 //! ```text
 //! serde_json::Value ──SetpointDoc::from_value──► SetpointDoc ──validate_setpoint──►
-//!     SetpointPlan (a netrobots_waves::SetpointScenario) ──run_setpoint──► SetpointRun
+//!     SetpointPlan (an Experiment over a SetpointScenario) ──start──► SetpointRun ──drive──► Run
 //! ```
 //!
 //! The robot model and the delay tables are those of [`crate::scenario`] (`ModelSpec`,
-//! `DelaySpec`), built by the same code as for Chapters 2–3; the physics is `netrobots-waves`
+//! `DelaySpec` of `netrobots-experiment`), built by the same code as for Chapters 2–3; the physics is this crate
 //! (Figs 5.3–5.6, Theorems 5.1–5.3, Corollary 5.1). Every error names its field path
 //! (`setpoint.K2.1`, `setpoint.delay_forward.mean`, `robots.0.model.masses.1`).
 //!
 //! ```
-//! use netrobots_sim::setpoint::{run_setpoint, validate_setpoint_value};
+//! use netrobots_experiment::{Control, Experiment, Status};
+//! use netrobots_waves::doc::validate_setpoint_value;
 //! let v = serde_json::json!({
 //!     "name": "scattering", "t_final": 2.0, "dt": 2e-3, "record_every": 10,
 //!     "robots": [{"model": {"kind": "omni"}}],
@@ -26,32 +27,35 @@
 //!                  "delay_backward": {"kind": "constant", "value": 0.2}},
 //! });
 //! let plan = validate_setpoint_value(&v)?;
-//! let run = run_setpoint(&plan)?;
-//! assert!(!run.result.status.is_diverged());
+//! let run = plan.run(&mut Control::default())?;
+//! assert_eq!(run.status, Status::Finished);
 //! // Theorem 5.1: the storage decreases by exactly ∫ K1 |u_c|² (5.8).
 //! assert!(run.metrics["energy_balance_residual"] < 1e-3);
 //! // A wrong value names its field:
 //! let mut bad = v.clone();
 //! bad["setpoint"]["K2"][1] = serde_json::json!(-1.0);
 //! assert_eq!(validate_setpoint_value(&bad).unwrap_err().path(), "setpoint.K2.1");
-//! # Ok::<(), netrobots_sim::SimError>(())
+//! # Ok::<(), netrobots_experiment::SimError>(())
 //! ```
 
-use crate::check::{finite_vec, gain, max_rise, positive, time_span, torque_table};
-use crate::scenario::one_u64;
+use netrobots_experiment::check::{finite_vec, gain, max_rise, positive, time_span, torque_table};
+use netrobots_experiment::spec::one_u64;
 use std::collections::BTreeMap;
 
-use netrobots_dde::{Delay, DelayModel};
+use netrobots_dde::Delay;
 use serde::{Deserialize, Serialize};
 
-pub use netrobots_waves::{
-    Architecture, Bounds, DivergenceReason, RunStatus as SetpointStatus, SetpointResult,
-    SetpointScenario, StorageTrace, WavesError,
+use netrobots_experiment::delay::required_channel_delay;
+use netrobots_experiment::model::{build_model, torque_unit};
+use netrobots_experiment::spec::{DelaySpec, Gain, HumanSpec, ModelSpec};
+use netrobots_experiment::{
+    Experiment, Kind, MAX_RECORDED_FLOATS, Run, SimError, Signal, Status, Stepper, show_vec,
 };
 
-use crate::error::{SimError, show_vec};
-use crate::scenario::{DelaySpec, Gain, HumanSpec, ModelSpec};
-use crate::validate::{MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, build_model, convert_delay};
+use crate::{
+    Architecture, Bounds, DivergenceReason, RunStatus as SetpointStatus, SetpointResult,
+    SetpointScenario, WaveRun, WavesError,
+};
 
 fn default_divergence_limit() -> f64 {
     1e3
@@ -166,24 +170,12 @@ impl SetpointDoc {
     /// Reads a set-point scenario: unknown fields (`coupling`, `edges`, a robot's
     /// `controller`, …), missing fields and wrong types are errors naming the field path.
     pub fn from_value(value: &serde_json::Value) -> Result<Self, SimError> {
-        crate::scenario::read_doc(value)
+        netrobots_experiment::spec::read_doc(value)
     }
 
     /// The scenario as a JSON value (the inverse of [`SetpointDoc::from_value`]).
     pub fn to_value(&self) -> serde_json::Value {
         serde_json::to_value(self).expect("a set-point scenario always serializes")
-    }
-}
-
-impl SetpointRun {
-    /// `None` when finished, else the time and the reason in words.
-    pub fn divergence(&self) -> Option<(f64, String)> {
-        match &self.result.status {
-            netrobots_waves::RunStatus::Finished => None,
-            netrobots_waves::RunStatus::Diverged { t_secs, reason } => {
-                Some((*t_secs, divergence_text(reason)))
-            }
-        }
     }
 }
 
@@ -198,97 +190,21 @@ pub struct SetpointPlan {
     pub warnings: Vec<String>,
 }
 
-/// A run: the physics' result and the metrics of docs/scenario.md.
-#[derive(Debug, Clone)]
-pub struct SetpointRun {
-    /// Everything recorded.
-    pub result: SetpointResult,
-    /// `final_error`, `peak_error`, `error_after_half`, `storage_max_increase`,
-    /// `energy_balance_residual`, `energy_balance_max`, `dissipated_control`, `round_trip`.
-    pub metrics: BTreeMap<String, f64>,
-    /// As [`SetpointPlan::warnings`].
-    pub warnings: Vec<String>,
-}
-
 fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
-    let Some(d) = convert_delay(path, spec)? else {
-        return Err(SimError::invalid(
-            path,
-            "{kind = \"none\"}",
-            "Chapter 5 needs a delay on each direction (at least dt)",
-        ));
-    };
-    if d.min_delay_secs() < dt * (1.0 - 1e-12) {
-        return Err(SimError::invalid(
-            path,
-            format!("min {} s", d.min_delay_secs()),
-            format!("the delay must be at least dt = {dt} s at all times"),
-        ));
-    }
-    if d.max_rate() >= 1.0 {
-        return Err(SimError::invalid(
-            path,
-            format!("max |dT/dt| = {}", d.max_rate()),
-            "the delay's rate must stay below 1 (signals must arrive in order)",
-        ));
-    }
-    if d.max_delay_secs() / dt > MAX_DELAY_STEPS {
-        return Err(SimError::invalid(
-            path,
-            format!("max {} s", d.max_delay_secs()),
-            format!("T_max / dt exceeds the limit {MAX_DELAY_STEPS:.0e}"),
-        ));
-    }
-    Ok(d)
+    required_channel_delay(
+        path,
+        spec,
+        dt,
+        "Chapter 5 needs a delay on each direction (at least dt)",
+    )
 }
 
-/// Maps a field name of [`SetpointScenario`] (`k2[1]`, `t1`, …) to the format's path.
-fn scenario_path(field: &str) -> String {
-    let (head, rest) = match field.find(['[', '.']) {
-        Some(k) => field.split_at(k),
-        None => (field, ""),
-    };
-    let rest = rest.replace('[', ".").replace(']', "");
-    let base = match head {
-        "k1" => "setpoint.K1",
-        "k2" => "setpoint.K2",
-        "b" => "setpoint.b",
-        "d1" => "setpoint.d.0",
-        "d2" => "setpoint.d.1",
-        "b_n" => "setpoint.B_n",
-        "q0" => "robots.0.q0",
-        "x_c0" => "setpoint.x_c0",
-        "q_d" => "setpoint.q_d",
-        "t1" => "setpoint.delay_forward",
-        "t2" => "setpoint.delay_backward",
-        "external_torque" => "setpoint.external_torque",
-        "dt_secs" => "dt",
-        "t_final_secs" => "t_final",
-        "record_every" => "record_every",
-        "divergence_limit" => "setpoint.divergence_limit",
-        other => other,
-    };
-    format!("{base}{rest}")
-}
-
-fn waves_error(e: WavesError) -> SimError {
+/// A `netrobots_waves` error after the document's checks: a fault of the engine (every field
+/// it checks was checked here first, naming the user's path).
+fn waves_fault(e: WavesError) -> SimError {
     match e {
-        WavesError::WrongLength {
-            field,
-            expected,
-            got,
-        } => SimError::invalid(
-            scenario_path(&field),
-            format!("{got} entries"),
-            format!("must have {expected} entries (one per joint)"),
-        ),
-        WavesError::InvalidValue { field, value, why } => {
-            SimError::invalid(scenario_path(&field), value, why)
-        }
-        WavesError::Invalid { field, why } => {
-            SimError::invalid(scenario_path(&field), "(see reason)", why)
-        }
         WavesError::Dde(e) => SimError::Integrator(e),
+        e => SimError::Fault(e.to_string()),
     }
 }
 
@@ -407,7 +323,7 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
     s.t_final_secs = t_final;
     s.record_every = doc.record_every as usize;
     s.divergence_limit = limit;
-    s.validate().map_err(waves_error)?;
+    s.validate().map_err(waves_fault)?;
     let warnings = Bounds::of(&s)
         .violations
         .into_iter()
@@ -420,9 +336,9 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
     })
 }
 
-fn external_torque(h: &HumanSpec, n: usize) -> Result<netrobots_waves::ExternalTorque, SimError> {
+fn external_torque(h: &HumanSpec, n: usize) -> Result<crate::ExternalTorque, SimError> {
     torque_table("setpoint.external_torque", h, n)?;
-    netrobots_waves::ExternalTorque::new(h.times.clone(), h.values.clone()).map_err(waves_error)
+    crate::ExternalTorque::new(h.times.clone(), h.values.clone()).map_err(waves_fault)
 }
 
 /// The plan's scenario with every default filled in (`record_every`, `q0`, `b`, `B_n`,
@@ -445,18 +361,133 @@ pub fn normalize_setpoint(doc: &SetpointDoc) -> Result<SetpointDoc, SimError> {
     Ok(normalized_setpoint(&validate_setpoint(doc)?))
 }
 
-/// Runs a validated plan (the closed loop is stepped by `netrobots-waves`; instability is a
-/// status, not an error) and computes the metrics.
-///
-/// Metrics: `final_error` (`|q − q_d|`, Euclidean, at the last sample), `peak_error`,
-/// `error_after_half` (peak over `t ≥ t_end / 2`), `storage_max_increase` (largest rise of the
-/// theorem's storage functional over any earlier value), `energy_balance_residual`
-/// (`max_t |S(t) − S(0) + D_c + D_n − W_e|` over `max(D_c + D_n + |W_e|)`, the relative error
-/// of (5.8); zero for Theorem 5.1, `≤ 0` in sign for Theorem 5.2, see `energy_balance_max`),
-/// `energy_balance_max` (the same without the absolute value), `dissipated_control`
-/// (`∫ K1 |u_c|²` at the end), `round_trip` (s).
-pub fn run_setpoint(plan: &SetpointPlan) -> Result<SetpointRun, SimError> {
-    let r = plan.scenario.run().map_err(waves_error)?;
+impl Experiment for SetpointPlan {
+    type Stepper<'a> = SetpointRun<'a>;
+
+    fn kind(&self) -> Kind {
+        Kind::Setpoint
+    }
+
+    fn start(&self) -> Result<SetpointRun<'_>, SimError> {
+        Ok(SetpointRun {
+            plan: self,
+            run: self.scenario.start(Some(3)).map_err(waves_fault)?,
+        })
+    }
+
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    fn normalized(&self) -> serde_json::Value {
+        normalized_setpoint(self).to_value()
+    }
+}
+
+/// A Chapter-5 run in progress.
+pub struct SetpointRun<'a> {
+    plan: &'a SetpointPlan,
+    run: WaveRun<'a>,
+}
+
+impl Stepper for SetpointRun<'_> {
+    fn time_secs(&self) -> f64 {
+        self.run.time_secs()
+    }
+
+    fn step(&mut self) -> Result<Option<Status>, SimError> {
+        Ok(match self.run.step().map_err(waves_fault)? {
+            None => None,
+            Some(SetpointStatus::Finished) => Some(Status::Finished),
+            Some(SetpointStatus::Diverged { t_secs, reason }) => Some(Status::Diverged {
+                t_secs,
+                reason: divergence_text(&reason),
+            }),
+        })
+    }
+
+    /// Signals: robot 0's `q`, `qd`, `tau` (τ_s applied to it); of the run (the controller and
+    /// the channel) `x_c`, `u_c`, `y_c`, `v1`, `z1`, `z2`, `v2`; `storage` (the theorem's
+    /// functional) and its terms `storage.kinetic`, `storage.potential`, `storage.channel`,
+    /// `storage.dissipated_control`, `storage.dissipated_natural`, `storage.external_work`,
+    /// `storage.balance` (`S(t) − S(0) + D_c + D_n − W_e`, (5.8)).
+    ///
+    /// Metrics: `final_error` (`|q − q_d|`, Euclidean, at the last sample), `peak_error`,
+    /// `error_after_half` (peak over `t ≥ t_end / 2`), `storage_max_increase` (largest rise of
+    /// the theorem's storage functional over any earlier value), `energy_balance_residual`
+    /// (`max_t |S(t) − S(0) + D_c + D_n − W_e|` over `max(D_c + D_n + |W_e|)`, the relative
+    /// error of (5.8); zero for Theorem 5.1, `≤ 0` in sign for Theorem 5.2, see
+    /// `energy_balance_max`), `energy_balance_max` (the same without the absolute value),
+    /// `dissipated_control` (`∫ K1 |u_c|²` at the end), `round_trip` (s).
+    fn finish(self, status: Status) -> Result<Run, SimError> {
+        let plan = self.plan;
+        let steps = self.run.steps_taken();
+        let stopped_at_secs = self.run.time_secs();
+        // The physics' own status is not used: `status` says how the run ended.
+        let r = self.run.finish(SetpointStatus::Finished);
+        let metrics = metrics(plan, &r);
+        let sc = &plan.scenario;
+        let (ns, n) = (r.len(), r.dof);
+        let st = &r.storage;
+        let balance: Vec<f64> = (0..ns).map(|i| st.balance(i)).collect();
+        let info = serde_json::json!({
+            "bounds": bounds_json(&r.bounds),
+            "architecture": sc.architecture.name(),
+            "q_d": sc.q_d,
+            "breaking_points": r.breaking_points,
+        });
+        let unit = torque_unit(&*sc.robot);
+        let robot = Some(0);
+        let st = r.storage;
+        let signals = vec![
+            Signal::new("q", robot, "rad", n, r.q),
+            Signal::new("qd", robot, "rad/s", n, r.qdot),
+            Signal::new("tau", robot, unit, n, r.tau_s),
+            Signal::new("x_c", None, "rad", n, r.x_c),
+            Signal::new("u_c", None, "rad/s", n, r.u_c),
+            Signal::new("y_c", None, unit, n, r.y_c),
+            Signal::new("v1", None, "", n, r.v1),
+            Signal::new("z1", None, "", n, r.z1),
+            Signal::new("z2", None, "", n, r.z2),
+            Signal::new("v2", None, "", n, r.v2),
+            Signal::new("storage", None, "J", 0, st.total.clone()),
+            Signal::new("storage.kinetic", None, "J", 0, st.kinetic),
+            Signal::new("storage.potential", None, "J", 0, st.potential),
+            Signal::new("storage.channel", None, "J", 0, st.channel),
+            Signal::new("storage.total", None, "J", 0, st.total),
+            Signal::new("storage.dissipated_control", None, "J", 0, st.dissipated_control),
+            Signal::new("storage.dissipated_natural", None, "J", 0, st.dissipated_natural),
+            Signal::new("storage.external_work", None, "J", 0, st.external_work),
+            Signal::new("storage.balance", None, "J", 0, balance),
+        ];
+        Ok(Run {
+            kind: Kind::Setpoint,
+            t_secs: r.t_secs,
+            signals,
+            storage_name: storage_name(sc.architecture),
+            status,
+            stopped_at_secs,
+            metrics,
+            warnings: plan.warnings.clone(),
+            steps,
+            info,
+        })
+    }
+}
+
+/// The theorem's storage functional of each architecture: (5.6)/(5.7) for Theorem 5.1,
+/// (5.26) for Theorem 5.2, Theorem 5.3's, and none for direct transmission.
+fn storage_name(a: Architecture) -> &'static str {
+    match a {
+        Architecture::Direct => "direct",
+        Architecture::Scattering => "5.6-5.7",
+        Architecture::RateScaled => "5.26",
+        Architecture::PositionFeedback => "theorem-5.3",
+    }
+}
+
+/// The metrics of docs/scenario.md (listed at [`SetpointRun::finish`]).
+fn metrics(plan: &SetpointPlan, r: &SetpointResult) -> BTreeMap<String, f64> {
     let q_d = &plan.scenario.q_d;
     let err: Vec<f64> = (0..r.len())
         .map(|i| {
@@ -499,10 +530,25 @@ pub fn run_setpoint(plan: &SetpointPlan) -> Result<SetpointRun, SimError> {
         st.dissipated_control.last().copied().unwrap_or(0.0),
     );
     metrics.insert("round_trip".into(), r.bounds.round_trip_secs);
-    Ok(SetpointRun {
-        result: r,
-        metrics,
-        warnings: plan.warnings.clone(),
+    metrics
+}
+
+/// The sufficient conditions and predictions of [`Bounds`] as a JSON table.
+fn bounds_json(b: &Bounds) -> serde_json::Value {
+    serde_json::json!({
+        "T_M": b.t_m_secs,
+        "round_trip": b.round_trip_secs,
+        "max_rate": b.max_rate,
+        "K2_max_thm_5_3": b.k2_max_thm_5_3,
+        "K2_max_cor_5_1": b.k2_max_cor_5_1,
+        "K2_max_cor_5_1_round_trip": b.k2_max_cor_5_1_round_trip,
+        "B_n_min_cor_5_1": b.b_n_min_cor_5_1,
+        "d_max_5_24": b.d_max_5_24,
+        "d_satisfy_5_24": b.d_satisfy_5_24,
+        "K1_equals_b": b.k1_equals_b,
+        "predicted_final_q": b.predicted_final_q,
+        "predicted_final_offset": b.predicted_final_offset,
+        "violations": b.violations,
     })
 }
 
@@ -512,7 +558,10 @@ pub fn divergence_text(reason: &DivergenceReason) -> String {
     match reason {
         DivergenceReason::LimitExceeded { what, joint, value } => {
             let unit = if *what == "q" { "rad" } else { "rad/s" };
-            format!("|{what}_{joint}| = {value:.4e} {unit} exceeded setpoint.divergence_limit")
+            format!(
+                "|{what}_{joint}| = {:.4e} {unit} exceeded setpoint.divergence_limit",
+                value.abs()
+            )
         }
         DivergenceReason::Integrator(d) => format!("integrator: {d}"),
     }
@@ -521,7 +570,7 @@ pub fn divergence_text(reason: &DivergenceReason) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use netrobots_waves::presets;
+    use crate::presets;
     use serde_json::json;
 
     fn position_feedback() -> serde_json::Value {

@@ -34,7 +34,7 @@ use netrobots_dde::{ChannelId, ChannelKind, Delayed, History, Layout, Outputs, R
 use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt};
 use netrobots_dynamics::{Robot, Workspace};
 
-use crate::error::SimError;
+use netrobots_experiment::SimError;
 use crate::scenario::{ControllerKind, Law, SignalHistory};
 use crate::trajectory::{Sinusoids, Table};
 use crate::validate::{Plan, SubtaskPlan};

@@ -9,17 +9,18 @@
 //!
 //! ```text
 //! serde_json::Value ──TeleopDoc::from_value──► TeleopDoc ──validate_teleop──► TeleopPlan
-//!     ──TeleopPlan::scenario──► netrobots_teleop::TeleopScenario ──run_teleop──► TeleopRun
+//!     (an Experiment) ──start──► TeleopRun (TeleopSim) ──drive──► Run
 //! ```
 //!
 //! The robot models and delay tables are those of [`crate::scenario`] (`ModelSpec`,
-//! `DelaySpec`); the physics — (4.3), (4.5), (4.7), (4.10), (4.11), the human and environment
+//! `DelaySpec` of `netrobots-experiment`); the physics — (4.3), (4.5), (4.7), (4.10), (4.11), the human and environment
 //! models, the sub-tasks (4.38)–(4.43), the gain checks and the storage functionals of
-//! Theorems 4.1–4.3 — is `netrobots-teleop`. Every error names its field path
+//! Theorems 4.1–4.3 — is this crate. Every error names its field path
 //! (`teleop.lambda`, `robots.1.subtasks.0.limits.1.min`, `teleop.human.schedule.0.target`).
 //!
 //! ```
-//! use netrobots_sim::teleop::{run_teleop, validate_teleop_value};
+//! use netrobots_experiment::{Control, Experiment, Status};
+//! use netrobots_teleop::doc::validate_teleop_value;
 //! let master = serde_json::json!({"kind": "planar", "lengths": [1.04, 0.96],
 //!     "masses": [3.14, 2.26], "inertias": [0.16, 0.07]});
 //! let slave = serde_json::json!({"kind": "planar", "lengths": [1.08, 0.98, 0.94],
@@ -34,20 +35,21 @@
 //!                "human": {"kind": "damping", "k_d": 12.0}},
 //! });
 //! let plan = validate_teleop_value(&v)?;
-//! let run = run_teleop(&plan, &mut |_| true)?;
-//! assert!(run.result.gains.theorem_4_2.as_ref().unwrap().satisfied);
+//! assert!(plan.gains.theorem_4_2.as_ref().unwrap().satisfied);
+//! let run = plan.run(&mut Control::default())?;
+//! assert_eq!(run.status, Status::Finished);
 //! assert!(run.metrics["storage_max_over_initial"] <= 1.0 + 1e-9);
 //! // A wrong value names its field:
 //! let mut bad = v.clone();
 //! bad["robots"][1]["q0"][2] = serde_json::json!("x");
 //! assert_eq!(validate_teleop_value(&bad).unwrap_err().path(), "robots.1.q0.2");
-//! # Ok::<(), netrobots_sim::SimError>(())
+//! # Ok::<(), netrobots_experiment::SimError>(())
 //! ```
 
-use crate::check::{
+use netrobots_experiment::check::{
     finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive, time_span,
 };
-use crate::scenario::{one, one_u64};
+use netrobots_experiment::spec::{one, one_u64};
 use std::collections::BTreeMap;
 
 use nalgebra::DMatrix;
@@ -55,18 +57,17 @@ use netrobots_dde::{Delay, DelayModel};
 use netrobots_dynamics::{PlanarArm, Robot, ThetaConvention};
 use serde::{Deserialize, Serialize};
 
-use netrobots_teleop::{
-    ArmConfig, Environment, ForceTrace, HumanModel, JointLimit, JointTarget, Obstacle,
-    ProtectedPoint, SetPoint, SubTask, TeleopScenario, TeleopSim, Wall, WeightedSubTask,
-};
-pub use netrobots_teleop::{
-    ArmRole, GainReport, TeleopDivergence, TeleopError, TeleopResult, TeleopStatus,
+use crate::{
+    ArmConfig, ArmRole, Environment, ForceTrace, GainReport, HumanModel, JointLimit, JointTarget,
+    Obstacle, ProtectedPoint, SetPoint, SubTask, TeleopDivergence, TeleopError, TeleopResult,
+    TeleopScenario, TeleopSim, TeleopStatus, Wall, WeightedSubTask,
 };
 
-use crate::error::{SimError, show_vec};
-use crate::scenario::{DelaySpec, Gain, ModelSpec};
-use crate::validate::{
-    BuiltModel, MAX_DELAY_STEPS, MAX_RECORDED_FLOATS, build_concrete_model, convert_delay,
+use netrobots_experiment::delay::required_channel_delay;
+use netrobots_experiment::model::{BuiltModel, build_concrete_model, torque_unit};
+use netrobots_experiment::spec::{DelaySpec, Gain, ModelSpec};
+use netrobots_experiment::{
+    Experiment, Kind, MAX_RECORDED_FLOATS, Run, SimError, Signal, Status, Stepper, show_vec,
 };
 
 fn default_min_manipulability() -> f64 {
@@ -369,22 +370,12 @@ impl TeleopDoc {
     /// Reads a teleoperation scenario: unknown fields, missing fields and wrong types are
     /// errors naming the field path.
     pub fn from_value(value: &serde_json::Value) -> Result<Self, SimError> {
-        crate::scenario::read_doc(value)
+        netrobots_experiment::spec::read_doc(value)
     }
 
     /// The scenario as a JSON value (the inverse of [`TeleopDoc::from_value`]).
     pub fn to_value(&self) -> serde_json::Value {
         serde_json::to_value(self).expect("a teleoperation scenario always serializes")
-    }
-}
-
-impl TeleopRun {
-    /// `None` when finished, else the time and the reason in words.
-    pub fn divergence(&self) -> Option<(f64, String)> {
-        match &self.result.status {
-            TeleopStatus::Finished => None,
-            TeleopStatus::Diverged { t_secs, reason } => Some((*t_secs, divergence_text(reason))),
-        }
     }
 }
 
@@ -403,43 +394,13 @@ pub struct TeleopPlan {
     pub warnings: Vec<String>,
 }
 
-/// A run: the physics' result, the metrics of docs/scenario.md and the warnings.
-#[derive(Debug, Clone)]
-pub struct TeleopRun {
-    /// Everything recorded.
-    pub result: TeleopResult,
-    /// See [`run_teleop`].
-    pub metrics: BTreeMap<String, f64>,
-    /// The storage functional that applies: `"thm_4_1"` (no human, free space), `"thm_4_2"`
-    /// (human damping, free space) or `"thm_4_3"` (otherwise).
-    pub storage_name: &'static str,
-    /// Gain warnings and events of the run.
-    pub warnings: Vec<String>,
-}
-
 fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
-    let Some(d) = convert_delay(path, spec)? else {
-        return Err(SimError::invalid(
-            path,
-            "{kind = \"none\"}",
-            "each teleoperation channel needs a delay (at least dt)",
-        ));
-    };
-    if d.min_delay_secs() < dt * (1.0 - 1e-12) {
-        return Err(SimError::invalid(
-            path,
-            format!("min {} s", d.min_delay_secs()),
-            format!("the delay must be at least dt = {dt} s at all times"),
-        ));
-    }
-    if d.max_delay_secs() / dt > MAX_DELAY_STEPS {
-        return Err(SimError::invalid(
-            path,
-            format!("max {} s", d.max_delay_secs()),
-            format!("T_max / dt exceeds the limit {MAX_DELAY_STEPS:.0e}"),
-        ));
-    }
-    Ok(d)
+    required_channel_delay(
+        path,
+        spec,
+        dt,
+        "each teleoperation channel needs a delay (at least dt)",
+    )
 }
 
 /// The model of `robots.<i>` as a boxed robot (validated by [`build_concrete_model`], which names the
@@ -884,7 +845,7 @@ fn format_path(field: &str) -> String {
 }
 
 /// A `netrobots_teleop` error as a [`SimError`] naming the format's path.
-pub fn teleop_error(e: TeleopError) -> SimError {
+fn teleop_error(e: TeleopError) -> SimError {
     match e {
         TeleopError::Invalid {
             field,
@@ -896,6 +857,14 @@ pub fn teleop_error(e: TeleopError) -> SimError {
             reason,
         },
         TeleopError::Dde(e) => SimError::Integrator(e),
+    }
+}
+
+/// A `netrobots_teleop` error after validation: a fault of the engine, not of the input.
+fn teleop_fault(e: TeleopError) -> SimError {
+    match e {
+        TeleopError::Dde(e) => SimError::Integrator(e),
+        e => SimError::Fault(e.to_string()),
     }
 }
 
@@ -1046,56 +1015,155 @@ pub fn divergence_text(reason: &TeleopDivergence) -> String {
     }
 }
 
-/// Runs a validated plan; `on_chunk(t)` is called every 0.5 simulated seconds and stops the
-/// run (as [`SimError::Interrupted`]) when it returns false. Divergence and singular stops
-/// are a status, not an error.
-///
-/// Metrics: `e1_final`, `e1_peak`, `e2_final`, `e2_peak`, `ed1_final`, `ed1_peak`,
-/// `ed2_final`, `ed2_peak` (Euclidean norms of (4.3)'s errors and their rates at the last
-/// sample / over the run); `storage_max_over_initial` (max V / V(0) of the applicable
-/// functional, see [`TeleopRun::storage_name`]) and `storage_max_increase` (largest rise
-/// over any earlier value), also per theorem as `thm_4_k_max_over_initial`, `thm_4_k_max_increase`;
-/// `manipulability_slave_min`, `manipulability_slave_mean`, `manipulability_master_min`;
-/// with walls `contact_time` (first sample with the slave tip on a wall's closed side, `inf`
-/// when never); with a collision sub-task `min_clearance_minus_r` (smallest `d − r`).
-pub fn run_teleop(
-    plan: &TeleopPlan,
-    on_chunk: &mut dyn FnMut(f64) -> bool,
-) -> Result<TeleopRun, SimError> {
-    let sc = plan.scenario()?;
-    let dt = sc.dt_secs;
-    let first_arrival = sc
-        .delay_master_to_slave
-        .min_delay_secs()
-        .min(sc.delay_slave_to_master.min_delay_secs());
-    let chunk_steps = ((0.5 / dt).round() as usize).max(1);
-    let mut sim = TeleopSim::new(sc).map_err(teleop_error)?;
-    let mut k = 0usize;
-    let status = loop {
-        if let Some(st) = sim.step().map_err(teleop_error)? {
-            break st;
-        }
-        k += 1;
-        if k % chunk_steps == 0 && !on_chunk(sim.time_secs()) {
-            return Err(SimError::Interrupted { t: sim.time_secs() });
-        }
-    };
-    let mut r = sim.result().clone();
-    r.status = status;
-    if let TeleopStatus::Diverged { t_secs, reason } = status {
-        r.warnings.push(format!(
-            "run stopped at t = {t_secs:.3} s: {}",
-            divergence_text(&reason)
-        ));
-        if t_secs < first_arrival {
-            // Nothing delayed had arrived yet: the local loop of each arm alone blew up.
-            r.warnings.push(format!(
-                "diverged at t = {t_secs:.4} s, before the first delayed signal arrived \
-                 (t = {first_arrival:.3} s): the local loop (λ, k_r, K) is too stiff for dt = {dt} s; \
-                 try a smaller dt"
-            ));
-        }
+impl Experiment for TeleopPlan {
+    type Stepper<'a> = TeleopRun<'a>;
+
+    fn kind(&self) -> Kind {
+        Kind::Teleop
     }
+
+    fn start(&self) -> Result<TeleopRun<'_>, SimError> {
+        let sc = self.scenario()?;
+        let first_arrival = sc
+            .delay_master_to_slave
+            .min_delay_secs()
+            .min(sc.delay_slave_to_master.min_delay_secs());
+        let dt = sc.dt_secs;
+        let units = [torque_unit(&*sc.master.robot), torque_unit(&*sc.slave.robot)];
+        let sim = TeleopSim::new(sc).map_err(teleop_fault)?;
+        Ok(TeleopRun {
+            plan: self,
+            sim,
+            first_arrival,
+            dt,
+            units,
+        })
+    }
+
+    fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    fn normalized(&self) -> serde_json::Value {
+        self.normalized.to_value()
+    }
+}
+
+/// A Chapter-4 run in progress.
+pub struct TeleopRun<'a> {
+    plan: &'a TeleopPlan,
+    sim: TeleopSim,
+    /// The first time a delayed signal can arrive, s.
+    first_arrival: f64,
+    dt: f64,
+    /// Torque units of the master and the slave.
+    units: [&'static str; 2],
+}
+
+impl Stepper for TeleopRun<'_> {
+    fn time_secs(&self) -> f64 {
+        self.sim.time_secs()
+    }
+
+    fn step(&mut self) -> Result<Option<Status>, SimError> {
+        Ok(match self.sim.step().map_err(teleop_fault)? {
+            None => None,
+            Some(TeleopStatus::Finished) => Some(Status::Finished),
+            Some(TeleopStatus::Diverged { t_secs, reason }) => Some(Status::Diverged {
+                t_secs,
+                reason: divergence_text(&reason),
+            }),
+        })
+    }
+
+    /// Metrics: `e1_final`, `e1_peak`, `e2_final`, `e2_peak`, `ed1_final`, `ed1_peak`,
+    /// `ed2_final`, `ed2_peak` (Euclidean norms of (4.3)'s errors and their rates at the last
+    /// sample / over the run); `storage_max_over_initial` (max V / V(0) of the applicable
+    /// functional, see [`TeleopPlan::storage_name`]) and `storage_max_increase` (largest rise
+    /// over any earlier value), also per theorem as `thm_4_k_max_over_initial`,
+    /// `thm_4_k_max_increase`; `manipulability_slave_min`, `manipulability_slave_mean`,
+    /// `manipulability_master_min`; with walls `contact_time` (first sample with the slave tip
+    /// on a wall's closed side, `inf` when never); with a collision sub-task
+    /// `min_clearance_minus_r` (smallest `d − r`).
+    fn finish(self, status: Status) -> Result<Run, SimError> {
+        let plan = self.plan;
+        let steps = self.sim.steps_taken();
+        let stopped_at_secs = self.sim.time_secs();
+        let mut r = self.sim.into_result();
+        let dt = self.dt;
+        let first_arrival = self.first_arrival;
+        if let Status::Diverged { t_secs, reason } = &status {
+            r.warnings
+                .push(format!("run stopped at t = {t_secs:.3} s: {reason}"));
+            if *t_secs < first_arrival {
+                // Nothing delayed had arrived yet: the local loop of each arm alone blew up.
+                r.warnings.push(format!(
+                    "diverged at t = {t_secs:.4} s, before the first delayed signal arrived \
+                     (t = {first_arrival:.3} s): the local loop (λ, k_r, K) is too stiff for dt = {dt} s; \
+                     try a smaller dt"
+                ));
+            }
+        }
+        let metrics = metrics(plan, &r);
+        let storage_name = plan.storage_name();
+        // The run's own list starts with the validation's (gain checks, reachability).
+        let warnings = r.warnings.clone();
+        let info = serde_json::json!({ "gains": gains_json(&r.gains) });
+        let stored = match storage_name {
+            "thm_4_1" => r.storage.thm_4_1.clone(),
+            "thm_4_2" => r.storage.thm_4_2.clone(),
+            _ => r.storage.thm_4_3.clone(),
+        };
+        let [u0, u1] = self.units;
+        let arm = |robot: usize| Some(robot);
+        let mut signals = Vec::with_capacity(32);
+        let mut push = |name: &str, robot: usize, unit: &'static str, series: crate::Series| {
+            signals.push(Signal::new(name, arm(robot), unit, series.dim, series.data));
+        };
+        push("q", 0, "rad", r.q1);
+        push("qd", 0, "rad/s", r.qd1);
+        push("X", 0, "m", r.x1);
+        push("Xd", 0, "m/s", r.xd1);
+        push("tau", 0, u0, r.tau1);
+        push("F", 0, "N", r.f1);
+        push("theta_hat", 0, "", r.theta_hat1);
+        push("s", 0, "m/s", r.s1);
+        push("e", 0, "m", r.e1);
+        push("ed", 0, "m/s", r.ed1);
+        push("q", 1, "rad", r.q2);
+        push("qd", 1, "rad/s", r.qd2);
+        push("X", 1, "m", r.x2);
+        push("Xd", 1, "m/s", r.xd2);
+        push("tau", 1, u1, r.tau2);
+        push("F", 1, "N", r.f2);
+        push("theta_hat", 1, "", r.theta_hat2);
+        push("s", 1, "m/s", r.s2);
+        push("e", 1, "m", r.e2);
+        push("ed", 1, "m/s", r.ed2);
+        signals.push(Signal::new("manipulability", arm(0), "", 0, r.manipulability_master));
+        signals.push(Signal::new("manipulability", arm(1), "", 0, r.manipulability_slave));
+        signals.push(Signal::new("min_clearance", arm(1), "m", 0, r.min_clearance_m));
+        signals.push(Signal::new("storage", None, "J", 0, stored));
+        signals.push(Signal::new("storage.thm_4_1", None, "J", 0, r.storage.thm_4_1));
+        signals.push(Signal::new("storage.thm_4_2", None, "J", 0, r.storage.thm_4_2));
+        signals.push(Signal::new("storage.thm_4_3", None, "J", 0, r.storage.thm_4_3));
+        Ok(Run {
+            kind: Kind::Teleop,
+            t_secs: r.t_secs,
+            signals,
+            storage_name,
+            status,
+            stopped_at_secs,
+            metrics,
+            warnings,
+            steps,
+            info,
+        })
+    }
+}
+
+/// The metrics of docs/scenario.md (listed at [`TeleopRun::finish`]).
+fn metrics(plan: &TeleopPlan, r: &TeleopResult) -> BTreeMap<String, f64> {
     let mut m = BTreeMap::new();
     for (name, s) in [
         ("e1", &r.e1),
@@ -1179,12 +1247,28 @@ pub fn run_teleop(
                 .fold(f64::INFINITY, f64::min),
         );
     }
-    let warnings = r.warnings.clone();
-    Ok(TeleopRun {
-        result: r,
-        metrics: m,
-        storage_name,
-        warnings,
+    m
+}
+
+/// The gain checks of Theorems 4.2, 4.3 and (4.29) as a JSON table.
+fn gains_json(g: &GainReport) -> serde_json::Value {
+    serde_json::json!({
+        "lambda": g.lambda,
+        "k_r": g.k_r,
+        "t_bar": g.t_bar_secs,
+        "theorem_4_2": g.theorem_4_2.as_ref().map(|c| serde_json::json!({
+            "k_d": c.k_d, "lambda_upper": c.lambda_upper, "lambda_lower": c.lambda_lower,
+            "satisfied": c.satisfied,
+        })),
+        "inequality_4_29": g.inequality_4_29.as_ref().map(|c| serde_json::json!({
+            "lhs": c.lhs, "rhs": c.rhs, "satisfied": c.satisfied,
+        })),
+        "theorem_4_3": {
+            "lambda_t_bar": g.theorem_4_3.lambda_t_bar,
+            "k_r_lower": g.theorem_4_3.k_r_lower,
+            "satisfied": g.theorem_4_3.satisfied,
+        },
+        "warnings": g.warnings,
     })
 }
 

@@ -3,25 +3,24 @@
 //! with its models built, gains expanded to diagonals, edges parsed and delays converted,
 //! plus the warnings for assumptions the user chose to bypass.
 
-use crate::check::{finite, finite_vec, gain, non_negative, positive, time_span, torque_table};
 use std::sync::Arc;
 
 use netrobots_dde::{Delay, DelayModel};
-use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot};
+use netrobots_dynamics::Robot;
+use netrobots_experiment::MAX_RECORDED_FLOATS;
+use netrobots_experiment::check::{
+    finite, finite_vec, gain, non_negative, positive, time_span, torque_table,
+};
+use netrobots_experiment::delay::channel_delay;
+use netrobots_experiment::model::build_model;
 
-use crate::error::{SimError, show_vec};
+use netrobots_experiment::{SimError, show_vec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::scenario::{
-    ControllerKind, DelaySpec, Law, ModelSpec, Scenario, SignalHistory, Space, Subtask, Weights,
+    ControllerKind, Law, Scenario, SignalHistory, Space, Subtask, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 
-/// Most integration steps a run may take (`t_final / dt`).
-pub const MAX_STEPS: f64 = 2e7;
-/// Most recorded floats (samples × recorded values per sample).
-pub const MAX_RECORDED_FLOATS: f64 = 4e7;
-/// Most history intervals a delay may need (`T_max / dt`).
-pub const MAX_DELAY_STEPS: f64 = 2e6;
 /// Largest edge weight (so that the weighted Laplacian and γ stay finite).
 pub const MAX_WEIGHT: f64 = 1e100;
 /// Most robots in one scenario.
@@ -179,184 +178,6 @@ impl Plan {
     pub fn has_human(&self) -> bool {
         self.robots.iter().any(|r| r.human.is_some())
     }
-}
-
-/// `masses[1]` → `masses.1`.
-fn model_field(robot: usize, field: &str) -> String {
-    let f = field.replace('[', ".").replace(']', "");
-    format!("robots.{robot}.model.{f}")
-}
-
-/// A robot model built from its spec, still of its concrete type.
-pub(crate) enum BuiltModel {
-    Planar(PlanarArm),
-    Omni(Omni),
-}
-
-/// Builds the model of `robots.<i>.model` (defaults of [`OmniParams::default`] for the Omni's
-/// unset fields); model errors name `robots.<i>.model.<field>`.
-pub(crate) fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, SimError> {
-    let map = |e: netrobots_dynamics::ModelError| match e {
-        netrobots_dynamics::ModelError::Invalid {
-            field,
-            value,
-            reason,
-        } => SimError::Invalid {
-            path: model_field(i, &field),
-            value,
-            reason,
-        },
-    };
-    Ok(match spec {
-        ModelSpec::Planar {
-            lengths,
-            masses,
-            inertias,
-            com,
-            gravity,
-            gravity_direction,
-        } => BuiltModel::Planar(
-            PlanarArm::new(PlanarArmParams {
-                lengths_m: lengths.clone(),
-                masses_kg: masses.clone(),
-                inertias_kgm2: inertias.clone(),
-                com_m: com.clone(),
-                gravity_mps2: *gravity,
-                gravity_direction: *gravity_direction,
-            })
-            .map_err(map)?,
-        ),
-        ModelSpec::Omni {
-            l1,
-            l2,
-            m2,
-            m3,
-            com2,
-            com3,
-            inertia1,
-            inertia2,
-            inertia3,
-            gravity,
-        } => {
-            let d = OmniParams::default();
-            BuiltModel::Omni(
-                Omni::new(OmniParams {
-                    l1_m: l1.unwrap_or(d.l1_m),
-                    l2_m: l2.unwrap_or(d.l2_m),
-                    m2_g: m2.unwrap_or(d.m2_g),
-                    m3_g: m3.unwrap_or(d.m3_g),
-                    com2_m: com2.or(d.com2_m),
-                    com3_m: com3.or(d.com3_m),
-                    inertia1_gm2: inertia1.unwrap_or(d.inertia1_gm2),
-                    inertia2_gm2: inertia2.unwrap_or(d.inertia2_gm2),
-                    inertia3_gm2: inertia3.unwrap_or(d.inertia3_gm2),
-                    gravity_mps2: gravity.unwrap_or(d.gravity_mps2),
-                })
-                .map_err(map)?,
-            )
-        }
-    })
-}
-
-/// [`build_concrete_model`] behind the `Robot` trait.
-pub(crate) fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
-    Ok(match build_concrete_model(i, spec)? {
-        BuiltModel::Planar(arm) => Arc::new(arm),
-        BuiltModel::Omni(omni) => Arc::new(omni),
-    })
-}
-
-/// Converts a delay, checking it; `path` names the `delay` table.
-pub(crate) fn convert_delay(path: &str, d: &DelaySpec) -> Result<Option<Delay>, SimError> {
-    let bad =
-        |e: netrobots_dde::DdeError, shown: String| SimError::invalid(path, shown, e.to_string());
-    Ok(match d {
-        DelaySpec::None => None,
-        DelaySpec::Constant { value } => {
-            positive(&format!("{path}.value"), *value)?;
-            Some(Delay::constant(*value).map_err(|e| bad(e, value.to_string()))?)
-        }
-        DelaySpec::Sinusoid {
-            mean,
-            amplitude,
-            omega,
-            phase,
-        } => {
-            positive(&format!("{path}.mean"), *mean)?;
-            finite(&format!("{path}.amplitude"), *amplitude)?;
-            finite(&format!("{path}.omega"), *omega)?;
-            finite(&format!("{path}.phase"), *phase)?;
-            if amplitude.abs() >= *mean {
-                return Err(SimError::invalid(
-                    format!("{path}.amplitude"),
-                    amplitude,
-                    format!(
-                        "|amplitude| must be below the mean {mean} so the delay stays positive"
-                    ),
-                ));
-            }
-            Some(
-                Delay::sinusoid(*mean, *amplitude, *omega, *phase)
-                    .map_err(|e| bad(e, amplitude.to_string()))?,
-            )
-        }
-        DelaySpec::Table { times, values } => {
-            if times.is_empty() {
-                return Err(SimError::invalid(
-                    format!("{path}.times"),
-                    "[]",
-                    "needs at least one time",
-                ));
-            }
-            finite_vec(
-                &format!("{path}.values"),
-                values,
-                times.len(),
-                "one per time",
-            )?;
-            for (i, t) in times.iter().enumerate() {
-                finite(&format!("{path}.times.{i}"), *t)?;
-                if i > 0 && *t <= times[i - 1] {
-                    return Err(SimError::invalid(
-                        format!("{path}.times.{i}"),
-                        t,
-                        "times must be strictly increasing",
-                    ));
-                }
-            }
-            for (i, v) in values.iter().enumerate() {
-                positive(&format!("{path}.values.{i}"), *v)?;
-            }
-            Some(
-                Delay::piecewise_linear(times.clone(), values.clone())
-                    .map_err(|e| bad(e, show_vec(values)))?,
-            )
-        }
-        DelaySpec::Sum { terms } => {
-            if terms.is_empty() {
-                return Err(SimError::invalid(
-                    format!("{path}.terms"),
-                    "[]",
-                    "a sum needs at least one term",
-                ));
-            }
-            let mut parts = Vec::with_capacity(terms.len());
-            for (k, t) in terms.iter().enumerate() {
-                let p = format!("{path}.terms.{k}");
-                match convert_delay(&p, t)? {
-                    Some(d) => parts.push(d),
-                    None => {
-                        return Err(SimError::invalid(
-                            p,
-                            "none",
-                            "a term of a sum must be a delay",
-                        ));
-                    }
-                }
-            }
-            Some(Delay::sum(parts).map_err(|e| bad(e, "sum".into()))?)
-        }
-    })
 }
 
 fn parse_edge_key(key: &str, n: usize) -> Result<(usize, usize), SimError> {
@@ -772,30 +593,9 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
             ));
         }
         let d = finite(&format!("{ep}.d"), e.d)?;
-        let delay = convert_delay(&format!("{ep}.delay"), &e.delay)?;
+        let delay = channel_delay(&format!("{ep}.delay"), &e.delay, sc.dt)?;
         if let Some(dl) = &delay {
-            let (lo, hi, rate) = (dl.min_delay_secs(), dl.max_delay_secs(), dl.max_rate());
-            if lo < sc.dt * (1.0 - 1e-12) {
-                return Err(SimError::invalid(
-                    format!("{ep}.delay"),
-                    format!("minimum {lo} s"),
-                    format!("every delay must be at least the step dt = {} s", sc.dt),
-                ));
-            }
-            if rate >= 1.0 {
-                return Err(SimError::invalid(
-                    format!("{ep}.delay"),
-                    format!("max rate {rate}"),
-                    "the delay's rate |dT/dt| must stay below 1",
-                ));
-            }
-            if hi / sc.dt > MAX_DELAY_STEPS {
-                return Err(SimError::invalid(
-                    format!("{ep}.delay"),
-                    format!("maximum {hi} s"),
-                    format!("T_max / dt exceeds {MAX_DELAY_STEPS:.0e} steps of history"),
-                ));
-            }
+            let rate = dl.max_rate();
             if law == Law::L3_22 {
                 let bound = 1.0 - rate;
                 if d * d > bound * (1.0 + 1e-12) {

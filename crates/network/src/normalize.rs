@@ -4,7 +4,7 @@
 
 use netrobots_dynamics::OmniParams;
 
-use crate::error::SimError;
+use netrobots_experiment::SimError;
 use crate::scenario::{ModelSpec, Scenario};
 use crate::validate::{Plan, validate};
 

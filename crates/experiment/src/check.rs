@@ -2,10 +2,10 @@
 //! the value), and the storage-function metrics every chapter reports.
 
 use crate::error::{SimError, show_vec};
-use crate::scenario::{Gain, HumanSpec};
-use crate::validate::MAX_STEPS;
+use crate::spec::{Gain, HumanSpec};
+use crate::MAX_STEPS;
 
-pub(crate) fn finite(path: &str, x: f64) -> Result<f64, SimError> {
+pub fn finite(path: &str, x: f64) -> Result<f64, SimError> {
     if x.is_finite() {
         Ok(x)
     } else {
@@ -13,7 +13,7 @@ pub(crate) fn finite(path: &str, x: f64) -> Result<f64, SimError> {
     }
 }
 
-pub(crate) fn positive(path: &str, x: f64) -> Result<f64, SimError> {
+pub fn positive(path: &str, x: f64) -> Result<f64, SimError> {
     finite(path, x)?;
     if x > 0.0 {
         Ok(x)
@@ -22,7 +22,7 @@ pub(crate) fn positive(path: &str, x: f64) -> Result<f64, SimError> {
     }
 }
 
-pub(crate) fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
+pub fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
     finite(path, x)?;
     if x >= 0.0 {
         Ok(x)
@@ -32,7 +32,7 @@ pub(crate) fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
 }
 
 /// A vector of exactly `len` finite entries (`what` says what one entry is, for the message).
-pub(crate) fn finite_vec(
+pub fn finite_vec(
     path: &str,
     v: &[f64],
     len: usize,
@@ -52,7 +52,7 @@ pub(crate) fn finite_vec(
 }
 
 /// A diagonal gain of `len` entries (a scalar is repeated), each > 0 (`strict`) or ≥ 0.
-pub(crate) fn gain(
+pub fn gain(
     path: &str,
     g: &Gain,
     len: usize,
@@ -85,7 +85,7 @@ pub(crate) fn gain(
 
 /// The time span every document has: `t_final > 0`, `0 < dt ≤ t_final`, at most
 /// [`MAX_STEPS`] steps, `record_every ≥ 1`. Returns the number of steps `t_final / dt`.
-pub(crate) fn time_span(t_final: f64, dt: f64, record_every: u64) -> Result<f64, SimError> {
+pub fn time_span(t_final: f64, dt: f64, record_every: u64) -> Result<f64, SimError> {
     positive("t_final", t_final)?;
     positive("dt", dt)?;
     if dt > t_final {
@@ -111,7 +111,7 @@ pub(crate) fn time_span(t_final: f64, dt: f64, record_every: u64) -> Result<f64,
 
 /// A torque time table (`path.times`, `path.values`): at least one time, finite and strictly
 /// increasing, one row of `n` finite values per time.
-pub(crate) fn torque_table(path: &str, h: &HumanSpec, n: usize) -> Result<(), SimError> {
+pub fn torque_table(path: &str, h: &HumanSpec, n: usize) -> Result<(), SimError> {
     if h.times.is_empty() {
         return Err(SimError::invalid(
             format!("{path}.times"),
@@ -149,7 +149,7 @@ pub(crate) fn torque_table(path: &str, h: &HumanSpec, n: usize) -> Result<(), Si
 
 /// The largest rise of a storage function over any earlier value, `max_t (V(t) − min_{s≤t} V(s))`
 /// (0 for a non-increasing one; non-finite samples are skipped).
-pub(crate) fn max_rise(v: &[f64]) -> f64 {
+pub fn max_rise(v: &[f64]) -> f64 {
     let mut lowest = f64::INFINITY;
     let mut rise: f64 = 0.0;
     for &x in v.iter().filter(|x| x.is_finite()) {
@@ -160,7 +160,7 @@ pub(crate) fn max_rise(v: &[f64]) -> f64 {
 }
 
 /// `max_t V(t) / V(0)` (NaN when `V(0) ≤ 0`).
-pub(crate) fn max_over_initial(v: &[f64]) -> f64 {
+pub fn max_over_initial(v: &[f64]) -> f64 {
     let v0 = v.first().copied().unwrap_or(f64::NAN);
     let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if v0 > 0.0 { m / v0 } else { f64::NAN }

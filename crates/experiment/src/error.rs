@@ -16,16 +16,13 @@ pub enum SimError {
         /// What the field must satisfy.
         reason: String,
     },
-    /// The caller's chunk callback asked to stop (Ctrl-C).
-    #[error("interrupted at t = {t} s")]
-    Interrupted {
-        /// Simulated time reached, s.
-        t: f64,
-    },
-    /// The integrator refused the system or failed while running (a bug in the engine if it
-    /// happens after validation).
+    /// The integrator refused the system or failed while running: a fault of the engine
+    /// (a bug if it happens after validation), not of the user's input.
     #[error("integrator: {0}")]
     Integrator(#[from] netrobots_dde::DdeError),
+    /// Another fault of a chapter's engine after validation (not of the user's input).
+    #[error("engine: {0}")]
+    Fault(String),
 }
 
 impl SimError {
@@ -42,17 +39,22 @@ impl SimError {
         }
     }
 
-    /// The offending field's path (empty for integrator errors).
+    /// The offending field's path (empty for faults of the engine).
     pub fn path(&self) -> &str {
         match self {
             Self::Invalid { path, .. } => path,
-            Self::Integrator(_) | Self::Interrupted { .. } => "",
+            Self::Integrator(_) | Self::Fault(_) => "",
         }
+    }
+
+    /// Whether the user's input is at fault (else the engine is).
+    pub fn is_invalid_input(&self) -> bool {
+        matches!(self, Self::Invalid { .. })
     }
 }
 
 /// Formats a float vector briefly (at most 8 entries) for error messages.
-pub(crate) fn show_vec(v: &[f64]) -> String {
+pub fn show_vec(v: &[f64]) -> String {
     let mut s = String::from("[");
     for (i, x) in v.iter().take(8).enumerate() {
         if i > 0 {

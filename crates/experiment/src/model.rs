@@ -1,0 +1,102 @@
+//! Robot models built from their specs (`robots.<i>.model`), every error naming the field.
+
+use std::sync::Arc;
+
+use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot};
+
+use crate::error::SimError;
+use crate::spec::ModelSpec;
+
+/// `masses[1]` → `masses.1`.
+fn model_field(robot: usize, field: &str) -> String {
+    let f = field.replace('[', ".").replace(']', "");
+    format!("robots.{robot}.model.{f}")
+}
+
+/// A robot model built from its spec, still of its concrete type.
+pub enum BuiltModel {
+    /// A planar arm.
+    Planar(PlanarArm),
+    /// The PHANToM Omni.
+    Omni(Omni),
+}
+
+/// Builds the model of `robots.<i>.model` (defaults of [`OmniParams::default`] for the Omni's
+/// unset fields); model errors name `robots.<i>.model.<field>`.
+pub fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, SimError> {
+    let map = |e: netrobots_dynamics::ModelError| match e {
+        netrobots_dynamics::ModelError::Invalid {
+            field,
+            value,
+            reason,
+        } => SimError::Invalid {
+            path: model_field(i, &field),
+            value,
+            reason,
+        },
+    };
+    Ok(match spec {
+        ModelSpec::Planar {
+            lengths,
+            masses,
+            inertias,
+            com,
+            gravity,
+            gravity_direction,
+        } => BuiltModel::Planar(
+            PlanarArm::new(PlanarArmParams {
+                lengths_m: lengths.clone(),
+                masses_kg: masses.clone(),
+                inertias_kgm2: inertias.clone(),
+                com_m: com.clone(),
+                gravity_mps2: *gravity,
+                gravity_direction: *gravity_direction,
+            })
+            .map_err(map)?,
+        ),
+        ModelSpec::Omni {
+            l1,
+            l2,
+            m2,
+            m3,
+            com2,
+            com3,
+            inertia1,
+            inertia2,
+            inertia3,
+            gravity,
+        } => {
+            let d = OmniParams::default();
+            BuiltModel::Omni(
+                Omni::new(OmniParams {
+                    l1_m: l1.unwrap_or(d.l1_m),
+                    l2_m: l2.unwrap_or(d.l2_m),
+                    m2_g: m2.unwrap_or(d.m2_g),
+                    m3_g: m3.unwrap_or(d.m3_g),
+                    com2_m: com2.or(d.com2_m),
+                    com3_m: com3.or(d.com3_m),
+                    inertia1_gm2: inertia1.unwrap_or(d.inertia1_gm2),
+                    inertia2_gm2: inertia2.unwrap_or(d.inertia2_gm2),
+                    inertia3_gm2: inertia3.unwrap_or(d.inertia3_gm2),
+                    gravity_mps2: gravity.unwrap_or(d.gravity_mps2),
+                })
+                .map_err(map)?,
+            )
+        }
+    })
+}
+
+/// [`build_concrete_model`] behind the `Robot` trait.
+pub fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
+    Ok(match build_concrete_model(i, spec)? {
+        BuiltModel::Planar(arm) => Arc::new(arm),
+        BuiltModel::Omni(omni) => Arc::new(omni),
+    })
+}
+
+
+/// The torque unit of a model: the Omni's data are in g, m, s (torques in mN·m, Appendix B),
+/// planar arms in SI (N·m).
+pub fn torque_unit(robot: &dyn Robot) -> &'static str {
+    if robot.name() == "Omni" { "mN·m" } else { "N·m" }
+}

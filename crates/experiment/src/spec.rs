@@ -1,0 +1,269 @@
+//! The parts of the scenario format every chapter shares (docs/scenario.md): robot models,
+//! gains, delay models, torque tables, and the reader that turns a JSON-like value into a
+//! format struct with every error naming its dotted field path.
+
+use std::fmt;
+
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::{Deserialize, Serialize, Serializer};
+
+use crate::error::SimError;
+
+/// serde default: 1.0.
+pub fn one() -> f64 {
+    1.0
+}
+/// serde default: 1.
+pub fn one_u64() -> u64 {
+    1
+}
+fn default_gravity() -> f64 {
+    9.8
+}
+fn default_gravity_direction() -> [f64; 2] {
+    [0.0, -1.0]
+}
+
+/// The robot model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ModelSpec {
+    /// `netrobots.PlanarArm`.
+    Planar {
+        /// Link lengths, m.
+        lengths: Vec<f64>,
+        /// Link masses, kg.
+        masses: Vec<f64>,
+        /// Link inertias about their centres of mass, kg m².
+        inertias: Vec<f64>,
+        /// Centre-of-mass distances, m. Default mid-link.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        com: Option<Vec<f64>>,
+        /// m/s². Default 9.8.
+        #[serde(default = "default_gravity")]
+        gravity: f64,
+        /// Default `[0, -1]`.
+        #[serde(default = "default_gravity_direction")]
+        gravity_direction: [f64; 2],
+    },
+    /// `netrobots.Omni` (g, m, s; torques mN·m). Every field defaults to `OmniParams::default()`.
+    Omni {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        l1: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        l2: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        m2: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        m3: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        com2: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        com3: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        inertia1: Option<[f64; 3]>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        inertia2: Option<[f64; 3]>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        inertia3: Option<[f64; 3]>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        gravity: Option<f64>,
+    },
+}
+
+
+/// A gain: a number (times the identity) or an array (a diagonal matrix).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Gain {
+    /// `c I`.
+    Scalar(f64),
+    /// `diag(v)`.
+    Diagonal(Vec<f64>),
+}
+
+impl Gain {
+    /// The diagonal with `n` entries (`None` when an array has another length).
+    pub fn diagonal(&self, n: usize) -> Option<Vec<f64>> {
+        match self {
+            Self::Scalar(c) => Some(vec![*c; n]),
+            Self::Diagonal(v) if v.len() == n => Some(v.clone()),
+            Self::Diagonal(_) => None,
+        }
+    }
+    /// The entries as given.
+    pub fn entries(&self) -> &[f64] {
+        match self {
+            Self::Scalar(c) => std::slice::from_ref(c),
+            Self::Diagonal(v) => v,
+        }
+    }
+}
+
+impl Serialize for Gain {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Self::Scalar(c) => s.serialize_f64(*c),
+            Self::Diagonal(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Gain {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Gain;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a number or an array of numbers")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v as f64))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Gain, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(Gain::Diagonal(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+
+/// Human torque (2.22): piecewise linear in time, held after the last time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumanSpec {
+    /// Strictly increasing times, s.
+    pub times: Vec<f64>,
+    /// One row of n torques per time.
+    pub values: Vec<Vec<f64>>,
+}
+
+
+/// A delay model (all times in seconds).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DelaySpec {
+    /// No delay.
+    #[default]
+    None,
+    /// `T = value`.
+    Constant {
+        /// s.
+        value: f64,
+    },
+    /// `T = mean + amplitude sin(omega t + phase)`.
+    Sinusoid {
+        /// s.
+        mean: f64,
+        /// s.
+        amplitude: f64,
+        /// rad/s.
+        omega: f64,
+        /// rad. Default 0.
+        #[serde(default)]
+        phase: f64,
+    },
+    /// Piecewise linear, held outside.
+    Table {
+        /// Strictly increasing, s.
+        times: Vec<f64>,
+        /// Delays, s.
+        values: Vec<f64>,
+    },
+    /// The sum of the terms.
+    Sum {
+        /// At least one.
+        terms: Vec<DelaySpec>,
+    },
+}
+
+/// Joins a `serde_path_to_error` path as the format's dotted path (`robots.0.controller.K_t`).
+fn dotted(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut parts = Vec::new();
+    for seg in path.iter() {
+        match seg {
+            Segment::Seq { index } => parts.push(index.to_string()),
+            Segment::Map { key } => parts.push(key.clone()),
+            Segment::Enum { variant } => parts.push(variant.clone()),
+            Segment::Unknown => parts.push("?".into()),
+        }
+    }
+    parts.join(".")
+}
+
+/// The field name quoted in serde's "unknown field `x`, expected …" or "missing field `x`".
+fn quoted_field<'m>(msg: &'m str, prefix: &str) -> Option<&'m str> {
+    msg.strip_prefix(prefix)?.split('`').next()
+}
+
+/// A short rendering of the JSON value at `path` (for the "value" part of an error).
+fn value_at<'a>(root: &'a serde_json::Value, path: &str) -> Option<&'a serde_json::Value> {
+    let mut v = root;
+    if path.is_empty() {
+        return Some(v);
+    }
+    for part in path.split('.') {
+        v = match v {
+            serde_json::Value::Object(m) => m.get(part)?,
+            serde_json::Value::Array(a) => a.get(part.parse::<usize>().ok()?)?,
+            _ => return None,
+        };
+    }
+    Some(v)
+}
+
+/// Reads any scenario document (Chapter 2–3, set-point, teleoperation) from a JSON-like value:
+/// unknown fields, missing required fields and wrong types become [`SimError::Invalid`] naming
+/// the dotted field path (an unknown or missing field is named itself) and the value found.
+pub fn read_doc<T: serde::de::DeserializeOwned>(
+    value: &serde_json::Value,
+) -> Result<T, SimError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = dotted(e.path());
+        let msg = e.inner().to_string();
+        let named = |field: &str| {
+            if path == field || path.ends_with(&format!(".{field}")) {
+                path.clone()
+            } else if path.is_empty() {
+                field.to_owned()
+            } else {
+                format!("{path}.{field}")
+            }
+        };
+        if let Some(field) = quoted_field(&msg, "unknown field `") {
+            return SimError::invalid(named(field), "(unknown field)", msg.clone());
+        }
+        if let Some(field) = quoted_field(&msg, "missing field `") {
+            return SimError::invalid(named(field), "(missing)", "required field is missing");
+        }
+        let shown = value_at(value, &path)
+            .map(brief)
+            .unwrap_or_else(|| "(missing)".into());
+        let path = if path.is_empty() {
+            "(scenario)".into()
+        } else {
+            path
+        };
+        SimError::invalid(path, shown, msg)
+    })
+}
+
+pub fn brief(v: &serde_json::Value) -> String {
+    let s = v.to_string();
+    if s.chars().count() > 80 {
+        format!("{}…", s.chars().take(80).collect::<String>())
+    } else {
+        s
+    }
+}
