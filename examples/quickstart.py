@@ -28,5 +28,11 @@ print(
     f"{other.metrics['sync_error_peak_after_transient']:.4g} rad"
 )
 
-q = result.signal("q")  # (robots, samples, joints)
+q = result.signal("q")  # (robots, samples, joints); robots counted from 0
 print("q of agent 1 at the end:", q[0, -1].round(4), " q_d:", result.desired()[-1].round(4))
+
+# Every chapter gives the same Result: named signals per robot, one long table.
+teleop = netrobots.simulate(netrobots.preset("ch4.teleop_damping").set("t_final", 2.0))
+print(teleop.kind, teleop.signal_names())
+print("slave tip X at 2 s:", teleop.signal("X", robot=1)[-1].round(4), teleop.signal_info("X")["unit"])
+print(teleop.to_pandas().head())

@@ -3,6 +3,7 @@ the binding, and the error contract (InvalidInput naming the argument and the va
 
 from __future__ import annotations
 
+import pickle
 import subprocess
 import sys
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 
 import netrobots
-from netrobots import InvalidInput, NetRobotsError
+from netrobots import FieldError, InvalidInput, NetRobotsError, SimulationError
 
 rng = np.random.default_rng(11)
 
@@ -73,6 +74,26 @@ def test_points_on_links() -> None:
 def test_exception_tree() -> None:
     assert issubclass(InvalidInput, NetRobotsError)
     assert issubclass(InvalidInput, ValueError)
+    assert issubclass(SimulationError, NetRobotsError) and issubclass(SimulationError, RuntimeError)
+    assert not issubclass(SimulationError, ValueError)
+
+
+def test_invalid_input_is_structured() -> None:
+    """``path``, ``value``, ``reason`` given, or read from a ``"path: value: reason"`` message;
+    ``errors`` lists every wrong field, the first one equal to the three; pickling keeps them."""
+    err = InvalidInput("edges.1->2.delay: max |dT/dt| = 1.2: a delay's rate must stay below 1")
+    assert (err.path, err.value, err.reason) == ("edges.1->2.delay", "max |dT/dt| = 1.2",
+                                                "a delay's rate must stay below 1")  # fmt: skip
+    assert err.errors == [FieldError(err.path, err.value, err.reason)]
+    many = [FieldError("dt", "-1", "must be positive"), FieldError("t_final", "0", "must be positive")]
+    err = InvalidInput("x", path="dt", value="-1", reason="must be positive", errors=many)
+    assert str(err) == "dt: -1: must be positive" and err.errors == many
+    err = InvalidInput(errors=many)
+    assert err.path == "dt" and err.errors == many
+    back = pickle.loads(pickle.dumps(InvalidInput("m", path="a.b", value="[1, 2]", reason="has 2 entries: needs 3")))
+    assert (back.path, back.value, back.reason, str(back)) == ("a.b", "[1, 2]", "has 2 entries: needs 3",
+                                                               "a.b: [1, 2]: has 2 entries: needs 3")  # fmt: skip
+    assert InvalidInput("no structure here").reason == "no structure here"
 
 
 @pytest.mark.parametrize(

@@ -3,13 +3,15 @@
 Truths come from the text (Theorems 4.1–4.3, the gain interval of Theorem 4.2 computed by hand)
 and from geometry recomputed here from the recorded joint angles, not from the engine's metrics.
 Each preset runs once per session (cached); the free-motion and literal-base variants are
-shortened where the claim allows (stated next to each test).
+shortened where the claim allows (stated next to each test). Robots are counted from 0: the master
+is robot 0, the slave robot 1.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,36 +21,39 @@ from netrobots.cli import main
 
 CH4 = ["ch4.teleop_damping", "ch4.teleop_joint_limits", "ch4.teleop_obstacle_off", "ch4.teleop_obstacle",
        "ch4.teleop_wall"]  # fmt: skip
-SIGNALS = ("q1", "q2", "qd1", "qd2", "x1", "x2", "tau1", "tau2", "f1", "f2", "e1", "e2", "ed1", "ed2",
-           "theta_hat1", "theta_hat2", "manipulability_slave", "manipulability_master")  # fmt: skip
+SIGNALS = ("q", "qd", "X", "tau", "F", "e", "ed", "theta_hat", "manipulability")
+MASTER, SLAVE = 0, 1
 
 
 @functools.cache
-def run(name: str) -> object:
+def run(name: str) -> netrobots.Result:
     return netrobots.simulate(netrobots.preset(name))
 
 
 @functools.cache
-def run_wall_without_subtask() -> object:
+def run_wall_without_subtask() -> netrobots.Result:
     return netrobots.simulate(netrobots.preset("ch4.teleop_wall").set("robots.1.subtasks", []))
 
 
-def norms(res: object, name: str) -> np.ndarray:
-    return np.linalg.norm(res.signal(name), axis=1)  # type: ignore[attr-defined]
+def norms(res: netrobots.Result, name: str, robot: int) -> np.ndarray:
+    return np.linalg.norm(res.signal(name, robot=robot), axis=1)
 
 
-def all_finite(res: object) -> bool:
-    return all(np.isfinite(res.signal(s)).all() for s in SIGNALS) and all(  # type: ignore[attr-defined]
-        np.isfinite(res.signal(f"storage.thm_4_{k}")).all() for k in (1, 2, 3)  # type: ignore[attr-defined]
+ERRORS = [("e", MASTER), ("e", SLAVE), ("ed", MASTER), ("ed", SLAVE)]  # e1, e2, ė1, ė2 of (4.3)
+
+
+def all_finite(res: netrobots.Result) -> bool:
+    return all(np.isfinite(res.signal(s, robot=i)).all() for s in SIGNALS for i in (MASTER, SLAVE)) and all(
+        np.isfinite(res.signal(f"storage.thm_4_{k}")).all() for k in (1, 2, 3)
     )
 
 
-def clearance(res: object, scenario: netrobots.Scenario) -> np.ndarray:
+def clearance(res: netrobots.Result, scenario: netrobots.Scenario) -> np.ndarray:
     """min over the protected points of ch4.teleop_obstacle (the far ends of slave links 1 and 2)
-    of |X_k − X_o| − r, recomputed from q2 with the slave's forward kinematics."""
+    of |X_k − X_o| − r, recomputed from the slave's q with its forward kinematics."""
     model = scenario.model(1)
     centre, r = np.array([0.1, 0.9]), 0.35
-    q2 = res.signal("q2")  # type: ignore[attr-defined]
+    q2 = res.signal("q", robot=SLAVE)
     out = np.empty(q2.shape[0])
     for i, q in enumerate(q2):
         pts = [np.asarray(model.fk(q, link=k, at=model.link_lengths[k])) for k in (0, 1)]
@@ -63,19 +68,20 @@ def test_runs_to_the_end_with_finite_data(name: str) -> None:
     assert res.t[-1] == pytest.approx(res.scenario.get("t_final"))
     assert all_finite(res)
     # the engine's metrics agree with the norms recomputed from the recorded errors
-    for sig in ("e1", "e2", "ed1", "ed2"):
-        assert res.metrics[f"{sig}_final"] == pytest.approx(norms(res, sig)[-1], rel=1e-9, abs=1e-15)
-        assert res.metrics[f"{sig}_peak"] == pytest.approx(norms(res, sig).max(), rel=1e-9)
+    for sig, robot in ERRORS:
+        metric = f"{sig}{robot + 1}"  # the metrics keep the text's names e1, e2, ed1, ed2
+        assert res.metrics[f"{metric}_final"] == pytest.approx(norms(res, sig, robot)[-1], rel=1e-9, abs=1e-15)
+        assert res.metrics[f"{metric}_peak"] == pytest.approx(norms(res, sig, robot).max(), rel=1e-9)
 
 
 def test_damping_tracks_and_storage_stays_below_initial() -> None:
     """Fig 4.3a, 4.4a / Theorem 4.2: |e_i|, |ė_i| < 1e-3 at 40 s and V(t) ≤ V(0) (not monotone)."""
     res = run("ch4.teleop_damping")
-    assert norms(res, "e1")[0] > 2.0  # the arms start apart
-    for sig in ("e1", "e2", "ed1", "ed2"):
-        final = norms(res, sig)[-1]
-        print(f"|{sig}|(40) = {final:.3e}")
-        assert final < 1e-3, (sig, final)
+    assert norms(res, "e", MASTER)[0] > 2.0  # the arms start apart
+    for sig, robot in ERRORS:
+        final = norms(res, sig, robot)[-1]
+        print(f"|{sig}{robot + 1}|(40) = {final:.3e}")
+        assert final < 1e-3, (sig, robot, final)
     assert res.storage_name == "thm_4_2"
     v = res.signal("storage")
     print(f"V(0) = {v[0]:.6f}, max V = {v.max():.6f}, V(40) = {v[-1]:.3e}")
@@ -103,12 +109,12 @@ def test_joint_limits_hold_after_transient_and_tracking_converges() -> None:
     the tracking error still converges."""
     res = run("ch4.teleop_joint_limits")
     late = res.window(5.0)
-    q2 = res.signal("q2")[late]
+    q2 = res.signal("q", robot=SLAVE)[late]
     lo, hi = q2.min(axis=0), q2.max(axis=0)
     print(f"t >= 5: q21 in [{lo[0]:.4f}, {hi[0]:.4f}], q22 in [{lo[1]:.4f}, {hi[1]:.4f}]")
     assert -0.5 < lo[0] and hi[0] < 0.5
     assert -1.0 < lo[1] and hi[1] < 0.5
-    finals = {sig: norms(res, sig)[-1] for sig in ("e1", "e2", "ed1", "ed2")}
+    finals = {f"{sig}{robot + 1}": norms(res, sig, robot)[-1] for sig, robot in ERRORS}
     print("final errors:", {k: f"{v:.2e}" for k, v in finals.items()})
     assert all(v < 1e-3 for v in finals.values())
     # the preset's ranges happen to hold without the sub-task too; a limit that the free run
@@ -117,12 +123,13 @@ def test_joint_limits_hold_after_transient_and_tracking_converges() -> None:
     tight = [{"kind": "joint_limits", "limits": [{"joint": 1, "min": -1.0, "max": 0.2}]}]
     with_sub = netrobots.simulate(base.set("robots.1.subtasks", tight))
     free = netrobots.simulate(base.set("robots.1.subtasks", []))
-    q22 = with_sub.signal("q2")[with_sub.window(5.0), 1]
+    q22 = with_sub.signal("q", robot=SLAVE)[with_sub.window(5.0), 1]
+    free_end = free.signal("q", robot=SLAVE)[-1, 1]
     print(f"q22 <= 0.2: with the sub-task q22 in [{q22.min():.4f}, {q22.max():.4f}] (t >= 5), "
-          f"without it ends at {free.signal('q2')[-1, 1]:.4f}")  # fmt: skip
+          f"without it ends at {free_end:.4f}")  # fmt: skip
     assert -1.0 < q22.min() and q22.max() < 0.2
-    assert free.signal("q2")[-1, 1] > 0.2
-    assert norms(with_sub, "e2")[-1] < 1e-3
+    assert free_end > 0.2
+    assert norms(with_sub, "e", SLAVE)[-1] < 1e-3
 
 
 def test_obstacle_avoidance_keeps_points_outside_r_and_without_one_enters() -> None:
@@ -136,10 +143,10 @@ def test_obstacle_avoidance_keeps_points_outside_r_and_without_one_enters() -> N
     assert c_off.min() < 0.0
     # the engine's clearance agrees with the recomputed one
     assert on.metrics["min_clearance_minus_r"] == pytest.approx(c_on.min(), abs=1e-9)
-    assert np.all(on.signal("min_clearance") > 0.0)
+    assert np.all(on.signal("min_clearance", robot=SLAVE) > 0.0)
     assert any("safe circle" in w for w in on.warnings) is False
     for res in (on, off):
-        e_end = max(norms(res, "e1")[-1], norms(res, "e2")[-1])
+        e_end = max(norms(res, "e", MASTER)[-1], norms(res, "e", SLAVE)[-1])
         print(f"{res.scenario.name}: |e|(50) = {e_end:.3e}")
         assert e_end < 0.1
 
@@ -149,30 +156,32 @@ def test_wall_contact_force_reflection_bounded_errors_and_manipulability() -> No
     master is held back by the reflected wall force; errors stay bounded; the slave's
     manipulability is higher with (4.39) than without."""
     res = run("ch4.teleop_wall")
-    x2 = res.signal("x2")
+    x2 = res.signal("X", robot=SLAVE)
     contact = float(res.t[np.argmax(x2[:, 0] < 0.0)])
     print(f"first contact at t = {contact:.2f} s (metric {res.metrics['contact_time']:.2f})")
     assert x2[:, 0].min() < 0.0 and 18.0 <= contact <= 20.5
     assert res.metrics["contact_time"] == pytest.approx(contact)
     pull = res.window(22.0, 29.98)
-    x1, f1, f2 = res.signal("x1")[pull], res.signal("f1")[pull], res.signal("f2")[pull]
+    x1 = res.signal("X", robot=MASTER)[pull]
+    f1, f2 = res.signal("F", robot=MASTER)[pull], res.signal("F", robot=SLAVE)[pull]
     print(f"t in [22, 30): master x1 >= {x1[:, 0].min():.4f} (target -0.5), "
           f"F1_x <= {f1[:, 0].max():.3f} N, F2_x <= {f2[:, 0].max():.3f} N")  # fmt: skip
     assert x1[:, 0].min() > -0.42  # held back, well short of the set-point
     assert f1[:, 0].max() < -3.0  # the human keeps pushing into the wall ...
     assert f2[:, 0].max() < -2.0  # ... and the wall pushes the slave back (F2 = −f)
-    emax = max(norms(res, "e1").max(), norms(res, "e2").max())
-    print(f"max |e_i| = {emax:.3f} (|e(0)| = {norms(res, 'e1')[0]:.3f}), |e1|(45) = {norms(res, 'e1')[-1]:.2e}")
-    assert emax <= norms(res, "e1")[0] * (1 + 1e-9)
-    assert norms(res, "e1")[-1] < 5e-3 and norms(res, "e2")[-1] < 5e-3
+    e1, e2 = norms(res, "e", MASTER), norms(res, "e", SLAVE)
+    emax = max(e1.max(), e2.max())
+    print(f"max |e_i| = {emax:.3f} (|e(0)| = {e1[0]:.3f}), |e1|(45) = {e1[-1]:.2e}")
+    assert emax <= e1[0] * (1 + 1e-9)
+    assert e1[-1] < 5e-3 and e2[-1] < 5e-3
     assert res.storage_name == "thm_4_3" and res.metrics["storage_max_over_initial"] <= 1 + 1e-9
     off = run_wall_without_subtask()
     after = res.window(15.0)
-    m_on = float(res.signal("manipulability_slave")[after].mean())
-    m_off = float(off.signal("manipulability_slave")[off.window(15.0)].mean())
+    w_on, w_off = res.signal("manipulability", robot=SLAVE), off.signal("manipulability", robot=SLAVE)
+    m_on, m_off = float(w_on[after].mean()), float(w_off[off.window(15.0)].mean())
     print(f"mean slave manipulability t >= 15: with (4.39) {m_on:.4f}, without {m_off:.4f}")
     assert m_on > m_off + 0.05
-    assert res.signal("manipulability_slave")[-1] > off.signal("manipulability_slave")[-1] + 0.1
+    assert w_on[-1] > w_off[-1] + 0.1
 
 
 def test_gain_checks_are_reported() -> None:
@@ -210,7 +219,7 @@ def test_literal_bases_singularity_is_detected_and_reported() -> None:
     assert any("set-point 0" in w and "singularity" in w for w in res.warnings)
     assert any("slave's initial tip" in w and "beyond the master's reach" in w for w in res.warnings)
     assert any(w.startswith("master near its kinematic singularity") for w in res.warnings)
-    assert res.signal("manipulability_master").min() < 0.2
+    assert res.signal("manipulability", robot=MASTER).min() < 0.2
     pulled = netrobots.preset("ch4.teleop_damping").update({
         "robots.0.base": [0.0, 0.0], "t_final": 10.0, "teleop.min_manipulability": 0.05,
         "robots.0.adapt": False, "robots.1.adapt": False,
@@ -221,7 +230,8 @@ def test_literal_bases_singularity_is_detected_and_reported() -> None:
     })  # fmt: skip
     res = netrobots.simulate(pulled)
     print("pulled out of reach:", res.status, res.diverged_at, res.reason)
-    assert res.status == "diverged" and 0.0 < res.diverged_at < 10.0
+    assert res.status == "diverged" and res.diverged_at is not None and res.reason is not None
+    assert 0.0 < res.diverged_at < 10.0
     assert "master reached its kinematic singularity" in res.reason
     assert all_finite(res)
 
@@ -238,13 +248,13 @@ def test_errors_name_their_paths() -> None:
             sc.set(path, value)
         print(err.value)
         want = path if path != "robots.1.subtasks" else "robots.1.subtasks.0.limits.0.joint"
-        assert str(err.value).startswith(want), (path, str(err.value))
+        assert err.value.path.startswith(want) and str(err.value).startswith(want), (path, str(err.value))
 
 
-def test_cli_runs_the_wall_preset(tmp_path: object) -> None:
+def test_cli_runs_the_wall_preset(tmp_path: Path) -> None:
     """``netrobots run ch4.teleop_wall --out DIR``: writes result, metrics and the Fig 4.7 plots
     (shortened to 20 s, past the contact)."""
-    out = tmp_path / "wall"  # type: ignore[operator]
+    out = tmp_path / "wall"
     assert main(["run", "ch4.teleop_wall", "--out", str(out), "--t-final", "20"]) == 0
     names = {p.name for p in out.iterdir()}
     print(sorted(names))
@@ -259,6 +269,6 @@ def test_a_step_too_long_for_the_local_loop_is_named() -> None:
     long before any delayed signal arrives, and the warning says so; a 1 ms step runs."""
     sc = netrobots.preset("ch4.teleop_damping").update({"teleop.lambda": 2.4, "t_final": 0.2})
     res = netrobots.simulate(sc)
-    assert res.status == "diverged" and res.diverged_at < 0.3
+    assert res.status == "diverged" and res.diverged_at is not None and res.diverged_at < 0.3
     assert any("before the first delayed signal arrived" in w and "smaller dt" in w for w in res.warnings)
     assert netrobots.simulate(sc.set("dt", 1e-3)).status == "finished"

@@ -3,7 +3,9 @@
 Truth comes from the dissertation (Theorems 5.1–5.3, Corollary 5.1, (5.8), (5.22), (5.24), the
 delays (5.40)/(5.41)), not from the engine: the final offset is recomputed here from (5.22), the
 bounds from the printed formulas, the energy balance from the recorded storage terms. Each preset
-runs once per session (cached).
+runs once per session (cached). The robot is robot 0; the controller's and the channel's signals
+(``x_c``, the waves) and the storage functional with its terms (``storage.kinetic``, …) belong to
+the whole run.
 """
 
 from __future__ import annotations
@@ -19,8 +21,7 @@ import numpy as np
 import pytest
 
 import netrobots
-from netrobots import InvalidInput, Scenario
-from netrobots.result import SetpointResult
+from netrobots import InvalidInput, Result, Scenario
 
 CH5 = ["ch5.direct", "ch5.scattering", "ch5.scaled", "ch5.position_feedback", "ch5.position_feedback_fast"]
 FIGURES = {"ch5.scattering": "Fig 5.7", "ch5.scaled": "Fig 5.8", "ch5.position_feedback": "Fig 5.9",
@@ -28,14 +29,14 @@ FIGURES = {"ch5.scattering": "Fig 5.7", "ch5.scaled": "Fig 5.8", "ch5.position_f
 Q_D = np.array([0.4, 0.5, 0.3])
 
 
-def simulate(sc: Scenario) -> SetpointResult:
+def simulate(sc: Scenario) -> Result:
     res = netrobots.simulate(sc)
-    assert isinstance(res, SetpointResult)
+    assert res.kind == "setpoint"
     return res
 
 
 @functools.cache
-def run(name: str, **changes: float) -> SetpointResult:
+def run(name: str, **changes: float) -> Result:
     sc = netrobots.preset(name)
     if changes:
         sc = sc.update({k.replace("__", "."): v for k, v in changes.items()})
@@ -47,8 +48,12 @@ def rise(v: np.ndarray) -> float:
     return float(np.max(v - np.minimum.accumulate(v)))
 
 
-def final_error(res: SetpointResult) -> float:
-    return float(np.max(np.abs(res.signal("q")[-1] - Q_D)))
+def q(res: Result) -> np.ndarray:
+    return res.signal("q", robot=0)
+
+
+def final_error(res: Result) -> float:
+    return float(np.max(np.abs(q(res)[-1] - Q_D)))
 
 
 def test_presets_are_shipped_with_their_figures() -> None:
@@ -76,7 +81,7 @@ def test_direct_diverges_while_scattering_with_the_same_gains_converges() -> Non
     print(f"ch5.scattering: {rs.status}, t_final {rs.t[-1]}, final max_j |q_j - q_dj| = {err:.3e}")
     assert rs.status == "finished" and rs.t[-1] == pytest.approx(50.0)
     assert err < 1e-3
-    assert rs.metrics["final_error"] == pytest.approx(np.linalg.norm(rs.signal("q")[-1] - Q_D), rel=1e-9)
+    assert rs.metrics["final_error"] == pytest.approx(np.linalg.norm(q(rs)[-1] - Q_D), rel=1e-9)
     assert not rs.warnings and not rs.bounds["violations"]
 
 
@@ -88,9 +93,9 @@ def test_controller_offset_gives_the_final_q_of_5_22() -> None:
     want = np.zeros(3) + Q_D - np.array(x_c0)
     assert np.allclose(res.bounds["predicted_final_q"], want, atol=1e-15)
     assert np.allclose(res.bounds["predicted_final_offset"], -np.array(x_c0), atol=1e-15)
-    dev = float(np.max(np.abs(res.signal("q")[-1] - want)))
+    dev = float(np.max(np.abs(q(res)[-1] - want)))
     xc_dev = float(np.max(np.abs(res.signal("x_c")[-1] - Q_D)))
-    print(f"(5.22): final q {res.signal('q')[-1]}, predicted {want}, deviation {dev:.3e}; |x_c - q_d| {xc_dev:.3e}")
+    print(f"(5.22): final q {q(res)[-1]}, predicted {want}, deviation {dev:.3e}; |x_c - q_d| {xc_dev:.3e}")
     assert res.status == "finished"
     assert dev < 1e-4
     assert xc_dev < 1e-4  # Theorem 5.1: x_c -> q_d
@@ -104,8 +109,8 @@ def test_scaled_stays_bounded_with_an_error_well_above_position_feedback() -> No
     assert b["d_max_5_24"][0] == pytest.approx(math.sqrt(1 - 0.2 * math.pi / 3), rel=1e-12)
     assert b["d_satisfy_5_24"] is True
     err_s, err_p = final_error(rs), final_error(rp)
-    peak = float(np.max(np.abs(rs.signal("q") - Q_D)))
-    print(f"ch5.scaled: final error {err_s:.3e}, peak {peak:.3f}, peak |qd| {np.abs(rs.signal('qd')).max():.3f}; "
+    peak = float(np.max(np.abs(q(rs) - Q_D)))
+    print(f"ch5.scaled: final error {err_s:.3e}, peak {peak:.3f}, peak |qd| {np.abs(rs.signal('qd', robot=0)).max():.3f}; "
           f"ch5.position_feedback: final error {err_p:.3e}")
     assert rs.status == "finished" and peak < 1.0  # bounded
     assert err_s > 1e-2  # not regulated to q_d (Fig 5.8)
@@ -116,7 +121,7 @@ def test_scaled_stays_bounded_with_an_error_well_above_position_feedback() -> No
 def test_position_feedback_regulates(name: str) -> None:
     res = run(name)
     err = final_error(res)
-    tail = float(np.max(np.abs(res.signal("q")[res.window(res.t[-1] - 2.0)] - Q_D)))
+    tail = float(np.max(np.abs(q(res)[res.window(res.t[-1] - 2.0)] - Q_D)))
     print(f"{name}: {res.status}, final error {err:.3e}, over the last 2 s {tail:.3e}; warnings {res.warnings}")
     assert res.status == "finished"
     assert err < 1e-3 and tail < 2e-3
@@ -134,8 +139,8 @@ def test_position_feedback_without_natural_damping_diverges(name: str) -> None:
 @pytest.mark.parametrize("name", ["ch5.scattering", "ch5.scaled"])
 def test_storage_of_theorems_5_1_and_5_2_never_increases(name: str) -> None:
     res = run(name)
-    s = res.signal("storage")
-    assert np.allclose(s, res.signal("kinetic") + res.signal("potential") + res.signal("channel"), rtol=1e-12)
+    s, terms = res.signal("storage"), res.storage_terms
+    assert np.allclose(s, terms["kinetic"] + terms["potential"] + terms["channel"], rtol=1e-12)
     r = rise(s)
     print(f"{name} ({res.storage_name}): S(0) = {s[0]:.4g}, largest rise {r:.3e}, "
           f"metric {res.metrics['storage_max_increase']:.3e}, balance max {res.metrics['energy_balance_max']:.3e}")
@@ -150,7 +155,7 @@ def test_theorem_5_1_dissipation_equals_the_decrease_of_the_storage() -> None:
     residuals = {}
     for dt, rec in [(1e-3, 20), (5e-4, 40)]:
         res = simulate(netrobots.preset("ch5.scattering").update({"dt": dt, "record_every": rec, "t_final": 20.0}))
-        s, dc = res.signal("total"), res.signal("dissipated_control")
+        s, dc = res.signal("storage"), res.signal("storage.dissipated_control")
         rel = float(np.max(np.abs(s - s[0] + dc)) / dc[-1])
         residuals[dt] = rel
         print(f"dt = {dt}: decrease {s[0] - s[-1]:.6f}, ∫K1|u_c|² {dc[-1]:.6f}, relative residual {rel:.3e}, "
@@ -198,19 +203,19 @@ def test_a_planar_arm_over_scattering_converges_to_5_22() -> None:
     sc = Scenario(PLANAR)
     assert sc.get("setpoint.x_c0") == [0.2, -0.1]  # the default x_c(0) = q(0), written out
     res = simulate(sc)
-    err = float(np.max(np.abs(res.signal("q")[-1] - np.array([0.8, 0.4]))))
-    dc = res.signal("dissipated_control")
-    s = res.signal("total")
+    err = float(np.max(np.abs(q(res)[-1] - np.array([0.8, 0.4]))))
+    dc = res.signal("storage.dissipated_control")
+    s = res.storage
     print(f"planar: {res.status}, final error {err:.3e}, rise {rise(s):.3e}, residual "
           f"{res.metrics['energy_balance_residual']:.3e}")
-    assert res.status == "finished" and res.signal("q").shape == (res.t.size, 2)
+    assert res.status == "finished" and q(res).shape == (res.t.size, 2)
     assert err < 1e-3
     assert rise(s) <= 1e-6 * s[0]
     assert float(np.max(np.abs(s - s[0] + dc))) < 1e-3 * dc[-1]
     # position feedback on the same arm, inside Theorem 5.3's bound K2 < K1/T_M = 10
     pf = simulate(sc.update({"setpoint.architecture": "position_feedback", "setpoint.K2": 5.0}))
     assert pf.status == "finished" and not pf.warnings
-    assert float(np.max(np.abs(pf.signal("q")[-1] - np.array([0.8, 0.4])))) < 1e-3
+    assert float(np.max(np.abs(q(pf)[-1] - np.array([0.8, 0.4])))) < 1e-3
 
 
 @pytest.mark.parametrize(
@@ -255,20 +260,24 @@ def test_rate_scaled_needs_d_and_one_robot() -> None:
 
 def test_result_views() -> None:
     res = run("ch5.scattering")
-    for name in ("q", "qd", "tau", "x_c", "u_c", "y_c", "v1", "z1", "z2", "v2"):
+    for name in ("q", "qd", "tau"):
+        assert res.signal(name, robot=0).shape == (res.t.size, 3) and np.isfinite(res.signal(name, robot=0)).all()
+        assert res.signal(name).shape == (1, res.t.size, 3)
+    for name in ("x_c", "u_c", "y_c", "v1", "z1", "z2", "v2"):
         assert res.signal(name).shape == (res.t.size, 3) and np.isfinite(res.signal(name)).all()
-    for name in ("kinetic", "potential", "channel", "total", "dissipated_control", "balance", "storage"):
-        assert res.signal(name).shape == (res.t.size,)
-    with pytest.raises(InvalidInput, match="signal 'X'"):
+    for name in ("kinetic", "potential", "channel", "dissipated_control", "balance"):
+        assert res.signal(f"storage.{name}").shape == (res.t.size,)
+    assert res.storage.shape == (res.t.size,)
+    with pytest.raises(InvalidInput, match="'X'"):
         res.signal("X")
     # the waves (5.4) as recorded: v1 = z1 + sqrt(2b) q̇ on the robot's side
     b = 40.0
-    assert np.allclose(res.signal("v1"), res.signal("z1") + math.sqrt(2 * b) * res.signal("qd"), atol=1e-9)
+    assert np.allclose(res.signal("v1"), res.signal("z1") + math.sqrt(2 * b) * res.signal("qd", robot=0), atol=1e-9)
     pd = pytest.importorskip("pandas")
     wide = res.to_pandas("wide")
-    assert isinstance(wide, pd.DataFrame) and "q.2" in wide.columns and "total" in wide.columns
+    assert isinstance(wide, pd.DataFrame) and {"q.0.2", "x_c.2", "storage", "storage.kinetic"} <= set(wide.columns)
     long = res.to_pandas()
-    assert set(long.columns) == {"t", "signal", "index", "value"}
+    assert list(long.columns) == ["t", "signal", "robot", "index", "value"]
     assert res.metrics["final_error"] == pytest.approx(float(res.error()[-1]))
 
 
@@ -284,7 +293,7 @@ def test_cli_runs_a_ch5_preset_and_draws_its_figure(tmp_path: Path) -> None:
     assert metrics["status"] == "finished" and metrics["figure"] == "Fig 5.7"
     assert "energy_balance_residual" in metrics["metrics"]
     data = np.load(out_dir / "result.npz")
-    assert data["q"].shape == (data["t"].size, 3) and data["t"][-1] == 3.0
+    assert data["q.0"].shape == (data["t"].size, 3) and data["t"][-1] == 3.0
     pngs = {p.name for p in out_dir.glob("*.png")}
     assert {"configuration.png", "torque.png", "storage.png"} <= pngs
     assert Scenario.from_toml(out_dir / "scenario.toml") == netrobots.preset("ch5.scattering").set("t_final", 3.0)

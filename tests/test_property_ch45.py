@@ -67,13 +67,14 @@ def _names_a_field(msg: str) -> bool:
     return m is not None and m.group(1) in TOP_LEVEL
 
 
-def _check(res: Any) -> None:
+def _check(res: netrobots.Result) -> None:
     assert res.status in ("finished", "diverged"), res.status
     if res.status == "finished":
         assert res.diverged_at is None
         assert np.isfinite(res.t).all()
-        assert np.isfinite(res.signal("q" if res.scenario.is_setpoint else "q2")).all()
-        assert np.isfinite(res.signal("storage")).all()
+        for robot in range(res.n_robots):
+            assert np.isfinite(res.signal("q", robot=robot)).all()
+        assert np.isfinite(res.storage).all()
     else:
         assert res.diverged_at is not None and math.isfinite(res.diverged_at)
         assert res.reason

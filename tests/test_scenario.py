@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,19 @@ def test_every_scenario_md_preset_is_shipped() -> None:
         assert sc.name == name
         assert sc.figure.startswith("Fig ")
         assert sc.description
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_the_kind_is_the_validators_and_matches_the_chapter(name: str) -> None:
+    """The native validator decides the kind once; it is the chapter the preset comes from."""
+    sc = netrobots.preset(name)
+    want = {"ch2": "network", "ch3": "network", "ch4": "teleop", "ch5": "setpoint"}[name[:3]]
+    assert sc.kind == want == sc.handle.kind
+    assert sc.is_setpoint == (want == "setpoint")
+    assert Scenario(sc).handle is sc.handle  # a copy shares the validated document
+    back = pickle.loads(pickle.dumps(sc))
+    assert back == sc and back.kind == want and back.to_dict() == sc.to_dict()
+    assert back.handle.kind == want  # re-created on first use
 
 
 def test_unknown_preset_names_the_choices() -> None:
@@ -260,7 +274,7 @@ def test_result_heterogeneous_robots_and_views() -> None:
     assert res.signal("X").shape == (4, res.t.size, 2)
     assert res.signal("r").shape == (4, res.t.size, 2)
     long = res.to_pandas()
-    assert list(long.columns) == ["t", "robot", "signal", "index", "value"]
+    assert list(long.columns) == ["t", "signal", "robot", "index", "value"]
     q0 = long[(long.signal == "q") & (long.robot == 0) & (long["index"] == 2)]
     np.testing.assert_allclose(q0.value.to_numpy(), res.signal("q", robot=0)[:, 2])
     assert set(long.signal) >= {"q", "qd", "X", "tau", "theta_hat", "r", "storage"}
@@ -270,7 +284,7 @@ def test_result_heterogeneous_robots_and_views() -> None:
     ds = res.to_xarray()
     assert isinstance(ds, xr.Dataset)
     assert ds["X"].shape == (4, res.t.size, 2)  # same size: stacked
-    assert ds["q_0"].shape == (res.t.size, 3) and ds["q_1"].shape == (res.t.size, 2)
+    assert ds["q.0"].shape == (res.t.size, 3) and ds["q.1"].shape == (res.t.size, 2)
     assert ds.attrs["status"] == "finished"
     with pytest.raises(InvalidInput):
         res.to_pandas("tall")
@@ -281,7 +295,7 @@ def test_simulate_takes_a_dict_and_saves(tmp_path: Path) -> None:
     res.save_npz(str(tmp_path / "r.npz"))
     data = np.load(tmp_path / "r.npz")
     np.testing.assert_array_equal(data["t"], res.t)
-    np.testing.assert_array_equal(data["robot1_s"], res.signal("s", robot=1))
+    np.testing.assert_array_equal(data["s.1"], res.signal("s", robot=1))
 
 
 def test_io_and_dependency_errors_are_netrobots_errors(tmp_path: Path) -> None:
