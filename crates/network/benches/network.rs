@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use netrobots_dde::{Integrator, Params, StepOutcome};
-use netrobots_sim::{Network, Plan, validate_value};
+use netrobots_network::{Network, Plan, validate_value};
 use serde_json::{Value, json};
 
 fn scenario() -> Value {

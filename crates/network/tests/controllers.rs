@@ -6,12 +6,13 @@ mod common;
 
 use nalgebra::{DMatrix, DVector};
 use netrobots_dynamics::{PlanarArm, PlanarArmParams, Robot, Workspace};
-use netrobots_sim::{RunStatus, Scenario, SimResult, simulate};
+use netrobots_experiment::{Run, Status};
+use netrobots_network::{Scenario, simulate};
 use serde_json::{Value, json};
 
-fn run(v: &Value) -> SimResult {
+fn run(v: &Value) -> Run {
     let r = simulate(&Scenario::from_value(v).unwrap()).unwrap();
-    assert_eq!(r.status, RunStatus::Finished, "{:?}", r.warnings);
+    assert_eq!(r.status, Status::Finished, "{:?}", r.warnings);
     r
 }
 
@@ -36,26 +37,26 @@ fn exact_feedback_linearisation_decays_s_per_2_9() {
     v["edges"] = json!({});
     let r = run(&v);
     let model = arm(&[1.2, 1.2], &[1.1, 1.1], &[0.01, 0.02]);
-    let rob = &r.robots[0];
+    let (rob_q, rob_signal) = (common::sig(&r, "q", 0), common::sig(&r, common_signal(&r), 0));
     let kt = [3.0, 4.0];
     let mut mm = DMatrix::zeros(2, 2);
-    let es: Vec<f64> = (0..r.t.len())
+    let es: Vec<f64> = (0..r.t_secs.len())
         .map(|k| {
-            let q = &rob.q[2 * k..2 * k + 2];
-            let s = &rob.signal[2 * k..2 * k + 2];
+            let q = &rob_q[2 * k..2 * k + 2];
+            let s = &rob_signal[2 * k..2 * k + 2];
             model.mass_matrix(q, mm.as_view_mut());
             let sv = DVector::from_column_slice(s);
             0.5 * (sv.transpose() * &mm * &sv)[0]
         })
         .collect();
-    let dt = r.t[1] - r.t[0];
+    let dt = r.t_secs[1] - r.t_secs[0];
     let mut worst: f64 = 0.0;
     // Fourth-order central differences of the recorded samples.
     let d4 =
         |f: &[f64], k: usize| (f[k - 2] - 8.0 * f[k - 1] + 8.0 * f[k + 1] - f[k + 2]) / (12.0 * dt);
-    for k in 2..r.t.len() - 2 {
+    for k in 2..r.t_secs.len() - 2 {
         let de = d4(&es, k);
-        let s = &rob.signal[2 * k..2 * k + 2];
+        let s = &rob_signal[2 * k..2 * k + 2];
         let want = -(kt[0] * s[0] * s[0] + kt[1] * s[1] * s[1]);
         worst = worst.max((de - want).abs() / want.abs().max(1e-3));
     }
@@ -66,28 +67,28 @@ fn exact_feedback_linearisation_decays_s_per_2_9() {
     );
     assert!(worst < 1e-3);
     // and so E_s(t) ≤ E_s(0) exp(−2 min K_t t / max λ_max(M)).
-    let lmax = (0..r.t.len())
+    let lmax = (0..r.t_secs.len())
         .map(|k| {
-            model.mass_matrix(&rob.q[2 * k..2 * k + 2], mm.as_view_mut());
+            model.mass_matrix(&rob_q[2 * k..2 * k + 2], mm.as_view_mut());
             mm.clone().symmetric_eigen().eigenvalues.max()
         })
         .fold(0.0, f64::max);
-    let t_end = *r.t.last().unwrap();
+    let t_end = *r.t_secs.last().unwrap();
     let bound = es[0] * (-2.0 * 3.0 * t_end / lmax).exp();
     eprintln!("E_s(end) = {:.3e} ≤ bound {bound:.3e}", es.last().unwrap());
     assert!(*es.last().unwrap() <= bound);
     // (2.9) for V of (2.8): V̇ = −(q̃̇ᵀ K q̃̇ + q̃ᵀ ΛKΛ q̃) along the run.
     let lam = [2.0, 1.5];
     let mut worst: f64 = 0.0;
-    for k in 2..r.t.len() - 2 {
-        let dv = d4(&r.storage, k);
-        let t = r.t[k];
+    for k in 2..r.t_secs.len() - 2 {
+        let dv = d4(&common::storage(&r), k);
+        let t = r.t_secs[k];
         let qd = [0.2 + 0.3 * t.sin(), 0.3 + 0.2 * (1.5 * t + 1.0).sin()];
         let qdd = [0.3 * t.cos(), 0.3 * (1.5 * t + 1.0).cos()];
         let mut want = 0.0;
         for i in 0..2 {
-            let e = rob.q[2 * k + i] - qd[i];
-            let ed = rob.qd[2 * k + i] - qdd[i];
+            let e = rob_q[2 * k + i] - qd[i];
+            let ed = common::sig(&r, "qd", 0)[2 * k + i] - qdd[i];
             want -= ed * kt[i] * ed + e * lam[i] * kt[i] * lam[i] * e;
         }
         worst = worst.max((dv - want).abs() / want.abs().max(1e-2));
@@ -99,7 +100,7 @@ fn exact_feedback_linearisation_decays_s_per_2_9() {
 /// Agent 1 of ch3.planar4 alone, with exact parameters, started on the trajectory with
 /// `s(0) = 0`: then `s ≡ 0` and `X ≡ X_d` whatever ψ does (J (I − J⁺J) = 0), which holds only
 /// if `a = v̇` exactly (J̇⁺, Ṅ and ψ̇ right); meanwhile the sub-task moves the arm.
-fn redundant_on_trajectory(subtask: Value, t_final: f64) -> (SimResult, PlanarArm) {
+fn redundant_on_trajectory(subtask: Value, t_final: f64) -> (Run, PlanarArm) {
     let (l, m, i) = ([1.2, 0.9, 0.8], [1.1, 0.8, 0.5], [0.012, 0.135, 0.025]);
     let model = arm(&l, &m, &i);
     let q0 = [0.8, 1.2, 0.4];
@@ -144,10 +145,10 @@ fn null_space_term_leaves_the_task_alone_and_the_joint_target_is_reached() {
         json!({"kind": "joint_target", "gain": 20.0, "joints": [0], "target": [1.0]}),
         3.0,
     );
-    let rob = &r.robots[0];
-    let r_max = rob.signal.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+    let (rob_q, rob_signal) = (common::sig(&r, "q", 0), common::sig(&r, common_signal(&r), 0));
+    let r_max = rob_signal.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
     let e_max = r.metrics["tracking_error_peak"];
-    let q11: Vec<f64> = (0..r.t.len()).map(|k| rob.q[3 * k]).collect();
+    let q11: Vec<f64> = (0..r.t_secs.len()).map(|k| rob_q[3 * k]).collect();
     eprintln!(
         "joint target: max |r| {r_max:.2e}, max |X − X_d| {e_max:.2e}, q11 {:.4} -> {:.4}",
         q11[0],
@@ -166,15 +167,15 @@ fn null_space_term_leaves_the_task_alone_and_the_joint_target_is_reached() {
 #[test]
 fn det_jjt_subtask_keeps_the_task_and_raises_manipulability() {
     let (r, model) = redundant_on_trajectory(json!({"kind": "det_jjt", "gain": 1.0}), 3.0);
-    let rob = &r.robots[0];
-    let r_max = rob.signal.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+    let (rob_q, rob_signal) = (common::sig(&r, "q", 0), common::sig(&r, common_signal(&r), 0));
+    let r_max = rob_signal.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
     let mut ws = Workspace::new(&model);
-    let w0 = model.manipulability(&rob.q[..3], &mut ws);
-    let n = r.t.len();
-    let w1 = model.manipulability(&rob.q[3 * (n - 1)..3 * n], &mut ws);
+    let w0 = model.manipulability(&rob_q[..3], &mut ws);
+    let n = r.t_secs.len();
+    let w1 = model.manipulability(&rob_q[3 * (n - 1)..3 * n], &mut ws);
     // and without the sub-task, for comparison
     let (r0, _) = redundant_on_trajectory(json!({"kind": "det_jjt", "gain": 0.0}), 3.0);
-    let w1_free = model.manipulability(&r0.robots[0].q[3 * (n - 1)..3 * n], &mut ws);
+    let w1_free = model.manipulability(&common::sig(&r0, "q", 0)[3 * (n - 1)..3 * n], &mut ws);
     eprintln!(
         "det_jjt: max |r| {r_max:.2e}, manipulability {w0:.4} -> {w1:.4} (without sub-task {w1_free:.4})"
     );
@@ -194,11 +195,11 @@ fn human_input_keeps_errors_bounded_and_they_recover() {
         json!({"times": [0.0, 1.0, 1.1, 3.0, 3.1], "values": [[0,0],[0,0],[8,4],[8,4],[0,0]]});
     let r = run(&v);
     assert_eq!(r.storage_name, "2.24");
-    let during: f64 = (0..r.t.len())
-        .filter(|&k| r.t[k] > 1.0 && r.t[k] < 3.1)
-        .map(|k| r.storage[k])
+    let during: f64 = (0..r.t_secs.len())
+        .filter(|&k| r.t_secs[k] > 1.0 && r.t_secs[k] < 3.1)
+        .map(|k| common::storage(&r)[k])
         .fold(0.0, f64::max);
-    let end = *r.storage.last().unwrap();
+    let end = *common::storage(&r).last().unwrap();
     let m = &r.metrics;
     eprintln!("human: storage peak during push {during:.3}, at end {end:.3}; {m:?}");
     assert!(m["tracking_error_peak"].is_finite() && m["tracking_error_peak"] < 2.0);
@@ -231,16 +232,21 @@ fn human_input_with_delays_theorem_2_4_stays_bounded() {
         json!({"times": [0.0, 1.0, 1.1, 3.0, 3.1], "values": [[0,0],[0,0],[8,4],[8,4],[0,0]]});
     let r = run(&v);
     assert_eq!(r.storage_name, "2.30");
-    let during: f64 = (0..r.t.len())
-        .filter(|&k| r.t[k] > 1.0 && r.t[k] < 3.1)
-        .map(|k| r.storage[k])
+    let during: f64 = (0..r.t_secs.len())
+        .filter(|&k| r.t_secs[k] > 1.0 && r.t_secs[k] < 3.1)
+        .map(|k| common::storage(&r)[k])
         .fold(0.0, f64::max);
-    let end = *r.storage.last().unwrap();
+    let end = *common::storage(&r).last().unwrap();
     eprintln!(
         "human with delays: storage peak during push {during:.3}, at end {end:.3}; {:?}",
         r.metrics
     );
-    assert!(r.storage.iter().all(|x| x.is_finite() && *x >= 0.0));
+    assert!(common::storage(&r).iter().all(|x| x.is_finite() && *x >= 0.0));
     assert!(r.metrics["tracking_error_peak"] < 2.0);
     assert!(end < 0.2 * during);
+}
+
+/// The exchanged signal's name: `s` (joint space) or `r` (task space).
+fn common_signal(r: &Run) -> &'static str {
+    if r.signal("s", Some(0)).is_some() { "s" } else { "r" }
 }

@@ -8,7 +8,7 @@ use std::alloc::{GlobalAlloc, Layout as AllocLayout, System as SysAlloc};
 use std::cell::Cell;
 
 use netrobots_dde::{Integrator, Params, StepOutcome};
-use netrobots_sim::{Network, validate_value};
+use netrobots_network::{Network, validate_value};
 use serde_json::{Value, json};
 
 struct Counting;

@@ -4,7 +4,8 @@
 
 mod common;
 
-use netrobots_sim::{RunStatus, Scenario, SimError, simulate, validate_value};
+use netrobots_experiment::Status;
+use netrobots_network::{Scenario, SimError, simulate, validate_value};
 use serde_json::{Value, json};
 
 #[test]
@@ -13,7 +14,7 @@ fn absurd_gain_diverges_with_a_status() {
     v["robots"][0]["controller"]["K_t"] = json!(1e9);
     let r = simulate(&Scenario::from_value(&v).unwrap()).unwrap();
     match &r.status {
-        RunStatus::Diverged { t, reason } => {
+        Status::Diverged { t_secs: t, reason } => {
             eprintln!("diverged at {t}: {reason}");
             assert!(*t < 1.0 && reason.contains("robot 0"), "{reason}");
         }
@@ -34,8 +35,9 @@ fn out_of_reach_target_reports_the_singular_jacobian() {
     let r = simulate(&Scenario::from_value(&v).unwrap()).unwrap();
     eprintln!("{:?} {:?}", r.status, r.warnings);
     match &r.status {
-        RunStatus::Diverged { reason, .. } => assert!(reason.contains("singular"), "{reason}"),
-        RunStatus::Finished => assert!(r.warnings.iter().any(|w| w.contains("singular"))),
+        Status::Diverged { reason, .. } => assert!(reason.contains("singular"), "{reason}"),
+        Status::Finished => assert!(r.warnings.iter().any(|w| w.contains("singular"))),
+        s => panic!("{s:?}"),
     }
 }
 
@@ -130,9 +132,9 @@ fn random_mutations_never_panic() {
                     return Ok(None);
                 }
                 let r = simulate(&plan.scenario).expect("a validated scenario runs");
-                if r.status == RunStatus::Finished {
+                if r.status == Status::Finished {
                     assert!(
-                        r.storage.iter().all(|x| x.is_finite()),
+                        common::storage(&r).iter().all(|x| x.is_finite()),
                         "NaN reported as finished"
                     );
                     assert!(

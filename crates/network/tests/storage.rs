@@ -4,21 +4,22 @@
 
 mod common;
 
-use netrobots_sim::{RunStatus, Scenario, SimResult, simulate};
+use netrobots_experiment::{Run, Status};
+use netrobots_network::{Scenario, simulate};
 use serde_json::{Value, json};
 
-fn run(v: &Value) -> SimResult {
+fn run(v: &Value) -> Run {
     let r = simulate(&Scenario::from_value(v).unwrap()).unwrap();
-    assert_eq!(r.status, RunStatus::Finished, "{:?}", r.warnings);
+    assert_eq!(r.status, Status::Finished, "{:?}", r.warnings);
     r
 }
 
 /// Largest rise over any earlier value, relative to V(0).
-fn check_non_increasing(r: &SimResult, name: &str, rel_tol: f64) {
+fn check_non_increasing(r: &Run, name: &str, rel_tol: f64) {
     assert_eq!(r.storage_name, name);
-    let v0 = r.storage[0];
+    let v0 = common::storage(&r)[0];
     let rise = r.metrics["storage_max_increase"];
-    let last = *r.storage.last().unwrap();
+    let last = *common::storage(&r).last().unwrap();
     eprintln!(
         "{name}: V(0) = {v0:.6}, V(end) = {last:.6}, largest rise {rise:.3e} ({:.3e} of V(0))",
         rise / v0
@@ -135,7 +136,7 @@ fn negative_control_an_unbalanced_graph_can_raise_2_15() {
     v["robots"][2]["q0"] = json!([0.2, 0.3]);
     let r = run(&v);
     assert!(r.warnings.iter().any(|w| w.contains("not balanced")));
-    assert!(r.metrics["storage_max_increase"] > 1e-3 * r.storage[0]);
+    assert!(r.metrics["storage_max_increase"] > 1e-3 * common::storage(&r)[0]);
 }
 
 #[test]

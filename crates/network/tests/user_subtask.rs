@@ -2,10 +2,13 @@
 //! the Rust form ([`SubtaskPsi`]) must drive a redundant arm exactly as the built-in joint target
 //! does when they describe the same potential — three code paths, one trajectory.
 
+mod common;
+
 use std::sync::Arc;
 
-use netrobots_sim::validate::{SubtaskPlan, SubtaskPsi};
-use netrobots_sim::{RunControl, Scenario, SimResult, simulate, simulate_plan, validate};
+use netrobots_network::validate::{SubtaskPlan, SubtaskPsi};
+use netrobots_experiment::{Control, Experiment, Run};
+use netrobots_network::{Scenario, simulate, validate};
 use serde_json::{Value, json};
 
 /// Agent 1 of ch3.planar4 tracking a circle, with the given sub-task.
@@ -24,15 +27,14 @@ fn scenario(subtask: Value) -> Value {
     })
 }
 
-fn run(v: &Value) -> SimResult {
+fn run(v: &Value) -> Run {
     simulate(&Scenario::from_value(v).expect("valid scenario")).expect("runs")
 }
 
-fn max_diff(a: &SimResult, b: &SimResult) -> f64 {
-    a.robots[0]
-        .q
+fn max_diff(a: &Run, b: &Run) -> f64 {
+    common::sig(a, "q", 0)
         .iter()
-        .zip(&b.robots[0].q)
+        .zip(common::sig(b, "q", 0))
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max)
 }
@@ -100,7 +102,7 @@ fn rust_subtask_equals_the_joint_target() {
             gain: 20.0,
             psi: Arc::new(PullFirstJoint { exact_rate }),
         });
-        let custom = simulate_plan(&plan, &mut RunControl::default()).unwrap();
+        let custom = plan.run(&mut Control::default()).unwrap();
         // The exact rate reproduces the built-in path; the central difference of a linear ψ is
         // exact up to rounding.
         let tol = if exact_rate { 1e-12 } else { 1e-7 };
@@ -132,7 +134,7 @@ fn quadratic_weights_are_checked() {
         ),
     ] {
         let v = scenario(json!({"kind": "quadratic", "weights": weights, "center": center}));
-        let err = netrobots_sim::validate_value(&v).unwrap_err();
+        let err = netrobots_network::validate_value(&v).unwrap_err();
         assert_eq!(err.path(), path, "{err}");
     }
 }

@@ -2,7 +2,7 @@
 
 mod common;
 
-use netrobots_sim::{Scenario, SimError, normalize::normalized, validate_value};
+use netrobots_network::{Scenario, SimError, normalize::normalized, validate_value};
 use serde_json::{Value, json};
 
 fn err_path(v: &Value) -> (String, String) {

@@ -107,29 +107,16 @@ fn bad_runs_get_a_status_and_the_others_finish() {
     let out = sweep(&base, &rs, &SweepOptions::default(), &control, Some(2)).unwrap();
     assert_eq!(control.done.load(Ordering::Relaxed), 5);
     assert_eq!(out[0].status, "finished");
+    // Every bad run is "invalid" (one of the fixed words), its message in `reason`.
+    assert!(out[1..].iter().all(|o| o.status == "invalid"), "{out:?}");
+    let reason = |i: usize| out[i].reason.clone().unwrap_or_default();
     assert_eq!(
-        out[1].status,
-        "invalid: path edges.1->3.delay.value does not exist (no field 1->3 in edges)"
+        reason(1),
+        "path edges.1->3.delay.value does not exist (no field 1->3 in edges)"
     );
-    assert!(
-        out[2]
-            .status
-            .starts_with("invalid: edges.1->2.delay.value: -0.1"),
-        "{}",
-        out[2].status
-    );
-    assert!(
-        out[3]
-            .status
-            .contains("index 7 out of range: robots.0.q0 has 2"),
-        "{}",
-        out[3].status
-    );
-    assert!(
-        out[4].status.contains("dt is 0.001, it has no fields"),
-        "{}",
-        out[4].status
-    );
+    assert!(reason(2).starts_with("edges.1->2.delay.value: -0.1"), "{}", reason(2));
+    assert!(reason(3).contains("index 7 out of range: robots.0.q0 has 2"), "{}", reason(3));
+    assert!(reason(4).contains("dt is 0.001, it has no fields"), "{}", reason(4));
     assert!(
         out[1..]
             .iter()
@@ -185,11 +172,9 @@ fn set_point_documents_sweep_over_the_architecture() {
     assert!(out[0].diverged_at.unwrap() < 20.0);
     assert_eq!(out[1].status, "finished", "{:?}", out[1]);
     assert!(out[1].metrics["final_error"] < 1e-2, "{:?}", out[1].metrics);
-    assert!(
-        out[2].status.starts_with("invalid: setpoint.architecture"),
-        "{}",
-        out[2].status
-    );
+    assert_eq!(out[2].status, "invalid");
+    let reason = out[2].reason.as_deref().unwrap_or_default();
+    assert!(reason.starts_with("setpoint.architecture"), "{reason}");
 }
 
 /// Chapter 4 documents too: the `ch4.teleop_damping` pair (human damping, free space) keeps
