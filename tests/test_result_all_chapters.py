@@ -346,7 +346,8 @@ def test_a_document_is_validated_once(name: str, monkeypatch: pytest.MonkeyPatch
 
 
 def test_cancel_flag() -> None:
-    flag = _native.CancelFlag()
+    assert netrobots.CancelFlag is _native.CancelFlag
+    flag = netrobots.CancelFlag()
     assert not flag.is_set()
     flag.set()
     assert flag.is_set()

@@ -149,7 +149,8 @@ def test_stability_map_agrees_with_single_runs(tmp_path) -> None:
 
 def test_shares_on_a_synthetic_table() -> None:
     """A 4 × 4 grid, bound x + y < 3 (6 points inside, all stable but one diverged), stable
-    everywhere with y ≤ 2 except one run whose error grew; two invalid runs."""
+    everywhere with y ≤ 2 except one run whose error grew; two invalid runs; one cancelled run
+    (outside the grid's answer: it counts in neither share)."""
     rows = []
     for x in range(4):
         for y in range(4):
@@ -161,11 +162,13 @@ def test_shares_on_a_synthetic_table() -> None:
             if (x, y) == (2, 2):
                 late = 1.0  # finished, but its error grew to its peak: not stable
             if (x, y) in ((1, 3), (3, 1)):
-                status = "invalid: refused"
+                status = "invalid"
             rows.append({"x": float(x), "y": float(y), "status": status, "error_after_half": late,
                          "peak_error": max(1.0, late)})
+    rows.append({"x": 0.5, "y": 0.5, "status": "cancelled", "error_after_half": 0.01, "peak_error": 1.0})
     table = pd.DataFrame(rows)
     cats = st.classify(table)
+    assert cats.iloc[-1] == "cancelled"
     assert cats[(table.x == 2) & (table.y == 2)].item() == "not converged"
     assert (cats == "invalid").sum() == 2
     shares = st.stability_map(table, "x", "y", bound=lambda x, y: x + y < 3)

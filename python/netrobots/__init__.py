@@ -14,7 +14,7 @@ The robot models:
 
 from __future__ import annotations
 
-from netrobots._native import MAX_DOF, Graph, Omni, PlanarArm, RobotModel, __version__
+from netrobots._native import MAX_DOF, CancelFlag, Graph, Omni, PlanarArm, RobotModel, __version__
 from netrobots._presets import list_presets, preset
 from netrobots.errors import FieldError, InvalidInput, MissingDependency, NetRobotsError, SimulationError
 from netrobots.result import Result, SignalInfo, simulate
@@ -24,6 +24,7 @@ from netrobots.sweep import grid, log_uniform, normal, sweep, truncated_normal, 
 
 __all__ = [
     "MAX_DOF",
+    "CancelFlag",
     "FieldError",
     "Graph",
     "InvalidInput",

@@ -12,6 +12,8 @@ _FloatArray: TypeAlias = npt.NDArray[np.float64]
 
 __version__: str
 MAX_DOF: int
+MAX_DEPTH: int
+MAX_THREADS: int
 
 @disjoint_base
 class RobotModel:
@@ -219,7 +221,7 @@ def simulate(
     ...
 
 def sweep_chunk(
-    base: dict[str, Any] | Validated,
+    base: dict[str, Any],
     runs: list[list[tuple[str, object]]],
     threads: int | None = None,
     *,

@@ -439,8 +439,8 @@ def simulate(
 ) -> Result:
     """Run a scenario (a :class:`Scenario` or a dict) with the native engine; every chapter
     gives a :class:`Result`. Every 0.5 simulated s the run checks ``cancel`` (a
-    ``netrobots._native.CancelFlag``: once set, the run stops with status ``"cancelled"``) and
-    calls ``progress(t)``. On Ctrl-C it raises ``KeyboardInterrupt`` whose ``result`` is the
+    :class:`netrobots.CancelFlag`, settable from any thread or from ``progress``: once set, the run
+    stops with status ``"cancelled"`` and keeps what it recorded) and calls ``progress(t)``. On Ctrl-C it raises ``KeyboardInterrupt`` whose ``result`` is the
     partial :class:`Result` (status ``"cancelled"``)."""
     sc = scenario if isinstance(scenario, Scenario) else Scenario(scenario)
     try:

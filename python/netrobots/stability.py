@@ -220,7 +220,8 @@ def _rule(columns: Sequence[str]) -> tuple[str, tuple[str, ...], tuple[str, ...]
 
 def classify(table: Any, threshold: float = STABLE_THRESHOLD) -> Any:
     """Each run's category, a pandas Series of ``"stable"``, ``"not converged"``, ``"diverged"``,
-    ``"invalid"`` (``invalid: …`` or ``error: …`` statuses: no run was made).
+    ``"invalid"`` (status ``"invalid"`` or ``"error"``: no run was made) or ``"cancelled"`` (the
+    run was stopped before its end: no verdict).
 
     *Stable* means ``status == "finished"`` and the late error is below ``threshold`` (default
     0.2) times the run's peak error, with (late, peak):
@@ -245,6 +246,7 @@ def classify(table: Any, threshold: float = STABLE_THRESHOLD) -> Any:
     out = pd.Series("not converged", index=df.index, dtype=object)
     out[status.str.startswith("invalid") | status.str.startswith("error")] = "invalid"
     out[status == "diverged"] = "diverged"
+    out[status == "cancelled"] = "cancelled"
     ok = (status == "finished") & np.isfinite(late) & np.isfinite(peak) & (late < threshold * peak)
     out[ok] = "stable"
     return out.iloc[0] if single else out
@@ -298,7 +300,9 @@ def shares(stable: Sequence[bool] | np.ndarray, inside: Sequence[bool] | np.ndar
     return MapShares(bound_stable, stable_missed)
 
 
-_COLOURS = {"stable": "#4caf50", "not converged": "#ffc107", "diverged": "#e53935", "invalid": "#9e9e9e"}
+_COLOURS = {"stable": "#4caf50", "not converged": "#ffc107", "diverged": "#e53935", "invalid": "#9e9e9e",
+            "cancelled": "#d7d7d7"}  # fmt: skip
+_NO_VERDICT = ("invalid", "cancelled")
 
 
 def _use_log(values: np.ndarray) -> bool:
@@ -340,11 +344,11 @@ def stability_map(
     :class:`MapShares` ``(bound_stable, stable_missed)``.
 
     - ``metric=None``: each run coloured by its category (:func:`classify`: stable, not converged,
-      diverged, invalid); ``metric="name"``: coloured by that metric (log scale when it spans
+      diverged, invalid, cancelled); ``metric="name"``: coloured by that metric (log scale when it spans
       decades), diverged runs marked ×, stable runs outlined.
     - ``bound(x, y) → bool``: the sufficient condition's region (called on numpy arrays, else
       point by point); its boundary is drawn on a fine grid over the plotted range, and the two
-      shares are computed over the table's runs (``invalid`` runs count in neither).
+      shares are computed over the table's runs (``invalid`` and ``cancelled`` runs count in neither).
     - ``ax``: draw into these axes; ``out``: save the figure as a PNG there (with ``ax=None``, a
       new figure is made and closed after saving). ``threshold``: as in :func:`classify`.
     Axes are logarithmic when a column's positive values span more than a factor 20."""
@@ -355,7 +359,7 @@ def stability_map(
         raise InvalidInput(f"stability_map: metric {metric!r} is not a column of the table")
     cats = classify(table, threshold)
     xs, ys = table[x].to_numpy(dtype=float), table[y].to_numpy(dtype=float)
-    valid = (cats != "invalid").to_numpy()
+    valid = (~cats.isin(_NO_VERDICT)).to_numpy()
     stable = (cats == "stable").to_numpy()
     inside = _evaluate(bound, xs, ys) if bound is not None else np.zeros_like(stable)
     result = shares(stable, inside, valid) if bound is not None else MapShares(math.nan, math.nan)
@@ -395,7 +399,7 @@ def stability_map(
         handles = [Patch(color=_COLOURS[c], label=f"{c} ({int((cats == c).sum())})") for c in order if (cats == c).any()]
     else:
         vals = table[metric].to_numpy(dtype=float)
-        finite = vals[np.isfinite(vals) & (cats.to_numpy() != "invalid")]
+        finite = vals[np.isfinite(vals) & valid]
         pos = finite[finite > 0]
         norm = (LogNorm(vmin=max(pos.min(), pos.max() * 1e-12), vmax=pos.max())
                 if pos.size and pos.max() / max(pos.min(), 1e-300) > 100 else
