@@ -86,11 +86,13 @@ def test_invalid_input_is_structured() -> None:
                                                 "a delay's rate must stay below 1")  # fmt: skip
     assert err.errors == [FieldError(err.path, err.value, err.reason)]
     many = [FieldError("dt", "-1", "must be positive"), FieldError("t_final", "0", "must be positive")]
-    err = InvalidInput("x", path="dt", value="-1", reason="must be positive", errors=many)
+    err = InvalidInput(path="dt", value="-1", reason="must be positive", errors=many)
     assert str(err) == "dt: -1: must be positive" and err.errors == many
+    err = InvalidInput("file.toml: dt: -1: must be positive", path="dt", value="-1", reason="must be positive")
+    assert str(err) == "file.toml: dt: -1: must be positive" and err.path == "dt"
     err = InvalidInput(errors=many)
     assert err.path == "dt" and err.errors == many
-    back = pickle.loads(pickle.dumps(InvalidInput("m", path="a.b", value="[1, 2]", reason="has 2 entries: needs 3")))
+    back = pickle.loads(pickle.dumps(InvalidInput(path="a.b", value="[1, 2]", reason="has 2 entries: needs 3")))
     assert (back.path, back.value, back.reason, str(back)) == ("a.b", "[1, 2]", "has 2 entries: needs 3",
                                                                "a.b: [1, 2]: has 2 entries: needs 3")  # fmt: skip
     assert InvalidInput("no structure here").reason == "no structure here"

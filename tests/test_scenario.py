@@ -194,6 +194,7 @@ def test_toml_errors_name_file_field_and_value(tmp_path: Path, old: str, new: st
     assert str(path) in msg
     for name in names:
         assert name.lower() in msg.lower(), (name, msg)
+    assert err.value.path.startswith(names[0].split(".")[0]) and err.value.reason  # the field's, not the file's
     assert isinstance(err.value, NetRobotsError) and isinstance(err.value, ValueError)
 
 

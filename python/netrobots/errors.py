@@ -54,7 +54,8 @@ class InvalidInput(NetRobotsError, ValueError):
 
     ``InvalidInput(message, *, path="", value="", reason="", errors=None)``: when ``path``,
     ``value`` and ``reason`` are all empty they are read from a ``"path: value: reason"``
-    message (or from ``errors[0]`` when given); ``errors`` defaults to that one field."""
+    message (or from ``errors[0]`` when given); ``errors`` defaults to that one field. The
+    message is ``str(err)``; without one it is ``"{path}: {value}: {reason}"``."""
 
     path: str
     value: str
@@ -73,15 +74,13 @@ class InvalidInput(NetRobotsError, ValueError):
         listed = [FieldError(*(str(part) for part in e)) for e in errors] if errors else []
         if path or value or reason:
             first = FieldError(str(path), str(value), str(reason))
-            message = _join(first)
         elif listed:
             first = listed[0]
-            message = str(message) or _join(first)
         else:
             first = _parse(str(message))
         if not listed or listed[0] != first:
             listed.insert(0, first)
-        super().__init__(str(message))
+        super().__init__(str(message) or _join(first))
         self.path, self.value, self.reason = first
         self.errors = listed
 

@@ -204,8 +204,9 @@ class Scenario:
     def _from_loaded(cls, data: dict[str, Any], source: str) -> Scenario:
         try:
             return cls(data, _source=source)
-        except InvalidInput as err:
-            raise InvalidInput(f"{source}: {err}") from None
+        except InvalidInput as err:  # the message names the file; path/value/reason stay the field's
+            raise InvalidInput(f"{source}: {err}", path=err.path, value=err.value, reason=err.reason,
+                               errors=err.errors) from None  # fmt: skip
 
     # --- serialization ------------------------------------------------------------------------
 
