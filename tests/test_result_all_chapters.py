@@ -93,7 +93,7 @@ def recorded(res: Result, name: str) -> list[int | None]:
 
 
 def samples(sc: Scenario) -> int:
-    return round(sc.get("t_final") / (sc.get("dt") * sc.get("record_every"))) + 1
+    return int(round(sc.get("t_final") / (sc.get("dt") * sc.get("record_every")))) + 1
 
 
 def rise(v: np.ndarray) -> float:
