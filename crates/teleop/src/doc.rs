@@ -51,6 +51,7 @@ use netrobots_experiment::check::{
 };
 use netrobots_experiment::spec::{one, one_u64};
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use nalgebra::DMatrix;
 use netrobots_dde::{Delay, DelayModel};
@@ -386,8 +387,9 @@ pub struct TeleopPlan {
     pub doc: TeleopDoc,
     /// The same with every default filled in (`q0`, `qd0`, `base`, canonical `theta0`, …).
     pub normalized: TeleopDoc,
-    /// The recorded force trace when `human.file` is given (read once, at validation).
-    trace: Option<ForceTrace>,
+    /// The physics' input, built once (robot models are shared, so each run clones it
+    /// cheaply).
+    scenario: TeleopScenario,
     /// The gain checks (Theorems 4.2, 4.3, (4.29)).
     pub gains: GainReport,
     /// Gain warnings and static reachability warnings.
@@ -405,10 +407,10 @@ fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
 
 /// The model of `robots.<i>` as a boxed robot (validated by [`build_concrete_model`], which names the
 /// offending field), and the planar arm itself when it is one (for ERRATA 7's convention).
-fn build_box(i: usize, spec: &ModelSpec) -> Result<(Box<dyn Robot>, Option<PlanarArm>), SimError> {
+fn build_arc(i: usize, spec: &ModelSpec) -> Result<(Arc<dyn Robot>, Option<PlanarArm>), SimError> {
     Ok(match build_concrete_model(i, spec)? {
-        BuiltModel::Planar(arm) => (Box::new(arm.clone()), Some(arm)),
-        BuiltModel::Omni(omni) => (Box::new(omni), None),
+        BuiltModel::Planar(arm) => (Arc::new(arm.clone()), Some(arm)),
+        BuiltModel::Omni(omni) => (Arc::new(omni), None),
     })
 }
 
@@ -419,7 +421,7 @@ fn arm(
     nt_expected: Option<usize>,
 ) -> Result<(ArmConfig, TeleopRobot), SimError> {
     let p0 = format!("robots.{i}");
-    let (robot, planar) = build_box(i, &spec.model)?;
+    let (robot, planar) = build_arc(i, &spec.model)?;
     let (n, nt, p) = (robot.dof(), robot.task_dim(), robot.n_params());
     if let Some(m) = nt_expected
         && m != nt
@@ -803,63 +805,6 @@ fn environment(spec: &EnvironmentSpec, nt: usize) -> Result<Environment, SimErro
     })
 }
 
-/// Maps a field path of `netrobots_teleop` (`slave.subtasks[0].limits[1]`, `human.k_d`, …) to
-/// the format's path (`robots.1.subtasks.0.limits.1`, `teleop.human.k_d`).
-fn format_path(field: &str) -> String {
-    let dotted = field.replace('[', ".").replace(']', "");
-    let (head, rest) = match dotted.find('.') {
-        Some(k) => dotted.split_at(k),
-        None => (dotted.as_str(), ""),
-    };
-    let rest = rest
-        .replace(".q0_rad", ".q0")
-        .replace(".qd0_radps", ".qd0")
-        .replace(".base_m", ".base")
-        .replace(".theta_hat0", ".theta0")
-        .replace(".k_s", ".K")
-        .replace(".gamma", ".Gamma")
-        .replace(".at_m", ".at")
-        .replace(".center_m", ".center")
-        .replace(".point_m", ".point")
-        .replace(".target_m", ".target")
-        .replace(".k_f_n", ".K_f")
-        .replace(".stiffness_n_per_m", ".stiffness")
-        .replace(".damping_ns_per_m", ".damping");
-    let base = match head {
-        "master" => "robots.0",
-        "slave" => "robots.1",
-        "human" => "teleop.human",
-        "environment" => "teleop.environment",
-        "lambda" => "teleop.lambda",
-        "k_r" => "teleop.k_r",
-        "k_j" => "teleop.K_J",
-        "dt_secs" => "dt",
-        "t_final_secs" => "t_final",
-        "record_every" => "record_every",
-        "min_manipulability" => "teleop.min_manipulability",
-        "warn_manipulability" => "teleop.warn_manipulability",
-        "max_abs_state" => "teleop.max_abs_state",
-        other => other,
-    };
-    format!("{base}{rest}")
-}
-
-/// A `netrobots_teleop` error as a [`SimError`] naming the format's path.
-fn teleop_error(e: TeleopError) -> SimError {
-    match e {
-        TeleopError::Invalid {
-            field,
-            value,
-            reason,
-        } => SimError::Invalid {
-            path: format_path(&field),
-            value,
-            reason,
-        },
-        TeleopError::Dde(e) => SimError::Integrator(e),
-    }
-}
-
 /// A `netrobots_teleop` error after validation: a fault of the engine, not of the input.
 fn teleop_fault(e: TeleopError) -> SimError {
     match e {
@@ -958,29 +903,25 @@ fn build(
     Ok((sc, norm))
 }
 
-/// Every semantic check of a teleoperation scenario (each failure names the field path); the
-/// physics' own setup (`TeleopSim::new`) runs too, so a plan that validates also runs.
+/// Every semantic check of a teleoperation scenario, each failure naming the user's field
+/// path (a force trace file is read here, once); the gain checks of Theorems 4.2/4.3 and
+/// (4.29) and the static reachability warnings come with the plan.
 pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
     let trace = read_trace_file(doc)?;
-    let (sc, normalized) = build(doc, &trace)?;
-    let sim = TeleopSim::new(sc).map_err(teleop_error)?;
-    let gains = sim.gains().clone();
-    let warnings = sim.result().warnings.clone();
+    let (scenario, normalized) = build(doc, &trace)?;
+    let gains = crate::run::gain_report(&scenario);
+    let mut warnings = gains.warnings.clone();
+    warnings.extend(crate::run::reach_warnings(&scenario));
     Ok(TeleopPlan {
         doc: doc.clone(),
         normalized,
-        trace,
+        scenario,
         gains,
         warnings,
     })
 }
 
 impl TeleopPlan {
-    /// The physics' scenario (built afresh: robot models are not `Clone` behind `dyn Robot`).
-    pub fn scenario(&self) -> Result<TeleopScenario, SimError> {
-        Ok(build(&self.doc, &self.trace)?.0)
-    }
-
     /// The storage functional of the theorem that covers this scenario.
     pub fn storage_name(&self) -> &'static str {
         let tp = &self.doc.teleop;
@@ -1023,7 +964,7 @@ impl Experiment for TeleopPlan {
     }
 
     fn start(&self) -> Result<TeleopRun<'_>, SimError> {
-        let sc = self.scenario()?;
+        let sc = self.scenario.clone();
         let first_arrival = sc
             .delay_master_to_slave
             .min_delay_secs()
@@ -1373,19 +1314,5 @@ mod tests {
         let again = validate_teleop_value(&n.to_value()).unwrap();
         assert_eq!(again.normalized, *n);
         assert!(plan.gains.theorem_4_2.as_ref().unwrap().satisfied);
-    }
-
-    #[test]
-    fn format_paths_of_the_physics() {
-        assert_eq!(
-            format_path("slave.subtasks[0].limits[1]"),
-            "robots.1.subtasks.0.limits.1"
-        );
-        assert_eq!(format_path("master.q0_rad"), "robots.0.q0");
-        assert_eq!(
-            format_path("environment.walls[2].point_m"),
-            "teleop.environment.walls.2.point"
-        );
-        assert_eq!(format_path("k_j"), "teleop.K_J");
     }
 }

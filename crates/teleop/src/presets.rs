@@ -100,7 +100,7 @@ fn arm_cfg(
         }
     };
     ArmConfig {
-        robot: Box::new(arm),
+        robot: std::sync::Arc::new(arm),
         base_m: base.to_vec(),
         q0_rad: q0.to_vec(),
         qd0_radps: vec![0.0; n],

@@ -173,6 +173,70 @@ pub struct TeleopResult {
     pub warnings: Vec<String>,
 }
 
+/// The gain checks of Theorems 4.2/4.3 and (4.29) for a scenario (`T̄ = max T1 + max T2`;
+/// Theorem 4.3 is the one that matters with walls, a passive environment or a non-passive
+/// operator).
+pub fn gain_report(sc: &TeleopScenario) -> GainReport {
+    let t_bar = sc.delay_master_to_slave.max_delay_secs() + sc.delay_slave_to_master.max_delay_secs();
+    let k_d = match &sc.human {
+        HumanModel::Damping { k_d } => Some(*k_d),
+        _ => None,
+    };
+    let hard = matches!(
+        sc.environment,
+        Environment::Walls(_) | Environment::Passive { .. }
+    ) || matches!(sc.human, HumanModel::NonPassive { .. });
+    check_gains(sc.lambda, sc.k_r, k_d, t_bar, hard)
+}
+
+/// Static reachability warnings: set-points, and the other arm's initial tip, farther from
+/// an arm's base than the sum of its link lengths (the literal Section 4.5 data).
+pub fn reach_warnings(sc: &TeleopScenario) -> Vec<String> {
+    let reach = |a: &ArmConfig| {
+        (0..a.robot.n_links())
+            .map(|k| a.robot.link_length(k))
+            .sum::<f64>()
+    };
+    let tip = |a: &ArmConfig| {
+        let mut x = vec![0.0; a.robot.task_dim()];
+        a.robot.tip(&a.q0_rad, &mut x);
+        for (xk, bk) in x.iter_mut().zip(&a.base_m) {
+            *xk += bk;
+        }
+        x
+    };
+    let dist = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let (m, s) = (&sc.master, &sc.slave);
+    let (rm, rs) = (reach(m), reach(s));
+    let mut w = Vec::new();
+    if let HumanModel::SpringDamper { schedule, .. } = &sc.human {
+        for (k, sp) in schedule.iter().enumerate() {
+            let d = dist(&sp.target_m, &m.base_m);
+            if d > rm {
+                w.push(format!(
+                    "human set-point {k} {:?} is {d:.3} m from the master base, beyond its reach {rm:.3} m: the master will be driven into its stretched-out singularity",
+                    sp.target_m
+                ));
+            }
+        }
+    }
+    let d = dist(&tip(s), &m.base_m);
+    if d > rm {
+        w.push(format!("the slave's initial tip is {d:.3} m from the master base, beyond the master's reach {rm:.3} m"));
+    }
+    let d = dist(&tip(m), &s.base_m);
+    if d > rs {
+        w.push(format!("the master's initial tip is {d:.3} m from the slave base, beyond the slave's reach {rs:.3} m"));
+    }
+    w
+}
+
 /// A run in progress.
 #[derive(Debug)]
 pub struct TeleopSim {
@@ -220,6 +284,8 @@ impl TeleopSim {
     /// Validates the scenario, builds the delay system and evaluates `t = 0`.
     pub fn new(scenario: TeleopScenario) -> Result<Self, TeleopError> {
         scenario.validate_common()?;
+        let gains = gain_report(&scenario);
+        let static_warnings = reach_warnings(&scenario);
         let TeleopScenario {
             master,
             slave,
@@ -237,16 +303,6 @@ impl TeleopSim {
             warn_manipulability,
             max_abs_state,
         } = scenario;
-        let t_bar = delay_master_to_slave.max_delay_secs() + delay_slave_to_master.max_delay_secs();
-        let k_d = match &human {
-            HumanModel::Damping { k_d } => Some(*k_d),
-            _ => None,
-        };
-        let hard = matches!(
-            environment,
-            Environment::Walls(_) | Environment::Passive { .. }
-        ) || matches!(human, HumanModel::NonPassive { .. });
-        let gains = check_gains(lambda, k_r, k_d, t_bar, hard);
         if let Environment::Walls(ws) = &mut environment {
             for w in ws {
                 let nrm = w.normal.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -344,53 +400,13 @@ impl TeleopSim {
             warned_clearance: false,
             warned_manip: [false; 2],
         };
-        sim.reach_warnings();
+        sim.res.warnings.extend(static_warnings);
         if let Some(st) = sim.check(0.0) {
             sim.done = Some(st);
         } else {
             sim.record(0.0);
         }
         Ok(sim)
-    }
-
-    /// Static reachability warnings: set-points, and the other arm's initial tip, farther from
-    /// an arm's base than the sum of its link lengths (the literal Section 4.5 data).
-    fn reach_warnings(&mut self) {
-        let [m, s] = &self.sys.arms;
-        let reach = |a: &Arm| {
-            (0..a.robot.n_links())
-                .map(|k| a.robot.link_length(k))
-                .sum::<f64>()
-        };
-        let dist = |a: &[f64], b: &[f64]| {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (x - y).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        };
-        let (rm, rs) = (reach(m), reach(s));
-        let mut w = Vec::new();
-        if let HumanModel::SpringDamper { schedule, .. } = &self.sys.human {
-            for (k, sp) in schedule.iter().enumerate() {
-                let d = dist(&sp.target_m, &m.base);
-                if d > rm {
-                    w.push(format!(
-                        "human set-point {k} {:?} is {d:.3} m from the master base, beyond its reach {rm:.3} m: the master will be driven into its stretched-out singularity",
-                        sp.target_m
-                    ));
-                }
-            }
-        }
-        let d = dist(&s.x_tip, &m.base);
-        if d > rm {
-            w.push(format!("the slave's initial tip is {d:.3} m from the master base, beyond the master's reach {rm:.3} m"));
-        }
-        let d = dist(&m.x_tip, &s.base);
-        if d > rs {
-            w.push(format!("the master's initial tip is {d:.3} m from the slave base, beyond the slave's reach {rs:.3} m"));
-        }
-        self.res.warnings.extend(w);
     }
 
     /// The gain checks.

@@ -14,6 +14,8 @@
 //! force `f` gives `F2 = −f`. Both are reported in these conventions.
 
 use nalgebra::DMatrix;
+use std::sync::Arc;
+
 use netrobots_dde::Delay;
 use netrobots_dynamics::Robot;
 
@@ -21,10 +23,10 @@ use crate::error::TeleopError;
 use crate::subtask::WeightedSubTask;
 
 /// One arm of the pair.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct ArmConfig {
     /// The model (any [`Robot`]; the master may be redundant too).
-    pub robot: Box<dyn Robot>,
+    pub robot: Arc<dyn Robot>,
     /// Position of the arm's base in the world frame, metres (length = task dimension).
     pub base_m: Vec<f64>,
     /// Initial joint angles `q_i(0)`, rad.
@@ -184,7 +186,7 @@ pub enum Environment {
 }
 
 /// A complete teleoperation run. Units: SI, angles in radians.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct TeleopScenario {
     /// The master (arm 1), moved by the human.
     pub master: ArmConfig,

@@ -31,6 +31,8 @@
 //! scale). Where `det(J Jᵀ) < 1e-12`, `A` is damped (`J Jᵀ + 1e-6 I`) so nothing becomes
 //! NaN; the run is stopped by the manipulability check long before (see `run`).
 
+use std::sync::Arc;
+
 use nalgebra::DMatrix;
 use netrobots_dde::{ChannelId, Delayed, Outputs, ReaderId, System};
 use netrobots_dynamics::{MAX_TASK, Robot, Workspace, linalg};
@@ -41,7 +43,7 @@ use crate::subtask::SubTaskSet;
 /// One arm with its scratch.
 #[derive(Debug)]
 pub(crate) struct Arm {
-    pub robot: Box<dyn Robot>,
+    pub robot: Arc<dyn Robot>,
     pub n: usize,
     pub nt: usize,
     pub p: usize,
@@ -89,7 +91,7 @@ pub(crate) struct Arm {
 
 impl Arm {
     pub(crate) fn new(
-        robot: Box<dyn Robot>,
+        robot: Arc<dyn Robot>,
         base: Vec<f64>,
         k_s: DMatrix<f64>,
         gamma: Option<DMatrix<f64>>,
