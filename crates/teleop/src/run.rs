@@ -190,8 +190,16 @@ pub fn gain_report(sc: &TeleopScenario) -> GainReport {
 }
 
 /// Static reachability warnings: set-points, and the other arm's initial tip, farther from
-/// an arm's base than the sum of its link lengths (the literal Section 4.5 data).
+/// an arm's base than the sum of its link lengths (the literal Section 4.5 data). None for an
+/// arm whose `q0_rad` or `base_m` has the wrong length (the arm's setup refuses it).
 pub fn reach_warnings(sc: &TeleopScenario) -> Vec<String> {
+    let (m, s) = (&sc.master, &sc.slave);
+    let consistent = |a: &ArmConfig| {
+        a.q0_rad.len() == a.robot.dof() && a.base_m.len() == a.robot.task_dim()
+    };
+    if !(consistent(m) && consistent(s)) {
+        return Vec::new();
+    }
     let reach = |a: &ArmConfig| {
         (0..a.robot.n_links())
             .map(|k| a.robot.link_length(k))
@@ -212,7 +220,6 @@ pub fn reach_warnings(sc: &TeleopScenario) -> Vec<String> {
             .sum::<f64>()
             .sqrt()
     };
-    let (m, s) = (&sc.master, &sc.slave);
     let (rm, rs) = (reach(m), reach(s));
     let mut w = Vec::new();
     if let HumanModel::SpringDamper { schedule, .. } = &sc.human {
