@@ -27,30 +27,35 @@ pub fn channel_delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Option<Del
     let Some(d) = convert_delay(path, spec)? else {
         return Ok(None);
     };
+    check_delay(&d, dt).map_err(|(value, reason)| SimError::invalid(path, value, reason))?;
+    Ok(Some(d))
+}
+
+/// The rule itself, on a built delay: `Err((value, reason))` when it breaks it. The engines
+/// that take a `Delay` from Rust callers (`netrobots_waves::SetpointScenario`) check with it too.
+pub fn check_delay(d: &Delay, dt: f64) -> Result<(), (String, String)> {
     let (lo, hi, rate) = (d.min_delay_secs(), d.max_delay_secs(), d.max_rate());
     // A read exactly one step back lands on a stored node, so `T_min = dt` is allowed.
     if lo < dt * (1.0 - 1e-12) {
-        return Err(SimError::invalid(
-            path,
+        return Err((
             format!("minimum {lo} s"),
             format!("a delay must be at least the step dt = {dt} s at all times"),
         ));
     }
     if rate >= 1.0 {
-        return Err(SimError::invalid(
-            path,
+        return Err((
             format!("max |dT/dt| = {rate}"),
-            "a delay's rate |dT/dt| must stay below 1 (signals must arrive in the order sent)",
+            "a delay's rate |dT/dt| must stay below 1 (signals must arrive in the order sent)"
+                .into(),
         ));
     }
     if hi / dt > MAX_DELAY_STEPS {
-        return Err(SimError::invalid(
-            path,
+        return Err((
             format!("maximum {hi} s"),
             format!("T_max / dt exceeds {MAX_DELAY_STEPS:.0e} steps of history"),
         ));
     }
-    Ok(Some(d))
+    Ok(())
 }
 
 /// As [`channel_delay`] for a channel that must have a delay (Chapters 4 and 5: `why` says

@@ -7,7 +7,7 @@
 
 use std::sync::Arc;
 
-use netrobots_dde::{Delay, DelayModel};
+use netrobots_dde::Delay;
 use netrobots_dynamics::Robot;
 
 use crate::error::WavesError;
@@ -313,22 +313,12 @@ impl SetpointScenario {
                 field: name.into(),
                 why: e.to_string(),
             })?;
-            if d.min_delay_secs() < self.dt_secs * (1.0 - 1e-12) {
-                return Err(WavesError::Invalid {
+            netrobots_experiment::delay::check_delay(d, self.dt_secs).map_err(|(value, why)| {
+                WavesError::Invalid {
                     field: name.into(),
-                    why: format!(
-                        "minimum delay {} s is shorter than dt_secs = {} s",
-                        d.min_delay_secs(),
-                        self.dt_secs
-                    ),
-                });
-            }
-            if d.max_rate() >= 1.0 {
-                return Err(WavesError::Invalid {
-                    field: name.into(),
-                    why: format!("delay rate bound {} must be < 1", d.max_rate()),
-                });
-            }
+                    why: format!("{value}: {why}"),
+                }
+            })?;
         }
         if let Some(tau) = &self.external_torque {
             if tau.dim() != n {
