@@ -33,7 +33,7 @@ def test_run_preset_writes_result_metrics_and_plots(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     data = np.load(out_dir / "result.npz")
     assert data["t"][-1] == 2.0
-    assert data["robot0_q"].shape == (data["t"].size, 3)
+    assert data["q.0"].shape == (data["t"].size, 3)  # to_dict(): {name}.{robot}
     metrics = json.loads((out_dir / "metrics.json").read_text())
     assert metrics["status"] == "finished" and metrics["scenario"] == "ch3.planar4_sync"
     assert "sync_error_peak" in metrics["metrics"]

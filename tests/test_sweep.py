@@ -77,10 +77,11 @@ def test_native_chunk_reports_each_run() -> None:
     seen: list[int] = []
     out = _native.sweep_chunk(base, runs, 2, seed=5, indices=[10, 11, 12, 13, 14], progress=seen.append)
     assert [r["index"] for r in out] == [10, 11, 12, 13, 14]
-    assert out[0]["status"] == "finished" and out[4]["status"] == "finished"
-    assert out[1]["status"].startswith("invalid: path robots.9.controller.K_s does not exist")
-    assert out[2]["status"] == "invalid: edges.1->2.delay.value: NaN: must be finite"
-    assert out[3]["status"].startswith("invalid: edges.1->2.delay") and "soon" in out[3]["status"]
+    status = [sweep_mod._status(r) for r in out]  # (word, reason), whichever way the engine writes it
+    assert status[0] == ("finished", "") and status[4] == ("finished", "")
+    assert status[1][0] == "invalid" and status[1][1].startswith("path robots.9.controller.K_s does not exist")
+    assert status[2] == ("invalid", "edges.1->2.delay.value: NaN: must be finite")
+    assert status[3][0] == "invalid" and status[3][1].startswith("edges.1->2.delay") and "soon" in status[3][1]
     assert sum(seen) == 4  # the engine's runs (the NaN one is answered before)
     again = _native.sweep_chunk(base, runs[4:], 1, seed=5, indices=[14])
     assert again[0]["seed"] == out[4]["seed"] and again[0]["metrics"] == out[4]["metrics"]
@@ -94,10 +95,13 @@ def test_invalid_samples_reported_per_row() -> None:
     sc = netrobots.preset("ch3.planar4_tv").set("t_final", 0.2)
     space = {"edges.*.d": [0.5, 0.9], "edges.*.delay.mean": [0.6, -0.6]}
     df = netrobots.sweep(sc, space, verbose=False)
-    by = {(r["edges.*.d"], r["edges.*.delay.mean"]): r["status"] for _, r in df.iterrows()}
-    assert by[(0.5, 0.6)] == "finished"
-    assert by[(0.9, 0.6)].startswith("invalid: edges.") and "(3.21)" in by[(0.9, 0.6)]
-    assert by[(0.5, -0.6)].startswith("invalid: edges.") and ".delay" in by[(0.5, -0.6)]
+    by = {(r["edges.*.d"], r["edges.*.delay.mean"]): (r["status"], r["reason"]) for _, r in df.iterrows()}
+    assert by[(0.5, 0.6)] == ("finished", "")
+    assert by[(0.9, 0.6)][0] == "invalid"
+    assert by[(0.9, 0.6)][1].startswith("edges.") and "(3.21)" in by[(0.9, 0.6)][1]
+    assert by[(0.5, -0.6)][0] == "invalid"
+    assert by[(0.5, -0.6)][1].startswith("edges.") and ".delay" in by[(0.5, -0.6)][1]
+    assert set(df["status"]) <= set(sweep_mod.STATUSES)
     assert df.loc[df["status"] != "finished", "tracking_error_final"].isna().all()
     assert np.isfinite(df.loc[df["status"] == "finished", "tracking_error_final"]).all()
 

@@ -10,10 +10,17 @@ function.
 Set-point runs (Chapter 5, Figs 5.7–5.10): the configuration q against the set point q_d (with the
 controller state x_c), the torque τ_s applied to the robot, and the storage functional with the
 energy the channels hold and the dissipation ∫K1|u_c|² of (5.8).
+
+Networks of more than ``BIG`` robots (Chapters 2–3) are summarised instead of drawn robot by
+robot: each panel shows the median over the robots, the band they span (10–90 % darker,
+min–max lighter) and the ``WORST`` robots (or edges) by name; per-robot figures (joints of a
+redundant agent, manipulability) are drawn for those robots only. Time series are thinned to at
+most ``MAX_POINTS`` samples per line, and no figure exceeds ``MAX_FIGSIZE`` inches (at 110 dpi).
 """
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -21,9 +28,15 @@ from typing import Any
 import numpy as np
 
 from netrobots.errors import require
-from netrobots.result import Result, SetpointResult
 
-__all__ = ["plot_result"]
+__all__ = ["plot_result", "BIG", "WORST", "MAX_POINTS", "MAX_FIGSIZE"]
+
+BIG = 12  # more robots than this: summarise
+WORST = 3  # robots / edges named in a summary
+MAX_POINTS = 4000  # samples per plotted line
+MAX_FIGSIZE = (12.0, 16.0)  # inches (1320 × 1760 px at 110 dpi)
+_DPI = 110
+_WORST_COLORS = ("tab:red", "tab:orange", "tab:green", "tab:brown", "tab:pink")
 
 
 def _plt() -> Any:
@@ -34,52 +47,265 @@ def _plt() -> Any:
     return plt
 
 
-def _title(result: Result | SetpointResult, what: str) -> str:
+# --- reading a result (the one Result of every chapter; older per-chapter classes too) ------
+
+
+def _kind(r: Any) -> str:
+    kind = getattr(r, "kind", None)
+    if isinstance(kind, str):
+        return kind
+    if type(r).__name__ == "SetpointResult":
+        return "setpoint"
+    return "teleop" if "teleop" in r.scenario.to_dict() else "network"
+
+
+def _new(r: Any) -> bool:
+    return isinstance(getattr(r, "kind", None), str)
+
+
+# the older classes' names: (new name, robot) -> old name
+_OLD_NAMES = {
+    ("setpoint", "storage", None): "total", ("setpoint", "storage.channel", None): "channel",
+    ("setpoint", "storage.dissipated_control", None): "dissipated_control",
+    ("teleop", "X", 0): "x1", ("teleop", "X", 1): "x2", ("teleop", "q", 0): "q1", ("teleop", "q", 1): "q2",
+    ("teleop", "e", 0): "e1", ("teleop", "e", 1): "e2", ("teleop", "ed", 0): "ed1", ("teleop", "ed", 1): "ed2",
+    ("teleop", "F", 0): "f1", ("teleop", "F", 1): "f2",
+    ("teleop", "manipulability", 0): "manipulability_master", ("teleop", "manipulability", 1): "manipulability_slave",
+    ("teleop", "min_clearance", 1): "min_clearance",
+}  # fmt: skip
+
+
+def _sig(r: Any, name: str, robot: int | None = None) -> np.ndarray:
+    """``r.signal(name, robot)`` of the one Result; the same signal of an older class."""
+    if _new(r):
+        return np.asarray(r.signal(name, robot=robot))
+    kind = _kind(r)
+    old = _OLD_NAMES.get((kind, name, robot), name)
+    if kind == "network" and robot is not None:
+        return np.asarray(r.signal(old, robot=robot))
+    return np.asarray(r.signal(old))
+
+
+def _per_robot(r: Any, name: str) -> list[np.ndarray]:
+    return [_sig(r, name, i) for i in range(r.n_robots)]
+
+
+def _title(result: Any, what: str) -> str:
     fig = result.scenario.figure
     head = f"{fig} — " if fig else ""
     return f"{head}{result.scenario.name}: {what}"
 
 
 def _axes(plt: Any, rows: int, *, width: float = 7.0, height: float = 2.0) -> tuple[Any, Any]:
-    fig, axes = plt.subplots(rows, 1, figsize=(width, 0.8 + height * rows), sharex=True, squeeze=False)
+    """``rows`` panels sharing t; the figure is capped at MAX_FIGSIZE (panels shrink)."""
+    rows = max(1, rows)
+    width = min(width, MAX_FIGSIZE[0])
+    total = min(0.8 + height * rows, MAX_FIGSIZE[1])
+    fig, axes = plt.subplots(rows, 1, figsize=(width, total), sharex=True, squeeze=False)
     return fig, axes[:, 0]
 
 
 def _save(plt: Any, fig: Any, out: Path, name: str, saved: list[Path]) -> None:
     path = out / name
+    w, h = fig.get_size_inches()
+    fig.set_size_inches(min(w, MAX_FIGSIZE[0]), min(h, MAX_FIGSIZE[1]))
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=_DPI)
     plt.close(fig)
     saved.append(path)
 
 
-def plot_result(result: Result | SetpointResult, out_dir: str | os.PathLike[str]) -> list[Path]:
-    """Write the standard PNG plots of ``result`` into ``out_dir``; returns their paths."""
+def _stride(t: np.ndarray) -> int:
+    return max(1, math.ceil(t.size / MAX_POINTS))
+
+
+def _band(ax: Any, t: np.ndarray, ys: np.ndarray, names: list[str], worst: list[int], *,
+          color: str = "tab:blue") -> None:
+    """Summary of many series ``ys`` (rows, T) over ``t``: median, 10–90 % and min–max bands,
+    and the rows ``worst`` drawn and named."""
+    step = _stride(t)
+    tt, yy = t[::step], ys[:, ::step]
+    lo, p10, med, p90, hi = np.nanpercentile(yy, [0, 10, 50, 90, 100], axis=0)
+    ax.fill_between(tt, lo, hi, color=color, alpha=0.15, lw=0, label=f"min–max of {ys.shape[0]}")
+    ax.fill_between(tt, p10, p90, color=color, alpha=0.3, lw=0, label="10–90 %")
+    ax.plot(tt, med, color="navy", lw=1.2, label="median")
+    for w, c in zip(worst, _WORST_COLORS):
+        ax.plot(tt, yy[w], color=c, lw=0.8, label=names[w])
+
+
+def _worst(score: np.ndarray, k: int = WORST) -> list[int]:
+    """Indices of the ``k`` largest scores (NaN / inf first: a diverged robot is the worst)."""
+    s = np.where(np.isfinite(score), score, np.inf)
+    return [int(i) for i in np.argsort(-s, kind="stable")[:k]]
+
+
+def _rms(x: np.ndarray) -> np.ndarray:
+    """RMS over time (axis 1) of the norm over the last axis, per row."""
+    x = x.reshape(x.shape[0], x.shape[1], -1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.sqrt(np.nanmean(np.sum(x * x, axis=2), axis=1))
+
+
+def _stack(r: Any, name: str) -> np.ndarray | None:
+    """(N, T, k) of a robot signal, or None when the robots' sizes differ."""
+    arrays = [a.reshape(a.shape[0], -1) for a in _per_robot(r, name)]
+    if len({a.shape for a in arrays}) != 1:
+        return None
+    return np.stack(arrays)
+
+
+def plot_result(result: Any, out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Write the standard PNG plots of ``result`` into ``out_dir``; returns their paths.
+    Networks of more than BIG robots get summary figures (median, band, the WORST named)."""
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     saved: list[Path] = []
-    if isinstance(result, SetpointResult):
+    kind = _kind(result)
+    if kind == "setpoint":
         _setpoint_plots(plt, result, out, saved)
         return saved
-    if "teleop" in result.scenario.to_dict():  # Chapter 4 (netrobots._teleop.TeleopResult)
+    if kind == "teleop":  # Chapter 4
         _teleop_plots(plt, result, out, saved)
         return saved
+    big = result.n_robots > BIG
     if result.scenario.space == "task":
-        _task_plots(plt, result, out, saved)
+        (_task_summary if big else _task_plots)(plt, result, out, saved)
     else:
-        _joint_plots(plt, result, out, saved)
-    _estimates(plt, result, out, saved)
-    _torques(plt, result, out, saved)
+        (_joint_summary if big else _joint_plots)(plt, result, out, saved)
+    if big:
+        _norm_summary(plt, result, out, saved, "theta_hat", "parameter estimates ‖Θ̂_i‖", "‖Θ̂_i‖", "estimates.png")
+        _norm_summary(plt, result, out, saved, "tau", "control torques ‖τ_i‖", "‖τ_i‖", "torques.png")
+    else:
+        _estimates(plt, result, out, saved)
+        _torques(plt, result, out, saved)
     _storage(plt, result, out, saved)
     return saved
+
+
+# --- large networks: summaries -----------------------------------------------------------------
+
+
+def _agents(n: int) -> list[str]:
+    return [f"agent {i + 1}" for i in range(n)]
+
+
+def _joint_summary(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
+    t, qd = r.t, np.asarray(r.desired())
+    q = _stack(r, "q")
+    if q is None:  # pragma: no cover - joint-space networks share the DOF
+        raise ValueError("joint-space robots of different DOF")
+    err = q - qd[None, :, :]
+    worst = _worst(_rms(err))
+    names = _agents(r.n_robots)
+    n = qd.shape[1]
+    fig, axes = _axes(plt, n)
+    step = _stride(t)
+    for k, ax in enumerate(axes):
+        _band(ax, t, q[:, :, k], names, worst)
+        ax.plot(t[::step], qd[::step, k], "k--", lw=1, label="$q_d$")
+        ax.set_ylabel(f"$q_{k + 1}$ [rad]")
+    axes[0].legend(ncol=4, fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, f"joint configuration of {r.n_robots} agents (largest tracking errors named)"),
+                      fontsize=9)
+    _save(plt, fig, out, "joints.png", saved)
+
+    fig, axes = _axes(plt, n)
+    for k, ax in enumerate(axes):
+        _band(ax, t, err[:, :, k], names, worst)
+        ax.set_ylabel(f"$q_{{i,{k + 1}}} - q_{{d,{k + 1}}}$ [rad]")
+    axes[0].legend(ncol=4, fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, "(a) tracking errors"), fontsize=9)
+    _save(plt, fig, out, "tracking.png", saved)
+    _edge_summary(plt, r, q, "joint {k} [rad]", "(b) synchronization errors", out, saved)
+
+
+def _edge_summary(plt: Any, r: Any, y: np.ndarray, ylabel: str, title: str, out: Path, saved: list[Path]) -> None:
+    """Band of y_j − y_i over the edges j → i, the WORST edges named."""
+    edges = r.scenario.edges()
+    if not edges:
+        return
+    step = _stride(r.t)
+    js = np.array([j for j, _ in edges])
+    is_ = np.array([i for _, i in edges])
+    diff = y[js, ::step] - y[is_, ::step]  # (E, T', k)
+    names = [f"{j + 1}→{i + 1}" for j, i in edges]
+    worst = _worst(_rms(diff))
+    t = r.t[::step]
+    fig, axes = _axes(plt, y.shape[2])
+    for k, ax in enumerate(axes):
+        _band(ax, t, diff[:, :, k], names, worst, color="tab:purple")
+        ax.set_ylabel(ylabel.format(k=k + 1, axis="xyz"[k] if k < 3 else k + 1))
+    axes[0].legend(ncol=4, fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, f"{title} over {len(edges)} edges (largest named)"), fontsize=9)
+    _save(plt, fig, out, "sync.png", saved)
+
+
+def _task_summary(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
+    from matplotlib.collections import LineCollection
+
+    t, xd = r.t, np.asarray(r.desired())
+    m = xd.shape[1]
+    scale = float(r.scenario.get("robots.0.controller").get("task_scale", 1.0))
+    unit = "mm" if scale == 1000.0 else ("m" if scale == 1.0 else f"m/{scale:g}")
+    x = _stack(r, "X")
+    assert x is not None  # the task space is shared
+    err = x - xd[None, :, :]
+    worst = _worst(_rms(err))
+    names = _agents(r.n_robots)
+    step = max(1, math.ceil(t.size / 300))  # paths: 300 points per agent
+    fig, ax = plt.subplots(figsize=(6.0, 5.0))
+    ax.add_collection(LineCollection(list(x[:, ::step, :2]), colors="tab:blue", linewidths=0.4, alpha=0.25,
+                                     label=f"{r.n_robots} agents"))
+    ax.plot(x[:, 0, 0], x[:, 0, 1], ".", ms=1.5, color="tab:blue")
+    for w, c in zip(worst, _WORST_COLORS):
+        ax.plot(x[w, ::step, 0], x[w, ::step, 1], color=c, lw=1, label=names[w])
+    ax.plot(xd[:, 0], xd[:, 1], "k--", lw=1, label="$X_d$")
+    ax.autoscale()
+    ax.set_xlabel(f"x [{unit}]")
+    ax.set_ylabel(f"y [{unit}]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=7)
+    ax.set_title(_title(r, "trajectory of the end-effectors (largest tracking errors named)"), fontsize=9)
+    _save(plt, fig, out, "paths.png", saved)
+
+    fig, axes = _axes(plt, m)
+    st = _stride(t)
+    for k, ax in enumerate(axes):
+        _band(ax, t, x[:, :, k], names, worst)
+        ax.plot(t[::st], xd[::st, k], "k--", lw=1, label="$X_d$")
+        ax.set_ylabel(f"{'xyz'[k]} [{unit}]")
+    axes[0].legend(ncol=4, fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(_title(r, "end-effector coordinates"), fontsize=9)
+    _save(plt, fig, out, "task.png", saved)
+    _edge_summary(plt, r, x, "{axis}-axis [" + unit + "]", "synchronization errors per axis", out, saved)
+    _redundant_agents(plt, r, out, saved, worst)
+
+
+def _norm_summary(plt: Any, r: Any, out: Path, saved: list[Path], name: str, what: str, ylabel: str,
+                  file: str) -> None:
+    """Band of the norm of a robot signal over the robots (their sizes may differ)."""
+    norms = np.stack([np.linalg.norm(a.reshape(a.shape[0], -1), axis=1) for a in _per_robot(r, name)])
+    with np.errstate(invalid="ignore"):
+        worst = _worst(np.nanmax(np.abs(norms), axis=1))
+    fig, axes = _axes(plt, 1, height=2.6)
+    _band(axes[0], r.t, norms, _agents(r.n_robots), worst)
+    axes[0].set_ylabel(ylabel)
+    axes[0].set_xlabel("t [s]")
+    axes[0].legend(ncol=3, fontsize=7, loc="upper right")
+    axes[0].set_title(_title(r, f"{what} of {r.n_robots} agents (largest peaks named)"), fontsize=9)
+    _save(plt, fig, out, file, saved)
 
 
 def _edge_label(j: int, i: int) -> str:
     return f"{j + 1}→{i + 1}"
 
 
-def _joint_plots(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
+def _joint_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     t, qd = r.t, r.desired()
     n = qd.shape[1]
     fig, axes = _axes(plt, n)
@@ -117,7 +343,7 @@ def _joint_plots(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
         _save(plt, fig, out, "sync.png", saved)
 
 
-def _task_plots(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
+def _task_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     t, xd = r.t, r.desired()
     m = xd.shape[1]
     scale = float(r.scenario.get("robots.0.controller").get("task_scale", 1.0))
@@ -160,8 +386,14 @@ def _task_plots(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
         axes[0].set_title(_title(r, "synchronization errors per axis"), fontsize=9)
         _save(plt, fig, out, "sync.png", saved)
 
-    for i in range(r.n_robots):
-        q = r.signal("q", robot=i)
+    _redundant_agents(plt, r, out, saved, range(r.n_robots))
+
+
+def _redundant_agents(plt: Any, r: Any, out: Path, saved: list[Path], robots: Any) -> None:
+    """Joint angles (and manipulability, with that sub-task) of the redundant agents in ``robots``."""
+    t, m = r.t, np.asarray(r.desired()).shape[1]
+    for i in robots:
+        q = _sig(r, "q", i)
         if q.shape[1] <= m:
             continue  # not redundant
         fig, axes = _axes(plt, q.shape[1])
@@ -178,16 +410,17 @@ def _task_plots(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
 
         if sub.get("kind") in ("manipulability", "det_jjt"):
             model = r.scenario.model(i)
-            w = np.array([model.manipulability(qq) for qq in q])
+            step = _stride(t)
+            w = np.array([model.manipulability(qq) for qq in q[::step]])
             fig, ax = plt.subplots(figsize=(7.0, 3.0))
-            ax.plot(t, w, lw=1)
+            ax.plot(t[::step], w, lw=1)
             ax.set_xlabel("t [s]")
             ax.set_ylabel(f"$\\sqrt{{\\det J_{i + 1} J_{i + 1}^T}}$")
             ax.set_title(_title(r, f"manipulability of agent {i + 1}"), fontsize=9)
             _save(plt, fig, out, f"manipulability_agent{i + 1}.png", saved)
 
 
-def _estimates(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
+def _estimates(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     fig, axes = _axes(plt, r.n_robots, height=1.6)
     for i, ax in enumerate(axes):
         th = r.signal("theta_hat", robot=i)
@@ -200,7 +433,7 @@ def _estimates(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "estimates.png", saved)
 
 
-def _torques(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
+def _torques(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     # Fig 3.9b plots the synchronizing part J^T τ_s; the result records the whole control torque
     unit = "mN·m" if r.scenario.get("robots.0.model.kind") == "omni" else "N·m"
     fig, axes = _axes(plt, r.n_robots, height=1.6)
@@ -215,7 +448,7 @@ def _torques(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "torques.png", saved)
 
 
-def _storage(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
+def _storage(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     fig, ax = plt.subplots(figsize=(7.0, 3.0))
     ax.plot(r.t, r.storage, lw=1)
     ax.set_xlabel("t [s]")
@@ -224,16 +457,18 @@ def _storage(plt: Any, r: Result, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "storage.png", saved)
 
 
-def _setpoint_plots(plt: Any, r: SetpointResult, out: Path, saved: list[Path]) -> None:
+def _setpoint_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     """Figs 5.7–5.10: (a) configuration q with q_d, (b) the torque applied to the robot."""
-    t, q, qd = r.t, r.signal("q"), r.desired()
+    t, q, qd = r.t, _sig(r, "q", 0), np.asarray(r.desired())
     n = q.shape[1]
     unit = "mN·m" if r.scenario.get("robots.0.model.kind") == "omni" else "N·m"
-    status = "" if r.status == "finished" else f" (diverged at {r.diverged_at:.3g} s)"
+    status = "" if r.diverged_at is None else f" (diverged at {r.diverged_at:.3g} s)"
+    if r.status == "cancelled":
+        status = " (interrupted)"
     fig, axes = _axes(plt, n)
     for k, ax in enumerate(axes):
         ax.plot(t, q[:, k], lw=1.2, label=f"$q_{k + 1}$")
-        ax.plot(t, r.signal("x_c")[:, k], ":", lw=1, label=f"$x_{{c,{k + 1}}}$")
+        ax.plot(t, _sig(r, "x_c")[:, k], ":", lw=1, label=f"$x_{{c,{k + 1}}}$")
         ax.plot(t, qd[:, k], "k--", lw=1, label=f"$q_{{d,{k + 1}}}$")
         ax.set_ylabel(f"joint {k + 1} [rad]")
         ax.legend(ncol=3, fontsize=7, loc="lower right")
@@ -242,7 +477,7 @@ def _setpoint_plots(plt: Any, r: SetpointResult, out: Path, saved: list[Path]) -
     _save(plt, fig, out, "configuration.png", saved)
 
     fig, axes = _axes(plt, n)
-    tau = r.signal("tau")
+    tau = _sig(r, "tau", 0)
     for k, ax in enumerate(axes):
         ax.plot(t, tau[:, k], lw=1)
         ax.set_ylabel(f"$\\tau_{{s,{k + 1}}}$ [{unit}]")
@@ -251,9 +486,9 @@ def _setpoint_plots(plt: Any, r: SetpointResult, out: Path, saved: list[Path]) -
     _save(plt, fig, out, "torque.png", saved)
 
     fig, ax = plt.subplots(figsize=(7.0, 3.2))
-    ax.plot(t, r.signal("total"), lw=1.2, label=f"S ({r.storage_name})")
-    ax.plot(t, r.signal("channel"), lw=1, label="channels")
-    ax.plot(t, r.signal("dissipated_control"), lw=1, label="$\\int K_1 |u_c|^2$")
+    ax.plot(t, _sig(r, "storage"), lw=1.2, label=f"S ({r.storage_name})")
+    ax.plot(t, _sig(r, "storage.channel"), lw=1, label="channels")
+    ax.plot(t, _sig(r, "storage.dissipated_control"), lw=1, label="$\\int K_1 |u_c|^2$")
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=7)
     ax.set_title(_title(r, "storage functional and dissipation"), fontsize=9)
@@ -314,12 +549,12 @@ def _teleop_obstacles_of(r: Any) -> list[dict[str, Any]]:
     return out
 
 
-def _task_vector_panels(plt: Any, r: Any, names: tuple[str, ...], labels: tuple[str, ...], title: str,
+def _task_vector_panels(plt: Any, r: Any, names: tuple[tuple[str, int], ...], labels: tuple[str, ...], title: str,
                         height: float, out: Path, file: str, saved: list[Path]) -> None:
     """One panel per task-space signal, its components as x, y, z lines over time."""
     fig, axes = _axes(plt, len(names), height=height)
-    for ax, name, label in zip(axes, names, labels):
-        sig = r.signal(name)
+    for ax, (name, robot), label in zip(axes, names, labels):
+        sig = _sig(r, name, robot)
         for k in range(sig.shape[1]):
             ax.plot(r.t, sig[:, k], lw=1, label="xyz"[k])
         ax.set_ylabel(label)
@@ -334,7 +569,7 @@ def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     (b) errors e_i and ė_i, (c) slave joint angles with their limits, manipulability, forces,
     storage functionals."""
     t = r.t
-    x1, x2 = r.signal("x1"), r.signal("x2")
+    x1, x2 = _sig(r, "X", 0), _sig(r, "X", 1)
     # (a) paths of the tips in the plane, the scene, and snapshots of the arms (Fig 4.5b / 4.6b)
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 5.0))
     ax = axes[0]
@@ -354,9 +589,9 @@ def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     cmap = plt.get_cmap("viridis")
     for j, k in enumerate(picks):
         color = cmap(j / max(1, len(picks) - 1))
-        pts = _teleop_links(r, 1, r.signal("q2")[k])
+        pts = _teleop_links(r, 1, _sig(r, "q", 1)[k])
         ax.plot(pts[:, 0], pts[:, 1], "-o", ms=2.5, lw=1.2, color=color, label=f"t = {t[k]:.0f} s")
-        mp = _teleop_links(r, 0, r.signal("q1")[k])
+        mp = _teleop_links(r, 0, _sig(r, "q", 0)[k])
         ax.plot(mp[:, 0], mp[:, 1], ":", lw=0.8, color=color)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
@@ -365,18 +600,18 @@ def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "paths.png", saved)
 
     # errors (4.3): components of e_i and ė_i (Figs 4.3a, 4.4a)
-    _task_vector_panels(plt, r, ("e1", "e2", "ed1", "ed2"),
+    _task_vector_panels(plt, r, (("e", 0), ("e", 1), ("ed", 0), ("ed", 1)),
                         ("$e_1$ [m]", "$e_2$ [m]", "$\\dot e_1$ [m/s]", "$\\dot e_2$ [m/s]"),
                         "position and velocity errors (4.3)", 1.5, out, "errors.png", saved)
 
     # joint angles with limits (Fig 4.3b, c)
-    q2 = r.signal("q2")
+    q2 = _sig(r, "q", 1)
     limits: dict[int, tuple[float, float]] = {}
     for st in r.scenario.get("robots.1.subtasks") or []:
         if st.get("kind") == "joint_limits":
             limits.update({lim["joint"]: (lim["min"], lim["max"]) for lim in st["limits"]})
     fig, axes = _axes(plt, q2.shape[1] + 1, height=1.4)
-    q1 = r.signal("q1")
+    q1 = _sig(r, "q", 0)
     for k in range(q1.shape[1]):
         axes[0].plot(t, q1[:, k], lw=1, label=f"$q_{{1{k + 1}}}$")
     axes[0].set_ylabel("master [rad]")
@@ -394,12 +629,12 @@ def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     # manipulability (Fig 4.7) and clearance to the obstacles
     rows = 2 if _teleop_obstacles_of(r) else 1
     fig, axes = _axes(plt, rows, height=2.0)
-    axes[0].plot(t, r.signal("manipulability_slave"), lw=1, label="slave")
-    axes[0].plot(t, r.signal("manipulability_master"), lw=1, label="master")
+    axes[0].plot(t, _sig(r, "manipulability", 1), lw=1, label="slave")
+    axes[0].plot(t, _sig(r, "manipulability", 0), lw=1, label="master")
     axes[0].set_ylabel("$\\sqrt{\\det J J^T}$")
     axes[0].legend(fontsize=7)
     if rows == 2:
-        axes[1].plot(t, r.signal("min_clearance"), lw=1)
+        axes[1].plot(t, _sig(r, "min_clearance", 1), lw=1)
         axes[1].axhline(0.0, color="k", ls="--", lw=0.8)
         axes[1].set_ylabel("min $d - r$ [m]")
     axes[-1].set_xlabel("t [s]")
@@ -407,13 +642,13 @@ def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "manipulability.png", saved)
 
     # forces: human F1 and environment F2 (force reflection, (4.36))
-    _task_vector_panels(plt, r, ("f1", "f2"), ("human $F_1$ [N]", "environment $F_2$ [N]"),
+    _task_vector_panels(plt, r, (("F", 0), ("F", 1)), ("human $F_1$ [N]", "environment $F_2$ [N]"),
                         "forces", 1.8, out, "forces.png", saved)
 
     # storage functionals of Theorems 4.1–4.3
     fig, ax = plt.subplots(figsize=(7.0, 3.0))
     for key in ("thm_4_1", "thm_4_2", "thm_4_3"):
-        ax.plot(t, r.signal(f"storage.{key}"), lw=1.6 if key == r.storage_name else 0.8,
+        ax.plot(t, _sig(r, f"storage.{key}"), lw=1.6 if key == r.storage_name else 0.8,
                 label=key.replace("thm_", "Theorem ").replace("_", ".") + (" (applies)" if key == r.storage_name else ""))
     ax.set_xlabel("t [s]")
     ax.set_ylabel("V")

@@ -7,14 +7,22 @@ native engine (``_native.sweep_chunk``: rayon, the GIL released, only metrics ke
 one pandas DataFrame with a row per run:
 
 ``run`` (index), a column per swept path, ``sample`` (the sample number, with ``n``), ``seed``
-(the run's own seed), every metric, ``status`` (``"finished"``, ``"diverged"``,
-``"invalid: why"``, ``"error: what"``), ``diverged_at``, ``reason``, ``steps``, ``warnings`` and
-``wall_time``. ``df.attrs["sweep"]`` holds the spec.
+(the run's own seed), every metric, ``status`` (one word of ``STATUSES``: ``"finished"``,
+``"diverged"``, ``"invalid"``, ``"cancelled"``, ``"error"``), ``diverged_at``, ``reason`` (why
+it diverged, was invalid or failed), ``steps``, ``warnings`` and ``wall_time``.
+``df.attrs["sweep"]`` holds the spec.
+
+Checked before the first run: every path of the space exists in the scenario (``Scenario.paths()``
+lists them) and takes values of its kind (a number, a string, a table...), no value is nested
+deeper than ``netrobots._files.MAX_DEPTH``, the metric names exist, ``workers`` is at most
+``4 × os.cpu_count()``. One :class:`~netrobots.InvalidInput` names what is wrong.
 
 With ``out=DIR`` every finished chunk is written as a Parquet file (``part-<first>-<end>.parquet``,
-written to a temporary name and renamed) next to ``manifest.json``; calling the same sweep again
-resumes, recomputing nothing finished. ``client=`` (a ``distributed.Client``) runs the chunks as
-Dask tasks.
+written to a temporary name and renamed, mode 0644 under the usual umask) next to
+``_manifest.json`` (a leading underscore, so ``pandas.read_parquet(DIR)`` reads the table as it
+is); calling the same sweep again resumes, recomputing nothing finished. Ctrl-C raises
+``KeyboardInterrupt`` with ``.kept`` (runs finished and kept), ``.total`` and ``.result`` (the
+table of the kept runs). ``client=`` (a ``distributed.Client``) runs the chunks as Dask tasks.
 
 >>> import netrobots
 >>> sc = netrobots.preset("ch2.planar5_sync_delay").set("t_final", 0.2)
@@ -38,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from netrobots import _native
+from netrobots._files import MAX_DEPTH, check_depth, invalid, read_toml
 from netrobots.errors import InvalidInput, MissingDependency, NetRobotsError
 from netrobots.scenario import Scenario
 
@@ -54,6 +63,9 @@ __all__ = [
 ]
 
 _FORMAT = 1
+STATUSES = ("finished", "diverged", "invalid", "cancelled", "error")
+MANIFEST = "_manifest.json"  # pyarrow skips files starting with "_" or "." when reading a directory
+WORKERS_PER_CORE = 4
 _TAIL = ["seed", "status", "diverged_at", "reason", "steps", "warnings", "wall_time"]
 # With trace_every = k: every k-th recorded sample of time, storage and each robot's flattened
 # q (samples × n, row-major), as list columns (Chapter 2–3 runs; empty for the others).
@@ -124,7 +136,17 @@ def grid(*values: Any) -> Grid:
         items = list(values)
     if not items:
         raise InvalidInput("grid: needs at least one value")
-    return Grid(tuple(_plain_value(v) for v in items))
+    return Grid(tuple(_plain_if_shallow(v) for v in items))
+
+
+def _plain_if_shallow(v: Any) -> Any:
+    """``_plain_value(v)``, unless ``v`` is nested too deep to walk: then ``v`` as it is, for the
+    sweep to refuse with the path it is swept over (``_check_space``)."""
+    try:
+        check_depth(v)
+    except InvalidInput:
+        return v
+    return _plain_value(v)
 
 
 def uniform(lo: float, hi: float) -> Distribution:
@@ -182,7 +204,10 @@ def _axis(path: str, spec: Any) -> Grid | Distribution:
     if isinstance(spec, (Grid, Distribution)):
         return spec
     if isinstance(spec, (list, tuple, np.ndarray, range)):
-        return grid(spec)
+        try:
+            return grid(spec)
+        except InvalidInput as err:
+            raise InvalidInput(f"space[{path!r}]: {err}") from None
     raise InvalidInput(
         f"space[{path!r}]: {spec!r:.60}: expected a list, netrobots.grid(...) or a distribution "
         "(netrobots.uniform, log_uniform, normal, truncated_normal)"
@@ -226,6 +251,116 @@ def _expand(path: str, base: Mapping[str, Any]) -> list[str]:
     if not found:
         raise InvalidInput(f"space: {path}: the wildcard matches no field")
     return [".".join(p) for p in found]
+
+
+def check_workers(workers: Any, where: str = "workers") -> int | None:
+    """``workers`` as an int (None stays None): a positive integer of at most
+    ``WORKERS_PER_CORE × os.cpu_count()`` threads, else InvalidInput naming ``where``."""
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)):
+        raise invalid(where, repr(workers), "expected a positive integer (threads) or none")
+    if workers < 1:
+        raise invalid(where, str(workers), "expected a positive integer (threads): at least 1")
+    cores = os.cpu_count() or 1
+    cap = min(WORKERS_PER_CORE * cores, int(getattr(_native, "MAX_THREADS", WORKERS_PER_CORE * cores)))
+    if workers > cap:
+        raise invalid(where, str(workers),
+                      f"at most {cap} threads ({WORKERS_PER_CORE} × the {cores} cores of this machine); "
+                      "more only slows the runs down (leave it out for one thread per core)")
+    return int(workers)
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float, np.number)):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, (list, tuple)):
+        return "an array"
+    return f"a {type(value).__name__}"
+
+
+def _kind_mismatch(existing: Any, value: Any) -> str | None:
+    """Why ``value`` cannot replace ``existing`` (None when it can). Numbers and arrays stand for
+    each other (a gain is a number or one per joint; the engine checks the lengths)."""
+    if existing is None:
+        return None
+    have, want = _kind(value), _kind(existing)
+    if have == want or {have, want} <= {"a number", "an array"}:
+        return None
+    return f"expected {want} like the scenario's {_short_repr(existing)}, got {have}"
+
+
+def _short_repr(value: Any, width: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
+def _lookup_path(node: Any, parts: Sequence[str]) -> Any:
+    for part in parts:
+        node = node[int(part)] if isinstance(node, list) else node[part]
+    return node
+
+
+def _check_space(sc: Scenario, base: Mapping[str, Any], axes: Mapping[str, Grid | Distribution],
+                 targets: Mapping[str, list[str]]) -> None:
+    """Every path exists in the scenario and every value is of its field's kind and not nested
+    too deep: one InvalidInput naming the first wrong path, before any run."""
+    for path, axis in axes.items():
+        for target in targets[path]:
+            parts = target.split(".")
+            if not _exists(base, parts):
+                import difflib
+
+                close = difflib.get_close_matches(target, sc.paths(), n=3, cutoff=0.6)
+                hint = f" (did you mean {', '.join(close)}?)" if close else ""
+                raise invalid(f"space: {target}", None,
+                              f"no such field in scenario {sc.name!r}{hint}; Scenario.paths() lists the fields")
+            existing = _lookup_path(base, parts)
+            values = axis.values if isinstance(axis, Grid) else (0.0,)
+            for k, value in enumerate(values):
+                try:
+                    check_depth(value, target, limit=max(1, MAX_DEPTH - len(parts)))
+                except InvalidInput as err:
+                    raise InvalidInput(f"space: {err}") from None
+                why = _kind_mismatch(existing, value)
+                if why is not None:
+                    where = f"space: {target}" + (f" (value {k} of {path})" if len(values) > 1 else "")
+                    raise invalid(where, _short_repr(value), why)
+
+
+def _metric_names(sc: Scenario) -> set[str] | None:
+    """The metric names runs of ``sc`` report, from a run of 20 steps (None when it fails)."""
+    from netrobots.result import simulate
+
+    try:
+        dt = float(sc.get("dt"))
+        short = sc.set("t_final", min(float(sc.get("t_final")), 20 * dt))
+        return set(simulate(short).metrics)
+    except (NetRobotsError, TypeError, ValueError):
+        return None
+
+
+def _check_metrics(sc: Scenario, metrics: Any) -> list[str] | None:
+    if metrics is None:
+        return None
+    if isinstance(metrics, str) or not isinstance(metrics, Iterable):
+        raise invalid("metrics", repr(metrics), "expected a list of metric names")
+    names = list(metrics)
+    if not names or not all(isinstance(m, str) for m in names):
+        raise invalid("metrics", repr(names), "expected a non-empty list of metric names (strings)")
+    known = _metric_names(sc)
+    if known is not None:
+        unknown = [m for m in names if m not in known]
+        if unknown:
+            raise invalid("metrics", ", ".join(unknown),
+                          f"no such metric in runs of {sc.name!r} (known: {', '.join(sorted(known))})")
+    return names
 
 
 @dataclass
@@ -272,6 +407,8 @@ def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, met
     base = sc.to_dict(filled=True)
     axes = {str(path): _axis(str(path), spec) for path, spec in space.items()}
     targets = {path: _expand(path, base) for path in axes}
+    _check_space(sc, base, axes, targets)
+    metrics = _check_metrics(sc, metrics)
     grids = [p for p, a in axes.items() if isinstance(a, Grid)]
     dists = [p for p, a in axes.items() if isinstance(a, Distribution)]
     if dists and n is None:
@@ -304,9 +441,27 @@ def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, met
 
 
 def _run_chunk(base: dict[str, Any], runs: list[list[tuple[str, Any]]], indices: list[int], seed: int,
-               threads: int | None, trace_every: int | None = None) -> list[dict[str, Any]]:
-    """One chunk through the native engine (also what a Dask worker runs)."""
-    return list(_native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every))
+               threads: int | None, trace_every: int | None = None,
+               progress: Callable[[int], object] | None = None) -> list[dict[str, Any]]:
+    """One chunk through the native engine (also what a Dask worker runs); ``progress(k)`` is
+    called as runs finish (k runs each time)."""
+    if progress is None:
+        return list(_native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every))
+    return list(_native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every,
+                                    progress=progress))
+
+
+def _status(raw: Mapping[str, Any]) -> tuple[str, str]:
+    """(status word, reason): the engine's status is one of STATUSES with the message in
+    ``reason``; an older engine wrote ``"invalid: message"`` into the status itself."""
+    status = str(raw["status"])
+    reason = "" if raw.get("reason") is None else str(raw["reason"])
+    word, sep, rest = status.partition(":")
+    if sep and word in STATUSES:
+        status, reason = word, reason or rest.strip()
+    if status not in STATUSES:  # pragma: no cover - an engine that knows another word
+        status, reason = "error", f"unknown status {status!r}" + (f": {reason}" if reason else "")
+    return status, reason
 
 
 def _rows(plan: _Plan, indices: Sequence[int], raw: Sequence[Mapping[str, Any]],
@@ -323,9 +478,8 @@ def _rows(plan: _Plan, indices: Sequence[int], raw: Sequence[Mapping[str, Any]],
         for k in (metrics if metrics is not None else m):
             row[k] = float(m.get(k, math.nan))
         row["seed"] = int(r["seed"])
-        row["status"] = str(r["status"])
+        row["status"], row["reason"] = _status(r)
         row["diverged_at"] = math.nan if r["diverged_at"] is None else float(r["diverged_at"])
-        row["reason"] = "" if r["reason"] is None else str(r["reason"])
         row["steps"] = int(r["steps"])
         row["warnings"] = "; ".join(r["warnings"])
         row["wall_time"] = float(r["wall_time"])
@@ -333,7 +487,8 @@ def _rows(plan: _Plan, indices: Sequence[int], raw: Sequence[Mapping[str, Any]],
             tr = r.get("trace")
             row["trace_t"] = [] if tr is None else [float(v) for v in tr["t"]]
             row["trace_storage"] = [] if tr is None else [float(v) for v in tr["storage"]]
-            row["trace_q"] = [] if tr is None else [[float(v) for v in q] for q in tr["q"]]
+            # (S, n_i) per robot from the engine, flattened row-major (samples × n) in the table
+            row["trace_q"] = [] if tr is None else [np.asarray(q, dtype=float).ravel().tolist() for q in tr["q"]]
         rows.append(row)
     return rows
 
@@ -387,8 +542,16 @@ def _chunks(todo: Sequence[int], size: int) -> Iterator[list[int]]:
         yield chunk
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 class _Store:
-    """The Parquet dataset of a sweep: ``manifest.json`` and one ``part-A-B.parquet`` per chunk."""
+    """The Parquet dataset of a sweep: ``_manifest.json`` and one ``part-A-B.parquet`` per chunk
+    (``pandas.read_parquet(dir)`` skips the manifest and the ``.tmp`` files for its leading
+    ``_`` / ``.``). A directory of an older version (``manifest.json``) is renamed on resume."""
 
     def __init__(self, out: str | os.PathLike[str], plan: _Plan) -> None:
         try:
@@ -396,8 +559,18 @@ class _Store:
         except ImportError:  # pragma: no cover
             raise MissingDependency("sweep(out=...) needs pyarrow: pip install pyarrow") from None
         self.dir = Path(out)
-        self.dir.mkdir(parents=True, exist_ok=True)
-        manifest = self.dir / "manifest.json"
+        if self.dir.exists() and not self.dir.is_dir():
+            raise invalid("out", os.fspath(out), "exists and is not a directory")
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise invalid("out", os.fspath(out), f"cannot create the directory: {err.strerror or err}") from None
+        if not os.access(self.dir, os.W_OK | os.X_OK):
+            raise invalid("out", os.fspath(out), "the directory is not writable")
+        manifest = self.dir / MANIFEST
+        legacy = self.dir / "manifest.json"
+        if legacy.exists() and not manifest.exists():
+            os.replace(legacy, manifest)
         spec = json.loads(json.dumps(plan.spec, default=_jsonable))
         if manifest.exists():
             try:
@@ -416,6 +589,7 @@ class _Store:
     def _atomic_write(self, path: Path, data: bytes) -> None:
         fd, tmp = tempfile.mkstemp(dir=self.dir, prefix=f".{path.name}.", suffix=".tmp")
         try:
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; outputs are readable like any file
             with os.fdopen(fd, "wb") as f:
                 f.write(data)
                 f.flush()
@@ -496,9 +670,9 @@ def sweep(
     """
     import pandas as pd  # noqa: F401  (a dependency; fail early if missing)
 
+    workers = check_workers(workers)  # first: workers=10**6 is refused at once
     plan = _plan(scenario, space, n, seed, metrics, trace_every)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InvalidInput(f"workers: {workers!r}: expected a positive integer or None")
+    metrics = plan.spec["metrics"]
     total = len(plan.values)
     threads = workers if workers is not None else (1 if client is not None else None)
     ncpu = workers or os.cpu_count() or 1
@@ -512,6 +686,12 @@ def sweep(
     todo = [i for i in range(total) if i not in done]
     rows: list[dict[str, Any]] = []
     bar = _progress(total, total - len(todo), verbose)
+    counted = [0]  # runs of the current chunk the bar has already counted
+
+    def tick(k: int) -> None:
+        counted[0] += int(k)
+        if bar is not None:
+            bar.update(int(k))
 
     def finish(chunk: list[int], raw: Sequence[Mapping[str, Any]]) -> None:
         chunk_rows = _rows(plan, chunk, raw, metrics)
@@ -520,16 +700,24 @@ def sweep(
         else:
             rows.extend(chunk_rows)
         if bar is not None:
-            bar.update(len(chunk))
+            bar.update(max(0, len(chunk) - counted[0]))
+        counted[0] = 0
 
     try:
         chunks = list(_chunks(todo, chunk_size))
         if client is None:
             for chunk in chunks:
-                finish(chunk, _run_chunk(plan.base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"], threads,
-                                         trace_every))
+                finish(chunk, _run_chunk(plan.base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"],
+                                         threads, trace_every, tick if bar is not None else None))
         else:
             _dask_run(client, plan, chunks, threads, finish)
+    except KeyboardInterrupt as stop:
+        # keep what is finished: the parts on disk (the same call resumes) or the rows in memory
+        kept = store.read() if store is not None else rows
+        stop.kept = len(kept)  # type: ignore[attr-defined]
+        stop.total = total  # type: ignore[attr-defined]
+        stop.result = _frame(kept, plan)  # type: ignore[attr-defined]
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -600,21 +788,23 @@ def _axis_from_toml(path: str, spec: Any, where: str) -> Grid | Distribution:
 
 def load_spec(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a sweep spec TOML file into keyword arguments of :func:`sweep` (plus ``scenario``)."""
-    import tomllib
-
     name = os.fspath(path)
-    try:
-        with open(name, "rb") as f:
-            data = tomllib.load(f)
-    except tomllib.TOMLDecodeError as err:
-        raise InvalidInput(f"{name}: TOML syntax error: {err}") from None
-    except OSError as err:
-        raise InvalidInput(f"{name}: cannot read the sweep spec: {err.strerror or err}") from None
+    data = read_toml(name, "sweep spec")
     unknown = sorted(set(data) - _SPEC_KEYS)
     if unknown:
         raise InvalidInput(f"{name}: unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(_SPEC_KEYS))})")
     if "scenario" not in data or "space" not in data:
         raise InvalidInput(f"{name}: needs scenario = \"<preset or file>\" and a [space] table")
+    if not isinstance(data["scenario"], str) or not data["scenario"]:
+        raise invalid(f"{name}: scenario", repr(data["scenario"]), "expected a preset name or a scenario file (a string)")
+    if not isinstance(data["space"], dict) or not data["space"]:
+        raise invalid(f"{name}: space", _short_repr(data["space"]), "expected a table of field path = axis")
+    if "set" in data and not isinstance(data["set"], dict):
+        raise invalid(f"{name}: set", _short_repr(data["set"]), "expected a table of field path = value")
+    try:
+        check_workers(data.get("workers"), "workers")
+    except InvalidInput as err:
+        raise InvalidInput(f"{name}: {err}") from None
     scenario: Any = data["scenario"]
     from netrobots._presets import list_presets, preset
 
@@ -628,31 +818,72 @@ def load_spec(path: str | os.PathLike[str]) -> dict[str, Any]:
             raise InvalidInput(f"{name}: scenario = {scenario!r}: neither a preset (netrobots list) nor a scenario file")
         sc = Scenario.from_toml(file)
     if data.get("set"):
-        sc = sc.update(data["set"])
+        try:
+            sc = sc.update(data["set"])
+        except InvalidInput as err:
+            raise InvalidInput(f"{name}: set: {err}") from None
     space = {str(p): _axis_from_toml(str(p), s, name) for p, s in data["space"].items()}
     kwargs: dict[str, Any] = {k: data[k] for k in ("n", "seed", "metrics", "chunk_size", "workers") if k in data}
     return {"scenario": sc, "space": space, **kwargs}
+
+
+def _positive_int(text: str) -> int:
+    """argparse type of ``--workers``: the message of a bad value is one line, exit code 2."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive integer") from None
+    try:
+        return check_workers(value, "--workers") or value
+    except InvalidInput as err:
+        raise argparse.ArgumentTypeError(str(err).removeprefix("--workers: ")) from None
 
 
 def _cli_add(sub: Any) -> None:
     p = sub.add_parser("sweep", help="run a sweep spec (TOML) over a preset or scenario file")
     p.add_argument("spec", metavar="SPEC.toml")
     p.add_argument("--out", required=True, metavar="DIR",
-                   help="output directory: runs/ (Parquet parts, resumable), sweep.parquet, summary.json")
-    p.add_argument("--workers", type=int, help="threads (default: one per core)")
+                   help="output directory: runs/ (Parquet parts, resumable), sweep.parquet, summary.json; "
+                        "the same command resumes there, a different sweep is refused")
+    p.add_argument("--workers", type=_positive_int,
+                   help=f"threads (default: one per core; at most {WORKERS_PER_CORE} × the cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _out_dir(out: Path) -> Path:
+    """``--out``: a directory that exists or can be made, and is writable; else InvalidInput."""
+    if out.exists() and not out.is_dir():
+        raise invalid("--out", os.fspath(out), "exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise invalid("--out", os.fspath(out), f"cannot create the directory: {err.strerror or err}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise invalid("--out", os.fspath(out), "the directory is not writable")
+    return out
+
+
 def _cli_run(args: Any) -> int:
+    import sys
+
     spec = load_spec(args.spec)
     if args.workers is not None:
         spec["workers"] = args.workers
-    out = Path(args.out)
-    table = sweep(spec.pop("scenario"), spec.pop("space"), out=out / "runs", verbose=not args.quiet, **spec)
+    out = _out_dir(Path(args.out))
+    try:
+        table = sweep(spec.pop("scenario"), spec.pop("space"), out=out / "runs", verbose=not args.quiet, **spec)
+    except KeyboardInterrupt as stop:
+        kept, total = getattr(stop, "kept", 0), getattr(stop, "total", 0)
+        print(f"netrobots: interrupted: {kept} of {total} runs kept in {out / 'runs'}; "
+              "rerun the same command to resume", file=sys.stderr)
+        return 130
     table.to_parquet(out / "sweep.parquet", index=False)
-    counts = table["status"].map(lambda s: s.split(":")[0]).value_counts().to_dict()
+    counts = table["status"].value_counts().to_dict()
     ok = table[table["status"] == "finished"]
     fixed = set(["run", "sample", "seed", "steps", "diverged_at", "wall_time"]) | set(table.attrs["sweep"]["space"])
+    warned = table.loc[table["warnings"] != "", "warnings"]
     summary = {
         "spec": os.fspath(args.spec),
         "scenario": table.attrs["sweep"]["scenario"],
@@ -664,8 +895,14 @@ def _cli_run(args: Any) -> int:
             for c in table.columns
             if c not in fixed and table[c].dtype.kind == "f" and len(ok)
         },
+        "warnings": {str(k): int(v) for k, v in warned.value_counts().items()},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=True) + "\n", encoding="utf-8")
     print(f"{summary['scenario']}: {len(table)} runs: " + ", ".join(f"{v} {k}" for k, v in summary["status"].items()))
+    for text, count in list(summary["warnings"].items())[:5]:
+        print(f"  warning ({count} runs): {text}", file=sys.stderr)
+    bad = table[table["status"].isin(["invalid", "error"])]
+    for reason, count in bad["reason"].value_counts().head(3).items():
+        print(f"  {count} runs failed: {reason}", file=sys.stderr)
     print(f"wrote {out / 'sweep.parquet'}, {out / 'summary.json'} and the parts in {out / 'runs'}")
     return 0
