@@ -79,7 +79,7 @@ fn run(plan: &Plan, t_end: f64) -> usize {
     let params = Params {
         dt_secs: sc.dt,
         record_every: sc.record_every as usize,
-        max_abs_state: sc.max_abs_state,
+        max_abs_state: sc.divergence_limit,
         ..Params::default()
     };
     let mut integ = Integrator::new(layout, params).unwrap();

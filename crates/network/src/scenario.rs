@@ -18,7 +18,7 @@ use netrobots_experiment::SimError;
 fn yes() -> bool {
     true
 }
-fn default_max_abs_state() -> f64 {
+fn default_divergence_limit() -> f64 {
     1e8
 }
 
@@ -41,9 +41,10 @@ pub struct Scenario {
     /// Record every k steps (≥ 1). Default 1.
     #[serde(default = "netrobots_experiment::spec::one_u64")]
     pub record_every: u64,
-    /// Divergence bound on `|x|_∞`. Default 1e8.
-    #[serde(default = "default_max_abs_state")]
-    pub max_abs_state: f64,
+    /// Stop as diverged when `|x|_∞` of the state (q, q̇, Θ̂, the delay integrals) exceeds
+    /// this (the same field in every chapter). Default 1e8.
+    #[serde(default = "default_divergence_limit")]
+    pub divergence_limit: f64,
     /// Metrics named `*_after_transient` look at `t ≥ transient`, seconds. Default 0.
     #[serde(default)]
     pub transient: f64,

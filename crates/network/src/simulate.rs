@@ -65,7 +65,7 @@ impl<'a> NetworkRun<'a> {
         let params = Params {
             dt_secs: sc.dt,
             record_every: sc.record_every as usize,
-            max_abs_state: sc.max_abs_state,
+            max_abs_state: sc.divergence_limit,
             ..Params::default()
         };
         let mut integ = Integrator::new(layout, params)?;
@@ -239,7 +239,7 @@ fn describe_divergence(net: &Network, reason: Divergence) -> String {
     let mut s = match reason {
         Divergence::NonFiniteState { index } => format!("{} is not finite", locate(index)),
         Divergence::BoundExceeded { index, value } => format!(
-            "|{}| = {:.3e} exceeds max_abs_state",
+            "|{}| = {:.3e} exceeds divergence_limit",
             locate(index),
             value.abs()
         ),

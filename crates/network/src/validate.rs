@@ -223,10 +223,10 @@ fn graph_error(e: GraphError) -> SimError {
 pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
     let mut warnings = Vec::new();
     let steps = time_span(sc.t_final, sc.dt, sc.record_every)?;
-    if sc.max_abs_state.is_nan() || sc.max_abs_state <= 0.0 {
+    if sc.divergence_limit.is_nan() || sc.divergence_limit <= 0.0 {
         return Err(SimError::invalid(
-            "max_abs_state",
-            sc.max_abs_state,
+            "divergence_limit",
+            sc.divergence_limit,
             "must be positive",
         ));
     }

@@ -24,7 +24,7 @@ fn base() -> Value {
     let ctrl = json!({"kind": "joint", "Lambda": 2.0, "K_t": 3.0, "K_s": 1.0, "adapt": true,
                       "Gamma_inv": 0.05});
     json!({
-        "name": "three arms, (2.20)", "t_final": 0.4, "dt": 1e-3, "max_abs_state": 1e8,
+        "name": "three arms, (2.20)", "t_final": 0.4, "dt": 1e-3, "divergence_limit": 1e8,
         "coupling": {"law": "2.20"},
         "trajectory": {"space": "joint", "offset": [0.2, 0.3],
                        "terms": [{"amplitude": [0.2, 0.1], "omega": [1.0, 2.0]}]},
@@ -129,12 +129,12 @@ fn a_diverging_run_is_reported_with_its_time() {
     let base = base();
     let rs = vec![RunSpec {
         index: 0,
-        assignments: vec![("max_abs_state".into(), json!(0.5))],
+        assignments: vec![("divergence_limit".into(), json!(0.5))],
     }];
     let out = sweep_defaults(&base, &rs, None);
     assert_eq!(out[0].status, "diverged");
     assert!(out[0].diverged_at.unwrap() >= 0.0);
-    assert!(out[0].reason.as_deref().unwrap().contains("max_abs_state"));
+    assert!(out[0].reason.as_deref().unwrap().contains("divergence_limit"));
 }
 
 #[test]
@@ -152,10 +152,10 @@ fn cancel_skips_the_remaining_runs() {
 fn set_point_documents_sweep_over_the_architecture() {
     let base = json!({
         "name": "omni over T1 = 0.3 s, T2 = 0.2 s", "t_final": 20.0, "dt": 1e-3,
-        "record_every": 10,
+        "record_every": 10, "divergence_limit": 1e3,
         "robots": [{"model": {"kind": "omni"}, "q0": [0.0, 0.0, 0.0]}],
         "setpoint": {"architecture": "direct", "K1": 40.0, "K2": [400.0, 600.0, 600.0],
-                     "b": 40.0, "q_d": [0.4, 0.5, 0.3], "divergence_limit": 1e3,
+                     "b": 40.0, "q_d": [0.4, 0.5, 0.3],
                      "delay_forward": {"kind": "constant", "value": 0.3},
                      "delay_backward": {"kind": "constant", "value": 0.2}},
     });

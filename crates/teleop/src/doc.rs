@@ -77,7 +77,7 @@ fn default_min_manipulability() -> f64 {
 fn default_warn_manipulability() -> f64 {
     0.2
 }
-fn default_max_abs_state() -> f64 {
+fn default_divergence_limit() -> f64 {
     1e6
 }
 
@@ -100,6 +100,10 @@ pub struct TeleopDoc {
     /// Record every k steps (≥ 1). Default 1.
     #[serde(default = "one_u64")]
     pub record_every: u64,
+    /// Stop as diverged when a state component exceeds this (the same field in every
+    /// chapter). Default 1e6.
+    #[serde(default = "default_divergence_limit")]
+    pub divergence_limit: f64,
     /// Exactly two robots: index 0 the master, 1 the slave.
     pub robots: Vec<TeleopRobot>,
     /// The gains, channels, human, environment and thresholds.
@@ -357,9 +361,6 @@ pub struct TeleopSpec {
     /// Warn (once per arm) below this manipulability. Default 0.2.
     #[serde(default = "default_warn_manipulability")]
     pub warn_manipulability: f64,
-    /// Stop as diverged when a state component exceeds this. Default 1e6.
-    #[serde(default = "default_max_abs_state")]
-    pub max_abs_state: f64,
 }
 
 /// Whether a JSON-like scenario is a teleoperation (Chapter 4) one: it has a `teleop` table.
@@ -880,7 +881,7 @@ fn build(
     let environment = environment(&tp.environment, nt)?;
     let min_manipulability = non_negative("teleop.min_manipulability", tp.min_manipulability)?;
     let warn_manipulability = non_negative("teleop.warn_manipulability", tp.warn_manipulability)?;
-    let max_abs_state = positive("teleop.max_abs_state", tp.max_abs_state)?;
+    let max_abs_state = positive("divergence_limit", doc.divergence_limit)?;
     let sc = TeleopScenario {
         master,
         slave,

@@ -80,6 +80,10 @@ pub struct SetpointDoc {
     /// Record every k steps (≥ 1). Default 1.
     #[serde(default = "one_u64")]
     pub record_every: u64,
+    /// Stop as diverged when some `|q_i|` (rad) or `|q̇_i|` (rad/s) exceeds this (the same
+    /// field in every chapter). Default 1e3.
+    #[serde(default = "default_divergence_limit")]
+    pub divergence_limit: f64,
     /// Exactly one robot.
     pub robots: Vec<SetpointRobot>,
     /// The controller and the network.
@@ -156,9 +160,6 @@ pub struct SetpointSpec {
     /// External torque `τ_e(t)` of (5.1): piecewise linear, held outside. Default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub external_torque: Option<HumanSpec>,
-    /// Stop as diverged when some `|q_i|` (rad) or `|q̇_i|` (rad/s) exceeds this. Default 1e3.
-    #[serde(default = "default_divergence_limit")]
-    pub divergence_limit: f64,
 }
 
 /// Whether a JSON-like scenario is a set-point (Chapter 5) one: it has a `setpoint` table.
@@ -310,7 +311,7 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
         None => None,
         Some(h) => Some(external_torque(h, n)?),
     };
-    let limit = positive("setpoint.divergence_limit", sp.divergence_limit)?;
+    let limit = positive("divergence_limit", doc.divergence_limit)?;
 
     let mut s = SetpointScenario::new(robot, arch, k1, k2, b, q_d, t1, t2);
     s.d1 = d1;
@@ -559,7 +560,7 @@ pub fn divergence_text(reason: &DivergenceReason) -> String {
         DivergenceReason::LimitExceeded { what, joint, value } => {
             let unit = if *what == "q" { "rad" } else { "rad/s" };
             format!(
-                "|{what}_{joint}| = {:.4e} {unit} exceeded setpoint.divergence_limit",
+                "|{what}_{joint}| = {:.4e} {unit} exceeded divergence_limit",
                 value.abs()
             )
         }
@@ -619,9 +620,9 @@ mod tests {
             ),
             ("/setpoint/x_c0", json!([0.0, 0.0]), "setpoint.x_c0"),
             (
-                "/setpoint/divergence_limit",
+                "/divergence_limit",
                 json!(-1.0),
-                "setpoint.divergence_limit",
+                "divergence_limit",
             ),
             ("/robots/0/q0", json!([0.0, "a", 0.0]), "robots.0.q0.1"),
             (
