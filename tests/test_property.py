@@ -24,7 +24,7 @@ import netrobots
 from netrobots import InvalidInput, Scenario
 
 TOP_LEVEL = {
-    "name", "description", "figure", "t_final", "dt", "record_every", "max_abs_state",
+    "name", "description", "figure", "t_final", "dt", "record_every", "divergence_limit",
     "transient", "coupling", "trajectory", "robots", "edges",
 }  # fmt: skip
 PATH_HEAD = re.compile(r"^([A-Za-z_()][\w()]*)((\.[^\s.:]+)*)(: |$)")
@@ -204,7 +204,7 @@ def _structural(d: dict[str, Any], kind: int, x: float) -> None:
         robots[-1]["controller"]["subtask"] = {"kind": "joint_target", "gain": 1.0, "joints": [9], "target": [1.0]}
     elif kind == 21:  # huge initial state: diverges or refused
         robots[0]["qd0"] = [1e7] * len(robots[0].get("q0", [0.0, 0.0, 0.0]))
-        d["max_abs_state"] = 1e3
+        d["divergence_limit"] = 1e3
     elif kind == 22:  # delay table not increasing / sum without terms
         for e in edges.values():
             e["delay"] = {"kind": "sum", "terms": []}
@@ -226,7 +226,7 @@ def _structural(d: dict[str, Any], kind: int, x: float) -> None:
     elif kind == 28:  # transient beyond the run
         d["transient"] = 1e6
     elif kind == 29:  # a divergence bound the initial state already breaks
-        d["max_abs_state"] = 1e-6
+        d["divergence_limit"] = 1e-6
     elif kind == 30:  # an absurd human torque
         n0 = len(robots[0].get("q0", [0.0, 0.0, 0.0]))
         robots[0]["human"] = {"times": [0.0, 0.01], "values": [[0.0] * n0, [1e12] * n0]}

@@ -89,9 +89,9 @@ def test_get_and_set() -> None:
     vec = sc.set("robots.1.q0.1", -0.2)
     assert vec.get("robots.1.q0") == [-0.4, -0.2]
     # a field left to its default is settable too
-    assert "max_abs_state" not in sc.to_dict()
-    assert sc.get("max_abs_state") == 1e8
-    assert sc.set("max_abs_state", 1e6).get("max_abs_state") == 1e6
+    assert "divergence_limit" not in sc.to_dict()
+    assert sc.get("divergence_limit") == 1e8
+    assert sc.set("divergence_limit", 1e6).get("divergence_limit") == 1e6
     both = sc.update({"dt": 2.5e-4, "robots.0.controller.K_t": [3.0, 4.0]})
     assert both.get("dt") == 2.5e-4 and both.get("robots.0.controller.K_t") == [3.0, 4.0]
     # numpy values are accepted and stored as plain data
@@ -133,10 +133,10 @@ def test_immutability_and_value_semantics() -> None:
     assert copy.deepcopy(sc) == sc
     assert {sc, netrobots.preset("ch2.omni_sync")} == {sc}
     # an explicit default equals the omitted one
-    assert sc.set("max_abs_state", 1e8) == sc
+    assert sc.set("divergence_limit", 1e8) == sc
     assert "ch2.omni_sync" in repr(sc) and "2.14" in repr(sc)
     filled = sc.to_dict(filled=True)
-    assert filled["max_abs_state"] == 1e8
+    assert filled["divergence_limit"] == 1e8
 
 
 @pytest.mark.parametrize("name", PRESETS)
