@@ -187,6 +187,8 @@ pub struct SetpointPlan {
     pub doc: SetpointDoc,
     /// The physics.
     pub scenario: SetpointScenario,
+    /// Its sufficient conditions and predictions, computed once.
+    pub bounds: Bounds,
     /// Bypassed theorem assumptions (the bounds' violations), in words.
     pub warnings: Vec<String>,
 }
@@ -324,15 +326,18 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
     s.t_final_secs = t_final;
     s.record_every = doc.record_every as usize;
     s.divergence_limit = limit;
-    s.validate().map_err(waves_fault)?;
-    let warnings = Bounds::of(&s)
+    // Every field the physics' own `SetpointScenario::validate` checks was checked above,
+    // naming the user's path; the run does not check again (`start_checked`).
+    let bounds = Bounds::of(&s);
+    let warnings = bounds
         .violations
-        .into_iter()
+        .iter()
         .map(|v| format!("{}: {v}", arch.name()))
         .collect();
     Ok(SetpointPlan {
         doc: doc.clone(),
         scenario: s,
+        bounds,
         warnings,
     })
 }
@@ -372,7 +377,10 @@ impl Experiment for SetpointPlan {
     fn start(&self) -> Result<SetpointRun<'_>, SimError> {
         Ok(SetpointRun {
             plan: self,
-            run: self.scenario.start(Some(3)).map_err(waves_fault)?,
+            run: self
+                .scenario
+                .start_checked(self.bounds.clone(), Some(3))
+                .map_err(waves_fault)?,
         })
     }
 

@@ -190,7 +190,18 @@ impl SetpointScenario {
     /// ([`WaveRun::step`]) and collect ([`WaveRun::finish`]).
     pub fn start(&self, max_break_order: Option<u32>) -> Result<WaveRun<'_>, WavesError> {
         self.validate()?;
-        let bounds = Bounds::of(self);
+        self.start_checked(Bounds::of(self), max_break_order)
+    }
+
+    /// As [`SetpointScenario::start`] for a scenario whose every field was already checked
+    /// (the document's validation, `crate::doc`, which names the user's paths) and whose
+    /// [`Bounds`] were computed then: nothing is checked or computed twice.
+    pub fn start_checked(
+        &self,
+        bounds: Bounds,
+        max_break_order: Option<u32>,
+    ) -> Result<WaveRun<'_>, WavesError> {
+        debug_assert!(self.validate().is_ok(), "{:?}", self.validate());
         let (mut sys, layout) = WaveSystem::new(self)?;
         let n = sys.n;
         let ids = sys.ids;
