@@ -31,7 +31,7 @@ from typing import Any
 
 from netrobots.errors import InvalidInput
 
-__all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "check_depth", "invalid", "read_toml", "parse_toml"]
+__all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "check_depth", "invalid", "out_dir", "read_toml", "parse_toml"]
 
 
 def _env_int(name: str, default: int) -> int:
@@ -233,3 +233,20 @@ def parse_bytes(data: bytes, source: str, what: str = "scenario file") -> dict[s
         raise invalid(source, None, f"not UTF-8 text (byte 0x{data[err.start]:02x} at offset {err.start}, "
                                     f"line {line}): a {what} is a TOML text file") from None
     return parse_toml(text, source)
+
+
+def out_dir(path: str | os.PathLike[str], flag: str = "--out") -> Any:
+    """An output directory that exists (made with its parents) and is writable, as a Path;
+    a path that is a file, cannot be made or is not writable is an InvalidInput naming ``flag``."""
+    from pathlib import Path
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise invalid(flag, os.fspath(out), "exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise invalid(flag, os.fspath(out), f"cannot create the directory: {err.strerror or err}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise invalid(flag, os.fspath(out), "the directory is not writable")
+    return out

@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from netrobots import _native
-from netrobots._files import MAX_DEPTH, check_depth, invalid, read_toml
+from netrobots._files import MAX_DEPTH, check_depth, invalid, out_dir, read_toml
 from netrobots.errors import InvalidInput, MissingDependency, NetRobotsError
 from netrobots.scenario import Scenario
 
@@ -319,19 +319,21 @@ def _check_space(sc: Scenario, base: Mapping[str, Any], axes: Mapping[str, Grid 
 
                 close = difflib.get_close_matches(target, sc.paths(), n=3, cutoff=0.6)
                 hint = f" (did you mean {', '.join(close)}?)" if close else ""
-                raise invalid(f"space: {target}", None,
-                              f"no such field in scenario {sc.name!r}{hint}; Scenario.paths() lists the fields")
+                raise invalid(target, None, f"no such field in scenario {sc.name!r}{hint}; a swept path must "
+                                            "exist (Scenario.paths() lists them)")
             existing = _lookup_path(base, parts)
             values = axis.values if isinstance(axis, Grid) else (0.0,)
             for k, value in enumerate(values):
                 try:
                     check_depth(value, target, limit=max(1, MAX_DEPTH - len(parts)))
-                except InvalidInput as err:
-                    raise InvalidInput(f"space: {err}") from None
+                except InvalidInput as err:  # the limit counts the field's own levels too
+                    raise invalid(getattr(err, "path", target) or target, getattr(err, "value", ""),
+                                  f"nested more than {MAX_DEPTH} levels deep in the scenario (the limit; "
+                                  "NETROBOTS_MAX_DEPTH changes it)") from None
                 why = _kind_mismatch(existing, value)
                 if why is not None:
-                    where = f"space: {target}" + (f" (value {k} of {path})" if len(values) > 1 else "")
-                    raise invalid(where, _short_repr(value), why)
+                    where = f" (value {k} of the axis {path})" if len(values) > 1 else f" (swept as {path})"
+                    raise invalid(target, _short_repr(value), why + where)
 
 
 def _metric_names(sc: Scenario) -> set[str] | None:
@@ -852,26 +854,13 @@ def _cli_add(sub: Any) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _out_dir(out: Path) -> Path:
-    """``--out``: a directory that exists or can be made, and is writable; else InvalidInput."""
-    if out.exists() and not out.is_dir():
-        raise invalid("--out", os.fspath(out), "exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise invalid("--out", os.fspath(out), f"cannot create the directory: {err.strerror or err}") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise invalid("--out", os.fspath(out), "the directory is not writable")
-    return out
-
-
 def _cli_run(args: Any) -> int:
     import sys
 
     spec = load_spec(args.spec)
     if args.workers is not None:
         spec["workers"] = args.workers
-    out = _out_dir(Path(args.out))
+    out = out_dir(args.out)
     try:
         table = sweep(spec.pop("scenario"), spec.pop("space"), out=out / "runs", verbose=not args.quiet, **spec)
     except KeyboardInterrupt as stop:
