@@ -95,6 +95,12 @@ pub fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimErro
 }
 
 
+/// The energy unit of a model's storage functions: mJ (g·m²/s²) for the Omni, J for planar
+/// arms.
+pub fn energy_unit(robot: &dyn Robot) -> &'static str {
+    if robot.name() == "Omni" { "mJ" } else { "J" }
+}
+
 /// The torque unit of a model: the Omni's data are in g, m, s (torques in mN·m, Appendix B),
 /// planar arms in SI (N·m).
 pub fn torque_unit(robot: &dyn Robot) -> &'static str {

@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 
 use netrobots_dde::{Divergence, Integrator, Params, StepOutcome};
-use netrobots_experiment::model::torque_unit;
+use netrobots_experiment::model::{energy_unit, torque_unit};
 use netrobots_experiment::{Control, Experiment, Kind, Run, SimError, Signal, Status, Stepper};
 
 use crate::network::Network;
@@ -179,7 +179,13 @@ impl Stepper for NetworkRun<'_> {
             signals.push(Signal::new("theta_hat", r, "", p, theta_hat));
             signals.push(Signal::new(signal_name(rp.kind), r, "", k, signal));
         }
-        signals.push(Signal::new("storage", None, "J", 0, storage.clone()));
+        let units: Vec<&str> = plan.robots.iter().map(|r| energy_unit(&*r.model)).collect();
+        let joule = if units.windows(2).all(|w| w[0] == w[1]) {
+            units.first().copied().unwrap_or("J")
+        } else {
+            "J and mJ (mixed models)"
+        };
+        signals.push(Signal::new("storage", None, joule, 0, storage.clone()));
         let mut warnings = plan.warnings.clone();
         if let (Status::Finished, Some((i, c, ts))) = (&status, net.worst_conditioning(1e-4)) {
             warnings.push(format!(

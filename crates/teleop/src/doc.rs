@@ -65,7 +65,7 @@ use crate::{
 };
 
 use netrobots_experiment::delay::required_channel_delay;
-use netrobots_experiment::model::{BuiltModel, build_concrete_model, torque_unit};
+use netrobots_experiment::model::{BuiltModel, build_concrete_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, ModelSpec};
 use netrobots_experiment::{
     Experiment, Kind, MAX_RECORDED_FLOATS, Run, SimError, Signal, Status, Stepper, show_vec,
@@ -923,6 +923,11 @@ pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
 }
 
 impl TeleopPlan {
+    /// The physics' input, as validated (each run clones it).
+    pub fn scenario(&self) -> &TeleopScenario {
+        &self.scenario
+    }
+
     /// The storage functional of the theorem that covers this scenario.
     pub fn storage_name(&self) -> &'static str {
         let tp = &self.doc.teleop;
@@ -972,6 +977,7 @@ impl Experiment for TeleopPlan {
             .min(sc.delay_slave_to_master.min_delay_secs());
         let dt = sc.dt_secs;
         let units = [torque_unit(&*sc.master.robot), torque_unit(&*sc.slave.robot)];
+        let joule = energy_unit(&*sc.slave.robot);
         let sim = TeleopSim::new(sc).map_err(teleop_fault)?;
         Ok(TeleopRun {
             plan: self,
@@ -979,6 +985,7 @@ impl Experiment for TeleopPlan {
             first_arrival,
             dt,
             units,
+            joule,
         })
     }
 
@@ -1000,6 +1007,8 @@ pub struct TeleopRun<'a> {
     dt: f64,
     /// Torque units of the master and the slave.
     units: [&'static str; 2],
+    /// Energy unit of the storage functionals.
+    joule: &'static str,
 }
 
 impl Stepper for TeleopRun<'_> {
@@ -1069,7 +1078,7 @@ impl Stepper for TeleopRun<'_> {
         push("tau", 0, u0, r.tau1);
         push("F", 0, "N", r.f1);
         push("theta_hat", 0, "", r.theta_hat1);
-        push("s", 0, "m/s", r.s1);
+        push("s", 0, "rad/s", r.s1);
         push("e", 0, "m", r.e1);
         push("ed", 0, "m/s", r.ed1);
         push("q", 1, "rad", r.q2);
@@ -1079,16 +1088,16 @@ impl Stepper for TeleopRun<'_> {
         push("tau", 1, u1, r.tau2);
         push("F", 1, "N", r.f2);
         push("theta_hat", 1, "", r.theta_hat2);
-        push("s", 1, "m/s", r.s2);
+        push("s", 1, "rad/s", r.s2);
         push("e", 1, "m", r.e2);
         push("ed", 1, "m/s", r.ed2);
         signals.push(Signal::new("manipulability", arm(0), "", 0, r.manipulability_master));
         signals.push(Signal::new("manipulability", arm(1), "", 0, r.manipulability_slave));
         signals.push(Signal::new("min_clearance", arm(1), "m", 0, r.min_clearance_m));
-        signals.push(Signal::new("storage", None, "J", 0, stored));
-        signals.push(Signal::new("storage.thm_4_1", None, "J", 0, r.storage.thm_4_1));
-        signals.push(Signal::new("storage.thm_4_2", None, "J", 0, r.storage.thm_4_2));
-        signals.push(Signal::new("storage.thm_4_3", None, "J", 0, r.storage.thm_4_3));
+        signals.push(Signal::new("storage", None, self.joule, 0, stored));
+        signals.push(Signal::new("storage.thm_4_1", None, self.joule, 0, r.storage.thm_4_1));
+        signals.push(Signal::new("storage.thm_4_2", None, self.joule, 0, r.storage.thm_4_2));
+        signals.push(Signal::new("storage.thm_4_3", None, self.joule, 0, r.storage.thm_4_3));
         Ok(Run {
             kind: Kind::Teleop,
             t_secs: r.t_secs,

@@ -4,8 +4,10 @@
 
 use nalgebra::{DMatrix, DVector};
 use netrobots_dynamics::Robot;
-use netrobots_teleop::presets::*;
 use netrobots_teleop::*;
+
+mod common;
+use common::*;
 
 fn all_finite(r: &TeleopResult) -> bool {
     [
@@ -71,7 +73,7 @@ fn central_rate(v: &[f64], t: &[f64], i: usize) -> f64 {
 /// ch4.teleop_damping with the printed adaptive data: e_i, ė_i → 0 and V(t) ≤ V(0) (Thm 4.2).
 #[test]
 fn damping_adaptive_tracks_and_storage_stays_below_initial() {
-    let res = run(ch4_teleop_damping(Uncertainty::Printed, 40.0)).unwrap();
+    let res = run(preset("ch4.teleop_damping", Uncertainty::Printed, 40.0)).unwrap();
     assert_eq!(res.status, TeleopStatus::Finished);
     assert!(all_finite(&res));
     let n = last(&res);
@@ -114,7 +116,7 @@ fn damping_adaptive_tracks_and_storage_stays_below_initial() {
 /// `−Σ (k_r |r_i|² + s_iᵀ K_i s_i + ½ ė_iᵀ K_J ė_i)`.
 #[test]
 fn free_motion_storage_never_increases_and_dissipates_as_4_15() {
-    let mut sc = ch4_teleop_damping(Uncertainty::Printed, 15.0);
+    let mut sc = preset("ch4.teleop_damping", Uncertainty::Printed, 15.0);
     sc.human = HumanModel::None;
     let res = run(sc).unwrap();
     assert_eq!(res.status, TeleopStatus::Finished);
@@ -155,7 +157,7 @@ fn joint_range_after(res: &TeleopResult, j: usize, t0: f64) -> (f64, f64) {
 /// the sub-task moves the joint inside while the run without it ends outside.
 #[test]
 fn joint_limits_hold_after_transient_and_tracking_converges() {
-    let res = run(ch4_teleop_joint_limits(Uncertainty::Known, 20.0)).unwrap();
+    let res = run(preset("ch4.teleop_joint_limits", Uncertainty::Known, 20.0)).unwrap();
     assert_eq!(res.status, TeleopStatus::Finished);
     let n = last(&res);
     let (a0, b0) = joint_range_after(&res, 0, 5.0);
@@ -180,10 +182,10 @@ fn joint_limits_hold_after_transient_and_tracking_converges() {
             max_rad: 0.2,
         }]))
     };
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 20.0);
+    let mut sc = preset("ch4.teleop_damping", Uncertainty::Known, 20.0);
     sc.slave.subtasks = vec![tight()];
     let with = run(sc).unwrap();
-    let without = run(ch4_teleop_damping(Uncertainty::Known, 20.0)).unwrap();
+    let without = run(preset("ch4.teleop_damping", Uncertainty::Known, 20.0)).unwrap();
     let (lo, hi) = joint_range_after(&with, 1, 5.0);
     let free_end = without.q2.row(last(&without))[1];
     println!(
@@ -194,12 +196,22 @@ fn joint_limits_hold_after_transient_and_tracking_converges() {
     assert!(with.e2.norm(last(&with)) < 1e-3);
 }
 
+/// The smallest clearance `d − r` of the protected points of `ch4.teleop_obstacle` from its
+/// obstacle along a run, and when.
 fn min_clearance(res: &TeleopResult) -> (f64, f64) {
-    let arm = slave_arm();
-    let (pts, obs) = (obstacle_points(), vec![obstacle()]);
+    let sc = preset("ch4.teleop_obstacle", Uncertainty::Known, 1.0);
+    let SubTask::CollisionAvoidance { points, obstacles } = &sc.slave.subtasks[0].task else {
+        panic!("ch4.teleop_obstacle has its collision avoidance first")
+    };
     let mut best = (f64::INFINITY, 0.0);
     for k in 0..res.t_secs.len() {
-        let c = clearance(&arm, &SLAVE_BASE_M, res.q2.row(k), &pts, &obs);
+        let c = clearance(
+            &*sc.slave.robot,
+            &sc.slave.base_m,
+            res.q2.row(k),
+            points,
+            obstacles,
+        );
         if c < best.0 {
             best = (c, res.t_secs[k]);
         }
@@ -214,15 +226,15 @@ fn obstacle_avoidance_keeps_points_outside_r_and_without_one_enters() {
     // With the printed adaptive data too (tracking then sags once the human lets go at 45 s).
     {
         let unc = Uncertainty::Printed;
-        let on = run(ch4_teleop_obstacle(true, unc, 50.0)).unwrap();
-        let off = run(ch4_teleop_obstacle(false, unc, 50.0)).unwrap();
+        let on = run(preset("ch4.teleop_obstacle", unc, 50.0)).unwrap();
+        let off = run(preset("ch4.teleop_obstacle_off", unc, 50.0)).unwrap();
         let (c_on, c_off) = (min_clearance(&on).0, min_clearance(&off).0);
         println!("adaptive: min d - r on {c_on:.4} m, off {c_off:.4} m");
         assert!(c_on > 0.0 && c_off < 0.0);
         assert!(on.e1.norm(last(&on)) < 0.1 && on.e2.norm(last(&on)) < 0.1);
     }
-    let on = run(ch4_teleop_obstacle(true, Uncertainty::Known, 50.0)).unwrap();
-    let off = run(ch4_teleop_obstacle(false, Uncertainty::Known, 50.0)).unwrap();
+    let on = run(preset("ch4.teleop_obstacle", Uncertainty::Known, 50.0)).unwrap();
+    let off = run(preset("ch4.teleop_obstacle_off", Uncertainty::Known, 50.0)).unwrap();
     assert_eq!(on.status, TeleopStatus::Finished);
     assert_eq!(off.status, TeleopStatus::Finished);
     let (c_on, t_on) = min_clearance(&on);
@@ -248,8 +260,18 @@ fn obstacle_avoidance_keeps_points_outside_r_and_without_one_enters() {
 /// reflected as (4.36), bounded errors, and higher slave manipulability with (4.39).
 #[test]
 fn wall_contact_reflects_force_and_singularity_avoidance_raises_manipulability() {
-    let on = run(ch4_teleop_wall(true, 45.0)).unwrap();
-    let off = run(ch4_teleop_wall(false, 45.0)).unwrap();
+    // ch4.teleop_wall has the singularity avoidance (4.39); the same run without it.
+    let on = run(preset("ch4.teleop_wall", Uncertainty::Known, 45.0)).unwrap();
+    let mut sc = preset("ch4.teleop_wall", Uncertainty::Known, 45.0);
+    assert!(matches!(
+        sc.slave.subtasks[..],
+        [WeightedSubTask {
+            task: SubTask::SingularityAvoidance,
+            ..
+        }]
+    ));
+    sc.slave.subtasks.clear();
+    let off = run(sc).unwrap();
     assert_eq!(on.status, TeleopStatus::Finished);
     assert_eq!(off.status, TeleopStatus::Finished);
     assert!(all_finite(&on) && all_finite(&off));
@@ -375,8 +397,7 @@ fn wall_contact_reflects_force_and_singularity_avoidance_raises_manipulability()
 #[test]
 fn literal_bases_are_reported_as_driving_the_master_to_its_singularity() {
     // The obstacle preset: set-point [-0.3, 2] is 2.02 m away, the slave tip 2.90 m.
-    let mut sc = ch4_teleop_obstacle(false, Uncertainty::Printed, 30.0);
-    sc.master.base_m = LITERAL_MASTER_BASE_M.to_vec();
+    let sc = literal("ch4.teleop_obstacle_off", Uncertainty::Printed, 30.0);
     let res = run(sc).unwrap();
     println!(
         "literal obstacle run: status {:?}, warnings {:#?}",
@@ -407,8 +428,7 @@ fn literal_bases_are_reported_as_driving_the_master_to_its_singularity() {
     assert!(wmin < 0.2);
 
     // A human who keeps pulling the master out of its reach: the run stops as Singular.
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 10.0);
-    sc.master.base_m = LITERAL_MASTER_BASE_M.to_vec();
+    let mut sc = literal("ch4.teleop_damping", Uncertainty::Known, 10.0);
     sc.human = HumanModel::NonPassive {
         k_f_n: vec![0.0, 300.0],
         k_h: 1.0,

@@ -46,7 +46,7 @@ use netrobots_dde::Delay;
 use serde::{Deserialize, Serialize};
 
 use netrobots_experiment::delay::required_channel_delay;
-use netrobots_experiment::model::{build_model, torque_unit};
+use netrobots_experiment::model::{build_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HumanSpec, ModelSpec};
 use netrobots_experiment::{
     Experiment, Kind, MAX_RECORDED_FLOATS, Run, SimError, Signal, Status, Stepper, show_vec,
@@ -446,6 +446,7 @@ impl Stepper for SetpointRun<'_> {
             "breaking_points": r.breaking_points,
         });
         let unit = torque_unit(&*sc.robot);
+        let joule = energy_unit(&*sc.robot);
         let robot = Some(0);
         let st = r.storage;
         let signals = vec![
@@ -459,15 +460,14 @@ impl Stepper for SetpointRun<'_> {
             Signal::new("z1", None, "", n, r.z1),
             Signal::new("z2", None, "", n, r.z2),
             Signal::new("v2", None, "", n, r.v2),
-            Signal::new("storage", None, "J", 0, st.total.clone()),
-            Signal::new("storage.kinetic", None, "J", 0, st.kinetic),
-            Signal::new("storage.potential", None, "J", 0, st.potential),
-            Signal::new("storage.channel", None, "J", 0, st.channel),
-            Signal::new("storage.total", None, "J", 0, st.total),
-            Signal::new("storage.dissipated_control", None, "J", 0, st.dissipated_control),
-            Signal::new("storage.dissipated_natural", None, "J", 0, st.dissipated_natural),
-            Signal::new("storage.external_work", None, "J", 0, st.external_work),
-            Signal::new("storage.balance", None, "J", 0, balance),
+            Signal::new("storage", None, joule, 0, st.total.clone()),
+            Signal::new("storage.kinetic", None, joule, 0, st.kinetic),
+            Signal::new("storage.potential", None, joule, 0, st.potential),
+            Signal::new("storage.channel", None, joule, 0, st.channel),
+            Signal::new("storage.dissipated_control", None, joule, 0, st.dissipated_control),
+            Signal::new("storage.dissipated_natural", None, joule, 0, st.dissipated_natural),
+            Signal::new("storage.external_work", None, joule, 0, st.external_work),
+            Signal::new("storage.balance", None, joule, 0, balance),
         ];
         Ok(Run {
             kind: Kind::Setpoint,
