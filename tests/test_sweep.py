@@ -196,25 +196,34 @@ def test_resume_after_sigkill(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
 
 
 def test_ctrl_c_raises_keyboard_interrupt() -> None:
+    """SIGINT once the chunk is known to be running (a short first run reports progress), while
+    long runs remain (600 simulated s each: seconds of wall time on any machine)."""
     script = textwrap.dedent("""
+        import sys
         import netrobots
         from netrobots import _native
-        base = netrobots.preset("ch2.planar5_sync_delay").set("t_final", 5.0).to_dict(filled=True)
-        print("start", flush=True)
+        base = netrobots.preset("ch2.planar5_sync_delay").update({"t_final": 600.0, "record_every": 100})
+        runs = [[("t_final", 0.05)]] + [[]] * 8
+        def progress(k):
+            print("running", flush=True)
         try:
-            _native.sweep_chunk(base, [[]] * 8, 2)
+            _native.sweep_chunk(base.to_dict(filled=True), runs, 1, progress=progress)
+            print("finished", flush=True)
         except KeyboardInterrupt:
             print("interrupted", flush=True)
     """)
     proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None
-    assert proc.stdout.readline().strip() == "start"
-    time.sleep(0.5)
-    started = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    rest, _ = proc.communicate(timeout=30)
-    assert "interrupted" in rest
-    assert time.monotonic() - started < 3.0  # running runs stop at their next 0.5 s chunk
+    try:
+        assert proc.stdout.readline().strip() == "running"
+        started = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "interrupted" in rest and "finished" not in rest
+    assert time.monotonic() - started < 30.0  # stops at the next 0.5 s check, not after 8 × 600 s
 
 
 def test_thousand_runs_with_progress(capsys: pytest.CaptureFixture[str]) -> None:
