@@ -109,6 +109,39 @@ pub fn time_span(t_final: f64, dt: f64, record_every: u64) -> Result<f64, SimErr
     Ok(steps)
 }
 
+/// Warnings for input that is legal but almost certainly a mistake, common to every chapter:
+/// a recording so sparse that the metrics computed from it (peaks, finals, convergence times)
+/// are that coarse, and delays (`(path, T_max)`) as long as the run, so nothing sent arrives.
+pub fn careless_warnings(
+    t_final: f64,
+    dt: f64,
+    record_every: u64,
+    delays: &[(String, f64)],
+) -> Vec<String> {
+    let mut w = Vec::new();
+    let samples = (t_final / dt) / record_every as f64;
+    if samples < MIN_SAMPLES {
+        w.push(format!(
+            "record_every = {record_every} keeps only {:.0} samples of the run: metrics read from \
+             the recording (peaks, final values, time_to_converge) are that coarse; record more \
+             often for them",
+            samples.floor() + 1.0
+        ));
+    }
+    for (path, t_max) in delays {
+        if *t_max >= t_final {
+            w.push(format!(
+                "{path}: the delay reaches {t_max} s, not shorter than t_final = {t_final} s: \
+                 part of what is sent never arrives within the run"
+            ));
+        }
+    }
+    w
+}
+
+/// Fewer recorded samples than this draw a warning ([`careless_warnings`]).
+pub const MIN_SAMPLES: f64 = 100.0;
+
 /// A torque time table (`path.times`, `path.values`): at least one time, finite and strictly
 /// increasing, one row of `n` finite values per time.
 pub fn torque_table(path: &str, h: &HumanSpec, n: usize) -> Result<(), SimError> {
@@ -176,6 +209,20 @@ mod tests {
         assert_eq!(max_rise(&[3.0, 2.0, 1.0]), 0.0);
         assert_eq!(max_rise(&[1.0, f64::NAN, 1.5]), 0.5);
         assert_eq!(max_over_initial(&[2.0, 3.0, 1.0]), 1.5);
+    }
+
+    #[test]
+    fn careless_input_is_named() {
+        // 20 s at 1 ms recorded every 1e6 steps: one sample (t = 0) of 20 000 steps.
+        let w = careless_warnings(20.0, 1e-3, 1_000_000, &[]);
+        assert_eq!(w.len(), 1);
+        assert!(w[0].contains("only 1 samples"), "{w:?}");
+        // A 500 s delay in a 20 s run.
+        let w = careless_warnings(20.0, 1e-3, 10, &[("setpoint.delay_forward".into(), 500.0)]);
+        assert_eq!(w.len(), 1);
+        assert!(w[0].starts_with("setpoint.delay_forward: "), "{w:?}");
+        // The presets' settings: 2 000 samples, delays far shorter than the run.
+        assert!(careless_warnings(20.0, 1e-3, 10, &[("d".into(), 0.3)]).is_empty());
     }
 
     #[test]

@@ -47,7 +47,7 @@
 //! ```
 
 use netrobots_experiment::check::{
-    finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive, time_span,
+    careless_warnings, finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive, time_span,
 };
 use netrobots_experiment::spec::{one, one_u64};
 use std::collections::BTreeMap;
@@ -393,8 +393,10 @@ pub struct TeleopPlan {
     scenario: TeleopScenario,
     /// The gain checks (Theorems 4.2, 4.3, (4.29)).
     pub gains: GainReport,
-    /// Gain warnings and static reachability warnings.
+    /// Gain warnings, static reachability warnings and [`careless_warnings`].
     pub warnings: Vec<String>,
+    /// The [`careless_warnings`] alone (the run's own list starts with the others).
+    careless: Vec<String>,
 }
 
 fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
@@ -911,14 +913,31 @@ pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
     let trace = read_trace_file(doc)?;
     let (scenario, normalized) = build(doc, &trace)?;
     let gains = crate::run::gain_report(&scenario);
+    let careless = careless_warnings(
+        doc.t_final,
+        doc.dt,
+        doc.record_every,
+        &[
+            (
+                "teleop.delay_master_to_slave".into(),
+                scenario.delay_master_to_slave.max_delay_secs(),
+            ),
+            (
+                "teleop.delay_slave_to_master".into(),
+                scenario.delay_slave_to_master.max_delay_secs(),
+            ),
+        ],
+    );
     let mut warnings = gains.warnings.clone();
     warnings.extend(crate::run::reach_warnings(&scenario));
+    warnings.extend(careless.iter().cloned());
     Ok(TeleopPlan {
         doc: doc.clone(),
         normalized,
         scenario,
         gains,
         warnings,
+        careless,
     })
 }
 
@@ -1057,8 +1076,9 @@ impl Stepper for TeleopRun<'_> {
         }
         let metrics = metrics(plan, &r);
         let storage_name = plan.storage_name();
-        // The run's own list starts with the validation's (gain checks, reachability).
-        let warnings = r.warnings.clone();
+        // The run's own list starts with the validation's gain checks and reachability.
+        let mut warnings = r.warnings.clone();
+        warnings.extend(plan.careless.iter().cloned());
         let info = serde_json::json!({ "gains": gains_json(&r.gains) });
         let stored = match storage_name {
             "thm_4_1" => r.storage.thm_4_1.clone(),
@@ -1227,25 +1247,20 @@ fn gains_json(g: &GainReport) -> serde_json::Value {
 mod tests {
     use super::*;
 
-    #[allow(clippy::approx_constant)] // 3.14 is a link mass in kg (the preset data), not π
+    /// `ch4.teleop_damping` as its TOML file gives it (the adaptive, printed Θ(0) case), made
+    /// short, with a joint-limit sub-task on the slave.
     fn doc() -> serde_json::Value {
-        serde_json::json!({
-            "name": "t", "t_final": 0.5, "dt": 5e-3,
-            "robots": [
-                {"model": {"kind": "planar", "lengths": [1.04, 0.96], "masses": [3.14, 2.26],
-                           "inertias": [0.16, 0.07]}, "q0": [1.2, 0.8], "base": [0.9, 0.6], "K": 2.0},
-                {"model": {"kind": "planar", "lengths": [1.08, 0.98, 0.94],
-                           "masses": [3.12, 1.85, 1.02], "inertias": [0.12, 0.07, 0.04]},
-                 "q0": [0.5, -0.3, 0.3], "K": 2.0, "adapt": true, "Gamma": 0.75,
-                 "theta0": [7.0, 3.0, 1.0, 3.0, 1.0, 1.0, 60.0, 30.0, 10.0],
-                 "theta0_convention": "gravity_times_g",
-                 "subtasks": [{"kind": "joint_limits", "limits": [{"joint": 0, "min": -0.5, "max": 0.5}]}]},
-            ],
-            "teleop": {"lambda": 0.8, "k_r": 8.0, "K_J": 5.0,
-                       "delay_master_to_slave": {"kind": "constant", "value": 0.3},
-                       "delay_slave_to_master": {"kind": "constant", "value": 0.4},
-                       "human": {"kind": "damping", "k_d": 12.0}},
-        })
+        let text = include_str!(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../python/netrobots/presets/ch4.teleop_damping.toml"
+        ));
+        let mut v: serde_json::Value = toml::from_str(text).unwrap();
+        v["t_final"] = serde_json::json!(0.5);
+        v["dt"] = serde_json::json!(5e-3);
+        v["robots"][1]["subtasks"] = serde_json::json!(
+            [{"kind": "joint_limits", "limits": [{"joint": 0, "min": -0.5, "max": 0.5}]}]
+        );
+        v
     }
 
     #[test]

@@ -14,19 +14,27 @@
 //! - [`gains`]: the conditions of Theorems 4.2, 4.3 and (4.29).
 //! - [`mod@run`]: [`TeleopSim`] / [`run()`] and the [`TeleopResult`] (signals, storage
 //!   functionals of Theorems 4.1–4.3, status).
-//! - [`presets`]: the Section 4.5 data and the base-placement resolution.
 //! - [`doc`]: the chapter's section of the scenario format (`[teleop]`), its validation into a
 //!   [`doc::TeleopPlan`] (the chapter's `Experiment`) and its `Run`.
 //!
+//! The Section 4.5 scenarios are the `ch4.*` presets, TOML files under
+//! `python/netrobots/presets/` (their only copy); the tests read them with [`doc`]:
+//!
 //! ```
-//! use netrobots_teleop::presets::{ch4_teleop_damping, Uncertainty};
+//! use netrobots_teleop::doc::validate_teleop_value;
 //! use netrobots_teleop::{run, TeleopStatus};
-//! let mut sc = ch4_teleop_damping(Uncertainty::Known, 1.0);
-//! sc.dt_secs = 5e-3;
-//! let res = run(sc)?;
+//! let text = include_str!(concat!(
+//!     env!("CARGO_MANIFEST_DIR"),
+//!     "/../../python/netrobots/presets/ch4.teleop_damping.toml"
+//! ));
+//! let mut value: serde_json::Value = toml::from_str(text)?;
+//! value["t_final"] = 1.0.into();
+//! value["dt"] = 5e-3.into();
+//! let plan = validate_teleop_value(&value)?;
+//! let res = run(plan.scenario().clone())?;
 //! assert_eq!(res.status, TeleopStatus::Finished);
 //! assert!(res.gains.theorem_4_2.as_ref().unwrap().satisfied);
-//! # Ok::<(), netrobots_teleop::TeleopError>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 // Index loops read like the formulas they implement.
@@ -35,7 +43,6 @@
 pub mod doc;
 pub mod error;
 pub mod gains;
-pub mod presets;
 pub mod run;
 pub mod scenario;
 pub mod subtask;

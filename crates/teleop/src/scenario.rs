@@ -5,8 +5,8 @@
 //! # Frames and base placement
 //! Every task-space quantity (set-points, walls, obstacles, `X_i`, `F_i`) lives in one world
 //! frame; arm `i`'s end-effector is `X_i = base_i + h_i(q_i)` (4.2). The dissertation does not
-//! say where the bases stand (SCENARIOS.md, "Not given"); see [`crate::presets`] for the
-//! resolution used by the Section 4.5 presets.
+//! say where the bases stand (SCENARIOS.md, "Not given"); the resolution the `ch4.*` presets
+//! use is in docs/scenario.md and checked in `tests/section45.rs`.
 //!
 //! # Force conventions (4.1)
 //! `F1` is the human's force on the master tip (enters as `+J1ᵀ F1`); `F2` is the force the

@@ -4,8 +4,15 @@
 use nalgebra::DMatrix;
 use netrobots_dde::Delay;
 use netrobots_dynamics::{PlanarArm, PlanarArmParams, Robot};
-use netrobots_teleop::presets::*;
 use netrobots_teleop::*;
+
+mod common;
+use common::*;
+
+/// `ch4.teleop_damping` under `u`, to `t`.
+fn damping(u: Uncertainty, t: f64) -> TeleopScenario {
+    preset("ch4.teleop_damping", u, t)
+}
 
 fn short(mut sc: TeleopScenario, t: f64) -> TeleopScenario {
     sc.t_final_secs = t;
@@ -23,7 +30,7 @@ fn wall_forces_act_only_on_penetration_and_add() {
         stiffness_n_per_m: k,
         damping_ns_per_m: 3.0,
     };
-    let mut sc = short(ch4_teleop_damping(Uncertainty::Known, 0.01), 0.01);
+    let mut sc = short(damping(Uncertainty::Known, 0.01), 0.01);
     // One wall penetrated by 0.066818 m, one not touched, one penetrated (normal not unit).
     sc.environment = Environment::Walls(vec![
         wall(2.8, 1.0, 80.0),
@@ -44,7 +51,7 @@ fn wall_forces_act_only_on_penetration_and_add() {
 #[test]
 fn human_models_give_their_forces() {
     // Spring-damper towards a set-point, active only inside its window.
-    let mut sc = short(ch4_teleop_damping(Uncertainty::Known, 0.1), 0.1);
+    let mut sc = short(damping(Uncertainty::Known, 0.1), 0.1);
     sc.human = HumanModel::SpringDamper {
         stiffness_n_per_m: 80.0,
         damping_ns_per_m: 10.0,
@@ -67,7 +74,7 @@ fn human_models_give_their_forces() {
         }
     }
     // Non-passive (4.30): F1 = K_f − k_h r1, r1 = −λ e1 + Ẋ1.
-    let mut sc = short(ch4_teleop_damping(Uncertainty::Known, 0.05), 0.05);
+    let mut sc = short(damping(Uncertainty::Known, 0.05), 0.05);
     sc.human = HumanModel::NonPassive {
         k_f_n: vec![1.5, -2.0],
         k_h: 3.0,
@@ -93,7 +100,7 @@ fn force_trace_parses_and_interpolates() {
     let err = ForceTrace::parse("0 1 x").unwrap_err();
     assert_eq!(err.field(), Some("force_trace line 1"));
     // Used as the human: F1 follows the table.
-    let mut sc = short(ch4_teleop_damping(Uncertainty::Known, 0.6), 0.6);
+    let mut sc = short(damping(Uncertainty::Known, 0.6), 0.6);
     sc.human = HumanModel::Trace(tr);
     let res = run(sc).unwrap();
     let k = res
@@ -106,14 +113,14 @@ fn force_trace_parses_and_interpolates() {
 
 #[test]
 fn validation_errors_name_the_field() {
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 1.0);
+    let mut sc = damping(Uncertainty::Known, 1.0);
     sc.slave.q0_rad = vec![0.0; 2];
     assert_eq!(
         TeleopSim::new(sc).unwrap_err().field(),
         Some("slave.q0_rad")
     );
 
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 1.0);
+    let mut sc = damping(Uncertainty::Known, 1.0);
     sc.slave.subtasks = vec![WeightedSubTask::unit(SubTask::CollisionAvoidance {
         points: vec![ProtectedPoint { link: 0, at_m: 0.5 }],
         obstacles: vec![Obstacle {
@@ -127,7 +134,7 @@ fn validation_errors_name_the_field() {
         Some("slave.subtasks[0].obstacles[0]")
     );
 
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 1.0);
+    let mut sc = damping(Uncertainty::Known, 1.0);
     sc.slave.subtasks = vec![WeightedSubTask::unit(SubTask::JointLimits(vec![
         JointLimit {
             joint: 1,
@@ -140,25 +147,25 @@ fn validation_errors_name_the_field() {
         Some("slave.subtasks[0].limits[0]")
     );
 
-    let mut sc = ch4_teleop_damping(Uncertainty::Printed, 1.0);
+    let mut sc = damping(Uncertainty::Printed, 1.0);
     sc.master.gamma = Some(DMatrix::identity(5, 5) * -1.0);
     assert_eq!(
         TeleopSim::new(sc).unwrap_err().field(),
         Some("master.gamma")
     );
 
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 1.0);
+    let mut sc = damping(Uncertainty::Known, 1.0);
     sc.lambda = 0.0;
     assert_eq!(TeleopSim::new(sc).unwrap_err().field(), Some("lambda"));
 
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 1.0);
+    let mut sc = damping(Uncertainty::Known, 1.0);
     sc.delay_master_to_slave = Delay::constant(1e-3).unwrap();
     assert!(matches!(
         TeleopSim::new(sc).unwrap_err(),
         TeleopError::Dde(_)
     ));
 
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 1.0);
+    let mut sc = damping(Uncertainty::Known, 1.0);
     sc.environment = Environment::Walls(vec![Wall {
         point_m: vec![0.0, 0.0],
         normal: vec![0.0, 0.0],
@@ -184,7 +191,7 @@ fn redundant_master_with_time_varying_delays_tracks() {
     .unwrap();
     let mut theta = vec![0.0; master.n_params()];
     master.params(&mut theta);
-    let mut sc = ch4_teleop_damping(Uncertainty::Known, 12.0);
+    let mut sc = damping(Uncertainty::Known, 12.0);
     sc.master = ArmConfig {
         robot: std::sync::Arc::new(master),
         base_m: vec![0.9, 0.6],
@@ -219,7 +226,7 @@ fn redundant_master_with_time_varying_delays_tracks() {
 
 #[test]
 fn passive_environment_4_30_gives_f2_equal_k_e_r2() {
-    let mut sc = short(ch4_teleop_damping(Uncertainty::Known, 0.2), 0.2);
+    let mut sc = short(damping(Uncertainty::Known, 0.2), 0.2);
     sc.environment = Environment::Passive { k_e: 4.0 };
     let res = run(sc).unwrap();
     let i = res.t_secs.len() - 1;

@@ -6,8 +6,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use netrobots_dde::Delay;
-use netrobots_teleop::presets::*;
 use netrobots_teleop::*;
+
+mod common;
+use common::*;
 
 struct Counting;
 
@@ -45,7 +47,14 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn steps_do_not_allocate() {
-    let mut sc = ch4_teleop_joint_limits(Uncertainty::Printed, 2.0);
+    // The protected points of ch4.teleop_obstacle, the wall of ch4.teleop_wall.
+    let obstacle = preset("ch4.teleop_obstacle", Uncertainty::Known, 1.0);
+    let SubTask::CollisionAvoidance { points, .. } = obstacle.slave.subtasks[0].task.clone()
+    else {
+        panic!("ch4.teleop_obstacle has its collision avoidance first")
+    };
+    let wall = preset("ch4.teleop_wall", Uncertainty::Known, 1.0).environment;
+    let mut sc = preset("ch4.teleop_joint_limits", Uncertainty::Printed, 2.0);
     sc.slave.subtasks.push(WeightedSubTask {
         weight: 0.5,
         task: SubTask::SingularityAvoidance,
@@ -53,14 +62,15 @@ fn steps_do_not_allocate() {
     sc.slave
         .subtasks
         .push(WeightedSubTask::unit(SubTask::CollisionAvoidance {
-            points: obstacle_points(),
+            points,
             obstacles: vec![Obstacle {
                 center_m: vec![1.55, 0.2],
                 avoid_radius_m: 0.7,
                 safe_radius_m: 0.35,
             }],
         }));
-    sc.environment = Environment::Walls(vec![wall()]);
+    assert!(matches!(&wall, Environment::Walls(w) if w.len() == 1));
+    sc.environment = wall;
     sc.delay_master_to_slave = Delay::sinusoid(0.3, 0.05, 3.0, 0.0).unwrap();
     sc.record_every = 3;
     let mut sim = TeleopSim::new(sc).unwrap();

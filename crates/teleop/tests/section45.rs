@@ -1,9 +1,9 @@
-//! The `ch4.*` presets of SCENARIOS.md (Section 4.5 data), each claim shown quantitatively.
+//! The `ch4.*` presets of SCENARIOS.md (Section 4.5 data), read from their TOML files, each
+//! claim shown quantitatively.
 //! Truths come from the text (theorems, (4.36)) and hand-computed numbers, not from the code.
 //! Horizons: damping 40 s, free motion 15 s, joint limits 20 s, obstacle 50 s, wall 45 s.
 
 use nalgebra::{DMatrix, DVector};
-use netrobots_dynamics::Robot;
 use netrobots_teleop::*;
 
 mod common;
@@ -393,6 +393,21 @@ fn wall_contact_reflects_force_and_singularity_avoidance_raises_manipulability()
     assert!(g.satisfied && (g.k_r_lower - 1.136_363_636).abs() < 1e-8);
 }
 
+/// Preset `name` read literally: the text gives no bases, so the master's is left out of the
+/// document and stands at the origin with the slave's.
+fn literal(name: &str, u: Uncertainty, t_final_secs: f64) -> TeleopScenario {
+    let mut doc = document(name);
+    set_uncertainty(&mut doc, u);
+    doc["t_final"] = t_final_secs.into();
+    doc["robots"][0]
+        .as_object_mut()
+        .expect("the master's table")
+        .remove("base");
+    let sc = scenario_of(&doc);
+    assert_eq!((&sc.master.base_m[..], &sc.slave.base_m[..]), (&[0.0, 0.0][..], &[0.0, 0.0][..]));
+    sc
+}
+
 /// The literal data (both bases at the origin): detected and reported, never NaN.
 #[test]
 fn literal_bases_are_reported_as_driving_the_master_to_its_singularity() {
@@ -450,4 +465,68 @@ fn literal_bases_are_reported_as_driving_the_master_to_its_singularity() {
         other => panic!("expected a master singularity, got {other:?}"),
     }
     assert!(all_finite(&res));
+}
+
+/// The base placement the `ch4.*` presets write (SCENARIOS.md, "Not given"; docs/scenario.md),
+/// checked against its derivation. The text gives no bases. With both at the origin, the
+/// slave's initial tip (2.96 m away) and the set-point [−0.3, 2] (2.02 m) lie outside the
+/// master's reach L_11 + L_12 = 2.0 m, so the master is driven into its stretched-out
+/// singularity within seconds (tested above). Resolution: one world frame, the slave's, with
+/// the slave base at the origin (so the wall x = 0 and the obstacle X_o = [0.1, 0.9] are where
+/// the text puts them relative to the slave) and the master base at [0.9, 0.6] m, every master
+/// set-point of Section 4.5 taken in that frame. From there the master reaches every set-point
+/// ([−0.3, 2] at 1.84 m, [−0.6, 1.5] at 1.75 m, [−0.5, 1.5] at 1.66 m, [0.5, 1] at 0.57 m) and
+/// the slave's initial tips ([2.73, 1.16] at 1.92 m, [2.68, 1.24] at 1.90 m), all away from
+/// the aligned (2.0 m) and folded (|L_11 − L_12| = 0.08 m) singular distances. Teleoperated
+/// arms stand at different sites, so a base offset is only the map between the two workspaces.
+#[test]
+fn the_presets_master_base_reaches_every_set_point_and_the_slaves_initial_tip() {
+    let (aligned, folded) = (1.04 + 0.96, 1.04 - 0.96);
+    let dist = |a: &[f64], b: &[f64]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+    // (what, the point, its distance from the master base, from the origin)
+    let mut checked = Vec::new();
+    for (name, _) in PRESETS {
+        let sc = preset(name, Uncertainty::Known, 1.0);
+        assert_eq!(sc.master.base_m, [0.9, 0.6], "{name}");
+        assert_eq!(sc.slave.base_m, [0.0, 0.0], "{name}");
+        let (m, s) = (&sc.master, &sc.slave);
+        assert!((m.robot.link_length(0) + m.robot.link_length(1) - aligned).abs() < 1e-12);
+        let mut tip = vec![0.0; 2];
+        s.robot.tip(&s.q0_rad, &mut tip);
+        let mut points = vec![(format!("{name}: slave tip"), tip)];
+        if let HumanModel::SpringDamper { schedule, .. } = &sc.human {
+            for (k, sp) in schedule.iter().enumerate() {
+                points.push((format!("{name}: set-point {k}"), sp.target_m.clone()));
+            }
+        }
+        for (what, x) in points {
+            let (d, d_literal) = (dist(&x, &m.base_m), dist(&x, &[0.0, 0.0]));
+            println!("{what} {x:.3?}: {d:.3} m from the master base, {d_literal:.3} m from the origin");
+            assert!(d > folded + 0.05 && d < aligned - 0.05, "{what}: {d}");
+            checked.push((what, x, d, d_literal));
+        }
+    }
+    // By hand: the tips of q_2(0) = [0.5, −0.3, 0.3] and [0.5, −0.3, 0.4] by the forward
+    // kinematics of the 3-link slave, the distances from [0.9, 0.6].
+    let by_hand: [([f64; 2], f64); 6] = [
+        ([-0.3, 2.0], 1.844),
+        ([-0.6, 1.5], 1.749),
+        ([-0.5, 1.5], 1.664),
+        ([0.5, 1.0], 0.566),
+        ([2.733, 1.163], 1.918),
+        ([2.684, 1.243], 1.896),
+    ];
+    for (x, d) in by_hand {
+        assert!(
+            checked
+                .iter()
+                .any(|(_, y, e, _)| dist(y, &x) < 1e-3 && (e - d).abs() < 1e-3),
+            "{x:?} at {d} m"
+        );
+    }
+    // The literal reading: every slave tip and the set-point [−0.3, 2] are out of reach.
+    for (what, x, _, d_literal) in &checked {
+        let out = what.ends_with("slave tip") || dist(x, &[-0.3, 2.0]) < 1e-12;
+        assert_eq!(*d_literal > aligned, out, "{what}");
+    }
 }

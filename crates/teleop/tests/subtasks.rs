@@ -1,23 +1,24 @@
 //! ψ_s of (4.38)–(4.43) against central finite differences of the objectives, the hand value of
 //! (4.43), and finiteness at d = r.
 
-use netrobots_dynamics::Robot;
-use netrobots_teleop::presets::slave_arm;
 use netrobots_teleop::*;
+
+mod common;
+use common::slave_arm;
 
 fn fd_check(tasks: Vec<WeightedSubTask>, q: &[f64], base: &[f64], tol: f64) {
     let arm = slave_arm();
-    let mut set = SubTaskSet::new(&arm, base, tasks, "slave").unwrap();
+    let mut set = SubTaskSet::new(&*arm, base, tasks, "slave").unwrap();
     let n = arm.dof();
     let mut psi = vec![0.0; n];
-    set.psi(&arm, q, &mut psi);
+    set.psi(&*arm, q, &mut psi);
     let h = 1e-6;
     for j in 0..n {
         let mut qp = q.to_vec();
         let mut qm = q.to_vec();
         qp[j] += h;
         qm[j] -= h;
-        let fd = -(set.objective(&arm, &qp) - set.objective(&arm, &qm)) / (2.0 * h);
+        let fd = -(set.objective(&*arm, &qp) - set.objective(&*arm, &qm)) / (2.0 * h);
         println!("  ψ[{j}] = {:+.9e}, −∂f/∂q (FD) = {fd:+.9e}", psi[j]);
         assert!(
             (psi[j] - fd).abs() <= tol * (1.0 + fd.abs()),
@@ -66,7 +67,7 @@ fn avoidance_at_d_equal_r_is_finite() {
         safe_radius_m: 0.35,
     };
     let mut set = SubTaskSet::new(
-        &arm,
+        &*arm,
         &[0.0, 0.0],
         vec![WeightedSubTask::unit(SubTask::CollisionAvoidance {
             points: vec![ProtectedPoint {
@@ -79,9 +80,9 @@ fn avoidance_at_d_equal_r_is_finite() {
     )
     .unwrap();
     let mut psi = [0.0; 3];
-    set.psi(&arm, &q, &mut psi);
+    set.psi(&*arm, &q, &mut psi);
     assert!(psi.iter().all(|x| x.is_finite()), "{psi:?}");
-    assert!(set.objective(&arm, &q).is_finite());
+    assert!(set.objective(&*arm, &q).is_finite());
 }
 
 #[test]
@@ -162,7 +163,7 @@ fn joint_limit_gradient_is_exact_for_odd_and_even_subsets() {
     // The even case equals the printed (4.40): −Π (1 − q/q_max)(q/q_min − 1).
     let arm = slave_arm();
     let mut set = SubTaskSet::new(
-        &arm,
+        &*arm,
         &[0.0, 0.0],
         vec![WeightedSubTask::unit(SubTask::JointLimits(
             lims[..2].to_vec(),
@@ -172,17 +173,17 @@ fn joint_limit_gradient_is_exact_for_odd_and_even_subsets() {
     .unwrap();
     let printed =
         -((1.0 - 0.2 / 0.5) * (0.2 / -0.5 - 1.0)) * ((1.0 + 0.3 / 0.5) * (-0.3 / -1.0 - 1.0));
-    assert!((set.objective(&arm, &q) - printed).abs() < 1e-14);
+    assert!((set.objective(&*arm, &q) - printed).abs() < 1e-14);
     // Odd case: the minimum is inside the box (f < 0 at the centre, 0 on the boundary).
     let mut set3 = SubTaskSet::new(
-        &arm,
+        &*arm,
         &[0.0, 0.0],
         vec![WeightedSubTask::unit(SubTask::JointLimits(lims))],
         "s",
     )
     .unwrap();
-    assert!(set3.objective(&arm, &[0.0, 0.0, 0.0]) < 0.0);
-    assert!(set3.objective(&arm, &[0.5, 0.0, 0.0]).abs() < 1e-15);
+    assert!(set3.objective(&*arm, &[0.0, 0.0, 0.0]) < 0.0);
+    assert!(set3.objective(&*arm, &[0.5, 0.0, 0.0]).abs() < 1e-15);
 }
 
 #[test]
@@ -209,14 +210,14 @@ fn singularity_targets_and_weighted_sum_gradients_are_exact() {
     // The text's example after (4.40): ψ = [−2(q1 − 1), 0, −2(q3 − 0.5)].
     let arm = slave_arm();
     let mut set = SubTaskSet::new(
-        &arm,
+        &*arm,
         &[0.0, 0.0],
         vec![WeightedSubTask::unit(targets.clone())],
         "s",
     )
     .unwrap();
     let mut psi = [0.0; 3];
-    set.psi(&arm, &q, &mut psi);
+    set.psi(&*arm, &q, &mut psi);
     assert_eq!(psi, [-2.0 * (0.5 - 1.0), 0.0, -2.0 * (0.4 - 0.5)]);
     let sum = vec![
         WeightedSubTask {

@@ -1,19 +1,22 @@
-//! Criterion benchmark: nanoseconds per integration step of the Chapter 5 presets on the
-//! default Omni (scattering under constant delays, position feedback under (5.41)). Each
-//! iteration is a whole 1 s run (validation, bounds, layout, breaking-point schedule, 1000
-//! steps, result extraction); the throughput line reads as steps per second.
+//! Criterion benchmark: nanoseconds per integration step of the Chapter 5 presets (read from
+//! their TOML files) on the default Omni (scattering under constant delays, position feedback
+//! under (5.41)). Each iteration is a whole 1 s run (validation, bounds, layout, breaking-point
+//! schedule, 1000 steps, result extraction); the throughput line reads as steps per second.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use netrobots_waves::presets;
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::preset;
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("waves");
     g.sample_size(10);
     for (name, mut s) in [
-        ("scattering_const_1s", presets::ch5_scattering()),
+        ("scattering_const_1s", preset("ch5.scattering")),
         (
             "position_feedback_5_41_1s",
-            presets::ch5_position_feedback_fast(presets::PRESET_B_N),
+            preset("ch5.position_feedback_fast"),
         ),
     ] {
         s.t_final_secs = 1.0;

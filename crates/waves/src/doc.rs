@@ -38,11 +38,13 @@
 //! # Ok::<(), netrobots_experiment::SimError>(())
 //! ```
 
-use netrobots_experiment::check::{finite_vec, gain, max_rise, positive, time_span, torque_table};
+use netrobots_experiment::check::{
+    careless_warnings, finite_vec, gain, max_rise, positive, time_span, torque_table,
+};
 use netrobots_experiment::spec::one_u64;
 use std::collections::BTreeMap;
 
-use netrobots_dde::Delay;
+use netrobots_dde::{Delay, DelayModel};
 use serde::{Deserialize, Serialize};
 
 use netrobots_experiment::delay::required_channel_delay;
@@ -329,11 +331,20 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
     // Every field the physics' own `SetpointScenario::validate` checks was checked above,
     // naming the user's path; the run does not check again (`start_checked`).
     let bounds = Bounds::of(&s);
-    let warnings = bounds
+    let mut warnings: Vec<String> = bounds
         .violations
         .iter()
         .map(|v| format!("{}: {v}", arch.name()))
         .collect();
+    warnings.extend(careless_warnings(
+        t_final,
+        dt,
+        doc.record_every,
+        &[
+            ("setpoint.delay_forward".into(), s.t1.max_delay_secs()),
+            ("setpoint.delay_backward".into(), s.t2.max_delay_secs()),
+        ],
+    ));
     Ok(SetpointPlan {
         doc: doc.clone(),
         scenario: s,
@@ -579,41 +590,46 @@ pub fn divergence_text(reason: &DivergenceReason) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::presets;
     use serde_json::json;
 
+    /// `ch5.position_feedback` as its TOML file gives it.
     fn position_feedback() -> serde_json::Value {
-        let w = 2.0 * std::f64::consts::PI / 3.0;
-        json!({
-            "name": "pf", "t_final": 20.0, "dt": 1e-3, "record_every": 10,
-            "robots": [{"model": {"kind": "omni"}}],
-            "setpoint": {"architecture": "position_feedback", "K1": 50.0,
-                         "K2": [250.0, 330.0, 370.0], "b": 50.0, "B_n": 40.0,
-                         "q_d": [0.4, 0.5, 0.3],
-                         "delay_forward": {"kind": "sinusoid", "mean": 0.15, "amplitude": 0.10,
-                                           "omega": w},
-                         "delay_backward": {"kind": "sinusoid", "mean": 0.15,
-                                            "amplitude": -0.10, "omega": w}},
-        })
+        let text = include_str!(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../python/netrobots/presets/ch5.position_feedback.toml"
+        ));
+        toml::from_str(text).unwrap()
     }
 
     #[test]
-    fn the_format_builds_the_physics_preset() {
-        let plan = validate_setpoint_value(&position_feedback()).unwrap();
-        let (s, p) = (
-            &plan.scenario,
-            presets::ch5_position_feedback(presets::PRESET_B_N),
-        );
-        assert_eq!(s.architecture, p.architecture);
+    fn the_format_fills_the_physics_from_the_document() {
+        let v = position_feedback();
+        let plan = validate_setpoint_value(&v).unwrap();
+        let (s, sp) = (&plan.scenario, &v["setpoint"]);
+        let num = |x: &serde_json::Value| x.as_f64().unwrap();
+        let nums = |x: &serde_json::Value| -> Vec<f64> {
+            x.as_array().unwrap().iter().map(num).collect()
+        };
+        assert_eq!(s.architecture, Architecture::PositionFeedback);
+        // Scalar gains apply to every joint; vectors are per joint.
+        assert_eq!(s.k1, vec![num(&sp["K1"]); 3]);
+        assert_eq!(s.b_n, vec![num(&sp["B_n"]); 3]);
+        assert_eq!(s.k2, nums(&sp["K2"]));
+        assert_eq!((s.b, &s.q_d), (num(&sp["b"]), &nums(&sp["q_d"])));
+        assert_eq!(s.q0, nums(&v["robots"][0]["q0"]));
+        // Unset: x_c(0) = q(0) (Theorem 5.1's regulation), d1 = d2 = 1, the divergence limit.
+        assert!(sp.get("x_c0").is_none() && sp.get("d").is_none());
+        assert_eq!((&s.x_c0, s.d1, s.d2), (&s.q0, 1.0, 1.0));
+        assert!(v.get("divergence_limit").is_none());
+        assert_eq!(s.divergence_limit, default_divergence_limit());
         assert_eq!(
-            (&s.k1, &s.k2, &s.b_n, &s.q_d),
-            (&p.k1, &p.k2, &p.b_n, &p.q_d)
+            (s.dt_secs, s.t_final_secs, s.record_every as u64),
+            (num(&v["dt"]), num(&v["t_final"]), v["record_every"].as_u64().unwrap())
         );
-        assert_eq!(
-            (&s.q0, &s.x_c0, s.b, s.d1, s.d2),
-            (&p.q0, &p.x_c0, p.b, p.d1, p.d2)
-        );
-        assert_eq!(Bounds::of(s), Bounds::of(&p));
+        // The sinusoids of (5.40) as read: T_M = 0.3 s, max Ṫ1 = 0.1 · 2π/3.
+        let b = Bounds::of(s);
+        assert!((b.t_m_secs - 0.3).abs() < 1e-9, "{}", b.t_m_secs);
+        assert!((b.max_rate[0] - 0.2 * std::f64::consts::PI / 3.0).abs() < 1e-12);
         assert!(plan.warnings.iter().any(|w| w.contains("Corollary 5.1")));
     }
 

@@ -17,9 +17,16 @@
 //! (`K2 < K1/T_M`, `K2 < (K1 + B_n)/T_M`, (5.24), the offset predicted by (5.22), the round trip
 //! `max T2(t) + T1(t − T2(t))`).
 //!
+//! The scenarios of Section 5.5 are the `ch5.*` presets, TOML files under
+//! `python/netrobots/presets/` (their only copy), read with [`doc`]:
+//!
 //! ```
-//! use netrobots_waves::{presets, RunStatus};
-//! let mut s = presets::ch5_scattering();
+//! use netrobots_waves::{doc::validate_setpoint_value, RunStatus};
+//! let text = include_str!(concat!(
+//!     env!("CARGO_MANIFEST_DIR"),
+//!     "/../../python/netrobots/presets/ch5.scattering.toml"
+//! ));
+//! let mut s = validate_setpoint_value(&toml::from_str(text)?)?.scenario;
 //! s.t_final_secs = 2.0;
 //! s.dt_secs = 2e-3;
 //! let r = s.run()?;
@@ -27,7 +34,7 @@
 //! // Theorem 5.1: the storage only decreases, by ∫ K1 |u_c|² (5.8).
 //! let last = r.len() - 1;
 //! assert!(r.storage.balance(last).abs() < 1e-6 * r.storage.dissipated_control[last]);
-//! # Ok::<(), netrobots_waves::WavesError>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
 //! Everything is one delay system for `netrobots-dde` (module `system`): the waves are
@@ -35,8 +42,8 @@
 //! the integrator lands steps on those jumps (see [`SetpointScenario::run`]).
 //!
 //! Modules: [`doc`] (the `[setpoint]` section of the scenario format, validated into the
-//! chapter's `Experiment`), [`scenario`] (inputs), [`bounds`] (the theorems' conditions), [`presets`]
-//! (the `ch5.*` scenarios), `system` (the closed loop), `run` (results), [`error`].
+//! chapter's `Experiment`), [`scenario`] (inputs), [`bounds`] (the theorems' conditions),
+//! `system` (the closed loop), `run` (results), [`error`].
 
 // Index loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -44,7 +51,6 @@
 pub mod bounds;
 pub mod doc;
 pub mod error;
-pub mod presets;
 mod run;
 pub mod scenario;
 mod system;

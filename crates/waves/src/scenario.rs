@@ -144,8 +144,15 @@ impl ExternalTorque {
 /// Every per-joint vector has one entry per joint of `robot`. Gains are diagonal.
 ///
 /// ```
-/// use netrobots_waves::{presets, Architecture, RunStatus};
-/// let mut s = presets::ch5_scattering();
+/// use std::sync::Arc;
+/// use netrobots_dde::Delay;
+/// use netrobots_dynamics::{Omni, OmniParams};
+/// use netrobots_waves::{Architecture, RunStatus, SetpointScenario};
+/// let omni = Arc::new(Omni::new(OmniParams::default()).unwrap());
+/// let (t1, t2) = (Delay::constant(0.3).unwrap(), Delay::constant(0.2).unwrap());
+/// let (k1, k2) = (vec![40.0; 3], vec![400.0, 600.0, 600.0]);
+/// let q_d = vec![0.4, 0.5, 0.3];
+/// let mut s = SetpointScenario::new(omni, Architecture::Scattering, k1, k2, 40.0, q_d, t1, t2);
 /// s.t_final_secs = 1.0;
 /// s.dt_secs = 2e-3;
 /// let r = s.run().unwrap();

@@ -5,11 +5,14 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use netrobots_waves::{RunStatus, presets};
+use netrobots_waves::RunStatus;
+
+mod common;
+use common::preset;
 
 #[test]
 fn scattering_signals_switch_on_at_t2_and_t1_plus_t2() {
-    let mut s = presets::ch5_scattering();
+    let mut s = preset("ch5.scattering");
     s.t_final_secs = 0.8;
     s.record_every = 1;
     let r = s.run().unwrap();
@@ -49,7 +52,7 @@ fn scattering_signals_switch_on_at_t2_and_t1_plus_t2() {
 
 #[test]
 fn direct_transmission_is_causal_too() {
-    let mut s = presets::ch5_direct();
+    let mut s = preset("ch5.direct");
     s.t_final_secs = 0.6;
     s.record_every = 1;
     let r = s.run().unwrap();

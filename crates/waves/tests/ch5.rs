@@ -1,12 +1,16 @@
-//! The `ch5.*` presets of SCENARIOS.md on the default Omni, each checked against what
-//! Chapter 5 says it must show (truth from the theorems and (5.22), not from this code):
-//! direct transmission diverges while scattering with the same gains converges; the offset of
-//! (5.22); rate scaling stays bounded but does not regulate; position feedback regulates with
-//! the chosen natural damping and diverges without it; the bounds and round trips.
+//! The `ch5.*` presets of SCENARIOS.md on the default Omni, read from their TOML files, each
+//! checked against what Chapter 5 says it must show (truth from the theorems and (5.22), not
+//! from this code): direct transmission diverges while scattering with the same gains
+//! converges; the offset of (5.22); rate scaling stays bounded but does not regulate; position
+//! feedback regulates with the chosen natural damping and diverges without it; the bounds and
+//! round trips.
 
 #![allow(clippy::needless_range_loop)]
 
-use netrobots_waves::{Architecture, Bounds, RunStatus, SetpointResult, SetpointScenario, presets};
+use netrobots_waves::{Architecture, Bounds, RunStatus, SetpointResult, SetpointScenario};
+
+mod common;
+use common::preset;
 
 fn final_error(r: &SetpointResult, q_d: &[f64]) -> f64 {
     r.final_q()
@@ -18,8 +22,8 @@ fn final_error(r: &SetpointResult, q_d: &[f64]) -> f64 {
 
 #[test]
 fn direct_diverges_while_scattering_with_the_same_gains_converges() {
-    let direct = presets::ch5_direct();
-    let mut scat = presets::ch5_scattering();
+    let direct = preset("ch5.direct");
+    let mut scat = preset("ch5.scattering");
     assert_eq!(direct.k1, scat.k1);
     assert_eq!(direct.k2, scat.k2);
     let rd = direct.run().unwrap();
@@ -45,7 +49,7 @@ fn direct_diverges_while_scattering_with_the_same_gains_converges() {
 
 #[test]
 fn initial_controller_offset_gives_the_final_q_of_5_22() {
-    let mut s = presets::ch5_scattering();
+    let mut s = preset("ch5.scattering");
     s.x_c0 = vec![0.1, -0.1, 0.2];
     s.t_final_secs = 80.0;
     s.record_every = 100;
@@ -81,7 +85,7 @@ fn initial_controller_offset_gives_the_final_q_of_5_22() {
 
 #[test]
 fn rate_scaled_stays_bounded_but_misses_the_set_point_position_feedback_regulates() {
-    let scaled = presets::ch5_scaled();
+    let scaled = preset("ch5.scaled");
     let r = scaled.run().unwrap();
     assert_eq!(r.status, RunStatus::Finished);
     let b = &r.bounds;
@@ -91,13 +95,13 @@ fn rate_scaled_stays_bounded_but_misses_the_set_point_position_feedback_regulate
     let max_dev = r.max_error_after(&scaled.q_d, 0.0);
     let err_scaled = final_error(&r, &scaled.q_d);
 
-    let pf = presets::ch5_position_feedback(presets::PRESET_B_N);
+    let pf = preset("ch5.position_feedback");
     let rp = pf.run().unwrap();
     let err_pf = final_error(&rp, &pf.q_d);
     eprintln!(
         "ch5.scaled: final error {err_scaled:.3e} (max deviation {max_dev:.3}); \
-         ch5.position_feedback (B_n = {}): final error {err_pf:.3e}",
-        presets::PRESET_B_N
+         ch5.position_feedback (B_n = {:?}): final error {err_pf:.3e}",
+        pf.b_n
     );
     assert!(max_dev < 1.0, "bounded");
     assert!(err_scaled > 1e-2 && err_scaled > 100.0 * err_pf);
@@ -107,13 +111,13 @@ fn rate_scaled_stays_bounded_but_misses_the_set_point_position_feedback_regulate
 
 #[test]
 fn position_feedback_fast_regulates_with_the_chosen_natural_damping() {
-    let mut s = presets::ch5_position_feedback_fast(presets::PRESET_B_N);
+    let mut s = preset("ch5.position_feedback_fast");
     s.t_final_secs = 30.0;
     let r = s.run().unwrap();
     let err = final_error(&r, &s.q_d);
     eprintln!(
-        "ch5.position_feedback_fast (B_n = {}): {:?}, final error {err:.3e}, {} breaking points",
-        presets::PRESET_B_N,
+        "ch5.position_feedback_fast (B_n = {:?}): {:?}, final error {err:.3e}, {} breaking points",
+        s.b_n,
         r.status,
         r.breaking_points
     );
@@ -121,15 +125,18 @@ fn position_feedback_fast_regulates_with_the_chosen_natural_damping() {
     assert!(err < 1e-3);
     // The chosen B_n is below what Corollary 5.1 asks: the bound is reported as violated.
     assert!(!r.bounds.violations.is_empty());
-    assert!(r.bounds.b_n_min_cor_5_1[2] > presets::PRESET_B_N);
+    assert!(r.bounds.b_n_min_cor_5_1[2] > s.b_n[2]);
 }
 
 #[test]
 fn position_feedback_without_natural_damping_diverges() {
-    for (name, s) in [
-        ("(5.40)", presets::ch5_position_feedback(0.0)),
-        ("(5.41)", presets::ch5_position_feedback_fast(0.0)),
+    for (name, preset_name) in [
+        ("(5.40)", "ch5.position_feedback"),
+        ("(5.41)", "ch5.position_feedback_fast"),
     ] {
+        let mut s = preset(preset_name);
+        s.b_n = vec![0.0; 3];
+        s.t_final_secs = 20.0;
         let r = s.run().unwrap();
         eprintln!("position feedback, B_n = 0, {name}: {:?}", r.status);
         assert!(r.status.is_diverged(), "{name}: {:?}", r.status);
@@ -140,7 +147,8 @@ fn position_feedback_without_natural_damping_diverges() {
 fn position_feedback_boundary_lies_between_20_and_30() {
     // The bisection of the `bn_scan` example puts it at ≈ 24 mN·m·s/rad for both delay sets.
     for (bn, stable) in [(20.0, false), (30.0, true)] {
-        let mut s = presets::ch5_position_feedback_fast(bn);
+        let mut s = preset("ch5.position_feedback_fast");
+        s.b_n = vec![bn; 3];
         s.dt_secs = 2e-3;
         s.t_final_secs = 30.0;
         s.record_every = 5;
@@ -165,7 +173,8 @@ fn position_feedback_boundary_lies_between_20_and_30() {
 #[test]
 fn theorem_5_3_within_its_bound_needs_no_natural_damping() {
     // K2 = 100 < K1 / T_M = 50 / 0.3 (and < 50 / 0.340, the round trip): B_n = 0 regulates.
-    let mut s = presets::ch5_position_feedback(0.0);
+    let mut s = preset("ch5.position_feedback");
+    s.b_n = vec![0.0; 3];
     s.k2 = vec![100.0; 3];
     s.t_final_secs = 20.0;
     let r = s.run().unwrap();
@@ -181,7 +190,7 @@ fn theorem_5_3_within_its_bound_needs_no_natural_damping() {
 
 #[test]
 fn bounds_and_round_trips() {
-    let b = Bounds::of(&presets::ch5_position_feedback(presets::PRESET_B_N));
+    let b = Bounds::of(&preset("ch5.position_feedback"));
     eprintln!("(5.40): {b:?}");
     assert!((b.t_m_secs - 0.3).abs() < 1e-9);
     assert!(
@@ -193,7 +202,7 @@ fn bounds_and_round_trips() {
     assert!((b.k2_max_thm_5_3[0] - 50.0 / 0.3).abs() < 1e-9);
     assert!((b.k2_max_cor_5_1[0] - 90.0 / 0.3).abs() < 1e-9);
     assert!((b.b_n_min_cor_5_1[2] - (370.0 * 0.3 - 50.0)).abs() < 1e-9);
-    let f = Bounds::of(&presets::ch5_position_feedback_fast(presets::PRESET_B_N));
+    let f = Bounds::of(&preset("ch5.position_feedback_fast"));
     eprintln!(
         "(5.41): T_M {}, round trip {}",
         f.t_m_secs, f.round_trip_secs
@@ -206,9 +215,12 @@ fn bounds_and_round_trips() {
     );
     assert!((f.max_rate[1] - 0.19 * 5.0 * std::f64::consts::PI / 3.0).abs() < 1e-12);
     assert!(f.max_rate[1] > 0.994 && f.max_rate[1] < 0.995);
-    let c = Bounds::of(&presets::ch5_scattering());
+    let scattering = preset("ch5.scattering");
+    let c = Bounds::of(&scattering);
     assert!((c.round_trip_secs - 0.5).abs() < 1e-12 && c.k1_equals_b);
-    assert_eq!(c.predicted_final_q, Some(presets::Q_D.to_vec()));
+    // x_c(0) = q(0): (5.22) predicts q → q_d.
+    assert_eq!(scattering.x_c0, scattering.q0);
+    assert_eq!(c.predicted_final_q, Some(scattering.q_d.clone()));
     assert!(c.violations.is_empty());
 }
 
@@ -216,6 +228,6 @@ fn bounds_and_round_trips() {
 fn architectures_are_named() {
     assert_eq!(Architecture::PositionFeedback.name(), "position_feedback");
     assert!(!Architecture::Direct.uses_waves());
-    let s: SetpointScenario = presets::ch5_direct();
+    let s: SetpointScenario = preset("ch5.direct");
     assert_eq!(s.architecture, Architecture::Direct);
 }

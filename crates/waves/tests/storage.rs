@@ -3,7 +3,10 @@
 //! jumps; (5.26) of Theorem 5.2 never increases; with an external torque the supply
 //! `∫ τ_eᵀ q̇` enters the balance.
 
-use netrobots_waves::{ExternalTorque, RunStatus, SetpointResult, SetpointScenario, presets};
+use netrobots_waves::{ExternalTorque, RunStatus, SetpointResult, SetpointScenario};
+
+mod common;
+use common::preset;
 
 /// `|S(t) − S(0) + ∫K1|u_c|² + ∫B_n|q̇|² − ∫τ_eᵀq̇|` at the end, relative to `∫ K1 |u_c|²`.
 fn relative_residual(r: &SetpointResult) -> f64 {
@@ -19,7 +22,7 @@ fn max_increase(r: &SetpointResult) -> f64 {
 }
 
 fn thm_5_1(dt: f64) -> SetpointScenario {
-    let mut s = presets::ch5_scattering();
+    let mut s = preset("ch5.scattering");
     s.x_c0 = vec![0.1, -0.1, 0.2];
     s.t_final_secs = 6.0; // twelve round trips, every switch-on and early reflection
     s.dt_secs = dt;
@@ -66,13 +69,15 @@ fn without_breaking_points_the_switch_on_jump_costs_accuracy() {
 #[test]
 fn theorem_5_2_storage_never_increases() {
     // (5.40) with the printed d = 0.8, and (5.41) with gains inside (5.24):
-    // max Ṫ1 = 0.524, max Ṫ2 = 0.9948, so d1 < 0.690 and d2 < 0.072.
-    for (name, delays, d1, d2) in [
-        ("(5.40)", presets::delays_5_40(), 0.8, 0.8),
-        ("(5.41)", presets::delays_5_41(), 0.6, 0.07),
+    // max Ṫ1 = 0.524, max Ṫ2 = 0.9948, so d1 < 0.690 and d2 < 0.072. The delays are those of
+    // ch5.scaled (5.40) and of ch5.position_feedback_fast (5.41).
+    for (name, delays_of, d1, d2) in [
+        ("(5.40)", "ch5.scaled", 0.8, 0.8),
+        ("(5.41)", "ch5.position_feedback_fast", 0.6, 0.07),
     ] {
-        let mut s = presets::ch5_scaled();
-        (s.t1, s.t2) = delays;
+        let mut s = preset("ch5.scaled");
+        let delays = preset(delays_of);
+        (s.t1, s.t2) = (delays.t1, delays.t2);
         (s.d1, s.d2) = (d1, d2);
         s.t_final_secs = 10.0;
         s.record_every = 1;

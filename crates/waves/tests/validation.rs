@@ -1,7 +1,10 @@
 //! Scenario mistakes are typed errors that name the field; instability is a status.
 
 use netrobots_dde::Delay;
-use netrobots_waves::{Architecture, ExternalTorque, WavesError, presets};
+use netrobots_waves::{Architecture, ExternalTorque, WavesError};
+
+mod common;
+use common::preset;
 
 fn field_of(e: &WavesError) -> String {
     match e {
@@ -14,7 +17,7 @@ fn field_of(e: &WavesError) -> String {
 
 #[test]
 fn errors_name_the_field() {
-    let base = presets::ch5_scattering();
+    let base = preset("ch5.scattering");
     let mut s = base.clone();
     s.k2 = vec![400.0, 600.0];
     assert_eq!(field_of(&s.validate().unwrap_err()), "k2");
@@ -30,7 +33,7 @@ fn errors_name_the_field() {
     let mut s = base.clone();
     s.q_d[2] = f64::NAN;
     assert_eq!(field_of(&s.validate().unwrap_err()), "q_d[2]");
-    let mut s = presets::ch5_scaled();
+    let mut s = preset("ch5.scaled");
     s.d1 = 1.5;
     assert_eq!(field_of(&s.run().unwrap_err()), "d1");
     let mut s = base.clone();
@@ -53,7 +56,7 @@ fn errors_name_the_field() {
 
 #[test]
 fn a_gain_violating_5_24_runs_and_is_reported() {
-    let mut s = presets::ch5_scaled();
+    let mut s = preset("ch5.scaled");
     s.d1 = 0.95; // 0.9025 > 1 − 0.209
     s.t_final_secs = 0.5;
     let r = s.run().unwrap();
