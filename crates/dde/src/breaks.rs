@@ -95,7 +95,9 @@ pub(crate) fn schedule(
         .collect();
     let mut heap = BinaryHeap::new();
     for (c, spec) in layout.channels.iter().enumerate() {
-        let k = if spec.history == History::InitialState {
+        // A history that meets the channel's value at t = 0 (held, or a function checked to
+        // match) makes only its derivative jump.
+        let k = if matches!(spec.history, History::InitialState | History::Function(_)) {
             1
         } else {
             0

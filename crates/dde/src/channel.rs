@@ -13,6 +13,8 @@
 //! with an edge per neighbour pair gets one reader per edge and direction. The system reads
 //! through [`crate::Delayed`] with the [`ReaderId`] returned by [`Layout::add_reader`].
 
+use std::sync::Arc;
+
 use crate::delay::{Delay, DelayModel};
 use crate::error::DdeError;
 
@@ -57,6 +59,58 @@ pub enum History {
     /// The channel's own value at `t = 0` (the system at rest in its initial state), held
     /// constant for `t < 0`.
     InitialState,
+    /// The value `f(s)` at each `s < 0`, written by a function the system's builder supplies:
+    /// typically the channel's output function evaluated on a constant past *state* with a
+    /// time-dependent reference taken at negative times (what a DDE solver's constant initial
+    /// function gives). It must equal the channel's value at `t = 0` (checked when a run
+    /// starts, to `1e-9` relative); its derivative may jump there (a breaking point of order
+    /// 1, as for [`History::InitialState`]). Evaluated only when a reader's delayed time is
+    /// negative, so it costs nothing once `t` passes the largest delay; a delayed *rate*
+    /// ([`crate::Delayed::read_rate_into`]) in this history is its central difference.
+    Function(PastFn),
+}
+
+/// The function of a [`History::Function`]: `f(s, out)` writes the channel's value at time
+/// `s < 0` (seconds) into `out` (the channel's dimension). It must not allocate (it runs
+/// inside a step).
+///
+/// ```
+/// use netrobots_dde::{History, PastFn};
+/// // y(s) = (cos s, s) before t = 0
+/// let past = PastFn::new(|s, out| { out[0] = s.cos(); out[1] = s; });
+/// let mut v = [0.0; 2];
+/// past.eval(-0.5, &mut v);
+/// assert_eq!(v, [(-0.5f64).cos(), -0.5]);
+/// let h = History::Function(past.clone());
+/// assert_eq!(h, History::Function(past)); // equal: the same function
+/// ```
+#[derive(Clone)]
+pub struct PastFn(Arc<dyn Fn(f64, &mut [f64]) + Send + Sync>);
+
+impl PastFn {
+    /// Wraps `f(s, out)`.
+    pub fn new(f: impl Fn(f64, &mut [f64]) + Send + Sync + 'static) -> Self {
+        Self(Arc::new(f))
+    }
+
+    /// Writes the value at `s` into `out`.
+    #[inline]
+    pub fn eval(&self, s: f64, out: &mut [f64]) {
+        (self.0)(s, out)
+    }
+}
+
+impl std::fmt::Debug for PastFn {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("PastFn(..)")
+    }
+}
+
+/// Two functions are equal when they are the same function (one `Arc`).
+impl PartialEq for PastFn {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
 }
 
 #[derive(Debug, Clone)]

@@ -26,7 +26,9 @@
 //! the breaking points that can fall inside one window, plus three. Memory does not grow with
 //! simulated time.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
+
+use crate::channel::PastFn;
 
 /// Which one-sided limit a read at a node should return.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,6 +74,11 @@ pub(crate) struct HistoryStore {
     stride: usize,
     /// Values used for `t < 0`, flat over all channels.
     pub(crate) hist_values: Vec<f64>,
+    /// Per channel, the function of a [`crate::History::Function`] (empty when no channel
+    /// has one): read only when a delayed time falls before `t = 0`.
+    pub(crate) past: Vec<Option<PastFn>>,
+    /// Scratch for a function history's value (sized at reset to the largest channel).
+    past_buf: RefCell<Vec<f64>>,
     /// Times closer than this are the same node.
     pub(crate) snap: f64,
 }
@@ -89,7 +96,59 @@ impl HistoryStore {
         self.coef.resize(self.cap * self.stride, 0.0);
         self.hist_values.clear();
         self.hist_values.resize(total_dim, 0.0);
+        self.past.clear();
         self.snap = snap;
+    }
+
+    /// Sets the function histories, `past[c]` for channel `c` (allocates; from reset only).
+    pub(crate) fn set_past(&mut self, past: Vec<Option<PastFn>>, max_dim: usize) {
+        self.past = if past.iter().any(Option::is_some) {
+            past
+        } else {
+            Vec::new()
+        };
+        let buf = self.past_buf.get_mut();
+        buf.clear();
+        buf.resize(2 * max_dim, 0.0);
+    }
+
+    /// Values of a channel (offset `offset`, `out.len()` components) at `s < 0`: its function
+    /// history at `s` or its stored constant.
+    #[inline(never)]
+    pub(crate) fn past_into(&self, channel: usize, offset: usize, s: f64, out: &[Cell<f64>]) {
+        match self.past.get(channel) {
+            Some(Some(f)) => {
+                let mut buf = self.past_buf.borrow_mut();
+                let v = &mut buf[..out.len()];
+                f.eval(s, v);
+                for (o, &x) in out.iter().zip(v.iter()) {
+                    o.set(x);
+                }
+            }
+            _ => {
+                for (o, &v) in out.iter().zip(&self.hist_values[offset..offset + out.len()]) {
+                    o.set(v);
+                }
+            }
+        }
+    }
+
+    /// Time derivative of a channel's history at `s < 0`: zero for a constant, the central
+    /// difference `(f(s + δ) − f(s − δ)) / 2δ`, `δ = 1e-5 max(1, |s|)` (error ~1e-10 of the
+    /// function's scale), for a function history.
+    pub(crate) fn past_rate(&self, channel: usize, s: f64, out: &mut [f64]) {
+        let Some(Some(f)) = self.past.get(channel) else {
+            out.fill(0.0);
+            return;
+        };
+        let mut buf = self.past_buf.borrow_mut();
+        let (hi, lo) = buf.split_at_mut(out.len());
+        let d = 1e-5 * s.abs().max(1.0);
+        f.eval(s + d, hi);
+        f.eval(s - d, &mut lo[..out.len()]);
+        for ((o, a), b) in out.iter_mut().zip(hi.iter()).zip(lo.iter()) {
+            *o = (a - b) / (2.0 * d);
+        }
     }
 
     /// Number of intervals currently stored.

@@ -54,7 +54,8 @@
 //! [`Params::max_break_order`] (default 3). Order-`j` jumps of the state left inside a step
 //! cost a local `O(h^j)` error once, so landing `x', x'', x'''` is what fourth order needs;
 //! with the default also `x''''` is landed. For state channels this means all sums of up to
-//! four delays with a zero/constant history, and three with an initial-state history. Breaking
+//! four delays with a zero/constant history, and three with an initial-state or function history
+//! (one that meets the channel's value at `t = 0`, so only a derivative jumps). Breaking
 //! points closer than `1e-9 dt` to a grid node are merged into the node.
 //!
 //! # Algebraic channels and jumps
@@ -84,7 +85,7 @@ mod integrator;
 mod system;
 pub mod test_problems;
 
-pub use channel::{ChannelId, ChannelKind, History, Layout, ReaderId};
+pub use channel::{ChannelId, ChannelKind, History, Layout, PastFn, ReaderId};
 pub use delay::{Delay, DelayModel, PiecewiseLinear};
 pub use error::{DdeError, Divergence};
 pub use integrator::{Integrator, Params, Recording, Status, StepOutcome};

@@ -166,19 +166,21 @@ impl Gather {
         if store.read_cached(s, side, &st.slot, st.offset, out) {
             return false;
         }
-        Self::fill_located(out, st, store.locate_walk(s, side, &st.slot), store)
+        Self::fill_located(out, st, s, store.locate_walk(s, side, &st.slot), store)
     }
 
-    /// [`Gather::fill_one`] off the fast path: the history, a walk, or outside the window.
+    /// [`Gather::fill_one`] off the fast path at delayed time `s`: the history (a constant or
+    /// a function of `s`), a walk, or outside the window.
     #[inline(never)]
-    fn fill_located(out: &[Cell<f64>], st: &ReaderState, loc: Loc, store: &HistoryStore) -> bool {
+    fn fill_located(
+        out: &[Cell<f64>],
+        st: &ReaderState,
+        s: f64,
+        loc: Loc,
+        store: &HistoryStore,
+    ) -> bool {
         match loc {
-            Loc::History => {
-                let hist = &store.hist_values[st.offset..st.offset + st.dim];
-                for (o, &v) in out.iter().zip(hist) {
-                    o.set(v);
-                }
-            }
+            Loc::History => store.past_into(st.channel, st.offset, s, out),
             Loc::At { slot, theta, .. } => store.values_into(slot, st.offset, theta, out),
             Loc::Out { .. } => {
                 for o in out {
@@ -328,7 +330,8 @@ impl Delayed<'_> {
     }
 
     /// Writes `dy/ds` at `s = t - T(t)` (the channel's own time derivative at the delayed time,
-    /// not including the factor `1 - dT/dt`) into `out`. Zero in the history.
+    /// not including the factor `1 - dT/dt`) into `out`. Zero in a constant history; a
+    /// central difference in a function history ([`crate::History::Function`]).
     pub fn read_rate_into(&self, r: ReaderId, out: &mut [f64]) {
         // One lookup for this reader (the point's gather holds values, not rates).
         let Some(st) = self.reader(r) else {
@@ -346,7 +349,10 @@ impl Delayed<'_> {
             return;
         }
         match loc {
-            Loc::History => out.fill(0.0),
+            Loc::History => {
+                let s = self.t - st.delay(self.t, self.readers, r.0);
+                self.store.past_rate(st.channel, s, out);
+            }
             Loc::At { slot, theta, h } => {
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = self.store.rate(slot, st.offset + i, theta, h);

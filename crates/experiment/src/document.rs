@@ -91,6 +91,122 @@ impl Document {
     }
 }
 
+/// A field path that names nothing the document or its defaults have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("path {path} does not exist ({why})")]
+pub struct PathError {
+    /// The full path.
+    pub path: String,
+    /// Which segment failed.
+    pub why: String,
+}
+
+/// Sets the field at `path` of `doc` to `new` — the one assignment rule of `Scenario.set`
+/// and of sweeps. Segments are table keys or array indices joined by dots; every segment but
+/// the last must name a table or array that `doc` has or its `defaults` (the normalized
+/// document) has: a table found only among the defaults is created empty (its other fields
+/// stay defaults), a number where the defaults hold a vector (a gain × identity addressed
+/// element-wise) is expanded to that vector first. The last segment may name a field neither
+/// has (an optional field: the document's validation decides). An index must exist.
+///
+/// ```
+/// use netrobots_experiment::document::assign;
+/// let defaults = serde_json::json!({"dt": 1e-3, "edges": {"1->2": {"d": 1.0, "weight": 1.0}},
+///                                   "robots": [{"q0": [0.0, 1.0], "K": [2.0, 2.0]}]});
+/// let mut v = serde_json::json!({"dt": 1e-3, "edges": {}, "robots": [{"q0": [0.0, 1.0], "K": 2.0}]});
+/// assign(&mut v, &defaults, "edges.1->2.d", serde_json::json!(0.7)).unwrap();
+/// assign(&mut v, &defaults, "robots.0.q0.1", serde_json::json!(2.0)).unwrap();
+/// assign(&mut v, &defaults, "robots.0.K.1", serde_json::json!(3.0)).unwrap();
+/// assert_eq!(v["edges"]["1->2"], serde_json::json!({"d": 0.7}));
+/// assert_eq!(v["robots"][0]["q0"][1], 2.0);
+/// assert_eq!(v["robots"][0]["K"], serde_json::json!([2.0, 3.0]));
+/// let e = assign(&mut v, &defaults, "robots.1.q0", serde_json::json!(0)).unwrap_err();
+/// assert_eq!(e.why, "index 1 out of range: robots has 1");
+/// let e = assign(&mut v, &defaults, "dt.x", serde_json::json!(0)).unwrap_err();
+/// assert_eq!(e.why, "dt is 0.001, it has no fields");
+/// ```
+pub fn assign(doc: &mut Value, defaults: &Value, path: &str, new: Value) -> Result<(), PathError> {
+    let fail = |why: String| PathError {
+        path: path.to_owned(),
+        why,
+    };
+    if path.is_empty() || path.split('.').any(str::is_empty) {
+        return Err(fail("a path is table keys and array indices joined by dots".into()));
+    }
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut node = doc;
+    let mut fnode = Some(defaults);
+    let mut walked = String::new();
+    for (depth, part) in parts.iter().copied().enumerate() {
+        let last = depth + 1 == parts.len();
+        let here = if walked.is_empty() {
+            "the scenario".to_owned()
+        } else {
+            walked.clone()
+        };
+        let fchild = fnode.and_then(|f| match f {
+            Value::Object(m) => m.get(part),
+            Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get(i)),
+            _ => None,
+        });
+        node = match node {
+            Value::Object(map) => {
+                if last {
+                    map.insert(part.to_owned(), new);
+                    return Ok(());
+                }
+                let existing = map.get(part);
+                if !matches!(existing, Some(Value::Object(_) | Value::Array(_))) {
+                    let made = match (existing, fchild) {
+                        (_, Some(Value::Array(a))) => Value::Array(a.clone()),
+                        (None, Some(Value::Object(_))) => Value::Object(Default::default()),
+                        (None, _) => return Err(fail(format!("no field {part} in {here}"))),
+                        (Some(v), _) => {
+                            let at = if walked.is_empty() {
+                                part.to_owned()
+                            } else {
+                                format!("{walked}.{part}")
+                            };
+                            return Err(fail(format!(
+                                "{at} is {}, it has no fields",
+                                crate::spec::brief(v)
+                            )));
+                        }
+                    };
+                    map.insert(part.to_owned(), made);
+                }
+                map.get_mut(part).expect("present or just inserted")
+            }
+            Value::Array(items) => {
+                let len = items.len();
+                let i: usize = part
+                    .parse()
+                    .map_err(|_| fail(format!("{part} is not an index into {here}")))?;
+                let item = items
+                    .get_mut(i)
+                    .ok_or_else(|| fail(format!("index {i} out of range: {here} has {len}")))?;
+                if last {
+                    *item = new;
+                    return Ok(());
+                }
+                item
+            }
+            other => {
+                return Err(fail(format!(
+                    "{here} is {}, it has no fields",
+                    crate::spec::brief(other)
+                )));
+            }
+        };
+        fnode = fchild;
+        if !walked.is_empty() {
+            walked.push('.');
+        }
+        walked.push_str(part);
+    }
+    unreachable!("the last segment returns")
+}
+
 /// The path of the first value nested deeper than [`MAX_DEPTH`] (an explicit stack: no recursion).
 fn too_deep(root: &Value) -> Option<String> {
     let mut stack: Vec<(&Value, usize, String)> = vec![(root, 0, String::new())];

@@ -24,7 +24,7 @@ pub mod model;
 pub mod run;
 pub mod spec;
 
-pub use document::{Document, Kind, MAX_DEPTH};
+pub use document::{Document, Kind, MAX_DEPTH, PathError, assign};
 pub use drive::{Control, Experiment, Stepper, drive};
 pub use error::{SimError, show_vec};
 pub use run::{Run, Signal, Status};

@@ -18,7 +18,7 @@ mod _native {
     #[pymodule_export]
     use crate::robots::{Omni, PlanarArm, RobotModel};
     #[pymodule_export]
-    use crate::run::{CancelFlag, PyValidated, simulate, validate};
+    use crate::run::{CancelFlag, PyValidated, assign, simulate, validate};
     #[pymodule_export]
     use crate::sweep::sweep_chunk;
 

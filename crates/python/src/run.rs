@@ -151,6 +151,24 @@ pub fn validate(py: Python<'_>, data: &Bound<'_, PyAny>) -> PyResult<PyValidated
     })
 }
 
+/// The one field-path assignment rule (`netrobots_experiment::assign`, shared with sweeps):
+/// `doc` with `path` set to `value`, guided by `defaults` (the normalized document).
+#[pyfunction]
+pub fn assign<'py>(
+    py: Python<'py>,
+    doc: &Bound<'py, PyAny>,
+    defaults: &Bound<'py, PyAny>,
+    path: &str,
+    value: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut d = json_of(doc, "")?;
+    let f = json_of(defaults, "")?;
+    let v = json_of(value, path)?;
+    netrobots_sim::assign(&mut d, &f, path, v)
+        .map_err(|e| invalid_at(py, path, "(path)", &format!("does not exist: {}", e.why)))?;
+    to_python(py, &d)
+}
+
 /// A flag that stops a running `simulate` at its next chunk (0.5 simulated s); thread-safe.
 #[pyclass(frozen, module = "netrobots._native")]
 #[derive(Default)]

@@ -30,7 +30,8 @@
 //! ```
 
 pub use netrobots_experiment::{
-    Control, Document, Experiment, Kind, MAX_DEPTH, Run, Signal, SimError, Status,
+    Control, Document, Experiment, Kind, MAX_DEPTH, PathError, Run, Signal, SimError, Status,
+    assign,
 };
 
 use netrobots_network::Plan;

@@ -46,6 +46,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
+use netrobots_experiment::assign;
 use netrobots_sim::{Control, Run, SimError, Status, validate_value};
 use rayon::prelude::*;
 use serde_json::Value;
@@ -55,8 +56,10 @@ use serde_json::Value;
 pub struct RunSpec {
     /// Index of the run in the whole sweep (not in the current call), from 0.
     pub index: u64,
-    /// `(path, value)` pairs applied in order to a copy of the base scenario; paths as in
-    /// docs/scenario.md (`robots.0.controller.K_s`, `edges.1->2.delay.mean`).
+    /// `(path, value)` pairs applied in order to a copy of the base scenario (by
+    /// `netrobots_experiment::assign`, with the base as the defaults: a sweep passes the
+    /// normalized document); paths as in docs/scenario.md (`robots.0.controller.K_s`,
+    /// `edges.1->2.delay.mean`).
     pub assignments: Vec<(String, Value)>,
 }
 
@@ -127,16 +130,6 @@ pub struct RunOutcome {
 /// Every status a run of a sweep can end with.
 pub const STATUSES: [&str; 5] = ["finished", "diverged", "invalid", "cancelled", "error"];
 
-/// A path that names no field of the scenario.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("path {path} does not exist ({why})")]
-pub struct PathError {
-    /// The full path.
-    pub path: String,
-    /// Which segment failed.
-    pub why: String,
-}
-
 /// Errors of a whole sweep call (a single run never fails the call).
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
@@ -180,71 +173,6 @@ pub fn run_seed(sweep_seed: u64, index: u64) -> u64 {
     splitmix64(splitmix64(sweep_seed) ^ index)
 }
 
-/// Sets the field at `path` (dot-separated keys; numeric segments index arrays) to `new`.
-/// The field must exist: a sweep changes fields, it does not invent them.
-///
-/// ```
-/// let mut v = serde_json::json!({"edges": {"1->2": {"d": 0.5}}, "robots": [{"q0": [0.0, 1.0]}]});
-/// netrobots_sweep::assign(&mut v, "edges.1->2.d", serde_json::json!(0.7)).unwrap();
-/// netrobots_sweep::assign(&mut v, "robots.0.q0.1", serde_json::json!(2.0)).unwrap();
-/// assert_eq!(v["edges"]["1->2"]["d"], 0.7);
-/// assert_eq!(v["robots"][0]["q0"][1], 2.0);
-/// assert!(netrobots_sweep::assign(&mut v, "robots.1.q0", serde_json::json!(0)).is_err());
-/// ```
-pub fn assign(value: &mut Value, path: &str, new: Value) -> Result<(), PathError> {
-    let fail = |why: String| PathError {
-        path: path.to_owned(),
-        why,
-    };
-    if path.is_empty() {
-        return Err(fail("empty path".into()));
-    }
-    let mut node = value;
-    let mut walked = String::new();
-    for part in path.split('.') {
-        let here = if walked.is_empty() {
-            "the scenario".to_owned()
-        } else {
-            walked.clone()
-        };
-        node = match node {
-            Value::Object(map) => map
-                .get_mut(part)
-                .ok_or_else(|| fail(format!("no field {part} in {here}")))?,
-            Value::Array(items) => {
-                let len = items.len();
-                let i: usize = part
-                    .parse()
-                    .map_err(|_| fail(format!("{part} is not an index into {here}")))?;
-                items
-                    .get_mut(i)
-                    .ok_or_else(|| fail(format!("index {i} out of range: {here} has {len}")))?
-            }
-            other => {
-                return Err(fail(format!(
-                    "{here} is {}, it has no fields",
-                    brief(other)
-                )));
-            }
-        };
-        if !walked.is_empty() {
-            walked.push('.');
-        }
-        walked.push_str(part);
-    }
-    *node = new;
-    Ok(())
-}
-
-fn brief(v: &Value) -> String {
-    let s = v.to_string();
-    if s.chars().count() > 40 {
-        format!("{}…", s.chars().take(40).collect::<String>())
-    } else {
-        s
-    }
-}
-
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     if let Some(s) = payload.downcast_ref::<&str>() {
         (*s).to_owned()
@@ -279,7 +207,7 @@ fn run_inner(
 ) -> RunOutcome {
     let mut value = base.clone();
     for (path, new) in &run.assignments {
-        if let Err(e) = assign(&mut value, path, new.clone()) {
+        if let Err(e) = assign(&mut value, base, path, new.clone()) {
             return empty_outcome(run, seed, "invalid", e.to_string());
         }
     }

@@ -1,8 +1,13 @@
 //! Finds, by bisection, the smallest natural damping `B_n` (5.37) for which the simulated Omni
-//! under the position-feedback presets regulates, and prints the bounds of Corollary 5.1 next to
-//! it. Run with `cargo run --release -p netrobots-waves --example bn_scan`.
+//! under the position-feedback presets (read from their TOML files) regulates, and prints the
+//! bounds of Corollary 5.1 next to it. Run with
+//! `cargo run --release -p netrobots-waves --example bn_scan`.
 
-use netrobots_waves::{SetpointScenario, presets};
+use netrobots_waves::SetpointScenario;
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::preset;
 
 /// Over a 40 s run: whether the error decays (its maximum over the last quarter is below half
 /// its maximum over the second quarter), and the maximum error over the last 2 s.
@@ -28,16 +33,16 @@ fn regulates(mut s: SetpointScenario, b_n: f64, _tol: f64) -> (bool, f64) {
 }
 
 fn main() {
-    for (name, mk) in [
-        (
-            "ch5.position_feedback (5.40)",
-            presets::ch5_position_feedback as fn(f64) -> SetpointScenario,
-        ),
-        (
-            "ch5.position_feedback_fast (5.41)",
-            presets::ch5_position_feedback_fast,
-        ),
+    for (preset_name, delays) in [
+        ("ch5.position_feedback", "(5.40)"),
+        ("ch5.position_feedback_fast", "(5.41)"),
     ] {
+        let name = format!("{preset_name} {delays}");
+        let mk = |b_n: f64| -> SetpointScenario {
+            let mut s = preset(preset_name);
+            s.b_n = vec![b_n; 3];
+            s
+        };
         let s = mk(0.0);
         let b = netrobots_waves::Bounds::of(&s);
         println!(

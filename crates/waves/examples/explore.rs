@@ -1,7 +1,12 @@
 //! Prints the headline numbers of every `ch5.*` preset (status, final error, breaking points,
-//! storage balance). Run with `cargo run --release -p netrobots-waves --example explore`.
+//! storage balance), read from its TOML file. Run with
+//! `cargo run --release -p netrobots-waves --example explore`.
 
-use netrobots_waves::{SetpointScenario, presets};
+use netrobots_waves::SetpointScenario;
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::{PRESETS, preset};
 
 fn report(name: &str, s: &SetpointScenario) {
     let t0 = std::time::Instant::now();
@@ -29,9 +34,10 @@ fn report(name: &str, s: &SetpointScenario) {
 }
 
 fn main() {
-    report("direct", &presets::ch5_direct());
-    report("scattering", &presets::ch5_scattering());
-    let mut s = presets::ch5_scattering();
+    for (name, _) in PRESETS {
+        report(name, &preset(name));
+    }
+    let mut s = preset("ch5.scattering");
     s.t_final_secs = 60.0;
     let r = s.run().unwrap();
     for i in (0..r.len()).step_by(200) {
@@ -41,19 +47,16 @@ fn main() {
             r.max_error_after(&s.q_d, r.t_secs[i])
         );
     }
-    let mut s = presets::ch5_scattering();
+    let mut s = preset("ch5.scattering");
     s.x_c0 = vec![0.1, -0.1, 0.2];
     report("scattering xc0", &s);
     println!(
         "  predicted {:?}",
         netrobots_waves::Bounds::of(&s).predicted_final_q
     );
-    report("scaled", &presets::ch5_scaled());
-    for bn in [0.0, 40.0] {
-        report(&format!("pf bn={bn}"), &presets::ch5_position_feedback(bn));
-        report(
-            &format!("pf fast bn={bn}"),
-            &presets::ch5_position_feedback_fast(bn),
-        );
+    for name in ["ch5.position_feedback", "ch5.position_feedback_fast"] {
+        let mut s = preset(name);
+        s.b_n = vec![0.0; 3];
+        report(&format!("{name} B_n = 0"), &s);
     }
 }
