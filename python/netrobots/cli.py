@@ -239,8 +239,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f" {err.filename}" if getattr(err, "filename", None) else ""
         print(f"netrobots: error:{where}: {err.strerror or err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("netrobots: interrupted; rerun the same command to resume", file=sys.stderr)
+    except KeyboardInterrupt:  # run and sweep say what they kept themselves
+        print("netrobots: interrupted", file=sys.stderr)
         return 130
     parser.print_help()
     return 0

@@ -142,7 +142,8 @@ def run(jobs: Sequence[Job], out: Path, nproc: int, done: Callable[[Row], None],
                 done(row)
         return
     ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=nproc, mp_context=ctx) as pool:
+    pool = cf.ProcessPoolExecutor(max_workers=nproc, mp_context=ctx)
+    try:
         futs = {pool.submit(_call, kind, what, str(out)): (kind, what) for kind, what in jobs}
         if note is not None:
             note(f"running {len(futs)} jobs on {nproc} processes")
@@ -153,3 +154,13 @@ def run(jobs: Sequence[Job], out: Path, nproc: int, done: Callable[[Row], None],
                 got = _lost(*futs[fut], f"{type(err).__name__}: {err}")
             for row in got:
                 done(row)
+    except KeyboardInterrupt:
+        # Ctrl-C: stop now, not when the running jobs end (shutdown(wait=True) would wait for
+        # them): drop the queued jobs and end the workers (CPython's executor keeps them in
+        # `_processes`; nothing of theirs is kept, the finished rows already went to `done`).
+        workers = list((getattr(pool, "_processes", None) or {}).values())
+        for proc in workers:
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
