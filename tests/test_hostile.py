@@ -379,13 +379,17 @@ def _warned(changes: dict) -> list[str]:
     return netrobots.simulate(netrobots.preset("ch2.planar5_sync_delay").update(changes)).warnings
 
 
-@pytest.mark.xfail(reason="needs the lead: native warnings for legal but suspicious input (issue 18)", strict=False)
-@pytest.mark.parametrize("changes", [
-    {"t_final": 2.0, "record_every": 1_000_000},
-    {"t_final": 2.0, "edges.1->2.delay.value": 50.0},
+@pytest.mark.parametrize(("changes", "said"), [
+    ({"t_final": 2.0, "transient": 1.0, "record_every": 1_000_000}, "record_every = 1000000 keeps only 1 samples"),
+    ({"t_final": 2.0, "transient": 1.0, "edges.1->2.delay.value": 50.0}, "edges.1->2.delay: the delay reaches 50"),
+    ({"t_final": 2.0, "transient": 3.0}, "transient = 3"),
 ])  # fmt: skip
-def test_suspicious_input_warns(changes: dict) -> None:
-    assert _warned(changes)
+def test_suspicious_input_warns(changes: dict, said: str) -> None:
+    # 2 s at dt = 5e-4 is 4 000 steps: recorded every 1e6 steps, one sample (t = 0) is left;
+    # a 50 s delay in a 2 s run never delivers; a transient window past t_final leaves nothing.
+    warned = _warned(changes)
+    assert any(said in w for w in warned), warned
+    assert not any(said in w for w in _warned({"t_final": 2.0, "transient": 1.0}))
 
 
 # --- rows: diverged exit code 3 documented; the divergence reason ----------------------------
