@@ -75,10 +75,7 @@ def invalid(path: str, value: Any, reason: str) -> InvalidInput:
     error class takes them)."""
     shown = "" if value is None or value == "" else (value if isinstance(value, str) else _short(value))
     msg = f"{path}: {shown}: {reason}" if shown else f"{path}: {reason}"
-    try:
-        return InvalidInput(msg, path=path, value=shown, reason=reason)  # type: ignore[call-arg]
-    except TypeError:  # the error class of an older build takes the message only
-        return InvalidInput(msg)
+    return InvalidInput(msg, path=path, value=shown, reason=reason)
 
 
 def _short(value: Any, width: int = 60) -> str:

@@ -173,7 +173,7 @@ def _run(args: argparse.Namespace) -> int:
                   file=sys.stderr, flush=True)
         plots = plot_result(result, out)
     _write_run(out, scenario, result, plots)
-    status = result.status
+    status: str = result.status
     if result.diverged_at is not None:
         status += f" at t = {result.diverged_at:.4g} s ({result.reason})"
     print(f"{scenario.name}: {status}; wall {result.wall_time:.3g} s")

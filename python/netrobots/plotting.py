@@ -143,7 +143,7 @@ def _rms(x: np.ndarray) -> np.ndarray:
     """RMS over time (axis 1) of the norm over the last axis, per row."""
     x = x.reshape(x.shape[0], x.shape[1], -1)
     with np.errstate(over="ignore", invalid="ignore"):
-        return np.sqrt(np.nanmean(np.sum(x * x, axis=2), axis=1))
+        return np.asarray(np.sqrt(np.nanmean(np.sum(x * x, axis=2), axis=1)), dtype=float)
 
 
 def _stack(r: Any, name: str) -> np.ndarray | None:

@@ -108,7 +108,8 @@ class Distribution:
             dist = NormalDist(mu, sigma)
             a, b = dist.cdf(lo), dist.cdf(hi)
             u = rng.uniform(a, b, n)
-            return np.clip(np.array([dist.inv_cdf(min(max(x, 1e-300), 1 - 1e-16)) for x in u]), lo, hi)
+            drawn = np.array([dist.inv_cdf(min(max(x, 1e-300), 1 - 1e-16)) for x in u])
+            return np.asarray(np.clip(drawn, lo, hi), dtype=float)
         raise NetRobotsError(f"unknown distribution {self.kind!r}")  # pragma: no cover
 
     def spec(self) -> dict[str, Any]:
@@ -448,9 +449,11 @@ def _run_chunk(base: dict[str, Any], runs: list[list[tuple[str, Any]]], indices:
     """One chunk through the native engine (also what a Dask worker runs); ``progress(k)`` is
     called as runs finish (k runs each time)."""
     if progress is None:
-        return list(_native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every))
-    return list(_native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every,
-                                    progress=progress))
+        out = _native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every)
+    else:
+        out = _native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every,
+                                  progress=progress)
+    return [dict(o) for o in out]
 
 
 def _status(raw: Mapping[str, Any]) -> tuple[str, str]:
@@ -739,7 +742,7 @@ def _dask_run(client: Any, plan: _Plan, chunks: list[list[int]], threads: int | 
         fut = client.submit(_run_chunk, base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"],
                             threads, plan.spec.get("trace_every"), pure=False)
         futures[fut] = chunk
-    for fut in as_completed(futures):
+    for fut in as_completed(futures):  # type: ignore[no-untyped-call]  # distributed ships no types
         finish(futures[fut], fut.result())
 
 
