@@ -329,3 +329,189 @@ def test_toml_round_trip_of_every_shape(tmp_path: Path) -> None:
     assert "q0 = [0.1, 0.2, 0.35]" in text  # vectors on one line
     back = Scenario.from_toml(path)
     assert back == sc and back.to_dict() == sc.to_dict()
+
+
+# --- to_toml keeps the comments of the text a scenario was read from (issue 14, item 7) ---------
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_an_unchanged_preset_is_written_as_its_file(name: str, tmp_path: Path) -> None:
+    pytest.importorskip("tomlkit")
+    text = _preset_text(name)
+    sc = netrobots.preset(name)
+    assert sc.to_toml_string() == text
+    path = tmp_path / "s.toml"
+    sc.to_toml(path)
+    assert path.read_bytes() == text.encode("utf-8")
+    # and read back from that file: the file's text again
+    again = tmp_path / "again.toml"
+    Scenario.from_toml(path).to_toml(again)
+    assert again.read_bytes() == path.read_bytes()
+    # the text survives copies, pickling and set/update
+    assert Scenario(sc).to_toml_string() == text
+    assert pickle.loads(pickle.dumps(sc)).to_toml_string() == text
+    assert sc.set("t_final", sc.get("t_final")).to_toml_string() == text
+
+
+def test_a_set_keeps_the_comments_of_the_preset() -> None:
+    pytest.importorskip("tomlkit")
+    text = _preset_text("ch2.omni_human_delay")
+    unit = "dt = 1e-3           # the experiment's 1 kHz sampling rate\n"
+    assert unit in text
+    sc = netrobots.preset("ch2.omni_human_delay").update({"dt": 5e-4, "robots.2.q0.2": 0.5,
+                                                          "edges.3->1.delay.value": 0.45})  # fmt: skip
+    out = sc.to_toml_string()
+    lines = out.splitlines()
+    # the changed values, each with the comment its line had, at the same column
+    assert "dt = 0.0005         # the experiment's 1 kHz sampling rate" in lines
+    assert "q0 = [0.0, 0.3, 0.5]   # not given: on q_d(0) = [0, 0.3, 0.45]" in lines
+    assert 'delay = { kind = "constant", value = 0.45 }' in lines  # inline table kept inline
+    assert unit not in out
+    # every other line of the file is still there, in order
+    changed = {unit.rstrip("\n"), "q0 = [0.0, 0.3, 0.45]   # not given: on q_d(0) = [0, 0.3, 0.45]",
+               'delay = { kind = "constant", value = 0.5 }'}  # fmt: skip
+    kept = [line for line in text.splitlines() if line not in changed]
+    assert [line for line in lines if line in set(kept)] == kept
+    assert len(lines) == len(text.splitlines())
+    back = Scenario.from_toml_string(out)
+    assert back == sc and back.to_dict() == sc.to_dict()
+    assert back.get("dt") == 5e-4 and back.get("robots.2.q0") == [0.0, 0.3, 0.5]
+
+
+ONE_PER_SHAPE = ["ch2.omni_human_delay", "ch2.planar5_sync_delay", "ch3.planar4_tv", "ch3.omni3_tv",
+                 "ch4.teleop_wall", "ch4.teleop_obstacle", "ch4.teleop_joint_limits", "ch5.scattering",
+                 "ch5.position_feedback"]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ONE_PER_SHAPE)
+def test_every_field_set_round_trips_with_the_comments(name: str) -> None:
+    """Every leaf of a preset of each shape changed (defaults too, which adds the key to its
+    table; of the robots the first two), one at a time: the
+    written text reads back as the scenario and keeps every comment of the file but the changed
+    line's own, which may only move."""
+    pytest.importorskip("tomlkit")
+    text = _preset_text(name)
+    comments = [line.split("#", 1)[1] for line in text.splitlines() if "#" in line and '"' not in line]
+    sc = netrobots.preset(name)
+
+    def bump(v: object) -> object:
+        if isinstance(v, bool):
+            return not v
+        if isinstance(v, float):
+            return v * 1.5 + 0.25
+        if isinstance(v, int):
+            return v + 1
+        if isinstance(v, list):
+            return [bump(x) for x in v]
+        return v
+
+    tried = 0
+    for path in sc.paths():
+        if path.startswith("robots.") and int(path.split(".")[1]) >= 2:
+            continue  # robots past the second repeat the shapes of the first two
+        try:
+            changed = sc.set(path, bump(sc.get(path)))
+        except InvalidInput:
+            continue  # e.g. a value the validator refuses
+        tried += 1
+        out = changed.to_toml_string()
+        back = Scenario.from_toml_string(out)
+        assert back == changed and back.to_dict() == changed.to_dict(), path
+        for comment in comments:
+            assert comment in out, (path, comment)
+    assert tried > 10
+
+
+def test_structural_edits_round_trip_and_keep_the_comments() -> None:
+    """A robot ([[robots]]) added and one table removed, an entry of an array of tables dropped,
+    an edge added and one removed, a delay model replaced by a sum (inline, with an inline array of
+    tables), an edge emptied, a field removed, a default given."""
+    pytest.importorskip("tomlkit")
+    sc = netrobots.preset("ch2.omni_human_delay")
+    d = sc.to_dict()
+    robots = d["robots"] + [copy.deepcopy(d["robots"][0])]
+    del robots[2]["human"]
+    terms = d["trajectory"]["terms"][:1]
+    changed = sc.update({
+        "robots": robots,
+        "trajectory.terms": terms,
+        "edges": {"1->2": {"delay": {"kind": "sum", "terms": [{"kind": "constant", "value": 0.1},
+                                                              {"kind": "sinusoid", "mean": 0.2, "amplitude": 0.1,
+                                                               "omega": 1.0}]}},
+                  "2->3": {}, "3->4": {"delay": {"kind": "constant", "value": 0.1}},
+                  "4->1": {"delay": {"kind": "constant", "value": 0.2}}},
+        "divergence_limit": 1e6,
+    })  # fmt: skip
+    raw = changed.to_dict()
+    del raw["transient"]
+    changed = Scenario(raw, _text=changed._text)  # as update() makes it, with a key removed
+    out = changed.to_toml_string()
+    back = Scenario.from_toml_string(out)
+    assert back == changed and back.to_dict() == changed.to_dict()
+    assert back.n_robots == 4 and back.edges() == [(0, 1), (1, 2), (2, 3), (3, 0)]
+    assert out.count("[[robots]]") == 4 and out.count("[robots.human]") == 0
+    assert out.count("[[trajectory.terms]]") == 1
+    assert "transient" not in out and "divergence_limit = 1000000.0" in out.splitlines()
+    assert '[edges."3->1"]' not in out and '[edges."4->1"]' in out
+    assert "{ kind = \"sum\", terms = [{ kind = \"constant\", value = 0.1 }, " in out  # inline, one line
+    for kept in ["# the experiment's 1 kHz sampling rate", "# not given: 0.1 rad below q_d(0)",
+                 "# q_d(t) = [0.25 sin 0.5t", "# netrobots.Omni defaults (g, m, s units: torques in mN·m)"]:  # fmt: skip
+        assert kept in out, kept
+
+
+def test_arrays_of_inline_tables_keep_their_element_comments() -> None:
+    pytest.importorskip("tomlkit")
+    sc = netrobots.preset("ch4.teleop_wall")
+    schedule = sc.get("teleop.human.schedule")
+    longer = sc.update({"teleop.human.schedule": schedule + [{"start": 40.0, "target": [0.1, 0.1]}],
+                        "robots.1.subtasks.0.weight": 2.0, "teleop.human.schedule.1.target.0": 0.25})  # fmt: skip
+    out = longer.to_toml_string()
+    lines = out.splitlines()
+    assert '  { kind = "singularity", weight = 2.0 },   # (4.39), weight not given: 1' in lines
+    assert '  { start = 30.0, target = [0.25, 1.0] },   # "after t = 30": no end' in lines
+    assert "  { start = 40.0, target = [0.1, 0.1] }," in lines
+    assert Scenario.from_toml_string(out) == longer
+    shorter = sc.set("teleop.human.schedule", schedule[:1])
+    out = shorter.to_toml_string()
+    assert '"after t = 30"' not in out and "# K_2 = 2 I_3" in out
+    back = Scenario.from_toml_string(out)
+    assert back == shorter and back.to_dict() == shorter.to_dict()
+    # a scalar gain made a vector: the comment of the line stays
+    vec = sc.set("robots.1.K", [1.0, 2.0, 3.0]).to_toml_string()
+    assert "K = [1.0, 2.0, 3.0] # K_2 = 2 I_3" in vec.splitlines()
+
+
+def test_text_is_remembered_only_from_toml(tmp_path: Path) -> None:
+    """A scenario from a dict keeps the writer's layout; one from a string or a file keeps the
+    text; the text is a plain string slot (pickled, immutable)."""
+    pytest.importorskip("tomlkit")
+    sc = netrobots.preset("ch2.omni_sync")
+    plain = Scenario.from_dict(sc.to_dict())
+    assert plain == sc
+    written = plain.to_toml_string()
+    assert written.startswith("# netrobots scenario (format v1, docs/scenario.md): ch2.omni_sync\n")
+    assert "# the experiment's 1 kHz sampling rate" not in written
+    assert plain.set("dt", 5e-4).to_toml_string().startswith("# netrobots scenario")
+    text = 'name = "mine"   # my name\n' + _preset_text("ch2.omni_sync").split("\n", 1)[1]
+    mine = Scenario.from_toml_string(text)
+    assert mine.to_toml_string() == text
+    assert mine.set("name", "yours").to_toml_string().startswith('name = "yours"  # my name\n')
+    path = tmp_path / "mine.toml"
+    path.write_text(text, encoding="utf-8")
+    assert Scenario.from_toml(path).to_toml_string() == text
+    assert isinstance(mine._text, str)
+    with pytest.raises(AttributeError):
+        mine._text = "x"  # type: ignore[misc]
+    back = pickle.loads(pickle.dumps(mine.set("dt", 5e-4)))
+    assert "# my name" in back.to_toml_string() and back.get("dt") == 5e-4
+
+
+def test_without_tomlkit_the_writer_layout_is_used(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "tomlkit", None)  # import tomlkit now raises ImportError
+    sc = netrobots.preset("ch2.omni_sync").set("dt", 5e-4)
+    out = sc.to_toml_string()
+    assert out.startswith("# netrobots scenario (format v1, docs/scenario.md): ch2.omni_sync\n")
+    back = Scenario.from_toml_string(out)
+    assert back == sc and back.to_dict() == sc.to_dict()

@@ -1,7 +1,9 @@
 """Scenarios: immutable values over the nested table of ``docs/scenario.md``.
 
 A :class:`Scenario` holds the data the user gave (``to_dict()``, written by ``to_toml``) and the
-same data with every default filled in by the native validator (``to_dict(filled=True)``). The
+same data with every default filled in by the native validator (``to_dict(filled=True)``). One read
+from TOML text (a file, a string, a preset) also keeps that text, so that ``to_toml`` writes the
+text back with its comments (units, reasons) and only the changed values edited. The
 document is validated once, by ``netrobots._native.validate``, which also decides its ``kind``
 (``"network"``, ``"teleop"`` or ``"setpoint"``); the scenario keeps that handle, and
 ``netrobots.simulate`` runs it without validating again. Every
@@ -148,19 +150,22 @@ class Scenario:
     :class:`netrobots.InvalidInput` naming the field path and the value when it is wrong.
     """
 
-    __slots__ = ("_data", "_filled", "_source", "_kind", "_handle")
+    __slots__ = ("_data", "_filled", "_source", "_kind", "_handle", "_text")
 
     _data: dict[str, Any]
     _filled: dict[str, Any]
     _source: str | None
     _kind: Kind
     _handle: _native.Validated | None
+    _text: str | None  # the TOML text the data was read from (its comments are written back)
 
-    def __init__(self, data: Mapping[str, Any] | Scenario, *, _source: str | None = None) -> None:
+    def __init__(self, data: Mapping[str, Any] | Scenario, *, _source: str | None = None,
+                 _text: str | None = None) -> None:  # fmt: skip
         if isinstance(data, Scenario):  # already validated: share it
             for slot in ("_data", "_filled", "_kind", "_handle"):
                 object.__setattr__(self, slot, getattr(data, slot))
             object.__setattr__(self, "_source", _source if _source is not None else data._source)
+            object.__setattr__(self, "_text", _text if _text is not None else data._text)
             return
         if not isinstance(data, Mapping):
             raise InvalidInput(f"scenario: expected a table (dict), got {type(data).__name__} {data!r:.80}")
@@ -168,6 +173,7 @@ class Scenario:
         handle = _native.validate(raw)
         object.__setattr__(self, "_data", raw)
         object.__setattr__(self, "_source", _source)
+        object.__setattr__(self, "_text", _text)
         object.__setattr__(self, "_handle", handle)
         object.__setattr__(self, "_kind", handle.kind)
         object.__setattr__(self, "_filled", _plain(handle.normalized(), ""))
@@ -188,7 +194,8 @@ class Scenario:
         from netrobots._files import read_toml
 
         name = os.fspath(path)
-        return cls._from_loaded(read_toml(name, "scenario file"), name)
+        data = read_toml(name, "scenario file")
+        return cls._from_loaded(data, name, _reread_text(name))
 
     @classmethod
     def from_toml_string(cls, text: str, *, source: str = "<string>") -> Scenario:
@@ -198,12 +205,12 @@ class Scenario:
 
         if not isinstance(text, str):
             raise InvalidInput(f"{source}: expected TOML text (str), got {type(text).__name__}")
-        return cls._from_loaded(parse_toml(text, source), source)
+        return cls._from_loaded(parse_toml(text, source), source, text)
 
     @classmethod
-    def _from_loaded(cls, data: dict[str, Any], source: str) -> Scenario:
+    def _from_loaded(cls, data: dict[str, Any], source: str, text: str | None) -> Scenario:
         try:
-            return cls(data, _source=source)
+            return cls(data, _source=source, _text=text)
         except InvalidInput as err:  # the message names the file; path/value/reason stay the field's
             raise InvalidInput(f"{source}: {err}", path=err.path, value=err.value, reason=err.reason,
                                errors=err.errors) from None  # fmt: skip
@@ -215,11 +222,28 @@ class Scenario:
         return copy.deepcopy(self._filled if filled else self._data)
 
     def to_toml_string(self) -> str:
+        """The scenario as TOML text (the data as given, defaults left implicit).
+
+        A scenario read from TOML text (``from_toml``, ``from_toml_string``, ``netrobots.preset``),
+        and every scenario ``set``/``update`` made from it, is written as that text edited with
+        tomlkit: its comments and layout kept, changed values replaced in place (their trailing
+        comments kept), removed fields removed, new ones added to their table. Unchanged, the text
+        is returned as it was read. A scenario made from a dict is written in the layout of
+        docs/scenario.md under a one-line header comment (so is one read from text when tomlkit
+        is not installed, or in the unforeseen case that the edited text would not read back as
+        the data). Either way ``from_toml_string`` of the
+        text equals the scenario, with the same ``to_dict()``."""
+        data = _toml_ready(self._data)
+        if self._text is not None and _TomlEditor.available():
+            edited = _TomlEditor().edit(self._text, data)
+            if edited is not None:
+                return edited
         header = f"# netrobots scenario (format v1, docs/scenario.md): {self.name}\n"
-        return header + _TomlWriter().dumps(_toml_ready(self._data))
+        return header + _TomlWriter().dumps(data)
 
     def to_toml(self, path: str | os.PathLike[str]) -> None:
-        """Write the scenario (as given, defaults left implicit) to a TOML file."""
+        """Write the scenario (as given, defaults left implicit) to a TOML file
+        (:meth:`to_toml_string`: a scenario read from TOML keeps that text's comments)."""
         name = os.fspath(path)
         try:
             with open(name, "w", encoding="utf-8") as f:
@@ -269,7 +293,7 @@ class Scenario:
         raw = copy.deepcopy(self._data)
         for path, value in changes.items():
             _assign(raw, self._filled, _split(path), path, _plain(value, path))
-        return Scenario(raw)
+        return Scenario(raw, _text=self._text)
 
     # --- convenience --------------------------------------------------------------------------
 
@@ -368,7 +392,7 @@ class Scenario:
 
     def __reduce__(self) -> tuple[Any, ...]:
         # the native handle is not pickled: re-created on first use (``handle``)
-        return (_restore, (self._data, self._filled, self._kind, self._source))
+        return (_restore, (self._data, self._filled, self._kind, self._source, self._text))
 
     def __repr__(self) -> str:
         f = self._filled
@@ -389,12 +413,28 @@ class Scenario:
         )
 
 
-def _restore(data: dict[str, Any], filled: dict[str, Any], kind: Kind, source: str | None) -> Scenario:
+def _restore(data: dict[str, Any], filled: dict[str, Any], kind: Kind, source: str | None,
+             text: str | None = None) -> Scenario:  # fmt: skip
     """Unpickle a scenario validated before it was pickled (its handle is made on first use)."""
     sc = object.__new__(Scenario)
-    for slot, value in (("_data", data), ("_filled", filled), ("_kind", kind), ("_source", source), ("_handle", None)):
+    for slot, value in (("_data", data), ("_filled", filled), ("_kind", kind), ("_source", source),
+                        ("_handle", None), ("_text", text)):  # fmt: skip
         object.__setattr__(sc, slot, value)
     return sc
+
+
+def _reread_text(name: str) -> str | None:
+    """The text of the scenario file ``name`` that ``read_toml`` has just read (a BOM dropped), kept
+    for its comments; None when it cannot be read again. ``to_toml`` edits it to hold the data
+    read, so a file changed in between costs only its comments."""
+    from netrobots._files import MAX_FILE_BYTES
+
+    try:
+        with open(name, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+        return raw.decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError):
+        return None
 
 
 def _assign(raw: Any, filled: Any, parts: list[str], path: str, value: Any) -> None:
@@ -505,3 +545,166 @@ class _TomlWriter:
                 for item in v:
                     lines += ["", f"[[{name}]]"]
                     self._table(item, f"{name}.", lines)
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Whether two plain TOML values are the same data: equal, of the same types (``1`` is not
+    ``1.0`` nor ``True``), floats by their repr (``nan`` is ``nan``, ``-0.0`` is not ``0.0``)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if type(a) is not type(b):
+        return False
+    return repr(a) == repr(b) if isinstance(a, float) else bool(a == b)
+
+
+class _TomlEditor:
+    """Edits a tomlkit document parsed from a scenario's TOML text so that it holds exactly the
+    given data, keeping every comment and the layout of what did not change.
+
+    Tables and arrays of tables are edited key by key and entry by entry, arrays element by
+    element (a comment after an element stays with it), inline tables stay inline. A changed
+    scalar is replaced in place, its trailing comment kept at its column where it fits. New values
+    take the writer's layout (:class:`_TomlWriter`): tables and ``[[arrays of tables]]`` for the
+    structure, delays as inline tables, vectors on one line."""
+
+    def __init__(self) -> None:
+        import tomlkit
+        from tomlkit import items
+
+        self._tk: Any = tomlkit
+        self._items: Any = items
+        self._writer = _TomlWriter()
+
+    @staticmethod
+    def available() -> bool:
+        """Whether tomlkit can be imported (a dependency; without it the comments are not kept)."""
+        try:
+            import tomlkit  # noqa: F401
+        except ImportError:
+            return False
+        return True
+
+    def edit(self, text: str, data: dict[str, Any]) -> str | None:
+        """``text`` edited to hold ``data``; None when the edited text would not read back as
+        ``data`` (then the caller writes the data afresh)."""
+        try:
+            doc = self._tk.parse(text)
+            self._table(doc, data, inline=False)
+            out = str(doc.as_string())
+            back = tomllib.loads(out)
+        except Exception:  # noqa: BLE001 - whatever tomlkit cannot do, the data is written afresh
+            return None
+        return out if _same(back, data) else None
+
+    # --- containers ---------------------------------------------------------------------------
+
+    def _table(self, table: Any, data: dict[str, Any], *, inline: bool) -> None:
+        """Make the tomlkit table (document, table or inline table) hold ``data``."""
+        for key in [k for k in table if k not in data]:
+            del table[key]
+        for key, value in data.items():
+            if key in table:
+                self._replace(table, key, value, inline=inline)
+            else:
+                table[key] = self._new(key, value, inline=inline)
+
+    def _replace(self, table: Any, key: str, value: Any, *, inline: bool) -> None:
+        items = self._items
+        old = table.item(key) if hasattr(table, "item") else table[key]  # item(): a Bool too
+        if isinstance(value, dict) and self._editable_inline(old, value):
+            self._table(old, value, inline=True)
+            return
+        if isinstance(value, dict) and isinstance(old, items.Table):
+            was_super = old.is_super_table()
+            self._table(old, value, inline=False)
+            if was_super and not value:  # a table made by its sub-tables only: now the bare header
+                table[key] = self._tk.table()
+            return
+        if _TomlWriter._is_tables(value) and isinstance(old, items.AoT):
+            self._tables(old, value)
+            return
+        if isinstance(value, list) and isinstance(old, items.Array):
+            self._array(old, value)
+            return
+        if not isinstance(old, (items.Table, items.AoT, items.Array)):  # a scalar or an inline table
+            if not _same(self._unwrap(old), value):
+                table[key] = self._scalar_like(old, value)
+            return
+        # the shape changed (a table became a value, a vector a table, ...): written anew
+        new = self._new(key, value, inline=inline)
+        if not inline and isinstance(old, (items.Table, items.AoT)) != isinstance(new, (items.Table, items.AoT)):
+            del table[key]  # a value moves above the sub-tables, a table below the values
+        table[key] = new
+
+    def _tables(self, aot: Any, value: list[dict[str, Any]]) -> None:
+        """An array of tables (``[[robots]]``): its entries edited, extra ones removed, new ones appended."""
+        for entry, data in zip(list(aot), value):
+            self._table(entry, data, inline=False)
+        while len(aot) > len(value):
+            del aot[len(aot) - 1]
+        for data in value[len(aot) :]:
+            entry = self._new_table(data)
+            entry.trivia.indent = "\n"
+            aot.append(entry)
+
+    def _array(self, array: Any, value: list[Any]) -> None:
+        """An array: elements edited in place (comments after them kept), extra ones removed, new ones appended."""
+        items = self._items
+        for i, (old, data) in enumerate(zip(list(array), value)):
+            if isinstance(data, dict) and self._editable_inline(old, data):
+                self._table(old, data, inline=True)
+            elif isinstance(data, list) and isinstance(old, items.Array):
+                self._array(old, data)
+            elif isinstance(old, (items.InlineTable, items.Array)) or not _same(self._unwrap(old), data):
+                array[i] = self._value(data)
+        while len(array) > len(value):
+            del array[len(array) - 1]
+        for data in value[len(array) :]:
+            array.append(self._value(data))
+
+    def _editable_inline(self, old: Any, data: dict[str, Any]) -> bool:
+        """Whether ``old`` is an inline table with the keys of ``data``, to be edited value by value
+        (its spacing kept); one whose keys change is written anew, in the writer's layout (an inline
+        table holds no comments)."""
+        return isinstance(old, self._items.InlineTable) and set(old.keys()) == set(data)
+
+    def _unwrap(self, item: Any) -> Any:
+        return item.unwrap() if isinstance(item, self._items.Item) else item
+
+    # --- new items ----------------------------------------------------------------------------
+
+    def _new(self, key: str, value: Any, *, inline: bool) -> Any:
+        """A new item for ``key = value``: a table or an array of tables where the writer makes
+        one (never inside an inline table), else a value."""
+        if inline or not self._writer._structural(key, value):
+            return self._value(value)
+        if isinstance(value, dict):
+            return self._new_table(value)
+        aot = self._tk.aot()
+        for data in value:
+            aot.append(self._new_table(data))
+        return aot
+
+    def _new_table(self, data: dict[str, Any]) -> Any:
+        structural = [self._writer._structural(k, v) for k, v in data.items()]
+        table = self._tk.table(is_super_table=bool(data) and all(structural))
+        for key, value in data.items():
+            table[key] = self._new(key, value, inline=False)
+        return table
+
+    def _value(self, value: Any) -> Any:
+        """A value (scalar, vector, inline table) laid out as the writer lays it out."""
+        return self._tk.parse(f"v = {self._writer.value(value)}\n").item("v")
+
+    def _scalar_like(self, old: Any, value: Any) -> Any:
+        """The new value for a scalar, its trailing comment kept at the old column if it fits."""
+        new = self._value(value)
+        if not isinstance(old, self._items.Item):
+            return new
+        trivia = old.trivia
+        if trivia.comment and trivia.comment_ws.strip(" ") == "":
+            grown = len(new.as_string()) - len(old.as_string())
+            new.trivia.comment_ws = " " * max(1, len(trivia.comment_ws) - grown)
+        return new
