@@ -169,6 +169,9 @@ class Scenario:
             return
         if not isinstance(data, Mapping):
             raise InvalidInput(f"scenario: expected a table (dict), got {type(data).__name__} {data!r:.80}")
+        from netrobots._files import check_depth
+
+        check_depth(data)  # before _plain, which recurses
         raw = _plain(data, "")
         handle = _native.validate(raw)
         object.__setattr__(self, "_data", raw)
