@@ -42,8 +42,8 @@ pub(crate) enum Side {
 /// Where a delayed time falls.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Loc {
-    /// Before `t = 0`: use the channel's history.
-    History,
+    /// Before `t = 0`: use the channel's history (at the delayed time `s`).
+    History { s: f64 },
     /// Inside the stored interval starting at coefficient offset `base` (per slot).
     At { slot: usize, theta: f64, h: f64 },
     /// Outside the stored window (older than kept, or in the future).
@@ -114,7 +114,7 @@ impl HistoryStore {
 
     /// Values of a channel (offset `offset`, `out.len()` components) at `s < 0`: its function
     /// history at `s` or its stored constant.
-    #[inline(never)]
+    #[inline(always)]
     pub(crate) fn past_into(&self, channel: usize, offset: usize, s: f64, out: &[Cell<f64>]) {
         match self.past.get(channel) {
             Some(Some(f)) => {
@@ -126,7 +126,10 @@ impl HistoryStore {
                 }
             }
             _ => {
-                for (o, &v) in out.iter().zip(&self.hist_values[offset..offset + out.len()]) {
+                for (o, &v) in out
+                    .iter()
+                    .zip(&self.hist_values[offset..offset + out.len()])
+                {
                     o.set(v);
                 }
             }
@@ -281,11 +284,11 @@ impl HistoryStore {
             Side::Left => s <= snap,
         };
         if in_history {
-            return Loc::History;
+            return Loc::History { s };
         }
         if self.count == 0 {
             return if s <= snap {
-                Loc::History
+                Loc::History { s }
             } else {
                 Loc::Out { from: 0.0, to: 0.0 }
             };

@@ -572,19 +572,7 @@ impl Integrator {
         self.prev_valid = false;
         self.h_prev = 0.0;
 
-        // Histories.
-        let mut any_initial = false;
-        for c in &self.layout.channels {
-            let dst = &mut self.store.hist_values[c.offset..c.offset + c.dim];
-            match &c.history {
-                History::Zero => dst.fill(0.0),
-                History::Constant(v) => dst.copy_from_slice(v),
-                History::InitialState => {
-                    dst.fill(0.0);
-                    any_initial = true;
-                }
-            }
-        }
+        let any_initial = self.set_histories();
         // Channel values at t = 0; an initial-state history is the t = 0 value, which may
         // itself depend (through algebraic channels) on other initial-state histories:
         // iterate to a fixed point.
@@ -631,6 +619,7 @@ impl Integrator {
                 channel: name.unwrap_or_default(),
             });
         }
+        self.check_function_histories()?;
         {
             Self::stale(&self.g_aux);
             let d = delayed!(self, 0.0, Side::Right, &self.g_aux);
@@ -654,6 +643,64 @@ impl Integrator {
                 reason,
             };
             self.phase = Phase::Done(st);
+        }
+        Ok(())
+    }
+
+    /// Writes the constant histories and hands the function histories to the store; true when
+    /// some channel has an initial-state history (resolved from the values at `t = 0`).
+    #[inline(never)]
+    fn set_histories(&mut self) -> bool {
+        let mut any_initial = false;
+        let mut past = Vec::with_capacity(self.layout.channels.len());
+        let mut max_dim = 0;
+        for c in &self.layout.channels {
+            let dst = &mut self.store.hist_values[c.offset..c.offset + c.dim];
+            max_dim = max_dim.max(c.dim);
+            past.push(match &c.history {
+                History::Function(f) => Some(f.clone()),
+                _ => None,
+            });
+            match &c.history {
+                History::Zero => dst.fill(0.0),
+                History::Constant(v) => dst.copy_from_slice(v),
+                History::InitialState => {
+                    dst.fill(0.0);
+                    any_initial = true;
+                }
+                History::Function(_) => dst.fill(0.0),
+            }
+        }
+        self.store.set_past(past, max_dim);
+        any_initial
+    }
+
+    /// Checks that each function history meets its channel's value at `t = 0` (what its
+    /// breaking-point order assumes), to `1e-9` relative.
+    #[inline(never)]
+    fn check_function_histories(&self) -> Result<(), DdeError> {
+        let mut v = Vec::new();
+        for c in &self.layout.channels {
+            let History::Function(f) = &c.history else {
+                continue;
+            };
+            v.clear();
+            v.resize(c.dim, 0.0);
+            f.eval(0.0, &mut v);
+            let y0 = &self.y_right[c.offset..c.offset + c.dim];
+            let worst = v
+                .iter()
+                .zip(y0)
+                .map(|(a, b)| (a - b).abs() / b.abs().max(1.0))
+                .fold(0.0, f64::max);
+            if !(worst <= 1e-9) {
+                return Err(DdeError::InvalidParameter {
+                    name: "History::Function",
+                    value: worst,
+                    why: "a function history must equal its channel's value at t = 0 \
+                          (largest relative difference given)",
+                });
+            }
         }
         Ok(())
     }

@@ -166,21 +166,15 @@ impl Gather {
         if store.read_cached(s, side, &st.slot, st.offset, out) {
             return false;
         }
-        Self::fill_located(out, st, s, store.locate_walk(s, side, &st.slot), store)
+        Self::fill_located(out, st, store.locate_walk(s, side, &st.slot), store)
     }
 
-    /// [`Gather::fill_one`] off the fast path at delayed time `s`: the history (a constant or
-    /// a function of `s`), a walk, or outside the window.
+    /// [`Gather::fill_one`] off the fast path: the history (a constant, or a function of the
+    /// delayed time), a walk, or outside the window.
     #[inline(never)]
-    fn fill_located(
-        out: &[Cell<f64>],
-        st: &ReaderState,
-        s: f64,
-        loc: Loc,
-        store: &HistoryStore,
-    ) -> bool {
+    fn fill_located(out: &[Cell<f64>], st: &ReaderState, loc: Loc, store: &HistoryStore) -> bool {
         match loc {
-            Loc::History => store.past_into(st.channel, st.offset, s, out),
+            Loc::History { s } => store.past_into(st.channel, st.offset, s, out),
             Loc::At { slot, theta, .. } => store.values_into(slot, st.offset, theta, out),
             Loc::Out { .. } => {
                 for o in out {
@@ -349,10 +343,7 @@ impl Delayed<'_> {
             return;
         }
         match loc {
-            Loc::History => {
-                let s = self.t - st.delay(self.t, self.readers, r.0);
-                self.store.past_rate(st.channel, s, out);
-            }
+            Loc::History { s } => self.store.past_rate(st.channel, s, out),
             Loc::At { slot, theta, h } => {
                 for (i, o) in out.iter_mut().enumerate() {
                     *o = self.store.rate(slot, st.offset + i, theta, h);

@@ -149,6 +149,35 @@ pub struct HumanSpec {
 }
 
 
+/// The top-level `history` of every chapter's document: what a receiver reads for
+/// `t − T(t) < 0`, before anything sent at `t ≥ 0` has arrived (docs/scenario.md, "The history
+/// before t = 0"). Each chapter keeps its own default and may refuse a choice that its
+/// engine cannot give a meaning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HistorySpec {
+    /// Each exchanged signal held at its own `t = 0` value (the system at rest in its initial
+    /// state, the reference frozen at `t = 0`).
+    InitialState,
+    /// Nothing received before `t = 0`: every exchanged signal is zero.
+    Zero,
+    /// The *state* held at its initial value (`q = q0`, `q̇ = q̇0`, `Θ̂ = Θ̂0`, …) with the
+    /// desired trajectory evaluated at the negative time: each signal is its output function
+    /// on that past (what a DDE solver with a constant initial function gives).
+    ConstantState,
+}
+
+impl HistorySpec {
+    /// The word written in a document.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::InitialState => "initial_state",
+            Self::Zero => "zero",
+            Self::ConstantState => "constant_state",
+        }
+    }
+}
+
 /// A delay model (all times in seconds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]

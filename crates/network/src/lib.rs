@@ -56,7 +56,7 @@ pub mod validate;
 
 pub use graph::{Graph, GraphError};
 pub use netrobots_experiment::SimError;
-pub use network::{Network, StorageKind};
+pub use network::{ConstantPast, Network, StorageKind};
 pub use normalize::{normalize, validate_value};
 pub use scenario::Scenario;
 pub use simulate::{NetworkRun, simulate};

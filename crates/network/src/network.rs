@@ -20,24 +20,38 @@
 //!   sender's current output.
 //! - The human torque τ_h (2.22) is added to the plant's input; the recorded `tau` is `u`.
 //!
+//! # The history before t = 0 (the document's `history`)
+//! What a receiver reads of `y_j` at `t − T < 0`:
+//! - `"initial_state"`: `y_j(0)` held ([`History::InitialState`]);
+//! - `"zero"`: 0;
+//! - `"constant_state"`: the state held at `(q0, q̇0, Θ̂0)` and the reference taken at the
+//!   negative time, `y_j(σ) = c_j − ẏ_d(σ) − Λ y_d(σ)` with `c_j = q̇0 + Λ q0` in joint space
+//!   ((2.4): `s = q̇ − q̇_d + Λ (q − q_d)`) and `c_j = Ẋ0 + Λ X0`, `X0 = c h(q0)`,
+//!   `Ẋ0 = c J(q0) q̇0`, in task space ((3.5): `r = J s = Ẋ − e` because `J J⁺ = I` and
+//!   `J N = 0`, so the sub-task term drops out); a [`History::Function`] of [`ConstantPast`].
+//!
 //! # Storage functions
 //! `I_j(t) = ∫_0^t |y_j|²` is integrated as a state and read through each delayed edge's
-//! reader, so `∫_{t−T}^t |y_j|² = I_j(t) − I_j(t − T(t))` to the integrator's accuracy (plus
-//! `(T − t) |y_j(0)|²` while `t < T` for the initial-state history).
+//! reader (its own history: `I_j = 0` held), so `∫_{t−T}^t |y_j|² = I_j(t) − I_j(t − T(t))`
+//! to the integrator's accuracy, plus, while `t < T`, the part of the window before 0 under
+//! the same past: `∫_{t−T}^0 |y_j|²` = `(T − t) |y_j(0)|²` for `"initial_state"`, 0 for
+//! `"zero"`, and [`ConstantPast::sq_integral`] (closed form) for `"constant_state"`.
 //!
 //! Nothing here allocates after construction: all matrices are per-robot scratch.
 
 use std::sync::Arc;
 
 use nalgebra::DMatrix;
-use netrobots_dde::{ChannelId, ChannelKind, Delayed, History, Layout, Outputs, ReaderId, System};
+use netrobots_dde::{
+    ChannelId, ChannelKind, Delayed, History, Layout, Outputs, PastFn, ReaderId, System,
+};
 use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt};
 use netrobots_dynamics::{Robot, Workspace};
 
-use netrobots_experiment::SimError;
-use crate::scenario::{ControllerKind, Law, SignalHistory};
+use crate::scenario::{ControllerKind, HistorySpec, Law};
 use crate::trajectory::{Sinusoids, Table};
-use crate::validate::{Plan, SubtaskPlan};
+use crate::validate::{Plan, RobotPlan, SubtaskPlan};
+use netrobots_experiment::SimError;
 
 /// Which storage function is computed, with its name in results.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -117,6 +131,92 @@ impl StorageKind {
     }
 }
 
+/// An agent's exchanged output before `t = 0` under `history = "constant_state"`:
+/// `y(σ) = c − ẏ_d(σ) − Λ y_d(σ)` for `σ < 0` (module docs: (2.4) and (3.5) on the constant
+/// initial state, the reference `y_d = offset + Σ_k a_k ∘ sin(ω_k σ + φ_k)` at `σ`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConstantPast {
+    /// `q̇0 + Λ q0` (joint space) or `Ẋ0 + Λ X0` (task space).
+    c: Vec<f64>,
+    /// Λ (diagonal).
+    lambda: Vec<f64>,
+    /// The shared desired trajectory.
+    traj: Sinusoids,
+}
+
+impl ConstantPast {
+    /// The past of robot `r`'s output (its `q0`, `q̇0`, Λ, and for task space its tip, Jacobian
+    /// and `task_scale`) under the trajectory `traj`.
+    pub fn new(r: &RobotPlan, traj: &Sinusoids) -> Self {
+        let c = match r.kind {
+            ControllerKind::Joint => (0..r.n).map(|i| r.qd0[i] + r.lambda[i] * r.q0[i]).collect(),
+            ControllerKind::Task => {
+                let mut x = vec![0.0; r.m];
+                let mut j = DMatrix::zeros(r.m, r.n);
+                r.model.tip(&r.q0, &mut x);
+                r.model.jacobian(&r.q0, j.as_view_mut());
+                (0..r.m)
+                    .map(|k| {
+                        let xdot: f64 = (0..r.n).map(|i| j[(k, i)] * r.qd0[i]).sum();
+                        r.task_scale * (xdot + r.lambda[k] * x[k])
+                    })
+                    .collect()
+            }
+        };
+        Self {
+            c,
+            lambda: r.lambda.clone(),
+            traj: traj.clone(),
+        }
+    }
+
+    /// `y(σ)` into `out` (no allocation: it runs inside a step).
+    pub fn value(&self, sigma: f64, out: &mut [f64]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            let l = self.lambda[i];
+            let mut v = self.c[i] - l * self.traj.offset[i];
+            for (a, w, p) in &self.traj.terms {
+                let (sn, cs) = (w[i] * sigma + p[i]).sin_cos();
+                v -= a[i] * (w[i] * cs + l * sn);
+            }
+            *o = v;
+        }
+    }
+
+    /// `∫_a^b |y(σ)|² dσ` in closed form: per component `y = b − Σ_k B_k sin(ω_k σ + ρ_k)` with
+    /// `b = c − λ offset`, `B_k = a_k √(ω_k² + λ²)`, `ρ_k = φ_k + atan2(ω_k, λ)`, and
+    /// `∫ sin·sin = ½ ∫ (cos(Δ) − cos(Σ))`; each `∫_a^b cos(wσ + p)` is
+    /// `L cos(w m + p) sinc(w L / 2)` (`L = b − a`, `m` the midpoint), exact for `w = 0` too.
+    pub fn sq_integral(&self, a: f64, b: f64) -> f64 {
+        let (len, mid) = (b - a, 0.5 * (a + b));
+        let int_cos = |w: f64, p: f64| {
+            let x = 0.5 * w * len;
+            let sinc = if x == 0.0 { 1.0 } else { x.sin() / x };
+            len * (w * mid + p).cos() * sinc
+        };
+        let int_sin = |w: f64, p: f64| int_cos(w, p - std::f64::consts::FRAC_PI_2);
+        let mut total = 0.0;
+        for i in 0..self.c.len() {
+            let l = self.lambda[i];
+            let b0 = self.c[i] - l * self.traj.offset[i];
+            let term = |(a, w, p): &(Vec<f64>, Vec<f64>, Vec<f64>)| {
+                (a[i] * w[i].hypot(l), w[i], p[i] + w[i].atan2(l))
+            };
+            total += b0 * b0 * len;
+            for tk in &self.traj.terms {
+                let (bk, wk, rk) = term(tk);
+                total -= 2.0 * b0 * bk * int_sin(wk, rk);
+                for tl in &self.traj.terms {
+                    let (bl, wl, rl) = term(tl);
+                    total +=
+                        0.5 * bk * bl * (int_cos(wk - wl, rk - rl) - int_cos(wk + wl, rk + rl));
+                }
+            }
+        }
+        total
+    }
+}
+
 /// One incoming edge of an agent.
 #[derive(Debug, Clone)]
 struct Input {
@@ -169,6 +269,8 @@ pub(crate) struct Agent {
     v_coef: f64,
     /// |y_i(0)|² for the initial-state history correction.
     y0_sq: f64,
+    /// The output's past under `history = "constant_state"` (also its storage correction).
+    past: Option<Arc<ConstantPast>>,
     // scratch
     ws: Workspace,
     mm: DMatrix<f64>,
@@ -466,7 +568,7 @@ pub struct Network {
     state_dim: usize,
     storage_ch: ChannelId,
     storage: StorageKind,
-    history: SignalHistory,
+    history: HistorySpec,
     pub(crate) x0: Vec<f64>,
     /// Channel names in creation order (index = channel index).
     pub(crate) channel_names: Vec<String>,
@@ -477,10 +579,6 @@ impl Network {
     pub fn build(plan: &Plan) -> Result<(Self, Layout), SimError> {
         let storage = StorageKind::for_plan(plan);
         let mut layout = Layout::new();
-        let history = match plan.history {
-            SignalHistory::InitialState => History::InitialState,
-            SignalHistory::Zero => History::Zero,
-        };
         let nr = plan.robots.len();
         let delayed_sender: Vec<bool> = (0..nr)
             .map(|j| plan.edges.iter().any(|e| e.from == j && e.delay.is_some()))
@@ -507,12 +605,22 @@ impl Network {
             } else {
                 None
             };
+            let past = (delayed_sender[i] && plan.history == HistorySpec::ConstantState)
+                .then(|| Arc::new(ConstantPast::new(r, &plan.trajectory)));
             let (sig_ch, int_ch) = if delayed_sender[i] {
                 let name = match r.kind {
                     ControllerKind::Joint => format!("s{}", i + 1),
                     ControllerKind::Task => format!("r{}", i + 1),
                 };
-                let sc = layout.add_channel(&name, k, ChannelKind::State, history.clone())?;
+                let history = match (plan.history, &past) {
+                    (HistorySpec::Zero, _) => History::Zero,
+                    (HistorySpec::ConstantState, Some(p)) => {
+                        let p = Arc::clone(p);
+                        History::Function(PastFn::new(move |s, out| p.value(s, out)))
+                    }
+                    _ => History::InitialState,
+                };
+                let sc = layout.add_channel(&name, k, ChannelKind::State, history)?;
                 channel_names.push(name);
                 channel_names.push(format!("I{}", i + 1));
                 let ic = layout.add_channel(
@@ -566,6 +674,7 @@ impl Network {
                     _ => 1.0,
                 },
                 y0_sq: 0.0,
+                past,
                 ws: Workspace::new(r.model.as_ref()),
                 mm: DMatrix::zeros(n, n),
                 y: DMatrix::zeros(n, p),
@@ -859,10 +968,16 @@ impl System for Network {
                 if inp.int_coef != 0.0 {
                     if let (Some(r), Some(o)) = (inp.int_reader, self.agents[inp.from].off_int) {
                         let mut window = x[o] - delayed.read(r);
-                        if self.history == SignalHistory::InitialState {
-                            let lag = delayed.delay_secs(r) - t;
-                            if lag > 0.0 {
-                                window += lag * self.agents[inp.from].y0_sq;
+                        // The part of the window before t = 0, under the same past.
+                        let lag = delayed.delay_secs(r) - t;
+                        if lag > 0.0 {
+                            let from = &self.agents[inp.from];
+                            match (self.history, &from.past) {
+                                (HistorySpec::InitialState, _) => window += lag * from.y0_sq,
+                                (HistorySpec::ConstantState, Some(p)) => {
+                                    window += p.sq_integral(-lag, 0.0);
+                                }
+                                _ => {}
                             }
                         }
                         total += inp.int_coef * window;

@@ -11,15 +11,18 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-pub use netrobots_experiment::spec::{DelaySpec, Gain, HumanSpec, ModelSpec};
-use netrobots_experiment::spec::{one, read_doc};
 use netrobots_experiment::SimError;
+pub use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
+use netrobots_experiment::spec::{brief, one, read_doc};
 
 fn yes() -> bool {
     true
 }
 fn default_divergence_limit() -> f64 {
     1e8
+}
+fn default_history() -> HistorySpec {
+    HistorySpec::InitialState
 }
 
 /// A scenario (docs/scenario.md). Field names follow the file format exactly.
@@ -48,6 +51,12 @@ pub struct Scenario {
     /// Metrics named `*_after_transient` look at `t ≥ transient`, seconds. Default 0.
     #[serde(default)]
     pub transient: f64,
+    /// What a receiver reads for `t − T < 0` (the same field in every chapter): the exchanged
+    /// `s_j` / `r_j` held at their `t = 0` value (`"initial_state"`, the default), zero, or
+    /// their (2.4)/(3.5) on the initial state with `q_d`/`X_d` at the negative time
+    /// (`"constant_state"`).
+    #[serde(default = "default_history")]
+    pub history: HistorySpec,
     /// The coupling law. Default: `law = "none"`.
     #[serde(default)]
     pub coupling: Coupling,
@@ -118,17 +127,6 @@ impl Law {
     }
 }
 
-/// What a channel holds before `t = 0` (an addition to the v1 format, see docs/scenario.md).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum SignalHistory {
-    /// Each agent's output held at its `t = 0` value (the network at rest before the start).
-    #[default]
-    InitialState,
-    /// Nothing received before `t = 0` (zero).
-    Zero,
-}
-
 /// The `[coupling]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -142,9 +140,6 @@ pub struct Coupling {
     /// Run (3.22) with gains that break (3.21) (with a warning). Default false.
     #[serde(default)]
     pub allow_d_violation: bool,
-    /// Exchanged signals before `t = 0`. Default `"initial_state"`.
-    #[serde(default)]
-    pub history: SignalHistory,
 }
 
 /// Joint or task space.
@@ -314,12 +309,19 @@ pub struct EdgeSpec {
     pub delay: DelaySpec,
 }
 
-
 impl Scenario {
     /// Reads a scenario from a JSON-like value: unknown fields, missing required fields and
     /// wrong types are errors naming the field path. No semantic checks (see
     /// [`crate::validate()`]).
     pub fn from_value(value: &serde_json::Value) -> Result<Self, SimError> {
+        if let Some(old) = value.get("coupling").and_then(|c| c.get("history")) {
+            return Err(SimError::invalid(
+                "coupling.history",
+                brief(old),
+                "unknown field: the history before t = 0 is the top-level field `history` \
+                 (the same in every chapter), e.g. history = \"initial_state\"",
+            ));
+        }
         read_doc(value)
     }
 

@@ -17,7 +17,7 @@ use netrobots_experiment::model::build_model;
 use netrobots_experiment::{SimError, show_vec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::scenario::{
-    ControllerKind, Law, Scenario, SignalHistory, Space, Subtask, Weights,
+    ControllerKind, HistorySpec, Law, Scenario, Space, Subtask, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 
@@ -163,8 +163,8 @@ pub struct Plan {
     pub trajectory: Sinusoids,
     /// γ of Lemma A.1 for the weighted laws (2.33)/(2.36) (`None` otherwise).
     pub gamma: Option<Vec<f64>>,
-    /// History of the exchanged signals.
-    pub history: SignalHistory,
+    /// What a receiver reads for `t − T < 0` (the document's `history`).
+    pub history: HistorySpec,
     /// Warnings (assumptions bypassed, a step that is likely too long, …).
     pub warnings: Vec<String>,
 }
@@ -735,7 +735,7 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
         space,
         trajectory,
         gamma,
-        history: sc.coupling.history,
+        history: sc.history,
         warnings,
     };
     stiffness_warning(&mut plan, sc.dt);

@@ -66,7 +66,7 @@ use crate::{
 
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::model::{BuiltModel, build_concrete_model, energy_unit, torque_unit};
-use netrobots_experiment::spec::{DelaySpec, Gain, ModelSpec};
+use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, ModelSpec};
 use netrobots_experiment::{
     Experiment, Kind, MAX_RECORDED_FLOATS, Run, SimError, Signal, Status, Stepper, show_vec,
 };
@@ -79,6 +79,9 @@ fn default_warn_manipulability() -> f64 {
 }
 fn default_divergence_limit() -> f64 {
     1e6
+}
+fn default_history() -> HistorySpec {
+    HistorySpec::InitialState
 }
 
 /// A Chapter-4 scenario (docs/scenario.md). Field names follow the file format exactly.
@@ -104,6 +107,12 @@ pub struct TeleopDoc {
     /// chapter). Default 1e6.
     #[serde(default = "default_divergence_limit")]
     pub divergence_limit: f64,
+    /// What each arm reads of the other for `t − T < 0` (the same field in every chapter):
+    /// its `[X, Ẋ]` held at the `t = 0` values (`"initial_state"`, the default, and
+    /// `"constant_state"`, the same here: the channels are functions of the state only) or
+    /// zero (`"zero"`).
+    #[serde(default = "default_history")]
+    pub history: HistorySpec,
     /// Exactly two robots: index 0 the master, 1 the slave.
     pub robots: Vec<TeleopRobot>,
     /// The gains, channels, human, environment and thresholds.
@@ -997,7 +1006,7 @@ impl Experiment for TeleopPlan {
         let dt = sc.dt_secs;
         let units = [torque_unit(&*sc.master.robot), torque_unit(&*sc.slave.robot)];
         let joule = energy_unit(&*sc.slave.robot);
-        let sim = TeleopSim::new(sc).map_err(teleop_fault)?;
+        let sim = TeleopSim::with_history(sc, self.doc.history).map_err(teleop_fault)?;
         Ok(TeleopRun {
             plan: self,
             sim,

@@ -17,6 +17,8 @@ use netrobots_dde::{
     ChannelKind, DelayModel, Divergence, History, Integrator, Layout, Params, StepOutcome,
 };
 
+use netrobots_experiment::spec::HistorySpec;
+
 use crate::error::TeleopError;
 use crate::gains::{GainReport, check_gains};
 use crate::scenario::{ArmConfig, Environment, HumanModel, TeleopScenario, check_spd, check_vec};
@@ -177,7 +179,8 @@ pub struct TeleopResult {
 /// Theorem 4.3 is the one that matters with walls, a passive environment or a non-passive
 /// operator).
 pub fn gain_report(sc: &TeleopScenario) -> GainReport {
-    let t_bar = sc.delay_master_to_slave.max_delay_secs() + sc.delay_slave_to_master.max_delay_secs();
+    let t_bar =
+        sc.delay_master_to_slave.max_delay_secs() + sc.delay_slave_to_master.max_delay_secs();
     let k_d = match &sc.human {
         HumanModel::Damping { k_d } => Some(*k_d),
         _ => None,
@@ -194,9 +197,8 @@ pub fn gain_report(sc: &TeleopScenario) -> GainReport {
 /// arm whose `q0_rad` or `base_m` has the wrong length (the arm's setup refuses it).
 pub fn reach_warnings(sc: &TeleopScenario) -> Vec<String> {
     let (m, s) = (&sc.master, &sc.slave);
-    let consistent = |a: &ArmConfig| {
-        a.q0_rad.len() == a.robot.dof() && a.base_m.len() == a.robot.task_dim()
-    };
+    let consistent =
+        |a: &ArmConfig| a.q0_rad.len() == a.robot.dof() && a.base_m.len() == a.robot.task_dim();
     if !(consistent(m) && consistent(s)) {
         return Vec::new();
     }
@@ -288,8 +290,40 @@ fn build_arm(cfg: ArmConfig, field: &str, off: usize) -> Result<(Arm, Vec<f64>),
 }
 
 impl TeleopSim {
-    /// Validates the scenario, builds the delay system and evaluates `t = 0`.
+    /// Validates the scenario, builds the delay system and evaluates `t = 0`, with the
+    /// channels held at their `t = 0` values before the start (`history = "initial_state"`).
     pub fn new(scenario: TeleopScenario) -> Result<Self, TeleopError> {
+        Self::with_history(scenario, HistorySpec::InitialState)
+    }
+
+    /// [`TeleopSim::new`] with what each arm reads of the other before `t = 0`: its channel
+    /// `[X, Ẋ, W, P, Q]` held at its `t = 0` value (`InitialState`, and `ConstantState`, which
+    /// is the same here: the channel is a function of the state only) or zero (`Zero`).
+    ///
+    /// ```
+    /// use netrobots_experiment::{Control, Experiment};
+    /// use netrobots_teleop::doc::validate_teleop_value;
+    /// let arm = |l: [f64; 2]| serde_json::json!({"kind": "planar", "lengths": l,
+    ///     "masses": [3.0, 2.0], "inertias": [0.16, 0.07]});
+    /// let doc = |history: &str| serde_json::json!({
+    ///     "name": "h", "t_final": 0.6, "dt": 5e-3, "history": history,
+    ///     "robots": [{"model": arm([1.0, 0.9]), "q0": [1.2, 0.8], "qd0": [0.3, -0.2], "K": 2.0},
+    ///                {"model": arm([1.1, 0.9]), "q0": [0.9, 0.6], "K": 2.0}],
+    ///     "teleop": {"lambda": 0.8, "k_r": 8.0, "K_J": 5.0,
+    ///                "delay_master_to_slave": {"kind": "constant", "value": 0.3},
+    ///                "delay_slave_to_master": {"kind": "constant", "value": 0.4}},
+    /// });
+    /// let run = |h: &str| validate_teleop_value(&doc(h))?.run(&mut Control::default());
+    /// let (held, constant, zero) = (run("initial_state")?, run("constant_state")?, run("zero")?);
+    /// let q = |r: &netrobots_experiment::Run| r.signal("q", Some(1)).unwrap().data.clone();
+    /// assert_eq!(q(&held), q(&constant)); // the same past: bit for bit
+    /// assert_ne!(q(&held), q(&zero));
+    /// # Ok::<(), netrobots_experiment::SimError>(())
+    /// ```
+    pub fn with_history(
+        scenario: TeleopScenario,
+        history: HistorySpec,
+    ) -> Result<Self, TeleopError> {
         scenario.validate_common()?;
         let gains = gain_report(&scenario);
         let static_warnings = reach_warnings(&scenario);
@@ -321,18 +355,16 @@ impl TeleopSim {
         x0.extend_from_slice(&xs0);
         let nt = m.nt;
         let mut layout = Layout::new();
-        let chm = layout.add_channel(
-            "master",
-            2 * nt + 3,
-            ChannelKind::State,
-            History::InitialState,
-        )?;
-        let chs = layout.add_channel(
-            "slave",
-            2 * nt + 3,
-            ChannelKind::State,
-            History::InitialState,
-        )?;
+        let zero_past = history == HistorySpec::Zero;
+        let past = || {
+            if zero_past {
+                History::Zero
+            } else {
+                History::InitialState
+            }
+        };
+        let chm = layout.add_channel("master", 2 * nt + 3, ChannelKind::State, past())?;
+        let chs = layout.add_channel("slave", 2 * nt + 3, ChannelKind::State, past())?;
         let rd_m = layout.add_reader(chs, delay_slave_to_master)?;
         let rd_s = layout.add_reader(chm, delay_master_to_slave)?;
         let params = Params {
@@ -357,6 +389,7 @@ impl TeleopSim {
             remote: [vec![0.0; 2 * nt + 3], vec![0.0; 2 * nt + 3]],
             state_dim,
             diag: Diag::default(),
+            zero_past,
         };
         integ.reset(&mut sys, &x0, t_final_secs)?;
         let cap = ((t_final_secs / dt_secs).ceil() as usize) / record_every + 3;

@@ -7,11 +7,14 @@
 //! `W = ∫₀ᵗ Ẋᵀ K_J Ẋ`, `P = ∫₀ᵗ |Ẋ|²`, `Q = ∫₀ᵗ θ |Ẋ(θ)|² dθ`.
 //!
 //! # Channels
-//! Each arm publishes one state channel `[X, Ẋ, W, P, Q]` (history: its value at `t = 0`, the
-//! arm at rest before the start); the other arm reads it through its delay (T1 master → slave,
-//! T2 slave → master). The delayed `W, P, Q` give the windowed integrals of the storage
-//! functionals exactly: `∫_{t−T}^t Ẋᵀ K_J Ẋ = W(t) − W(t − T)` (plus `(T − t) Ẋ(0)ᵀ K_J Ẋ(0)`
-//! for `t < T`).
+//! Each arm publishes one state channel `[X, Ẋ, W, P, Q]`; the other arm reads it through its
+//! delay (T1 master → slave, T2 slave → master). Before `t = 0` (the document's `history`) it
+//! holds its value at `t = 0` (`"initial_state"`, the default; `"constant_state"` is the same,
+//! since `X = h(q)` and `Ẋ = J(q) q̇` depend on the state only: the arm at rest in its initial
+//! state) or zero (`"zero"`). The delayed `W, P, Q` give the windowed integrals of the storage
+//! functionals exactly: `∫_{t−T}^t Ẋᵀ K_J Ẋ = W(t) − W(t − T)`, plus, for `t < T`, the part
+//! of the window before 0 under the same past: `(T − t) Ẋ(0)ᵀ K_J Ẋ(0)` held, nothing for
+//! zero.
 //!
 //! # Control of arm i (one evaluation, no allocation)
 //! ```text
@@ -439,6 +442,8 @@ pub(crate) struct TeleopSystem {
     pub remote: [Vec<f64>; 2],
     pub state_dim: usize,
     pub diag: Diag,
+    /// Whether the channels read zero before `t = 0` (`history = "zero"`; else `Ẋ(0)` held).
+    pub zero_past: bool,
 }
 
 impl TeleopSystem {
@@ -566,7 +571,12 @@ impl System for TeleopSystem {
                     x0k += a.xd0[k] * self.k_j[(k, l)] * a.xd0[l];
                 }
             }
-            let pre = (ti - t).max(0.0);
+            // Length of the window's part before t = 0 (nothing in it for a zero past).
+            let pre = if self.zero_past {
+                0.0
+            } else {
+                (ti - t).max(0.0)
+            };
             let int_kj = (w - wd) + pre * x0k;
             // ∫_{t−T}^t (θ − t + T)|Ẋ|² dθ = (Q(t) − Q(t−T)) − (t − T)(P(t) − P(t−T)) (+ history).
             let int_w = (qq - qdl) - (t - ti) * (pp - pd) + 0.5 * pre * pre * x0p;

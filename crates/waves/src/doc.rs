@@ -49,7 +49,7 @@ use serde::{Deserialize, Serialize};
 
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::model::{build_model, energy_unit, torque_unit};
-use netrobots_experiment::spec::{DelaySpec, Gain, HumanSpec, ModelSpec};
+use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
 use netrobots_experiment::{
     Experiment, Kind, MAX_RECORDED_FLOATS, Run, SimError, Signal, Status, Stepper, show_vec,
 };
@@ -61,6 +61,9 @@ use crate::{
 
 fn default_divergence_limit() -> f64 {
     1e3
+}
+fn default_history() -> HistorySpec {
+    HistorySpec::Zero
 }
 
 /// A Chapter-5 scenario (docs/scenario.md). Field names follow the file format exactly.
@@ -86,6 +89,30 @@ pub struct SetpointDoc {
     /// field in every chapter). Default 1e3.
     #[serde(default = "default_divergence_limit")]
     pub divergence_limit: f64,
+    /// What each side reads for `t − T < 0` (the same field in every chapter). Chapter 5 takes
+    /// only `"zero"`, its default: "signals are assumed to be equal to zero for t < 0" (seed
+    /// line 1511); the other two are refused (see [`validate_setpoint`]).
+    ///
+    /// ```
+    /// use netrobots_waves::doc::validate_setpoint_value;
+    /// let mut v = serde_json::json!({
+    ///     "name": "s", "t_final": 1.0, "dt": 2e-3, "robots": [{"model": {"kind": "omni"}}],
+    ///     "setpoint": {"architecture": "scattering", "K1": 40.0, "K2": 400.0, "b": 40.0,
+    ///                  "q_d": [0.4, 0.5, 0.3],
+    ///                  "delay_forward": {"kind": "constant", "value": 0.3},
+    ///                  "delay_backward": {"kind": "constant", "value": 0.2}},
+    ///     "history": "zero",
+    /// });
+    /// assert!(validate_setpoint_value(&v).is_ok());
+    /// for other in ["initial_state", "constant_state"] {
+    ///     v["history"] = serde_json::json!(other);
+    ///     let err = validate_setpoint_value(&v).unwrap_err();
+    ///     assert_eq!(err.path(), "history");
+    ///     assert!(err.to_string().contains("seed line 1511"));
+    /// }
+    /// ```
+    #[serde(default = "default_history")]
+    pub history: HistorySpec,
     /// Exactly one robot.
     pub robots: Vec<SetpointRobot>,
     /// The controller and the network.
@@ -223,6 +250,21 @@ pub fn validate_setpoint_value(value: &serde_json::Value) -> Result<SetpointPlan
 pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
     let steps = time_span(doc.t_final, doc.dt, doc.record_every)?;
     let (t_final, dt) = (doc.t_final, doc.dt);
+    if doc.history != HistorySpec::Zero {
+        // The waves are algebraic channels computed from each other's delayed values: a past
+        // "held at t = 0" would be a fixed point of the wave loop, not a function of the
+        // state; and the channel energies E1, E2 of the storage (5.6)/(5.7) start from nothing
+        // in transit.
+        return Err(SimError::invalid(
+            "history",
+            doc.history.as_str(),
+            "Chapter 5 takes only \"zero\": the text assumes every signal zero for t < 0 \
+             (seed line 1511), its wave variables are computed from each other's delayed \
+             values (a past held at t = 0 would be a fixed point of the wave loop, not a \
+             function of the state) and the channel energies of its storage functions start \
+             from nothing in transit",
+        ));
+    }
     if doc.robots.len() != 1 {
         return Err(SimError::invalid(
             "robots",

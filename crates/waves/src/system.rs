@@ -11,7 +11,7 @@
 //! - `D_c = ∫ Σ K1_i u_ci²` (the dissipation of (5.8)), `D_n = ∫ Σ B_n,i q̇_i²` ((5.37)),
 //!   `W_e = ∫ τ_eᵀ q̇` (the supply of (5.8)).
 //!
-//! # Channels (all with zero history: the Chapter 5 convention)
+//! # Channels (all with zero history: the Chapter 5 convention, `history = "zero"`)
 //! - `up`, robot → controller, read through `T1`: `q̇` ([`ChannelKind::State`]) for
 //!   [`Architecture::Direct`], the wave `v1` ([`ChannelKind::Algebraic`]) otherwise;
 //! - `down`, controller → robot, read through `T2`: `y_c` (direct) or the wave `z2`, algebraic;
