@@ -85,7 +85,10 @@ pub enum History {
 /// assert_eq!(h, History::Function(past)); // equal: the same function
 /// ```
 #[derive(Clone)]
-pub struct PastFn(Arc<dyn Fn(f64, &mut [f64]) + Send + Sync>);
+pub struct PastFn(Arc<PastFnDyn>);
+
+/// The function object inside a [`PastFn`].
+type PastFnDyn = dyn Fn(f64, &mut [f64]) + Send + Sync;
 
 impl PastFn {
     /// Wraps `f(s, out)`.

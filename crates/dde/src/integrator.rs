@@ -693,7 +693,7 @@ impl Integrator {
                 .zip(y0)
                 .map(|(a, b)| (a - b).abs() / b.abs().max(1.0))
                 .fold(0.0, f64::max);
-            if !(worst <= 1e-9) {
+            if worst.is_nan() || worst > 1e-9 {
                 return Err(DdeError::InvalidParameter {
                     name: "History::Function",
                     value: worst,
