@@ -9,7 +9,7 @@ use netrobots_dde::{Delay, DelayModel};
 use netrobots_dynamics::Robot;
 use netrobots_experiment::MAX_RECORDED_FLOATS;
 use netrobots_experiment::check::{
-    finite, finite_vec, gain, non_negative, positive, time_span, torque_table,
+    careless_warnings, finite, finite_vec, gain, non_negative, positive, time_span, torque_table,
 };
 use netrobots_experiment::delay::channel_delay;
 use netrobots_experiment::model::build_model;
@@ -724,6 +724,28 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
             format!(
                 "the recording would hold {floats:.3e} numbers (limit {MAX_RECORDED_FLOATS:.0e}); record less often"
             ),
+        ));
+    }
+
+    // Legal but almost certainly a mistake (issue 18): said, not refused.
+    let delays: Vec<(String, f64)> = edges
+        .iter()
+        .filter_map(|e| {
+            let d = e.delay.as_ref()?;
+            Some((format!("edges.{}.delay", e.key), d.max_delay_secs()))
+        })
+        .collect();
+    warnings.extend(careless_warnings(
+        sc.t_final,
+        sc.dt,
+        sc.record_every,
+        &delays,
+    ));
+    if sc.transient >= sc.t_final {
+        warnings.push(format!(
+            "transient = {} s is not shorter than t_final = {} s: the *_after_transient metrics \
+             read the last sample only",
+            sc.transient, sc.t_final
         ));
     }
 

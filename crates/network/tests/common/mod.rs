@@ -128,10 +128,14 @@ pub fn task_net(law: &str, k_s: f64, t_final: f64, dt: f64) -> Value {
 
 /// The recorded signal `name` of robot `robot` (row-major, one row per sample).
 pub fn sig<'a>(r: &'a netrobots_experiment::Run, name: &str, robot: usize) -> &'a [f64] {
-    &r.signal(name, Some(robot)).unwrap_or_else(|| panic!("no {name} of robot {robot}")).data
+    &r.signal(name, Some(robot))
+        .unwrap_or_else(|| panic!("no {name} of robot {robot}"))
+        .data
 }
 
 /// The storage function along the run.
 pub fn storage(r: &netrobots_experiment::Run) -> &[f64] {
-    &r.signal("storage", None).expect("every run records its storage").data
+    &r.signal("storage", None)
+        .expect("every run records its storage")
+        .data
 }
