@@ -162,4 +162,6 @@ def test_planar5_too_long_a_step_is_warned_about() -> None:
     res = netrobots.simulate(sc)
     assert any("dt" in w and "too large" in w for w in res.warnings), res.warnings
     assert res.status == "diverged" and res.diverged_at is not None
-    assert not any(w for w in netrobots.simulate(netrobots.preset("ch2.planar5_sync").set("t_final", 1.0)).warnings)
+    # the preset's own step draws no warning (its transient window shortened with the run)
+    short = netrobots.preset("ch2.planar5_sync").update({"t_final": 1.0, "transient": 0.5})
+    assert not any(w for w in netrobots.simulate(short).warnings)

@@ -25,7 +25,7 @@ from netrobots import InvalidInput, Scenario
 
 TOP_LEVEL = {
     "name", "description", "figure", "t_final", "dt", "record_every", "divergence_limit",
-    "transient", "coupling", "trajectory", "robots", "edges",
+    "transient", "history", "coupling", "trajectory", "robots", "edges",
 }  # fmt: skip
 PATH_HEAD = re.compile(r"^([A-Za-z_()][\w()]*)((\.[^\s.:]+)*)(: |$)")
 

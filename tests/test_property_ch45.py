@@ -30,7 +30,8 @@ BASE_NAMES = [
     "ch5.scattering", "ch5.scaled", "ch5.position_feedback",
 ]  # fmt: skip
 TOP_LEVEL = {
-    "name", "description", "figure", "t_final", "dt", "record_every", "divergence_limit", "robots", "teleop", "setpoint",
+    "name", "description", "figure", "t_final", "dt", "record_every", "divergence_limit", "history", "robots", "teleop",
+    "setpoint",
     "edges", "coupling", "trajectory", "(scenario)",
 }  # fmt: skip
 PATH_HEAD = re.compile(r"^([A-Za-z_()][\w()]*)((\.[^\s.:]+)*)(: |$)")

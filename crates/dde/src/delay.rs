@@ -16,6 +16,7 @@
 use std::sync::Arc;
 
 use crate::error::DdeError;
+use crate::table::Table;
 
 /// Any delay `T(t)` in seconds, with its bounds.
 ///
@@ -72,8 +73,7 @@ fn bisect_arrival(delay: impl Fn(f64) -> f64, xi: f64, lo: f64, hi: f64) -> f64 
 /// after the last point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PiecewiseLinear {
-    times_secs: Vec<f64>,
-    delays_secs: Vec<f64>,
+    table: Table,
     min: f64,
     max: f64,
     rate: f64,
@@ -81,6 +81,7 @@ pub struct PiecewiseLinear {
 
 impl PiecewiseLinear {
     /// Builds the table; times must be finite and strictly increasing, delays finite and > 0.
+    /// Between and beyond the knots it follows [`Table`]'s one edge rule (held outside).
     pub fn new(times_secs: Vec<f64>, delays_secs: Vec<f64>) -> Result<Self, DdeError> {
         if times_secs.is_empty() || times_secs.len() != delays_secs.len() {
             return Err(DdeError::InvalidDelay {
@@ -110,8 +111,7 @@ impl PiecewiseLinear {
             .map(|(t, d)| ((d[1] - d[0]) / (t[1] - t[0])).abs())
             .fold(0.0, f64::max);
         Ok(Self {
-            times_secs,
-            delays_secs,
+            table: Table::from_flat(times_secs, delays_secs, 1)?,
             min,
             max,
             rate,
@@ -119,17 +119,7 @@ impl PiecewiseLinear {
     }
 
     fn eval(&self, t: f64) -> f64 {
-        let ts = &self.times_secs;
-        let ds = &self.delays_secs;
-        let i = ts.partition_point(|&x| x <= t);
-        if i == 0 {
-            ds[0]
-        } else if i == ts.len() {
-            ds[ts.len() - 1]
-        } else {
-            let w = (t - ts[i - 1]) / (ts[i] - ts[i - 1]);
-            ds[i - 1] + w * (ds[i] - ds[i - 1])
-        }
+        self.table.value(t)
     }
 }
 

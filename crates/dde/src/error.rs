@@ -19,6 +19,13 @@ pub enum DdeError {
         /// What the parameter must satisfy.
         why: &'static str,
     },
+    /// A piecewise-linear [`crate::Table`] is ill-formed (no knots, unsorted or non-finite
+    /// times, rows of different lengths, non-finite values).
+    #[error("table is invalid: {why}")]
+    InvalidTable {
+        /// What is wrong with it.
+        why: String,
+    },
     /// A delay model is ill-formed (non-finite, negative, unsorted table, ...).
     #[error("delay model is invalid: {why}")]
     InvalidDelay {

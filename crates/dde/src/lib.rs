@@ -83,6 +83,7 @@ mod error;
 mod history;
 mod integrator;
 mod system;
+mod table;
 pub mod test_problems;
 
 pub use channel::{ChannelId, ChannelKind, History, Layout, PastFn, ReaderId};
@@ -90,3 +91,4 @@ pub use delay::{Delay, DelayModel, PiecewiseLinear};
 pub use error::{DdeError, Divergence};
 pub use integrator::{Integrator, Params, Recording, Status, StepOutcome};
 pub use system::{Delayed, Outputs, System};
+pub use table::Table;

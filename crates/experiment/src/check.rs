@@ -1,9 +1,9 @@
 //! Field checks shared by every document's validation (each error names the field path and
 //! the value), and the storage-function metrics every chapter reports.
 
+use crate::MAX_STEPS;
 use crate::error::{SimError, show_vec};
 use crate::spec::{Gain, HumanSpec};
-use crate::MAX_STEPS;
 
 pub fn finite(path: &str, x: f64) -> Result<f64, SimError> {
     if x.is_finite() {
@@ -32,12 +32,7 @@ pub fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
 }
 
 /// A vector of exactly `len` finite entries (`what` says what one entry is, for the message).
-pub fn finite_vec(
-    path: &str,
-    v: &[f64],
-    len: usize,
-    what: &str,
-) -> Result<Vec<f64>, SimError> {
+pub fn finite_vec(path: &str, v: &[f64], len: usize, what: &str) -> Result<Vec<f64>, SimError> {
     if v.len() != len {
         return Err(SimError::invalid(
             path,

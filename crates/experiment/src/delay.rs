@@ -5,9 +5,9 @@
 
 use netrobots_dde::{Delay, DelayModel};
 
+use crate::MAX_DELAY_STEPS;
 use crate::check::{finite, finite_vec, positive};
 use crate::error::{SimError, show_vec};
-use crate::MAX_DELAY_STEPS;
 use crate::spec::DelaySpec;
 
 /// The delay of a channel at `path` (a `delay` table of the format), converted and checked
@@ -66,8 +66,7 @@ pub fn required_channel_delay(
     dt: f64,
     why: &str,
 ) -> Result<Delay, SimError> {
-    channel_delay(path, spec, dt)?
-        .ok_or_else(|| SimError::invalid(path, "{kind = \"none\"}", why))
+    channel_delay(path, spec, dt)?.ok_or_else(|| SimError::invalid(path, "{kind = \"none\"}", why))
 }
 
 /// Converts a delay, checking it; `path` names the `delay` table.
@@ -162,4 +161,3 @@ pub fn convert_delay(path: &str, d: &DelaySpec) -> Result<Option<Delay>, SimErro
         }
     })
 }
-

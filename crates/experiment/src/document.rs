@@ -131,7 +131,9 @@ pub fn assign(doc: &mut Value, defaults: &Value, path: &str, new: Value) -> Resu
         why,
     };
     if path.is_empty() || path.split('.').any(str::is_empty) {
-        return Err(fail("a path is table keys and array indices joined by dots".into()));
+        return Err(fail(
+            "a path is table keys and array indices joined by dots".into(),
+        ));
     }
     let parts: Vec<&str> = path.split('.').collect();
     let mut node = doc;
@@ -217,10 +219,18 @@ fn too_deep(root: &Value) -> Option<String> {
             _ => continue,
         };
         if depth >= MAX_DEPTH {
-            return Some(if path.is_empty() { "(scenario)".into() } else { path });
+            return Some(if path.is_empty() {
+                "(scenario)".into()
+            } else {
+                path
+            });
         }
         for (k, child) in children {
-            let p = if path.is_empty() { k } else { format!("{path}.{k}") };
+            let p = if path.is_empty() {
+                k
+            } else {
+                format!("{path}.{k}")
+            };
             stack.push((child, depth + 1, p));
         }
     }

@@ -77,9 +77,7 @@ pub fn drive<S: Stepper>(mut stepper: S, control: &mut Control<'_>) -> Result<Ru
             while next <= t {
                 next += chunk;
             }
-            let cancelled = control
-                .cancel
-                .is_some_and(|c| c.load(Ordering::Relaxed))
+            let cancelled = control.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
                 || control.on_chunk.as_mut().is_some_and(|go_on| !go_on(t));
             if cancelled {
                 return stepper.finish(Status::Cancelled { t_secs: t });

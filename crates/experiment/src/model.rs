@@ -35,7 +35,7 @@ pub fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, Si
             reason,
         },
     };
-    Ok(match spec {
+    let built = match spec {
         ModelSpec::Planar {
             lengths,
             masses,
@@ -83,7 +83,23 @@ pub fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, Si
                 .map_err(map)?,
             )
         }
-    })
+    };
+    // Data that is finite can still overflow the model's parameters (a 1e154 m link: l² m
+    // is infinite): refuse it here, naming the model, rather than fault inside the engine.
+    let robot: &dyn Robot = match &built {
+        BuiltModel::Planar(arm) => arm,
+        BuiltModel::Omni(omni) => omni,
+    };
+    let mut theta = vec![0.0; robot.n_params()];
+    robot.params(&mut theta);
+    if let Some(k) = theta.iter().position(|x| !x.is_finite()) {
+        return Err(SimError::invalid(
+            format!("robots.{i}.model"),
+            format!("parameter {k} = {}", theta[k]),
+            "the model's dynamic parameters overflow: its lengths, masses or inertias are too large",
+        ));
+    }
+    Ok(built)
 }
 
 /// [`build_concrete_model`] behind the `Robot` trait.
@@ -94,7 +110,6 @@ pub fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimErro
     })
 }
 
-
 /// The energy unit of a model's storage functions: mJ (g·m²/s²) for the Omni, J for planar
 /// arms.
 pub fn energy_unit(robot: &dyn Robot) -> &'static str {
@@ -104,5 +119,9 @@ pub fn energy_unit(robot: &dyn Robot) -> &'static str {
 /// The torque unit of a model: the Omni's data are in g, m, s (torques in mN·m, Appendix B),
 /// planar arms in SI (N·m).
 pub fn torque_unit(robot: &dyn Robot) -> &'static str {
-    if robot.name() == "Omni" { "mN·m" } else { "N·m" }
+    if robot.name() == "Omni" {
+        "mN·m"
+    } else {
+        "N·m"
+    }
 }

@@ -71,7 +71,6 @@ pub enum ModelSpec {
     },
 }
 
-
 /// A gain: a number (times the identity) or an array (a diagonal matrix).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Gain {
@@ -137,7 +136,6 @@ impl<'de> Deserialize<'de> for Gain {
     }
 }
 
-
 /// Human torque (2.22): piecewise linear in time, held after the last time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -147,7 +145,6 @@ pub struct HumanSpec {
     /// One row of n torques per time.
     pub values: Vec<Vec<f64>>,
 }
-
 
 /// The top-level `history` of every chapter's document: what a receiver reads for
 /// `t − T(t) < 0`, before anything sent at `t ≥ 0` has arrived (docs/scenario.md, "The history
@@ -255,9 +252,7 @@ fn value_at<'a>(root: &'a serde_json::Value, path: &str) -> Option<&'a serde_jso
 /// Reads any scenario document (Chapter 2–3, set-point, teleoperation) from a JSON-like value:
 /// unknown fields, missing required fields and wrong types become [`SimError::Invalid`] naming
 /// the dotted field path (an unknown or missing field is named itself) and the value found.
-pub fn read_doc<T: serde::de::DeserializeOwned>(
-    value: &serde_json::Value,
-) -> Result<T, SimError> {
+pub fn read_doc<T: serde::de::DeserializeOwned>(value: &serde_json::Value) -> Result<T, SimError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = dotted(e.path());
         let msg = e.inner().to_string();

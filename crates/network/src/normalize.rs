@@ -4,9 +4,9 @@
 
 use netrobots_dynamics::OmniParams;
 
-use netrobots_experiment::SimError;
 use crate::scenario::{ModelSpec, Scenario};
 use crate::validate::{Plan, validate};
+use netrobots_experiment::SimError;
 
 /// Reads and validates a JSON-like value.
 pub fn validate_value(value: &serde_json::Value) -> Result<Plan, SimError> {

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 
 use netrobots_dde::{Divergence, Integrator, Params, StepOutcome};
 use netrobots_experiment::model::{energy_unit, torque_unit};
-use netrobots_experiment::{Control, Experiment, Kind, Run, SimError, Signal, Status, Stepper};
+use netrobots_experiment::{Control, Experiment, Kind, Run, Signal, SimError, Status, Stepper};
 
 use crate::network::Network;
 use crate::scenario::{ControllerKind, Scenario, Space};

@@ -1,6 +1,6 @@
 //! Time profiles evaluated inside the right-hand side without allocating: the shared desired
 //! trajectory (a sum of sinusoids, docs/scenario.md) and piecewise-linear tables (the human
-//! torque of (2.22)).
+//! torque of (2.22), the shared `netrobots_dde::Table`).
 
 /// `y(t) = offset + Σ_k a_k ∘ sin(ω_k t + φ_k)` with its first two derivatives.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,41 +48,5 @@ impl Sinusoids {
     }
 }
 
-/// A vector-valued piecewise-linear table, held constant outside `[times[0], times[last]]`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Table {
-    /// Strictly increasing times, s.
-    pub times: Vec<f64>,
-    /// Row-major values, `times.len() × dim`.
-    pub values: Vec<f64>,
-    /// Row length.
-    pub dim: usize,
-}
-
-impl Table {
-    /// Writes the interpolated row at `t` into `out` (length `dim`).
-    pub fn eval(&self, t: f64, out: &mut [f64]) {
-        let ts = &self.times;
-        let d = self.dim;
-        let k = ts.partition_point(|&x| x <= t);
-        if k == 0 {
-            out[..d].copy_from_slice(&self.values[..d]);
-        } else if k == ts.len() {
-            out[..d].copy_from_slice(&self.values[(k - 1) * d..k * d]);
-        } else {
-            let w = (t - ts[k - 1]) / (ts[k] - ts[k - 1]);
-            for i in 0..d {
-                let (a, b) = (self.values[(k - 1) * d + i], self.values[k * d + i]);
-                out[i] = a + w * (b - a);
-            }
-        }
-    }
-
-    /// Largest Euclidean norm of a row (the bound of a piecewise-linear profile).
-    pub fn max_norm(&self) -> f64 {
-        self.values
-            .chunks(self.dim.max(1))
-            .map(|r| r.iter().map(|x| x * x).sum::<f64>().sqrt())
-            .fold(0.0, f64::max)
-    }
-}
+/// The one piecewise-linear table of netrobots (its edge rule: `netrobots_dde::Table`).
+pub use netrobots_dde::Table;

@@ -14,12 +14,10 @@ use netrobots_experiment::check::{
 use netrobots_experiment::delay::channel_delay;
 use netrobots_experiment::model::build_model;
 
-use netrobots_experiment::{SimError, show_vec};
 use crate::graph::{Edge, Graph, GraphError};
-use crate::scenario::{
-    ControllerKind, HistorySpec, Law, Scenario, Space, Subtask, Weights,
-};
+use crate::scenario::{ControllerKind, HistorySpec, Law, Scenario, Space, Subtask, Weights};
 use crate::trajectory::{Sinusoids, Table};
+use netrobots_experiment::{SimError, show_vec};
 
 /// Largest edge weight (so that the weighted Laplacian and γ stay finite).
 pub const MAX_WEIGHT: f64 = 1e100;
@@ -516,16 +514,13 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
         let human = match &r.human {
             None => None,
             Some(h) => {
-                torque_table(&format!("{pre}.human"), h, n)?;
-                let mut values = Vec::with_capacity(n * h.times.len());
-                for row in &h.values {
-                    values.extend_from_slice(row);
-                }
-                Some(Table {
-                    times: h.times.clone(),
-                    values,
-                    dim: n,
-                })
+                let p = format!("{pre}.human");
+                torque_table(&p, h, n)?;
+                // Checked just above, naming the fields: the table cannot refuse it.
+                Some(
+                    Table::new(h.times.clone(), h.values.clone())
+                        .map_err(|e| SimError::invalid(p, "(table)", e.to_string()))?,
+                )
             }
         };
         robots.push(RobotPlan {

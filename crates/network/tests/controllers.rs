@@ -37,7 +37,10 @@ fn exact_feedback_linearisation_decays_s_per_2_9() {
     v["edges"] = json!({});
     let r = run(&v);
     let model = arm(&[1.2, 1.2], &[1.1, 1.1], &[0.01, 0.02]);
-    let (rob_q, rob_signal) = (common::sig(&r, "q", 0), common::sig(&r, common_signal(&r), 0));
+    let (rob_q, rob_signal) = (
+        common::sig(&r, "q", 0),
+        common::sig(&r, common_signal(&r), 0),
+    );
     let kt = [3.0, 4.0];
     let mut mm = DMatrix::zeros(2, 2);
     let es: Vec<f64> = (0..r.t_secs.len())
@@ -145,7 +148,10 @@ fn null_space_term_leaves_the_task_alone_and_the_joint_target_is_reached() {
         json!({"kind": "joint_target", "gain": 20.0, "joints": [0], "target": [1.0]}),
         3.0,
     );
-    let (rob_q, rob_signal) = (common::sig(&r, "q", 0), common::sig(&r, common_signal(&r), 0));
+    let (rob_q, rob_signal) = (
+        common::sig(&r, "q", 0),
+        common::sig(&r, common_signal(&r), 0),
+    );
     let r_max = rob_signal.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
     let e_max = r.metrics["tracking_error_peak"];
     let q11: Vec<f64> = (0..r.t_secs.len()).map(|k| rob_q[3 * k]).collect();
@@ -167,7 +173,10 @@ fn null_space_term_leaves_the_task_alone_and_the_joint_target_is_reached() {
 #[test]
 fn det_jjt_subtask_keeps_the_task_and_raises_manipulability() {
     let (r, model) = redundant_on_trajectory(json!({"kind": "det_jjt", "gain": 1.0}), 3.0);
-    let (rob_q, rob_signal) = (common::sig(&r, "q", 0), common::sig(&r, common_signal(&r), 0));
+    let (rob_q, rob_signal) = (
+        common::sig(&r, "q", 0),
+        common::sig(&r, common_signal(&r), 0),
+    );
     let r_max = rob_signal.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
     let mut ws = Workspace::new(&model);
     let w0 = model.manipulability(&rob_q[..3], &mut ws);
@@ -241,12 +250,20 @@ fn human_input_with_delays_theorem_2_4_stays_bounded() {
         "human with delays: storage peak during push {during:.3}, at end {end:.3}; {:?}",
         r.metrics
     );
-    assert!(common::storage(&r).iter().all(|x| x.is_finite() && *x >= 0.0));
+    assert!(
+        common::storage(&r)
+            .iter()
+            .all(|x| x.is_finite() && *x >= 0.0)
+    );
     assert!(r.metrics["tracking_error_peak"] < 2.0);
     assert!(end < 0.2 * during);
 }
 
 /// The exchanged signal's name: `s` (joint space) or `r` (task space).
 fn common_signal(r: &Run) -> &'static str {
-    if r.signal("s", Some(0)).is_some() { "s" } else { "r" }
+    if r.signal("s", Some(0)).is_some() {
+        "s"
+    } else {
+        "r"
+    }
 }

@@ -6,8 +6,8 @@ mod common;
 
 use std::sync::Arc;
 
-use netrobots_network::validate::{SubtaskPlan, SubtaskPsi};
 use netrobots_experiment::{Control, Experiment, Run};
+use netrobots_network::validate::{SubtaskPlan, SubtaskPsi};
 use netrobots_network::{Scenario, simulate, validate};
 use serde_json::{Value, json};
 

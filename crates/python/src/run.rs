@@ -43,14 +43,24 @@ pub(crate) fn scan(obj: &Bound<'_, PyAny>, prefix: &str) -> Option<(String, Stri
                 .map(|(k, v)| (k.str().map(|s| s.to_string()).unwrap_or_default(), v))
                 .collect()
         } else if let Ok(l) = v.cast::<PyList>() {
-            l.iter().enumerate().map(|(i, v)| (i.to_string(), v)).collect()
+            l.iter()
+                .enumerate()
+                .map(|(i, v)| (i.to_string(), v))
+                .collect()
         } else if let Ok(t) = v.cast::<PyTuple>() {
-            t.iter().enumerate().map(|(i, v)| (i.to_string(), v)).collect()
+            t.iter()
+                .enumerate()
+                .map(|(i, v)| (i.to_string(), v))
+                .collect()
         } else {
             continue;
         };
         if depth >= MAX_DEPTH {
-            let shown = if path.is_empty() { "(scenario)".into() } else { path };
+            let shown = if path.is_empty() {
+                "(scenario)".into()
+            } else {
+                path
+            };
             return Some((
                 shown,
                 "(nested deeper)".into(),
@@ -68,7 +78,11 @@ pub(crate) fn scan(obj: &Bound<'_, PyAny>, prefix: &str) -> Option<(String, Stri
 pub(crate) fn json_of(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<serde_json::Value> {
     let py = obj.py();
     if let Some((p, value, reason)) = scan(obj, path) {
-        let p = if p.is_empty() { "(scenario)".to_owned() } else { p };
+        let p = if p.is_empty() {
+            "(scenario)".to_owned()
+        } else {
+            p
+        };
         return Err(invalid_at(py, &p, value, &reason));
     }
     pythonize::depythonize(obj).map_err(|e| {
@@ -123,7 +137,10 @@ impl PyValidated {
         to_python(py, self.doc.value())
     }
 
-    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyAny>,))> {
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyAny>,))> {
         let f = py.import("netrobots._native")?.getattr("validate")?;
         Ok((f, (self.document(py)?,)))
     }

@@ -273,7 +273,11 @@ fn trace_of(r: &Run, k: usize) -> Trace {
             .collect(),
         q: robots
             .iter()
-            .map(|q| keep.iter().flat_map(|&s| q.row(s).iter().copied()).collect())
+            .map(|q| {
+                keep.iter()
+                    .flat_map(|&s| q.row(s).iter().copied())
+                    .collect()
+            })
             .collect(),
         dof: robots.iter().map(|q| q.cols).collect(),
     }

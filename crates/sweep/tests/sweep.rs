@@ -114,9 +114,21 @@ fn bad_runs_get_a_status_and_the_others_finish() {
         reason(1),
         "path edges.1->3.delay.value does not exist (no field 1->3 in edges)"
     );
-    assert!(reason(2).starts_with("edges.1->2.delay.value: -0.1"), "{}", reason(2));
-    assert!(reason(3).contains("index 7 out of range: robots.0.q0 has 2"), "{}", reason(3));
-    assert!(reason(4).contains("dt is 0.001, it has no fields"), "{}", reason(4));
+    assert!(
+        reason(2).starts_with("edges.1->2.delay.value: -0.1"),
+        "{}",
+        reason(2)
+    );
+    assert!(
+        reason(3).contains("index 7 out of range: robots.0.q0 has 2"),
+        "{}",
+        reason(3)
+    );
+    assert!(
+        reason(4).contains("dt is 0.001, it has no fields"),
+        "{}",
+        reason(4)
+    );
     assert!(
         out[1..]
             .iter()
@@ -134,7 +146,13 @@ fn a_diverging_run_is_reported_with_its_time() {
     let out = sweep_defaults(&base, &rs, None);
     assert_eq!(out[0].status, "diverged");
     assert!(out[0].diverged_at.unwrap() >= 0.0);
-    assert!(out[0].reason.as_deref().unwrap().contains("divergence_limit"));
+    assert!(
+        out[0]
+            .reason
+            .as_deref()
+            .unwrap()
+            .contains("divergence_limit")
+    );
 }
 
 #[test]

@@ -47,7 +47,8 @@
 //! ```
 
 use netrobots_experiment::check::{
-    careless_warnings, finite, finite_vec, gain, max_over_initial, max_rise, non_negative, positive, time_span,
+    careless_warnings, finite, finite_vec, gain, max_over_initial, max_rise, non_negative,
+    positive, time_span,
 };
 use netrobots_experiment::spec::{one, one_u64};
 use std::collections::BTreeMap;
@@ -68,7 +69,7 @@ use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::model::{BuiltModel, build_concrete_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, ModelSpec};
 use netrobots_experiment::{
-    Experiment, Kind, MAX_RECORDED_FLOATS, Run, SimError, Signal, Status, Stepper, show_vec,
+    Experiment, Kind, MAX_RECORDED_FLOATS, Run, Signal, SimError, Status, Stepper, show_vec,
 };
 
 fn default_min_manipulability() -> f64 {
@@ -294,7 +295,7 @@ pub enum HumanSpec {
         /// ≥ 0.
         k_h: f64,
     },
-    /// A recorded force trace, linear between samples, zero outside: either `file` (a text
+    /// A recorded force trace, linear between samples and held outside (the one rule of every table, `netrobots_dde::Table`: end a trace with a zero row to let go): either `file` (a text
     /// table `t, f_1, …, f_m` per line, `#` comments; relative paths from the working
     /// directory) or `times` and `forces`.
     Trace {
@@ -721,7 +722,11 @@ fn human(spec: &HumanSpec, nt: usize, trace: &Option<ForceTrace>) -> Result<Huma
                 p.to_owned()
             };
             check_trace(&tr, nt, &pt)?;
-            HumanModel::Trace(tr)
+            // Checked just above, naming the fields: the table cannot refuse it.
+            HumanModel::Trace(
+                tr.table()
+                    .map_err(|e| SimError::invalid(pt.as_str(), "(trace)", e.to_string()))?,
+            )
         }
     })
 }
@@ -1004,7 +1009,10 @@ impl Experiment for TeleopPlan {
             .min_delay_secs()
             .min(sc.delay_slave_to_master.min_delay_secs());
         let dt = sc.dt_secs;
-        let units = [torque_unit(&*sc.master.robot), torque_unit(&*sc.slave.robot)];
+        let units = [
+            torque_unit(&*sc.master.robot),
+            torque_unit(&*sc.slave.robot),
+        ];
         let joule = energy_unit(&*sc.slave.robot);
         let sim = TeleopSim::with_history(sc, self.doc.history).map_err(teleop_fault)?;
         Ok(TeleopRun {
@@ -1120,13 +1128,49 @@ impl Stepper for TeleopRun<'_> {
         push("s", 1, "rad/s", r.s2);
         push("e", 1, "m", r.e2);
         push("ed", 1, "m/s", r.ed2);
-        signals.push(Signal::new("manipulability", arm(0), "", 0, r.manipulability_master));
-        signals.push(Signal::new("manipulability", arm(1), "", 0, r.manipulability_slave));
-        signals.push(Signal::new("min_clearance", arm(1), "m", 0, r.min_clearance_m));
+        signals.push(Signal::new(
+            "manipulability",
+            arm(0),
+            "",
+            0,
+            r.manipulability_master,
+        ));
+        signals.push(Signal::new(
+            "manipulability",
+            arm(1),
+            "",
+            0,
+            r.manipulability_slave,
+        ));
+        signals.push(Signal::new(
+            "min_clearance",
+            arm(1),
+            "m",
+            0,
+            r.min_clearance_m,
+        ));
         signals.push(Signal::new("storage", None, self.joule, 0, stored));
-        signals.push(Signal::new("storage.thm_4_1", None, self.joule, 0, r.storage.thm_4_1));
-        signals.push(Signal::new("storage.thm_4_2", None, self.joule, 0, r.storage.thm_4_2));
-        signals.push(Signal::new("storage.thm_4_3", None, self.joule, 0, r.storage.thm_4_3));
+        signals.push(Signal::new(
+            "storage.thm_4_1",
+            None,
+            self.joule,
+            0,
+            r.storage.thm_4_1,
+        ));
+        signals.push(Signal::new(
+            "storage.thm_4_2",
+            None,
+            self.joule,
+            0,
+            r.storage.thm_4_2,
+        ));
+        signals.push(Signal::new(
+            "storage.thm_4_3",
+            None,
+            self.joule,
+            0,
+            r.storage.thm_4_3,
+        ));
         Ok(Run {
             kind: Kind::Teleop,
             t_secs: r.t_secs,

@@ -16,7 +16,7 @@
 use nalgebra::DMatrix;
 use std::sync::Arc;
 
-use netrobots_dde::Delay;
+use netrobots_dde::{Delay, Table};
 use netrobots_dynamics::Robot;
 
 use crate::error::TeleopError;
@@ -58,7 +58,8 @@ pub struct SetPoint {
     pub target_m: Vec<f64>,
 }
 
-/// A recorded force trace: `F1(t)` by linear interpolation in a time table, zero outside it.
+/// A recorded force trace as read from a text table (`t, f_1, …, f_m` per line); the human
+/// model uses it as a [`Table`] ([`ForceTrace::table`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ForceTrace {
     /// Strictly increasing sample times, seconds.
@@ -103,26 +104,16 @@ impl ForceTrace {
         })
     }
 
-    /// The interpolated force at `t` into `out`.
-    pub fn force_at(&self, t: f64, out: &mut [f64]) {
-        out.fill(0.0);
-        let ts = &self.times_secs;
-        if ts.is_empty() || t < ts[0] || t > ts[ts.len() - 1] {
-            return;
-        }
-        // Binary search (no allocation).
-        let k = match ts.partition_point(|&x| x <= t) {
-            0 => 0,
-            k => k - 1,
-        };
-        if k + 1 >= ts.len() {
-            out.copy_from_slice(&self.forces_n[k][..out.len()]);
-            return;
-        }
-        let th = (t - ts[k]) / (ts[k + 1] - ts[k]);
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = (1.0 - th) * self.forces_n[k][i] + th * self.forces_n[k + 1][i];
-        }
+    /// The trace as the one piecewise-linear [`Table`] of netrobots (linear between samples,
+    /// held before the first and after the last: end a trace with a zero row to let go).
+    pub fn table(&self) -> Result<Table, TeleopError> {
+        Table::new(self.times_secs.clone(), self.forces_n.clone()).map_err(|e| {
+            TeleopError::invalid(
+                "human.trace",
+                format!("{} samples", self.times_secs.len()),
+                e.to_string(),
+            )
+        })
     }
 }
 
@@ -153,7 +144,7 @@ pub enum HumanModel {
         k_h: f64,
     },
     /// A recorded trace.
-    Trace(ForceTrace),
+    Trace(Table),
 }
 
 /// A half-plane (half-space) wall: the free side is where `(X − point)·normal ≥ 0`. On
@@ -353,26 +344,11 @@ impl TeleopScenario {
                 check_pos("human.k_h", *k_h, true)?;
             }
             HumanModel::Trace(tr) => {
-                if tr.times_secs.len() != tr.forces_n.len() || tr.times_secs.is_empty() {
+                if tr.dim() != nt {
                     return Err(TeleopError::invalid(
                         "human.trace",
-                        format!("{} times, {} rows", tr.times_secs.len(), tr.forces_n.len()),
-                        "needs one force row per time, at least one",
-                    ));
-                }
-                for (i, row) in tr.forces_n.iter().enumerate() {
-                    check_vec(&format!("human.trace.forces_n[{i}]"), row, nt)?;
-                }
-                if tr
-                    .times_secs
-                    .windows(2)
-                    .any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-                    || tr.times_secs.iter().any(|t| !t.is_finite())
-                {
-                    return Err(TeleopError::invalid(
-                        "human.trace.times_secs",
-                        "",
-                        "must be finite and strictly increasing",
+                        format!("{} forces per sample", tr.dim()),
+                        format!("must have the task dimension {nt}"),
                     ));
                 }
             }

@@ -478,7 +478,7 @@ impl TeleopSystem {
                     out[k] = k_f_n[k] - k_h * m.r[k];
                 }
             }
-            HumanModel::Trace(tr) => tr.force_at(t, out),
+            HumanModel::Trace(tr) => tr.eval(t, out),
         }
     }
 

@@ -90,18 +90,20 @@ fn human_models_give_their_forces() {
 #[test]
 fn force_trace_parses_and_interpolates() {
     let tr = ForceTrace::parse("# t, fx, fy\n0.0, 0, 0\n1.0 2.0 -4.0\n\n3.0,2.0,0.0\n").unwrap();
+    let table = tr.table().unwrap();
     let mut f = [0.0; 2];
-    tr.force_at(0.5, &mut f);
+    table.eval(0.5, &mut f);
     assert_eq!(f, [1.0, -2.0]);
-    tr.force_at(2.0, &mut f);
+    table.eval(2.0, &mut f);
     assert_eq!(f, [2.0, -2.0]);
-    tr.force_at(3.5, &mut f);
-    assert_eq!(f, [0.0, 0.0]);
+    // The one edge rule of every table: held after the last sample.
+    table.eval(3.5, &mut f);
+    assert_eq!(f, [2.0, 0.0]);
     let err = ForceTrace::parse("0 1 x").unwrap_err();
     assert_eq!(err.field(), Some("force_trace line 1"));
     // Used as the human: F1 follows the table.
     let mut sc = short(damping(Uncertainty::Known, 0.6), 0.6);
-    sc.human = HumanModel::Trace(tr);
+    sc.human = HumanModel::Trace(table);
     let res = run(sc).unwrap();
     let k = res
         .t_secs

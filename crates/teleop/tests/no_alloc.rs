@@ -49,8 +49,7 @@ static GLOBAL: Counting = Counting;
 fn steps_do_not_allocate() {
     // The protected points of ch4.teleop_obstacle, the wall of ch4.teleop_wall.
     let obstacle = preset("ch4.teleop_obstacle", Uncertainty::Known, 1.0);
-    let SubTask::CollisionAvoidance { points, .. } = obstacle.slave.subtasks[0].task.clone()
-    else {
+    let SubTask::CollisionAvoidance { points, .. } = obstacle.slave.subtasks[0].task.clone() else {
         panic!("ch4.teleop_obstacle has its collision avoidance first")
     };
     let wall = preset("ch4.teleop_wall", Uncertainty::Known, 1.0).environment;

@@ -404,7 +404,10 @@ fn literal(name: &str, u: Uncertainty, t_final_secs: f64) -> TeleopScenario {
         .expect("the master's table")
         .remove("base");
     let sc = scenario_of(&doc);
-    assert_eq!((&sc.master.base_m[..], &sc.slave.base_m[..]), (&[0.0, 0.0][..], &[0.0, 0.0][..]));
+    assert_eq!(
+        (&sc.master.base_m[..], &sc.slave.base_m[..]),
+        (&[0.0, 0.0][..], &[0.0, 0.0][..])
+    );
     sc
 }
 
@@ -501,7 +504,9 @@ fn the_presets_master_base_reaches_every_set_point_and_the_slaves_initial_tip() 
         }
         for (what, x) in points {
             let (d, d_literal) = (dist(&x, &m.base_m), dist(&x, &[0.0, 0.0]));
-            println!("{what} {x:.3?}: {d:.3} m from the master base, {d_literal:.3} m from the origin");
+            println!(
+                "{what} {x:.3?}: {d:.3} m from the master base, {d_literal:.3} m from the origin"
+            );
             assert!(d > folded + 0.05 && d < aligned - 0.05, "{what}: {d}");
             checked.push((what, x, d, d_literal));
         }

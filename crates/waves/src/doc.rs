@@ -51,7 +51,7 @@ use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::model::{build_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
 use netrobots_experiment::{
-    Experiment, Kind, MAX_RECORDED_FLOATS, Run, SimError, Signal, Status, Stepper, show_vec,
+    Experiment, Kind, MAX_RECORDED_FLOATS, Run, Signal, SimError, Status, Stepper, show_vec,
 };
 
 use crate::{
@@ -517,8 +517,20 @@ impl Stepper for SetpointRun<'_> {
             Signal::new("storage.kinetic", None, joule, 0, st.kinetic),
             Signal::new("storage.potential", None, joule, 0, st.potential),
             Signal::new("storage.channel", None, joule, 0, st.channel),
-            Signal::new("storage.dissipated_control", None, joule, 0, st.dissipated_control),
-            Signal::new("storage.dissipated_natural", None, joule, 0, st.dissipated_natural),
+            Signal::new(
+                "storage.dissipated_control",
+                None,
+                joule,
+                0,
+                st.dissipated_control,
+            ),
+            Signal::new(
+                "storage.dissipated_natural",
+                None,
+                joule,
+                0,
+                st.dissipated_natural,
+            ),
             Signal::new("storage.external_work", None, joule, 0, st.external_work),
             Signal::new("storage.balance", None, joule, 0, balance),
         ];
@@ -649,9 +661,8 @@ mod tests {
         let plan = validate_setpoint_value(&v).unwrap();
         let (s, sp) = (&plan.scenario, &v["setpoint"]);
         let num = |x: &serde_json::Value| x.as_f64().unwrap();
-        let nums = |x: &serde_json::Value| -> Vec<f64> {
-            x.as_array().unwrap().iter().map(num).collect()
-        };
+        let nums =
+            |x: &serde_json::Value| -> Vec<f64> { x.as_array().unwrap().iter().map(num).collect() };
         assert_eq!(s.architecture, Architecture::PositionFeedback);
         // Scalar gains apply to every joint; vectors are per joint.
         assert_eq!(s.k1, vec![num(&sp["K1"]); 3]);
@@ -666,7 +677,11 @@ mod tests {
         assert_eq!(s.divergence_limit, default_divergence_limit());
         assert_eq!(
             (s.dt_secs, s.t_final_secs, s.record_every as u64),
-            (num(&v["dt"]), num(&v["t_final"]), v["record_every"].as_u64().unwrap())
+            (
+                num(&v["dt"]),
+                num(&v["t_final"]),
+                v["record_every"].as_u64().unwrap()
+            )
         );
         // The sinusoids of (5.40) as read: T_M = 0.3 s, max Ṫ1 = 0.1 · 2π/3.
         let b = Bounds::of(s);
@@ -685,11 +700,7 @@ mod tests {
                 "setpoint.delay_forward.amplitude",
             ),
             ("/setpoint/x_c0", json!([0.0, 0.0]), "setpoint.x_c0"),
-            (
-                "/divergence_limit",
-                json!(-1.0),
-                "divergence_limit",
-            ),
+            ("/divergence_limit", json!(-1.0), "divergence_limit"),
             ("/robots/0/q0", json!([0.0, "a", 0.0]), "robots.0.q0.1"),
             (
                 "/setpoint/external_torque",

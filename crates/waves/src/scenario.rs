@@ -7,7 +7,7 @@
 
 use std::sync::Arc;
 
-use netrobots_dde::Delay;
+use netrobots_dde::{Delay, Table};
 use netrobots_dynamics::Robot;
 
 use crate::error::WavesError;
@@ -66,8 +66,9 @@ impl Architecture {
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExternalTorque {
-    times_secs: Vec<f64>,
-    torques: Vec<Vec<f64>>,
+    /// The knots, with the one edge rule of [`Table`] (held before the first time and after
+    /// the last).
+    table: Table,
 }
 
 impl ExternalTorque {
@@ -109,32 +110,21 @@ impl ExternalTorque {
                 ));
             }
         }
-        Ok(Self {
-            times_secs,
-            torques,
-        })
+        let table = Table::new(times_secs, torques).map_err(|e| WavesError::Invalid {
+            field: field.into(),
+            why: e.to_string(),
+        })?;
+        Ok(Self { table })
     }
 
     /// Number of torque components per knot.
     pub fn dim(&self) -> usize {
-        self.torques[0].len()
+        self.table.dim()
     }
 
     /// Writes `τ_e(t)` into `out` (length [`ExternalTorque::dim`]).
     pub fn eval(&self, t_secs: f64, out: &mut [f64]) {
-        let ts = &self.times_secs;
-        let i = ts.partition_point(|&x| x <= t_secs);
-        if i == 0 {
-            out.copy_from_slice(&self.torques[0]);
-        } else if i == ts.len() {
-            out.copy_from_slice(&self.torques[ts.len() - 1]);
-        } else {
-            let w = (t_secs - ts[i - 1]) / (ts[i] - ts[i - 1]);
-            let (a, b) = (&self.torques[i - 1], &self.torques[i]);
-            for (k, o) in out.iter_mut().enumerate() {
-                *o = a[k] + w * (b[k] - a[k]);
-            }
-        }
+        self.table.eval(t_secs, out);
     }
 }
 

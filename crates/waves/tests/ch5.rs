@@ -117,9 +117,7 @@ fn position_feedback_fast_regulates_with_the_chosen_natural_damping() {
     let err = final_error(&r, &s.q_d);
     eprintln!(
         "ch5.position_feedback_fast (B_n = {:?}): {:?}, final error {err:.3e}, {} breaking points",
-        s.b_n,
-        r.status,
-        r.breaking_points
+        s.b_n, r.status, r.breaking_points
     );
     assert_eq!(r.status, RunStatus::Finished);
     assert!(err < 1e-3);

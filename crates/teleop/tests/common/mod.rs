@@ -104,10 +104,14 @@ pub fn preset(name: &str, u: Uncertainty, t_final_secs: f64) -> TeleopScenario {
 
 /// The Section 4.5 master (2-link), as the presets give it.
 pub fn master_arm() -> Arc<dyn Robot> {
-    preset("ch4.teleop_damping", Uncertainty::Known, 1.0).master.robot
+    preset("ch4.teleop_damping", Uncertainty::Known, 1.0)
+        .master
+        .robot
 }
 
 /// The Section 4.5 slave (3-link), as the presets give it.
 pub fn slave_arm() -> Arc<dyn Robot> {
-    preset("ch4.teleop_damping", Uncertainty::Known, 1.0).slave.robot
+    preset("ch4.teleop_damping", Uncertainty::Known, 1.0)
+        .slave
+        .robot
 }
