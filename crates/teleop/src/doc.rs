@@ -405,6 +405,8 @@ pub struct TeleopPlan {
     pub gains: GainReport,
     /// Gain warnings, static reachability warnings and [`careless_warnings`].
     pub warnings: Vec<String>,
+    /// The static reachability warnings ([`crate::run::reach_warnings`]), computed once.
+    reach: Vec<String>,
     /// The [`careless_warnings`] alone (the run's own list starts with the others).
     careless: Vec<String>,
 }
@@ -942,8 +944,9 @@ pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
             ),
         ],
     );
+    let reach = crate::run::reach_warnings(&scenario);
     let mut warnings = gains.warnings.clone();
-    warnings.extend(crate::run::reach_warnings(&scenario));
+    warnings.extend(reach.iter().cloned());
     warnings.extend(careless.iter().cloned());
     Ok(TeleopPlan {
         doc: doc.clone(),
@@ -951,6 +954,7 @@ pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
         scenario,
         gains,
         warnings,
+        reach,
         careless,
     })
 }
@@ -1014,7 +1018,10 @@ impl Experiment for TeleopPlan {
             torque_unit(&*sc.slave.robot),
         ];
         let joule = energy_unit(&*sc.slave.robot);
-        let sim = TeleopSim::with_history(sc, self.doc.history).map_err(teleop_fault)?;
+        // Checked and its gains computed at validation: the run starts without doing either again.
+        let sim =
+            TeleopSim::start_checked(sc, self.doc.history, self.gains.clone(), self.reach.clone())
+                .map_err(teleop_fault)?;
         Ok(TeleopRun {
             plan: self,
             sim,

@@ -327,6 +327,24 @@ impl TeleopSim {
         scenario.validate_common()?;
         let gains = gain_report(&scenario);
         let static_warnings = reach_warnings(&scenario);
+        Self::start_checked(scenario, history, gains, static_warnings)
+    }
+
+    /// [`TeleopSim::with_history`] for a scenario whose every field was already checked (the
+    /// document's validation, [`crate::doc`], which names the user's paths) with its gain
+    /// report and reachability warnings computed then ([`gain_report`], [`reach_warnings`]):
+    /// nothing is checked or computed twice.
+    pub fn start_checked(
+        scenario: TeleopScenario,
+        history: HistorySpec,
+        gains: GainReport,
+        static_warnings: Vec<String>,
+    ) -> Result<Self, TeleopError> {
+        debug_assert!(
+            scenario.validate_common().is_ok(),
+            "{:?}",
+            scenario.validate_common()
+        );
         let TeleopScenario {
             master,
             slave,
