@@ -208,6 +208,13 @@ def validate(data: dict[str, Any]) -> Validated:
     (docs/scenario.md). Raises ``netrobots.InvalidInput`` with ``path``, ``value``, ``reason``."""
     ...
 
+def assign(doc: dict[str, Any], defaults: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
+    """``doc`` with the field at ``path`` set to ``value``: the one assignment rule of
+    ``Scenario.set`` and of sweeps (every segment but the last names a table or array of ``doc``
+    or of ``defaults``, the normalized document; a scalar gain addressed element-wise is
+    expanded; indices must exist). Raises ``netrobots.InvalidInput`` naming the path."""
+    ...
+
 def simulate(
     doc: dict[str, Any] | Validated,
     *,

@@ -293,9 +293,11 @@ class Scenario:
 
     def update(self, changes: Mapping[str, Any]) -> Scenario:
         """A new scenario with several paths changed at once (validated once)."""
-        raw = copy.deepcopy(self._data)
+        raw: Any = self._data
         for path, value in changes.items():
-            _assign(raw, self._filled, _split(path), path, _plain(value, path))
+            _split(path)
+            # the one assignment rule, shared with sweeps (netrobots_experiment::assign)
+            raw = _native.assign(raw, self._filled, path, _plain(value, path))
         return Scenario(raw, _text=self._text)
 
     # --- convenience --------------------------------------------------------------------------
@@ -438,52 +440,6 @@ def _reread_text(name: str) -> str | None:
         return raw.decode("utf-8-sig")
     except (OSError, UnicodeDecodeError):
         return None
-
-
-def _assign(raw: Any, filled: Any, parts: list[str], path: str, value: Any) -> None:
-    """Set ``raw[parts] = value``, creating the tables (or expanding scalar gains to the vector the
-    validator filled in) on the way."""
-    node, fnode = raw, filled
-    for depth, part in enumerate(parts):
-        last = depth == len(parts) - 1
-        fchild = None
-        if fnode is not None:
-            try:
-                fchild = _child(fnode, part, path)
-            except (KeyError, TypeError):
-                fchild = None
-        if isinstance(node, dict):
-            if last:
-                node[part] = value
-                return
-            if part not in node or not isinstance(node[part], (dict, list)):
-                existing = node.get(part)
-                if isinstance(fchild, list) and not isinstance(existing, list):
-                    # a scalar gain (number × identity) addressed element-wise: expand it
-                    node[part] = copy.deepcopy(fchild)
-                elif isinstance(fchild, dict) or existing is None:
-                    node[part] = {}
-                else:
-                    raise InvalidInput(
-                        f"{path}: {'.'.join(parts[: depth + 1])} = {existing!r} has no entries "
-                        "(a number is a gain × identity: set the whole vector instead)"
-                    )
-        elif isinstance(node, list):
-            index = _child_index(node, part, path)
-            if last:
-                node[index] = value
-                return
-            node, fnode = node[index], fchild
-            continue
-        else:
-            raise InvalidInput(f"{path}: {'.'.join(parts[:depth])} = {node!r} has no fields")
-        node, fnode = node[part], fchild
-
-
-def _child_index(node: list[Any], part: str, path: str) -> int:
-    if not part.isdigit() or int(part) >= len(node):
-        raise InvalidInput(f"{path}: {part!r} is not an index into a list of {len(node)}")
-    return int(part)
 
 
 def _toml_ready(value: Any) -> Any:

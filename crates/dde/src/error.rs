@@ -161,9 +161,11 @@ impl std::fmt::Display for Divergence {
         match self {
             Self::NonFiniteState { index } => write!(f, "state component {index} is not finite"),
             Self::NonFiniteChannel { channel } => write!(f, "channel {channel} is not finite"),
-            Self::BoundExceeded { index, value } => {
-                write!(f, "state component {index} = {value} exceeds the bound")
-            }
+            Self::BoundExceeded { index, value } => write!(
+                f,
+                "|state component {index}| = {:.4e} exceeds the divergence limit",
+                value.abs()
+            ),
         }
     }
 }

@@ -994,7 +994,7 @@ pub fn divergence_text(reason: &TeleopDivergence) -> String {
                 ArmRole::Slave => "slave",
             }
         ),
-        TeleopDivergence::Integrator(d) => format!("integrator: {d:?}"),
+        TeleopDivergence::Integrator(d) => format!("integrator: {d}"),
         TeleopDivergence::NonFinite => "a control or force signal became non-finite".into(),
     }
 }
