@@ -265,10 +265,11 @@ impl Omni {
             ("inertia3", &p.inertia3_gm2),
         ] {
             for (k, &x) in inertia.iter().enumerate() {
-                let field = format!("{name}[{k}]");
-                check_finite(&field, x)?;
+                if !x.is_finite() {
+                    return Err(ModelError::at(name, k, x, "must be finite"));
+                }
                 if x < 0.0 {
-                    return Err(ModelError::invalid(field, x, "must be non-negative"));
+                    return Err(ModelError::at(name, k, x, "must be non-negative"));
                 }
             }
         }

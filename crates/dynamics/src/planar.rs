@@ -119,11 +119,7 @@ fn check_finite_vec(field: &str, v: &[f64], n: usize) -> Result<(), ModelError> 
         ));
     }
     if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        return Err(ModelError::invalid(
-            format!("{field}[{i}]"),
-            x,
-            "must be finite",
-        ));
+        return Err(ModelError::at(field, i, x, "must be finite"));
     }
     Ok(())
 }
@@ -147,11 +143,7 @@ impl PlanarArm {
             ("masses", &params.masses_kg),
         ] {
             if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| **x <= 0.0) {
-                return Err(ModelError::invalid(
-                    format!("{field}[{i}]"),
-                    x,
-                    "must be positive",
-                ));
+                return Err(ModelError::at(field, i, x, "must be positive"));
             }
         }
         if let Some((i, x)) = params
@@ -160,11 +152,7 @@ impl PlanarArm {
             .enumerate()
             .find(|(_, x)| **x < 0.0)
         {
-            return Err(ModelError::invalid(
-                format!("inertias[{i}]"),
-                x,
-                "must be non-negative",
-            ));
+            return Err(ModelError::at("inertias", i, x, "must be non-negative"));
         }
         let com = match &params.com_m {
             Some(c) => {
@@ -175,8 +163,9 @@ impl PlanarArm {
         };
         for a in 0..n {
             if params.masses_kg[a] * com[a] * com[a] + params.inertias_kgm2[a] <= 0.0 {
-                return Err(ModelError::invalid(
-                    format!("inertias[{a}]"),
+                return Err(ModelError::at(
+                    "inertias",
+                    a,
                     params.inertias_kgm2[a],
                     "a link whose centre of mass is on its joint needs a positive inertia",
                 ));

@@ -7,12 +7,6 @@ use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot};
 use crate::error::SimError;
 use crate::spec::ModelSpec;
 
-/// `masses[1]` → `masses.1`.
-fn model_field(robot: usize, field: &str) -> String {
-    let f = field.replace('[', ".").replace(']', "");
-    format!("robots.{robot}.model.{f}")
-}
-
 /// A robot model built from its spec, still of its concrete type.
 pub enum BuiltModel {
     /// A planar arm.
@@ -24,15 +18,11 @@ pub enum BuiltModel {
 /// Builds the model of `robots.<i>.model` (defaults of [`OmniParams::default`] for the Omni's
 /// unset fields); model errors name `robots.<i>.model.<field>`.
 pub fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, SimError> {
-    let map = |e: netrobots_dynamics::ModelError| match e {
-        netrobots_dynamics::ModelError::Invalid {
-            field,
-            value,
-            reason,
-        } => SimError::Invalid {
-            path: model_field(i, &field),
-            value,
-            reason,
+    let map = |e: netrobots_dynamics::ModelError| match &e {
+        netrobots_dynamics::ModelError::Invalid { value, reason, .. } => SimError::Invalid {
+            path: e.path_in(&format!("robots.{i}.model")),
+            value: value.clone(),
+            reason: reason.clone(),
         },
     };
     let built = match spec {
