@@ -1,9 +1,9 @@
 //! Field checks shared by every document's validation (each error names the field path and
 //! the value), and the storage-function metrics every chapter reports.
 
-use crate::MAX_STEPS;
 use crate::error::{SimError, show_vec};
 use crate::spec::{Gain, HumanSpec};
+use crate::{MAX_RECORDED_FLOATS, MAX_STEPS};
 
 pub fn finite(path: &str, x: f64) -> Result<f64, SimError> {
     if x.is_finite() {
@@ -137,6 +137,26 @@ pub fn careless_warnings(
 /// Fewer recorded samples than this draw a warning ([`careless_warnings`]).
 pub const MIN_SAMPLES: f64 = 100.0;
 
+/// The memory a run's recording will take, checked before anything is allocated: `samples`
+/// recorded times of `per_sample` numbers each, at most [`MAX_RECORDED_FLOATS`] in all. The
+/// message says how much it would be and what to change.
+pub fn recording_size(samples: f64, per_sample: usize, record_every: u64) -> Result<(), SimError> {
+    let floats = samples * per_sample as f64;
+    if floats > MAX_RECORDED_FLOATS {
+        return Err(SimError::invalid(
+            "record_every",
+            record_every,
+            format!(
+                "the recording would hold {floats:.3e} numbers ({:.0} MB; the limit is \
+                 {MAX_RECORDED_FLOATS:.0e} numbers): record less often (a larger record_every) \
+                 or simulate a shorter t_final",
+                floats * 8.0 / 1e6
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// A torque time table (`path.times`, `path.values`): at least one time, finite and strictly
 /// increasing, one row of `n` finite values per time.
 pub fn torque_table(path: &str, h: &HumanSpec, n: usize) -> Result<(), SimError> {
@@ -204,6 +224,16 @@ mod tests {
         assert_eq!(max_rise(&[3.0, 2.0, 1.0]), 0.0);
         assert_eq!(max_rise(&[1.0, f64::NAN, 1.5]), 0.5);
         assert_eq!(max_over_initial(&[2.0, 3.0, 1.0]), 1.5);
+    }
+
+    #[test]
+    fn a_recording_too_large_says_how_large_and_what_to_change() {
+        // 1e7 samples of 5 numbers: 5e7 numbers of 8 bytes, 400 MB, over the 4e7 limit.
+        let e = recording_size(1e7, 5, 1).unwrap_err();
+        assert_eq!(e.path(), "record_every");
+        let msg = e.to_string();
+        assert!(msg.contains("400 MB") && msg.contains("a larger record_every"), "{msg}");
+        assert!(recording_size(1e7, 4, 1).is_ok());
     }
 
     #[test]

@@ -7,9 +7,9 @@ use std::sync::Arc;
 
 use netrobots_dde::{Delay, DelayModel};
 use netrobots_dynamics::Robot;
-use netrobots_experiment::MAX_RECORDED_FLOATS;
 use netrobots_experiment::check::{
-    careless_warnings, finite, finite_vec, gain, non_negative, positive, time_span, torque_table,
+    careless_warnings, finite, finite_vec, gain, non_negative, positive, recording_size, time_span,
+    torque_table,
 };
 use netrobots_experiment::delay::channel_delay;
 use netrobots_experiment::model::build_model;
@@ -710,17 +710,11 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
         .sum();
     let chan_per: usize = robots.iter().map(|r| r.signal_dim() + 1).sum::<usize>() + 1;
     let extras: usize = robots.iter().map(|r| r.n + r.m).sum::<usize>() + 1;
-    let samples = steps / sc.record_every as f64 + 2.0;
-    let floats = samples * (state_per + chan_per + extras) as f64;
-    if floats > MAX_RECORDED_FLOATS {
-        return Err(SimError::invalid(
-            "record_every",
-            sc.record_every,
-            format!(
-                "the recording would hold {floats:.3e} numbers (limit {MAX_RECORDED_FLOATS:.0e}); record less often"
-            ),
-        ));
-    }
+    recording_size(
+        steps / sc.record_every as f64 + 2.0,
+        state_per + chan_per + extras,
+        sc.record_every,
+    )?;
 
     // Legal but almost certainly a mistake (issue 18): said, not refused.
     let delays: Vec<(String, f64)> = edges

@@ -48,7 +48,7 @@
 
 use netrobots_experiment::check::{
     careless_warnings, finite, finite_vec, gain, max_over_initial, max_rise, non_negative,
-    positive, time_span,
+    positive, recording_size, time_span,
 };
 use netrobots_experiment::spec::{one, one_u64};
 use std::collections::BTreeMap;
@@ -68,9 +68,7 @@ use crate::{
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::model::{BuiltModel, build_concrete_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, ModelSpec};
-use netrobots_experiment::{
-    Experiment, Kind, MAX_RECORDED_FLOATS, Run, Signal, SimError, Status, Stepper, show_vec,
-};
+use netrobots_experiment::{Experiment, Kind, Run, Signal, SimError, Status, Stepper, show_vec};
 
 fn default_min_manipulability() -> f64 {
     1e-2
@@ -873,14 +871,11 @@ fn build(
     let per_sample = 2 * (3 * master.robot.dof() + 5 * nt + master.robot.n_params())
         + 2 * (slave.robot.dof() + slave.robot.n_params())
         + 8;
-    let recorded = (steps / doc.record_every as f64 + 3.0) * per_sample as f64;
-    if recorded > MAX_RECORDED_FLOATS {
-        return Err(SimError::invalid(
-            "record_every",
-            doc.record_every,
-            format!("{recorded:.3e} recorded numbers exceed the limit {MAX_RECORDED_FLOATS:.0e}"),
-        ));
-    }
+    recording_size(
+        steps / doc.record_every as f64 + 3.0,
+        per_sample,
+        doc.record_every,
+    )?;
     let tp = &doc.teleop;
     let lambda = positive("teleop.lambda", tp.lambda)?;
     let k_r = positive("teleop.k_r", tp.k_r)?;

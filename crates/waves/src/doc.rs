@@ -39,7 +39,8 @@
 //! ```
 
 use netrobots_experiment::check::{
-    careless_warnings, finite_vec, gain, max_rise, positive, time_span, torque_table,
+    careless_warnings, finite_vec, gain, max_rise, positive, recording_size, time_span,
+    torque_table,
 };
 use netrobots_experiment::spec::one_u64;
 use std::collections::BTreeMap;
@@ -50,9 +51,7 @@ use serde::{Deserialize, Serialize};
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::model::{build_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
-use netrobots_experiment::{
-    Experiment, Kind, MAX_RECORDED_FLOATS, Run, Signal, SimError, Status, Stepper, show_vec,
-};
+use netrobots_experiment::{Experiment, Kind, Run, Signal, SimError, Status, Stepper, show_vec};
 
 use crate::{
     Architecture, Bounds, DivergenceReason, RunStatus as SetpointStatus, SetpointResult,
@@ -275,14 +274,11 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
     let spec = &doc.robots[0];
     let robot = build_model(0, &spec.model)?;
     let n = robot.dof();
-    let recorded = (steps / doc.record_every as f64 + 2.0) * (11 * n + 7) as f64;
-    if recorded > MAX_RECORDED_FLOATS {
-        return Err(SimError::invalid(
-            "record_every",
-            doc.record_every,
-            format!("{recorded:.3e} recorded numbers exceed the limit {MAX_RECORDED_FLOATS:.0e}"),
-        ));
-    }
+    recording_size(
+        steps / doc.record_every as f64 + 2.0,
+        11 * n + 7,
+        doc.record_every,
+    )?;
     let q0 = match &spec.q0 {
         Some(v) => finite_vec("robots.0.q0", v, n, "one per joint")?,
         None => vec![0.0; n],
