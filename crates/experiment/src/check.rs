@@ -232,7 +232,10 @@ mod tests {
         let e = recording_size(1e7, 5, 1).unwrap_err();
         assert_eq!(e.path(), "record_every");
         let msg = e.to_string();
-        assert!(msg.contains("400 MB") && msg.contains("a larger record_every"), "{msg}");
+        assert!(
+            msg.contains("400 MB") && msg.contains("a larger record_every"),
+            "{msg}"
+        );
         assert!(recording_size(1e7, 4, 1).is_ok());
     }
 

@@ -75,7 +75,7 @@ fn scenario() -> Value {
 /// Runs `t_end` seconds; returns the steps taken.
 fn run(plan: &Plan, t_end: f64) -> usize {
     let (mut net, layout) = Network::build(plan).unwrap();
-    let sc = &plan.scenario;
+    let sc = plan.scenario();
     let params = Params {
         dt_secs: sc.dt,
         record_every: sc.record_every as usize,

@@ -63,7 +63,7 @@ pub enum SubtaskPlan {
 }
 
 /// A user-defined sub-task velocity ψ(q) of (3.17) (typically the negative gradient of a cost),
-/// for Rust callers that build a [`Plan`] and set [`RobotPlan::subtask`] themselves.
+/// for Rust callers, given to a validated [`Plan`] with [`Plan::set_custom_subtask`].
 /// Evaluated inside integration steps: it must not allocate.
 pub trait SubtaskPsi: Send + Sync + std::fmt::Debug {
     /// Writes ψ(q) (length n).
@@ -144,30 +144,100 @@ pub struct EdgePlan {
     pub delay: Option<Delay>,
 }
 
-/// A validated scenario, ready to be built into a delay system.
+/// A validated scenario, ready to be built into a delay system. Valid by construction: built
+/// only by [`validate`] (every check naming the user's path), read through its accessors; the
+/// one change it takes after, a Rust ψ for a robot's sub-task, goes through
+/// [`Plan::set_custom_subtask`], which checks it as the document's subtask field is checked.
 #[derive(Debug, Clone)]
 pub struct Plan {
     /// The scenario as given.
-    pub scenario: Scenario,
+    pub(crate) scenario: Scenario,
     /// Robots.
-    pub robots: Vec<RobotPlan>,
+    pub(crate) robots: Vec<RobotPlan>,
     /// Edges, sorted by receiver then sender.
-    pub edges: Vec<EdgePlan>,
+    pub(crate) edges: Vec<EdgePlan>,
     /// The law.
-    pub law: Law,
+    pub(crate) law: Law,
     /// Joint or task trajectory.
-    pub space: Space,
+    pub(crate) space: Space,
     /// The desired trajectory.
-    pub trajectory: Sinusoids,
+    pub(crate) trajectory: Sinusoids,
     /// γ of Lemma A.1 for the weighted laws (2.33)/(2.36) (`None` otherwise).
-    pub gamma: Option<Vec<f64>>,
+    pub(crate) gamma: Option<Vec<f64>>,
     /// What a receiver reads for `t − T < 0` (the document's `history`).
-    pub history: HistorySpec,
+    pub(crate) history: HistorySpec,
     /// Warnings (assumptions bypassed, a step that is likely too long, …).
-    pub warnings: Vec<String>,
+    pub(crate) warnings: Vec<String>,
 }
 
 impl Plan {
+    /// The scenario as given.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+    /// The robots, checked and built.
+    pub fn robots(&self) -> &[RobotPlan] {
+        &self.robots
+    }
+    /// The edges, sorted by receiver then sender.
+    pub fn edges(&self) -> &[EdgePlan] {
+        &self.edges
+    }
+    /// The coupling law.
+    pub fn law(&self) -> Law {
+        self.law
+    }
+    /// Joint or task trajectory.
+    pub fn space(&self) -> Space {
+        self.space
+    }
+    /// The desired trajectory.
+    pub fn trajectory(&self) -> &Sinusoids {
+        &self.trajectory
+    }
+    /// γ of Lemma A.1 for the weighted laws (2.33)/(2.36) (`None` otherwise).
+    pub fn gamma(&self) -> Option<&[f64]> {
+        self.gamma.as_deref()
+    }
+    /// What a receiver reads for `t − T < 0`.
+    pub fn history(&self) -> HistorySpec {
+        self.history
+    }
+    /// Validation warnings.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Gives robot `robot` (0-based) the sub-task velocity `gain · ψ(q)` of (3.17) computed
+    /// by Rust code: as the document's `robots.<i>.controller.subtask`, only a task-space
+    /// controller takes one (the gain must be finite).
+    pub fn set_custom_subtask(
+        &mut self,
+        robot: usize,
+        gain: f64,
+        psi: Arc<dyn SubtaskPsi>,
+    ) -> Result<(), SimError> {
+        let path = format!("robots.{robot}.controller.subtask");
+        let n = self.robots.len();
+        let Some(r) = self.robots.get_mut(robot) else {
+            return Err(SimError::invalid(
+                path,
+                robot,
+                format!("the scenario has {n} robots"),
+            ));
+        };
+        if r.kind != ControllerKind::Task {
+            return Err(SimError::invalid(
+                path,
+                "(custom)",
+                "only task controllers of redundant arms take a subtask",
+            ));
+        }
+        let gain = finite(&format!("{path}.gain"), gain)?;
+        r.subtask = Some(SubtaskPlan::Custom { gain, psi });
+        Ok(())
+    }
+
     /// Whether any edge has a delay.
     pub fn has_delays(&self) -> bool {
         self.edges.iter().any(|e| e.delay.is_some())

@@ -194,7 +194,7 @@ fn storage_window_before_zero_uses_the_same_past() {
 #[test]
 fn closed_form_square_integral_matches_quadrature() {
     let plan = validate_value(&with_history(joint_doc(), "constant_state")).unwrap();
-    let past = ConstantPast::new(&plan.robots[1], &plan.trajectory);
+    let past = ConstantPast::new(&plan.robots()[1], plan.trajectory());
     for (a, b) in [(-T, 0.0), (-0.8, -0.1), (-2.0, 0.0)] {
         let got = past.sq_integral(a, b);
         let want = simpson(a, b, |s| s_past(1, s));

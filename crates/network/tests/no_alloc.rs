@@ -48,7 +48,7 @@ static GLOBAL: Counting = Counting;
 fn count(v: &Value) -> (usize, usize) {
     let plan = validate_value(v).unwrap();
     let (mut net, layout) = Network::build(&plan).unwrap();
-    let sc = &plan.scenario;
+    let sc = plan.scenario();
     let params = Params {
         dt_secs: sc.dt,
         record_every: 3,

@@ -128,10 +128,10 @@ fn random_mutations_never_panic() {
             Err(e) => panic!("not a field error: {e}"),
             Ok(plan) => {
                 // keep runs short
-                if plan.scenario.t_final / plan.scenario.dt > 2000.0 {
+                if plan.scenario().t_final / plan.scenario().dt > 2000.0 {
                     return Ok(None);
                 }
-                let r = simulate(&plan.scenario).expect("a validated scenario runs");
+                let r = simulate(plan.scenario()).expect("a validated scenario runs");
                 if r.status == Status::Finished {
                     assert!(
                         common::storage(&r).iter().all(|x| x.is_finite()),

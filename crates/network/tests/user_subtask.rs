@@ -7,7 +7,7 @@ mod common;
 use std::sync::Arc;
 
 use netrobots_experiment::{Control, Experiment, Run};
-use netrobots_network::validate::{SubtaskPlan, SubtaskPsi};
+use netrobots_network::validate::SubtaskPsi;
 use netrobots_network::{Scenario, simulate, validate};
 use serde_json::{Value, json};
 
@@ -98,10 +98,8 @@ fn rust_subtask_equals_the_joint_target() {
     let target = run(&v);
     for exact_rate in [true, false] {
         let mut plan = validate(&Scenario::from_value(&v).unwrap()).unwrap();
-        plan.robots[0].subtask = Some(SubtaskPlan::Custom {
-            gain: 20.0,
-            psi: Arc::new(PullFirstJoint { exact_rate }),
-        });
+        plan.set_custom_subtask(0, 20.0, Arc::new(PullFirstJoint { exact_rate }))
+            .unwrap();
         let custom = plan.run(&mut Control::default()).unwrap();
         // The exact rate reproduces the built-in path; the central difference of a linear ψ is
         // exact up to rounding.

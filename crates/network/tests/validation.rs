@@ -192,10 +192,10 @@ fn graph_checks() {
     // … runs with a warning when allowed, and is fine for the weighted law.
     v["coupling"]["allow_unbalanced"] = json!(true);
     let plan = validate_value(&v).unwrap();
-    assert!(plan.warnings.iter().any(|w| w.contains("not balanced")));
+    assert!(plan.warnings().iter().any(|w| w.contains("not balanced")));
     v["coupling"] = json!({"law": "2.36"});
     let plan = validate_value(&v).unwrap();
-    assert!(plan.gamma.is_some());
+    assert!(plan.gamma().is_some());
     // A chain is not strongly connected.
     let mut v = common::joint_net(3, "2.33", false, 1.0, 1e-3);
     v["edges"].as_object_mut().unwrap().remove("3->1");
@@ -219,7 +219,7 @@ fn d_bound_3_21() {
     assert!(
         validate_value(&v)
             .unwrap()
-            .warnings
+            .warnings()
             .iter()
             .any(|w| w.contains("(3.21)"))
     );
@@ -279,16 +279,21 @@ fn the_stiff_network_warns_about_a_long_step() {
     }
     let plan = validate_value(&v).unwrap();
     assert!(
-        plan.warnings.iter().any(|w| w.contains("likely too large")),
+        plan.warnings()
+            .iter()
+            .any(|w| w.contains("likely too large")),
         "{:?}",
-        plan.warnings
+        plan.warnings()
     );
     v["dt"] = json!(5e-4);
     let plan = validate_value(&v).unwrap();
     assert!(
-        !plan.warnings.iter().any(|w| w.contains("likely too large")),
+        !plan
+            .warnings()
+            .iter()
+            .any(|w| w.contains("likely too large")),
         "{:?}",
-        plan.warnings
+        plan.warnings()
     );
 }
 

@@ -35,7 +35,7 @@
 //!                "human": {"kind": "damping", "k_d": 12.0}},
 //! });
 //! let plan = validate_teleop_value(&v)?;
-//! assert!(plan.gains.theorem_4_2.as_ref().unwrap().satisfied);
+//! assert!(plan.gains().theorem_4_2.as_ref().unwrap().satisfied);
 //! let run = plan.run(&mut Control::default())?;
 //! assert_eq!(run.status, Status::Finished);
 //! assert!(run.metrics["storage_max_over_initial"] <= 1.0 + 1e-9);
@@ -391,18 +391,20 @@ impl TeleopDoc {
 
 /// A validated teleoperation scenario.
 #[derive(Debug, Clone)]
+/// Valid by construction: built only by [`validate_teleop`] from a document (every check
+/// naming the user's path), read through its accessors, never changed after.
 pub struct TeleopPlan {
     /// What the user gave.
-    pub doc: TeleopDoc,
+    doc: TeleopDoc,
     /// The same with every default filled in (`q0`, `qd0`, `base`, canonical `theta0`, …).
-    pub normalized: TeleopDoc,
+    normalized: TeleopDoc,
     /// The physics' input, built once (robot models are shared, so each run clones it
     /// cheaply).
     scenario: TeleopScenario,
     /// The gain checks (Theorems 4.2, 4.3, (4.29)).
-    pub gains: GainReport,
+    gains: GainReport,
     /// Gain warnings, static reachability warnings and [`careless_warnings`].
-    pub warnings: Vec<String>,
+    warnings: Vec<String>,
     /// The static reachability warnings ([`crate::run::reach_warnings`]), computed once.
     reach: Vec<String>,
     /// The [`careless_warnings`] alone (the run's own list starts with the others).
@@ -955,6 +957,18 @@ pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
 }
 
 impl TeleopPlan {
+    /// The document as the user gave it.
+    pub fn doc(&self) -> &TeleopDoc {
+        &self.doc
+    }
+    /// The document with every default filled in.
+    pub fn normalized_doc(&self) -> &TeleopDoc {
+        &self.normalized
+    }
+    /// The gain checks of Theorems 4.2, 4.3 and (4.29).
+    pub fn gains(&self) -> &GainReport {
+        &self.gains
+    }
     /// The physics' input, as validated (each run clones it).
     pub fn scenario(&self) -> &TeleopScenario {
         &self.scenario

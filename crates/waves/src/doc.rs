@@ -210,15 +210,32 @@ impl SetpointDoc {
 
 /// A validated set-point scenario, ready to run.
 #[derive(Debug, Clone)]
+/// Valid by construction: built only by [`validate_setpoint`] from a document (every check
+/// naming the user's path), read through its accessors, never changed after.
 pub struct SetpointPlan {
     /// What the user gave.
-    pub doc: SetpointDoc,
+    doc: SetpointDoc,
     /// The physics.
-    pub scenario: SetpointScenario,
+    scenario: SetpointScenario,
     /// Its sufficient conditions and predictions, computed once.
-    pub bounds: Bounds,
-    /// Bypassed theorem assumptions (the bounds' violations), in words.
-    pub warnings: Vec<String>,
+    bounds: Bounds,
+    /// Bypassed theorem assumptions (the bounds' violations) and careless input, in words.
+    warnings: Vec<String>,
+}
+
+impl SetpointPlan {
+    /// The document as the user gave it.
+    pub fn doc(&self) -> &SetpointDoc {
+        &self.doc
+    }
+    /// The physics' input it built.
+    pub fn scenario(&self) -> &SetpointScenario {
+        &self.scenario
+    }
+    /// The sufficient conditions and predictions of its theorems.
+    pub fn bounds(&self) -> &Bounds {
+        &self.bounds
+    }
 }
 
 fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {

@@ -26,7 +26,7 @@
 //!     env!("CARGO_MANIFEST_DIR"),
 //!     "/../../python/netrobots/presets/ch5.scattering.toml"
 //! ));
-//! let mut s = validate_setpoint_value(&toml::from_str(text)?)?.scenario;
+//! let mut s = validate_setpoint_value(&toml::from_str(text)?)?.scenario().clone();
 //! s.t_final_secs = 2.0;
 //! s.dt_secs = 2e-3;
 //! let r = s.run()?;

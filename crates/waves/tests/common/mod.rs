@@ -45,7 +45,8 @@ pub fn document(name: &str) -> Value {
 pub fn scenario_of(doc: &Value) -> SetpointScenario {
     validate_setpoint_value(doc)
         .unwrap_or_else(|e| panic!("{e}"))
-        .scenario
+        .scenario()
+        .clone()
 }
 
 /// The physics of preset `name`, as the TOML gives it.
