@@ -168,10 +168,14 @@ def _run(args: argparse.Namespace) -> int:
     if not args.no_plots:
         from netrobots.plotting import BIG, plot_result
 
-        if result.n_robots > BIG and not args.quiet:
+        def wrote(path: Path) -> None:
+            print(f"  plotted {path.name}", file=sys.stderr, flush=True)
+
+        loud = result.n_robots > BIG and not args.quiet
+        if loud:
             print(f"plotting {result.n_robots} robots (summaries: median, band, the worst named)...",
                   file=sys.stderr, flush=True)
-        plots = plot_result(result, out)
+        plots = plot_result(result, out, progress=wrote if loud else None)
     _write_run(out, scenario, result, plots)
     status: str = result.status
     if result.diverged_at is not None:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -154,13 +155,28 @@ def _stack(r: Any, name: str) -> np.ndarray | None:
     return np.stack(arrays)
 
 
-def plot_result(result: Any, out_dir: str | os.PathLike[str]) -> list[Path]:
+class _Saved(list[Path]):
+    """The figures written so far; ``progress(path)`` hears of each as it is written."""
+
+    def __init__(self, progress: Callable[[Path], object] | None) -> None:
+        super().__init__()
+        self._progress = progress
+
+    def append(self, path: Path) -> None:
+        super().append(path)
+        if self._progress is not None:
+            self._progress(path)
+
+
+def plot_result(result: Any, out_dir: str | os.PathLike[str], *,
+                progress: Callable[[Path], object] | None = None) -> list[Path]:
     """Write the standard PNG plots of ``result`` into ``out_dir``; returns their paths.
-    Networks of more than BIG robots get summary figures (median, band, the WORST named)."""
+    Networks of more than BIG robots get summary figures (median, band, the WORST named).
+    ``progress(path)`` is called as each figure is written."""
     plt = _plt()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    saved: list[Path] = []
+    saved: list[Path] = _Saved(progress)
     kind = _kind(result)
     if kind == "setpoint":
         _setpoint_plots(plt, result, out, saved)

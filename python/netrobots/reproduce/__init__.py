@@ -31,6 +31,7 @@ from __future__ import annotations
 import datetime as _dt
 import fnmatch
 import os
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -88,8 +89,11 @@ def reproduce(out: str | os.PathLike[str] = "out/reproduce", only: str | Sequenc
             bar.set_postfix_str(f"done {row['name']}")
             bar.update(1)
 
+    interrupted = False
     try:
         pool.run(jobs, root, nproc, done, None if bar is None else bar.set_postfix_str)
+    except KeyboardInterrupt:  # Ctrl-C: the report of what finished is still written, then re-raised
+        interrupted = True
     finally:
         if bar is not None:
             bar.close()
@@ -105,9 +109,15 @@ def reproduce(out: str | os.PathLike[str] = "out/reproduce", only: str | Sequenc
     }
     summary["crashed"] = any(r["error"] for r in rows)
     summary["cpu_time_jobs"] = float(sum(r.get("cpu_time", 0.0) for r in rows))
+    summary["interrupted"] = interrupted
     report.write(root, summary)
     summary["wall_time"] = time.perf_counter() - t0
     report.write_summary(root, summary)
+    if interrupted:
+        total = len(presets) + len(map_names)
+        print(f"reproduce: interrupted; {len(rows)} of {total} presets and maps kept in "
+              f"{root / 'report.md'}; rerun the same command to check them all", file=sys.stderr)
+        raise KeyboardInterrupt
     if verbose:
         p = summary["presets"]
         npass = sum(1 for r in p if r["passed"] is True)

@@ -60,7 +60,8 @@ def _header(s: dict[str, Any]) -> str:
     return (f"Generated {s['generated']} by `netrobots reproduce` (netrobots {netrobots.__version__}) in "
             f"{s['wall_time']:.1f} s with {s['processes']} process(es) ({s['cpu_time_jobs']:.0f} CPU-seconds in the jobs). Presets: {len(presets)} — {npass} pass, {nfail} fail"
             f"{', ' + str(sum(1 for r in presets if r['error'])) + ' crashed' if any(r['error'] for r in presets) else ''}. "
-            f"Stability maps: {len(maps)}.")
+            f"Stability maps: {len(maps)}."
+            f"{' Interrupted (Ctrl-C): only what finished is here.' if s.get('interrupted') else ''}")
 
 
 def _markdown(s: dict[str, Any]) -> str:
