@@ -163,3 +163,26 @@ def test_console_command() -> None:
         [sys.executable, "-m", "netrobots.cli", "info"], capture_output=True, text=True, check=True
     )
     assert "PlanarArm" in info.stdout and "Omni" in info.stdout
+
+
+@pytest.mark.parametrize(("name", "changes"), [
+    ("ch2.planar5_sync", {"robots.0.q0": [0.1], "robots.3.controller.K_t": -1.0}),
+    ("ch4.teleop_damping", {"teleop.lambda": -1.0, "teleop.k_r": 0.0}),
+    ("ch5.scattering", {"setpoint.K1": -1.0, "divergence_limit": -1.0}),
+])  # fmt: skip
+def test_every_wrong_field_is_reported(name: str, changes: dict[str, object]) -> None:
+    """Independent sections (each robot, each edge, each gain) are all checked: an error lists
+    every wrong field, in document order, the first as its path."""
+    data = netrobots.preset(name).to_dict()
+    for path, value in changes.items():
+        node = data
+        *head, last = path.split(".")
+        for part in head:
+            node = node[int(part)] if isinstance(node, list) else node[part]
+        node[last] = value
+    with pytest.raises(netrobots.InvalidInput) as info:
+        netrobots.Scenario(data)
+    err = info.value
+    assert [e.path.split(".K_t")[0] for e in err.errors] == [p.split(".K_t")[0] for p in changes], err.errors
+    assert err.path == next(iter(changes))
+    assert "and 1 more" in str(err)

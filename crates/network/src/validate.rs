@@ -15,8 +15,11 @@ use netrobots_experiment::delay::channel_delay;
 use netrobots_experiment::model::build_model;
 
 use crate::graph::{Edge, Graph, GraphError};
-use crate::scenario::{ControllerKind, HistorySpec, Law, Scenario, Space, Subtask, Weights};
+use crate::scenario::{
+    ControllerKind, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space, Subtask, Weights,
+};
 use crate::trajectory::{Sinusoids, Table};
+use netrobots_experiment::error::Errors;
 use netrobots_experiment::{SimError, show_vec};
 
 /// Largest edge weight (so that the weighted Laplacian and γ stay finite).
@@ -333,366 +336,23 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
         dim,
         "the trajectory's dimension",
     )?;
-    // Robots.
-    let mut robots = Vec::with_capacity(nr);
-    for (i, r) in sc.robots.iter().enumerate() {
-        let pre = format!("robots.{i}");
-        let model = build_model(i, &r.model)?;
-        let (n, m, p) = (model.dof(), model.task_dim(), model.n_params());
-        let q0 = r.q0.clone().unwrap_or_else(|| vec![0.0; n]);
-        finite_vec(&format!("{pre}.q0"), &q0, n, "one per joint")?;
-        let qd0 = r.qd0.clone().unwrap_or_else(|| vec![0.0; n]);
-        finite_vec(&format!("{pre}.qd0"), &qd0, n, "one per joint")?;
-        let c = &r.controller;
-        let cp = format!("{pre}.controller");
-        let want = match space {
-            Space::Joint => ControllerKind::Joint,
-            Space::Task => ControllerKind::Task,
-        };
-        if c.kind != want {
-            return Err(SimError::invalid(
-                format!("{cp}.kind"),
-                format!("{:?}", c.kind).to_lowercase(),
-                format!(
-                    "the trajectory is in {} space, so every controller must be \"{}\"",
-                    if space == Space::Joint {
-                        "joint"
-                    } else {
-                        "task"
-                    },
-                    if space == Space::Joint {
-                        "joint"
-                    } else {
-                        "task"
-                    }
-                ),
-            ));
-        }
-        if (law.joint_space() && c.kind != ControllerKind::Joint)
-            || (law.task_space() && c.kind != ControllerKind::Task)
-        {
-            return Err(SimError::invalid(
-                format!("{cp}.kind"),
-                format!("{:?}", c.kind).to_lowercase(),
-                format!(
-                    "coupling law {} needs {} controllers",
-                    law.as_str(),
-                    if law.task_space() { "task" } else { "joint" }
-                ),
-            ));
-        }
-        if c.kind == ControllerKind::Task && n < m {
-            return Err(SimError::invalid(
-                format!("{cp}.kind"),
-                "task",
-                format!(
-                    "a task controller needs at least as many joints ({n}) as task coordinates ({m})"
-                ),
-            ));
-        }
-        let sig = match c.kind {
-            ControllerKind::Joint => n,
-            ControllerKind::Task => m,
-        };
-        if dim != sig {
-            return Err(SimError::invalid(
-                "trajectory.offset",
-                show_vec(&sc.trajectory.offset),
-                format!(
-                    "has {dim} entries but robot {i} has {} {sig}",
-                    if c.kind == ControllerKind::Joint {
-                        "DOF"
-                    } else {
-                        "task dimension"
-                    }
-                ),
-            ));
-        }
-        let lambda = gain(
-            &format!("{cp}.Lambda"),
-            &c.lambda,
-            sig,
-            if c.kind == ControllerKind::Joint {
-                "one per joint"
-            } else {
-                "one per task coordinate"
-            },
-            true,
-        )?;
-        let k_t = gain(&format!("{cp}.K_t"), &c.k_t, n, "one per joint", true)?;
-        let k_j = match (c.kind, &c.k_j) {
-            (ControllerKind::Task, Some(g)) => {
-                gain(&format!("{cp}.K_J"), g, m, "one per task coordinate", true)?
-            }
-            (ControllerKind::Task, None) => {
-                return Err(SimError::invalid(
-                    format!("{cp}.K_J"),
-                    "(missing)",
-                    "a task controller needs K_J",
-                ));
-            }
-            (ControllerKind::Joint, Some(g)) => {
-                return Err(SimError::invalid(
-                    format!("{cp}.K_J"),
-                    show_vec(g.entries()),
-                    "only task controllers take K_J",
-                ));
-            }
-            (ControllerKind::Joint, None) => Vec::new(),
-        };
-        let k_s = non_negative(&format!("{cp}.K_s"), c.k_s)?;
-        let mut theta_true = vec![0.0; p];
-        model.params(&mut theta_true);
-        let theta0 = c.theta0.clone().unwrap_or_else(|| theta_true.clone());
-        finite_vec(
-            &format!("{cp}.theta0"),
-            &theta0,
-            p,
-            "one per model parameter",
-        )?;
-        let gamma_inv = match (&c.gamma_inv, c.adapt) {
-            (Some(g), _) => gain(
-                &format!("{cp}.Gamma_inv"),
-                g,
-                p,
-                "one per model parameter",
-                true,
-            )?,
-            (None, true) => {
-                return Err(SimError::invalid(
-                    format!("{cp}.Gamma_inv"),
-                    "(missing)",
-                    "adapt = true needs the adaptation gain Gamma_inv (ERRATA 6: Θ̂' = −Γ⁻¹ Yᵀ s)",
-                ));
-            }
-            (None, false) => Vec::new(),
-        };
-        if !c.adapt
-            && theta0
-                .iter()
-                .zip(&theta_true)
-                .any(|(a, b)| (a - b).abs() > 1e-12 * b.abs().max(1.0))
-        {
-            warnings.push(format!(
-                "robot {i}: adapt = false with theta0 different from the model's Θ: the storage function need not decrease"
-            ));
-        }
-        let task_scale = positive(&format!("{cp}.task_scale"), c.task_scale)?;
-        if c.kind == ControllerKind::Joint && task_scale != 1.0 {
-            return Err(SimError::invalid(
-                format!("{cp}.task_scale"),
-                task_scale,
-                "only task controllers take task_scale",
-            ));
-        }
-        let subtask = match &c.subtask {
-            None => None,
-            Some(st) => {
-                let sp = format!("{cp}.subtask");
-                if c.kind != ControllerKind::Task {
-                    return Err(SimError::invalid(
-                        sp,
-                        "(given)",
-                        "only task controllers of redundant arms take a subtask",
-                    ));
-                }
-                if n <= m {
-                    warnings.push(format!(
-                        "robot {i}: a subtask on a non-redundant arm (n = {n}, m = {m}) has no effect"
-                    ));
-                }
-                Some(match st {
-                    Subtask::JointTarget {
-                        gain,
-                        joints,
-                        target,
-                    } => {
-                        finite(&format!("{sp}.gain"), *gain)?;
-                        finite_vec(
-                            &format!("{sp}.target"),
-                            target,
-                            joints.len(),
-                            "one per entry of joints",
-                        )?;
-                        let mut pairs = Vec::new();
-                        for (k, &j) in joints.iter().enumerate() {
-                            if j >= n {
-                                return Err(SimError::invalid(
-                                    format!("{sp}.joints.{k}"),
-                                    j,
-                                    format!("joint indices are 0-based and below the DOF {n}"),
-                                ));
-                            }
-                            pairs.push((j, target[k]));
-                        }
-                        SubtaskPlan::JointTarget {
-                            gain: *gain,
-                            joints: pairs,
-                        }
-                    }
-                    Subtask::Manipulability { gain } => SubtaskPlan::Manipulability {
-                        gain: finite(&format!("{sp}.gain"), *gain)?,
-                    },
-                    Subtask::DetJjt { gain } => SubtaskPlan::DetJjt {
-                        gain: finite(&format!("{sp}.gain"), *gain)?,
-                    },
-                    Subtask::Quadratic {
-                        gain,
-                        weights,
-                        center,
-                    } => {
-                        let gain = finite(&format!("{sp}.gain"), *gain)?;
-                        finite_vec(&format!("{sp}.center"), center, n, "one per joint")?;
-                        let wp = format!("{sp}.weights");
-                        let mut w = vec![0.0; n * n];
-                        match weights {
-                            Weights::Scalar(c) => {
-                                finite(&wp, *c)?;
-                                (0..n).for_each(|k| w[k * n + k] = *c);
-                            }
-                            Weights::Diagonal(d) => {
-                                finite_vec(&wp, d, n, "one per joint (or a number, or n rows)")?;
-                                (0..n).for_each(|k| w[k * n + k] = d[k]);
-                            }
-                            Weights::Matrix(rows) => {
-                                if rows.len() != n {
-                                    return Err(SimError::invalid(
-                                        wp,
-                                        format!("{} rows", rows.len()),
-                                        format!("a full weight matrix has {n} rows of {n}"),
-                                    ));
-                                }
-                                for (a, row) in rows.iter().enumerate() {
-                                    finite_vec(&format!("{wp}.{a}"), row, n, "one per joint")?;
-                                }
-                                for a in 0..n {
-                                    for b in 0..n {
-                                        w[a * n + b] = 0.5 * (rows[a][b] + rows[b][a]);
-                                    }
-                                }
-                            }
-                        }
-                        SubtaskPlan::Quadratic {
-                            gain,
-                            w,
-                            center: center.clone(),
-                        }
-                    }
-                })
-            }
-        };
-        let human = match &r.human {
-            None => None,
-            Some(h) => {
-                let p = format!("{pre}.human");
-                torque_table(&p, h, n)?;
-                // Checked just above, naming the fields: the table cannot refuse it.
-                Some(
-                    Table::new(h.times.clone(), h.values.clone())
-                        .map_err(|e| SimError::invalid(p, "(table)", e.to_string()))?,
-                )
-            }
-        };
-        robots.push(RobotPlan {
-            model,
-            kind: c.kind,
-            n,
-            m,
-            p,
-            q0,
-            qd0,
-            lambda,
-            k_t,
-            k_j,
-            k_s,
-            adapt: c.adapt,
-            gamma_inv,
-            theta0,
-            theta_true,
-            task_scale,
-            subtask,
-            human,
-        });
-    }
-
-    let mut terms = Vec::new();
-    for (k, t) in sc.trajectory.terms.iter().enumerate() {
-        let p = format!("trajectory.terms.{k}");
-        finite_vec(
-            &format!("{p}.amplitude"),
-            &t.amplitude,
-            dim,
-            "the trajectory's dimension",
-        )?;
-        finite_vec(
-            &format!("{p}.omega"),
-            &t.omega,
-            dim,
-            "the trajectory's dimension",
-        )?;
-        let phase = match &t.phase {
-            Some(ph) => {
-                finite_vec(&format!("{p}.phase"), ph, dim, "the trajectory's dimension")?;
-                ph.clone()
-            }
-            None => vec![0.0; dim],
-        };
-        terms.push((t.amplitude.clone(), t.omega.clone(), phase));
-    }
-    let trajectory = Sinusoids {
-        offset: sc.trajectory.offset.clone(),
-        terms,
-    };
-
-    // Edges.
-    let mut edges = Vec::with_capacity(sc.edges.len());
-    for (key, e) in &sc.edges {
-        let (from, to) = parse_edge_key(key, nr)?;
-        let ep = format!("edges.{key}");
-        let weight = positive(&format!("{ep}.weight"), e.weight)?;
-        if weight > MAX_WEIGHT {
-            return Err(SimError::invalid(
-                format!("{ep}.weight"),
-                weight,
-                format!("must be at most {MAX_WEIGHT:e} (the Laplacian must stay finite)"),
-            ));
-        }
-        let d = finite(&format!("{ep}.d"), e.d)?;
-        let delay = channel_delay(&format!("{ep}.delay"), &e.delay, sc.dt)?;
-        if let Some(dl) = &delay {
-            let rate = dl.max_rate();
-            if law == Law::L3_22 {
-                let bound = 1.0 - rate;
-                if d * d > bound * (1.0 + 1e-12) {
-                    let msg = format!("(3.21) needs d² ≤ 1 − max dT/dt = {bound}");
-                    if sc.coupling.allow_d_violation {
-                        warnings.push(format!("edges.{key}.d = {d}: {msg}; running anyway (coupling.allow_d_violation)"));
-                    } else {
-                        return Err(SimError::invalid(
-                            format!("{ep}.d"),
-                            d,
-                            format!("{msg}; set coupling.allow_d_violation = true to run anyway"),
-                        ));
-                    }
-                }
-            }
-        }
-        if law == Law::L3_22 && d == 0.0 {
-            return Err(SimError::invalid(
-                format!("{ep}.d"),
-                d,
-                "(3.22) needs d_ji > 0",
-            ));
-        }
-        edges.push(EdgePlan {
-            key: key.clone(),
-            from,
-            to,
-            weight,
-            d,
-            delay,
-        });
-    }
+    // Robots, the trajectory and the edges do not depend on each other: all are checked, and
+    // every wrong field of them is reported at once.
+    let mut errors = Errors::default();
+    let robots: Vec<RobotPlan> = sc
+        .robots
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| errors.keep(check_robot(i, r, sc, &mut warnings)))
+        .collect();
+    let trajectory = errors.keep(check_trajectory(sc));
+    let mut edges: Vec<EdgePlan> = sc
+        .edges
+        .iter()
+        .filter_map(|(key, e)| errors.keep(check_edge(key, e, sc, &mut warnings)))
+        .collect();
+    errors.finish()?;
+    let trajectory = trajectory.expect("checked");
     edges.sort_by_key(|e| (e.to, e.from));
 
     // The graph.
@@ -821,6 +481,386 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
     };
     stiffness_warning(&mut plan, sc.dt);
     Ok(plan)
+}
+
+/// `robots.<i>`: its model, initial state, controller gains, sub-task and human torque, checked
+/// against the trajectory's space and the coupling law.
+fn check_robot(
+    i: usize,
+    r: &RobotSpec,
+    sc: &Scenario,
+    warnings: &mut Vec<String>,
+) -> Result<RobotPlan, SimError> {
+    let (law, space) = (sc.coupling.law, sc.trajectory.space);
+    let dim = sc.trajectory.offset.len();
+    let pre = format!("robots.{i}");
+    let model = build_model(i, &r.model)?;
+    let (n, m, p) = (model.dof(), model.task_dim(), model.n_params());
+    let q0 = r.q0.clone().unwrap_or_else(|| vec![0.0; n]);
+    finite_vec(&format!("{pre}.q0"), &q0, n, "one per joint")?;
+    let qd0 = r.qd0.clone().unwrap_or_else(|| vec![0.0; n]);
+    finite_vec(&format!("{pre}.qd0"), &qd0, n, "one per joint")?;
+    let c = &r.controller;
+    let cp = format!("{pre}.controller");
+    let want = match space {
+        Space::Joint => ControllerKind::Joint,
+        Space::Task => ControllerKind::Task,
+    };
+    if c.kind != want {
+        return Err(SimError::invalid(
+            format!("{cp}.kind"),
+            format!("{:?}", c.kind).to_lowercase(),
+            format!(
+                "the trajectory is in {} space, so every controller must be \"{}\"",
+                if space == Space::Joint {
+                    "joint"
+                } else {
+                    "task"
+                },
+                if space == Space::Joint {
+                    "joint"
+                } else {
+                    "task"
+                }
+            ),
+        ));
+    }
+    if (law.joint_space() && c.kind != ControllerKind::Joint)
+        || (law.task_space() && c.kind != ControllerKind::Task)
+    {
+        return Err(SimError::invalid(
+            format!("{cp}.kind"),
+            format!("{:?}", c.kind).to_lowercase(),
+            format!(
+                "coupling law {} needs {} controllers",
+                law.as_str(),
+                if law.task_space() { "task" } else { "joint" }
+            ),
+        ));
+    }
+    if c.kind == ControllerKind::Task && n < m {
+        return Err(SimError::invalid(
+            format!("{cp}.kind"),
+            "task",
+            format!(
+                "a task controller needs at least as many joints ({n}) as task coordinates ({m})"
+            ),
+        ));
+    }
+    let sig = match c.kind {
+        ControllerKind::Joint => n,
+        ControllerKind::Task => m,
+    };
+    if dim != sig {
+        return Err(SimError::invalid(
+            "trajectory.offset",
+            show_vec(&sc.trajectory.offset),
+            format!(
+                "has {dim} entries but robot {i} has {} {sig}",
+                if c.kind == ControllerKind::Joint {
+                    "DOF"
+                } else {
+                    "task dimension"
+                }
+            ),
+        ));
+    }
+    let lambda = gain(
+        &format!("{cp}.Lambda"),
+        &c.lambda,
+        sig,
+        if c.kind == ControllerKind::Joint {
+            "one per joint"
+        } else {
+            "one per task coordinate"
+        },
+        true,
+    )?;
+    let k_t = gain(&format!("{cp}.K_t"), &c.k_t, n, "one per joint", true)?;
+    let k_j = match (c.kind, &c.k_j) {
+        (ControllerKind::Task, Some(g)) => {
+            gain(&format!("{cp}.K_J"), g, m, "one per task coordinate", true)?
+        }
+        (ControllerKind::Task, None) => {
+            return Err(SimError::invalid(
+                format!("{cp}.K_J"),
+                "(missing)",
+                "a task controller needs K_J",
+            ));
+        }
+        (ControllerKind::Joint, Some(g)) => {
+            return Err(SimError::invalid(
+                format!("{cp}.K_J"),
+                show_vec(g.entries()),
+                "only task controllers take K_J",
+            ));
+        }
+        (ControllerKind::Joint, None) => Vec::new(),
+    };
+    let k_s = non_negative(&format!("{cp}.K_s"), c.k_s)?;
+    let mut theta_true = vec![0.0; p];
+    model.params(&mut theta_true);
+    let theta0 = c.theta0.clone().unwrap_or_else(|| theta_true.clone());
+    finite_vec(
+        &format!("{cp}.theta0"),
+        &theta0,
+        p,
+        "one per model parameter",
+    )?;
+    let gamma_inv = match (&c.gamma_inv, c.adapt) {
+        (Some(g), _) => gain(
+            &format!("{cp}.Gamma_inv"),
+            g,
+            p,
+            "one per model parameter",
+            true,
+        )?,
+        (None, true) => {
+            return Err(SimError::invalid(
+                format!("{cp}.Gamma_inv"),
+                "(missing)",
+                "adapt = true needs the adaptation gain Gamma_inv (ERRATA 6: Θ̂' = −Γ⁻¹ Yᵀ s)",
+            ));
+        }
+        (None, false) => Vec::new(),
+    };
+    if !c.adapt
+        && theta0
+            .iter()
+            .zip(&theta_true)
+            .any(|(a, b)| (a - b).abs() > 1e-12 * b.abs().max(1.0))
+    {
+        warnings.push(format!(
+            "robot {i}: adapt = false with theta0 different from the model's Θ: the storage function need not decrease"
+        ));
+    }
+    let task_scale = positive(&format!("{cp}.task_scale"), c.task_scale)?;
+    if c.kind == ControllerKind::Joint && task_scale != 1.0 {
+        return Err(SimError::invalid(
+            format!("{cp}.task_scale"),
+            task_scale,
+            "only task controllers take task_scale",
+        ));
+    }
+    let subtask = match &c.subtask {
+        None => None,
+        Some(st) => {
+            let sp = format!("{cp}.subtask");
+            if c.kind != ControllerKind::Task {
+                return Err(SimError::invalid(
+                    sp,
+                    "(given)",
+                    "only task controllers of redundant arms take a subtask",
+                ));
+            }
+            if n <= m {
+                warnings.push(format!(
+                    "robot {i}: a subtask on a non-redundant arm (n = {n}, m = {m}) has no effect"
+                ));
+            }
+            Some(match st {
+                Subtask::JointTarget {
+                    gain,
+                    joints,
+                    target,
+                } => {
+                    finite(&format!("{sp}.gain"), *gain)?;
+                    finite_vec(
+                        &format!("{sp}.target"),
+                        target,
+                        joints.len(),
+                        "one per entry of joints",
+                    )?;
+                    let mut pairs = Vec::new();
+                    for (k, &j) in joints.iter().enumerate() {
+                        if j >= n {
+                            return Err(SimError::invalid(
+                                format!("{sp}.joints.{k}"),
+                                j,
+                                format!("joint indices are 0-based and below the DOF {n}"),
+                            ));
+                        }
+                        pairs.push((j, target[k]));
+                    }
+                    SubtaskPlan::JointTarget {
+                        gain: *gain,
+                        joints: pairs,
+                    }
+                }
+                Subtask::Manipulability { gain } => SubtaskPlan::Manipulability {
+                    gain: finite(&format!("{sp}.gain"), *gain)?,
+                },
+                Subtask::DetJjt { gain } => SubtaskPlan::DetJjt {
+                    gain: finite(&format!("{sp}.gain"), *gain)?,
+                },
+                Subtask::Quadratic {
+                    gain,
+                    weights,
+                    center,
+                } => {
+                    let gain = finite(&format!("{sp}.gain"), *gain)?;
+                    finite_vec(&format!("{sp}.center"), center, n, "one per joint")?;
+                    let wp = format!("{sp}.weights");
+                    let mut w = vec![0.0; n * n];
+                    match weights {
+                        Weights::Scalar(c) => {
+                            finite(&wp, *c)?;
+                            (0..n).for_each(|k| w[k * n + k] = *c);
+                        }
+                        Weights::Diagonal(d) => {
+                            finite_vec(&wp, d, n, "one per joint (or a number, or n rows)")?;
+                            (0..n).for_each(|k| w[k * n + k] = d[k]);
+                        }
+                        Weights::Matrix(rows) => {
+                            if rows.len() != n {
+                                return Err(SimError::invalid(
+                                    wp,
+                                    format!("{} rows", rows.len()),
+                                    format!("a full weight matrix has {n} rows of {n}"),
+                                ));
+                            }
+                            for (a, row) in rows.iter().enumerate() {
+                                finite_vec(&format!("{wp}.{a}"), row, n, "one per joint")?;
+                            }
+                            for a in 0..n {
+                                for b in 0..n {
+                                    w[a * n + b] = 0.5 * (rows[a][b] + rows[b][a]);
+                                }
+                            }
+                        }
+                    }
+                    SubtaskPlan::Quadratic {
+                        gain,
+                        w,
+                        center: center.clone(),
+                    }
+                }
+            })
+        }
+    };
+    let human = match &r.human {
+        None => None,
+        Some(h) => {
+            let p = format!("{pre}.human");
+            torque_table(&p, h, n)?;
+            // Checked just above, naming the fields: the table cannot refuse it.
+            Some(
+                Table::new(h.times.clone(), h.values.clone())
+                    .map_err(|e| SimError::invalid(p, "(table)", e.to_string()))?,
+            )
+        }
+    };
+    Ok(RobotPlan {
+        model,
+        kind: c.kind,
+        n,
+        m,
+        p,
+        q0,
+        qd0,
+        lambda,
+        k_t,
+        k_j,
+        k_s,
+        adapt: c.adapt,
+        gamma_inv,
+        theta0,
+        theta_true,
+        task_scale,
+        subtask,
+        human,
+    })
+}
+
+/// `trajectory.terms`: one amplitude, angular frequency and phase per dimension each.
+fn check_trajectory(sc: &Scenario) -> Result<Sinusoids, SimError> {
+    let dim = sc.trajectory.offset.len();
+    let mut terms = Vec::new();
+    for (k, t) in sc.trajectory.terms.iter().enumerate() {
+        let p = format!("trajectory.terms.{k}");
+        finite_vec(
+            &format!("{p}.amplitude"),
+            &t.amplitude,
+            dim,
+            "the trajectory's dimension",
+        )?;
+        finite_vec(
+            &format!("{p}.omega"),
+            &t.omega,
+            dim,
+            "the trajectory's dimension",
+        )?;
+        let phase = match &t.phase {
+            Some(ph) => {
+                finite_vec(&format!("{p}.phase"), ph, dim, "the trajectory's dimension")?;
+                ph.clone()
+            }
+            None => vec![0.0; dim],
+        };
+        terms.push((t.amplitude.clone(), t.omega.clone(), phase));
+    }
+    let trajectory = Sinusoids {
+        offset: sc.trajectory.offset.clone(),
+        terms,
+    };
+    Ok(trajectory)
+}
+
+/// `edges.<key>`: its agents, weight, `d` and delay (the one delay rule; (3.21) for (3.22)).
+fn check_edge(
+    key: &str,
+    e: &EdgeSpec,
+    sc: &Scenario,
+    warnings: &mut Vec<String>,
+) -> Result<EdgePlan, SimError> {
+    let (law, nr) = (sc.coupling.law, sc.robots.len());
+    let (from, to) = parse_edge_key(key, nr)?;
+    let ep = format!("edges.{key}");
+    let weight = positive(&format!("{ep}.weight"), e.weight)?;
+    if weight > MAX_WEIGHT {
+        return Err(SimError::invalid(
+            format!("{ep}.weight"),
+            weight,
+            format!("must be at most {MAX_WEIGHT:e} (the Laplacian must stay finite)"),
+        ));
+    }
+    let d = finite(&format!("{ep}.d"), e.d)?;
+    let delay = channel_delay(&format!("{ep}.delay"), &e.delay, sc.dt)?;
+    if let Some(dl) = &delay {
+        let rate = dl.max_rate();
+        if law == Law::L3_22 {
+            let bound = 1.0 - rate;
+            if d * d > bound * (1.0 + 1e-12) {
+                let msg = format!("(3.21) needs d² ≤ 1 − max dT/dt = {bound}");
+                if sc.coupling.allow_d_violation {
+                    warnings.push(format!(
+                        "edges.{key}.d = {d}: {msg}; running anyway (coupling.allow_d_violation)"
+                    ));
+                } else {
+                    return Err(SimError::invalid(
+                        format!("{ep}.d"),
+                        d,
+                        format!("{msg}; set coupling.allow_d_violation = true to run anyway"),
+                    ));
+                }
+            }
+        }
+    }
+    if law == Law::L3_22 && d == 0.0 {
+        return Err(SimError::invalid(
+            format!("{ep}.d"),
+            d,
+            "(3.22) needs d_ji > 0",
+        ));
+    }
+    Ok(EdgePlan {
+        key: key.to_owned(),
+        from,
+        to,
+        weight,
+        d,
+        delay,
+    })
 }
 
 /// Largest generalized eigenvalue of `B v = λ M v` (M symmetric positive definite), i.e.

@@ -124,7 +124,7 @@ fn random_mutations_never_panic() {
             *at(&mut v, &p) = rng.pick(&replacements);
         }
         let outcome = std::panic::catch_unwind(|| match validate_value(&v) {
-            Err(SimError::Invalid { path, .. }) => Err(path),
+            Err(e) if e.is_invalid_input() => Err(e.path().to_owned()),
             Err(e) => panic!("not a field error: {e}"),
             Ok(plan) => {
                 // keep runs short

@@ -6,12 +6,16 @@ use netrobots_network::{Scenario, SimError, normalize::normalized, validate_valu
 use serde_json::{Value, json};
 
 fn err_path(v: &Value) -> (String, String) {
+    // The first wrong field (independent sections report every one: see the last test).
     match validate_value(v) {
-        Err(SimError::Invalid {
-            path,
-            value,
-            reason,
-        }) => (path, format!("{value}: {reason}")),
+        Err(e) if e.is_invalid_input() => match e.fields()[0] {
+            SimError::Invalid {
+                path,
+                value,
+                reason,
+            } => (path.clone(), format!("{value}: {reason}")),
+            other => panic!("unexpected error kind {other}"),
+        },
         Err(e) => panic!("unexpected error kind {e}"),
         Ok(_) => panic!("accepted: {v}"),
     }
@@ -327,4 +331,27 @@ fn task_controller_needs_enough_joints_and_matching_kinds() {
     v["robots"][0]["controller"]["subtask"] =
         json!({"kind": "joint_target", "joints": [3], "target": [1.0]});
     assert_eq!(err_path(&v).0, "robots.0.controller.subtask.joints.0");
+}
+
+#[test]
+fn every_wrong_field_of_independent_sections_is_reported() {
+    // Two robots with a bad field each and a bad edge: one error naming all three, in
+    // document order (robots, then edges), the first as its path.
+    let mut v = common::joint_net(3, "2.20", true, 1.0, 1e-3);
+    v["robots"][0]["q0"] = json!([0.1]);
+    v["robots"][2]["controller"]["K_t"] = json!(-1.0);
+    v["edges"]["1->2"]["weight"] = json!(-2.0);
+    let e = validate_value(&v).unwrap_err();
+    let paths: Vec<&str> = e.fields().iter().map(|f| f.path()).collect();
+    assert_eq!(
+        paths,
+        [
+            "robots.0.q0",
+            "robots.2.controller.K_t",
+            "edges.1->2.weight"
+        ],
+        "{e}"
+    );
+    assert_eq!(e.path(), "robots.0.q0");
+    assert!(e.to_string().contains("and 2 more"), "{e}");
 }

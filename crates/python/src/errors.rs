@@ -41,16 +41,29 @@ pub fn invalid_at(
     value: impl std::fmt::Display,
     reason: &str,
 ) -> PyErr {
-    let value = value.to_string();
+    invalid_fields(
+        py,
+        &[(path.to_owned(), value.to_string(), reason.to_owned())],
+    )
+}
+
+/// `netrobots.InvalidInput` for one or several wrong fields `(path, value, reason)`: the first
+/// gives `path`, `value`, `reason` and the message, all are in `errors`.
+fn invalid_fields(py: Python<'_>, fields: &[(String, String, String)]) -> PyErr {
     let build = || -> PyResult<PyErr> {
         let ty = class(py, &INVALID_INPUT, "InvalidInput")?;
+        let (path, value, reason) = &fields[0];
         let kwargs = PyDict::new(py);
         kwargs.set_item("path", path)?;
-        kwargs.set_item("value", &value)?;
+        kwargs.set_item("value", value)?;
         kwargs.set_item("reason", reason)?;
-        let exc = ty
-            .bind(py)
-            .call((format!("{path}: {value}: {reason}"),), Some(&kwargs))?;
+        kwargs.set_item("errors", fields.to_vec())?;
+        let mut message = format!("{path}: {value}: {reason}");
+        if fields.len() > 1 {
+            let rest: Vec<&str> = fields[1..].iter().map(|f| f.0.as_str()).collect();
+            message.push_str(&format!(" (and {} more: {})", rest.len(), rest.join(", ")));
+        }
+        let exc = ty.bind(py).call((message,), Some(&kwargs))?;
         Ok(PyErr::from_value(exc))
     };
     build().unwrap_or_else(|e| e)
@@ -67,11 +80,21 @@ pub fn simulation_error(py: Python<'_>, message: impl Into<String>) -> PyErr {
 /// A core error as the exception it means.
 pub fn sim_error(py: Python<'_>, e: SimError) -> PyErr {
     match e {
-        SimError::Invalid {
-            path,
-            value,
-            reason,
-        } => invalid_at(py, &path, value, &reason),
+        e if e.is_invalid_input() => {
+            let fields: Vec<(String, String, String)> = e
+                .fields()
+                .into_iter()
+                .filter_map(|f| match f {
+                    SimError::Invalid {
+                        path,
+                        value,
+                        reason,
+                    } => Some((path.clone(), value.clone(), reason.clone())),
+                    _ => None,
+                })
+                .collect();
+            invalid_fields(py, &fields)
+        }
         e => simulation_error(py, e.to_string()),
     }
 }

@@ -66,6 +66,7 @@ use crate::{
 };
 
 use netrobots_experiment::delay::required_channel_delay;
+use netrobots_experiment::error::Errors;
 use netrobots_experiment::model::{BuiltModel, build_concrete_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, ModelSpec};
 use netrobots_experiment::{Experiment, Kind, Run, Signal, SimError, Status, Stepper, show_vec};
@@ -867,9 +868,43 @@ fn build(
             "a teleoperation scenario has exactly two robots: 0 the master, 1 the slave",
         ));
     }
-    let (master, nm) = arm(0, &doc.robots[0], None)?;
+    // The arms and the [teleop] table's fields are checked side by side: every wrong field of
+    // them is reported at once (the slave's task dimension is checked against the master's).
+    let tp = &doc.teleop;
+    let mut errors = Errors::default();
+    let master = errors.keep(arm(0, &doc.robots[0], None));
+    let nt_master = master.as_ref().map(|(m, _)| m.robot.task_dim());
+    let slave = errors.keep(arm(1, &doc.robots[1], nt_master));
+    let nt = nt_master.or(slave.as_ref().map(|(s, _)| s.robot.task_dim()));
+    let lambda = errors.keep(positive("teleop.lambda", tp.lambda));
+    let k_r = errors.keep(positive("teleop.k_r", tp.k_r));
+    let k_j =
+        nt.and_then(|nt| errors.keep(gain("teleop.K_J", &tp.k_j, nt, "the task dimension", true)));
+    let t1 = errors.keep(delay(
+        "teleop.delay_master_to_slave",
+        &tp.delay_master_to_slave,
+        dt,
+    ));
+    let t2 = errors.keep(delay(
+        "teleop.delay_slave_to_master",
+        &tp.delay_slave_to_master,
+        dt,
+    ));
+    let human = nt.and_then(|nt| errors.keep(human(&tp.human, nt, trace)));
+    let environment = nt.and_then(|nt| errors.keep(environment(&tp.environment, nt)));
+    let min_manipulability = errors.keep(non_negative(
+        "teleop.min_manipulability",
+        tp.min_manipulability,
+    ));
+    let warn_manipulability = errors.keep(non_negative(
+        "teleop.warn_manipulability",
+        tp.warn_manipulability,
+    ));
+    let max_abs_state = errors.keep(positive("divergence_limit", doc.divergence_limit));
+    errors.finish()?;
+    let checked = "every field was checked above";
+    let ((master, nm), (slave, ns)) = (master.expect(checked), slave.expect(checked));
     let nt = master.robot.task_dim();
-    let (slave, ns) = arm(1, &doc.robots[1], Some(nt))?;
     let per_sample = 2 * (3 * master.robot.dof() + 5 * nt + master.robot.n_params())
         + 2 * (slave.robot.dof() + slave.robot.n_params())
         + 8;
@@ -878,25 +913,18 @@ fn build(
         per_sample,
         doc.record_every,
     )?;
-    let tp = &doc.teleop;
-    let lambda = positive("teleop.lambda", tp.lambda)?;
-    let k_r = positive("teleop.k_r", tp.k_r)?;
-    let k_j = gain("teleop.K_J", &tp.k_j, nt, "the task dimension", true)?;
-    let t1 = delay(
-        "teleop.delay_master_to_slave",
-        &tp.delay_master_to_slave,
-        dt,
-    )?;
-    let t2 = delay(
-        "teleop.delay_slave_to_master",
-        &tp.delay_slave_to_master,
-        dt,
-    )?;
-    let human = human(&tp.human, nt, trace)?;
-    let environment = environment(&tp.environment, nt)?;
-    let min_manipulability = non_negative("teleop.min_manipulability", tp.min_manipulability)?;
-    let warn_manipulability = non_negative("teleop.warn_manipulability", tp.warn_manipulability)?;
-    let max_abs_state = positive("divergence_limit", doc.divergence_limit)?;
+    let (lambda, k_r, k_j) = (
+        lambda.expect(checked),
+        k_r.expect(checked),
+        k_j.expect(checked),
+    );
+    let (t1, t2) = (t1.expect(checked), t2.expect(checked));
+    let (human, environment) = (human.expect(checked), environment.expect(checked));
+    let (min_manipulability, warn_manipulability, max_abs_state) = (
+        min_manipulability.expect(checked),
+        warn_manipulability.expect(checked),
+        max_abs_state.expect(checked),
+    );
     let sc = TeleopScenario {
         master,
         slave,

@@ -49,6 +49,7 @@ use netrobots_dde::{Delay, DelayModel};
 use serde::{Deserialize, Serialize};
 
 use netrobots_experiment::delay::required_channel_delay;
+use netrobots_experiment::error::Errors;
 use netrobots_experiment::model::{build_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
 use netrobots_experiment::{Experiment, Kind, Run, Signal, SimError, Status, Stepper, show_vec};
@@ -296,17 +297,96 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
         11 * n + 7,
         doc.record_every,
     )?;
-    let q0 = match &spec.q0 {
-        Some(v) => finite_vec("robots.0.q0", v, n, "one per joint")?,
-        None => vec![0.0; n],
-    };
+    // The fields below do not depend on each other: all are checked, every wrong one reported.
     let sp = &doc.setpoint;
     let arch: Architecture = sp.architecture.into();
-    let k1 = gain("setpoint.K1", &sp.k1, n, "one per joint", true)?;
-    let k2 = gain("setpoint.K2", &sp.k2, n, "one per joint", true)?;
-    let b = match sp.b {
+    let mut errors = Errors::default();
+    let q0 = errors.keep(match &spec.q0 {
+        Some(v) => finite_vec("robots.0.q0", v, n, "one per joint"),
+        None => Ok(vec![0.0; n]),
+    });
+    let k1 = errors.keep(gain("setpoint.K1", &sp.k1, n, "one per joint", true));
+    let k2 = errors.keep(gain("setpoint.K2", &sp.k2, n, "one per joint", true));
+    let b = errors.keep(wave_impedance(sp, arch, k1.as_deref()));
+    let d = errors.keep(rate_gains(sp, arch));
+    let b_n = errors.keep(match &sp.b_n {
+        Some(g) => gain("setpoint.B_n", g, n, "one per joint", false),
+        None => Ok(vec![0.0; n]),
+    });
+    let q_d = errors.keep(finite_vec("setpoint.q_d", &sp.q_d, n, "one per joint"));
+    let x_c0 = errors.keep(match &sp.x_c0 {
+        Some(v) => finite_vec("setpoint.x_c0", v, n, "one per joint"),
+        None => Ok(q0.clone().unwrap_or_default()),
+    });
+    let t1 = errors.keep(delay("setpoint.delay_forward", &sp.delay_forward, dt));
+    let t2 = errors.keep(delay("setpoint.delay_backward", &sp.delay_backward, dt));
+    let external_torque = errors.keep(match &sp.external_torque {
+        None => Ok(None),
+        Some(h) => external_torque(h, n).map(Some),
+    });
+    let limit = errors.keep(positive("divergence_limit", doc.divergence_limit));
+    errors.finish()?;
+    let checked = "every field was checked above";
+    let (q0, k1, k2, b, (d1, d2)) = (
+        q0.expect(checked),
+        k1.expect(checked),
+        k2.expect(checked),
+        b.expect(checked),
+        d.expect(checked),
+    );
+    let (b_n, q_d, x_c0) = (
+        b_n.expect(checked),
+        q_d.expect(checked),
+        x_c0.expect(checked),
+    );
+    let (t1, t2) = (t1.expect(checked), t2.expect(checked));
+    let (external_torque, limit) = (external_torque.expect(checked), limit.expect(checked));
+
+    let mut s = SetpointScenario::new(robot, arch, k1, k2, b, q_d, t1, t2);
+    s.d1 = d1;
+    s.d2 = d2;
+    s.b_n = b_n;
+    s.q0 = q0;
+    s.x_c0 = x_c0;
+    s.external_torque = external_torque;
+    s.dt_secs = dt;
+    s.t_final_secs = t_final;
+    s.record_every = doc.record_every as usize;
+    s.divergence_limit = limit;
+    // Every field the physics' own `SetpointScenario::validate` checks was checked above,
+    // naming the user's path; the run does not check again (`start_checked`).
+    let bounds = Bounds::of(&s);
+    let mut warnings: Vec<String> = bounds
+        .violations
+        .iter()
+        .map(|v| format!("{}: {v}", arch.name()))
+        .collect();
+    warnings.extend(careless_warnings(
+        t_final,
+        dt,
+        doc.record_every,
+        &[
+            ("setpoint.delay_forward".into(), s.t1.max_delay_secs()),
+            ("setpoint.delay_backward".into(), s.t2.max_delay_secs()),
+        ],
+    ));
+    Ok(SetpointPlan {
+        doc: doc.clone(),
+        scenario: s,
+        bounds,
+        warnings,
+    })
+}
+
+fn wave_impedance(
+    sp: &SetpointSpec,
+    arch: Architecture,
+    k1: Option<&[f64]>,
+) -> Result<f64, SimError> {
+    Ok(match sp.b {
         Some(b) => positive("setpoint.b", b)?,
-        None if arch == Architecture::Direct => k1[0],
+        // direct transmission uses no waves: b only shows K1 (the text's choice of b = K1)
+        None if arch == Architecture::Direct => k1.map_or(1.0, |k| k[0]),
         None => {
             return Err(SimError::invalid(
                 "setpoint.b",
@@ -317,8 +397,11 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
                 ),
             ));
         }
-    };
-    let (d1, d2) = match (&sp.d, arch) {
+    })
+}
+
+fn rate_gains(sp: &SetpointSpec, arch: Architecture) -> Result<(f64, f64), SimError> {
+    Ok(match (&sp.d, arch) {
         (Some(d), Architecture::RateScaled) => {
             if d.len() != 2 {
                 return Err(SimError::invalid(
@@ -354,57 +437,6 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
             ));
         }
         (None, _) => (1.0, 1.0),
-    };
-    let b_n = match &sp.b_n {
-        Some(g) => gain("setpoint.B_n", g, n, "one per joint", false)?,
-        None => vec![0.0; n],
-    };
-    let q_d = finite_vec("setpoint.q_d", &sp.q_d, n, "one per joint")?;
-    let x_c0 = match &sp.x_c0 {
-        Some(v) => finite_vec("setpoint.x_c0", v, n, "one per joint")?,
-        None => q0.clone(),
-    };
-    let t1 = delay("setpoint.delay_forward", &sp.delay_forward, dt)?;
-    let t2 = delay("setpoint.delay_backward", &sp.delay_backward, dt)?;
-    let external_torque = match &sp.external_torque {
-        None => None,
-        Some(h) => Some(external_torque(h, n)?),
-    };
-    let limit = positive("divergence_limit", doc.divergence_limit)?;
-
-    let mut s = SetpointScenario::new(robot, arch, k1, k2, b, q_d, t1, t2);
-    s.d1 = d1;
-    s.d2 = d2;
-    s.b_n = b_n;
-    s.q0 = q0;
-    s.x_c0 = x_c0;
-    s.external_torque = external_torque;
-    s.dt_secs = dt;
-    s.t_final_secs = t_final;
-    s.record_every = doc.record_every as usize;
-    s.divergence_limit = limit;
-    // Every field the physics' own `SetpointScenario::validate` checks was checked above,
-    // naming the user's path; the run does not check again (`start_checked`).
-    let bounds = Bounds::of(&s);
-    let mut warnings: Vec<String> = bounds
-        .violations
-        .iter()
-        .map(|v| format!("{}: {v}", arch.name()))
-        .collect();
-    warnings.extend(careless_warnings(
-        t_final,
-        dt,
-        doc.record_every,
-        &[
-            ("setpoint.delay_forward".into(), s.t1.max_delay_secs()),
-            ("setpoint.delay_backward".into(), s.t2.max_delay_secs()),
-        ],
-    ));
-    Ok(SetpointPlan {
-        doc: doc.clone(),
-        scenario: s,
-        bounds,
-        warnings,
     })
 }
 
