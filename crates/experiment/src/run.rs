@@ -71,6 +71,11 @@ pub enum Status {
 }
 
 impl Status {
+    /// Whether the run stopped as unstable.
+    pub fn is_diverged(&self) -> bool {
+        matches!(self, Self::Diverged { .. })
+    }
+
     /// `"finished"`, `"diverged"` or `"cancelled"`.
     pub fn word(&self) -> &'static str {
         match self {

@@ -5,7 +5,7 @@
 mod common;
 
 use netrobots_experiment::Status;
-use netrobots_network::{Scenario, SimError, simulate, validate_value};
+use netrobots_network::{Scenario, simulate, validate_value};
 use serde_json::{Value, json};
 
 #[test]

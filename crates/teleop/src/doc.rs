@@ -60,9 +60,9 @@ use netrobots_dynamics::{PlanarArm, Robot, ThetaConvention};
 use serde::{Deserialize, Serialize};
 
 use crate::{
-    ArmConfig, ArmRole, Environment, ForceTrace, GainReport, HumanModel, JointLimit, JointTarget,
-    Obstacle, ProtectedPoint, SetPoint, SubTask, TeleopDivergence, TeleopError, TeleopResult,
-    TeleopScenario, TeleopSim, TeleopStatus, Wall, WeightedSubTask,
+    ArmConfig, Environment, ForceTrace, GainReport, HumanModel, JointLimit, JointTarget, Obstacle,
+    ProtectedPoint, SetPoint, SubTask, TeleopError, TeleopResult, TeleopScenario, TeleopSim, Wall,
+    WeightedSubTask,
 };
 
 use netrobots_experiment::delay::required_channel_delay;
@@ -1018,24 +1018,6 @@ pub fn normalize_teleop(doc: &TeleopDoc) -> Result<TeleopDoc, SimError> {
     Ok(validate_teleop(doc)?.normalized)
 }
 
-/// Why a run stopped early, in words.
-pub fn divergence_text(reason: &TeleopDivergence) -> String {
-    match reason {
-        TeleopDivergence::Singular {
-            arm,
-            manipulability,
-        } => format!(
-            "{} reached its kinematic singularity: manipulability {manipulability:.4e} < teleop.min_manipulability",
-            match arm {
-                ArmRole::Master => "master",
-                ArmRole::Slave => "slave",
-            }
-        ),
-        TeleopDivergence::Integrator(d) => format!("integrator: {d}"),
-        TeleopDivergence::NonFinite => "a control or force signal became non-finite".into(),
-    }
-}
-
 impl Experiment for TeleopPlan {
     type Stepper<'a> = TeleopRun<'a>;
 
@@ -1097,14 +1079,7 @@ impl Stepper for TeleopRun<'_> {
     }
 
     fn step(&mut self) -> Result<Option<Status>, SimError> {
-        Ok(match self.sim.step().map_err(teleop_fault)? {
-            None => None,
-            Some(TeleopStatus::Finished) => Some(Status::Finished),
-            Some(TeleopStatus::Diverged { t_secs, reason }) => Some(Status::Diverged {
-                t_secs,
-                reason: divergence_text(&reason),
-            }),
-        })
+        self.sim.step().map_err(teleop_fault)
     }
 
     /// Metrics: `e1_final`, `e1_peak`, `e2_final`, `e2_peak`, `ed1_final`, `ed1_peak`,

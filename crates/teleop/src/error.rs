@@ -1,6 +1,6 @@
 //! Errors of the teleoperation crate: a scenario field with an impossible value, or a setup
 //! error of the delay integrator underneath. Runs that go wrong numerically are not errors: they
-//! end with [`crate::TeleopStatus::Diverged`].
+//! end with [`crate::Status::Diverged`].
 
 /// Why a [`crate::TeleopScenario`] could not be set up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

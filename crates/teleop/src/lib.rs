@@ -22,7 +22,7 @@
 //!
 //! ```
 //! use netrobots_teleop::doc::validate_teleop_value;
-//! use netrobots_teleop::{run, TeleopStatus};
+//! use netrobots_teleop::{run, Status};
 //! let text = include_str!(concat!(
 //!     env!("CARGO_MANIFEST_DIR"),
 //!     "/../../python/netrobots/presets/ch4.teleop_damping.toml"
@@ -32,7 +32,7 @@
 //! value["dt"] = 5e-3.into();
 //! let plan = validate_teleop_value(&value)?;
 //! let res = run(plan.scenario().clone())?;
-//! assert_eq!(res.status, TeleopStatus::Finished);
+//! assert_eq!(res.status, Status::Finished);
 //! assert!(res.gains.theorem_4_2.as_ref().unwrap().satisfied);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -50,9 +50,8 @@ mod system;
 
 pub use error::TeleopError;
 pub use gains::{GainReport, Inequality429Check, Theorem42Check, Theorem43Check, check_gains};
-pub use run::{
-    ArmRole, Series, StorageSeries, TeleopDivergence, TeleopResult, TeleopSim, TeleopStatus, run,
-};
+pub use netrobots_experiment::Status;
+pub use run::{Series, StorageSeries, TeleopResult, TeleopSim, run};
 pub use scenario::{
     ArmConfig, Environment, ForceTrace, HumanModel, SetPoint, TeleopScenario, Wall,
 };

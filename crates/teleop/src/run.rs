@@ -1,6 +1,6 @@
 //! Running a [`TeleopScenario`]: [`TeleopSim`] (step by step, for a caller that drives the
 //! clock) and [`run`] (to the end), producing a [`TeleopResult`] with every recorded signal, the
-//! storage functionals of Theorems 4.1–4.3, the [`GainReport`] and a [`TeleopStatus`].
+//! storage functionals of Theorems 4.1–4.3, the [`GainReport`] and a `Status`.
 //!
 //! Setup allocates (history, recording capacity); a step does not (tested with a counting
 //! allocator). A run that goes wrong numerically ends as `Diverged { t_secs, reason }` and keeps
@@ -9,61 +9,24 @@
 //! # Singularities
 //! After every step both arms' manipulability `sqrt(det(J Jᵀ))` is checked against
 //! [`TeleopScenario::min_manipulability`]: below it the run stops with
-//! [`TeleopDivergence::Singular`] naming the arm — the literal Section 4.5 data (both bases at
+//! `Status::Diverged` whose reason names the arm at its singularity — the literal Section 4.5 data (both bases at
 //! the origin) ends so, with the master stretched out (SCENARIOS.md, "Not given").
 
 use nalgebra::DMatrix;
-use netrobots_dde::{
-    ChannelKind, DelayModel, Divergence, History, Integrator, Layout, Params, StepOutcome,
-};
+use netrobots_dde::{ChannelKind, DelayModel, History, Integrator, Layout, Params, StepOutcome};
 
 use netrobots_experiment::spec::HistorySpec;
 
 use crate::error::TeleopError;
 use crate::gains::{GainReport, check_gains};
 use crate::scenario::{ArmConfig, Environment, HumanModel, TeleopScenario, check_spd, check_vec};
+use netrobots_experiment::Status;
+
 use crate::subtask::SubTaskSet;
 use crate::system::{Arm, Diag, TeleopSystem};
 
-/// Which arm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ArmRole {
-    /// Arm 1, moved by the human.
-    Master,
-    /// Arm 2, in the remote environment.
-    Slave,
-}
-
-/// Why a run stopped early.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum TeleopDivergence {
-    /// An arm reached (numerically) a kinematic singularity: its manipulability fell below
-    /// [`TeleopScenario::min_manipulability`].
-    Singular {
-        /// The arm.
-        arm: ArmRole,
-        /// Its manipulability at the stop.
-        manipulability: f64,
-    },
-    /// The integrator saw a non-finite or too large state.
-    Integrator(Divergence),
-    /// A control or force signal became non-finite.
-    NonFinite,
-}
-
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum TeleopStatus {
-    /// Reached `t_final_secs`.
-    Finished,
-    /// Stopped at `t_secs`.
-    Diverged {
-        /// Time of the stop, seconds.
-        t_secs: f64,
-        /// Why.
-        reason: TeleopDivergence,
-    },
-}
+/// The reason of a stop on a non-finite control or force signal.
+const NON_FINITE: &str = "a control or force signal became non-finite";
 
 /// A recorded vector signal: one row of `dim` values per sample, row-major.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -168,7 +131,7 @@ pub struct TeleopResult {
     /// Storage functionals.
     pub storage: StorageSeries,
     /// How the run ended.
-    pub status: TeleopStatus,
+    pub status: Status,
     /// Gain checks of Theorems 4.2/4.3 and (4.29).
     pub gains: GainReport,
     /// Gain warnings and events of the run (singular stop, a protected point inside `r`).
@@ -257,7 +220,7 @@ pub struct TeleopSim {
     record_every: usize,
     min_manip: f64,
     warn_manip: f64,
-    done: Option<TeleopStatus>,
+    done: Option<Status>,
     warned_clearance: bool,
     warned_manip: [bool; 2],
 }
@@ -441,7 +404,7 @@ impl TeleopSim {
                 thm_4_2: Vec::with_capacity(cap),
                 thm_4_3: Vec::with_capacity(cap),
             },
-            status: TeleopStatus::Finished,
+            status: Status::Finished,
             warnings: gains.warnings.clone(),
             gains,
         };
@@ -494,38 +457,30 @@ impl TeleopSim {
     }
 
     /// Whether a status has been reached.
-    pub fn status(&self) -> Option<TeleopStatus> {
-        self.done
+    pub fn status(&self) -> Option<&Status> {
+        self.done.as_ref()
     }
 
-    fn check(&self, t: f64) -> Option<TeleopStatus> {
+    /// The stop, if any, at `t`: an arm at (numerically) a kinematic singularity (its
+    /// manipulability below `min_manipulability`), or a non-finite control or force signal.
+    /// (The reason's text is the only allocation, once, at the stop.)
+    fn check(&self, t: f64) -> Option<Status> {
+        let stop = |reason: String| Some(Status::Diverged { t_secs: t, reason });
         for (i, a) in self.sys.arms.iter().enumerate() {
             if a.manip < self.min_manip {
-                let arm = if i == 0 {
-                    ArmRole::Master
-                } else {
-                    ArmRole::Slave
-                };
-                return Some(TeleopStatus::Diverged {
-                    t_secs: t,
-                    reason: TeleopDivergence::Singular {
-                        arm,
-                        manipulability: a.manip,
-                    },
-                });
+                let arm = if i == 0 { "master" } else { "slave" };
+                return stop(format!(
+                    "{arm} reached its kinematic singularity: manipulability {:.4e} < \
+                     teleop.min_manipulability",
+                    a.manip
+                ));
             }
             if !a.manip.is_finite() || a.tau.iter().any(|x| !x.is_finite()) {
-                return Some(TeleopStatus::Diverged {
-                    t_secs: t,
-                    reason: TeleopDivergence::NonFinite,
-                });
+                return stop(NON_FINITE.into());
             }
         }
         if self.sys.diag.v.iter().any(|x| !x.is_finite()) {
-            return Some(TeleopStatus::Diverged {
-                t_secs: t,
-                reason: TeleopDivergence::NonFinite,
-            });
+            return stop(NON_FINITE.into());
         }
         None
     }
@@ -593,22 +548,22 @@ impl TeleopSim {
 
     /// Advances one step. Returns the status once the run is over (then further calls return
     /// it again). Never allocates (except the one-time text of a clearance warning).
-    pub fn step(&mut self) -> Result<Option<TeleopStatus>, TeleopError> {
-        if let Some(st) = self.done {
-            return Ok(Some(st));
+    pub fn step(&mut self) -> Result<Option<Status>, TeleopError> {
+        if let Some(st) = &self.done {
+            return Ok(Some(st.clone()));
         }
         let outcome = self.integ.step(&mut self.sys)?;
         let t = self.integ.time_secs();
         if let Some(st) = self.check(t) {
             self.done = Some(st);
-            return Ok(self.done);
+            return Ok(self.done.clone());
         }
         if let StepOutcome::Done(netrobots_dde::Status::Diverged { t_secs, reason }) = outcome {
-            self.done = Some(TeleopStatus::Diverged {
+            self.done = Some(Status::Diverged {
                 t_secs,
-                reason: TeleopDivergence::Integrator(reason),
+                reason: format!("integrator: {reason}"),
             });
-            return Ok(self.done);
+            return Ok(self.done.clone());
         }
         let k = (t / self.dt).round();
         let regular = (t - k * self.dt).abs() <= 1e-9 * self.dt;
@@ -617,9 +572,9 @@ impl TeleopSim {
             self.record(t);
         }
         if let StepOutcome::Done(_) = outcome {
-            self.done = Some(TeleopStatus::Finished);
+            self.done = Some(Status::Finished);
         }
-        Ok(self.done)
+        Ok(self.done.clone())
     }
 
     /// Runs to the end and returns the result.
@@ -629,12 +584,12 @@ impl TeleopSim {
                 break st;
             }
         };
-        self.res.status = st;
-        if let TeleopStatus::Diverged { t_secs, reason } = st {
+        if let Status::Diverged { t_secs, reason } = &st {
             self.res
                 .warnings
-                .push(format!("run stopped at t = {t_secs:.3} s: {reason:?}"));
+                .push(format!("run stopped at t = {t_secs:.3} s: {reason}"));
         }
+        self.res.status = st;
         Ok(self.res)
     }
 }

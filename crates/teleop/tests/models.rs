@@ -212,7 +212,7 @@ fn redundant_master_with_time_varying_delays_tracks() {
     };
     sc.delay_master_to_slave = Delay::sinusoid(0.3, 0.1, 2.0, 0.0).unwrap();
     let res = run(sc).unwrap();
-    assert_eq!(res.status, TeleopStatus::Finished);
+    assert_eq!(res.status, Status::Finished);
     let n = res.t_secs.len() - 1;
     println!(
         "redundant master: |e1| {:.3e} -> {:.3e}, q13(12) = {:.4}",

@@ -85,7 +85,7 @@ fn steps_do_not_allocate() {
     }
     let n = COUNT.with(Cell::get);
     let res = sim.run().unwrap();
-    assert_eq!(res.status, TeleopStatus::Finished);
+    assert_eq!(res.status, Status::Finished);
     assert!(res.warnings.is_empty(), "{:?}", res.warnings);
     println!(
         "{steps} steps, {} samples, {n} allocations",

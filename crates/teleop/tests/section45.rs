@@ -74,7 +74,7 @@ fn central_rate(v: &[f64], t: &[f64], i: usize) -> f64 {
 #[test]
 fn damping_adaptive_tracks_and_storage_stays_below_initial() {
     let res = run(preset("ch4.teleop_damping", Uncertainty::Printed, 40.0)).unwrap();
-    assert_eq!(res.status, TeleopStatus::Finished);
+    assert_eq!(res.status, Status::Finished);
     assert!(all_finite(&res));
     let n = last(&res);
     for (name, s) in [
@@ -119,7 +119,7 @@ fn free_motion_storage_never_increases_and_dissipates_as_4_15() {
     let mut sc = preset("ch4.teleop_damping", Uncertainty::Printed, 15.0);
     sc.human = HumanModel::None;
     let res = run(sc).unwrap();
-    assert_eq!(res.status, TeleopStatus::Finished);
+    assert_eq!(res.status, Status::Finished);
     let v = &res.storage.thm_4_1;
     let v0 = v[0];
     let worst_rise = v.windows(2).map(|w| w[1] - w[0]).fold(f64::MIN, f64::max);
@@ -158,7 +158,7 @@ fn joint_range_after(res: &TeleopResult, j: usize, t0: f64) -> (f64, f64) {
 #[test]
 fn joint_limits_hold_after_transient_and_tracking_converges() {
     let res = run(preset("ch4.teleop_joint_limits", Uncertainty::Known, 20.0)).unwrap();
-    assert_eq!(res.status, TeleopStatus::Finished);
+    assert_eq!(res.status, Status::Finished);
     let n = last(&res);
     let (a0, b0) = joint_range_after(&res, 0, 5.0);
     let (a1, b1) = joint_range_after(&res, 1, 5.0);
@@ -235,8 +235,8 @@ fn obstacle_avoidance_keeps_points_outside_r_and_without_one_enters() {
     }
     let on = run(preset("ch4.teleop_obstacle", Uncertainty::Known, 50.0)).unwrap();
     let off = run(preset("ch4.teleop_obstacle_off", Uncertainty::Known, 50.0)).unwrap();
-    assert_eq!(on.status, TeleopStatus::Finished);
-    assert_eq!(off.status, TeleopStatus::Finished);
+    assert_eq!(on.status, Status::Finished);
+    assert_eq!(off.status, Status::Finished);
     let (c_on, t_on) = min_clearance(&on);
     let (c_off, t_off) = min_clearance(&off);
     println!(
@@ -272,8 +272,8 @@ fn wall_contact_reflects_force_and_singularity_avoidance_raises_manipulability()
     ));
     sc.slave.subtasks.clear();
     let off = run(sc).unwrap();
-    assert_eq!(on.status, TeleopStatus::Finished);
-    assert_eq!(off.status, TeleopStatus::Finished);
+    assert_eq!(on.status, Status::Finished);
+    assert_eq!(off.status, Status::Finished);
     assert!(all_finite(&on) && all_finite(&off));
     let contact = on
         .t_secs
@@ -454,16 +454,20 @@ fn literal_bases_are_reported_as_driving_the_master_to_its_singularity() {
     sc.min_manipulability = 0.05;
     let res = run(sc).unwrap();
     println!("pulled out of reach: {:?}", res.status);
-    match res.status {
-        TeleopStatus::Diverged {
-            t_secs,
-            reason:
-                TeleopDivergence::Singular {
-                    arm: ArmRole::Master,
-                    manipulability,
-                },
-        } => {
-            assert!(manipulability < 0.05 && t_secs > 0.0 && t_secs < 10.0);
+    match &res.status {
+        Status::Diverged { t_secs, reason } => {
+            assert!(
+                reason.starts_with("master reached its kinematic singularity"),
+                "{reason}"
+            );
+            // the manipulability at the stop is below the 0.05 threshold
+            let w: f64 = reason
+                .split("manipulability ")
+                .nth(1)
+                .and_then(|s| s.split(' ').next())
+                .and_then(|s| s.parse().ok())
+                .expect("the reason gives the manipulability");
+            assert!(w < 0.05 && *t_secs > 0.0 && *t_secs < 10.0);
         }
         other => panic!("expected a master singularity, got {other:?}"),
     }

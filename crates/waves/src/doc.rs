@@ -54,10 +54,7 @@ use netrobots_experiment::model::{build_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
 use netrobots_experiment::{Experiment, Kind, Run, Signal, SimError, Status, Stepper, show_vec};
 
-use crate::{
-    Architecture, Bounds, DivergenceReason, RunStatus as SetpointStatus, SetpointResult,
-    SetpointScenario, WaveRun, WavesError,
-};
+use crate::{Architecture, Bounds, SetpointResult, SetpointScenario, WaveRun, WavesError};
 
 fn default_divergence_limit() -> f64 {
     1e3
@@ -503,14 +500,7 @@ impl Stepper for SetpointRun<'_> {
     }
 
     fn step(&mut self) -> Result<Option<Status>, SimError> {
-        Ok(match self.run.step().map_err(waves_fault)? {
-            None => None,
-            Some(SetpointStatus::Finished) => Some(Status::Finished),
-            Some(SetpointStatus::Diverged { t_secs, reason }) => Some(Status::Diverged {
-                t_secs,
-                reason: divergence_text(&reason),
-            }),
-        })
+        self.run.step().map_err(waves_fault)
     }
 
     /// Signals: robot 0's `q`, `qd`, `tau` (τ_s applied to it); of the run (the controller and
@@ -531,7 +521,7 @@ impl Stepper for SetpointRun<'_> {
         let steps = self.run.steps_taken();
         let stopped_at_secs = self.run.time_secs();
         // The physics' own status is not used: `status` says how the run ended.
-        let r = self.run.finish(SetpointStatus::Finished);
+        let r = self.run.finish(Status::Finished);
         let metrics = metrics(plan, &r);
         let sc = &plan.scenario;
         let (ns, n) = (r.len(), r.dof);
@@ -669,21 +659,6 @@ fn bounds_json(b: &Bounds) -> serde_json::Value {
         "predicted_final_offset": b.predicted_final_offset,
         "violations": b.violations,
     })
-}
-
-/// Why a set-point run stopped early, in words (`"|qdot_2| = 1.2e3 rad/s exceeded
-/// divergence_limit"`).
-pub fn divergence_text(reason: &DivergenceReason) -> String {
-    match reason {
-        DivergenceReason::LimitExceeded { what, joint, value } => {
-            let unit = if *what == "q" { "rad" } else { "rad/s" };
-            format!(
-                "|{what}_{joint}| = {:.4e} {unit} exceeded divergence_limit",
-                value.abs()
-            )
-        }
-        DivergenceReason::Integrator(d) => format!("integrator: {d}"),
-    }
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! Every mistake in a [`crate::SetpointScenario`] is reported with the name of the offending field
 //! as spelled in the struct (`k2`, `q_d`, `external_torque.times_secs`, …), so a binding layer
 //! can map it to the argument the user typed. Instability of the closed loop is **not** an
-//! error: it is a [`crate::RunStatus::Diverged`] in the result.
+//! error: it is a [`crate::Status::Diverged`] in the result.
 
 use netrobots_dde::DdeError;
 use thiserror::Error;

@@ -13,7 +13,7 @@
 //! A [`SetpointScenario`] runs ([`SetpointScenario::run`]) into a [`SetpointResult`]: the
 //! recorded `q, q̇, x_c, τ_s, u_c, y_c`, the four waves, the storage functional of the theorem
 //! ((5.6)/(5.7), (5.26), Theorem 5.3's) with the channel energy and the dissipation integrals of
-//! (5.8), a [`RunStatus`] (`Finished` or `Diverged { t_secs, .. }`) and the [`Bounds`]
+//! (5.8), a [`Status`] (`Finished` or `Diverged { t_secs, reason }`) and the [`Bounds`]
 //! (`K2 < K1/T_M`, `K2 < (K1 + B_n)/T_M`, (5.24), the offset predicted by (5.22), the round trip
 //! `max T2(t) + T1(t − T2(t))`).
 //!
@@ -21,7 +21,7 @@
 //! `python/netrobots/presets/` (their only copy), read with [`doc`]:
 //!
 //! ```
-//! use netrobots_waves::{doc::validate_setpoint_value, RunStatus};
+//! use netrobots_waves::{doc::validate_setpoint_value, Status};
 //! let text = include_str!(concat!(
 //!     env!("CARGO_MANIFEST_DIR"),
 //!     "/../../python/netrobots/presets/ch5.scattering.toml"
@@ -30,7 +30,7 @@
 //! s.t_final_secs = 2.0;
 //! s.dt_secs = 2e-3;
 //! let r = s.run()?;
-//! assert_eq!(r.status, RunStatus::Finished);
+//! assert_eq!(r.status, Status::Finished);
 //! // Theorem 5.1: the storage only decreases, by ∫ K1 |u_c|² (5.8).
 //! let last = r.len() - 1;
 //! assert!(r.storage.balance(last).abs() < 1e-6 * r.storage.dissipated_control[last]);
@@ -57,5 +57,6 @@ mod system;
 
 pub use bounds::Bounds;
 pub use error::WavesError;
-pub use run::{DivergenceReason, RunStatus, SetpointResult, StorageTrace, WaveRun};
+pub use netrobots_experiment::Status;
+pub use run::{SetpointResult, StorageTrace, WaveRun};
 pub use scenario::{Architecture, ExternalTorque, SetpointScenario};

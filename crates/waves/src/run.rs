@@ -10,53 +10,16 @@
 //! right limits. (Section 5.5 says the control torque reaches the robot after `T1 + T2`; with
 //! (5.4)/(5.5) and zero history it arrives at `T2`, because the controller's `K2 (x_c − q_d)`
 //! makes `z2(0) ≠ 0`: `tests/causality.rs`.) Instability is a status, never a panic: the run stops as
-//! [`RunStatus::Diverged`] when `|q_i|` or `|q̇_i|` passes the scenario's `divergence_limit`
+//! `Status::Diverged` when `|q_i|` or `|q̇_i|` passes the scenario's `divergence_limit`
 //! or a value becomes non-finite.
 
-use netrobots_dde::{Divergence, Integrator, Params, Status, StepOutcome};
+use netrobots_dde::{Integrator, Params, StepOutcome};
+use netrobots_experiment::Status;
 
 use crate::bounds::Bounds;
 use crate::error::WavesError;
 use crate::scenario::SetpointScenario;
 use crate::system::{MON_BLOCKS, ST_DC, ST_DN, ST_E1, ST_E2, ST_SCALARS, ST_WE, WaveSystem};
-
-/// Why a run stopped early.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum DivergenceReason {
-    /// `|q_i|` (`what = "q"`, rad) or `|q̇_i|` (`what = "qdot"`, rad/s) exceeded the
-    /// scenario's `divergence_limit`.
-    LimitExceeded {
-        /// `"q"` or `"qdot"`.
-        what: &'static str,
-        /// Joint index.
-        joint: usize,
-        /// The offending value.
-        value: f64,
-    },
-    /// The integrator saw a non-finite state or channel.
-    Integrator(Divergence),
-}
-
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum RunStatus {
-    /// Reached `t_final_secs`.
-    Finished,
-    /// Stopped at `t_secs` (instability).
-    Diverged {
-        /// Time of the node where it was seen, seconds.
-        t_secs: f64,
-        /// What was seen.
-        reason: DivergenceReason,
-    },
-}
-
-impl RunStatus {
-    /// Whether the run stopped early.
-    pub fn is_diverged(&self) -> bool {
-        matches!(self, Self::Diverged { .. })
-    }
-}
 
 /// The storage functional along the run, one entry per recorded sample.
 ///
@@ -123,7 +86,7 @@ pub struct SetpointResult {
     /// Storage functional and its budget.
     pub storage: StorageTrace,
     /// How the run ended.
-    pub status: RunStatus,
+    pub status: Status,
     /// The sufficient conditions and predictions for this scenario.
     pub bounds: Bounds,
     /// Number of breaking points the integrator landed on (scheduled up to `t_final`).
@@ -255,7 +218,7 @@ impl WaveRun<'_> {
 
     /// One integration step; the status once the run has ended (finished, or diverged past
     /// the scenario's `divergence_limit` or to a non-finite value).
-    pub fn step(&mut self) -> Result<Option<RunStatus>, WavesError> {
+    pub fn step(&mut self) -> Result<Option<Status>, WavesError> {
         let n = self.sys.n;
         let outcome = self.integ.step(&mut self.sys)?;
         let x = self.integ.state();
@@ -263,28 +226,35 @@ impl WaveRun<'_> {
         let over = (0..2 * n).find(|&k| x[k].is_nan() || x[k].abs() > limit);
         if let Some(k) = over {
             if x[k].is_finite() {
-                return Ok(Some(RunStatus::Diverged {
+                let (what, unit) = if k < n {
+                    ("q", "rad")
+                } else {
+                    ("qdot", "rad/s")
+                };
+                return Ok(Some(Status::Diverged {
                     t_secs: self.integ.time_secs(),
-                    reason: DivergenceReason::LimitExceeded {
-                        what: if k < n { "q" } else { "qdot" },
-                        joint: k % n,
-                        value: x[k],
-                    },
+                    reason: format!(
+                        "|{what}_{}| = {:.4e} {unit} exceeded divergence_limit",
+                        k % n,
+                        x[k].abs()
+                    ),
                 }));
             }
         }
         Ok(match outcome {
             StepOutcome::Continue => None,
-            StepOutcome::Done(Status::Finished) => Some(RunStatus::Finished),
-            StepOutcome::Done(Status::Diverged { t_secs, reason }) => Some(RunStatus::Diverged {
-                t_secs,
-                reason: DivergenceReason::Integrator(reason),
-            }),
+            StepOutcome::Done(netrobots_dde::Status::Finished) => Some(Status::Finished),
+            StepOutcome::Done(netrobots_dde::Status::Diverged { t_secs, reason }) => {
+                Some(Status::Diverged {
+                    t_secs,
+                    reason: format!("integrator: {reason}"),
+                })
+            }
         })
     }
 
     /// What was recorded, ending with `status`.
-    pub fn finish(self, status: RunStatus) -> SetpointResult {
+    pub fn finish(self, status: Status) -> SetpointResult {
         let n = self.sys.n;
         let [up_off, down_off, mon_off] = self.offsets;
         let integ = self.integ;

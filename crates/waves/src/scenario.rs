@@ -137,7 +137,7 @@ impl ExternalTorque {
 /// use std::sync::Arc;
 /// use netrobots_dde::Delay;
 /// use netrobots_dynamics::{Omni, OmniParams};
-/// use netrobots_waves::{Architecture, RunStatus, SetpointScenario};
+/// use netrobots_waves::{Architecture, Status, SetpointScenario};
 /// let omni = Arc::new(Omni::new(OmniParams::default()).unwrap());
 /// let (t1, t2) = (Delay::constant(0.3).unwrap(), Delay::constant(0.2).unwrap());
 /// let (k1, k2) = (vec![40.0; 3], vec![400.0, 600.0, 600.0]);
@@ -146,7 +146,7 @@ impl ExternalTorque {
 /// s.t_final_secs = 1.0;
 /// s.dt_secs = 2e-3;
 /// let r = s.run().unwrap();
-/// assert_eq!(r.status, RunStatus::Finished);
+/// assert_eq!(r.status, Status::Finished);
 /// assert_eq!(s.architecture, Architecture::Scattering);
 /// assert!((r.bounds.round_trip_secs - 0.5).abs() < 1e-12);
 /// ```
@@ -189,7 +189,7 @@ pub struct SetpointScenario {
     pub t_final_secs: f64,
     /// Record every `record_every` steps (and the last node), ≥ 1.
     pub record_every: usize,
-    /// The run is reported [`crate::RunStatus::Diverged`] when some `|q_i|` (rad) or `|q̇_i|`
+    /// The run is reported [`crate::Status::Diverged`] when some `|q_i|` (rad) or `|q̇_i|`
     /// (rad/s) exceeds this. Default of the presets `1e3`.
     pub divergence_limit: f64,
 }

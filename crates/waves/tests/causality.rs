@@ -5,7 +5,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use netrobots_waves::RunStatus;
+use netrobots_waves::Status;
 
 mod common;
 use common::preset;
@@ -16,7 +16,7 @@ fn scattering_signals_switch_on_at_t2_and_t1_plus_t2() {
     s.t_final_secs = 0.8;
     s.record_every = 1;
     let r = s.run().unwrap();
-    assert_eq!(r.status, RunStatus::Finished);
+    assert_eq!(r.status, Status::Finished);
     let (t1, t2) = (0.3, 0.2);
     for i in 0..r.len() {
         let t = r.t_secs[i];

@@ -7,7 +7,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use netrobots_waves::{Architecture, Bounds, RunStatus, SetpointResult, SetpointScenario};
+use netrobots_waves::{Architecture, Bounds, SetpointResult, SetpointScenario, Status};
 
 mod common;
 use common::preset;
@@ -28,7 +28,7 @@ fn direct_diverges_while_scattering_with_the_same_gains_converges() {
     assert_eq!(direct.k2, scat.k2);
     let rd = direct.run().unwrap();
     eprintln!("ch5.direct: {:?}", rd.status);
-    let RunStatus::Diverged { t_secs, .. } = rd.status else {
+    let Status::Diverged { t_secs, .. } = rd.status else {
         panic!("direct transmission must diverge, got {:?}", rd.status)
     };
     assert!(t_secs < 5.0);
@@ -43,7 +43,7 @@ fn direct_diverges_while_scattering_with_the_same_gains_converges() {
         rs.status,
         rs.max_error_after(&scat.q_d, 20.0)
     );
-    assert_eq!(rs.status, RunStatus::Finished);
+    assert_eq!(rs.status, Status::Finished);
     assert!(err < 1e-3, "{err}");
 }
 
@@ -76,7 +76,7 @@ fn initial_controller_offset_gives_the_final_q_of_5_22() {
         r.final_q(),
         r.row(&r.x_c, r.len() - 1)
     );
-    assert_eq!(r.status, RunStatus::Finished);
+    assert_eq!(r.status, Status::Finished);
     assert!(dev < 1e-4, "{dev}");
     // and x_c -> q_d (Theorem 5.1, claim 2)
     let xc = r.row(&r.x_c, r.len() - 1);
@@ -87,7 +87,7 @@ fn initial_controller_offset_gives_the_final_q_of_5_22() {
 fn rate_scaled_stays_bounded_but_misses_the_set_point_position_feedback_regulates() {
     let scaled = preset("ch5.scaled");
     let r = scaled.run().unwrap();
-    assert_eq!(r.status, RunStatus::Finished);
+    assert_eq!(r.status, Status::Finished);
     let b = &r.bounds;
     // (5.24) for (5.40): max Ṫ = 0.1 · 2π/3, d_max = sqrt(1 − 0.2094) = 0.889 > 0.8.
     assert!((b.max_rate[0] - 0.2 * std::f64::consts::PI / 3.0).abs() < 1e-12);
@@ -105,7 +105,7 @@ fn rate_scaled_stays_bounded_but_misses_the_set_point_position_feedback_regulate
     );
     assert!(max_dev < 1.0, "bounded");
     assert!(err_scaled > 1e-2 && err_scaled > 100.0 * err_pf);
-    assert_eq!(rp.status, RunStatus::Finished);
+    assert_eq!(rp.status, Status::Finished);
     assert!(err_pf < 1e-3);
 }
 
@@ -119,7 +119,7 @@ fn position_feedback_fast_regulates_with_the_chosen_natural_damping() {
         "ch5.position_feedback_fast (B_n = {:?}): {:?}, final error {err:.3e}, {} breaking points",
         s.b_n, r.status, r.breaking_points
     );
-    assert_eq!(r.status, RunStatus::Finished);
+    assert_eq!(r.status, Status::Finished);
     assert!(err < 1e-3);
     // The chosen B_n is below what Corollary 5.1 asks: the bound is reported as violated.
     assert!(!r.bounds.violations.is_empty());
@@ -182,7 +182,7 @@ fn theorem_5_3_within_its_bound_needs_no_natural_damping() {
         r.status
     );
     assert!(r.bounds.violations.is_empty(), "{:?}", r.bounds.violations);
-    assert_eq!(r.status, RunStatus::Finished);
+    assert_eq!(r.status, Status::Finished);
     assert!(err < 1e-3);
 }
 

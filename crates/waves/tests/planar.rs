@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use netrobots_dde::Delay;
 use netrobots_dynamics::{PlanarArm, PlanarArmParams};
-use netrobots_waves::{Architecture, RunStatus, SetpointScenario};
+use netrobots_waves::{Architecture, SetpointScenario, Status};
 
 fn arm() -> Arc<PlanarArm> {
     Arc::new(
@@ -51,7 +51,7 @@ fn planar_arm_scattering_keeps_the_balance_and_converges() {
         "planar scattering: {:?}, final error {err:.3e}, relative residual {rel:.3e}",
         r.status
     );
-    assert_eq!(r.status, RunStatus::Finished);
+    assert_eq!(r.status, Status::Finished);
     assert!(rel < 1e-4); // 1.7e-5 at dt = 2 ms, 9.3e-7 at 1 ms (fourth order)
     assert!(err < 1e-3);
 }
@@ -67,7 +67,7 @@ fn planar_arm_position_feedback_within_theorem_5_3() {
         r.status, r.bounds.t_m_secs
     );
     assert!(r.bounds.violations.is_empty(), "{:?}", r.bounds.violations);
-    assert_eq!(r.status, RunStatus::Finished);
+    assert_eq!(r.status, Status::Finished);
     assert!(err < 1e-3);
 }
 

@@ -3,7 +3,7 @@
 //! jumps; (5.26) of Theorem 5.2 never increases; with an external torque the supply
 //! `∫ τ_eᵀ q̇` enters the balance.
 
-use netrobots_waves::{ExternalTorque, RunStatus, SetpointResult, SetpointScenario};
+use netrobots_waves::{ExternalTorque, SetpointResult, SetpointScenario, Status};
 
 mod common;
 use common::preset;
@@ -35,7 +35,7 @@ fn theorem_5_1_storage_decreases_by_the_dissipation_of_5_8() {
     let mut res = Vec::new();
     for dt in [1e-3, 5e-4] {
         let r = thm_5_1(dt).run().unwrap();
-        assert_eq!(r.status, RunStatus::Finished);
+        assert_eq!(r.status, Status::Finished);
         let rel = relative_residual(&r);
         let inc = max_increase(&r);
         let last = r.len() - 1;
@@ -91,7 +91,7 @@ fn theorem_5_2_storage_never_increases() {
              {inc:.3e}, balance S(T) − S(0) + ∫K1|u_c|² = {bal:.4} (≤ 0: the scaling dissipates)",
             r.storage.total[0], r.storage.total[last]
         );
-        assert_eq!(r.status, RunStatus::Finished);
+        assert_eq!(r.status, Status::Finished);
         assert!(
             inc <= 1e-9 * r.storage.total[0],
             "{name}: S increased by {inc}"
