@@ -48,43 +48,16 @@ def _plt() -> Any:
     return plt
 
 
-# --- reading a result (the one Result of every chapter; older per-chapter classes too) ------
+# --- reading a result (the one Result of every chapter) ---------------------------------------
 
 
 def _kind(r: Any) -> str:
-    kind = getattr(r, "kind", None)
-    if isinstance(kind, str):
-        return kind
-    if type(r).__name__ == "SetpointResult":
-        return "setpoint"
-    return "teleop" if "teleop" in r.scenario.to_dict() else "network"
-
-
-def _new(r: Any) -> bool:
-    return isinstance(getattr(r, "kind", None), str)
-
-
-# the older classes' names: (new name, robot) -> old name
-_OLD_NAMES = {
-    ("setpoint", "storage", None): "total", ("setpoint", "storage.channel", None): "channel",
-    ("setpoint", "storage.dissipated_control", None): "dissipated_control",
-    ("teleop", "X", 0): "x1", ("teleop", "X", 1): "x2", ("teleop", "q", 0): "q1", ("teleop", "q", 1): "q2",
-    ("teleop", "e", 0): "e1", ("teleop", "e", 1): "e2", ("teleop", "ed", 0): "ed1", ("teleop", "ed", 1): "ed2",
-    ("teleop", "F", 0): "f1", ("teleop", "F", 1): "f2",
-    ("teleop", "manipulability", 0): "manipulability_master", ("teleop", "manipulability", 1): "manipulability_slave",
-    ("teleop", "min_clearance", 1): "min_clearance",
-}  # fmt: skip
+    return str(r.kind)
 
 
 def _sig(r: Any, name: str, robot: int | None = None) -> np.ndarray:
-    """``r.signal(name, robot)`` of the one Result; the same signal of an older class."""
-    if _new(r):
-        return np.asarray(r.signal(name, robot=robot))
-    kind = _kind(r)
-    old = _OLD_NAMES.get((kind, name, robot), name)
-    if kind == "network" and robot is not None:
-        return np.asarray(r.signal(old, robot=robot))
-    return np.asarray(r.signal(old))
+    """``r.signal(name, robot)`` as an array."""
+    return np.asarray(r.signal(name, robot=robot))
 
 
 def _per_robot(r: Any, name: str) -> list[np.ndarray]:
@@ -511,7 +484,7 @@ def _setpoint_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "storage.png", saved)
 
 
-# --- Chapter 4: teleoperation (netrobots._teleop.TeleopResult) ----------------------------------
+# --- Chapter 4: teleoperation ---------------------------------------------------------------------
 
 
 def _teleop_links(r: Any, robot: int, q: np.ndarray) -> np.ndarray:
