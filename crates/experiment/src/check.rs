@@ -95,7 +95,9 @@ pub fn time_span(t_final: f64, dt: f64, record_every: u64) -> Result<f64, SimErr
         return Err(SimError::invalid(
             "dt",
             dt,
-            format!("t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}"),
+            format!(
+                "t_final / dt = {steps:.3e} steps exceeds the limit {MAX_STEPS:.0e}: a shorter t_final or a larger dt"
+            ),
         ));
     }
     if record_every == 0 {
