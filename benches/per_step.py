@@ -51,8 +51,7 @@ def main() -> int:
             pys.append(time.perf_counter() - start)
             walls.append(res.wall_time)
         dt, t_final = float(data["dt"]), float(data["t_final"])
-        raw = getattr(res, "_raw", {})
-        steps = int(raw.get("steps") or round(t_final / dt))
+        steps = res.steps
         robots = int(res.n_robots)
         wall = statistics.median(walls)
         status = "" if res.status == "finished" else f"  ({res.status})"
