@@ -108,6 +108,7 @@ def _progress_bar(scenario: netrobots.Scenario, quiet: bool) -> Any:
 
 
 def _write_run(out: Path, scenario: netrobots.Scenario, result: Any, plots: list[Path]) -> None:
+    """result.npz, scenario.toml, metrics.json."""
     result.save_npz(str(out / "result.npz"))
     scenario.to_toml(out / "scenario.toml")
     summary = {

@@ -248,9 +248,11 @@ class Result:
         return out
 
     def save_npz(self, path: str | os.PathLike[str]) -> None:
-        """Write ``to_dict()`` to a compressed ``.npz`` file."""
+        """Write ``to_dict()`` to an ``.npz`` file (``numpy.load`` reads it). Uncompressed:
+        recorded floats deflate by only about a tenth (110 of 120 MB for 1 000 arms over 5 s)
+        while deflating them takes seconds."""
         try:
-            np.savez_compressed(path, **self.to_dict())
+            np.savez(path, **self.to_dict())
         except OSError as err:
             raise InvalidInput(path=os.fspath(path), value="(result)",
                                reason=f"cannot write the result: {err.strerror or err}") from None  # fmt: skip

@@ -547,7 +547,13 @@ class _TomlEditor:
 
     def edit(self, text: str, data: dict[str, Any]) -> str | None:
         """``text`` edited to hold ``data``; None when the edited text would not read back as
-        ``data`` (then the caller writes the data afresh)."""
+        ``data`` (then the caller writes the data afresh). Text that still holds ``data`` is
+        returned as it is, without the (slow, for large files) tomlkit round trip."""
+        try:
+            if _same(tomllib.loads(text), data):
+                return text
+        except Exception:  # noqa: BLE001 - not plain TOML any more: edit it below
+            pass
         try:
             doc = self._tk.parse(text)
             self._table(doc, data, inline=False)

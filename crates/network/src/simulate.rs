@@ -164,8 +164,7 @@ impl Stepper for NetworkRun<'_> {
                     Some(o) => theta_hat.extend_from_slice(&xs[o..o + p]),
                     None => theta_hat.extend_from_slice(&rp.theta0),
                 }
-                let xs = xs.to_vec();
-                net.signal_at(i, t[s], &xs, &mut signal[s * k..(s + 1) * k]);
+                net.signal_at(i, t[s], xs, &mut signal[s * k..(s + 1) * k]);
             }
             outputs.push(match plan.space {
                 Space::Joint => (q.clone(), n),
