@@ -457,16 +457,12 @@ def _run_chunk(base: dict[str, Any], runs: list[list[tuple[str, Any]]], indices:
 
 
 def _status(raw: Mapping[str, Any]) -> tuple[str, str]:
-    """(status word, reason): the engine's status is one of STATUSES with the message in
-    ``reason``; an older engine wrote ``"invalid: message"`` into the status itself."""
+    """(status word, reason) of a native outcome: the status is one of STATUSES, the message
+    in ``reason``."""
     status = str(raw["status"])
-    reason = "" if raw.get("reason") is None else str(raw["reason"])
-    word, sep, rest = status.partition(":")
-    if sep and word in STATUSES:
-        status, reason = word, reason or rest.strip()
-    if status not in STATUSES:  # pragma: no cover - an engine that knows another word
-        status, reason = "error", f"unknown status {status!r}" + (f": {reason}" if reason else "")
-    return status, reason
+    if status not in STATUSES:  # pragma: no cover - a native bug
+        raise NetRobotsError(f"sweep_chunk returned the status {status!r}")
+    return status, "" if raw.get("reason") is None else str(raw["reason"])
 
 
 def _rows(plan: _Plan, indices: Sequence[int], raw: Sequence[Mapping[str, Any]],
