@@ -1,0 +1,84 @@
+"""Instructions per robot per integration step of each preset, from valgrind's callgrind.
+
+Wall times move with the machine's load; instruction counts do not. Each preset is run twice
+under ``valgrind --tool=callgrind`` in a fresh interpreter, shortened to two run lengths; the
+difference of the two totals over the difference of their step counts excludes everything paid
+once (interpreter start, imports, validation, building the system, collecting the result)::
+
+    python3 benches/callgrind_presets.py [--presets ch2.planar5_sync_delay,ch5.position_feedback]
+                                         [--short 5] [--long 15]
+
+The runs must be long enough for the cost per step to settle: Chapter 5's first second lands
+many shortened steps on the waves' breaking points (0.2 s against 0.6 s even gives a negative
+difference). What stays uncertain is the start of the interpreter (its allocations move with
+the address layout, about a million instructions from run to run), divided by the steps
+between the two lengths: about 1 % with the defaults.
+
+Needs valgrind (``apt-get install valgrind``) and the package installed with its release build
+(``pip install .``): an editable debug build counts something else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import netrobots
+
+DEFAULT = "ch2.planar5_sync_delay,ch3.planar4_tv,ch4.teleop_damping,ch5.position_feedback"
+
+DRIVER = """
+import sys, netrobots
+res = netrobots.simulate(netrobots.preset(sys.argv[1]).set("t_final", float(sys.argv[2])))
+print(res.steps, res.n_robots, res.status)
+"""
+
+
+def counted(name: str, t_final: float, workdir: Path) -> tuple[int, int, int]:
+    """(instructions, steps, robots) of one run of ``name`` shortened to ``t_final``."""
+    out = workdir / f"{name}.{t_final}.callgrind"
+    driver = workdir / "driver.py"
+    driver.write_text(DRIVER, encoding="utf-8")
+    proc = subprocess.run(
+        ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, str(driver), name,
+         str(t_final)],
+        capture_output=True, text=True, check=True,
+        env={**os.environ, "PYTHONHASHSEED": "0"},  # the same interpreter start every time
+    )  # fmt: skip
+    steps, robots, status = proc.stdout.split()
+    if status != "finished":
+        raise SystemExit(f"{name}: the shortened run ended {status}")
+    summary = re.search(r"^summary:\s+(\d+)", out.read_text(encoding="utf-8"), re.MULTILINE)
+    if summary is None:
+        raise SystemExit(f"{name}: no summary line in {out}")
+    return int(summary.group(1)), int(steps), int(robots)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--presets", default=DEFAULT)
+    ap.add_argument("--short", type=float, default=5.0, help="the shorter run, simulated s")
+    ap.add_argument("--long", type=float, default=15.0, help="the longer run, simulated s")
+    args = ap.parse_args()
+    if shutil.which("valgrind") is None:
+        print("valgrind is not installed (apt-get install valgrind)", file=sys.stderr)
+        return 2
+    print(f"netrobots {netrobots.__version__}; runs of {args.short} s and {args.long} s under callgrind")
+    print(f"{'preset':<26}{'robots':>7}{'steps':>8}{'Ir per robot-step':>20}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.presets.split(","):
+            ir1, s1, robots = counted(name, args.short, Path(tmp))
+            ir2, s2, _ = counted(name, args.long, Path(tmp))
+            per = (ir2 - ir1) / (s2 - s1) / robots
+            print(f"{name:<26}{robots:>7}{s2 - s1:>8}{per:>20.0f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
