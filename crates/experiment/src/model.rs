@@ -44,31 +44,34 @@ pub fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, Si
             })
             .map_err(map)?,
         ),
-        ModelSpec::Omni {
-            l1,
-            l2,
-            m2,
-            m3,
-            com2,
-            com3,
-            inertia1,
-            inertia2,
-            inertia3,
-            gravity,
-        } => {
-            let d = OmniParams::default();
+        ModelSpec::Omni { .. } => {
+            let ModelSpec::Omni {
+                l1: Some(l1_m),
+                l2: Some(l2_m),
+                m2: Some(m2_g),
+                m3: Some(m3_g),
+                com2,
+                com3,
+                inertia1: Some(inertia1_gm2),
+                inertia2: Some(inertia2_gm2),
+                inertia3: Some(inertia3_gm2),
+                gravity: Some(gravity_mps2),
+            } = spec.with_defaults()
+            else {
+                unreachable!("with_defaults fills every field of the Omni")
+            };
             BuiltModel::Omni(
                 Omni::new(OmniParams {
-                    l1_m: l1.unwrap_or(d.l1_m),
-                    l2_m: l2.unwrap_or(d.l2_m),
-                    m2_g: m2.unwrap_or(d.m2_g),
-                    m3_g: m3.unwrap_or(d.m3_g),
-                    com2_m: com2.or(d.com2_m),
-                    com3_m: com3.or(d.com3_m),
-                    inertia1_gm2: inertia1.unwrap_or(d.inertia1_gm2),
-                    inertia2_gm2: inertia2.unwrap_or(d.inertia2_gm2),
-                    inertia3_gm2: inertia3.unwrap_or(d.inertia3_gm2),
-                    gravity_mps2: gravity.unwrap_or(d.gravity_mps2),
+                    l1_m,
+                    l2_m,
+                    m2_g,
+                    m3_g,
+                    com2_m: com2,
+                    com3_m: com3,
+                    inertia1_gm2,
+                    inertia2_gm2,
+                    inertia3_gm2,
+                    gravity_mps2,
                 })
                 .map_err(map)?,
             )

@@ -71,6 +71,48 @@ pub enum ModelSpec {
     },
 }
 
+impl ModelSpec {
+    /// The same model with every default of the format written out: a planar arm's centres of
+    /// mass mid-link, the Omni's unset fields from `OmniParams::default()` (its centres of
+    /// mass mid-link unless those give them). What the normalized document shows and what the
+    /// Omni is built from.
+    pub fn with_defaults(&self) -> ModelSpec {
+        let mut out = self.clone();
+        match &mut out {
+            ModelSpec::Planar { lengths, com, .. } => {
+                if com.is_none() {
+                    *com = Some(lengths.iter().map(|l| 0.5 * l).collect());
+                }
+            }
+            ModelSpec::Omni {
+                l1,
+                l2,
+                m2,
+                m3,
+                com2,
+                com3,
+                inertia1,
+                inertia2,
+                inertia3,
+                gravity,
+            } => {
+                let d = netrobots_dynamics::OmniParams::default();
+                let l1v = *l1.get_or_insert(d.l1_m);
+                let l2v = *l2.get_or_insert(d.l2_m);
+                m2.get_or_insert(d.m2_g);
+                m3.get_or_insert(d.m3_g);
+                com2.get_or_insert(d.com2_m.unwrap_or(0.5 * l1v));
+                com3.get_or_insert(d.com3_m.unwrap_or(0.5 * l2v));
+                inertia1.get_or_insert(d.inertia1_gm2);
+                inertia2.get_or_insert(d.inertia2_gm2);
+                inertia3.get_or_insert(d.inertia3_gm2);
+                gravity.get_or_insert(d.gravity_mps2);
+            }
+        }
+        out
+    }
+}
+
 /// A gain: a number (times the identity) or an array (a diagonal matrix).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Gain {
