@@ -15,7 +15,10 @@ the address layout, about a million instructions from run to run), divided by th
 between the two lengths: about 1 % with the defaults.
 
 Needs valgrind (``apt-get install valgrind``) and the package installed with its release build
-(``pip install .``): an editable debug build counts something else.
+(``pip install .``): an editable debug build counts something else. ``--native`` counts the engine
+alone, without Python, through the release build of ``crates/sim/examples/run_preset.rs``
+(``cargo build --release -p netrobots-sim --example run_preset``): no install needed, and the
+interpreter's start-up noise is gone (the two ways agree within 1 %).
 """
 
 from __future__ import annotations
@@ -29,8 +32,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import netrobots
-
 DEFAULT = "ch2.planar5_sync_delay,ch3.planar4_tv,ch4.teleop_damping,ch5.position_feedback"
 
 DRIVER = """
@@ -40,14 +41,21 @@ print(res.steps, res.n_robots, res.status)
 """
 
 
-def counted(name: str, t_final: float, workdir: Path) -> tuple[int, int, int]:
+ROOT = Path(__file__).resolve().parent.parent
+PRESETS = ROOT / "python" / "netrobots" / "presets"
+
+
+def counted(name: str, t_final: float, workdir: Path, native: Path | None) -> tuple[int, int, int]:
     """(instructions, steps, robots) of one run of ``name`` shortened to ``t_final``."""
     out = workdir / f"{name}.{t_final}.callgrind"
-    driver = workdir / "driver.py"
-    driver.write_text(DRIVER, encoding="utf-8")
+    if native is None:
+        driver = workdir / "driver.py"
+        driver.write_text(DRIVER, encoding="utf-8")
+        command = [sys.executable, str(driver), name, str(t_final)]
+    else:
+        command = [str(native), str(PRESETS / f"{name}.toml"), str(t_final)]
     proc = subprocess.run(
-        ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, str(driver), name,
-         str(t_final)],
+        ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", *command],
         capture_output=True, text=True, check=True,
         env={**os.environ, "PYTHONHASHSEED": "0"},  # the same interpreter start every time
     )  # fmt: skip
@@ -65,16 +73,29 @@ def main() -> int:
     ap.add_argument("--presets", default=DEFAULT)
     ap.add_argument("--short", type=float, default=5.0, help="the shorter run, simulated s")
     ap.add_argument("--long", type=float, default=15.0, help="the longer run, simulated s")
+    ap.add_argument("--native", nargs="?", type=Path, metavar="RUN_PRESET",
+                    const=ROOT / "target" / "release" / "examples" / "run_preset",
+                    help="count the engine alone with this binary (default: the release build of run_preset)")
     args = ap.parse_args()
     if shutil.which("valgrind") is None:
         print("valgrind is not installed (apt-get install valgrind)", file=sys.stderr)
         return 2
-    print(f"netrobots {netrobots.__version__}; runs of {args.short} s and {args.long} s under callgrind")
+    if args.native is None:
+        import netrobots
+
+        what = f"netrobots {netrobots.__version__}"
+    elif not args.native.exists():
+        print(f"{args.native}: build it with cargo build --release -p netrobots-sim --example run_preset",
+              file=sys.stderr)
+        return 2
+    else:
+        what = f"engine alone ({args.native})"
+    print(f"{what}; runs of {args.short} s and {args.long} s under callgrind")
     print(f"{'preset':<26}{'robots':>7}{'steps':>8}{'Ir per robot-step':>20}")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.presets.split(","):
-            ir1, s1, robots = counted(name, args.short, Path(tmp))
-            ir2, s2, _ = counted(name, args.long, Path(tmp))
+            ir1, s1, robots = counted(name, args.short, Path(tmp), args.native)
+            ir2, s2, _ = counted(name, args.long, Path(tmp), args.native)
             per = (ir2 - ir1) / (s2 - s1) / robots
             print(f"{name:<26}{robots:>7}{s2 - s1:>8}{per:>20.0f}", flush=True)
     return 0
