@@ -11,12 +11,17 @@ pub const MAX_TASK: usize = 3;
 
 /// `A = J Jᵀ` for an `m × n` Jacobian with `m ≤ 3`, as a 3 × 3 array (unused entries zero).
 pub fn jjt(j: &DMatrix<f64>) -> [[f64; MAX_TASK]; MAX_TASK] {
-    let (m, n) = j.shape();
+    jjt_of(j.as_slice(), j.nrows())
+}
+
+/// [`jjt`] of an `m × n` Jacobian stored column-major in `j`.
+pub fn jjt_of(j: &[f64], m: usize) -> [[f64; MAX_TASK]; MAX_TASK] {
     debug_assert!(m <= MAX_TASK);
+    let n = j.len() / m;
     let mut a = [[0.0; MAX_TASK]; MAX_TASK];
     for r in 0..m {
         for s in r..m {
-            let v: f64 = (0..n).map(|k| j[(r, k)] * j[(s, k)]).sum();
+            let v: f64 = (0..n).map(|k| j[r + k * m] * j[s + k * m]).sum();
             a[r][s] = v;
             a[s][r] = v;
         }
@@ -76,6 +81,7 @@ fn others(i: usize) -> (usize, usize) {
 /// Solves `A x = b` in place for a symmetric positive definite `n × n` matrix stored column-major
 /// in `a` (overwritten by its Cholesky factor). Returns `false`, leaving `b` partly solved, when `A`
 /// is not positive definite. Golub & Van Loan, *Matrix Computations*, Alg. 4.2.1.
+#[inline(always)]
 pub fn cholesky_solve_in_place(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
     for j in 0..n {
         let mut d = a[j + j * n];

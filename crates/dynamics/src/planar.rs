@@ -255,29 +255,21 @@ impl PlanarArm {
         out
     }
 
-    #[inline]
-    fn pij(&self, a: usize, b: usize) -> f64 {
-        self.p[tri(self.dof(), a, b)]
-    }
-
-    /// Cosines and sines of the absolute angles φ_a.
-    #[inline]
-    fn trig<const N: usize>(&self, q: &[f64]) -> ([f64; N], [f64; N]) {
-        let mut c = [0.0; N];
-        let mut s = [0.0; N];
-        let mut phi = 0.0;
-        for a in 0..self.dof() {
-            phi += q[a];
-            (s[a], c[a]) = phi.sin_cos();
-        }
-        (c, s)
-    }
-
     /// Gravity's generalized force on absolute angle a per unit first moment:
     /// `∂/∂φ_a (−|g| u·e(φ_a)) = |g| (u_x sin φ_a − u_y cos φ_a)`.
-    #[inline]
+    #[inline(always)]
     fn gravity_column(&self, c: f64, s: f64) -> f64 {
         self.g * (self.dir[0] * s - self.dir[1] * c)
+    }
+
+    /// Distance along link `j` of the chain to the point `at_m` on link `link`.
+    #[inline(always)]
+    fn reach(&self, j: usize, link: usize, at_m: f64) -> f64 {
+        if j < link {
+            self.params.lengths_m[j]
+        } else {
+            at_m
+        }
     }
 
     fn check_point(&self, link: usize) {
@@ -289,14 +281,58 @@ impl PlanarArm {
     }
 }
 
+/// The absolute angles of a configuration: `c_a = cos φ_a`, `s_a = sin φ_a` and the rates
+/// `φ̇_a`, in stack arrays of capacity `N` (the first `n` entries used).
+struct Angles<const N: usize> {
+    c: [f64; N],
+    s: [f64; N],
+    phid: [f64; N],
+}
+
+impl<const N: usize> Angles<N> {
+    /// From `q` (and `q̇`, when given): `φ_a = q_1 + … + q_a`.
+    #[inline(always)]
+    fn of(n: usize, q: &[f64], qd: Option<&[f64]>) -> Self {
+        let mut out = Self {
+            c: [0.0; N],
+            s: [0.0; N],
+            phid: [0.0; N],
+        };
+        let mut phi = 0.0;
+        for a in 0..n {
+            phi += q[a];
+            (out.s[a], out.c[a]) = phi.sin_cos();
+        }
+        if let Some(qd) = qd {
+            out.phid = cumsum::<N>(qd, n);
+        }
+        out
+    }
+
+    /// What [`PlanarArm`]'s `prepare` kept in the workspace.
+    #[inline(always)]
+    fn prepared(n: usize, ws: &crate::Workspace) -> Self {
+        let p = &ws.point;
+        let mut out = Self {
+            c: [0.0; N],
+            s: [0.0; N],
+            phid: [0.0; N],
+        };
+        out.c[..n].copy_from_slice(&p[2 * n..3 * n]);
+        out.s[..n].copy_from_slice(&p[3 * n..4 * n]);
+        out.phid[..n].copy_from_slice(&p[4 * n..5 * n]);
+        out
+    }
+}
+
 /// Row-major upper-triangle index of (a, b), a ≤ b, in an n × n matrix.
-#[inline]
+#[inline(always)]
 fn tri(n: usize, a: usize, b: usize) -> usize {
     let (a, b) = if a <= b { (a, b) } else { (b, a) };
     a * n - a * (a + 1) / 2 + b
 }
 
-#[inline]
+#[inline(always)]
 fn cumsum<const N: usize>(x: &[f64], n: usize) -> [f64; N] {
     let mut out = [0.0; N];
     let mut acc = 0.0;
@@ -307,164 +343,220 @@ fn cumsum<const N: usize>(x: &[f64], n: usize) -> [f64; N] {
     out
 }
 
+/// Where a kernel writes a matrix: a caller's view, or a column-major slice (the `*_at`
+/// methods), without nalgebra's general-stride indexing in the hot loop.
+trait Sink {
+    fn get(&self, i: usize, j: usize) -> f64;
+    fn set(&mut self, i: usize, j: usize, v: f64);
+}
+
+impl Sink for MatMut<'_> {
+    #[inline(always)]
+    fn get(&self, i: usize, j: usize) -> f64 {
+        self[(i, j)]
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, j: usize, v: f64) {
+        self[(i, j)] = v;
+    }
+}
+
+/// A column-major matrix with `rows` rows in a slice.
+struct ColMajor<'a> {
+    data: &'a mut [f64],
+    rows: usize,
+}
+
+impl Sink for ColMajor<'_> {
+    #[inline(always)]
+    fn get(&self, i: usize, j: usize) -> f64 {
+        self.data[i + j * self.rows]
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize, j: usize, v: f64) {
+        self.data[i + j * self.rows] = v;
+    }
+}
+
 /// `out = Tᵀ A T` in place for T lower-triangular ones: `out_ij = Σ_{a≥i} Σ_{b≥j} A_ab`.
-fn suffix_sum_both(out: &mut MatMut<'_>, n: usize) {
+#[inline(always)]
+fn suffix_sum_both(out: &mut impl Sink, n: usize) {
     for j in 0..n {
         for i in (0..n - 1).rev() {
-            out[(i, j)] += out[(i + 1, j)];
+            out.set(i, j, out.get(i, j) + out.get(i + 1, j));
         }
     }
     for i in 0..n {
         for j in (0..n - 1).rev() {
-            out[(i, j)] += out[(i, j + 1)];
+            out.set(i, j, out.get(i, j) + out.get(i, j + 1));
         }
     }
 }
 
-/// Calls a size-specialised kernel with the smallest stack-array size that holds `n` joints.
+/// Calls a kernel with the arm's joint count `$k` and a stack-array capacity `$N`: for one to
+/// four joints both are the same constant, so the kernel (inlined) is compiled for that exact
+/// size, loops unrolled; larger arms use the capacity 16 or [`MAX_DOF`] with `$k` at run time.
 macro_rules! by_size {
-    ($n:expr, $N:ident => $call:expr) => {{
-        let n = $n;
-        if n <= 4 {
-            const $N: usize = 4;
-            $call
-        } else if n <= 16 {
-            const $N: usize = 16;
-            $call
-        } else {
-            const $N: usize = MAX_DOF;
-            $call
+    ($n:expr, $N:ident, $k:ident => $call:expr) => {{
+        match $n {
+            1 => {
+                const $N: usize = 1;
+                let $k = 1;
+                $call
+            }
+            2 => {
+                const $N: usize = 2;
+                let $k = 2;
+                $call
+            }
+            3 => {
+                const $N: usize = 3;
+                let $k = 3;
+                $call
+            }
+            4 => {
+                const $N: usize = 4;
+                let $k = 4;
+                $call
+            }
+            n if n <= 16 => {
+                const $N: usize = 16;
+                let $k = n;
+                $call
+            }
+            n => {
+                const $N: usize = MAX_DOF;
+                let $k = n;
+                $call
+            }
         }
     }};
 }
 
-/// Size-specialised kernels: per-joint scratch lives in `[f64; N]` on the stack, with `N` the
-/// smallest of 4, 16 or [`MAX_DOF`] that fits, so small arms do not pay for `MAX_DOF`.
+/// The kernels, each written once for `n` joints (`n` a constant where [`by_size`] makes it
+/// one) from the absolute angles.
 impl PlanarArm {
-    fn mass_matrix_n<const N: usize>(&self, q: &[f64], out: MatMut<'_>) {
-        let (c, s) = self.trig::<N>(q);
-        self.fill_mass(&c, &s, out);
+    #[inline(always)]
+    fn pij(&self, n: usize, a: usize, b: usize) -> f64 {
+        self.p[tri(n, a, b)]
     }
 
-    /// `M = Tᵀ (P ∘ cos(φ_a − φ_b)) T` from the absolute angles' cosines and sines.
-    fn fill_mass(&self, c: &[f64], s: &[f64], mut out: MatMut<'_>) {
-        let n = self.dof();
+    /// `M = Tᵀ (P ∘ cos(φ_a − φ_b)) T`.
+    #[inline(always)]
+    fn fill_mass<const N: usize>(&self, n: usize, k: &Angles<N>, out: &mut impl Sink) {
+        let (c, s) = (&k.c, &k.s);
         for a in 0..n {
-            out[(a, a)] = self.pij(a, a);
+            out.set(a, a, self.pij(n, a, a));
             for b in a + 1..n {
                 // cos(φ_a − φ_b)
-                let v = self.pij(a, b) * (c[a] * c[b] + s[a] * s[b]);
-                out[(a, b)] = v;
-                out[(b, a)] = v;
+                let v = self.pij(n, a, b) * (c[a] * c[b] + s[a] * s[b]);
+                out.set(a, b, v);
+                out.set(b, a, v);
             }
         }
-        suffix_sum_both(&mut out, n);
+        suffix_sum_both(out, n);
     }
 
-    /// Forward dynamics with one evaluation of the angles: `M` into the workspace, the bias
+    /// Forward dynamics: `M` into `m` (n × n scratch, then its Cholesky factor), the bias
     /// `C q̇ + g = Tᵀ w` with `w_a = Σ_b P_ab sin(φ_a − φ_b) φ̇_b² + |g| G_a (u_x sin φ_a −
     /// u_y cos φ_a)` as a vector (no C matrix), then the Cholesky solve.
-    fn forward_dynamics_n<const N: usize>(
+    #[inline(always)]
+    fn forward_dynamics_k<const N: usize>(
         &self,
-        q: &[f64],
-        qd: &[f64],
+        n: usize,
+        k: &Angles<N>,
         tau: &[f64],
-        ws: &mut crate::Workspace,
+        m: &mut [f64],
         qdd: &mut [f64],
     ) {
-        let n = self.dof();
-        let (c, s) = self.trig::<N>(q);
-        let phid = cumsum::<N>(qd, n);
-        self.fill_mass(&c, &s, ws.m.as_view_mut());
+        let (c, s, phid) = (&k.c, &k.s, &k.phid);
+        self.fill_mass(n, k, &mut ColMajor { data: m, rows: n });
         let mut acc = 0.0;
         for a in (0..n).rev() {
             let mut w = self.first_moment[a] * self.gravity_column(c[a], s[a]);
             for b in 0..n {
                 if b != a {
                     let sab = s[a] * c[b] - c[a] * s[b];
-                    w += self.pij(a, b) * sab * phid[b] * phid[b];
+                    w += self.pij(n, a, b) * sab * phid[b] * phid[b];
                 }
             }
             acc += w;
             qdd[a] = tau[a] - acc;
         }
-        if !crate::linalg::cholesky_solve_in_place(ws.m.as_mut_slice(), n, &mut qdd[..n]) {
+        if !crate::linalg::cholesky_solve_in_place(m, n, &mut qdd[..n]) {
             qdd[..n].fill(f64::NAN);
         }
     }
 
-    fn coriolis_n<const N: usize>(&self, q: &[f64], qd: &[f64], mut out: MatMut<'_>) {
-        let n = self.dof();
-        let (c, s) = self.trig::<N>(q);
-        let phid = cumsum::<N>(qd, n);
+    #[inline(always)]
+    fn coriolis_k<const N: usize>(&self, n: usize, k: &Angles<N>, out: &mut impl Sink) {
+        let (c, s, phid) = (&k.c, &k.s, &k.phid);
         for a in 0..n {
-            out[(a, a)] = 0.0;
+            out.set(a, a, 0.0);
             for b in a + 1..n {
                 // P_ab sin(φ_a − φ_b) φ̇_b and P_ba sin(φ_b − φ_a) φ̇_a
-                let ps = self.pij(a, b) * (s[a] * c[b] - c[a] * s[b]);
-                out[(a, b)] = ps * phid[b];
-                out[(b, a)] = -ps * phid[a];
+                let ps = self.pij(n, a, b) * (s[a] * c[b] - c[a] * s[b]);
+                out.set(a, b, ps * phid[b]);
+                out.set(b, a, -ps * phid[a]);
             }
         }
-        suffix_sum_both(&mut out, n);
+        suffix_sum_both(out, n);
     }
 
-    fn gravity_n<const N: usize>(&self, q: &[f64], out: &mut [f64]) {
-        let n = self.dof();
-        let (c, s) = self.trig::<N>(q);
+    #[inline(always)]
+    fn gravity_k<const N: usize>(&self, n: usize, k: &Angles<N>, out: &mut [f64]) {
         let mut acc = 0.0;
         for a in (0..n).rev() {
-            acc += self.first_moment[a] * self.gravity_column(c[a], s[a]);
+            acc += self.first_moment[a] * self.gravity_column(k.c[a], k.s[a]);
             out[a] = acc;
         }
     }
 
-    fn potential_energy_n<const N: usize>(&self, q: &[f64]) -> f64 {
-        let (c, s) = self.trig::<N>(q);
+    #[inline(always)]
+    fn potential_energy_k<const N: usize>(&self, n: usize, k: &Angles<N>) -> f64 {
         -self.g
-            * (0..self.dof())
-                .map(|a| self.first_moment[a] * (self.dir[0] * c[a] + self.dir[1] * s[a]))
+            * (0..n)
+                .map(|a| self.first_moment[a] * (self.dir[0] * k.c[a] + self.dir[1] * k.s[a]))
                 .sum::<f64>()
     }
 
-    fn kinetic_energy_n<const N: usize>(
-        &self,
-        q: &[f64],
-        qd: &[f64],
-        _ws: &mut crate::Workspace,
-    ) -> f64 {
-        let n = self.dof();
-        let (c, s) = self.trig::<N>(q);
-        let w = cumsum::<N>(qd, n);
+    #[inline(always)]
+    fn kinetic_energy_k<const N: usize>(&self, n: usize, k: &Angles<N>) -> f64 {
+        let (c, s, w) = (&k.c, &k.s, &k.phid);
         let mut e = 0.0;
         for a in 0..n {
-            e += 0.5 * self.pij(a, a) * w[a] * w[a];
+            e += 0.5 * self.pij(n, a, a) * w[a] * w[a];
             for b in a + 1..n {
-                e += self.pij(a, b) * (c[a] * c[b] + s[a] * s[b]) * w[a] * w[b];
+                e += self.pij(n, a, b) * (c[a] * c[b] + s[a] * s[b]) * w[a] * w[b];
             }
         }
         e
     }
 
-    fn regressor_n<const N: usize>(
+    /// `Y(q, q̇, v, a)` (n × p).
+    #[inline(always)]
+    fn regressor_k<const N: usize>(
         &self,
-        q: &[f64],
-        qd: &[f64],
+        n: usize,
+        k: &Angles<N>,
         v: &[f64],
         a: &[f64],
-        mut out: MatMut<'_>,
+        out: &mut impl Sink,
     ) {
-        let n = self.dof();
-        let (c, s) = self.trig::<N>(q);
-        let phid = cumsum::<N>(qd, n);
+        let (c, s, phid) = (&k.c, &k.s, &k.phid);
         let nu = cumsum::<N>(v, n);
         let alpha = cumsum::<N>(a, n);
-        out.fill(0.0);
+        let g0 = n * (n + 1) / 2;
+        for col in 0..g0 + n {
+            for i in 0..n {
+                out.set(i, col, 0.0);
+            }
+        }
         // Y_iθ = Σ_{k≥i} ∂w_k/∂θ, w the generalized force on absolute angle k.
         for i in 0..n {
             // D_c: w_c gains D_c α_c, w_{c−1} loses D_c α_{c−1} (P_cc = D_c − D_{c+1}).
             for cc in i..n {
-                out[(i, tri(n, cc, cc))] = if cc == i { alpha[i] } else { a[cc] };
+                out.set(i, tri(n, cc, cc), if cc == i { alpha[i] } else { a[cc] });
             }
         }
         for ia in 0..n {
@@ -475,113 +567,190 @@ impl PlanarArm {
                 let on_b = cab * alpha[ia] - sab * phid[ia] * nu[ia];
                 let col = tri(n, ia, ib);
                 for i in 0..=ib {
-                    out[(i, col)] = if i <= ia { on_a + on_b } else { on_b };
+                    out.set(i, col, if i <= ia { on_a + on_b } else { on_b });
                 }
             }
         }
-        let g0 = n * (n + 1) / 2;
         for ka in 0..n {
             let gc = self.gravity_column(c[ka], s[ka]);
             for i in 0..=ka {
-                out[(i, g0 + ka)] = gc;
+                out.set(i, g0 + ka, gc);
             }
         }
     }
 
-    fn point_n<const N: usize>(&self, q: &[f64], link: usize, at_m: f64, out: &mut [f64]) {
-        self.check_point(link);
-        let (c, s) = self.trig::<N>(q);
+    /// `det(J Jᵀ)` of the tip, its gradient (the arithmetic of
+    /// [`Robot::det_jjt_gradient`], on the same Jacobians) and, when `rate` is given, the exact
+    /// `d/dt ∇f`. With `A = J Jᵀ` and `J_i = ∂J/∂q_i`, `∂f/∂q_i = 2 Σ_rs adj(A)_rs (J_i Jᵀ)_sr`;
+    /// for a 2 × 2 `A` the adjugate is linear, so `d/dt ∂f/∂q_i = 2 Σ_rs [adj(Ȧ)_rs (J_i Jᵀ)_sr +
+    /// adj(A)_rs (J̇_i Jᵀ + J_i J̇ᵀ)_sr]` with `Ȧ = J̇ Jᵀ + J J̇ᵀ`, and column c of `J̇_i` is
+    /// `d/dt (−Σ_{a≥max(c,i)} ρ_a e(φ_a)) = −Σ_{a≥max(c,i)} ρ_a φ̇_a e⊥(φ_a)`.
+    #[inline(always)]
+    fn det_jjt_terms_k<const N: usize>(
+        &self,
+        n: usize,
+        k: &Angles<N>,
+        grad: &mut [f64],
+        rate: Option<&mut [f64]>,
+    ) -> f64 {
+        use crate::linalg::{adjugate_small, det_small, jjt_of};
+        let (last, l) = (n - 1, self.params.lengths_m[n - 1]);
+        let mut jac = [[0.0; 2]; N];
+        let mut jac_dot = [[0.0; 2]; N];
+        let mut part = [[0.0; 2]; N];
+        let jj = &mut jac.as_flattened_mut()[..2 * n];
+        self.point_jacobian_k(n, k, last, l, &mut ColMajor { data: jj, rows: 2 });
+        let a = jjt_of(jj, 2);
+        let f = det_small(&a, 2);
+        let adj = adjugate_small(&a, 2);
+        let jdf = &mut jac_dot.as_flattened_mut()[..2 * n];
+        if rate.is_some() {
+            self.point_jacobian_dot_k(n, k, last, l, &mut ColMajor { data: jdf, rows: 2 });
+        }
+        let (j, jd) = (&jac[..n], &jac_dot[..n]);
+        for i in 0..n {
+            let pf = &mut part.as_flattened_mut()[..2 * n];
+            self.point_jacobian_partial_k(n, k, last, l, i, &mut ColMajor { data: pf, rows: 2 });
+            let dj = &part[..n];
+            // tr(adj Ji Jᵀ) = Σ_rs adj_rs Σ_k (Ji)_sk J_rk, as `det_jjt_gradient` sums it.
+            let mut tr = 0.0;
+            for r in 0..2 {
+                for s in 0..2 {
+                    let b: f64 = (0..n).map(|c| dj[c][s] * j[c][r]).sum();
+                    tr += adj[r][s] * b;
+                }
+            }
+            grad[i] = 2.0 * tr;
+        }
+        if let Some(rate) = rate {
+            // Ȧ = J̇ Jᵀ + J J̇ᵀ and its adjugate (2 × 2: linear in Ȧ).
+            let mut ad = [[0.0; 2]; 2];
+            for r in 0..2 {
+                for s in 0..2 {
+                    ad[r][s] = (0..n)
+                        .map(|c| jd[c][r] * j[c][s] + j[c][r] * jd[c][s])
+                        .sum();
+                }
+            }
+            let adj_dot = [[ad[1][1], -ad[0][1]], [-ad[1][0], ad[0][0]]];
+            for i in 0..n {
+                // J_i and J̇_i column by column: suffix sums over a ≥ max(c, i).
+                let (mut ji, mut jdi) = ([[0.0; 2]; N], [[0.0; 2]; N]);
+                let (mut x, mut y, mut xd, mut yd) = (0.0, 0.0, 0.0, 0.0);
+                for a in (0..n).rev() {
+                    if a >= i {
+                        let r = self.reach(a, last, l);
+                        x -= r * k.c[a];
+                        y -= r * k.s[a];
+                        xd += r * k.phid[a] * k.s[a];
+                        yd -= r * k.phid[a] * k.c[a];
+                    }
+                    ji[a] = [x, y];
+                    jdi[a] = [xd, yd];
+                }
+                let mut total = 0.0;
+                for r in 0..2 {
+                    for s in 0..2 {
+                        let (mut b, mut bd) = (0.0, 0.0);
+                        for c in 0..n {
+                            b += ji[c][s] * j[c][r];
+                            bd += jdi[c][s] * j[c][r] + ji[c][s] * jd[c][r];
+                        }
+                        total += adj_dot[r][s] * b + adj[r][s] * bd;
+                    }
+                }
+                rate[i] = 2.0 * total;
+            }
+        }
+        f
+    }
+
+    /// Position of the point `at_m` along link `link`.
+    #[inline(always)]
+    fn point_k<const N: usize>(&self, k: &Angles<N>, link: usize, at_m: f64, out: &mut [f64]) {
         let (mut x, mut y) = (0.0, 0.0);
         for j in 0..=link {
-            let r = if j < link {
-                self.params.lengths_m[j]
-            } else {
-                at_m
-            };
-            x += r * c[j];
-            y += r * s[j];
+            let r = self.reach(j, link, at_m);
+            x += r * k.c[j];
+            y += r * k.s[j];
         }
         out[0] = x;
         out[1] = y;
     }
 
-    fn point_jacobian_n<const N: usize>(
+    /// The point's Jacobian (2 × n).
+    #[inline(always)]
+    fn point_jacobian_k<const N: usize>(
         &self,
-        q: &[f64],
+        n: usize,
+        k: &Angles<N>,
         link: usize,
         at_m: f64,
-        mut out: MatMut<'_>,
+        out: &mut impl Sink,
     ) {
-        self.check_point(link);
-        let (c, s) = self.trig::<N>(q);
-        out.fill(0.0);
+        for i in link + 1..n {
+            out.set(0, i, 0.0);
+            out.set(1, i, 0.0);
+        }
         // Column i: Σ_{a=i..link} ρ_a e⊥(φ_a), e⊥ = (−sin, cos).
         let (mut x, mut y) = (0.0, 0.0);
         for i in (0..=link).rev() {
-            let r = if i < link {
-                self.params.lengths_m[i]
-            } else {
-                at_m
-            };
-            x -= r * s[i];
-            y += r * c[i];
-            out[(0, i)] = x;
-            out[(1, i)] = y;
+            let r = self.reach(i, link, at_m);
+            x -= r * k.s[i];
+            y += r * k.c[i];
+            out.set(0, i, x);
+            out.set(1, i, y);
         }
     }
 
-    fn point_jacobian_dot_n<const N: usize>(
+    /// `J̇` of the point (2 × n): `d/dt e⊥(φ_a) = −e(φ_a) φ̇_a`.
+    #[inline(always)]
+    fn point_jacobian_dot_k<const N: usize>(
         &self,
-        q: &[f64],
-        qd: &[f64],
+        n: usize,
+        k: &Angles<N>,
         link: usize,
         at_m: f64,
-        mut out: MatMut<'_>,
+        out: &mut impl Sink,
     ) {
-        self.check_point(link);
-        let (c, s) = self.trig::<N>(q);
-        let phid = cumsum::<N>(qd, self.dof());
-        out.fill(0.0);
-        // d/dt e⊥(φ_a) = −e(φ_a) φ̇_a.
+        for i in link + 1..n {
+            out.set(0, i, 0.0);
+            out.set(1, i, 0.0);
+        }
         let (mut x, mut y) = (0.0, 0.0);
         for i in (0..=link).rev() {
-            let r = if i < link {
-                self.params.lengths_m[i]
-            } else {
-                at_m
-            };
-            x -= r * c[i] * phid[i];
-            y -= r * s[i] * phid[i];
-            out[(0, i)] = x;
-            out[(1, i)] = y;
+            let r = self.reach(i, link, at_m);
+            x -= r * k.c[i] * k.phid[i];
+            y -= r * k.s[i] * k.phid[i];
+            out.set(0, i, x);
+            out.set(1, i, y);
         }
     }
 
-    fn point_jacobian_partial_n<const N: usize>(
+    /// `∂J/∂q_joint` of the point (2 × n): column i is `−Σ_{a=max(i,joint)..link} ρ_a e(φ_a)`.
+    #[inline(always)]
+    fn point_jacobian_partial_k<const N: usize>(
         &self,
-        q: &[f64],
+        n: usize,
+        k: &Angles<N>,
         link: usize,
         at_m: f64,
         joint: usize,
-        mut out: MatMut<'_>,
+        out: &mut impl Sink,
     ) {
-        self.check_point(link);
-        let (c, s) = self.trig::<N>(q);
-        out.fill(0.0);
-        // ∂/∂q_j of column i: −Σ_{a=max(i,j)..link} ρ_a e(φ_a).
+        for i in link + 1..n {
+            out.set(0, i, 0.0);
+            out.set(1, i, 0.0);
+        }
         let (mut x, mut y) = (0.0, 0.0);
         for a in (0..=link).rev() {
-            let r = if a < link {
-                self.params.lengths_m[a]
-            } else {
-                at_m
-            };
+            let r = self.reach(a, link, at_m);
             if a >= joint {
-                x -= r * c[a];
-                y -= r * s[a];
+                x -= r * k.c[a];
+                y -= r * k.s[a];
             }
-            out[(0, a)] = x;
-            out[(1, a)] = y;
+            out.set(0, a, x);
+            out.set(1, a, y);
         }
     }
 }
@@ -625,33 +794,33 @@ impl Robot for PlanarArm {
         for a in 0..n {
             for b in a..n {
                 theta[tri(n, a, b)] = if a == b {
-                    (a..n).map(|k| self.pij(k, k)).sum()
+                    (a..n).map(|k| self.pij(n, k, k)).sum()
                 } else {
-                    self.pij(a, b)
+                    self.pij(n, a, b)
                 };
             }
         }
         theta[n * (n + 1) / 2..n * (n + 1) / 2 + n].copy_from_slice(&self.first_moment);
     }
 
-    fn mass_matrix(&self, q: &[f64], out: MatMut<'_>) {
-        by_size!(self.dof(), N => self.mass_matrix_n::<N>(q, out))
+    fn mass_matrix(&self, q: &[f64], mut out: MatMut<'_>) {
+        by_size!(self.dof(), N, n => self.fill_mass(n, &Angles::<N>::of(n, q, None), &mut out))
     }
 
-    fn coriolis(&self, q: &[f64], qd: &[f64], out: MatMut<'_>) {
-        by_size!(self.dof(), N => self.coriolis_n::<N>(q, qd, out))
+    fn coriolis(&self, q: &[f64], qd: &[f64], mut out: MatMut<'_>) {
+        by_size!(self.dof(), N, n => self.coriolis_k(n, &Angles::<N>::of(n, q, Some(qd)), &mut out))
     }
 
     fn gravity(&self, q: &[f64], out: &mut [f64]) {
-        by_size!(self.dof(), N => self.gravity_n::<N>(q, out))
+        by_size!(self.dof(), N, n => self.gravity_k(n, &Angles::<N>::of(n, q, None), out))
     }
 
     fn potential_energy(&self, q: &[f64]) -> f64 {
-        by_size!(self.dof(), N => self.potential_energy_n::<N>(q))
+        by_size!(self.dof(), N, n => self.potential_energy_k(n, &Angles::<N>::of(n, q, None)))
     }
 
     fn kinetic_energy(&self, q: &[f64], qd: &[f64], _ws: &mut crate::Workspace) -> f64 {
-        by_size!(self.dof(), N => self.kinetic_energy_n::<N>(q, qd, _ws))
+        by_size!(self.dof(), N, n => self.kinetic_energy_k(n, &Angles::<N>::of(n, q, Some(qd))))
     }
 
     fn forward_dynamics(
@@ -662,23 +831,43 @@ impl Robot for PlanarArm {
         ws: &mut crate::Workspace,
         qdd: &mut [f64],
     ) {
-        by_size!(self.dof(), N => self.forward_dynamics_n::<N>(q, qd, tau, ws, qdd))
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::of(n, q, Some(qd));
+            self.forward_dynamics_k(n, &k, tau, ws.m.as_mut_slice(), qdd)
+        })
     }
 
-    fn regressor(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], out: MatMut<'_>) {
-        by_size!(self.dof(), N => self.regressor_n::<N>(q, qd, v, a, out))
+    fn regressor(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], mut out: MatMut<'_>) {
+        by_size!(self.dof(), N, n => {
+            self.regressor_k(n, &Angles::<N>::of(n, q, Some(qd)), v, a, &mut out)
+        })
     }
 
     fn point(&self, q: &[f64], link: usize, at_m: f64, out: &mut [f64]) {
-        by_size!(self.dof(), N => self.point_n::<N>(q, link, at_m, out))
+        self.check_point(link);
+        by_size!(self.dof(), N, n => self.point_k(&Angles::<N>::of(n, q, None), link, at_m, out))
     }
 
-    fn point_jacobian(&self, q: &[f64], link: usize, at_m: f64, out: MatMut<'_>) {
-        by_size!(self.dof(), N => self.point_jacobian_n::<N>(q, link, at_m, out))
+    fn point_jacobian(&self, q: &[f64], link: usize, at_m: f64, mut out: MatMut<'_>) {
+        self.check_point(link);
+        by_size!(self.dof(), N, n => {
+            self.point_jacobian_k(n, &Angles::<N>::of(n, q, None), link, at_m, &mut out)
+        })
     }
 
-    fn point_jacobian_dot(&self, q: &[f64], qd: &[f64], link: usize, at_m: f64, out: MatMut<'_>) {
-        by_size!(self.dof(), N => self.point_jacobian_dot_n::<N>(q, qd, link, at_m, out))
+    fn point_jacobian_dot(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        link: usize,
+        at_m: f64,
+        mut out: MatMut<'_>,
+    ) {
+        self.check_point(link);
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::of(n, q, Some(qd));
+            self.point_jacobian_dot_k(n, &k, link, at_m, &mut out)
+        })
     }
 
     fn point_jacobian_partial(
@@ -687,8 +876,77 @@ impl Robot for PlanarArm {
         link: usize,
         at_m: f64,
         joint: usize,
-        out: MatMut<'_>,
+        mut out: MatMut<'_>,
     ) {
-        by_size!(self.dof(), N => self.point_jacobian_partial_n::<N>(q, link, at_m, joint, out))
+        self.check_point(link);
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::of(n, q, None);
+            self.point_jacobian_partial_k(n, &k, link, at_m, joint, &mut out)
+        })
+    }
+
+    /// Keeps `q`, `q̇` and the absolute angles' cosines, sines and rates (the values the plain
+    /// methods compute on every call, computed the same way).
+    fn prepare(&self, q: &[f64], qd: &[f64], ws: &mut crate::Workspace) {
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::of(n, q, Some(qd));
+            let p = &mut ws.point;
+            p[..n].copy_from_slice(&q[..n]);
+            p[n..2 * n].copy_from_slice(&qd[..n]);
+            p[2 * n..3 * n].copy_from_slice(&k.c[..n]);
+            p[3 * n..4 * n].copy_from_slice(&k.s[..n]);
+            p[4 * n..5 * n].copy_from_slice(&k.phid[..n]);
+        })
+    }
+
+    fn regressor_at(&self, ws: &crate::Workspace, v: &[f64], a: &[f64], out: &mut [f64]) {
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::prepared(n, ws);
+            self.regressor_k(n, &k, v, a, &mut ColMajor { data: out, rows: n })
+        })
+    }
+
+    fn forward_dynamics_at(&self, ws: &mut crate::Workspace, tau: &[f64], qdd: &mut [f64]) {
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::prepared(n, ws);
+            self.forward_dynamics_k(n, &k, tau, ws.m.as_mut_slice(), qdd)
+        })
+    }
+
+    fn mass_matrix_at(&self, ws: &crate::Workspace, out: &mut [f64]) {
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::prepared(n, ws);
+            self.fill_mass(n, &k, &mut ColMajor { data: out, rows: n })
+        })
+    }
+
+    fn det_jjt_gradient_at(
+        &self,
+        ws: &mut crate::Workspace,
+        grad: &mut [f64],
+        rate: Option<&mut [f64]>,
+    ) -> f64 {
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::prepared(n, ws);
+            self.det_jjt_terms_k(n, &k, grad, rate)
+        })
+    }
+
+    fn tip_kinematics_at(
+        &self,
+        ws: &crate::Workspace,
+        tip: &mut [f64],
+        jac: &mut [f64],
+        jac_dot: Option<&mut [f64]>,
+    ) {
+        by_size!(self.dof(), N, n => {
+            let k = Angles::<N>::prepared(n, ws);
+            let (last, l) = (n - 1, self.params.lengths_m[n - 1]);
+            self.point_k(&k, last, l, tip);
+            self.point_jacobian_k(n, &k, last, l, &mut ColMajor { data: jac, rows: 2 });
+            if let Some(jd) = jac_dot {
+                self.point_jacobian_dot_k(n, &k, last, l, &mut ColMajor { data: jd, rows: 2 });
+            }
+        })
     }
 }

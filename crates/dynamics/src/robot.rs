@@ -22,7 +22,7 @@
 
 use nalgebra::{DMatrix, DMatrixViewMut};
 
-use crate::linalg;
+use crate::linalg::{self, MAX_DOF};
 
 /// A mutable column-major matrix view that model methods write into.
 pub type MatMut<'a> = DMatrixViewMut<'a, f64>;
@@ -89,6 +89,116 @@ pub trait Robot: Send + Sync + std::fmt::Debug {
         joint: usize,
         out: MatMut<'_>,
     );
+
+    // ----- one evaluation point, many quantities --------------------------------------------
+
+    /// Evaluates, once, what the quantities at `(q, q̇)` share into `ws` (a planar arm: the
+    /// cosines, sines and rates of its absolute angles); the `*_at` methods then read it instead
+    /// of recomputing it, and give exactly what the plain methods give at that point. A
+    /// controller calls this once per robot per right-hand side. The provided version keeps
+    /// `q` and `q̇` for the plain methods.
+    fn prepare(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) {
+        let n = self.dof();
+        ws.point[..n].copy_from_slice(&q[..n]);
+        ws.point[n..2 * n].copy_from_slice(&qd[..n]);
+    }
+
+    /// [`Robot::regressor`] at the prepared point, into `out` (n × p, column-major).
+    fn regressor_at(&self, ws: &Workspace, v: &[f64], a: &[f64], out: &mut [f64]) {
+        let (n, p) = (self.dof(), self.n_params());
+        let (q, qd) = ws.prepared(n);
+        self.regressor(q, qd, v, a, MatMut::from_slice(out, n, p));
+    }
+
+    /// [`Robot::forward_dynamics`] at the prepared point.
+    fn forward_dynamics_at(&self, ws: &mut Workspace, tau: &[f64], qdd: &mut [f64]) {
+        let n = self.dof();
+        let point = std::mem::take(&mut ws.point);
+        self.forward_dynamics(&point[..n], &point[n..2 * n], tau, ws, qdd);
+        ws.point = point;
+    }
+
+    /// [`Robot::mass_matrix`] at the prepared point, into `out` (n × n, column-major).
+    fn mass_matrix_at(&self, ws: &Workspace, out: &mut [f64]) {
+        let n = self.dof();
+        self.mass_matrix(ws.prepared(n).0, MatMut::from_slice(out, n, n));
+    }
+
+    /// The tip, its Jacobian (m × n, column-major) and, when `jac_dot` is given, `J̇`, at the
+    /// prepared point.
+    fn tip_kinematics_at(
+        &self,
+        ws: &Workspace,
+        tip: &mut [f64],
+        jac: &mut [f64],
+        jac_dot: Option<&mut [f64]>,
+    ) {
+        let (n, m) = (self.dof(), self.task_dim());
+        let (q, qd) = ws.prepared(n);
+        self.tip(q, tip);
+        self.jacobian(q, MatMut::from_slice(jac, m, n));
+        if let Some(jd) = jac_dot {
+            self.jacobian_dot(q, qd, MatMut::from_slice(jd, m, n));
+        }
+    }
+
+    /// `∇ det(J Jᵀ)` of the tip at the prepared point into `grad` and, when `rate` is given,
+    /// its time derivative `H(q) q̇` (H the Hessian of `det(J Jᵀ)`) into it; returns
+    /// `det(J Jᵀ)`. The gradient equals [`Robot::det_jjt_gradient`]'s. The provided rate is the
+    /// central difference of the exact gradient along `q̇` ([`rate_by_differences`]); a planar
+    /// arm differentiates exactly.
+    fn det_jjt_gradient_at(
+        &self,
+        ws: &mut Workspace,
+        grad: &mut [f64],
+        rate: Option<&mut [f64]>,
+    ) -> f64 {
+        let n = self.dof();
+        let point = std::mem::take(&mut ws.point);
+        let (q, qd) = (&point[..n], &point[n..2 * n]);
+        self.det_jjt_gradient(q, ws, grad);
+        if let Some(rate) = rate {
+            rate_by_differences(q, qd, rate, |q, out| self.det_jjt_gradient(q, ws, out));
+        }
+        let f = self.det_jjt(q, ws);
+        ws.point = point;
+        f
+    }
+
+    /// The manipulability's gradient `∇w = ∇f / (2w)`, `f = det(JJᵀ)`, at the prepared point
+    /// (equal to [`Robot::manipulability_gradient`]'s) and, when `rate` is given, its time
+    /// derivative `d/dt ∇w = (d/dt ∇f) / (2w) − ∇f ẇ / (2w²)` with `ẇ = ∇f·q̇ / (2w)`, from
+    /// [`Robot::det_jjt_gradient_at`]. Zero where `w = 0` (see `manipulability_gradient`).
+    fn manipulability_gradient_at(
+        &self,
+        ws: &mut Workspace,
+        grad: &mut [f64],
+        rate: Option<&mut [f64]>,
+    ) {
+        let n = self.dof();
+        let Some(rate) = rate else {
+            let w = self.det_jjt_gradient_at(ws, grad, None).max(0.0).sqrt();
+            for g in grad.iter_mut().take(n) {
+                *g = if w > 0.0 { *g / (2.0 * w) } else { 0.0 };
+            }
+            return;
+        };
+        let w = self
+            .det_jjt_gradient_at(ws, grad, Some(&mut *rate))
+            .max(0.0)
+            .sqrt();
+        if w <= 0.0 {
+            grad[..n].fill(0.0);
+            rate[..n].fill(0.0);
+            return;
+        }
+        let qd = ws.prepared(n).1;
+        let w_dot = (0..n).map(|i| grad[i] * qd[i]).sum::<f64>() / (2.0 * w);
+        for i in 0..n {
+            rate[i] = rate[i] / (2.0 * w) - grad[i] * w_dot / (2.0 * w * w);
+            grad[i] /= 2.0 * w;
+        }
+    }
 
     // ----- provided methods -----------------------------------------------------------------
 
@@ -224,6 +334,36 @@ pub trait Robot: Send + Sync + std::fmt::Debug {
     }
 }
 
+/// `d/dt g(q)` along `q̇` into `out`: the central difference `(g(q + ε q̇) − g(q − ε q̇)) / 2ε`
+/// with `ε ‖q̇‖_∞ = 1e-6` (relative error `O(1e-12)` for a smooth `g`); zero when `q̇ = 0`.
+/// Evaluates `g` twice, on the stack (n ≤ [`crate::MAX_DOF`]).
+pub fn rate_by_differences(
+    q: &[f64],
+    qd: &[f64],
+    out: &mut [f64],
+    mut g: impl FnMut(&[f64], &mut [f64]),
+) {
+    let n = q.len();
+    let vmax = qd.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+    if !(vmax > 0.0 && vmax.is_finite()) {
+        out[..n].fill(0.0);
+        return;
+    }
+    let eps = 1e-6 / vmax;
+    let (mut at, mut plus, mut minus) = ([0.0; MAX_DOF], [0.0; MAX_DOF], [0.0; MAX_DOF]);
+    for k in 0..n {
+        at[k] = q[k] + eps * qd[k];
+    }
+    g(&at[..n], &mut plus[..n]);
+    for k in 0..n {
+        at[k] = q[k] - eps * qd[k];
+    }
+    g(&at[..n], &mut minus[..n]);
+    for k in 0..n {
+        out[k] = (plus[k] - minus[k]) / (2.0 * eps);
+    }
+}
+
 /// Scratch storage for the provided [`Robot`] methods that need temporaries, sized once for one
 /// robot so that evaluating them allocates nothing. Make one per robot (or per thread) and reuse it.
 #[derive(Debug, Clone)]
@@ -232,6 +372,9 @@ pub struct Workspace {
     pub(crate) c: DMatrix<f64>,
     pub(crate) j: DMatrix<f64>,
     pub(crate) dj: DMatrix<f64>,
+    /// The point of [`Robot::prepare`]: `q`, `q̇`, then what the model keeps of it (a planar
+    /// arm: the absolute angles' cosines, sines and rates), `5 n` values.
+    pub(crate) point: Vec<f64>,
 }
 
 impl Workspace {
@@ -243,6 +386,12 @@ impl Workspace {
             c: DMatrix::zeros(n, n),
             j: DMatrix::zeros(m, n),
             dj: DMatrix::zeros(m, n),
+            point: vec![0.0; 5 * n],
         }
+    }
+
+    /// `(q, q̇)` of the last [`Robot::prepare`] of an `n`-joint robot.
+    pub fn prepared(&self, n: usize) -> (&[f64], &[f64]) {
+        (&self.point[..n], &self.point[n..2 * n])
     }
 }

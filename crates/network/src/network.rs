@@ -45,13 +45,40 @@ use nalgebra::DMatrix;
 use netrobots_dde::{
     ChannelId, ChannelKind, Delayed, History, Layout, Outputs, PastFn, ReaderId, System,
 };
-use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt};
-use netrobots_dynamics::{Robot, Workspace};
+use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt_of};
+use netrobots_dynamics::robot::rate_by_differences;
+use netrobots_dynamics::{MatMut, Robot, Workspace};
 
 use crate::scenario::{ControllerKind, HistorySpec, Law};
 use crate::trajectory::{Sinusoids, Table};
 use crate::validate::{Plan, RobotPlan, SubtaskPlan};
 use netrobots_experiment::SimError;
+
+/// Calls `$call` with `$k` the agent's joint count: a constant for one to four joints (the
+/// inlined stage is compiled for that size, its loops unrolled), the run-time count otherwise.
+macro_rules! by_dof {
+    ($n:expr, $k:ident => $call:expr) => {{
+        match $n {
+            1 => {
+                let $k = 1;
+                $call
+            }
+            2 => {
+                let $k = 2;
+                $call
+            }
+            3 => {
+                let $k = 3;
+                $call
+            }
+            4 => {
+                let $k = 4;
+                $call
+            }
+            $k => $call,
+        }
+    }};
+}
 
 /// Which storage function is computed, with its name in results.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -273,14 +300,14 @@ pub(crate) struct Agent {
     past: Option<Arc<ConstantPast>>,
     // scratch
     ws: Workspace,
-    mm: DMatrix<f64>,
-    y: DMatrix<f64>,
-    j: DMatrix<f64>,
-    jd: DMatrix<f64>,
-    jp: DMatrix<f64>,
-    jpd: DMatrix<f64>,
-    nm: DMatrix<f64>,
-    ndm: DMatrix<f64>,
+    mm: Vec<f64>,
+    y: Vec<f64>,
+    j: Vec<f64>,
+    jd: Vec<f64>,
+    jp: Vec<f64>,
+    jpd: Vec<f64>,
+    nm: Vec<f64>,
+    ndm: Vec<f64>,
     xt: Vec<f64>,
     xtil: Vec<f64>,
     e: Vec<f64>,
@@ -291,9 +318,6 @@ pub(crate) struct Agent {
     pub(crate) s: Vec<f64>,
     psi: Vec<f64>,
     psid: Vec<f64>,
-    tmp: Vec<f64>,
-    tmp2: Vec<f64>,
-    qtmp: Vec<f64>,
     tau_s: Vec<f64>,
     recv: Vec<f64>,
     pub(crate) u: Vec<f64>,
@@ -306,23 +330,46 @@ pub(crate) struct Agent {
 impl Agent {
     /// Phase 1: tracking signals `v`, `a` (when `acc`), `s` and the exchanged output into `sig`.
     fn kinematics(&mut self, t: f64, x: &[f64], traj: &TrajBuf, acc: bool, sig: &mut [f64]) {
-        let n = self.n;
+        by_dof!(self.n, n => self.kinematics_n(n, t, x, traj, acc, sig))
+    }
+
+    /// [`Agent::kinematics`] for `n` joints (a constant where [`by_dof`] makes it one).
+    #[inline(always)]
+    fn kinematics_n(
+        &mut self,
+        n: usize,
+        t: f64,
+        x: &[f64],
+        traj: &TrajBuf,
+        acc: bool,
+        sig: &mut [f64],
+    ) {
         let q = &x[self.off..self.off + n];
         let qd = &x[self.off + n..self.off + 2 * n];
+        // Once per robot per evaluation point: the task kinematics, the regressor and the
+        // dynamics read it (the output alone, in joint space, needs none of it).
+        if acc || self.kind == ControllerKind::Task {
+            self.model.prepare(q, qd, &mut self.ws);
+        }
         match self.kind {
             ControllerKind::Joint => {
+                let (y, yd, ydd) = (&traj.y[..n], &traj.yd[..n], &traj.ydd[..n]);
+                let (v, a, s) = (&mut self.v[..n], &mut self.a[..n], &mut self.s[..n]);
+                let (lambda, sig) = (&self.lambda[..n], &mut sig[..n]);
                 for i in 0..n {
-                    let qt = q[i] - traj.y[i];
-                    self.v[i] = traj.yd[i] - self.lambda[i] * qt;
-                    self.a[i] = traj.ydd[i] - self.lambda[i] * (qd[i] - traj.yd[i]);
-                    self.s[i] = qd[i] - self.v[i];
-                    sig[i] = self.s[i];
+                    let qt = q[i] - y[i];
+                    v[i] = yd[i] - lambda[i] * qt;
+                    a[i] = ydd[i] - lambda[i] * (qd[i] - yd[i]);
+                    s[i] = qd[i] - v[i];
+                    sig[i] = s[i];
                 }
             }
             ControllerKind::Task => self.task_kinematics(t, q, qd, traj, acc, sig),
         }
     }
 
+    // Kept out of line: inlined into the joint-space kinematics it would cost them its frame.
+    #[inline(never)]
     fn task_kinematics(
         &mut self,
         t: f64,
@@ -333,22 +380,23 @@ impl Agent {
         sig: &mut [f64],
     ) {
         let (n, m, c) = (self.n, self.m, self.scale);
-        self.model.tip(q, &mut self.xt);
-        self.model.jacobian(q, self.j.as_view_mut());
+        let jd = acc.then_some(&mut self.jd[..]);
+        self.model
+            .tip_kinematics_at(&self.ws, &mut self.xt, &mut self.j, jd);
         if c != 1.0 {
-            for v in self.xt.iter_mut() {
+            let jd = if acc { &mut self.jd[..] } else { &mut [] };
+            for v in self.xt.iter_mut().chain(self.j.iter_mut()).chain(jd) {
                 *v *= c;
             }
-            self.j.scale_mut(c);
         }
         for r in 0..m {
-            self.xdot[r] = (0..n).map(|k| self.j[(r, k)] * qd[k]).sum();
+            self.xdot[r] = (0..n).map(|k| self.j[r + k * m] * qd[k]).sum();
             self.xtil[r] = self.xt[r] - traj.y[r];
             self.e[r] = traj.yd[r] - self.lambda[r] * self.xtil[r];
             self.ed[r] = traj.ydd[r] - self.lambda[r] * (self.xdot[r] - traj.yd[r]);
         }
         // A = (J Jᵀ)⁻¹ by the adjugate (m ≤ 3).
-        let jj = jjt(&self.j);
+        let jj = jjt_of(&self.j, m);
         let det = det_small(&jj, m);
         let tr: f64 = (0..m).map(|r| jj[r][r]).sum();
         // Conditioning det(JJᵀ) / (tr(JJᵀ)/m)^m ∈ [0, 1] (1: isotropic, 0: singular).
@@ -366,24 +414,21 @@ impl Agent {
         // J⁺ = Jᵀ A (n × m).
         for r in 0..n {
             for s in 0..m {
-                self.jp[(r, s)] = (0..m).map(|k| self.j[(k, r)] * a_inv[k][s]).sum();
+                self.jp[r + s * n] = (0..m).map(|k| self.j[k + r * m] * a_inv[k][s]).sum();
             }
         }
         for r in 0..n {
-            self.v[r] = (0..m).map(|s| self.jp[(r, s)] * self.e[s]).sum();
+            self.v[r] = (0..m).map(|s| self.jp[r + s * n] * self.e[s]).sum();
         }
         if acc {
-            self.model.jacobian_dot(q, qd, self.jd.as_view_mut());
-            if c != 1.0 {
-                self.jd.scale_mut(c);
-            }
             // B = J̇ Jᵀ + J J̇ᵀ; d/dt J⁺ = J̇ᵀ A − J⁺ B A (ERRATA 12).
             let mut b = [[0.0; 3]; 3];
             for r in 0..m {
                 for s in 0..m {
                     b[r][s] = (0..n)
                         .map(|k| {
-                            self.jd[(r, k)] * self.j[(s, k)] + self.j[(r, k)] * self.jd[(s, k)]
+                            self.jd[r + k * m] * self.j[s + k * m]
+                                + self.j[r + k * m] * self.jd[s + k * m]
                         })
                         .sum();
                 }
@@ -396,14 +441,14 @@ impl Agent {
             }
             for r in 0..n {
                 for s in 0..m {
-                    let first: f64 = (0..m).map(|k| self.jd[(k, r)] * a_inv[k][s]).sum();
-                    let second: f64 = (0..m).map(|k| self.jp[(r, k)] * ba[k][s]).sum();
-                    self.jpd[(r, s)] = first - second;
+                    let first: f64 = (0..m).map(|k| self.jd[k + r * m] * a_inv[k][s]).sum();
+                    let second: f64 = (0..m).map(|k| self.jp[r + k * n] * ba[k][s]).sum();
+                    self.jpd[r + s * n] = first - second;
                 }
             }
             for r in 0..n {
                 self.a[r] = (0..m)
-                    .map(|s| self.jp[(r, s)] * self.ed[s] + self.jpd[(r, s)] * self.e[s])
+                    .map(|s| self.jp[r + s * n] * self.ed[s] + self.jpd[r + s * n] * self.e[s])
                     .sum();
             }
         }
@@ -414,24 +459,28 @@ impl Agent {
             // N = I − J⁺J, Ṅ = −((d/dt J⁺) J + J⁺ J̇).
             for r in 0..n {
                 for s in 0..n {
-                    let jpj: f64 = (0..m).map(|k| self.jp[(r, k)] * self.j[(k, s)]).sum();
-                    self.nm[(r, s)] = if r == s { 1.0 } else { 0.0 } - jpj;
+                    let jpj: f64 = (0..m).map(|k| self.jp[r + k * n] * self.j[k + s * m]).sum();
+                    self.nm[r + s * n] = if r == s { 1.0 } else { 0.0 } - jpj;
                     if acc {
                         let d: f64 = (0..m)
                             .map(|k| {
-                                self.jpd[(r, k)] * self.j[(k, s)]
-                                    + self.jp[(r, k)] * self.jd[(k, s)]
+                                self.jpd[r + k * n] * self.j[k + s * m]
+                                    + self.jp[r + k * n] * self.jd[k + s * m]
                             })
                             .sum();
-                        self.ndm[(r, s)] = -d;
+                        self.ndm[r + s * n] = -d;
                     }
                 }
             }
             for r in 0..n {
-                self.v[r] += (0..n).map(|s| self.nm[(r, s)] * self.psi[s]).sum::<f64>();
+                self.v[r] += (0..n)
+                    .map(|s| self.nm[r + s * n] * self.psi[s])
+                    .sum::<f64>();
                 if acc {
                     self.a[r] += (0..n)
-                        .map(|s| self.ndm[(r, s)] * self.psi[s] + self.nm[(r, s)] * self.psid[s])
+                        .map(|s| {
+                            self.ndm[r + s * n] * self.psi[s] + self.nm[r + s * n] * self.psid[s]
+                        })
                         .sum::<f64>();
                 }
             }
@@ -441,7 +490,7 @@ impl Agent {
         }
         // r = J s (ERRATA 11).
         for r in 0..m {
-            sig[r] = (0..n).map(|k| self.j[(r, k)] * self.s[k]).sum();
+            sig[r] = (0..n).map(|k| self.j[r + k * m] * self.s[k]).sum();
         }
     }
 
@@ -464,54 +513,126 @@ impl Agent {
                     self.psid[a] = -gain * (0..n).map(|b| row[b] * qd[b]).sum::<f64>();
                 }
             }
-            SubtaskPlan::Manipulability { gain }
-            | SubtaskPlan::DetJjt { gain }
-            | SubtaskPlan::Custom { gain, .. } => {
-                let grad =
-                    |model: &dyn Robot, q: &[f64], ws: &mut Workspace, out: &mut [f64]| match st {
-                        SubtaskPlan::Manipulability { .. } => {
-                            model.manipulability_gradient(q, ws, out)
-                        }
-                        SubtaskPlan::Custom { psi, .. } => psi.psi(q, out),
-                        _ => model.det_jjt_gradient(q, ws, out),
-                    };
-                grad(self.model.as_ref(), q, &mut self.ws, &mut self.psi);
-                for v in self.psi.iter_mut() {
+            // ψ = gain ∇f and ψ̇ = gain H(q) q̇, exact for a planar arm (the model's own rate
+            // otherwise), at the point `kinematics` prepared.
+            SubtaskPlan::Manipulability { gain } | SubtaskPlan::DetJjt { gain } => {
+                let rate = acc.then_some(&mut self.psid[..]);
+                if matches!(st, SubtaskPlan::Manipulability { .. }) {
+                    self.model
+                        .manipulability_gradient_at(&mut self.ws, &mut self.psi, rate);
+                } else {
+                    self.model
+                        .det_jjt_gradient_at(&mut self.ws, &mut self.psi, rate);
+                }
+                for v in self
+                    .psi
+                    .iter_mut()
+                    .chain(if acc { &mut self.psid[..] } else { &mut [] })
+                {
                     *v *= gain;
                 }
-                let exact_rate = match st {
-                    SubtaskPlan::Custom { psi, .. } if acc => psi.psi_dot(q, qd, &mut self.psid),
-                    _ => false,
-                };
-                if exact_rate {
-                    for v in self.psid.iter_mut() {
-                        *v *= gain;
-                    }
-                } else if acc {
-                    let vmax = qd.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
-                    if vmax > 0.0 && vmax.is_finite() {
-                        let eps = 1e-6 / vmax;
-                        for k in 0..n {
-                            self.qtmp[k] = q[k] + eps * qd[k];
-                        }
-                        grad(self.model.as_ref(), &self.qtmp, &mut self.ws, &mut self.tmp);
-                        for k in 0..n {
-                            self.qtmp[k] = q[k] - eps * qd[k];
-                        }
-                        grad(
-                            self.model.as_ref(),
-                            &self.qtmp,
-                            &mut self.ws,
-                            &mut self.tmp2,
-                        );
-                        for k in 0..n {
-                            self.psid[k] = gain * (self.tmp[k] - self.tmp2[k]) / (2.0 * eps);
-                        }
-                    } else {
-                        self.psid.fill(0.0);
-                    }
+            }
+            SubtaskPlan::Custom { gain, psi } => {
+                psi.psi(q, &mut self.psi);
+                if acc && !psi.psi_dot(q, qd, &mut self.psid) {
+                    rate_by_differences(q, qd, &mut self.psid, |q, out| psi.psi(q, out));
+                }
+                for v in self
+                    .psi
+                    .iter_mut()
+                    .chain(if acc { &mut self.psid[..] } else { &mut [] })
+                {
+                    *v *= gain;
                 }
             }
+        }
+    }
+
+    /// Phases 2 and 3 of the right-hand side for this agent (after [`Agent::kinematics`]): the
+    /// coupling τ_s from the received outputs, the control `u`, the plant's `q̈` and the
+    /// adaptation `Θ̂'`. `n` is the agent's joint count, a constant where [`by_dof`] makes it one.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn stage(
+        &mut self,
+        n: usize,
+        t: f64,
+        x: &[f64],
+        delayed: &Delayed<'_>,
+        sigs: &[f64],
+        own: usize,
+        sig_off: &[usize],
+        dxdt: &mut [f64],
+    ) {
+        let (k, p) = (self.k, self.p);
+        // Slices of their exact lengths first: the loops below then index without checks.
+        let own_sig = &sigs[own..own + k];
+        let (tau_s, recv) = (&mut self.tau_s[..k], &mut self.recv[..k]);
+        // Phase 2: the coupling τ_s.
+        tau_s.fill(0.0);
+        for inp in &self.inputs {
+            match inp.sig_reader {
+                Some(r) => delayed.read_into(r, recv),
+                None => {
+                    let o = sig_off[inp.from];
+                    recv.copy_from_slice(&sigs[o..o + k]);
+                }
+            }
+            for ((t, r), y) in tau_s.iter_mut().zip(&*recv).zip(own_sig) {
+                *t += inp.alpha * r - inp.beta * y;
+            }
+        }
+        // Phase 3: u, the plant, the adaptation.
+        let qd = &x[self.off + n..self.off + 2 * n];
+        let y = &mut self.y[..n * p];
+        self.model.regressor_at(&self.ws, &self.v, &self.a, y);
+        let theta = match self.off_th {
+            Some(o) => &x[o..o + p],
+            None => &self.theta_fixed[..p],
+        };
+        let (u, s) = (&mut self.u[..n], &self.s[..n]);
+        let (k_t, tau) = (&self.k_t[..n], &mut self.tau_tot[..n]);
+        for r in 0..n {
+            let yt: f64 = (0..p).map(|c| y[r + c * n] * theta[c]).sum();
+            u[r] = yt - k_t[r] * s[r];
+        }
+        match self.kind {
+            ControllerKind::Joint => {
+                for r in 0..n {
+                    u[r] += tau_s[r];
+                }
+            }
+            ControllerKind::Task => {
+                let m = self.m;
+                let (j, k_j, xtil) = (&self.j[..m * n], &self.k_j[..m], &self.xtil[..m]);
+                for r in 0..n {
+                    u[r] += (0..m)
+                        .map(|c| j[c + r * m] * (tau_s[c] - k_j[c] * xtil[c]))
+                        .sum::<f64>();
+                }
+            }
+        }
+        tau.copy_from_slice(u);
+        let qdd = &mut self.qdd[..n];
+        if let Some(h) = &self.human {
+            h.eval(t, qdd);
+            for r in 0..n {
+                tau[r] += qdd[r];
+            }
+        }
+        self.model.forward_dynamics_at(&mut self.ws, tau, qdd);
+        let out = &mut dxdt[self.off..self.off + 2 * n];
+        out[..n].copy_from_slice(qd);
+        out[n..].copy_from_slice(qdd);
+        if let Some(o) = self.off_th {
+            let gamma_inv = &self.gamma_inv[..p];
+            for (c, d) in dxdt[o..o + p].iter_mut().enumerate() {
+                let yts: f64 = (0..n).map(|r| y[r + c * n] * s[r]).sum();
+                *d = -gamma_inv[c] * yts;
+            }
+        }
+        if let Some(o) = self.off_int {
+            dxdt[o] = own_sig.iter().map(|v| v * v).sum();
         }
     }
 
@@ -519,10 +640,11 @@ impl Agent {
     fn own_storage(&mut self, x: &[f64], traj: &TrajBuf) -> f64 {
         let n = self.n;
         let q = &x[self.off..self.off + n];
-        self.model.mass_matrix(q, self.mm.as_view_mut());
+        self.model
+            .mass_matrix(q, MatMut::from_slice(&mut self.mm, n, n));
         let mut v = 0.0;
         for r in 0..n {
-            v += self.s[r] * (0..n).map(|c| self.mm[(r, c)] * self.s[c]).sum::<f64>();
+            v += self.s[r] * (0..n).map(|c| self.mm[r + c * n] * self.s[c]).sum::<f64>();
         }
         match self.kind {
             ControllerKind::Joint => {
@@ -551,9 +673,22 @@ impl Agent {
 /// The shared desired trajectory at the current evaluation time.
 #[derive(Debug, Clone)]
 struct TrajBuf {
+    /// The time they were evaluated at (NaN: none yet). A step evaluates at four distinct
+    /// times for seven evaluation points.
+    t: f64,
     y: Vec<f64>,
     yd: Vec<f64>,
     ydd: Vec<f64>,
+}
+
+impl TrajBuf {
+    /// `y_d`, `ẏ_d`, `ÿ_d` at `t` (evaluated again only at a new time).
+    fn at(&mut self, traj: &Sinusoids, t: f64) {
+        if t != self.t {
+            traj.eval(t, &mut self.y, &mut self.yd, &mut self.ydd);
+            self.t = t;
+        }
+    }
 }
 
 /// The network: every agent, the layout's ids, and the storage channel.
@@ -676,14 +811,14 @@ impl Network {
                 y0_sq: 0.0,
                 past,
                 ws: Workspace::new(r.model.as_ref()),
-                mm: DMatrix::zeros(n, n),
-                y: DMatrix::zeros(n, p),
-                j: DMatrix::zeros(m, n),
-                jd: DMatrix::zeros(m, n),
-                jp: DMatrix::zeros(n, m),
-                jpd: DMatrix::zeros(n, m),
-                nm: DMatrix::zeros(n, n),
-                ndm: DMatrix::zeros(n, n),
+                mm: vec![0.0; n * n],
+                y: vec![0.0; n * p],
+                j: vec![0.0; m * n],
+                jd: vec![0.0; m * n],
+                jp: vec![0.0; n * m],
+                jpd: vec![0.0; n * m],
+                nm: vec![0.0; n * n],
+                ndm: vec![0.0; n * n],
                 xt: vec![0.0; m],
                 xtil: vec![0.0; m],
                 e: vec![0.0; m],
@@ -694,9 +829,6 @@ impl Network {
                 s: vec![0.0; n],
                 psi: vec![0.0; n],
                 psid: vec![0.0; n],
-                tmp: vec![0.0; n],
-                tmp2: vec![0.0; n],
-                qtmp: vec![0.0; n],
                 tau_s: vec![0.0; k],
                 recv: vec![0.0; k],
                 u: vec![0.0; n],
@@ -783,6 +915,7 @@ impl Network {
             agents,
             traj: plan.trajectory.clone(),
             tb: TrajBuf {
+                t: f64::NAN,
                 y: vec![0.0; dim],
                 yd: vec![0.0; dim],
                 ydd: vec![0.0; dim],
@@ -797,8 +930,7 @@ impl Network {
             channel_names,
         };
         // |y_i(0)|² for the history correction of the delay integrals.
-        net.traj
-            .eval(0.0, &mut net.tb.y, &mut net.tb.yd, &mut net.tb.ydd);
+        net.tb.at(&net.traj, 0.0);
         for i in 0..net.agents.len() {
             let o = net.sig_off[i];
             let k = net.agents[i].k;
@@ -827,8 +959,7 @@ impl Network {
 
     /// Exchanged output of agent `i` at `(t, x)` into `out` (length: signal dimension).
     pub fn signal_at(&mut self, i: usize, t: f64, x: &[f64], out: &mut [f64]) {
-        self.traj
-            .eval(t, &mut self.tb.y, &mut self.tb.yd, &mut self.tb.ydd);
+        self.tb.at(&self.traj, t);
         self.agents[i].kinematics(t, x, &self.tb, false, out);
     }
 
@@ -849,8 +980,7 @@ impl Network {
     }
 
     fn phase1(&mut self, t: f64, x: &[f64], acc: bool) {
-        self.traj
-            .eval(t, &mut self.tb.y, &mut self.tb.yd, &mut self.tb.ydd);
+        self.tb.at(&self.traj, t);
         for (i, agent) in self.agents.iter_mut().enumerate() {
             let o = self.sig_off[i];
             agent.kinematics(t, x, &self.tb, acc, &mut self.sigs[o..o + agent.k]);
@@ -865,76 +995,9 @@ impl System for Network {
 
     fn rhs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]) {
         self.phase1(t, x, true);
-        for i in 0..self.agents.len() {
-            let k = self.agents[i].k;
-            let own = self.sig_off[i];
-            let agent = &mut self.agents[i];
-            // Phase 2: the coupling τ_s.
-            agent.tau_s.fill(0.0);
-            for inp in &agent.inputs {
-                match inp.sig_reader {
-                    Some(r) => delayed.read_into(r, &mut agent.recv),
-                    None => {
-                        let o = self.sig_off[inp.from];
-                        agent.recv.copy_from_slice(&self.sigs[o..o + k]);
-                    }
-                }
-                for c in 0..k {
-                    agent.tau_s[c] += inp.alpha * agent.recv[c] - inp.beta * self.sigs[own + c];
-                }
-            }
-            // Phase 3: u, the plant, the adaptation.
-            let n = agent.n;
-            let q = &x[agent.off..agent.off + n];
-            let qd = &x[agent.off + n..agent.off + 2 * n];
-            agent
-                .model
-                .regressor(q, qd, &agent.v, &agent.a, agent.y.as_view_mut());
-            let theta = match agent.off_th {
-                Some(o) => &x[o..o + agent.p],
-                None => &agent.theta_fixed[..],
-            };
-            for r in 0..n {
-                let yt: f64 = (0..agent.p).map(|c| agent.y[(r, c)] * theta[c]).sum();
-                agent.u[r] = yt - agent.k_t[r] * agent.s[r];
-            }
-            match agent.kind {
-                ControllerKind::Joint => {
-                    for r in 0..n {
-                        agent.u[r] += agent.tau_s[r];
-                    }
-                }
-                ControllerKind::Task => {
-                    for r in 0..n {
-                        agent.u[r] += (0..agent.m)
-                            .map(|c| {
-                                agent.j[(c, r)] * (agent.tau_s[c] - agent.k_j[c] * agent.xtil[c])
-                            })
-                            .sum::<f64>();
-                    }
-                }
-            }
-            agent.tau_tot.copy_from_slice(&agent.u);
-            if let Some(h) = &agent.human {
-                h.eval(t, &mut agent.qdd);
-                for r in 0..n {
-                    agent.tau_tot[r] += agent.qdd[r];
-                }
-            }
-            agent
-                .model
-                .forward_dynamics(q, qd, &agent.tau_tot, &mut agent.ws, &mut agent.qdd);
-            dxdt[agent.off..agent.off + n].copy_from_slice(qd);
-            dxdt[agent.off + n..agent.off + 2 * n].copy_from_slice(&agent.qdd);
-            if let Some(o) = agent.off_th {
-                for c in 0..agent.p {
-                    let yts: f64 = (0..n).map(|r| agent.y[(r, c)] * agent.s[r]).sum();
-                    dxdt[o + c] = -agent.gamma_inv[c] * yts;
-                }
-            }
-            if let Some(o) = agent.off_int {
-                dxdt[o] = self.sigs[own..own + k].iter().map(|v| v * v).sum();
-            }
+        let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
+        for (i, agent) in self.agents.iter_mut().enumerate() {
+            by_dof!(agent.n, n => agent.stage(n, t, x, delayed, sigs, sig_off[i], sig_off, dxdt));
         }
     }
 
