@@ -9,19 +9,31 @@ pub const MAX_DOF: usize = 64;
 /// Largest task-space dimension (planar arms: 2, the Omni: 3).
 pub const MAX_TASK: usize = 3;
 
+/// `Σ_{k<n} f(k)`, summed in order from −0 as `Iterator::sum` does (the same bits), in a loop
+/// the compiler unrolls where `n` is a constant (an iterator's `sum` it may leave as a call).
+#[inline(always)]
+pub fn sum(n: usize, f: impl Fn(usize) -> f64) -> f64 {
+    let mut acc = -0.0;
+    for k in 0..n {
+        acc += f(k);
+    }
+    acc
+}
+
 /// `A = J Jᵀ` for an `m × n` Jacobian with `m ≤ 3`, as a 3 × 3 array (unused entries zero).
 pub fn jjt(j: &DMatrix<f64>) -> [[f64; MAX_TASK]; MAX_TASK] {
     jjt_of(j.as_slice(), j.nrows())
 }
 
 /// [`jjt`] of an `m × n` Jacobian stored column-major in `j`.
+#[inline(always)]
 pub fn jjt_of(j: &[f64], m: usize) -> [[f64; MAX_TASK]; MAX_TASK] {
     debug_assert!(m <= MAX_TASK);
     let n = j.len() / m;
     let mut a = [[0.0; MAX_TASK]; MAX_TASK];
     for r in 0..m {
         for s in r..m {
-            let v: f64 = (0..n).map(|k| j[r + k * m] * j[s + k * m]).sum();
+            let v = sum(n, |k| j[r + k * m] * j[s + k * m]);
             a[r][s] = v;
             a[s][r] = v;
         }

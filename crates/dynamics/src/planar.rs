@@ -616,7 +616,7 @@ impl PlanarArm {
             let mut tr = 0.0;
             for r in 0..2 {
                 for s in 0..2 {
-                    let b: f64 = (0..n).map(|c| dj[c][s] * j[c][r]).sum();
+                    let b = crate::linalg::sum(n, |c| dj[c][s] * j[c][r]);
                     tr += adj[r][s] * b;
                 }
             }

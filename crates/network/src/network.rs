@@ -45,7 +45,7 @@ use nalgebra::DMatrix;
 use netrobots_dde::{
     ChannelId, ChannelKind, Delayed, History, Layout, Outputs, PastFn, ReaderId, System,
 };
-use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt_of};
+use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt_of, sum};
 use netrobots_dynamics::robot::rate_by_differences;
 use netrobots_dynamics::{MatMut, Robot, Workspace};
 
@@ -330,48 +330,57 @@ pub(crate) struct Agent {
 impl Agent {
     /// Phase 1: tracking signals `v`, `a` (when `acc`), `s` and the exchanged output into `sig`.
     fn kinematics(&mut self, t: f64, x: &[f64], traj: &TrajBuf, acc: bool, sig: &mut [f64]) {
-        by_dof!(self.n, n => self.kinematics_n(n, t, x, traj, acc, sig))
+        let q = &x[self.off..self.off + self.n];
+        let qd = &x[self.off + self.n..self.off + 2 * self.n];
+        match (self.kind, self.m) {
+            (ControllerKind::Joint, _) => {
+                by_dof!(self.n, n => self.joint_kinematics(n, q, qd, traj, acc, sig))
+            }
+            (ControllerKind::Task, 2) => {
+                by_dof!(self.n, n => self.task_kinematics(n, 2, t, q, qd, traj, acc, sig))
+            }
+            (ControllerKind::Task, m) => {
+                by_dof!(self.n, n => self.task_kinematics(n, m, t, q, qd, traj, acc, sig))
+            }
+        }
     }
 
-    /// [`Agent::kinematics`] for `n` joints (a constant where [`by_dof`] makes it one).
+    /// (2.4) for `n` joints (a constant where [`by_dof`] makes it one).
     #[inline(always)]
-    fn kinematics_n(
+    fn joint_kinematics(
         &mut self,
         n: usize,
-        t: f64,
-        x: &[f64],
+        q: &[f64],
+        qd: &[f64],
         traj: &TrajBuf,
         acc: bool,
         sig: &mut [f64],
     ) {
-        let q = &x[self.off..self.off + n];
-        let qd = &x[self.off + n..self.off + 2 * n];
-        // Once per robot per evaluation point: the task kinematics, the regressor and the
-        // dynamics read it (the output alone, in joint space, needs none of it).
-        if acc || self.kind == ControllerKind::Task {
+        // Once per robot per evaluation point, for the regressor and the dynamics (the output
+        // alone needs none of it).
+        if acc {
             self.model.prepare(q, qd, &mut self.ws);
         }
-        match self.kind {
-            ControllerKind::Joint => {
-                let (y, yd, ydd) = (&traj.y[..n], &traj.yd[..n], &traj.ydd[..n]);
-                let (v, a, s) = (&mut self.v[..n], &mut self.a[..n], &mut self.s[..n]);
-                let (lambda, sig) = (&self.lambda[..n], &mut sig[..n]);
-                for i in 0..n {
-                    let qt = q[i] - y[i];
-                    v[i] = yd[i] - lambda[i] * qt;
-                    a[i] = ydd[i] - lambda[i] * (qd[i] - yd[i]);
-                    s[i] = qd[i] - v[i];
-                    sig[i] = s[i];
-                }
-            }
-            ControllerKind::Task => self.task_kinematics(t, q, qd, traj, acc, sig),
+        let (y, yd, ydd) = (&traj.y[..n], &traj.yd[..n], &traj.ydd[..n]);
+        let (v, a, s) = (&mut self.v[..n], &mut self.a[..n], &mut self.s[..n]);
+        let (lambda, sig) = (&self.lambda[..n], &mut sig[..n]);
+        for i in 0..n {
+            let qt = q[i] - y[i];
+            v[i] = yd[i] - lambda[i] * qt;
+            a[i] = ydd[i] - lambda[i] * (qd[i] - yd[i]);
+            s[i] = qd[i] - v[i];
+            sig[i] = s[i];
         }
     }
 
-    // Kept out of line: inlined into the joint-space kinematics it would cost them its frame.
-    #[inline(never)]
+    /// (3.3)–(3.7) with (3.17) for `n` joints and task dimension `m` (constants where the
+    /// dispatch of [`Agent::kinematics`] makes them so).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn task_kinematics(
         &mut self,
+        n: usize,
+        m: usize,
         t: f64,
         q: &[f64],
         qd: &[f64],
@@ -379,26 +388,37 @@ impl Agent {
         acc: bool,
         sig: &mut [f64],
     ) {
-        let (n, m, c) = (self.n, self.m, self.scale);
-        let jd = acc.then_some(&mut self.jd[..]);
+        let c = self.scale;
+        // Once per robot per evaluation point: the task kinematics, the sub-task, the regressor
+        // and the dynamics read it.
+        self.model.prepare(q, qd, &mut self.ws);
+        let (xt, j, jd) = (
+            &mut self.xt[..m],
+            &mut self.j[..m * n],
+            &mut self.jd[..m * n],
+        );
         self.model
-            .tip_kinematics_at(&self.ws, &mut self.xt, &mut self.j, jd);
+            .tip_kinematics_at(&self.ws, xt, j, acc.then_some(&mut *jd));
         if c != 1.0 {
-            let jd = if acc { &mut self.jd[..] } else { &mut [] };
-            for v in self.xt.iter_mut().chain(self.j.iter_mut()).chain(jd) {
+            let jd = if acc { &mut jd[..] } else { &mut [] };
+            for v in xt.iter_mut().chain(j.iter_mut()).chain(jd) {
                 *v *= c;
             }
         }
+        let (j, jd) = (&*j, &*jd);
+        let (xdot, xtil) = (&mut self.xdot[..m], &mut self.xtil[..m]);
+        let (e, ed, lambda) = (&mut self.e[..m], &mut self.ed[..m], &self.lambda[..m]);
+        let (y, yd, ydd) = (&traj.y[..m], &traj.yd[..m], &traj.ydd[..m]);
         for r in 0..m {
-            self.xdot[r] = (0..n).map(|k| self.j[r + k * m] * qd[k]).sum();
-            self.xtil[r] = self.xt[r] - traj.y[r];
-            self.e[r] = traj.yd[r] - self.lambda[r] * self.xtil[r];
-            self.ed[r] = traj.ydd[r] - self.lambda[r] * (self.xdot[r] - traj.yd[r]);
+            xdot[r] = sum(n, |k| j[r + k * m] * qd[k]);
+            xtil[r] = xt[r] - y[r];
+            e[r] = yd[r] - lambda[r] * xtil[r];
+            ed[r] = ydd[r] - lambda[r] * (xdot[r] - yd[r]);
         }
         // A = (J Jᵀ)⁻¹ by the adjugate (m ≤ 3).
-        let jj = jjt_of(&self.j, m);
+        let jj = jjt_of(j, m);
         let det = det_small(&jj, m);
-        let tr: f64 = (0..m).map(|r| jj[r][r]).sum();
+        let tr: f64 = sum(m, |r| jj[r][r]);
         // Conditioning det(JJᵀ) / (tr(JJᵀ)/m)^m ∈ [0, 1] (1: isotropic, 0: singular).
         let cond = det / (tr / m as f64).powi(m as i32);
         if cond.is_nan() || cond < self.min_cond.0 {
@@ -412,85 +432,83 @@ impl Agent {
             }
         }
         // J⁺ = Jᵀ A (n × m).
+        let (jp, v) = (&mut self.jp[..n * m], &mut self.v[..n]);
         for r in 0..n {
             for s in 0..m {
-                self.jp[r + s * n] = (0..m).map(|k| self.j[k + r * m] * a_inv[k][s]).sum();
+                jp[r + s * n] = sum(m, |k| j[k + r * m] * a_inv[k][s]);
             }
         }
         for r in 0..n {
-            self.v[r] = (0..m).map(|s| self.jp[r + s * n] * self.e[s]).sum();
+            v[r] = sum(m, |s| jp[r + s * n] * e[s]);
         }
         if acc {
             // B = J̇ Jᵀ + J J̇ᵀ; d/dt J⁺ = J̇ᵀ A − J⁺ B A (ERRATA 12).
             let mut b = [[0.0; 3]; 3];
             for r in 0..m {
                 for s in 0..m {
-                    b[r][s] = (0..n)
-                        .map(|k| {
-                            self.jd[r + k * m] * self.j[s + k * m]
-                                + self.j[r + k * m] * self.jd[s + k * m]
-                        })
-                        .sum();
+                    b[r][s] = sum(n, |k| {
+                        jd[r + k * m] * j[s + k * m] + j[r + k * m] * jd[s + k * m]
+                    });
                 }
             }
             let mut ba = [[0.0; 3]; 3];
             for r in 0..m {
                 for s in 0..m {
-                    ba[r][s] = (0..m).map(|k| b[r][k] * a_inv[k][s]).sum();
+                    ba[r][s] = sum(m, |k| b[r][k] * a_inv[k][s]);
                 }
             }
+            let (jpd, a) = (&mut self.jpd[..n * m], &mut self.a[..n]);
             for r in 0..n {
                 for s in 0..m {
-                    let first: f64 = (0..m).map(|k| self.jd[k + r * m] * a_inv[k][s]).sum();
-                    let second: f64 = (0..m).map(|k| self.jp[r + k * n] * ba[k][s]).sum();
-                    self.jpd[r + s * n] = first - second;
+                    let first: f64 = sum(m, |k| jd[k + r * m] * a_inv[k][s]);
+                    let second: f64 = sum(m, |k| jp[r + k * n] * ba[k][s]);
+                    jpd[r + s * n] = first - second;
                 }
             }
             for r in 0..n {
-                self.a[r] = (0..m)
-                    .map(|s| self.jp[r + s * n] * self.ed[s] + self.jpd[r + s * n] * self.e[s])
-                    .sum();
+                a[r] = sum(m, |s| jp[r + s * n] * ed[s] + jpd[r + s * n] * e[s]);
             }
         }
         // Taken out and put back (no clone: a step must not allocate).
         if let Some(st) = self.subtask.take() {
             self.subtask_terms(&st, q, qd, acc);
             self.subtask = Some(st);
+            let (j, jd, jp, jpd) = (
+                &self.j[..m * n],
+                &self.jd[..m * n],
+                &self.jp[..n * m],
+                &self.jpd[..n * m],
+            );
+            let (nm, ndm) = (&mut self.nm[..n * n], &mut self.ndm[..n * n]);
             // N = I − J⁺J, Ṅ = −((d/dt J⁺) J + J⁺ J̇).
             for r in 0..n {
                 for s in 0..n {
-                    let jpj: f64 = (0..m).map(|k| self.jp[r + k * n] * self.j[k + s * m]).sum();
-                    self.nm[r + s * n] = if r == s { 1.0 } else { 0.0 } - jpj;
+                    let jpj: f64 = sum(m, |k| jp[r + k * n] * j[k + s * m]);
+                    nm[r + s * n] = if r == s { 1.0 } else { 0.0 } - jpj;
                     if acc {
-                        let d: f64 = (0..m)
-                            .map(|k| {
-                                self.jpd[r + k * n] * self.j[k + s * m]
-                                    + self.jp[r + k * n] * self.jd[k + s * m]
-                            })
-                            .sum();
-                        self.ndm[r + s * n] = -d;
+                        let d: f64 = sum(m, |k| {
+                            jpd[r + k * n] * j[k + s * m] + jp[r + k * n] * jd[k + s * m]
+                        });
+                        ndm[r + s * n] = -d;
                     }
                 }
             }
+            let (v, a) = (&mut self.v[..n], &mut self.a[..n]);
+            let (psi, psid) = (&self.psi[..n], &self.psid[..n]);
             for r in 0..n {
-                self.v[r] += (0..n)
-                    .map(|s| self.nm[r + s * n] * self.psi[s])
-                    .sum::<f64>();
+                v[r] += sum(n, |s| nm[r + s * n] * psi[s]);
                 if acc {
-                    self.a[r] += (0..n)
-                        .map(|s| {
-                            self.ndm[r + s * n] * self.psi[s] + self.nm[r + s * n] * self.psid[s]
-                        })
-                        .sum::<f64>();
+                    a[r] += sum(n, |s| ndm[r + s * n] * psi[s] + nm[r + s * n] * psid[s]);
                 }
             }
         }
+        let (j, v, s) = (&self.j[..m * n], &self.v[..n], &mut self.s[..n]);
         for r in 0..n {
-            self.s[r] = qd[r] - self.v[r];
+            s[r] = qd[r] - v[r];
         }
         // r = J s (ERRATA 11).
         for r in 0..m {
-            sig[r] = (0..n).map(|k| self.j[r + k * m] * self.s[k]).sum();
+            sig[r] = sum(n, |k| j[r + k * m] * s[k]);
         }
     }
 
@@ -550,12 +568,14 @@ impl Agent {
 
     /// Phases 2 and 3 of the right-hand side for this agent (after [`Agent::kinematics`]): the
     /// coupling τ_s from the received outputs, the control `u`, the plant's `q̈` and the
-    /// adaptation `Θ̂'`. `n` is the agent's joint count, a constant where [`by_dof`] makes it one.
+    /// adaptation `Θ̂'`. `n` is the agent's joint count and `k` its output's dimension, constants
+    /// where the dispatch of `rhs` makes them so.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn stage(
         &mut self,
         n: usize,
+        k: usize,
         t: f64,
         x: &[f64],
         delayed: &Delayed<'_>,
@@ -564,7 +584,8 @@ impl Agent {
         sig_off: &[usize],
         dxdt: &mut [f64],
     ) {
-        let (k, p) = (self.k, self.p);
+        let p = self.p;
+        debug_assert_eq!(k, self.k);
         // Slices of their exact lengths first: the loops below then index without checks.
         let own_sig = &sigs[own..own + k];
         let (tau_s, recv) = (&mut self.tau_s[..k], &mut self.recv[..k]);
@@ -593,7 +614,7 @@ impl Agent {
         let (u, s) = (&mut self.u[..n], &self.s[..n]);
         let (k_t, tau) = (&self.k_t[..n], &mut self.tau_tot[..n]);
         for r in 0..n {
-            let yt: f64 = (0..p).map(|c| y[r + c * n] * theta[c]).sum();
+            let yt: f64 = sum(p, |c| y[r + c * n] * theta[c]);
             u[r] = yt - k_t[r] * s[r];
         }
         match self.kind {
@@ -606,9 +627,7 @@ impl Agent {
                 let m = self.m;
                 let (j, k_j, xtil) = (&self.j[..m * n], &self.k_j[..m], &self.xtil[..m]);
                 for r in 0..n {
-                    u[r] += (0..m)
-                        .map(|c| j[c + r * m] * (tau_s[c] - k_j[c] * xtil[c]))
-                        .sum::<f64>();
+                    u[r] += sum(m, |c| j[c + r * m] * (tau_s[c] - k_j[c] * xtil[c]));
                 }
             }
         }
@@ -627,12 +646,12 @@ impl Agent {
         if let Some(o) = self.off_th {
             let gamma_inv = &self.gamma_inv[..p];
             for (c, d) in dxdt[o..o + p].iter_mut().enumerate() {
-                let yts: f64 = (0..n).map(|r| y[r + c * n] * s[r]).sum();
+                let yts: f64 = sum(n, |r| y[r + c * n] * s[r]);
                 *d = -gamma_inv[c] * yts;
             }
         }
         if let Some(o) = self.off_int {
-            dxdt[o] = own_sig.iter().map(|v| v * v).sum();
+            dxdt[o] = sum(k, |c| own_sig[c] * own_sig[c]);
         }
     }
 
@@ -644,7 +663,7 @@ impl Agent {
             .mass_matrix(q, MatMut::from_slice(&mut self.mm, n, n));
         let mut v = 0.0;
         for r in 0..n {
-            v += self.s[r] * (0..n).map(|c| self.mm[r + c * n] * self.s[c]).sum::<f64>();
+            v += self.s[r] * sum(n, |c| self.mm[r + c * n] * self.s[c]);
         }
         match self.kind {
             ControllerKind::Joint => {
@@ -997,7 +1016,19 @@ impl System for Network {
         self.phase1(t, x, true);
         let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
         for (i, agent) in self.agents.iter_mut().enumerate() {
-            by_dof!(agent.n, n => agent.stage(n, t, x, delayed, sigs, sig_off[i], sig_off, dxdt));
+            let own = sig_off[i];
+            // The exchanged output has n entries in joint space (2.4), m in task space (3.5).
+            match (agent.kind, agent.m) {
+                (ControllerKind::Joint, _) => {
+                    by_dof!(agent.n, n => agent.stage(n, n, t, x, delayed, sigs, own, sig_off, dxdt))
+                }
+                (ControllerKind::Task, 2) => {
+                    by_dof!(agent.n, n => agent.stage(n, 2, t, x, delayed, sigs, own, sig_off, dxdt))
+                }
+                (ControllerKind::Task, m) => {
+                    by_dof!(agent.n, n => agent.stage(n, m, t, x, delayed, sigs, own, sig_off, dxdt))
+                }
+            }
         }
     }
 
