@@ -189,6 +189,10 @@ class Validated:
     def normalized(self) -> dict[str, Any]:
         """The document with every default filled in."""
         ...
+    def expanded(self) -> dict[str, Any]:
+        """The normalized document with a generated ``[network]`` written out as its robots and
+        edges (otherwise the normalized document)."""
+        ...
     def document(self) -> dict[str, Any]:
         """The document as given."""
         ...

@@ -150,7 +150,7 @@ class Scenario:
     :class:`netrobots.InvalidInput` naming the field path and the value when it is wrong.
     """
 
-    __slots__ = ("_data", "_filled", "_source", "_kind", "_handle", "_text")
+    __slots__ = ("_data", "_filled", "_source", "_kind", "_handle", "_text", "_written")
 
     _data: dict[str, Any]
     _filled: dict[str, Any]
@@ -158,11 +158,12 @@ class Scenario:
     _kind: Kind
     _handle: _native.Validated | None
     _text: str | None  # the TOML text the data was read from (its comments are written back)
+    _written: list[dict[str, Any]]  # the generated network's robots and edges, once asked for
 
     def __init__(self, data: Mapping[str, Any] | Scenario, *, _source: str | None = None,
                  _text: str | None = None) -> None:  # fmt: skip
         if isinstance(data, Scenario):  # already validated: share it
-            for slot in ("_data", "_filled", "_kind", "_handle"):
+            for slot in ("_data", "_filled", "_kind", "_handle", "_written"):
                 object.__setattr__(self, slot, getattr(data, slot))
             object.__setattr__(self, "_source", _source if _source is not None else data._source)
             object.__setattr__(self, "_text", _text if _text is not None else data._text)
@@ -180,6 +181,7 @@ class Scenario:
         object.__setattr__(self, "_handle", handle)
         object.__setattr__(self, "_kind", handle.kind)
         object.__setattr__(self, "_filled", _plain(handle.normalized(), ""))
+        object.__setattr__(self, "_written", [])
 
     # --- construction -------------------------------------------------------------------------
 
@@ -316,7 +318,18 @@ class Scenario:
 
     @property
     def n_robots(self) -> int:
+        if "network" in self._filled:
+            return int(self._filled["network"]["n"])
         return len(self._filled.get("robots", []))
+
+    def _network(self) -> dict[str, Any]:
+        """The normalized document, a generated ``[network]`` written out as its robots and
+        edges (computed on first use: 10 000 robots make a large table)."""
+        if "network" not in self._filled:
+            return self._filled
+        if not self._written:
+            self._written.append(_plain(self.handle.expanded(), ""))
+        return self._written[0]
 
     @property
     def kind(self) -> Kind:
@@ -345,19 +358,19 @@ class Scenario:
     def edges(self) -> list[tuple[int, int]]:
         """The edges as (j, i) pairs of 0-based robot indices: robot i receives robot j's output."""
         out = []
-        for key in self._filled.get("edges", {}):
+        for key in self._network().get("edges", {}):
             j, i = key.split("->")
             out.append((int(j) - 1, int(i) - 1))
         return out
 
     def delay(self, j: int, i: int, t: np.ndarray | float) -> np.ndarray:
         """The delay T_ji(t) of edge j→i (0-based indices), seconds."""
-        edge = self._filled["edges"][f"{j + 1}->{i + 1}"]
+        edge = self._network()["edges"][f"{j + 1}->{i + 1}"]
         return delay_value(edge.get("delay"), t)
 
     def model(self, robot: int) -> Any:
         """The robot model of ``robots.<robot>`` as a ``netrobots.PlanarArm`` / ``netrobots.Omni``."""
-        spec = dict(self._filled["robots"][robot]["model"])
+        spec = dict(self._network()["robots"][robot]["model"])
         kind = spec.pop("kind", "planar")
         if kind == "omni":
             return _native.Omni(**{k: v for k, v in spec.items() if v is not None})
@@ -423,7 +436,7 @@ def _restore(data: dict[str, Any], filled: dict[str, Any], kind: Kind, source: s
     """Unpickle a scenario validated before it was pickled (its handle is made on first use)."""
     sc = object.__new__(Scenario)
     for slot, value in (("_data", data), ("_filled", filled), ("_kind", kind), ("_source", source),
-                        ("_handle", None), ("_text", text)):  # fmt: skip
+                        ("_handle", None), ("_text", text), ("_written", [])):  # fmt: skip
         object.__setattr__(sc, slot, value)
     return sc
 

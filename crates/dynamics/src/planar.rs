@@ -367,6 +367,18 @@ struct ColMajor<'a> {
     rows: usize,
 }
 
+impl<'a> ColMajor<'a> {
+    /// The `rows × cols` matrix at the start of `data`: the slice is cut to its size once, so
+    /// indexing with constant sizes needs no checks.
+    #[inline(always)]
+    fn new(data: &'a mut [f64], rows: usize, cols: usize) -> Self {
+        Self {
+            data: &mut data[..rows * cols],
+            rows,
+        }
+    }
+}
+
 impl Sink for ColMajor<'_> {
     #[inline(always)]
     fn get(&self, i: usize, j: usize) -> f64 {
@@ -470,7 +482,7 @@ impl PlanarArm {
         qdd: &mut [f64],
     ) {
         let (c, s, phid) = (&k.c, &k.s, &k.phid);
-        self.fill_mass(n, k, &mut ColMajor { data: m, rows: n });
+        self.fill_mass(n, k, &mut ColMajor::new(m, n, n));
         let mut acc = 0.0;
         for a in (0..n).rev() {
             let mut w = self.first_moment[a] * self.gravity_column(c[a], s[a]);
@@ -599,18 +611,18 @@ impl PlanarArm {
         let mut jac_dot = [[0.0; 2]; N];
         let mut part = [[0.0; 2]; N];
         let jj = &mut jac.as_flattened_mut()[..2 * n];
-        self.point_jacobian_k(n, k, last, l, &mut ColMajor { data: jj, rows: 2 });
+        self.point_jacobian_k(n, k, last, l, &mut ColMajor::new(jj, 2, n));
         let a = jjt_of(jj, 2);
         let f = det_small(&a, 2);
         let adj = adjugate_small(&a, 2);
         let jdf = &mut jac_dot.as_flattened_mut()[..2 * n];
         if rate.is_some() {
-            self.point_jacobian_dot_k(n, k, last, l, &mut ColMajor { data: jdf, rows: 2 });
+            self.point_jacobian_dot_k(n, k, last, l, &mut ColMajor::new(jdf, 2, n));
         }
         let (j, jd) = (&jac[..n], &jac_dot[..n]);
         for i in 0..n {
             let pf = &mut part.as_flattened_mut()[..2 * n];
-            self.point_jacobian_partial_k(n, k, last, l, i, &mut ColMajor { data: pf, rows: 2 });
+            self.point_jacobian_partial_k(n, k, last, l, i, &mut ColMajor::new(pf, 2, n));
             let dj = &part[..n];
             // tr(adj Ji Jᵀ) = Σ_rs adj_rs Σ_k (Ji)_sk J_rk, as `det_jjt_gradient` sums it.
             let mut tr = 0.0;
@@ -902,7 +914,7 @@ impl Robot for PlanarArm {
     fn regressor_at(&self, ws: &crate::Workspace, v: &[f64], a: &[f64], out: &mut [f64]) {
         by_size!(self.dof(), N, n => {
             let k = Angles::<N>::prepared(n, ws);
-            self.regressor_k(n, &k, v, a, &mut ColMajor { data: out, rows: n })
+            self.regressor_k(n, &k, v, a, &mut ColMajor::new(out, n, n * (n + 1) / 2 + n))
         })
     }
 
@@ -916,7 +928,7 @@ impl Robot for PlanarArm {
     fn mass_matrix_at(&self, ws: &crate::Workspace, out: &mut [f64]) {
         by_size!(self.dof(), N, n => {
             let k = Angles::<N>::prepared(n, ws);
-            self.fill_mass(n, &k, &mut ColMajor { data: out, rows: n })
+            self.fill_mass(n, &k, &mut ColMajor::new(out, n, n))
         })
     }
 
@@ -943,9 +955,9 @@ impl Robot for PlanarArm {
             let k = Angles::<N>::prepared(n, ws);
             let (last, l) = (n - 1, self.params.lengths_m[n - 1]);
             self.point_k(&k, last, l, tip);
-            self.point_jacobian_k(n, &k, last, l, &mut ColMajor { data: jac, rows: 2 });
+            self.point_jacobian_k(n, &k, last, l, &mut ColMajor::new(jac, 2, n));
             if let Some(jd) = jac_dot {
-                self.point_jacobian_dot_k(n, &k, last, l, &mut ColMajor { data: jd, rows: 2 });
+                self.point_jacobian_dot_k(n, &k, last, l, &mut ColMajor::new(jd, 2, n));
             }
         })
     }

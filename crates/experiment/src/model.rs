@@ -18,9 +18,15 @@ pub enum BuiltModel {
 /// Builds the model of `robots.<i>.model` (defaults of [`OmniParams::default`] for the Omni's
 /// unset fields); model errors name `robots.<i>.model.<field>`.
 pub fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, SimError> {
+    build_concrete_model_at(&format!("robots.{i}.model"), spec)
+}
+
+/// [`build_concrete_model`] for a model table at any path (`network.robot.model`, the template
+/// robot of a generated network): errors name `<path>.<field>`.
+pub fn build_concrete_model_at(path: &str, spec: &ModelSpec) -> Result<BuiltModel, SimError> {
     let map = |e: netrobots_dynamics::ModelError| match &e {
         netrobots_dynamics::ModelError::Invalid { value, reason, .. } => SimError::Invalid {
-            path: e.path_in(&format!("robots.{i}.model")),
+            path: e.path_in(path),
             value: value.clone(),
             reason: reason.clone(),
         },
@@ -87,7 +93,7 @@ pub fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, Si
     robot.params(&mut theta);
     if let Some(k) = theta.iter().position(|x| !x.is_finite()) {
         return Err(SimError::invalid(
-            format!("robots.{i}.model"),
+            path,
             format!("parameter {k} = {}", theta[k]),
             "the model's dynamic parameters overflow: its lengths, masses or inertias are too large",
         ));
@@ -97,7 +103,12 @@ pub fn build_concrete_model(i: usize, spec: &ModelSpec) -> Result<BuiltModel, Si
 
 /// [`build_concrete_model`] behind the `Robot` trait.
 pub fn build_model(i: usize, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
-    Ok(match build_concrete_model(i, spec)? {
+    build_model_at(&format!("robots.{i}.model"), spec)
+}
+
+/// [`build_concrete_model_at`] behind the `Robot` trait.
+pub fn build_model_at(path: &str, spec: &ModelSpec) -> Result<Arc<dyn Robot>, SimError> {
+    Ok(match build_concrete_model_at(path, spec)? {
         BuiltModel::Planar(arm) => Arc::new(arm),
         BuiltModel::Omni(omni) => Arc::new(omni),
     })

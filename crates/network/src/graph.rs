@@ -12,6 +12,11 @@
 //! connected* when every node reaches every other along the edges. For a strongly connected
 //! graph Lemma A.1 gives a left null vector `γ > 0` with `γᵀ L_w = 0`; [`Graph::left_null_vector`]
 //! computes it.
+//!
+//! Cost: building a graph, [`Graph::is_balanced`] and the connectivity check are O(n + edges)
+//! (networks of 10⁵ agents are checked in milliseconds); [`Graph::laplacian`] and
+//! [`Graph::left_null_vector`] are dense (O(n²) memory, O(n³) time), for the small graphs of
+//! the weighted laws.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -57,6 +62,7 @@ impl Graph {
             });
         }
         let edges: Vec<Edge> = edges.into_iter().collect();
+        let mut seen = std::collections::HashSet::with_capacity(edges.len());
         for (k, e) in edges.iter().enumerate() {
             let field = format!("edges.{}->{}", e.from + 1, e.to + 1);
             let bad = |value: String, reason: &str| GraphError::Invalid {
@@ -82,7 +88,7 @@ impl Graph {
                     "a weight must be finite and positive",
                 ));
             }
-            if edges[..k].iter().any(|o| o.from == e.from && o.to == e.to) {
+            if !seen.insert((e.from, e.to)) {
                 return Err(bad(format!("edge {k}"), "the edge is given twice"));
             }
         }
@@ -185,7 +191,7 @@ impl Graph {
         &self.edges
     }
 
-    /// In-neighbours of agent `i` with their weights.
+    /// In-neighbours of agent `i` with their weights (a scan of every edge: O(edges)).
     pub fn in_edges(&self, i: usize) -> impl Iterator<Item = &Edge> {
         self.edges.iter().filter(move |e| e.to == i)
     }
@@ -215,20 +221,40 @@ impl Graph {
             .all(|(d, s)| d.abs() <= 1e-12 * s.max(1.0))
     }
 
-    /// `Ok` when every agent reaches every other; otherwise the first unreachable pair.
+    /// `Ok` when every agent reaches every other; otherwise the first unreachable pair: agent 0
+    /// reaches every agent along the edges and every agent reaches agent 0 (a depth-first
+    /// search each way over adjacency lists, O(n + edges)); the pair names the lowest agent
+    /// missed, from 0 forward, then to 0 backward.
     pub fn check_strongly_connected(&self) -> Result<(), GraphError> {
         for forward in [true, false] {
+            let ends = |e: &Edge| {
+                if forward {
+                    (e.from, e.to)
+                } else {
+                    (e.to, e.from)
+                }
+            };
+            // Adjacency lists in compressed rows: `next[start[a]..start[a + 1]]` follow a.
+            let mut start = vec![0usize; self.n + 1];
+            for e in &self.edges {
+                start[ends(e).0 + 1] += 1;
+            }
+            for a in 0..self.n {
+                start[a + 1] += start[a];
+            }
+            let mut fill = start.clone();
+            let mut next = vec![0usize; self.edges.len()];
+            for e in &self.edges {
+                let (a, b) = ends(e);
+                next[fill[a]] = b;
+                fill[a] += 1;
+            }
             let mut seen = vec![false; self.n];
             let mut stack = vec![0];
             seen[0] = true;
             while let Some(k) = stack.pop() {
-                for e in &self.edges {
-                    let (a, b) = if forward {
-                        (e.from, e.to)
-                    } else {
-                        (e.to, e.from)
-                    };
-                    if a == k && !seen[b] {
+                for &b in &next[start[k]..start[k + 1]] {
+                    if !seen[b] {
                         seen[b] = true;
                         stack.push(b);
                     }

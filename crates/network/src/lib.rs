@@ -46,6 +46,7 @@
 // Index loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod generate;
 pub mod graph;
 pub mod network;
 pub mod normalize;

@@ -329,10 +329,14 @@ pub(crate) struct Agent {
 
 impl Agent {
     /// Phase 1: tracking signals `v`, `a` (when `acc`), `s` and the exchanged output into `sig`.
-    fn kinematics(&mut self, t: f64, x: &[f64], traj: &TrajBuf, acc: bool, sig: &mut [f64]) {
+    fn kinematics(&mut self, t: f64, x: &[f64], traj: &TrajBuf, need: Need, sig: &mut [f64]) {
         let q = &x[self.off..self.off + self.n];
         let qd = &x[self.off + self.n..self.off + 2 * self.n];
+        let acc = need == Need::Rhs;
         match (self.kind, self.m) {
+            (ControllerKind::Task, m) if need == Need::Output => {
+                by_dof!(self.n, n => self.task_output(n, m, q, qd, traj, sig))
+            }
             (ControllerKind::Joint, _) => {
                 by_dof!(self.n, n => self.joint_kinematics(n, q, qd, traj, acc, sig))
             }
@@ -370,6 +374,32 @@ impl Agent {
             a[i] = ydd[i] - lambda[i] * (qd[i] - yd[i]);
             s[i] = qd[i] - v[i];
             sig[i] = s[i];
+        }
+    }
+
+    /// The exchanged output alone, `r = J s = Ẋ − e` (J J⁺ = I and J N = 0 in (3.5)): the
+    /// tip and its Jacobian, without J⁺, the sub-task or N.
+    #[inline(always)]
+    fn task_output(
+        &mut self,
+        n: usize,
+        m: usize,
+        q: &[f64],
+        qd: &[f64],
+        traj: &TrajBuf,
+        sig: &mut [f64],
+    ) {
+        let c = self.scale;
+        self.model.prepare(q, qd, &mut self.ws);
+        let (xt, j) = (&mut self.xt[..m], &mut self.j[..m * n]);
+        self.model.tip_kinematics_at(&self.ws, xt, j, None);
+        let (lambda, sig) = (&self.lambda[..m], &mut sig[..m]);
+        let (y, yd) = (&traj.y[..m], &traj.yd[..m]);
+        for r in 0..m {
+            // Ẋ = c J q̇ and X̃ = c h(q) − X_d, as in `task_kinematics`.
+            let xdot = sum(n, |k| c * j[r + k * m] * qd[k]);
+            let e = yd[r] - lambda[r] * (c * xt[r] - y[r]);
+            sig[r] = xdot - e;
         }
     }
 
@@ -689,6 +719,17 @@ impl Agent {
     }
 }
 
+/// What an evaluation of [`Agent::kinematics`] is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Need {
+    /// A right-hand side: `v`, `a`, `s`, the output, and the prepared point for the dynamics.
+    Rhs,
+    /// `v`, `s` and the output (the storage function reads `s` and `X̃`).
+    Full,
+    /// The exchanged output only.
+    Output,
+}
+
 /// The shared desired trajectory at the current evaluation time.
 #[derive(Debug, Clone)]
 struct TrajBuf {
@@ -734,9 +775,10 @@ impl Network {
         let storage = StorageKind::for_plan(plan);
         let mut layout = Layout::new();
         let nr = plan.robots.len();
-        let delayed_sender: Vec<bool> = (0..nr)
-            .map(|j| plan.edges.iter().any(|e| e.from == j && e.delay.is_some()))
-            .collect();
+        let mut delayed_sender = vec![false; nr];
+        for e in plan.edges.iter().filter(|e| e.delay.is_some()) {
+            delayed_sender[e.from] = true;
+        }
         let mut agents = Vec::with_capacity(nr);
         let mut channel_names = Vec::new();
         let mut off = 0;
@@ -954,7 +996,7 @@ impl Network {
             let o = net.sig_off[i];
             let k = net.agents[i].k;
             let (agent, sig) = (&mut net.agents[i], &mut net.sigs[o..o + k]);
-            agent.kinematics(0.0, &x0, &net.tb, false, sig);
+            agent.kinematics(0.0, &x0, &net.tb, Need::Full, sig);
             agent.y0_sq = sig.iter().map(|v| v * v).sum();
             agent.min_cond = (1.0, 0.0);
         }
@@ -979,7 +1021,7 @@ impl Network {
     /// Exchanged output of agent `i` at `(t, x)` into `out` (length: signal dimension).
     pub fn signal_at(&mut self, i: usize, t: f64, x: &[f64], out: &mut [f64]) {
         self.tb.at(&self.traj, t);
-        self.agents[i].kinematics(t, x, &self.tb, false, out);
+        self.agents[i].kinematics(t, x, &self.tb, Need::Full, out);
     }
 
     /// The robot whose `J Jᵀ` came closest to singular, with its worst conditioning
@@ -998,11 +1040,11 @@ impl Network {
         &self.agents[i].u
     }
 
-    fn phase1(&mut self, t: f64, x: &[f64], acc: bool) {
+    fn phase1(&mut self, t: f64, x: &[f64], need: Need) {
         self.tb.at(&self.traj, t);
         for (i, agent) in self.agents.iter_mut().enumerate() {
             let o = self.sig_off[i];
-            agent.kinematics(t, x, &self.tb, acc, &mut self.sigs[o..o + agent.k]);
+            agent.kinematics(t, x, &self.tb, need, &mut self.sigs[o..o + agent.k]);
         }
     }
 }
@@ -1013,7 +1055,7 @@ impl System for Network {
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]) {
-        self.phase1(t, x, true);
+        self.phase1(t, x, Need::Rhs);
         let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
         for (i, agent) in self.agents.iter_mut().enumerate() {
             let own = sig_off[i];
@@ -1033,9 +1075,14 @@ impl System for Network {
     }
 
     fn outputs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, out: &mut Outputs<'_>) {
-        self.phase1(t, x, false);
         // The storage function is recorded, never read: skip it at a step's inner samples.
         let want_storage = out.wants(self.storage_ch);
+        let need = if want_storage {
+            Need::Full
+        } else {
+            Need::Output
+        };
+        self.phase1(t, x, need);
         let mut total = 0.0;
         for i in 0..self.agents.len() {
             let own = self.sig_off[i];

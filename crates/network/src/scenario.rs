@@ -11,6 +11,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use crate::generate::NetworkSpec;
 use netrobots_experiment::SimError;
 pub use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
 use netrobots_experiment::spec::{brief, one, read_doc};
@@ -62,11 +63,16 @@ pub struct Scenario {
     pub coupling: Coupling,
     /// The shared desired trajectory.
     pub trajectory: Trajectory,
-    /// The robots, agent `i + 1` at index `i`.
+    /// The robots, agent `i + 1` at index `i`. Required unless `network` generates them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub robots: Vec<RobotSpec>,
     /// Directed edges keyed `"j->i"` (agents numbered from 1): agent i receives agent j's output.
     #[serde(default)]
     pub edges: BTreeMap<String, EdgeSpec>,
+    /// A generated network (ring or random graph of one template robot) instead of `robots`
+    /// and `edges`: see [`crate::generate`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<NetworkSpec>,
 }
 
 /// Coupling law of the network.

@@ -132,6 +132,12 @@ impl PyValidated {
         to_python(py, &self.inner.normalized())
     }
 
+    /// The normalized document with a generated `[network]` written out as its robots and
+    /// edges (otherwise the normalized document).
+    fn expanded<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, &self.inner.expanded())
+    }
+
     /// The document as given.
     fn document<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_python(py, self.doc.value())

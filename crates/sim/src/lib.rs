@@ -94,6 +94,15 @@ impl Validated {
         }
     }
 
+    /// The normalized document with a generated network (`[network]`, docs/scenario.md)
+    /// written out as the robots and edges it stands for; otherwise the normalized document.
+    pub fn expanded(&self) -> serde_json::Value {
+        match self {
+            Self::Network(p) => netrobots_network::normalize::expanded(p).to_value(),
+            _ => self.normalized(),
+        }
+    }
+
     /// Runs it to the end, or until `control` stops it (status cancelled).
     pub fn run(&self, control: &mut Control<'_>) -> Result<Run, SimError> {
         match self {
