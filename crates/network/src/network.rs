@@ -41,6 +41,8 @@
 
 use std::sync::Arc;
 
+use rayon::prelude::*;
+
 use nalgebra::DMatrix;
 use netrobots_dde::{
     ChannelId, ChannelKind, Delayed, History, Layout, Outputs, PastFn, ReaderId, System,
@@ -76,6 +78,27 @@ macro_rules! by_dof {
                 $call
             }
             $k => $call,
+        }
+    }};
+}
+
+/// Calls `$call` with `$n` the agent's joint count and `$k` its output's dimension (n in joint
+/// space (2.4), m in task space (3.5)), constants for the shapes that run (see [`by_dof`]).
+macro_rules! by_shape {
+    ($agent:expr, $n:ident, $k:ident => $call:expr) => {{
+        match ($agent.kind, $agent.m) {
+            (ControllerKind::Joint, _) => by_dof!($agent.n, $n => {
+                let $k = $n;
+                $call
+            }),
+            (ControllerKind::Task, 2) => by_dof!($agent.n, $n => {
+                let $k = 2;
+                $call
+            }),
+            (ControllerKind::Task, m) => by_dof!($agent.n, $n => {
+                let $k = m;
+                $call
+            }),
         }
     }};
 }
@@ -316,6 +339,8 @@ pub(crate) struct Agent {
     v: Vec<f64>,
     a: Vec<f64>,
     pub(crate) s: Vec<f64>,
+    /// The exchanged output, when the robots' kinematics run in parallel.
+    out: Vec<f64>,
     psi: Vec<f64>,
     psid: Vec<f64>,
     tau_s: Vec<f64>,
@@ -596,30 +621,30 @@ impl Agent {
         }
     }
 
-    /// Phases 2 and 3 of the right-hand side for this agent (after [`Agent::kinematics`]): the
-    /// coupling τ_s from the received outputs, the control `u`, the plant's `q̈` and the
-    /// adaptation `Θ̂'`. `n` is the agent's joint count and `k` its output's dimension, constants
-    /// where the dispatch of `rhs` makes them so.
+    /// The agent's block of the state, `[from, to)`: `q`, `q̇`, then `Θ̂` and `I` when it has them.
+    fn block(&self) -> (usize, usize) {
+        let to = self
+            .off_int
+            .map(|o| o + 1)
+            .or(self.off_th.map(|o| o + self.p))
+            .unwrap_or(self.off + 2 * self.n);
+        (self.off, to)
+    }
+
+    /// Phase 2 of the right-hand side for this agent: the coupling τ_s from the received
+    /// outputs (delayed reads, or the senders' current outputs `sigs`). `k` is its output's
+    /// dimension.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn stage(
+    fn couple(
         &mut self,
-        n: usize,
         k: usize,
-        t: f64,
-        x: &[f64],
         delayed: &Delayed<'_>,
         sigs: &[f64],
         own: usize,
         sig_off: &[usize],
-        dxdt: &mut [f64],
     ) {
-        let p = self.p;
-        debug_assert_eq!(k, self.k);
-        // Slices of their exact lengths first: the loops below then index without checks.
         let own_sig = &sigs[own..own + k];
         let (tau_s, recv) = (&mut self.tau_s[..k], &mut self.recv[..k]);
-        // Phase 2: the coupling τ_s.
         tau_s.fill(0.0);
         for inp in &self.inputs {
             match inp.sig_reader {
@@ -633,6 +658,20 @@ impl Agent {
                 *t += inp.alpha * r - inp.beta * y;
             }
         }
+    }
+
+    /// Phase 3 of the right-hand side for this agent (after [`Agent::kinematics`] and
+    /// [`Agent::couple`]): the control `u`, the plant's `q̈` and the adaptation `Θ̂'`, into
+    /// `dxdt`, the agent's own block of the state's derivative (it starts at `self.off`). `n`
+    /// is the agent's joint count and `k` its output's dimension, constants where the dispatch
+    /// of `rhs` makes them so. Reads nothing of the other agents: agents run in any order, on
+    /// any thread, to the same bits.
+    #[inline(always)]
+    fn plant(&mut self, n: usize, k: usize, t: f64, x: &[f64], own_sig: &[f64], dxdt: &mut [f64]) {
+        let p = self.p;
+        debug_assert_eq!(k, self.k);
+        let own_sig = &own_sig[..k];
+        let tau_s = &self.tau_s[..k];
         // Phase 3: u, the plant, the adaptation.
         let qd = &x[self.off + n..self.off + 2 * n];
         let y = &mut self.y[..n * p];
@@ -670,18 +709,18 @@ impl Agent {
             }
         }
         self.model.forward_dynamics_at(&mut self.ws, tau, qdd);
-        let out = &mut dxdt[self.off..self.off + 2 * n];
+        let out = &mut dxdt[..2 * n];
         out[..n].copy_from_slice(qd);
         out[n..].copy_from_slice(qdd);
         if let Some(o) = self.off_th {
-            let gamma_inv = &self.gamma_inv[..p];
+            let (gamma_inv, o) = (&self.gamma_inv[..p], o - self.off);
             for (c, d) in dxdt[o..o + p].iter_mut().enumerate() {
                 let yts: f64 = sum(n, |r| y[r + c * n] * s[r]);
                 *d = -gamma_inv[c] * yts;
             }
         }
         if let Some(o) = self.off_int {
-            dxdt[o] = sum(k, |c| own_sig[c] * own_sig[c]);
+            dxdt[o - self.off] = sum(k, |c| own_sig[c] * own_sig[c]);
         }
     }
 
@@ -717,6 +756,38 @@ impl Agent {
         }
         0.5 * v
     }
+}
+
+/// Networks of at least this many robots evaluate their robots on all of rayon's threads
+/// (chunks of [`PARALLEL_CHUNK`] robots per task; the same bits as one thread).
+pub const PARALLEL_FROM: usize = 256;
+
+/// Robots per parallel task.
+const PARALLEL_CHUNK: usize = 64;
+
+/// Runs `f(agent, index, block)` on every agent of `agents` (the first has index `first`) with
+/// its own block of `dxdt` (which starts at the state offset `base`), splitting the agents in
+/// halves onto rayon's threads down to [`PARALLEL_CHUNK`]: allocation-free, and each agent's
+/// work is its own, so the order does not change a bit.
+fn each_block<F>(agents: &mut [Agent], first: usize, dxdt: &mut [f64], base: usize, f: &F)
+where
+    F: Fn(&mut Agent, usize, &mut [f64]) + Sync,
+{
+    if agents.len() <= PARALLEL_CHUNK {
+        for (i, agent) in agents.iter_mut().enumerate() {
+            let (from, to) = agent.block();
+            f(agent, first + i, &mut dxdt[from - base..to - base]);
+        }
+        return;
+    }
+    let mid = agents.len() / 2;
+    let split = agents[mid].off;
+    let (a1, a2) = agents.split_at_mut(mid);
+    let (d1, d2) = dxdt.split_at_mut(split - base);
+    rayon::join(
+        || each_block(a1, first, d1, base, f),
+        || each_block(a2, first + mid, d2, split, f),
+    );
 }
 
 /// What an evaluation of [`Agent::kinematics`] is for.
@@ -765,6 +836,8 @@ pub struct Network {
     storage: StorageKind,
     history: HistorySpec,
     pub(crate) x0: Vec<f64>,
+    /// Whether the robots run on all threads ([`PARALLEL_FROM`]).
+    parallel: bool,
     /// Channel names in creation order (index = channel index).
     pub(crate) channel_names: Vec<String>,
 }
@@ -888,6 +961,7 @@ impl Network {
                 v: vec![0.0; n],
                 a: vec![0.0; n],
                 s: vec![0.0; n],
+                out: vec![0.0; k],
                 psi: vec![0.0; n],
                 psid: vec![0.0; n],
                 tau_s: vec![0.0; k],
@@ -988,6 +1062,7 @@ impl Network {
             storage,
             history: plan.history,
             x0: x0.clone(),
+            parallel: nr >= PARALLEL_FROM && rayon::current_num_threads() > 1,
             channel_names,
         };
         // |y_i(0)|² for the history correction of the delay integrals.
@@ -1042,9 +1117,27 @@ impl Network {
 
     fn phase1(&mut self, t: f64, x: &[f64], need: Need) {
         self.tb.at(&self.traj, t);
-        for (i, agent) in self.agents.iter_mut().enumerate() {
-            let o = self.sig_off[i];
-            agent.kinematics(t, x, &self.tb, need, &mut self.sigs[o..o + agent.k]);
+        if !self.parallel {
+            for (i, agent) in self.agents.iter_mut().enumerate() {
+                let o = self.sig_off[i];
+                agent.kinematics(t, x, &self.tb, need, &mut self.sigs[o..o + agent.k]);
+            }
+            return;
+        }
+        // Each agent's kinematics reads only its own state and the trajectory: chunks of agents
+        // on the threads, each output kept in the agent, then gathered in order.
+        let tb = &self.tb;
+        self.agents
+            .par_chunks_mut(PARALLEL_CHUNK)
+            .for_each(|chunk| {
+                for agent in chunk {
+                    let mut out = std::mem::take(&mut agent.out);
+                    agent.kinematics(t, x, tb, need, &mut out);
+                    agent.out = out;
+                }
+            });
+        for (agent, &o) in self.agents.iter().zip(&self.sig_off) {
+            self.sigs[o..o + agent.k].copy_from_slice(&agent.out);
         }
     }
 }
@@ -1057,21 +1150,25 @@ impl System for Network {
     fn rhs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]) {
         self.phase1(t, x, Need::Rhs);
         let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
-        for (i, agent) in self.agents.iter_mut().enumerate() {
-            let own = sig_off[i];
-            // The exchanged output has n entries in joint space (2.4), m in task space (3.5).
-            match (agent.kind, agent.m) {
-                (ControllerKind::Joint, _) => {
-                    by_dof!(agent.n, n => agent.stage(n, n, t, x, delayed, sigs, own, sig_off, dxdt))
-                }
-                (ControllerKind::Task, 2) => {
-                    by_dof!(agent.n, n => agent.stage(n, 2, t, x, delayed, sigs, own, sig_off, dxdt))
-                }
-                (ControllerKind::Task, m) => {
-                    by_dof!(agent.n, n => agent.stage(n, m, t, x, delayed, sigs, own, sig_off, dxdt))
-                }
+        if !self.parallel {
+            for (i, agent) in self.agents.iter_mut().enumerate() {
+                let (own, (from, to)) = (sig_off[i], agent.block());
+                by_shape!(agent, n, k => {
+                    agent.couple(k, delayed, sigs, own, sig_off);
+                    agent.plant(n, k, t, x, &sigs[own..], &mut dxdt[from..to]);
+                });
             }
+            return;
         }
+        // Phase 2 reads the delayed channels (a view of one evaluation point, not shared
+        // across threads): in order; then phase 3 in parallel chunks of robots.
+        for (i, agent) in self.agents.iter_mut().enumerate() {
+            by_shape!(agent, _n, k => agent.couple(k, delayed, sigs, sig_off[i], sig_off));
+        }
+        let plant = |agent: &mut Agent, i: usize, block: &mut [f64]| {
+            by_shape!(agent, n, k => agent.plant(n, k, t, x, &sigs[sig_off[i]..], block));
+        };
+        each_block(&mut self.agents, 0, dxdt, 0, &plant);
     }
 
     fn outputs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, out: &mut Outputs<'_>) {
