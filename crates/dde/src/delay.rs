@@ -13,6 +13,7 @@
 //! brackets it there and bisects to round-off (Bellen & Zennaro, *Numerical Methods for Delay
 //! Differential Equations*, OUP 2003, §4.1: breaking points of time-dependent delays).
 
+use std::cell::Cell;
 use std::sync::Arc;
 
 use crate::error::DdeError;
@@ -243,6 +244,102 @@ impl Delay {
     }
 }
 
+impl Delay {
+    /// The rate `dT/dt` at `t_secs` (dimensionless): exact for constants, sinusoids and sums
+    /// of them, a central difference (step `1e-7` s) for tables and custom models.
+    pub fn rate(&self, t_secs: f64) -> f64 {
+        match self {
+            Self::Constant { .. } => 0.0,
+            Self::Sinusoid {
+                amplitude_secs,
+                omega_rad_per_s,
+                phase_rad,
+                ..
+            } => amplitude_secs * omega_rad_per_s * (omega_rad_per_s * t_secs + phase_rad).cos(),
+            Self::Sum(parts) => parts.iter().map(|p| p.rate(t_secs)).sum(),
+            _ => {
+                let e = 1e-7;
+                (self.delay_secs(t_secs + e) - self.delay_secs(t_secs - e)) / (2.0 * e)
+            }
+        }
+    }
+}
+
+/// The distinct arguments `ω t + φ` of a layout's sinusoidal delays, so that readers whose
+/// delays share a frequency and a phase (one delay read by several readers, the forward and
+/// backward delays of (5.40)) share one `sin_cos` per evaluation time.
+///
+/// Inside a regular step the integrator also avoids the `sin_cos` at the step's inner times
+/// `t_a + δ` (`δ = h/3, h/2, 2h/3`): from the values at the node `t_a` (computed directly, never
+/// carried from step to step) by the angle-addition identities
+/// `sin(α + ωδ) = sin α cos ωδ + cos α sin ωδ`, `cos(α + ωδ) = cos α cos ωδ − sin α sin ωδ`,
+/// with `sin ωδ, cos ωδ` computed once per step length ([`SineArgs::rotations`]). The result
+/// differs from the direct formula by a few ulps of the argument `ω t + φ` (the rounding of
+/// the direct formula's own argument), and the error does not grow along the run.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SineArgs {
+    /// `(ω, φ)` of each distinct argument, rad/s and rad.
+    args: Vec<(f64, f64)>,
+}
+
+impl SineArgs {
+    /// The index of the argument `ω t + φ`, added when new (compared bit for bit).
+    pub(crate) fn index(&mut self, omega_rad_per_s: f64, phase_rad: f64) -> usize {
+        let key = (omega_rad_per_s.to_bits(), phase_rad.to_bits());
+        match self
+            .args
+            .iter()
+            .position(|(w, p)| (w.to_bits(), p.to_bits()) == key)
+        {
+            Some(i) => i,
+            None => {
+                self.args.push((omega_rad_per_s, phase_rad));
+                self.args.len() - 1
+            }
+        }
+    }
+
+    /// Number of distinct arguments.
+    pub(crate) fn len(&self) -> usize {
+        self.args.len()
+    }
+
+    /// `(sin, cos)` of every argument at `t_secs`, directly.
+    #[inline]
+    pub(crate) fn eval(&self, t_secs: f64, out: &[Cell<(f64, f64)>]) {
+        for (o, &(w, p)) in out.iter().zip(&self.args) {
+            o.set((w * t_secs + p).sin_cos());
+        }
+    }
+
+    /// `(sin ωδ, cos ωδ)` of every argument for each offset `δ` of `offsets_secs`, argument
+    /// by argument (`out[k * offsets.len() + j]` for argument `k` and offset `j`).
+    pub(crate) fn rotations(&self, offsets_secs: &[f64], out: &mut [(f64, f64)]) {
+        let per = offsets_secs.len();
+        for (k, &(w, _)) in self.args.iter().enumerate() {
+            for (j, &d) in offsets_secs.iter().enumerate() {
+                out[k * per + j] = (w * d).sin_cos();
+            }
+        }
+    }
+
+    /// The `(sin, cos)` at `t + δ_j` from those at `t` (`at`) and the rotations of offset `j`
+    /// (laid out as [`SineArgs::rotations`] writes them, `per` offsets per argument).
+    #[inline]
+    pub(crate) fn rotate(
+        at: &[Cell<(f64, f64)>],
+        rotations: &[(f64, f64)],
+        per: usize,
+        j: usize,
+        out: &[Cell<(f64, f64)>],
+    ) {
+        for (k, (o, a)) in out.iter().zip(at).enumerate() {
+            let ((s, c), (sd, cd)) = (a.get(), rotations[k * per + j]);
+            o.set((s * cd + c * sd, c * cd - s * sd));
+        }
+    }
+}
+
 impl DelayModel for Delay {
     #[inline]
     fn delay_secs(&self, t: f64) -> f64 {
@@ -334,6 +431,77 @@ mod tests {
         assert_eq!(p.delay_secs(9.0), 0.6);
         let t = p.arrival_secs(0.3);
         assert!((t - p.delay_secs(t) - 0.3).abs() < 1e-14);
+    }
+
+    #[test]
+    fn delay_rates_match_finite_differences() {
+        let d = [
+            Delay::constant(0.3).unwrap(),
+            Delay::sinusoid(0.23, -0.19, 5.0 * std::f64::consts::PI / 3.0, 0.0).unwrap(),
+            Delay::piecewise_linear(vec![0.0, 1.0, 2.0], vec![0.1, 0.3, 0.2]).unwrap(),
+            Delay::sum(vec![
+                Delay::constant(0.1).unwrap(),
+                Delay::sinusoid(0.2, 0.05, 3.0, 0.4).unwrap(),
+            ])
+            .unwrap(),
+        ];
+        for (k, d) in d.iter().enumerate() {
+            for t in [0.13, 0.77, 1.5, 3.3] {
+                let e = 1e-6;
+                let fd = (d.delay_secs(t + e) - d.delay_secs(t - e)) / (2.0 * e);
+                assert!((d.rate(t) - fd).abs() < 1e-6, "delay {k} at {t}");
+            }
+        }
+    }
+
+    #[test]
+    fn shared_arguments_are_counted_once() {
+        let mut args = SineArgs::default();
+        assert_eq!(args.index(2.0, 0.0), 0);
+        assert_eq!(args.index(3.0, 0.0), 1);
+        assert_eq!(args.index(2.0, 0.5), 2);
+        assert_eq!(args.index(2.0, 0.0), 0);
+        assert_eq!(args.len(), 3);
+    }
+
+    /// Angle addition from each node to the inner times of its step equals the direct
+    /// `sin_cos` to a few ulps of the argument, at every step of a long run (nothing
+    /// accumulates: each step starts from the direct value at its node).
+    #[test]
+    fn angle_addition_equals_the_direct_formula_over_long_runs() {
+        let mut args = SineArgs::default();
+        for (w, p) in [
+            (2.0943951023931953, 0.0),
+            (5.235987755982989, 0.3),
+            (0.7, -1.1),
+        ] {
+            args.index(w, p);
+        }
+        let n = args.len();
+        let dt = 1e-3;
+        let offsets = [dt / 3.0, dt / 2.0, 2.0 * dt / 3.0];
+        let mut rot = vec![(0.0, 0.0); n * offsets.len()];
+        args.rotations(&offsets, &mut rot);
+        let cells = || vec![Cell::new((0.0, 0.0)); n];
+        let (at, rotated, direct) = (cells(), cells(), cells());
+        let mut worst: f64 = 0.0;
+        for step in 0..200_000 {
+            let ta = step as f64 * dt;
+            args.eval(ta, &at);
+            for (j, d) in offsets.iter().enumerate() {
+                SineArgs::rotate(&at, &rot, offsets.len(), j, &rotated);
+                args.eval(ta + d, &direct);
+                for k in 0..n {
+                    let (w, p) = args.args[k];
+                    // a few ulps of the argument: the direct formula's own rounding of ω t + φ
+                    let ulps = f64::EPSILON * (w * (ta + d) + p).abs().max(1.0);
+                    let ((s1, c1), (s2, c2)) = (rotated[k].get(), direct[k].get());
+                    let e = (s1 - s2).abs().max((c1 - c2).abs()) / ulps;
+                    worst = worst.max(e);
+                }
+            }
+        }
+        assert!(worst < 4.0, "worst difference {worst} ulps of the argument");
     }
 
     #[test]

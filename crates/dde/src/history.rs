@@ -1,7 +1,7 @@
 //! Ring buffers holding the recent past of every channel, one cubic per step interval.
 //!
 //! Each stored interval `[t_a, t_b]` (one RK4 step, possibly shortened to land on a breaking
-//! point) keeps, for every channel component, the cubic through the channel's values at
+//! point) keeps, for every component of a channel some reader reads, the cubic through the channel's values at
 //! `θ = 0, 1/3, 2/3, 1` (`t = t_a + θ (t_b - t_a)`). The end values come from the step's nodes
 //! (right limit at `t_a`, left limit at `t_b`), the inner two from the system's outputs
 //! evaluated on a Hermite interpolant of the state (Hairer, Nørsett & Wanner, *Solving ODEs I*,
@@ -69,9 +69,12 @@ pub(crate) struct HistoryStore {
     head: usize,
     /// Per slot; a slot not yet written is the empty span `[0, 0]`, which holds no time.
     spans: Vec<Span>,
-    /// `cap * stride` cubic coefficients; `stride = 4 * total_dim`.
+    /// `cap * stride` cubic coefficients; `stride = 4 ×` the stored dimension.
     coef: Vec<f64>,
     stride: usize,
+    /// The stored channels as runs `(offset in the flat channel vector, length)`, in order:
+    /// only channels some reader reads are kept (the others matter at the nodes only).
+    segments: Vec<(usize, usize)>,
     /// Values used for `t < 0`, flat over all channels.
     pub(crate) hist_values: Vec<f64>,
     /// Per channel, the function of a [`crate::History::Function`] (empty when no channel
@@ -84,12 +87,21 @@ pub(crate) struct HistoryStore {
 }
 
 impl HistoryStore {
-    /// Clears and sizes the buffers (allocates; called from reset only).
-    pub(crate) fn reset(&mut self, cap: usize, total_dim: usize, snap: f64) {
+    /// Clears and sizes the buffers for `segments` of the `total_dim` channel components
+    /// (allocates; called from reset only).
+    pub(crate) fn reset(
+        &mut self,
+        cap: usize,
+        total_dim: usize,
+        segments: &[(usize, usize)],
+        snap: f64,
+    ) {
         self.cap = cap.max(1);
         self.count = 0;
         self.head = 0;
-        self.stride = 4 * total_dim;
+        self.segments.clear();
+        self.segments.extend_from_slice(segments);
+        self.stride = 4 * segments.iter().map(|&(_, len)| len).sum::<usize>();
         self.spans.clear();
         self.spans.resize(self.cap, Span::default());
         self.coef.clear();
@@ -171,7 +183,8 @@ impl HistoryStore {
         ))
     }
 
-    /// Stores the interval `[ta, tb]` from the channel samples at θ = 0, 1/3, 2/3, 1.
+    /// Stores the interval `[ta, tb]` from the channel samples at θ = 0, 1/3, 2/3, 1 (flat
+    /// over all channels; the stored segments are taken).
     pub(crate) fn push(
         &mut self,
         ta: f64,
@@ -187,16 +200,20 @@ impl HistoryStore {
             b: tb,
             inv_h: 1.0 / (tb - ta),
         };
-        let c = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
-        let m = c.len() / 4;
-        let (y0, y1, y2, y3) = (&y0[..m], &y1[..m], &y2[..m], &y3[..m]);
-        for (k, out) in c.chunks_exact_mut(4).enumerate() {
-            // Newton forward differences on the nodes s = 3θ = 0, 1, 2, 3, expanded in θ.
-            let p0 = y0[k];
-            let d1 = y1[k] - p0;
-            let d2 = y2[k] - 2.0 * y1[k] + p0;
-            let d3 = y3[k] - 3.0 * y2[k] + 3.0 * y1[k] - p0;
-            out.copy_from_slice(&[p0, 3.0 * d1 - 1.5 * d2 + d3, 4.5 * (d2 - d3), 4.5 * d3]);
+        let coef = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
+        let mut at = 0;
+        for &(o, len) in &self.segments {
+            let c = &mut coef[4 * at..4 * (at + len)];
+            let r = o..o + len;
+            let samples = y0[r.clone()].iter().zip(&y1[r.clone()]).zip(&y2[r.clone()]);
+            for ((out, ((&p0, &v1), &v2)), &v3) in c.chunks_exact_mut(4).zip(samples).zip(&y3[r]) {
+                // Newton forward differences on the nodes s = 3θ = 0, 1, 2, 3, expanded in θ.
+                let d1 = v1 - p0;
+                let d2 = v2 - 2.0 * v1 + p0;
+                let d3 = v3 - 3.0 * v2 + 3.0 * v1 - p0;
+                out.copy_from_slice(&[p0, 3.0 * d1 - 1.5 * d2 + d3, 4.5 * (d2 - d3), 4.5 * d3]);
+            }
+            at += len;
         }
         self.count += 1;
         self.head = if slot + 1 == self.cap { 0 } else { slot + 1 };
@@ -213,24 +230,18 @@ impl HistoryStore {
         }
     }
 
-    /// The fast path of a read: when `s` lies in the cached slot or the next one, writes
-    /// components `offset..offset + out.len()` there into `out` and returns true; else
-    /// returns false and changes nothing (the caller then walks, [`HistoryStore::locate_walk`]).
+    /// The fast path of a read: when `s` lies in the cached slot or the next one, that slot
+    /// and `s`'s position θ in it; else `None` and nothing changes (the caller then walks,
+    /// [`HistoryStore::locate_walk`]).
     #[inline(always)]
-    pub(crate) fn read_cached(
+    pub(crate) fn cached_at(
         &self,
         s: f64,
         side: Side,
         cache: &Cell<usize>,
-        offset: usize,
-        out: &[Cell<f64>],
-    ) -> bool {
-        let Some((slot, span)) = self.cached_span(s, side, cache) else {
-            return false;
-        };
-        let theta = ((s - span.a) * span.inv_h).clamp(0.0, 1.0);
-        self.values_into(slot, offset, theta, out);
-        true
+    ) -> Option<(usize, f64)> {
+        let (slot, span) = self.cached_span(s, side, cache)?;
+        Some((slot, ((s - span.a) * span.inv_h).clamp(0.0, 1.0)))
     }
 
     /// The reader's cached slot or the next one, whichever holds `s` (the cache follows);
@@ -353,18 +364,23 @@ impl HistoryStore {
         Self::at(slot, &self.spans[slot], s)
     }
 
-    /// Values of components `offset..offset + out.len()` in a located interval.
+    /// Values of stored components `offset..offset + out.len()` in a located interval.
     #[inline(always)]
     pub(crate) fn values_into(&self, slot: usize, offset: usize, theta: f64, out: &[Cell<f64>]) {
         let at = slot * self.stride + 4 * offset;
         let coef = &self.coef[at..at + 4 * out.len()];
         let eval = |c: &[f64]| c[0] + theta * (c[1] + theta * (c[2] + theta * c[3]));
-        // Channels of one or two components (most of them) without the general loop's setup.
+        // Channels of one to three components (most of them) without the general loop's setup.
         match out {
             [o] => o.set(eval(coef)),
             [o0, o1] => {
                 o0.set(eval(&coef[..4]));
                 o1.set(eval(&coef[4..]));
+            }
+            [o0, o1, o2] => {
+                o0.set(eval(&coef[..4]));
+                o1.set(eval(&coef[4..8]));
+                o2.set(eval(&coef[8..]));
             }
             _ => {
                 for (o, c) in out.iter().zip(coef.chunks_exact(4)) {
@@ -374,7 +390,7 @@ impl HistoryStore {
         }
     }
 
-    /// Time derivative of component `k` in a located interval of length `h`.
+    /// Time derivative of stored component `k` in a located interval of length `h`.
     #[inline]
     pub(crate) fn rate(&self, slot: usize, k: usize, theta: f64, h: f64) -> f64 {
         let c = &self.coef[slot * self.stride + 4 * k..slot * self.stride + 4 * k + 4];

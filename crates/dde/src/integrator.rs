@@ -15,9 +15,12 @@
 //! f_b = f(t_b, x_b)                      left limit; also next step's k1 unless t_b is a break
 //! ```
 //!
-//! Then every channel is sampled at `θ = 1/3, 2/3` on the Hermite interpolant of the state and
-//! at `t_b`, and the step's cubic is pushed to the history (see the `history` module). At a
-//! breaking point the right limits `f(t_b+, x_b)` and the outputs are evaluated again.
+//! `f_b` and the channels at `t_b` are one evaluation point ([`System::rhs_and_outputs`]).
+//! Then every channel is sampled at `θ = 1/3, 2/3` on the Hermite interpolant of the state, and
+//! the step's cubic is pushed to the history (see the `history` module). At a breaking point
+//! the right limits `f(t_b+, x_b)` and the outputs are evaluated again. The delays are
+//! evaluated once per point (each sinusoid's argument once, and inside a step by angle
+//! addition from `t_a`, see the `delay` module's `SineArgs`).
 //!
 //! Because every delay is at least one step, all reads of a step fall in already stored
 //! intervals: the scheme is explicit and needs no iteration. A step allocates nothing: all
@@ -27,9 +30,10 @@ use std::cell::Cell;
 
 use crate::breaks;
 use crate::channel::{History, Layout};
+use crate::delay::SineArgs;
 use crate::error::{DdeError, Divergence};
 use crate::history::{HistoryStore, Side};
-use crate::system::{Delayed, Fault, Gather, Outputs, ReaderState, System};
+use crate::system::{DelayTerm, Delayed, Fault, Gather, Outputs, ReaderState, System};
 
 /// Builds the read view from disjoint fields, so the stage buffers can be borrowed mutably.
 /// `$gather` holds the point's reads: the same gather serves only the same time, side and
@@ -43,6 +47,7 @@ macro_rules! delayed {
             store: &$s.store,
             readers: &$s.layout.readers,
             state: &$s.reader_state,
+            args: &$s.sine_args,
             fault: &$s.fault,
         }
     };
@@ -216,8 +221,18 @@ pub struct Integrator {
     y_left: Vec<f64>,
     // history
     store: HistoryStore,
-    /// Per reader: channel slice, constant delay, last history slot.
+    /// Per reader: channel slice, stored offset, how its delay is evaluated.
     reader_state: Vec<ReaderState>,
+    /// The distinct arguments of the sinusoidal delays.
+    sine_args: SineArgs,
+    /// Their `(sin, cos)` at the current node `t_a` (computed there directly).
+    sines_a: Vec<Cell<(f64, f64)>>,
+    /// The step length the rotations are for, and `(sin ωδ, cos ωδ)` per argument for
+    /// `δ = h/3, h/2, 2h/3` (see [`SineArgs`]).
+    rot_h: f64,
+    rotations: Vec<(f64, f64)>,
+    /// The channels the history stores (those some reader reads), as runs of the flat vector.
+    segments: Vec<(usize, usize)>,
     /// Reads at the step's midpoint `t_a + h/2` (stages 2, 3), at its end `t_b` (stage 4, the
     /// new node) and at any other point (inner samples, breaking points, reset).
     g_mid: Gather,
@@ -274,26 +289,34 @@ impl Integrator {
             });
         }
         layout.check_step(dt)?;
+        // The read channels, as merged runs, and each one's offset among them.
+        let mut segments: Vec<(usize, usize)> = Vec::new();
+        let mut hist_offset = vec![0; layout.channels.len()];
+        let mut stored = 0;
+        for (i, c) in layout.channels.iter().enumerate().filter(|(_, c)| c.read) {
+            hist_offset[i] = stored;
+            stored += c.dim;
+            match segments.last_mut() {
+                Some((o, len)) if *o + *len == c.offset => *len += c.dim,
+                _ => segments.push((c.offset, c.dim)),
+            }
+        }
+        let mut sine_args = SineArgs::default();
         let mut at = 0;
-        let reader_state: Vec<ReaderState> = layout
-            .readers
-            .iter()
-            .map(|spec| {
-                let ch = &layout.channels[spec.channel];
-                at += ch.dim;
-                ReaderState {
-                    channel: spec.channel,
-                    offset: ch.offset,
-                    dim: ch.dim,
-                    at: at - ch.dim,
-                    constant_delay: match spec.delay {
-                        crate::Delay::Constant { delay_secs } => delay_secs,
-                        _ => f64::NAN,
-                    },
-                    slot: Cell::new(0),
-                }
-            })
-            .collect();
+        let mut reader_state: Vec<ReaderState> = Vec::with_capacity(layout.readers.len());
+        for spec in &layout.readers {
+            let ch = &layout.channels[spec.channel];
+            let delay = DelayTerm::of(&spec.delay, &mut sine_args);
+            at += ch.dim;
+            reader_state.push(ReaderState {
+                channel: spec.channel,
+                offset: ch.offset,
+                hist_offset: hist_offset[spec.channel],
+                dim: ch.dim,
+                at: at - ch.dim,
+                delay,
+            });
+        }
         // Adjacent slices that continue each other in both vectors are copied as one.
         let mut state_slices: Vec<(usize, usize, usize)> = Vec::new();
         for c in &layout.channels {
@@ -309,10 +332,15 @@ impl Integrator {
             _ => None,
         };
         Ok(Self {
-            g_mid: Gather::new(&reader_state),
-            g_end: Gather::new(&reader_state),
-            g_aux: Gather::new(&reader_state),
+            g_mid: Gather::new(&reader_state, &sine_args),
+            g_end: Gather::new(&reader_state, &sine_args),
+            g_aux: Gather::new(&reader_state, &sine_args),
             reader_state,
+            sines_a: vec![Cell::new((0.0, 0.0)); sine_args.len()],
+            rot_h: f64::NAN,
+            rotations: vec![(0.0, 0.0); 3 * sine_args.len()],
+            sine_args,
+            segments,
             state_slices,
             call_outputs,
             whole_slice,
@@ -374,7 +402,8 @@ impl Integrator {
     pub fn state(&self) -> &[f64] {
         &self.x
     }
-    /// Current channel values (flat; right limits at a breaking point).
+    /// Current channel values (flat; right limits at a breaking point). Channels no reader
+    /// reads are current at the recorded nodes only (see [`Outputs::wants`]).
     pub fn channel_values(&self) -> &[f64] {
         &self.y_right
     }
@@ -440,7 +469,7 @@ impl Integrator {
     /// Marks a gather stale: the next read through it gathers the new point.
     #[inline]
     fn stale(g: &Gather) {
-        g.ready.set(false);
+        g.stale();
     }
 
     #[inline]
@@ -535,10 +564,11 @@ impl Integrator {
             (t_m / dt).ceil() as usize + 3 + extra
         };
         let m = self.layout.total_dim;
-        self.store.reset(cap, m, self.snap);
-        for r in &self.reader_state {
-            r.slot.set(0);
+        self.store.reset(cap, m, &self.segments, self.snap);
+        for g in [&self.g_mid, &self.g_end, &self.g_aux] {
+            g.reset_slots();
         }
+        self.sine_args.eval(0.0, &self.sines_a);
         self.fault.set(None);
         for v in [
             &mut self.x,
@@ -581,7 +611,7 @@ impl Integrator {
         for _ in 0..max_pass {
             // Each pass sees different histories: a new evaluation point.
             Self::stale(&self.g_aux);
-            self.outputs_at(sys, 0.0, Side::Right, StateSel::X, Dest::YRight, G::Aux);
+            self.outputs_at(sys, 0.0, StateSel::X, Dest::YRight);
             self.take_fault()?;
             if !any_initial {
                 break;
@@ -705,18 +735,11 @@ impl Integrator {
         Ok(())
     }
 
-    fn outputs_at<S: System + ?Sized>(
-        &mut self,
-        sys: &mut S,
-        t: f64,
-        side: Side,
-        sel: StateSel,
-        dest: Dest,
-        gather: G,
-    ) {
+    /// The channels at time `t` on the state `sel` (right limits) into `dest`, reading through
+    /// the auxiliary gather: `t = 0` and the inner samples of a step.
+    fn outputs_at<S: System + ?Sized>(&mut self, sys: &mut S, t: f64, sel: StateSel, dest: Dest) {
         let x: &[f64] = match sel {
             StateSel::X => &self.x,
-            StateSel::XNew => &self.x_new,
             StateSel::K2 => &self.k2,
             StateSel::K3 => &self.k3,
         };
@@ -724,26 +747,88 @@ impl Integrator {
             Dest::YRight => &mut self.y_right,
             Dest::Y13 => &mut self.y13,
             Dest::Y23 => &mut self.y23,
-            Dest::YLeft => &mut self.y_left,
         };
         if self.call_outputs {
-            let gather = match gather {
-                G::End => &self.g_end,
-                G::Aux => &self.g_aux,
-            };
-            let d = delayed!(self, t, side, gather);
-            let inner = matches!(dest, Dest::Y13 | Dest::Y23);
+            let d = delayed!(self, t, Side::Right, &self.g_aux);
             let mut out = Outputs {
                 values: &mut *values,
                 channels: &self.layout.channels,
                 fault: &self.fault,
-                inner,
+                all: matches!(dest, Dest::YRight),
             };
             sys.outputs(t, x, &d, &mut out);
         }
         for &(start, offset, dim) in &self.state_slices {
             copy_short(&mut values[offset..offset + dim], &x[start..start + dim]);
         }
+    }
+
+    /// `f(t, x)` and the channels at a node, one evaluation point: the new node `(t_b, x_b)`
+    /// into `f_new`, `y_left` or the current one into `f_right`, `y_right`; every channel
+    /// when the values are recorded (`recorded`), else the read ones (see [`Outputs::wants`]).
+    fn node_eval<S: System + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        side: Side,
+        node: Node,
+        gather: G,
+        recorded: bool,
+    ) {
+        let (x, dxdt, values) = match node {
+            Node::New => (&self.x_new, &mut self.f_new, &mut self.y_left),
+            Node::Current => (&self.x, &mut self.f_right, &mut self.y_right),
+        };
+        let gather = match gather {
+            G::End => &self.g_end,
+            G::Aux => &self.g_aux,
+        };
+        let d = delayed!(self, t, side, gather);
+        if self.call_outputs {
+            let mut out = Outputs {
+                values: &mut *values,
+                channels: &self.layout.channels,
+                fault: &self.fault,
+                all: recorded,
+            };
+            sys.rhs_and_outputs(t, x, &d, dxdt, &mut out);
+        } else {
+            sys.rhs(t, x, &d, dxdt);
+        }
+        for &(start, offset, dim) in &self.state_slices {
+            copy_short(&mut values[offset..offset + dim], &x[start..start + dim]);
+        }
+    }
+
+    /// The sines at the step's end `t_b` and midpoint `t_m` into their gathers: directly at
+    /// `t_b`, by angle addition from `t_a` at `t_m` when the rotations hold (returned).
+    #[inline(never)]
+    fn step_sines(&mut self, h: f64, tm: f64, tb: f64) -> bool {
+        let rotate = self.rotations_for(h, tb);
+        self.sine_args.eval(tb, self.g_end.sines());
+        if rotate {
+            SineArgs::rotate(&self.sines_a, &self.rotations, 3, 1, self.g_mid.sines());
+        } else {
+            self.sine_args.eval(tm, self.g_mid.sines());
+        }
+        rotate
+    }
+
+    /// Whether the rotations hold for a step of length `h` ending at `t_b`: they are reused
+    /// while `h` is theirs up to the rounding of the node times (4 ulps of `t_b`) and
+    /// recomputed for a new regular step length; false for a shortened step (a breaking
+    /// point, the last step), whose inner sines are computed directly.
+    fn rotations_for(&mut self, h: f64, tb: f64) -> bool {
+        if (h - self.rot_h).abs() <= 4.0 * f64::EPSILON * tb.max(1.0) {
+            return true;
+        }
+        if (h - self.params.dt_secs).abs() > 1e-9 * self.params.dt_secs {
+            return false;
+        }
+        self.rot_h = h;
+        self.sine_args
+            .rotations(&[h / 3.0, 0.5 * h, 2.0 * h / 3.0], &mut self.rotations);
+        true
     }
 
     fn record(&mut self) {
@@ -818,6 +903,13 @@ impl Integrator {
         };
         let h = tb - ta;
         let tm = ta + 0.5 * h;
+        let finished = regular && self.node + 1 >= self.last_node;
+        // Whether t_b's channel values are recorded (a regular node on the recording grid, or
+        // the last one).
+        let recorded = regular && (self.to_record == 1 || finished);
+        // The sines of the sinusoidal delays: at t_b directly, inside the step by angle
+        // addition from t_a.
+        let rotate = self.sine_args.len() > 0 && self.step_sines(h, tm, tb);
         // Every read of the step's stages falls in stored intervals (each delay is at least
         // one step): gather both points now.
         let (store, specs, state) = (&self.store, &self.layout.readers, &self.reader_state[..]);
@@ -842,7 +934,21 @@ impl Integrator {
                 h / 6.0,
                 [&self.f_right, &self.k2, &self.k3, &self.k4],
             );
-            sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
+            if self.whole_slice.is_some() {
+                sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
+            }
+        }
+        if self.whole_slice.is_none() {
+            // f(t_b) and the channels at t_b (left limits): the same point as stage 4.
+            // At a breaking point the recorded values are the right limits, evaluated below.
+            self.node_eval(
+                sys,
+                tb,
+                Side::Left,
+                Node::New,
+                G::End,
+                recorded && !is_break,
+            );
         }
 
         // Channel samples at θ = 1/3, 2/3 on a Hermite interpolant of the state (HNW I, §II.6):
@@ -895,15 +1001,18 @@ impl Integrator {
                 let (y2, y3) = (&self.k3[r.clone()], &self.x_new[r]);
                 self.store.push(ta, tb, y0, y1, y2, y3);
             } else {
-                for (th, sel, dest) in [
-                    (1.0 / 3.0, StateSel::K2, Dest::Y13),
-                    (2.0 / 3.0, StateSel::K3, Dest::Y23),
+                for (j, th, sel, dest) in [
+                    (0, 1.0 / 3.0, StateSel::K2, Dest::Y13),
+                    (2, 2.0 / 3.0, StateSel::K3, Dest::Y23),
                 ] {
                     Self::stale(&self.g_aux);
-                    self.outputs_at(sys, ta + th * h, Side::Right, sel, dest, G::Aux);
+                    if rotate {
+                        let (rot, out) = (&self.rotations, self.g_aux.sines());
+                        SineArgs::rotate(&self.sines_a, rot, 3, j, out);
+                        self.g_aux.sines_set();
+                    }
+                    self.outputs_at(sys, ta + th * h, sel, dest);
                 }
-                // Same time, side and history as stage 4: the same evaluation point.
-                self.outputs_at(sys, tb, Side::Left, StateSel::XNew, Dest::YLeft, G::End);
                 self.take_fault()?;
                 self.store
                     .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
@@ -918,13 +1027,14 @@ impl Integrator {
         self.h_prev = h;
         self.prev_valid = !is_break;
         self.t = tb;
+        if self.sine_args.len() > 0 {
+            for (a, b) in self.sines_a.iter().zip(self.g_end.sines()) {
+                a.set(b.get());
+            }
+        }
         if is_break {
             Self::stale(&self.g_aux);
-            {
-                let d = delayed!(self, tb, Side::Right, &self.g_aux);
-                sys.rhs(tb, &self.x, &d, &mut self.f_right);
-            }
-            self.outputs_at(sys, tb, Side::Right, StateSel::X, Dest::YRight, G::Aux);
+            self.node_eval(sys, tb, Side::Right, Node::Current, G::Aux, recorded);
             self.take_fault()?;
         } else {
             std::mem::swap(&mut self.f_right, &mut self.f_new);
@@ -938,7 +1048,6 @@ impl Integrator {
             }
         }
         self.steps += 1;
-        let finished = regular && self.node + 1 >= self.last_node;
         if regular {
             self.node += 1;
             // A countdown instead of `node % record_every` (an integer division per step).
@@ -997,7 +1106,7 @@ impl Integrator {
 /// `dst.copy_from_slice(src)` without a `memcpy` call for the short slices channels are
 /// (a call per channel and evaluation point costs more than the copy).
 #[inline]
-fn copy_short(dst: &mut [f64], src: &[f64]) {
+pub(crate) fn copy_short(dst: &mut [f64], src: &[f64]) {
     fn fixed<const N: usize>(dst: &mut [f64], src: &[f64]) {
         let s: &[f64; N] = src.try_into().expect("same length");
         let d: &mut [f64; N] = dst.try_into().expect("same length");
@@ -1151,7 +1260,6 @@ mod tests {
 #[derive(Clone, Copy)]
 enum StateSel {
     X,
-    XNew,
     /// The Hermite samples at θ = 1/3, 2/3 (kept in the stage buffers k2, k3).
     K2,
     K3,
@@ -1162,11 +1270,17 @@ enum Dest {
     YRight,
     Y13,
     Y23,
-    YLeft,
 }
 
-/// Which gather an output evaluation reads through: the step's end (same point as stage 4)
-/// or the auxiliary one (any other point).
+/// Which node a node evaluation is at: the step's new node or the current one.
+#[derive(Clone, Copy)]
+enum Node {
+    New,
+    Current,
+}
+
+/// Which gather a node evaluation reads through: the step's end (same point as stage 4) or
+/// the auxiliary one (a breaking point's right limits).
 #[derive(Clone, Copy)]
 enum G {
     End,

@@ -9,8 +9,9 @@
 use std::cell::Cell;
 
 use crate::channel::{ChannelId, ChannelSpec, ReaderId, ReaderSpec};
-use crate::delay::DelayModel;
+use crate::delay::{Delay, DelayModel, SineArgs};
 use crate::history::{HistoryStore, Loc, Side};
+use crate::integrator::copy_short;
 
 /// A delay system: a continuous state `x` plus the channels of a [`crate::Layout`].
 ///
@@ -40,6 +41,23 @@ pub trait System {
     fn outputs(&mut self, t_secs: f64, x: &[f64], delayed: &Delayed<'_>, out: &mut Outputs<'_>) {
         let _ = (t_secs, x, delayed, out);
     }
+
+    /// [`System::rhs`] and [`System::outputs`] at one evaluation point (the same `t_secs`, `x`
+    /// and delayed reads): what the integrator calls at each new node (left limits) and at each
+    /// breaking point (right limits) when [`System::outputs`] is called at all. The default
+    /// calls the two in turn; a system whose outputs and right-hand side share their work (both
+    /// sides of a network computed from the same reads, say) overrides it to do that work once.
+    fn rhs_and_outputs(
+        &mut self,
+        t_secs: f64,
+        x: &[f64],
+        delayed: &Delayed<'_>,
+        dxdt: &mut [f64],
+        out: &mut Outputs<'_>,
+    ) {
+        self.rhs(t_secs, x, delayed, dxdt);
+        self.outputs(t_secs, x, delayed, out);
+    }
 }
 
 /// A misuse recorded inside a callback, turned into a [`crate::DdeError`] after it returns.
@@ -62,6 +80,46 @@ pub(crate) enum Fault {
     },
 }
 
+/// How a reader's delay is evaluated at a point, decided at construction.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum DelayTerm {
+    /// `T(t) = T`, `Ṫ = 0`.
+    Constant(f64),
+    /// `T(t) = offset + amplitude sin(ω t + φ)`, `Ṫ = amplitude ω cos(ω t + φ)`, with the sine
+    /// and cosine of argument `arg` of the layout's [`SineArgs`] (shared with every other
+    /// reader whose delay has the same `ω, φ`).
+    Sine {
+        offset_secs: f64,
+        amplitude_secs: f64,
+        /// `amplitude ω`, s/s.
+        amplitude_rate: f64,
+        arg: usize,
+    },
+    /// Any other model: [`DelayModel::delay_secs`] at each point, [`Delay::rate`] on request.
+    Model,
+}
+
+impl DelayTerm {
+    /// The term of `delay`, registering a sinusoid's argument in `args`.
+    pub(crate) fn of(delay: &Delay, args: &mut SineArgs) -> Self {
+        match *delay {
+            Delay::Constant { delay_secs } => Self::Constant(delay_secs),
+            Delay::Sinusoid {
+                offset_secs,
+                amplitude_secs,
+                omega_rad_per_s,
+                phase_rad,
+            } => Self::Sine {
+                offset_secs,
+                amplitude_secs,
+                amplitude_rate: amplitude_secs * omega_rad_per_s,
+                arg: args.index(omega_rad_per_s, phase_rad),
+            },
+            _ => Self::Model,
+        }
+    }
+}
+
 /// What a read needs of its reader, gathered at construction so a read chases no indices.
 #[derive(Debug, Clone)]
 pub(crate) struct ReaderState {
@@ -69,38 +127,40 @@ pub(crate) struct ReaderState {
     pub(crate) channel: usize,
     /// Offset of the channel in the flat channel vector.
     pub(crate) offset: usize,
+    /// Offset of the channel among the stored (read) channels of the history.
+    pub(crate) hist_offset: usize,
     /// Channel dimension.
     pub(crate) dim: usize,
     /// Offset of this reader's values in a [`Gather`].
     pub(crate) at: usize,
-    /// The delay when it is constant (NaN otherwise: ask the model).
-    pub(crate) constant_delay: f64,
-    /// The history slot of its last lookup: where the next one starts.
-    pub(crate) slot: Cell<usize>,
+    /// How its delay is evaluated.
+    pub(crate) delay: DelayTerm,
 }
 
 impl ReaderState {
-    /// This reader's delay at `t` (`r` is its index in `specs`).
+    /// This reader's `(T(t), Ṫ(t))` at `t` from the point's sines (`r` is its index in
+    /// `specs`); `Ṫ` is NaN for a [`DelayTerm::Model`] (computed on request).
     #[inline(always)]
-    fn delay(&self, t: f64, specs: &[ReaderSpec], r: usize) -> f64 {
-        if self.constant_delay.is_nan() {
-            specs[r].delay.delay_secs(t)
-        } else {
-            self.constant_delay
-        }
-    }
-
-    /// Where this reader's delayed time `t - T(t)` falls (`r` is its index in `specs`).
-    #[inline(always)]
-    fn locate(
+    fn delay_and_rate(
         &self,
         t: f64,
-        side: Side,
-        store: &HistoryStore,
+        sines: &[Cell<(f64, f64)>],
         specs: &[ReaderSpec],
         r: usize,
-    ) -> Loc {
-        store.locate(t - self.delay(t, specs, r), side, &self.slot)
+    ) -> (f64, f64) {
+        match self.delay {
+            DelayTerm::Constant(d) => (d, 0.0),
+            DelayTerm::Sine {
+                offset_secs,
+                amplitude_secs,
+                amplitude_rate,
+                arg,
+            } => {
+                let (s, c) = sines[arg].get();
+                (offset_secs + amplitude_secs * s, amplitude_rate * c)
+            }
+            DelayTerm::Model => (specs[r].delay.delay_secs(t), f64::NAN),
+        }
     }
 }
 
@@ -110,6 +170,11 @@ impl ReaderState {
 /// are copies. Other points (the inner samples of a step, breaking points, `t = 0`) are
 /// gathered on their first read, if any: the integrator marks that gather stale whenever the
 /// time, the side or the stored history changes.
+///
+/// The sines of the sinusoidal delays at the point are either set by the integrator (by angle
+/// addition inside a regular step, see [`SineArgs`]) or computed when the point is gathered.
+/// Each gather keeps its own history slot per reader: its points move forward by about one
+/// step per step, so the next lookup starts in the slot of the last one or the one after.
 #[derive(Debug, Default)]
 pub(crate) struct Gather {
     /// Whether `values` hold the current point's reads.
@@ -119,20 +184,61 @@ pub(crate) struct Gather {
     any_out: Cell<bool>,
     /// Flat over readers: reader `r` at `state[r].at .. + dim`.
     values: Vec<Cell<f64>>,
+    /// Per reader: `T(t)` and `Ṫ(t)` at this point (valid when `ready`; `Ṫ` NaN for a model).
+    delays: Vec<Cell<(f64, f64)>>,
+    /// `(sin, cos)` of each argument of [`SineArgs`] at this point.
+    sines: Vec<Cell<(f64, f64)>>,
+    /// Whether `sines` hold this point's values (else `fill` computes them).
+    sines_ready: Cell<bool>,
+    /// Per reader: the history slot of its last lookup through this gather.
+    slots: Vec<Cell<usize>>,
 }
 
 impl Gather {
-    /// Sizes the buffers for `readers` (allocates; called from construction only).
-    pub(crate) fn new(state: &[ReaderState]) -> Self {
+    /// Sizes the buffers for `readers` and `args` (allocates; called from construction only).
+    pub(crate) fn new(state: &[ReaderState], args: &SineArgs) -> Self {
         let len = state.last().map_or(0, |st| st.at + st.dim);
         Self {
             ready: Cell::new(false),
             any_out: Cell::new(false),
             values: vec![Cell::new(0.0); len],
+            delays: vec![Cell::new((0.0, 0.0)); state.len()],
+            sines: vec![Cell::new((0.0, 0.0)); args.len()],
+            sines_ready: Cell::new(false),
+            slots: vec![Cell::new(0); state.len()],
         }
     }
 
-    /// Locates and interpolates every reader at time `t` (as `side` sees a node).
+    /// Marks the gather stale: the next read through it gathers the new point (and computes
+    /// its sines unless [`Gather::set_sines`] follows).
+    #[inline]
+    pub(crate) fn stale(&self) {
+        self.ready.set(false);
+        self.sines_ready.set(false);
+    }
+
+    /// Restarts every reader's lookup at slot 0 (a new run).
+    pub(crate) fn reset_slots(&self) {
+        for s in &self.slots {
+            s.set(0);
+        }
+    }
+
+    /// The `(sin, cos)` of each argument at this point, to read or to write (then
+    /// [`Gather::sines_set`]).
+    #[inline]
+    pub(crate) fn sines(&self) -> &[Cell<(f64, f64)>] {
+        &self.sines
+    }
+
+    /// Marks the sines as this point's (written by the caller).
+    #[inline]
+    pub(crate) fn sines_set(&self) {
+        self.sines_ready.set(true);
+    }
+
+    /// Locates and interpolates every reader at time `t` (as `side` sees a node), with the
+    /// point's sines already in place.
     #[inline(always)]
     pub(crate) fn fill(
         &self,
@@ -143,30 +249,33 @@ impl Gather {
         state: &[ReaderState],
     ) {
         let mut any_out = false;
-        for (r, st) in state.iter().enumerate() {
-            any_out |= self.fill_one(st, t, side, store, specs, r);
+        let per_reader = state.iter().zip(&self.delays).zip(&self.slots);
+        for (r, ((st, delay), slot)) in per_reader.enumerate() {
+            let (d, rate) = st.delay_and_rate(t, &self.sines, specs, r);
+            delay.set((d, rate));
+            any_out |= self.fill_one(st, t - d, side, store, slot);
         }
         self.any_out.set(any_out);
         self.ready.set(true);
     }
 
-    /// Writes reader `r`'s values at `t`; true when its delayed time is outside the window.
+    /// Writes a reader's values at its delayed time `s` (its lookup starting at `slot`); true
+    /// when `s` is outside the window.
     #[inline(always)]
     fn fill_one(
         &self,
         st: &ReaderState,
-        t: f64,
+        s: f64,
         side: Side,
         store: &HistoryStore,
-        specs: &[ReaderSpec],
-        r: usize,
+        slot: &Cell<usize>,
     ) -> bool {
         let out = &self.values[st.at..st.at + st.dim];
-        let s = t - st.delay(t, specs, r);
-        if store.read_cached(s, side, &st.slot, st.offset, out) {
+        if let Some((at, theta)) = store.cached_at(s, side, slot) {
+            store.values_into(at, st.hist_offset, theta, out);
             return false;
         }
-        Self::fill_located(out, st, store.locate_walk(s, side, &st.slot), store)
+        Self::fill_located(out, st, store.locate_walk(s, side, slot), store)
     }
 
     /// [`Gather::fill_one`] off the fast path: the history (a constant, or a function of the
@@ -175,7 +284,7 @@ impl Gather {
     fn fill_located(out: &[Cell<f64>], st: &ReaderState, loc: Loc, store: &HistoryStore) -> bool {
         match loc {
             Loc::History { s } => store.past_into(st.channel, st.offset, s, out),
-            Loc::At { slot, theta, .. } => store.values_into(slot, st.offset, theta, out),
+            Loc::At { slot, theta, .. } => store.values_into(slot, st.hist_offset, theta, out),
             Loc::Out { .. } => {
                 for o in out {
                     o.set(f64::NAN);
@@ -194,6 +303,7 @@ pub struct Delayed<'a> {
     pub(crate) store: &'a HistoryStore,
     pub(crate) readers: &'a [ReaderSpec],
     pub(crate) state: &'a [ReaderState],
+    pub(crate) args: &'a SineArgs,
     /// This point's gathered reads (filled on the first read when stale).
     pub(crate) gather: &'a Gather,
     pub(crate) fault: &'a Cell<Option<Fault>>,
@@ -212,14 +322,31 @@ impl Delayed<'_> {
     }
 
     /// The reader's delay `T(t)` at the evaluation time, seconds.
+    #[inline]
     pub fn delay_secs(&self, r: ReaderId) -> f64 {
-        match self.readers.get(r.0) {
-            Some(spec) => spec.delay.delay_secs(self.t),
-            None => {
-                self.note(Fault::UnknownReader { index: r.0 });
-                f64::NAN
-            }
+        self.delay_and_rate(r).map_or(f64::NAN, |(d, _)| d)
+    }
+
+    /// The rate `dT/dt` of the reader's delay at the evaluation time ([`Delay::rate`]: exact
+    /// for constants, sinusoids and their sums).
+    #[inline]
+    pub fn delay_rate(&self, r: ReaderId) -> f64 {
+        match self.delay_and_rate(r) {
+            Some((_, rate)) if !rate.is_nan() => rate,
+            Some(_) => self.readers[r.0].delay.rate(self.t),
+            None => f64::NAN,
         }
+    }
+
+    /// Reader `r`'s `(T, Ṫ)` at this point (`Ṫ` NaN for a general model), or `None` and a
+    /// fault for an unknown reader.
+    #[inline(always)]
+    fn delay_and_rate(&self, r: ReaderId) -> Option<(f64, f64)> {
+        self.reader(r)?;
+        if !self.gather.ready.get() {
+            self.fill();
+        }
+        Some(self.gather.delays[r.0].get())
     }
 
     /// Reader `r`'s record and its gathered values at this point, or `None` (and a fault) for
@@ -247,21 +374,26 @@ impl Delayed<'_> {
         st
     }
 
-    /// Gathers this point (one copy of the loop per side, so the side tests fold away).
+    /// Gathers this point, computing its sines unless the integrator set them (one copy of
+    /// the loop per side, so the side tests fold away).
     #[inline(never)]
     fn fill(&self) {
         let (g, t) = (self.gather, self.t);
+        if !g.sines_ready.get() {
+            self.args.eval(t, &g.sines);
+            g.sines_set();
+        }
+        let (store, specs, state) = (self.store, self.readers, self.state);
         match self.side {
-            Side::Left => g.fill(t, Side::Left, self.store, self.readers, self.state),
-            Side::Right => g.fill(t, Side::Right, self.store, self.readers, self.state),
+            Side::Left => g.fill(t, Side::Left, store, specs, state),
+            Side::Right => g.fill(t, Side::Right, store, specs, state),
         }
     }
 
     /// Whether reader `r`'s delayed time fell outside the window (noted as a fault).
     #[cold]
     fn out_of_range(&self, r: ReaderId, st: &ReaderState) -> bool {
-        let Loc::Out { from, to } = st.locate(self.t, self.side, self.store, self.readers, r.0)
-        else {
+        let Loc::Out { from, to } = self.locate(r) else {
             return false;
         };
         self.note_out(r, st, from, to);
@@ -273,10 +405,17 @@ impl Delayed<'_> {
     fn note_out(&self, r: ReaderId, st: &ReaderState, from: f64, to: f64) {
         self.note(Fault::OutOfRange {
             channel: st.channel,
-            t: self.t - st.delay(self.t, self.readers, r.0),
+            t: self.t - self.gather.delays[r.0].get().0,
             from,
             to,
         });
+    }
+
+    /// Where reader `r`'s delayed time `t - T(t)` falls (the point is gathered).
+    fn locate(&self, r: ReaderId) -> Loc {
+        let (delay, _) = self.gather.delays[r.0].get();
+        self.store
+            .locate(self.t - delay, self.side, &self.gather.slots[r.0])
     }
 
     /// Writes the channel value `y(t - T(t))` seen by reader `r` into `out` (length = channel
@@ -284,11 +423,7 @@ impl Delayed<'_> {
     #[inline(always)]
     pub fn read_into(&self, r: ReaderId, out: &mut [f64]) {
         match self.gathered(r) {
-            Some((_, v)) if out.len() == v.len() => {
-                for (o, c) in out.iter_mut().zip(v) {
-                    *o = c.get();
-                }
-            }
+            Some((_, v)) if out.len() == v.len() => copy_cells(out, v),
             Some((st, _)) => self.wrong_length(st.channel, out),
             None => out.fill(f64::NAN),
         }
@@ -332,7 +467,10 @@ impl Delayed<'_> {
             out.fill(f64::NAN);
             return;
         };
-        let loc = st.locate(self.t, self.side, self.store, self.readers, r.0);
+        if !self.gather.ready.get() {
+            self.fill();
+        }
+        let loc = self.locate(r);
         if let Loc::Out { from, to } = loc {
             self.note_out(r, st, from, to);
             out.fill(f64::NAN);
@@ -346,10 +484,24 @@ impl Delayed<'_> {
             Loc::History { s } => self.store.past_rate(st.channel, s, out),
             Loc::At { slot, theta, h } => {
                 for (i, o) in out.iter_mut().enumerate() {
-                    *o = self.store.rate(slot, st.offset + i, theta, h);
+                    *o = self.store.rate(slot, st.hist_offset + i, theta, h);
                 }
             }
             Loc::Out { .. } => unreachable!("handled above"),
+        }
+    }
+}
+
+/// `out[i] = v[i].get()` (same lengths), unrolled for the short lengths channels have.
+#[inline(always)]
+fn copy_cells(out: &mut [f64], v: &[Cell<f64>]) {
+    match (out, v) {
+        ([o0, o1, o2], [v0, v1, v2]) => (*o0, *o1, *o2) = (v0.get(), v1.get(), v2.get()),
+        ([o0, o1], [v0, v1]) => (*o0, *o1) = (v0.get(), v1.get()),
+        (out, v) => {
+            for (o, c) in out.iter_mut().zip(v) {
+                *o = c.get();
+            }
         }
     }
 }
@@ -359,8 +511,8 @@ pub struct Outputs<'a> {
     pub(crate) values: &'a mut [f64],
     pub(crate) channels: &'a [ChannelSpec],
     pub(crate) fault: &'a Cell<Option<Fault>>,
-    /// An inner sample of a step (θ = 1/3, 2/3) rather than a node.
-    pub(crate) inner: bool,
+    /// Whether every channel is wanted (a recorded node, `t = 0`), or only the read ones.
+    pub(crate) all: bool,
 }
 
 impl Outputs<'_> {
@@ -370,13 +522,14 @@ impl Outputs<'_> {
         }
     }
 
-    /// Whether channel `c`'s value is used at this evaluation: always at a node (recording,
-    /// divergence checks); at the inner samples of a step only when some reader reads the
-    /// channel. A system may skip computing a channel that is not wanted (a storage function
-    /// recorded for output only, say); its stale value is never read.
+    /// Whether channel `c`'s value is used at this evaluation: every channel at a node that is
+    /// recorded (and at `t = 0`); elsewhere (a step's inner samples, the nodes between
+    /// recordings) only the channels some reader reads. A system may skip computing a channel
+    /// that is not wanted (a storage function recorded for output only, say); its stale value
+    /// is never read nor recorded.
     #[inline]
     pub fn wants(&self, c: ChannelId) -> bool {
-        !self.inner || self.channels.get(c.0).is_some_and(|ch| ch.read)
+        self.all || self.channels.get(c.0).is_some_and(|ch| ch.read)
     }
 
     /// The channel's slice of values, to fill in place (empty and an error for an unknown id).
@@ -396,7 +549,7 @@ impl Outputs<'_> {
     pub fn set(&mut self, c: ChannelId, v: &[f64]) {
         let dst = self.channel_mut(c);
         if dst.len() == v.len() {
-            dst.copy_from_slice(v);
+            copy_short(dst, v);
         } else if !dst.is_empty() {
             dst.fill(f64::NAN);
             self.note(Fault::WrongLength { channel: c.0 });

@@ -539,15 +539,7 @@ impl Robot for Omni {
         for i in 0..3 {
             b[i] = tau[i] - (c[i][0] * qd[0] + c[i][1] * qd[1] + c[i][2] * qd[2]) - g[i];
         }
-        let det23 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
-        if !(m[0][0] > 0.0 && m[1][1] > 0.0 && det23 > 0.0) {
-            // Not positive definite: only for non-finite q; let the integrator see it.
-            qdd[..3].fill(f64::NAN);
-            return;
-        }
-        qdd[0] = b[0] / m[0][0];
-        qdd[1] = (m[2][2] * b[1] - m[1][2] * b[2]) / det23;
-        qdd[2] = (m[1][1] * b[2] - m[2][1] * b[1]) / det23;
+        qdd[..3].copy_from_slice(&solve_mass(&m, b));
     }
 
     /// `P = Θ8 sin θ2 + Θ7 (1 − cos(θ2 + θ3))`, zero at home (θ = 0), mN·m.
@@ -556,10 +548,7 @@ impl Robot for Omni {
     }
 
     fn kinetic_energy(&self, q: &[f64], qd: &[f64], _ws: &mut crate::Workspace) -> f64 {
-        let m = mass_entries(&self.theta, &Trig::new(q));
-        0.5 * (0..3)
-            .map(|i| qd[i] * (0..3).map(|j| m[i][j] * qd[j]).sum::<f64>())
-            .sum::<f64>()
+        kinetic(&mass_entries(&self.theta, &Trig::new(q)), qd)
     }
 
     fn regressor(&self, q: &[f64], qd: &[f64], v: &[f64], a: &[f64], mut out: MatMut<'_>) {
@@ -639,6 +628,173 @@ impl Robot for Omni {
             for k in 0..3 {
                 out[(r, k)] = d[r][k];
             }
+        }
+    }
+}
+
+/// `M⁻¹ b` with M's structure (M12 = M13 = 0, ERRATA 19): the base joint decouples, joints 2–3
+/// are a 2 × 2 solve. NaN when M is not positive definite (only for non-finite q: the
+/// integrator then sees it).
+#[inline]
+fn solve_mass(m: &[[f64; 3]; 3], b: [f64; 3]) -> [f64; 3] {
+    let det23 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
+    if !(m[0][0] > 0.0 && m[1][1] > 0.0 && det23 > 0.0) {
+        return [f64::NAN; 3];
+    }
+    [
+        b[0] / m[0][0],
+        (m[2][2] * b[1] - m[1][2] * b[2]) / det23,
+        (m[1][1] * b[2] - m[2][1] * b[1]) / det23,
+    ]
+}
+
+/// `½ q̇ᵀ M q̇`.
+#[inline]
+fn kinetic(m: &[[f64; 3]; 3], qd: &[f64]) -> f64 {
+    0.5 * (0..3)
+        .map(|i| qd[i] * (0..3).map(|j| m[i][j] * qd[j]).sum::<f64>())
+        .sum::<f64>()
+}
+
+/// The Omni's joint-space dynamics (B.19) as functions of Θ (B.21) alone, in fixed sizes: what
+/// a simulation of one gravity-compensated Omni evaluates at every stage. The trigonometry of a
+/// configuration is computed once ([`OmniDynamics::pose`]) and shared by the forward dynamics
+/// and the kinetic energy; a configuration near one already evaluated (the stages of one
+/// integration step) gets it by angle addition ([`OmniDynamics::pose_near`]).
+///
+/// ```
+/// use netrobots_dynamics::{Omni, OmniParams, Robot, Workspace};
+/// use netrobots_dynamics::omni::OmniDynamics;
+/// let omni = Omni::new(OmniParams::default())?;
+/// let dynamics = OmniDynamics::of(&omni).expect("an Omni");
+/// let (q, qd, tau) = ([0.1, 0.4, -0.3], [0.5, -0.2, 0.7], [3.0, -1.0, 2.0]);
+/// // the plant M q̈ + C q̇ + g = g + τ: gravity compensated exactly
+/// let qdd = dynamics.compensated_forward_dynamics(&dynamics.pose(&q), &qd, &tau);
+/// let mut g = [0.0; 3];
+/// omni.gravity(&q, &mut g);
+/// let mut want = [0.0; 3];
+/// let with_g = [g[0] + tau[0], g[1] + tau[1], g[2] + tau[2]];
+/// omni.forward_dynamics(&q, &qd, &with_g, &mut Workspace::new(&omni), &mut want);
+/// assert!((0..3).all(|i| (qdd[i] - want[i]).abs() < 1e-12 * want[i].abs().max(1.0)));
+/// # Ok::<(), netrobots_dynamics::ModelError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OmniDynamics {
+    theta: [f64; 8],
+}
+
+/// One configuration `q` of the Omni with its trigonometry (shorthand of (B.12)) and `M(q)`.
+#[derive(Debug, Clone, Copy)]
+pub struct OmniPose {
+    q: [f64; 3],
+    trig: Trig,
+    m: [[f64; 3]; 3],
+}
+
+impl OmniDynamics {
+    /// The dynamics of `robot` when it is the Omni (the model named `"Omni"`, whose `M`, `C`
+    /// and `g` are those of its Θ), `None` for any other model.
+    pub fn of(robot: &dyn Robot) -> Option<Self> {
+        if robot.name() != "Omni" || robot.n_params() != PARAM_NAMES.len() {
+            return None;
+        }
+        let mut theta = [0.0; 8];
+        robot.params(&mut theta);
+        Some(Self { theta })
+    }
+
+    /// The pose at `q` (rad), its trigonometry computed directly.
+    #[inline]
+    pub fn pose(&self, q: &[f64; 3]) -> OmniPose {
+        self.pose_with(q, Trig::new(q))
+    }
+
+    /// The pose at `q` from `near`, a pose within `1/8` rad of it on joints 2 and 3, by the
+    /// angle-addition identities `sin(θ + δ) = sin θ cos δ + cos θ sin δ`, … with `sin δ`,
+    /// `cos δ` from their Taylor series (truncation below `2 · 10⁻¹⁷` there: the same values
+    /// as [`OmniDynamics::pose`] to an ulp or two); farther away, directly.
+    #[inline]
+    pub fn pose_near(&self, q: &[f64; 3], near: &OmniPose) -> OmniPose {
+        let (d2, d3) = (q[1] - near.q[1], q[2] - near.q[2]);
+        if !(d2.abs() <= 0.125 && d3.abs() <= 0.125) {
+            return self.pose(q);
+        }
+        let t = &near.trig;
+        let ((sd2, cd2), (sd3, cd3)) = (small_sin_cos(d2), small_sin_cos(d3));
+        let (s2, c2) = (t.s2 * cd2 + t.c2 * sd2, t.c2 * cd2 - t.s2 * sd2);
+        let (s3, c3) = (t.s3 * cd3 + t.c3 * sd3, t.c3 * cd3 - t.s3 * sd3);
+        self.pose_with(q, Trig::from_joint_sines((s2, c2), (s3, c3)))
+    }
+
+    #[inline]
+    fn pose_with(&self, q: &[f64; 3], trig: Trig) -> OmniPose {
+        OmniPose {
+            q: *q,
+            m: mass_entries(&self.theta, &trig),
+            trig,
+        }
+    }
+
+    /// `q̈ = M⁻¹ (τ − C q̇)` at `pose`: the plant `M q̈ + C q̇ + g(q) = g(q) + τ` whose own
+    /// gravity is compensated exactly, so `g` is never evaluated (robot units: mN·m, rad/s).
+    /// NaN when `M` is not positive definite.
+    #[inline]
+    pub fn compensated_forward_dynamics(
+        &self,
+        pose: &OmniPose,
+        qd: &[f64; 3],
+        tau: &[f64; 3],
+    ) -> [f64; 3] {
+        let c = coriolis_entries(&self.theta, &pose.trig, qd);
+        let mut b = [0.0; 3];
+        for i in 0..3 {
+            b[i] = tau[i] - (c[i][0] * qd[0] + c[i][1] * qd[1] + c[i][2] * qd[2]);
+        }
+        solve_mass(&pose.m, b)
+    }
+}
+
+impl OmniPose {
+    /// `½ q̇ᵀ M(q) q̇` (the same value as [`Robot::kinetic_energy`] for a direct pose).
+    #[inline]
+    pub fn kinetic_energy(&self, qd: &[f64; 3]) -> f64 {
+        kinetic(&self.m, qd)
+    }
+}
+
+/// `(sin δ, cos δ)` for `|δ| ≤ 1/8` by their Taylor series to `δ⁹`, `δ¹⁰` (Horner form).
+#[inline]
+fn small_sin_cos(d: f64) -> (f64, f64) {
+    let d2 = d * d;
+    let s = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
+    let c = 1.0
+        - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+    (s, c)
+}
+
+impl Trig {
+    /// The shorthand from `sin, cos` of θ2 and θ3, by the identities of `Trig::new` (which
+    /// computes those four with `sin_cos`; the test `trig_from_joint_sines_is_trig_new` holds
+    /// the two together).
+    #[inline]
+    fn from_joint_sines((s2, c2): (f64, f64), (s3, c3): (f64, f64)) -> Self {
+        let (s23, c23) = (s2 * c3 + c2 * s3, c2 * c3 - s2 * s3);
+        let (s22, c22) = (2.0 * s2 * c2, c2 * c2 - s2 * s2);
+        let (s22_3, c22_3) = (s22 * c3 + c22 * s3, c22 * c3 - s22 * s3);
+        let (s22_23, c22_23) = (2.0 * s23 * c23, c23 * c23 - s23 * s23);
+        Self {
+            c2,
+            c22,
+            c22_23,
+            c22_3,
+            c23,
+            c3,
+            s2,
+            s22,
+            s22_23,
+            s22_3,
+            s23,
+            s3,
         }
     }
 }
@@ -1319,6 +1475,107 @@ mod tests {
             let m = mat(|out| o.mass_matrix(&q, out), 3, 3);
             assert!(m[(0, 0)] > 0.0);
         }
+    }
+
+    /// The fixed-size kernel against the trait: the same kinetic energy bit for bit, and the
+    /// compensated forward dynamics equal to `forward_dynamics(q, q̇, g(q) + τ)` up to the
+    /// rounding of adding and removing `g`.
+    #[test]
+    fn compensated_kernel_matches_the_trait_with_gravity_added() {
+        let mut rng = StdRng::seed_from_u64(51);
+        for omni in models(&mut rng) {
+            let dynamics = OmniDynamics::of(&omni).expect("an Omni");
+            let mut ws = crate::Workspace::new(&omni);
+            for _ in 0..50 {
+                let (q, qd, tau) = (
+                    vec3(&mut rng, PI),
+                    vec3(&mut rng, 3.0),
+                    vec3(&mut rng, 50.0),
+                );
+                let pose = dynamics.pose(&q);
+                assert_eq!(
+                    pose.kinetic_energy(&qd).to_bits(),
+                    omni.kinetic_energy(&q, &qd, &mut ws).to_bits()
+                );
+                let mut g = [0.0; 3];
+                omni.gravity(&q, &mut g);
+                let with_g = [g[0] + tau[0], g[1] + tau[1], g[2] + tau[2]];
+                let mut want = [0.0; 3];
+                omni.forward_dynamics(&q, &qd, &with_g, &mut ws, &mut want);
+                let got = dynamics.compensated_forward_dynamics(&pose, &qd, &tau);
+                let zero_tau = dynamics.compensated_forward_dynamics(&pose, &qd, &[0.0; 3]);
+                for i in 0..3 {
+                    // the rounding of g + τ − g, through M⁻¹: a few ulps of M⁻¹ g
+                    let scale = want[i].abs() + zero_tau[i].abs() + 1e3 * ulp_sum(&g);
+                    assert!(
+                        (got[i] - want[i]).abs() <= 1e-12 * scale.max(1.0),
+                        "joint {i}: {} vs {}",
+                        got[i],
+                        want[i]
+                    );
+                }
+            }
+        }
+        let arm = crate::PlanarArm::new(crate::PlanarArmParams {
+            lengths_m: vec![1.0; 3],
+            masses_kg: vec![1.0; 3],
+            inertias_kgm2: vec![0.1; 3],
+            ..crate::PlanarArmParams::default()
+        })
+        .unwrap();
+        assert!(OmniDynamics::of(&arm).is_none());
+    }
+
+    fn ulp_sum(v: &[f64]) -> f64 {
+        v.iter().map(|x| x.abs()).sum::<f64>() * f64::EPSILON
+    }
+
+    #[test]
+    fn trig_from_joint_sines_is_trig_new() {
+        let mut rng = StdRng::seed_from_u64(52);
+        for _ in 0..100 {
+            let q = vec3(&mut rng, 2.0 * PI);
+            let (a, b) = (
+                Trig::new(&q),
+                Trig::from_joint_sines(q[1].sin_cos(), q[2].sin_cos()),
+            );
+            assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        }
+    }
+
+    /// Poses by angle addition from a nearby pose equal direct ones to a few ulps, for steps up
+    /// to the 1/8 rad limit, and chained from stage to stage (each from the same node).
+    #[test]
+    fn poses_near_a_pose_equal_direct_poses() {
+        let mut rng = StdRng::seed_from_u64(53);
+        let dynamics = OmniDynamics::of(&Omni::new(OmniParams::default()).unwrap()).unwrap();
+        for _ in 0..2000 {
+            let q0 = vec3(&mut rng, 2.0 * PI);
+            let node = dynamics.pose(&q0);
+            let d = vec3(&mut rng, 0.125);
+            let q = [q0[0] + d[0], q0[1] + d[1], q0[2] + d[2]];
+            let (near, direct) = (dynamics.pose_near(&q, &node), dynamics.pose(&q));
+            let (a, b) = (near.trig, direct.trig);
+            for (x, y) in [
+                (a.s2, b.s2),
+                (a.c2, b.c2),
+                (a.s3, b.s3),
+                (a.c3, b.c3),
+                (a.s23, b.s23),
+                (a.c23, b.c23),
+                (a.s22_23, b.s22_23),
+                (a.c22_3, b.c22_3),
+            ] {
+                assert!((x - y).abs() <= 8.0 * f64::EPSILON, "{x} vs {y}");
+            }
+            let qd = vec3(&mut rng, 3.0);
+            let (ka, kb) = (near.kinetic_energy(&qd), direct.kinetic_energy(&qd));
+            assert!((ka - kb).abs() <= 1e-14 * kb.abs().max(1.0));
+        }
+        // far away: computed directly
+        let node = dynamics.pose(&[0.0; 3]);
+        let far = dynamics.pose_near(&[0.0, 0.5, 0.0], &node);
+        assert_eq!(far.trig.s2, 0.5f64.sin());
     }
 
     #[test]

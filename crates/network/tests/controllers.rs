@@ -84,7 +84,7 @@ fn exact_feedback_linearisation_decays_s_per_2_9() {
     let lam = [2.0, 1.5];
     let mut worst: f64 = 0.0;
     for k in 2..r.t_secs.len() - 2 {
-        let dv = d4(&common::storage(&r), k);
+        let dv = d4(common::storage(&r), k);
         let t = r.t_secs[k];
         let qd = [0.2 + 0.3 * t.sin(), 0.3 + 0.2 * (1.5 * t + 1.0).sin()];
         let qdd = [0.3 * t.cos(), 0.3 * (1.5 * t + 1.0).cos()];

@@ -17,9 +17,9 @@ fn run(v: &Value) -> Run {
 /// Largest rise over any earlier value, relative to V(0).
 fn check_non_increasing(r: &Run, name: &str, rel_tol: f64) {
     assert_eq!(r.storage_name, name);
-    let v0 = common::storage(&r)[0];
+    let v0 = common::storage(r)[0];
     let rise = r.metrics["storage_max_increase"];
-    let last = *common::storage(&r).last().unwrap();
+    let last = *common::storage(r).last().unwrap();
     eprintln!(
         "{name}: V(0) = {v0:.6}, V(end) = {last:.6}, largest rise {rise:.3e} ({:.3e} of V(0))",
         rise / v0

@@ -65,7 +65,7 @@ fn outcome_dict<'py>(py: Python<'py>, o: RunOutcome) -> PyResult<Bound<'py, PyDi
             t.set_item("storage", tr.storage.into_pyarray(py))?;
             let q = PyList::empty(py);
             for (qi, n) in tr.q.into_iter().zip(tr.dof) {
-                let rows = if n == 0 { 0 } else { qi.len() / n };
+                let rows = qi.len().checked_div(n).unwrap_or(0);
                 let a = Array2::from_shape_vec((rows, n), qi)
                     .map_err(|e| invalid_input(py, format!("internal shape error: {e}")))?;
                 q.append(a.into_pyarray(py))?;

@@ -57,5 +57,5 @@ pub use scenario::{
 };
 pub use subtask::{
     JointLimit, JointTarget, Obstacle, ProtectedPoint, SubTask, SubTaskSet, WeightedSubTask,
-    avoidance_coefficient, avoidance_value, clearance,
+    avoidance_coefficient, avoidance_coefficient_slope, avoidance_value, clearance,
 };

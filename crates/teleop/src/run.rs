@@ -23,7 +23,7 @@ use crate::scenario::{ArmConfig, Environment, HumanModel, TeleopScenario, check_
 use netrobots_experiment::Status;
 
 use crate::subtask::SubTaskSet;
-use crate::system::{Arm, Diag, TeleopSystem};
+use crate::system::{Arm, Diag, Gain, TeleopSystem};
 
 /// The reason of a stop on a non-finite control or force signal.
 const NON_FINITE: &str = "a control or force signal became non-finite";
@@ -362,7 +362,7 @@ impl TeleopSim {
             arms: [m, s],
             lambda,
             k_r,
-            k_j,
+            k_j: Gain::new(&k_j),
             human,
             environment,
             ch: [chm, chs],
@@ -371,8 +371,11 @@ impl TeleopSim {
             state_dim,
             diag: Diag::default(),
             zero_past,
+            last_t: 0.0,
+            last_delays: [0.0; 2],
         };
         integ.reset(&mut sys, &x0, t_final_secs)?;
+        sys.storage(integ.state());
         let cap = ((t_final_secs / dt_secs).ceil() as usize) / record_every + 3;
         let res = TeleopResult {
             t_secs: Vec::with_capacity(cap),
@@ -553,6 +556,8 @@ impl TeleopSim {
             return Ok(Some(st.clone()));
         }
         let outcome = self.integ.step(&mut self.sys)?;
+        // The storage at the step's last evaluation point: its new node.
+        self.sys.storage(self.integ.state());
         let t = self.integ.time_secs();
         if let Some(st) = self.check(t) {
             self.done = Some(st);

@@ -129,6 +129,24 @@ pub fn avoidance_coefficient(d2: f64, big_r: f64, r: f64) -> f64 {
     4.0 * (rr2 - r2) * (d2 - rr2) / (den * den * den)
 }
 
+/// The derivative `dc/d(d²)` of [`avoidance_coefficient`] (with its floor: where the
+/// denominator is floored it is constant), for the exact rate of (4.43).
+pub fn avoidance_coefficient_slope(d2: f64, big_r: f64, r: f64) -> f64 {
+    let (rr2, r2) = (big_r * big_r, r * r);
+    if d2 >= rr2 || d2 <= r2 {
+        return 0.0;
+    }
+    let floor = 1e-12 * (rr2 - r2);
+    let den = (d2 - r2).max(floor);
+    let den3 = den * den * den;
+    let k = 4.0 * (rr2 - r2);
+    if d2 - r2 >= floor {
+        k / den3 - 3.0 * k * (d2 - rr2) / (den3 * den)
+    } else {
+        k / den3
+    }
+}
+
 /// A validated set of weighted sub-tasks for one arm, with its scratch (evaluating allocates
 /// nothing).
 #[derive(Debug)]
@@ -138,8 +156,10 @@ pub struct SubTaskSet {
     n: usize,
     nt: usize,
     pj: DMatrix<f64>,
+    pjd: DMatrix<f64>,
     pt: Vec<f64>,
     grad: Vec<f64>,
+    grad_m: Vec<f64>,
     ws: Workspace,
 }
 
@@ -261,8 +281,10 @@ impl SubTaskSet {
             n,
             nt,
             pj: DMatrix::zeros(nt, n),
+            pjd: DMatrix::zeros(nt, n),
             pt: vec![0.0; nt],
             grad: vec![0.0; n],
+            grad_m: vec![0.0; n],
             ws: Workspace::new(robot),
         })
     }
@@ -339,6 +361,116 @@ impl SubTaskSet {
                                         * self.pj[(k, j)];
                                 }
                                 out[j] -= w * c * s;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`SubTaskSet::psi`] into `psi` and its rate `ψ̇_s = (∂ψ_s/∂q) q̇` into `psid` (length
+    /// n each): exact for joint limits, joint targets and collision avoidance; for singularity
+    /// avoidance [`Robot::manipulability_gradient_at`]'s rate (exact for planar arms, a central
+    /// difference of the exact gradient for other models).
+    pub fn psi_and_rate(
+        &mut self,
+        robot: &dyn Robot,
+        q: &[f64],
+        qd: &[f64],
+        psi: &mut [f64],
+        psid: &mut [f64],
+    ) {
+        self.psi(robot, q, psi);
+        let (n, nt) = (self.n, self.nt);
+        psid[..n].fill(0.0);
+        for wt in &self.tasks {
+            let w = wt.weight;
+            match &wt.task {
+                SubTask::SingularityAvoidance => {
+                    // d/dt ∂w/∂q at the prepared point (exact for planar arms).
+                    robot.prepare(q, qd, &mut self.ws);
+                    robot.manipulability_gradient_at(
+                        &mut self.ws,
+                        &mut self.grad_m,
+                        Some(&mut self.grad),
+                    );
+                    for i in 0..n {
+                        psid[i] += w * self.grad[i];
+                    }
+                }
+                SubTask::JointLimits(lims) => {
+                    // ψ_a = h_a'(q_a) Π_{b≠a} h_b, h'' = 2 / (q_min q_max):
+                    // ψ̇_a = h_a'' q̇_a Π_{b≠a} h_b + h_a' Σ_{b≠a} h_b' q̇_b Π_{c≠a,b} h_c.
+                    let h = |l: &JointLimit, x: f64| (1.0 - x / l.max_rad) * (1.0 - x / l.min_rad);
+                    let dh = |l: &JointLimit, x: f64| {
+                        -(1.0 - x / l.min_rad) / l.max_rad - (1.0 - x / l.max_rad) / l.min_rad
+                    };
+                    for (a, la) in lims.iter().enumerate() {
+                        let qa = q[la.joint];
+                        let mut prod = 1.0;
+                        let mut prod_rate = 0.0;
+                        for (b, lb) in lims.iter().enumerate() {
+                            if b == a {
+                                continue;
+                            }
+                            let qb = q[lb.joint];
+                            // d/dt of the running product: (Π h)' = Π' h_b + Π h_b'.
+                            prod_rate = prod_rate * h(lb, qb) + prod * dh(lb, qb) * qd[lb.joint];
+                            prod *= h(lb, qb);
+                        }
+                        let d2h = 2.0 / (la.min_rad * la.max_rad);
+                        psid[la.joint] += w * (d2h * qd[la.joint] * prod + dh(la, qa) * prod_rate);
+                    }
+                }
+                SubTask::JointTargets(ts) => {
+                    for t in ts {
+                        psid[t.joint] -= w * 2.0 * t.coefficient * qd[t.joint];
+                    }
+                }
+                SubTask::CollisionAvoidance { points, obstacles } => {
+                    // ψ = −c(d²) J_pᵀ d with d = X_p − X_o: ψ̇ = −ċ J_pᵀ d − c (J̇_pᵀ d + J_pᵀ ḋ),
+                    // ḋ = J_p q̇, ċ = c'(d²) 2 dᵀḋ.
+                    for p in points {
+                        robot.point(q, p.link, p.at_m, &mut self.pt);
+                        let mut jac_done = false;
+                        let mut dd = [0.0; netrobots_dynamics::MAX_TASK];
+                        for o in obstacles {
+                            let d2 = self.dist2(o);
+                            let c = avoidance_coefficient(d2, o.avoid_radius_m, o.safe_radius_m);
+                            if c == 0.0 {
+                                continue;
+                            }
+                            if !jac_done {
+                                robot.point_jacobian(q, p.link, p.at_m, self.pj.as_view_mut());
+                                robot.point_jacobian_dot(
+                                    q,
+                                    qd,
+                                    p.link,
+                                    p.at_m,
+                                    self.pjd.as_view_mut(),
+                                );
+                                for k in 0..nt {
+                                    dd[k] = (0..n).map(|j| self.pj[(k, j)] * qd[j]).sum();
+                                }
+                                jac_done = true;
+                            }
+                            let mut d2_rate = 0.0;
+                            for k in 0..nt {
+                                d2_rate +=
+                                    2.0 * (self.base[k] + self.pt[k] - o.center_m[k]) * dd[k];
+                            }
+                            let c_rate =
+                                avoidance_coefficient_slope(d2, o.avoid_radius_m, o.safe_radius_m)
+                                    * d2_rate;
+                            for j in 0..n {
+                                let (mut g, mut g_rate) = (0.0, 0.0);
+                                for k in 0..nt {
+                                    let dk = self.base[k] + self.pt[k] - o.center_m[k];
+                                    g += dk * self.pj[(k, j)];
+                                    g_rate += dk * self.pjd[(k, j)] + dd[k] * self.pj[(k, j)];
+                                }
+                                psid[j] -= w * (c_rate * g + c * g_rate);
                             }
                         }
                     }

@@ -29,19 +29,178 @@
 //! Θ̂'_i = −Γ_i Y_iᵀ s_i                                                  (4.11), ERRATA 6
 //! M q̈ + C q̇ + g = τ_i + J_iᵀ F1 (master) or τ_i − J_iᵀ F2 (slave)        (4.1)
 //! ```
-//! `d/dt(N ψ) = Ṅ ψ + N ψ̇` with `Ṅ = −(d/dt J⁺) J − J⁺ J̇` exact and `ψ̇ = (∂ψ/∂q) q̇` by a
-//! central difference of the (exact) ψ along `q̇` with `|Δq| = 1e-6` rad (error ~1e-10 of ψ's
-//! scale). Where `det(J Jᵀ) < 1e-12`, `A` is damped (`J Jᵀ + 1e-6 I`) so nothing becomes
-//! NaN; the run is stopped by the manipulability check long before (see `run`).
+//! `d/dt(N ψ) = Ṅ ψ + N ψ̇` with `Ṅ = −(d/dt J⁺) J − J⁺ J̇` exact and `ψ̇ = (∂ψ/∂q) q̇` exact
+//! ([`crate::SubTaskSet::psi_and_rate`]; for singularity avoidance the model's
+//! `manipulability_gradient_at` rate, exact for planar arms, a central difference of the exact
+//! gradient with `|Δq| = 1e-6` rad for others). Where
+//! `det(J Jᵀ) < 1e-12`, `A` is damped (`J Jᵀ + 1e-6 I`) so nothing becomes NaN; the run is
+//! stopped by the manipulability check long before (see `run`).
+//!
+//! # One evaluation point, one trigonometry
+//! Each right-hand side calls [`Robot::prepare`] once per arm and reads the tip, `J`, `J̇`, the
+//! regressor and the forward dynamics from it (the `*_at` methods); the channel values at a
+//! new node are the ones that right-hand side computed ([`System::rhs_and_outputs`]), and the
+//! inner samples of a step evaluate the tip kinematics alone, in a workspace of their own. The
+//! arm kernels are compiled for the shapes that run (n = 1–4 joints with a planar task, the
+//! Omni's 3 × 3), loops unrolled, with a run-time-size fallback. Constant gains whose
+//! off-diagonal entries are zero (`K I`, `Γ I`) are applied as diagonals: the dropped terms are
+//! exact zeros, so the sums keep their bits. The storage functionals are not part of the
+//! right-hand side: [`TeleopSystem::storage`] evaluates them at the last evaluation point (the
+//! step's new node), once per step.
 
 use std::sync::Arc;
 
 use nalgebra::DMatrix;
 use netrobots_dde::{ChannelId, Delayed, Outputs, ReaderId, System};
-use netrobots_dynamics::{MAX_TASK, Robot, Workspace, linalg};
+use netrobots_dynamics::{MAX_DOF, MAX_TASK, Robot, Workspace, linalg};
 
 use crate::scenario::{Environment, HumanModel};
 use crate::subtask::SubTaskSet;
+
+/// Calls an arm kernel with its joint count `$k`, task dimension `$t` and parameter count
+/// `$q` as constants (`$N`, `$M` the capacities of its stack arrays) for the shapes that run
+/// (planar arms of 1–4 joints, the Omni), so the kernel (inlined) is compiled for that exact
+/// size; other arms use the capacity [`MAX_DOF`] with `$k` and `$q` at run time (the task
+/// dimension is always exact: 1, 2 or 3).
+macro_rules! by_shape {
+    ($n:expr, $m:expr, $p:expr, $N:ident, $M:ident, $k:ident, $t:ident, $q:ident => $call:expr) => {{
+        match ($n, $m, $p) {
+            (2, 2, 5) => {
+                const $N: usize = 2;
+                const $M: usize = 2;
+                let ($k, $t, $q) = (2, 2, 5);
+                $call
+            }
+            (3, 2, 9) => {
+                const $N: usize = 3;
+                const $M: usize = 2;
+                let ($k, $t, $q) = (3, 2, 9);
+                $call
+            }
+            (4, 2, 14) => {
+                const $N: usize = 4;
+                const $M: usize = 2;
+                let ($k, $t, $q) = (4, 2, 14);
+                $call
+            }
+            (1, 2, 2) => {
+                const $N: usize = 1;
+                const $M: usize = 2;
+                let ($k, $t, $q) = (1, 2, 2);
+                $call
+            }
+            (3, 3, 8) => {
+                const $N: usize = 3;
+                const $M: usize = 3;
+                let ($k, $t, $q) = (3, 3, 8);
+                $call
+            }
+            (n, 1, p) => {
+                const $N: usize = MAX_DOF;
+                const $M: usize = 1;
+                let ($k, $t, $q) = (n, 1, p);
+                $call
+            }
+            (n, 2, p) => {
+                const $N: usize = MAX_DOF;
+                const $M: usize = 2;
+                let ($k, $t, $q) = (n, 2, p);
+                $call
+            }
+            (n, _, p) => {
+                const $N: usize = MAX_DOF;
+                const $M: usize = MAX_TASK;
+                let ($k, $t, $q) = (n, MAX_TASK, p);
+                $call
+            }
+        }
+    }};
+}
+
+/// A constant gain matrix (`K_i`, `Γ_i`, `Γ_i⁻¹`, `K_J`): its diagonal when every off-diagonal
+/// entry is zero, else all of it (column-major). The diagonal's products and sums are the
+/// dense ones without their exact-zero terms, so both give the same values.
+#[derive(Debug, Clone)]
+pub(crate) enum Gain {
+    Diagonal(Vec<f64>),
+    Dense { n: usize, a: Vec<f64> },
+}
+
+impl Gain {
+    pub(crate) fn new(g: &DMatrix<f64>) -> Self {
+        let n = g.nrows();
+        if (0..n).all(|i| (0..n).all(|j| i == j || g[(i, j)] == 0.0)) {
+            Self::Diagonal((0..n).map(|i| g[(i, i)]).collect())
+        } else {
+            Self::Dense {
+                n,
+                a: g.as_slice().to_vec(),
+            }
+        }
+    }
+
+    /// `out = G x` (each row summed in `j`'s order).
+    #[inline(always)]
+    fn mul_into(&self, x: &[f64], out: &mut [f64]) {
+        match self {
+            Self::Diagonal(d) => {
+                let len = out.len();
+                let (d, x) = (&d[..len], &x[..len]);
+                for i in 0..len {
+                    out[i] = d[i] * x[i];
+                }
+            }
+            Self::Dense { n, a } => {
+                for (i, o) in out.iter_mut().enumerate().take(*n) {
+                    *o = (0..*n).map(|j| a[i + j * n] * x[j]).sum();
+                }
+            }
+        }
+    }
+
+    /// `t −= G x`, subtracting term by term.
+    #[inline(always)]
+    fn sub_from(&self, x: &[f64], t: &mut [f64]) {
+        match self {
+            Self::Diagonal(d) => {
+                let len = t.len();
+                let (d, x) = (&d[..len], &x[..len]);
+                for i in 0..len {
+                    t[i] -= d[i] * x[i];
+                }
+            }
+            Self::Dense { n, a } => {
+                for (i, ti) in t.iter_mut().enumerate().take(*n) {
+                    for j in 0..*n {
+                        *ti -= a[i + j * n] * x[j];
+                    }
+                }
+            }
+        }
+    }
+
+    /// `xᵀ G x = Σ_k Σ_l x_k G_kl x_l`.
+    #[inline(always)]
+    fn quad(&self, x: &[f64]) -> f64 {
+        let mut s = 0.0;
+        match self {
+            Self::Diagonal(d) => {
+                let d = &d[..x.len()];
+                for k in 0..x.len() {
+                    s += x[k] * d[k] * x[k];
+                }
+            }
+            Self::Dense { n, a } => {
+                for k in 0..*n {
+                    for l in 0..*n {
+                        s += x[k] * a[k + l * n] * x[l];
+                    }
+                }
+            }
+        }
+        s
+    }
+}
 
 /// One arm with its scratch.
 #[derive(Debug)]
@@ -51,9 +210,9 @@ pub(crate) struct Arm {
     pub nt: usize,
     pub p: usize,
     pub base: Vec<f64>,
-    pub k_s: DMatrix<f64>,
-    pub gamma: Option<DMatrix<f64>>,
-    pub gamma_inv: Option<DMatrix<f64>>,
+    k_s: Gain,
+    gamma: Option<Gain>,
+    gamma_inv: Option<Gain>,
     pub theta_true: Vec<f64>,
     pub subtasks: SubTaskSet,
     /// Offset of `q` in the state.
@@ -63,33 +222,27 @@ pub(crate) struct Arm {
     // scratch, holding the values of the last evaluation
     pub x_tip: Vec<f64>,
     pub xd: Vec<f64>,
-    j: DMatrix<f64>,
-    jd: DMatrix<f64>,
-    jp: DMatrix<f64>,
-    jpd: DMatrix<f64>,
+    /// `J` (nt × n, column-major).
+    j: Vec<f64>,
     pub e: Vec<f64>,
     pub ed: Vec<f64>,
     pub r: Vec<f64>,
-    taubar: Vec<f64>,
     psi: Vec<f64>,
-    psi_p: Vec<f64>,
-    psi_m: Vec<f64>,
-    q_tmp: Vec<f64>,
-    v: Vec<f64>,
-    a: Vec<f64>,
+    psid: Vec<f64>,
     pub s: Vec<f64>,
     pub tau: Vec<f64>,
-    tau_tot: Vec<f64>,
-    qdd: Vec<f64>,
-    y: DMatrix<f64>,
+    /// `Y` (n × p, column-major).
+    y: Vec<f64>,
     tmp_p: Vec<f64>,
+    /// The prepared point of the last evaluation.
     ws: Workspace,
-    mm: DMatrix<f64>,
+    mm: Vec<f64>,
     pub manip: f64,
     pub damped: bool,
     // outputs scratch (kept apart so that outputs do not overwrite the node's values)
+    out_ws: Workspace,
     out_tip: Vec<f64>,
-    out_j: DMatrix<f64>,
+    out_j: Vec<f64>,
 }
 
 impl Arm {
@@ -111,41 +264,32 @@ impl Arm {
             nt,
             p,
             base,
-            k_s,
-            gamma,
-            gamma_inv,
+            k_s: Gain::new(&k_s),
+            gamma: gamma.as_ref().map(Gain::new),
+            gamma_inv: gamma_inv.as_ref().map(Gain::new),
             theta_true,
             subtasks,
             off,
             xd0: vec![0.0; nt],
             x_tip: vec![0.0; nt],
             xd: vec![0.0; nt],
-            j: DMatrix::zeros(nt, n),
-            jd: DMatrix::zeros(nt, n),
-            jp: DMatrix::zeros(n, nt),
-            jpd: DMatrix::zeros(n, nt),
+            j: vec![0.0; nt * n],
             e: vec![0.0; nt],
             ed: vec![0.0; nt],
             r: vec![0.0; nt],
-            taubar: vec![0.0; nt],
             psi: vec![0.0; n],
-            psi_p: vec![0.0; n],
-            psi_m: vec![0.0; n],
-            q_tmp: vec![0.0; n],
-            v: vec![0.0; n],
-            a: vec![0.0; n],
+            psid: vec![0.0; n],
             s: vec![0.0; n],
             tau: vec![0.0; n],
-            tau_tot: vec![0.0; n],
-            qdd: vec![0.0; n],
-            y: DMatrix::zeros(n, p),
+            y: vec![0.0; n * p],
             tmp_p: vec![0.0; p],
+            out_ws: ws.clone(),
             ws,
-            mm: DMatrix::zeros(n, n),
+            mm: vec![0.0; n * n],
             manip: 0.0,
             damped: false,
             out_tip: vec![0.0; nt],
-            out_j: DMatrix::zeros(nt, n),
+            out_j: vec![0.0; nt * n],
             robot,
         }
     }
@@ -160,186 +304,236 @@ impl Arm {
         self.off + 2 * self.n + self.p
     }
 
-    /// Writes the published channel `[X, Ẋ, W, P, Q]` for state `x`.
+    /// Writes the published channel `[X, Ẋ, W, P, Q]` for state `x` (tip kinematics alone).
     pub(crate) fn publish(&mut self, x: &[f64], out: &mut [f64]) {
         let (n, nt) = (self.n, self.nt);
         let q = &x[self.off..self.off + n];
         let qd = &x[self.off + n..self.off + 2 * n];
-        self.robot.tip(q, &mut self.out_tip);
-        self.robot.jacobian(q, self.out_j.as_view_mut());
-        for k in 0..nt {
-            out[k] = self.base[k] + self.out_tip[k];
-            out[nt + k] = (0..n).map(|i| self.out_j[(k, i)] * qd[i]).sum();
-        }
+        let robot = &*self.robot;
+        robot.prepare(q, qd, &mut self.out_ws);
+        robot.tip_kinematics_at(&self.out_ws, &mut self.out_tip, &mut self.out_j, None);
+        by_shape!(n, nt, self.p, N, M, n, nt, _p => {
+            let (jac, tip, base) = (&self.out_j[..nt * n], &self.out_tip[..nt], &self.base[..nt]);
+            let (qd, out) = (&qd[..n], &mut out[..2 * nt]);
+            let _ = N;
+            for k in 0..M {
+                out[k] = base[k] + tip[k];
+                out[nt + k] = (0..n).map(|i| jac[k + i * nt] * qd[i]).sum();
+            }
+        });
+        let qo = self.quad_off();
+        out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
+    }
+
+    /// The published channel at the point of the last [`Arm::control`] (state `x`): its own
+    /// tip and tip velocity, the values [`Arm::publish`] computes there.
+    pub(crate) fn publish_last(&self, x: &[f64], out: &mut [f64]) {
+        let nt = self.nt;
+        out[..nt].copy_from_slice(&self.x_tip);
+        out[nt..2 * nt].copy_from_slice(&self.xd);
         let qo = self.quad_off();
         out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
     }
 
     /// Control (4.3)–(4.10) for state `x` and the received `[X_j, Ẋ_j, …]` (`remote`).
-    pub(crate) fn control(
+    pub(crate) fn control(&mut self, x: &[f64], remote: &[f64], lambda: f64, k_r: f64, k_j: &Gain) {
+        by_shape!(self.n, self.nt, self.p, N, M, n, m, p => {
+            self.control_k::<N, M>(n, m, p, x, remote, lambda, k_r, k_j)
+        })
+    }
+
+    /// [`Arm::control`] for `n` joints and task dimension `m` (capacities `N`, `M`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn control_k<const N: usize, const M: usize>(
         &mut self,
+        n: usize,
+        m: usize,
+        p: usize,
         x: &[f64],
         remote: &[f64],
         lambda: f64,
         k_r: f64,
-        k_j: &DMatrix<f64>,
+        k_j: &Gain,
     ) {
-        let (n, nt, p) = (self.n, self.nt, self.p);
-        let q = &x[self.off..self.off + n];
-        let qd = &x[self.off + n..self.off + 2 * n];
-        let th = &x[self.off + 2 * n..self.off + 2 * n + p];
+        let block = &x[self.off..self.off + 2 * n + p];
+        let (q, qd, th) = (&block[..n], &block[n..2 * n], &block[2 * n..]);
+        let (remote, base) = (&remote[..2 * m], &self.base[..m]);
         let robot = &*self.robot;
-        robot.tip(q, &mut self.x_tip);
-        for k in 0..nt {
-            self.x_tip[k] += self.base[k];
-        }
-        robot.jacobian(q, self.j.as_view_mut());
-        robot.jacobian_dot(q, qd, self.jd.as_view_mut());
-        for k in 0..nt {
-            self.xd[k] = (0..n).map(|i| self.j[(k, i)] * qd[i]).sum();
+        // J and J̇ as columns: j[i] is column i (column-major with stride M = m).
+        // The vectors live in local arrays (registers, once unrolled) and are written to the
+        // fields the recording, the forces and `dynamics` read at the end.
+        let mut j = [[0.0; M]; N];
+        let mut jd = [[0.0; M]; N];
+        let mut x_tip = [0.0; M];
+        robot.prepare(q, qd, &mut self.ws);
+        robot.tip_kinematics_at(
+            &self.ws,
+            &mut x_tip[..m],
+            &mut j.as_flattened_mut()[..m * n],
+            Some(&mut jd.as_flattened_mut()[..m * n]),
+        );
+        self.j[..m * n].copy_from_slice(&j.as_flattened()[..m * n]);
+        let mut xd = [0.0; M];
+        for k in 0..m {
+            x_tip[k] += base[k];
+            xd[k] = (0..n).map(|i| j[i][k] * qd[i]).sum();
         }
         // A = (J Jᵀ)⁻¹ through the adjugate (nt ≤ 3).
-        let mut aa = linalg::jjt(&self.j);
-        let det = linalg::det_small(&aa, nt);
+        let mut aa = [[0.0; MAX_TASK]; MAX_TASK];
+        for r in 0..m {
+            for s in r..m {
+                let v: f64 = (0..n).map(|i| j[i][r] * j[i][s]).sum();
+                aa[r][s] = v;
+                aa[s][r] = v;
+            }
+        }
+        let det = linalg::det_small(&aa, m);
         self.manip = det.max(0.0).sqrt();
         self.damped = det.is_nan() || det <= 1e-12;
         let mut det2 = det;
         if self.damped {
-            for k in 0..nt {
+            for k in 0..m {
                 aa[k][k] += 1e-6;
             }
-            det2 = linalg::det_small(&aa, nt);
+            det2 = linalg::det_small(&aa, m);
         }
-        let adj = linalg::adjugate_small(&aa, nt);
-        let mut ainv = [[0.0; MAX_TASK]; MAX_TASK];
-        for k in 0..nt {
-            for l in 0..nt {
+        // The adjugate of `linalg::adjugate_small`, written out for a planar task.
+        let adj = if m == 2 {
+            let mut adj = [[0.0; MAX_TASK]; MAX_TASK];
+            adj[0][0] = aa[1][1];
+            adj[0][1] = -aa[0][1];
+            adj[1][0] = -aa[1][0];
+            adj[1][1] = aa[0][0];
+            adj
+        } else {
+            linalg::adjugate_small(&aa, m)
+        };
+        let mut ainv = [[0.0; M]; M];
+        for k in 0..m {
+            for l in 0..m {
                 ainv[k][l] = adj[k][l] / det2;
             }
         }
-        // J⁺ = Jᵀ A.
+        // J⁺ = Jᵀ A (row i of J⁺ in jp[i]).
+        let mut jp = [[0.0; M]; N];
         for i in 0..n {
-            for k in 0..nt {
-                self.jp[(i, k)] = (0..nt).map(|l| self.j[(l, i)] * ainv[l][k]).sum();
+            for k in 0..m {
+                jp[i][k] = (0..m).map(|l| j[i][l] * ainv[l][k]).sum();
             }
         }
         // d/dt J⁺ = J̇ᵀA − JᵀA (J̇Jᵀ + JJ̇ᵀ) A (ERRATA 12).
-        let mut b = [[0.0; MAX_TASK]; MAX_TASK];
-        for k in 0..nt {
-            for l in 0..nt {
-                b[k][l] = (0..n).map(|i| self.jd[(k, i)] * self.j[(l, i)]).sum();
+        let mut b = [[0.0; M]; M];
+        for k in 0..m {
+            for l in 0..m {
+                b[k][l] = (0..n).map(|i| jd[i][k] * j[i][l]).sum();
             }
         }
-        let mut sm = [[0.0; MAX_TASK]; MAX_TASK];
-        for k in 0..nt {
-            for l in 0..nt {
+        let mut sm = [[0.0; M]; M];
+        for k in 0..m {
+            for l in 0..m {
                 sm[k][l] = b[k][l] + b[l][k];
             }
         }
-        let mut tmp = [[0.0; MAX_TASK]; MAX_TASK];
-        for k in 0..nt {
-            for l in 0..nt {
-                tmp[k][l] = (0..nt).map(|m| sm[k][m] * ainv[m][l]).sum();
+        let mut tmp = [[0.0; M]; M];
+        for k in 0..m {
+            for l in 0..m {
+                tmp[k][l] = (0..m).map(|o| sm[k][o] * ainv[o][l]).sum();
             }
         }
-        let mut asa = [[0.0; MAX_TASK]; MAX_TASK];
-        for k in 0..nt {
-            for l in 0..nt {
-                asa[k][l] = (0..nt).map(|m| ainv[k][m] * tmp[m][l]).sum();
+        let mut asa = [[0.0; M]; M];
+        for k in 0..m {
+            for l in 0..m {
+                asa[k][l] = (0..m).map(|o| ainv[k][o] * tmp[o][l]).sum();
             }
         }
+        let mut jpd = [[0.0; M]; N];
         for i in 0..n {
-            for k in 0..nt {
+            for k in 0..m {
                 let mut s = 0.0;
-                for l in 0..nt {
-                    s += self.jd[(l, i)] * ainv[l][k] - self.j[(l, i)] * asa[l][k];
+                for l in 0..m {
+                    s += jd[i][l] * ainv[l][k] - j[i][l] * asa[l][k];
                 }
-                self.jpd[(i, k)] = s;
+                jpd[i][k] = s;
             }
         }
         // (4.3), (4.8), (4.10).
-        for k in 0..nt {
-            self.e[k] = remote[k] - self.x_tip[k];
-            self.ed[k] = remote[nt + k] - self.xd[k];
-            self.r[k] = -lambda * self.e[k] + self.xd[k];
+        let (mut e, mut ed, mut r) = ([0.0; M], [0.0; M], [0.0; M]);
+        for k in 0..m {
+            e[k] = remote[k] - x_tip[k];
+            ed[k] = remote[m + k] - xd[k];
+            r[k] = -lambda * e[k] + xd[k];
         }
-        for k in 0..nt {
-            self.taubar[k] =
-                k_r * self.r[k] - (0..nt).map(|l| k_j[(k, l)] * self.ed[l]).sum::<f64>();
+        let mut kjed = [0.0; M];
+        k_j.mul_into(&ed[..m], &mut kjed[..m]);
+        let mut taubar = [0.0; M];
+        for k in 0..m {
+            taubar[k] = k_r * r[k] - kjed[k];
         }
         // (4.7).
+        let (mut v, mut a) = ([0.0; N], [0.0; N]);
         for i in 0..n {
-            let mut v = 0.0;
-            let mut a = 0.0;
-            for k in 0..nt {
-                v += self.jp[(i, k)] * lambda * self.e[k];
-                a += self.jpd[(i, k)] * lambda * self.e[k] + self.jp[(i, k)] * lambda * self.ed[k];
+            let mut vi = 0.0;
+            let mut ai = 0.0;
+            for k in 0..m {
+                vi += jp[i][k] * lambda * e[k];
+                ai += jpd[i][k] * lambda * e[k] + jp[i][k] * lambda * ed[k];
             }
-            self.v[i] = v;
-            self.a[i] = a;
+            v[i] = vi;
+            a[i] = ai;
         }
         if !self.subtasks.is_empty() {
-            self.subtasks.psi(robot, q, &mut self.psi);
-            // ψ̇ = (∂ψ/∂q) q̇ by a central difference along q̇.
-            let qn = qd.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if qn > 0.0 {
-                let h = 1e-6 / qn;
+            let (psi, psid) = (&mut self.psi[..n], &mut self.psid[..n]);
+            self.subtasks.psi_and_rate(robot, q, qd, psi, psid);
+            let mut jpsi = [0.0; M];
+            let mut jdpsi = [0.0; M];
+            let mut jpsid = [0.0; M];
+            for k in 0..m {
                 for i in 0..n {
-                    self.q_tmp[i] = q[i] + h * qd[i];
-                }
-                self.subtasks.psi(robot, &self.q_tmp, &mut self.psi_p);
-                for i in 0..n {
-                    self.q_tmp[i] = q[i] - h * qd[i];
-                }
-                self.subtasks.psi(robot, &self.q_tmp, &mut self.psi_m);
-                for i in 0..n {
-                    self.psi_p[i] = (self.psi_p[i] - self.psi_m[i]) / (2.0 * h);
-                }
-            } else {
-                self.psi_p.fill(0.0);
-            }
-            let psid = &self.psi_p;
-            let mut jpsi = [0.0; MAX_TASK];
-            let mut jdpsi = [0.0; MAX_TASK];
-            let mut jpsid = [0.0; MAX_TASK];
-            for k in 0..nt {
-                for i in 0..n {
-                    jpsi[k] += self.j[(k, i)] * self.psi[i];
-                    jdpsi[k] += self.jd[(k, i)] * self.psi[i];
-                    jpsid[k] += self.j[(k, i)] * psid[i];
+                    jpsi[k] += j[i][k] * psi[i];
+                    jdpsi[k] += jd[i][k] * psi[i];
+                    jpsid[k] += j[i][k] * psid[i];
                 }
             }
             for i in 0..n {
-                let mut npsi = self.psi[i];
+                let mut npsi = psi[i];
                 let mut dnpsi = psid[i];
-                for k in 0..nt {
-                    npsi -= self.jp[(i, k)] * jpsi[k];
-                    dnpsi -= self.jpd[(i, k)] * jpsi[k]
-                        + self.jp[(i, k)] * jdpsi[k]
-                        + self.jp[(i, k)] * jpsid[k];
+                for k in 0..m {
+                    npsi -= jp[i][k] * jpsi[k];
+                    dnpsi -= jpd[i][k] * jpsi[k] + jp[i][k] * jdpsi[k] + jp[i][k] * jpsid[k];
                 }
-                self.v[i] += npsi;
-                self.a[i] += dnpsi;
+                v[i] += npsi;
+                a[i] += dnpsi;
             }
         }
+        let mut s = [0.0; N];
         for i in 0..n {
-            self.s[i] = qd[i] - self.v[i];
+            s[i] = qd[i] - v[i];
         }
         // (4.5).
-        robot.regressor(q, qd, &self.v, &self.a, self.y.as_view_mut());
-        for i in 0..n {
-            let mut t = 0.0;
-            for c in 0..p {
-                t += self.y[(i, c)] * th[c];
+        let y = &mut self.y[..n * p];
+        robot.regressor_at(&self.ws, &v[..n], &a[..n], y);
+        let mut t = [0.0; N];
+        for (col, th_c) in y.chunks_exact(n).zip(th) {
+            for i in 0..n {
+                t[i] += col[i] * th_c;
             }
-            for c in 0..n {
-                t -= self.k_s[(i, c)] * self.s[c];
-            }
-            for k in 0..nt {
-                t -= self.j[(k, i)] * self.taubar[k];
-            }
-            self.tau[i] = t;
         }
+        self.k_s.sub_from(&s[..n], &mut t[..n]);
+        let tau = &mut self.tau[..n];
+        for i in 0..n {
+            let mut ti = t[i];
+            for k in 0..m {
+                ti -= j[i][k] * taubar[k];
+            }
+            tau[i] = ti;
+        }
+        self.x_tip[..m].copy_from_slice(&x_tip[..m]);
+        self.xd[..m].copy_from_slice(&xd[..m]);
+        self.e[..m].copy_from_slice(&e[..m]);
+        self.ed[..m].copy_from_slice(&ed[..m]);
+        self.r[..m].copy_from_slice(&r[..m]);
+        self.s[..n].copy_from_slice(&s[..n]);
     }
 
     /// Dynamics (4.1) with the tip force `f_tip` (`F1` for the master, `−F2` for the slave),
@@ -349,69 +543,95 @@ impl Arm {
         t: f64,
         x: &[f64],
         f_tip: &[f64],
-        k_j: &DMatrix<f64>,
+        k_j: &Gain,
         dxdt: &mut [f64],
     ) {
-        let (n, nt, p, off) = (self.n, self.nt, self.p, self.off);
-        let q = &x[off..off + n];
+        by_shape!(self.n, self.nt, self.p, N, M, n, m, p => {
+            self.dynamics_k::<N, M>(n, m, p, t, x, f_tip, k_j, dxdt)
+        })
+    }
+
+    /// [`Arm::dynamics`] for `n` joints and task dimension `m` (capacities `N`, `M`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn dynamics_k<const N: usize, const M: usize>(
+        &mut self,
+        n: usize,
+        m: usize,
+        p: usize,
+        t: f64,
+        x: &[f64],
+        f_tip: &[f64],
+        k_j: &Gain,
+        dxdt: &mut [f64],
+    ) {
+        let off = self.off;
         let qd = &x[off + n..off + 2 * n];
+        let (jac, tau, f_tip) = (&self.j[..m * n], &self.tau[..n], &f_tip[..m]);
+        let mut tau_tot = [0.0; N];
         for i in 0..n {
-            self.tau_tot[i] = self.tau[i] + (0..nt).map(|k| self.j[(k, i)] * f_tip[k]).sum::<f64>();
+            tau_tot[i] = tau[i] + (0..m).map(|k| jac[k + i * m] * f_tip[k]).sum::<f64>();
         }
+        let block = &mut dxdt[off..off + 2 * n + p + 3];
+        block[..n].copy_from_slice(qd);
         self.robot
-            .forward_dynamics(q, qd, &self.tau_tot, &mut self.ws, &mut self.qdd);
-        dxdt[off..off + n].copy_from_slice(qd);
-        dxdt[off + n..off + 2 * n].copy_from_slice(&self.qdd);
-        let th_d = &mut dxdt[off + 2 * n..off + 2 * n + p];
+            .forward_dynamics_at(&mut self.ws, &tau_tot[..n], &mut block[n..2 * n]);
+        let th_d = &mut block[2 * n..2 * n + p];
         match &self.gamma {
             Some(g) => {
                 // (4.11): Θ̂' = −Γ Yᵀ s.
+                let (s, y, ys) = (&self.s[..n], &self.y[..n * p], &mut self.tmp_p[..p]);
                 for c in 0..p {
-                    self.tmp_p[c] = (0..n).map(|i| self.y[(i, c)] * self.s[i]).sum();
+                    ys[c] = (0..n).map(|i| y[i + c * n] * s[i]).sum();
                 }
-                for a in 0..p {
-                    th_d[a] = -(0..p).map(|b| g[(a, b)] * self.tmp_p[b]).sum::<f64>();
+                g.mul_into(ys, th_d);
+                for o in th_d.iter_mut() {
+                    *o = -*o;
                 }
             }
             None => th_d.fill(0.0),
         }
-        let qo = self.quad_off();
-        let mut wk = 0.0;
+        let xd = &self.xd[..m];
         let mut pk = 0.0;
-        for k in 0..nt {
-            pk += self.xd[k] * self.xd[k];
-            for l in 0..nt {
-                wk += self.xd[k] * k_j[(k, l)] * self.xd[l];
-            }
+        for k in 0..m {
+            pk += xd[k] * xd[k];
         }
-        dxdt[qo] = wk;
-        dxdt[qo + 1] = pk;
-        dxdt[qo + 2] = t * pk;
+        let quad = &mut block[2 * n + p..];
+        quad[0] = k_j.quad(xd);
+        quad[1] = pk;
+        quad[2] = t * pk;
     }
 
-    /// `sᵀ M s` and `Θ̃ᵀ Γ⁻¹ Θ̃` (0 without adaptation) at state `x` (uses `s` of the last
-    /// [`Arm::control`]).
+    /// `sᵀ M s` and `Θ̃ᵀ Γ⁻¹ Θ̃` (0 without adaptation) at state `x`, the point of the last
+    /// [`Arm::control`] (whose `s` it uses).
     pub(crate) fn energy_terms(&mut self, x: &[f64]) -> (f64, f64) {
-        let (n, p, off) = (self.n, self.p, self.off);
-        let q = &x[off..off + n];
-        self.robot.mass_matrix(q, self.mm.as_view_mut());
+        by_shape!(self.n, self.nt, self.p, N, M, n, _m, p => {
+            let _ = (N, M);
+            self.energy_terms_k(n, p, x)
+        })
+    }
+
+    /// [`Arm::energy_terms`] for `n` joints and `p` parameters.
+    #[inline(always)]
+    fn energy_terms_k(&mut self, n: usize, p: usize, x: &[f64]) -> (f64, f64) {
+        let off = self.off;
+        let mm = &mut self.mm[..n * n];
+        self.robot.mass_matrix_at(&self.ws, mm);
+        let s = &self.s[..n];
         let mut sms = 0.0;
         for i in 0..n {
             for c in 0..n {
-                sms += self.s[i] * self.mm[(i, c)] * self.s[c];
+                sms += s[i] * mm[i + c * n] * s[c];
             }
         }
         let mut tt = 0.0;
         if let Some(gi) = &self.gamma_inv {
             let th = &x[off + 2 * n..off + 2 * n + p];
+            let (dt, truth) = (&mut self.tmp_p[..p], &self.theta_true[..p]);
             for a in 0..p {
-                self.tmp_p[a] = th[a] - self.theta_true[a];
+                dt[a] = th[a] - truth[a];
             }
-            for a in 0..p {
-                for b in 0..p {
-                    tt += self.tmp_p[a] * gi[(a, b)] * self.tmp_p[b];
-                }
-            }
+            tt = gi.quad(dt);
         }
         (sms, tt)
     }
@@ -422,7 +642,7 @@ impl Arm {
 pub(crate) struct Diag {
     pub f1: [f64; MAX_TASK],
     pub f2: [f64; MAX_TASK],
-    /// Storage of Theorem 4.1, 4.2, 4.3.
+    /// Storage of Theorem 4.1, 4.2, 4.3 (at the point of [`TeleopSystem::storage`]).
     pub v: [f64; 3],
 }
 
@@ -432,7 +652,7 @@ pub(crate) struct TeleopSystem {
     pub arms: [Arm; 2],
     pub lambda: f64,
     pub k_r: f64,
-    pub k_j: DMatrix<f64>,
+    pub k_j: Gain,
     pub human: HumanModel,
     pub environment: Environment,
     pub ch: [ChannelId; 2],
@@ -444,6 +664,9 @@ pub(crate) struct TeleopSystem {
     pub diag: Diag,
     /// Whether the channels read zero before `t = 0` (`history = "zero"`; else `Ẋ(0)` held).
     pub zero_past: bool,
+    /// `t` and `[T1(t), T2(t)]` of the last right-hand side (what the storage reads).
+    pub last_t: f64,
+    pub last_delays: [f64; 2],
 }
 
 impl TeleopSystem {
@@ -513,6 +736,58 @@ impl TeleopSystem {
             }
         }
     }
+
+    /// The storage functionals of Theorems 4.1–4.3 into `diag.v`, at state `x`: the point of
+    /// the last right-hand side (its `s`, `e`, prepared point, received channels and delays).
+    pub(crate) fn storage(&mut self, x: &[f64]) {
+        let (lambda, k_r, t) = (self.lambda, self.k_r, self.last_t);
+        let nt = self.arms[0].nt;
+        // Arm i's own channel delayed by T_i sits in the other arm's received buffer.
+        let delays = self.last_delays;
+        let mut v41 = 0.0;
+        let mut v43 = 0.0;
+        let mut v43_extra = 0.0;
+        for i in 0..2 {
+            let other = 1 - i;
+            let ti = delays[i];
+            let (sms, tt) = self.arms[i].energy_terms(x);
+            let a = &self.arms[i];
+            let qo = a.quad_off();
+            let (w, pp, qq) = (x[qo], x[qo + 1], x[qo + 2]);
+            let rem = &self.remote[other];
+            let (wd, pd, qdl) = (rem[2 * nt], rem[2 * nt + 1], rem[2 * nt + 2]);
+            let eke = self.k_j.quad(&a.e);
+            let x0k = self.k_j.quad(&a.xd0);
+            let mut x0p = 0.0;
+            for k in 0..nt {
+                x0p += a.xd0[k] * a.xd0[k];
+            }
+            // Length of the window's part before t = 0 (nothing in it for a zero past).
+            let pre = if self.zero_past {
+                0.0
+            } else {
+                (ti - t).max(0.0)
+            };
+            let int_kj = (w - wd) + pre * x0k;
+            // ∫_{t−T}^t (θ − t + T)|Ẋ|² dθ = (Q(t) − Q(t−T)) − (t − T)(P(t) − P(t−T)) (+ history).
+            let int_w = (qq - qdl) - (t - ti) * (pp - pd) + 0.5 * pre * pre * x0p;
+            v41 += 0.5 * (sms + tt + lambda * eke + int_kj);
+            v43 += 0.5 * (sms + lambda * eke + int_kj);
+            // Theorem 4.3's weighted integral enters with λ k_r (not ½ λ k_r): that is what its
+            // derivative (4.33) needs.
+            v43_extra += lambda * k_r * int_w;
+        }
+        let mut d12 = 0.0;
+        for k in 0..nt {
+            let d = self.arms[0].x_tip[k] - self.arms[1].x_tip[k];
+            d12 += d * d;
+        }
+        self.diag.v = [
+            v41,
+            v41 + lambda * k_r * d12,
+            v43 + v43_extra + lambda * k_r * d12,
+        ];
+    }
 }
 
 impl System for TeleopSystem {
@@ -542,68 +817,39 @@ impl System for TeleopSystem {
         self.arms[1].dynamics(t, x, &mf2[..nt], &self.k_j, dxdt);
         self.diag.f1 = f1;
         self.diag.f2 = f2;
-
-        // Storage functionals of Theorems 4.1–4.3.
-        // Arm i's own channel delayed by T_i sits in the other arm's received buffer.
-        let delays = [
+        self.last_t = t;
+        self.last_delays = [
             delayed.delay_secs(self.rd[1]),
             delayed.delay_secs(self.rd[0]),
-        ];
-        let mut v41 = 0.0;
-        let mut v43 = 0.0;
-        let mut v43_extra = 0.0;
-        for i in 0..2 {
-            let other = 1 - i;
-            let ti = delays[i];
-            let (sms, tt) = self.arms[i].energy_terms(x);
-            let a = &self.arms[i];
-            let qo = a.quad_off();
-            let (w, pp, qq) = (x[qo], x[qo + 1], x[qo + 2]);
-            let rem = &self.remote[other];
-            let (wd, pd, qdl) = (rem[2 * nt], rem[2 * nt + 1], rem[2 * nt + 2]);
-            let mut eke = 0.0;
-            let mut x0k = 0.0;
-            let mut x0p = 0.0;
-            for k in 0..nt {
-                x0p += a.xd0[k] * a.xd0[k];
-                for l in 0..nt {
-                    eke += a.e[k] * self.k_j[(k, l)] * a.e[l];
-                    x0k += a.xd0[k] * self.k_j[(k, l)] * a.xd0[l];
-                }
-            }
-            // Length of the window's part before t = 0 (nothing in it for a zero past).
-            let pre = if self.zero_past {
-                0.0
-            } else {
-                (ti - t).max(0.0)
-            };
-            let int_kj = (w - wd) + pre * x0k;
-            // ∫_{t−T}^t (θ − t + T)|Ẋ|² dθ = (Q(t) − Q(t−T)) − (t − T)(P(t) − P(t−T)) (+ history).
-            let int_w = (qq - qdl) - (t - ti) * (pp - pd) + 0.5 * pre * pre * x0p;
-            v41 += 0.5 * (sms + tt + lambda * eke + int_kj);
-            v43 += 0.5 * (sms + lambda * eke + int_kj);
-            // Theorem 4.3's weighted integral enters with λ k_r (not ½ λ k_r): that is what its
-            // derivative (4.33) needs.
-            v43_extra += lambda * k_r * int_w;
-        }
-        let mut d12 = 0.0;
-        for k in 0..nt {
-            let d = self.arms[0].x_tip[k] - self.arms[1].x_tip[k];
-            d12 += d * d;
-        }
-        self.diag.v = [
-            v41,
-            v41 + lambda * k_r * d12,
-            v43 + v43_extra + lambda * k_r * d12,
         ];
     }
 
     fn outputs(&mut self, _t: f64, x: &[f64], _delayed: &Delayed<'_>, out: &mut Outputs<'_>) {
         for i in 0..2 {
             let c = self.ch[i];
-            let dst = out.channel_mut(c);
+            if out.wants(c) {
+                let dst = out.channel_mut(c);
+                if !dst.is_empty() {
+                    self.arms[i].publish(x, dst);
+                }
+            }
+        }
+    }
+
+    /// The right-hand side, then the channels from the tips and tip velocities it computed.
+    fn rhs_and_outputs(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        delayed: &Delayed<'_>,
+        dxdt: &mut [f64],
+        out: &mut Outputs<'_>,
+    ) {
+        self.rhs(t, x, delayed, dxdt);
+        for i in 0..2 {
+            let dst = out.channel_mut(self.ch[i]);
             if !dst.is_empty() {
-                self.arms[i].publish(x, dst);
+                self.arms[i].publish_last(x, dst);
             }
         }
     }

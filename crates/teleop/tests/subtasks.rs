@@ -239,3 +239,156 @@ fn singularity_targets_and_weighted_sum_gradients_are_exact() {
     ];
     fd_check(sum, &q, &[0.0, 0.0], 1e-7);
 }
+
+/// `ψ̇ = (∂ψ/∂q) q̇` of `psi_and_rate` against a Richardson-extrapolated central difference of
+/// ψ along q̇ (error O(h⁴)), and its ψ equal to `psi`'s bit for bit.
+fn rate_check(tasks: Vec<WeightedSubTask>, q: &[f64], qd: &[f64], base: &[f64], tol: f64) {
+    let arm = slave_arm();
+    let mut set = SubTaskSet::new(&*arm, base, tasks, "slave").unwrap();
+    let n = arm.dof();
+    let (mut psi, mut psid, mut plain) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    set.psi_and_rate(&*arm, q, qd, &mut psi, &mut psid);
+    set.psi(&*arm, q, &mut plain);
+    assert_eq!(psi, plain);
+    let mut along = |h: f64| {
+        let (mut p, mut m) = (vec![0.0; n], vec![0.0; n]);
+        let qp: Vec<f64> = (0..n).map(|i| q[i] + h * qd[i]).collect();
+        let qm: Vec<f64> = (0..n).map(|i| q[i] - h * qd[i]).collect();
+        set.psi(&*arm, &qp, &mut p);
+        set.psi(&*arm, &qm, &mut m);
+        (0..n)
+            .map(|i| (p[i] - m[i]) / (2.0 * h))
+            .collect::<Vec<f64>>()
+    };
+    let (d1, d2) = (along(1e-4), along(2e-4));
+    for i in 0..n {
+        let fd = (4.0 * d1[i] - d2[i]) / 3.0;
+        println!(
+            "  ψ̇[{i}] = {:+.12e}, central difference = {fd:+.12e}",
+            psid[i]
+        );
+        assert!(
+            (psid[i] - fd).abs() <= tol * (1.0 + fd.abs()),
+            "joint {i}: {} vs {fd}",
+            psid[i]
+        );
+    }
+}
+
+#[test]
+fn subtask_rates_are_exact_derivatives_along_qd() {
+    let q = [0.5, -0.3, 0.4];
+    let qd = [0.7, -1.1, 0.45];
+    let lims = vec![
+        JointLimit {
+            joint: 0,
+            min_rad: -0.8,
+            max_rad: 0.9,
+        },
+        JointLimit {
+            joint: 1,
+            min_rad: -1.0,
+            max_rad: 0.5,
+        },
+        JointLimit {
+            joint: 2,
+            min_rad: -1.5,
+            max_rad: 1.2,
+        },
+    ];
+    rate_check(
+        vec![WeightedSubTask::unit(SubTask::JointLimits(lims.clone()))],
+        &q,
+        &qd,
+        &[0.0, 0.0],
+        1e-8,
+    );
+    rate_check(
+        vec![WeightedSubTask::unit(SubTask::JointLimits(
+            lims[1..].to_vec(),
+        ))],
+        &q,
+        &qd,
+        &[0.0, 0.0],
+        1e-8,
+    );
+    let targets = SubTask::JointTargets(vec![JointTarget {
+        joint: 1,
+        target_rad: 0.2,
+        coefficient: 1.5,
+    }]);
+    rate_check(
+        vec![WeightedSubTask {
+            weight: 2.5,
+            task: targets,
+        }],
+        &q,
+        &qd,
+        &[0.0, 0.0],
+        1e-9,
+    );
+    // Two points against two obstacles inside their avoidance distance, one near its safe
+    // circle (where c varies fastest), with a shifted base.
+    let arm = slave_arm();
+    let base = [0.2, -0.1];
+    let pts = vec![
+        ProtectedPoint {
+            link: 0,
+            at_m: 1.08,
+        },
+        ProtectedPoint { link: 1, at_m: 0.5 },
+    ];
+    let mut obstacles = Vec::new();
+    for (p, off) in pts.iter().zip([[0.3, 0.25], [0.0, 0.37]]) {
+        let mut x = [0.0; 2];
+        arm.point(&q, p.link, p.at_m, &mut x);
+        obstacles.push(Obstacle {
+            center_m: vec![base[0] + x[0] + off[0], base[1] + x[1] + off[1]],
+            avoid_radius_m: 0.7,
+            safe_radius_m: 0.35,
+        });
+    }
+    rate_check(
+        vec![WeightedSubTask {
+            weight: 0.8,
+            task: SubTask::CollisionAvoidance {
+                points: pts,
+                obstacles,
+            },
+        }],
+        &q,
+        &qd,
+        &base,
+        1e-7,
+    );
+    // Singularity avoidance, weighted (exact for a planar arm).
+    rate_check(
+        vec![WeightedSubTask {
+            weight: 0.6,
+            task: SubTask::SingularityAvoidance,
+        }],
+        &q,
+        &qd,
+        &[0.0, 0.0],
+        1e-8,
+    );
+}
+
+#[test]
+fn avoidance_slope_is_the_derivative_of_the_coefficient() {
+    let (big_r, r) = (0.7, 0.35);
+    for d in [0.36, 0.4, 0.5, 0.65, 0.699] {
+        let d2: f64 = d * d;
+        let h = 1e-6 * d2;
+        let fd = (avoidance_coefficient(d2 + h, big_r, r)
+            - avoidance_coefficient(d2 - h, big_r, r))
+            / (2.0 * h);
+        let exact = avoidance_coefficient_slope(d2, big_r, r);
+        assert!(
+            (exact - fd).abs() <= 1e-6 * fd.abs(),
+            "d = {d}: {exact} vs {fd}"
+        );
+    }
+    assert_eq!(avoidance_coefficient_slope(0.8 * 0.8, big_r, r), 0.0);
+    assert_eq!(avoidance_coefficient_slope(0.3 * 0.3, big_r, r), 0.0);
+}

@@ -10,10 +10,17 @@
 //! is `τ_s(t) ← y_c(t − T2(t)) ← q(t − T2(t) − T1(t − T2(t)))`, whose round trip
 //! `T2(t) + T1(t − T2(t))` can be longer (0.340 s for (5.40), 0.639 s for (5.41), against
 //! `T_M` = 0.3 and 0.47): it is reported next to `T_M`, with the corollary's bound recomputed
-//! for it. Both maxima are sampled on a grid of step `min(dt, 1 ms)` over `[0, t_final]`
-//! (at most 2·10⁵ points, plus one full second so short runs still see a period).
+//! for it.
+//!
+//! Both maxima are taken over all `t ≥ 0` when the delays are periodic with one period (each a
+//! constant or a sinusoid of one common frequency `ω`, as in (5.40)/(5.41)): exactly for
+//! constants, else over one period `2π/ω` (a grid of 1024 points, then golden-section search
+//! around the best to round-off; the round trip over a period starting at `max T2`, where
+//! `t ≥ T2(t)` holds). That costs the same for every `t_final`, once per document. Other delays
+//! are sampled on a grid of step `min(dt, 1 ms)` over `[0, t_final]` (at most 2·10⁵ points, plus
+//! one full second so short runs still see a period).
 
-use netrobots_dde::DelayModel;
+use netrobots_dde::{Delay, DelayModel};
 
 use crate::scenario::{Architecture, SetpointScenario};
 
@@ -52,6 +59,72 @@ pub struct Bounds {
     pub violations: Vec<String>,
 }
 
+/// `(T_M, round trip)` of `s` (module docs).
+fn delay_maxima(s: &SetpointScenario) -> (f64, f64) {
+    let (t1, t2) = (&s.t1, &s.t2);
+    let frequency = |d: &Delay| match *d {
+        Delay::Constant { .. } => Some(None),
+        Delay::Sinusoid {
+            omega_rad_per_s, ..
+        } => Some(Some(omega_rad_per_s)),
+        _ => None,
+    };
+    match (frequency(t1), frequency(t2)) {
+        (Some(None), Some(None)) => {
+            let (d1, d2) = (t1.delay_secs(0.0), t2.delay_secs(0.0));
+            (d1 + d2, d2 + d1)
+        }
+        (Some(w1), Some(w2)) if w1.is_none() || w2.is_none() || w1 == w2 => {
+            let omega = w1.or(w2).unwrap_or(0.0).abs();
+            let period = std::f64::consts::TAU / omega;
+            let t_m = periodic_max(|t| t1.delay_secs(t) + t2.delay_secs(t), 0.0, period);
+            let round_trip = periodic_max(
+                |t| {
+                    let d2 = t2.delay_secs(t);
+                    d2 + t1.delay_secs(t - d2)
+                },
+                t2.max_delay_secs(),
+                period,
+            );
+            (t_m, round_trip)
+        }
+        _ => sample_delays(s),
+    }
+}
+
+/// The maximum of a smooth `f` of period `period` (s), searched over `[from, from + period]`:
+/// the best of 1024 grid points, then golden-section search in the two grid intervals around it.
+fn periodic_max(f: impl Fn(f64) -> f64, from: f64, period: f64) -> f64 {
+    const GRID: usize = 1024;
+    let h = period / GRID as f64;
+    let (best_t, best) = (0..GRID)
+        .map(|k| from + k as f64 * h)
+        .map(|t| (t, f(t)))
+        .fold(
+            (from, f64::NEG_INFINITY),
+            |a, b| if b.1 > a.1 { b } else { a },
+        );
+    let ratio = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (best_t - h, best_t + h);
+    let mut c = b - ratio * (b - a);
+    let mut d = a + ratio * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..80 {
+        if fc > fd {
+            b = d;
+            (d, fd) = (c, fc);
+            c = b - ratio * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            (c, fc) = (d, fd);
+            d = a + ratio * (b - a);
+            fd = f(d);
+        }
+    }
+    best.max(fc).max(fd)
+}
+
 /// Samples `T1 + T2` and the round trip on a grid (module docs).
 fn sample_delays(s: &SetpointScenario) -> (f64, f64) {
     let horizon = s.t_final_secs.max(1.0) + 1.0;
@@ -73,7 +146,7 @@ fn sample_delays(s: &SetpointScenario) -> (f64, f64) {
 impl Bounds {
     /// Evaluates the bounds of `s` (assumed valid).
     pub fn of(s: &SetpointScenario) -> Self {
-        let (t_m, rt) = sample_delays(s);
+        let (t_m, rt) = delay_maxima(s);
         let n = s.k1.len();
         let max_rate = [s.t1.max_rate(), s.t2.max_rate()];
         let d_max = max_rate.map(|r| (1.0 - r).max(0.0).sqrt());
@@ -139,5 +212,72 @@ impl Bounds {
             predicted_final_offset: offset,
             violations,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    use netrobots_dynamics::{Omni, OmniParams};
+
+    fn scenario(t1: Delay, t2: Delay) -> SetpointScenario {
+        let omni = Arc::new(Omni::new(OmniParams::default()).unwrap());
+        let (k, q) = (vec![1.0; 3], vec![0.0; 3]);
+        let mut s = SetpointScenario::new(
+            omni,
+            Architecture::PositionFeedback,
+            k.clone(),
+            k,
+            1.0,
+            q,
+            t1,
+            t2,
+        );
+        s.t_final_secs = 30.0;
+        s
+    }
+
+    /// The periodic maxima bound a fine grid over several periods from above, by no more than
+    /// the grid misses (`max f'' h² / 8`).
+    #[test]
+    fn periodic_maxima_bound_a_fine_grid() {
+        let w = 5.0 * std::f64::consts::PI / 3.0;
+        let cases = [
+            (
+                Delay::sinusoid(0.15, 0.10, w, 0.0),
+                Delay::sinusoid(0.23, -0.19, w, 0.0),
+            ),
+            (
+                Delay::sinusoid(0.2, 0.05, 2.0, 0.3),
+                Delay::sinusoid(0.3, 0.1, 2.0, -1.0),
+            ),
+            (Delay::constant(0.2), Delay::sinusoid(0.3, 0.1, 2.0, -1.0)),
+        ];
+        for (k, (t1, t2)) in cases.into_iter().enumerate() {
+            let s = scenario(t1.unwrap(), t2.unwrap());
+            let (t_m, rt) = delay_maxima(&s);
+            let h = 1e-5;
+            let (mut grid_tm, mut grid_rt) = (0.0f64, 0.0f64);
+            for i in 0..(8.0 / h) as usize {
+                let t = i as f64 * h;
+                let (d1, d2) = (s.t1.delay_secs(t), s.t2.delay_secs(t));
+                grid_tm = grid_tm.max(d1 + d2);
+                if t >= d2 {
+                    grid_rt = grid_rt.max(d2 + s.t1.delay_secs(t - d2));
+                }
+            }
+            assert!(
+                t_m >= grid_tm - 1e-15 && t_m - grid_tm < 1e-9,
+                "{k}: {t_m} {grid_tm}"
+            );
+            assert!(
+                rt >= grid_rt - 1e-15 && rt - grid_rt < 1e-9,
+                "{k}: {rt} {grid_rt}"
+            );
+        }
+        let s = scenario(Delay::constant(0.3).unwrap(), Delay::constant(0.2).unwrap());
+        assert_eq!(delay_maxima(&s), (0.5, 0.5));
     }
 }

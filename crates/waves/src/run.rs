@@ -19,7 +19,7 @@ use netrobots_experiment::Status;
 use crate::bounds::Bounds;
 use crate::error::WavesError;
 use crate::scenario::SetpointScenario;
-use crate::system::{MON_BLOCKS, ST_DC, ST_DN, ST_E1, ST_E2, ST_SCALARS, ST_WE, WaveSystem};
+use crate::system::{AnyWaveSystem, MON_BLOCKS, ST_DC, ST_DN, ST_E1, ST_E2, ST_SCALARS, ST_WE};
 
 /// The storage functional along the run, one entry per recorded sample.
 ///
@@ -165,9 +165,9 @@ impl SetpointScenario {
         max_break_order: Option<u32>,
     ) -> Result<WaveRun<'_>, WavesError> {
         debug_assert!(self.validate().is_ok(), "{:?}", self.validate());
-        let (mut sys, layout) = WaveSystem::new(self)?;
-        let n = sys.n;
-        let ids = sys.ids;
+        let (mut sys, layout) = AnyWaveSystem::new(self)?;
+        let n = sys.n();
+        let ids = sys.ids();
         let offsets = [
             layout.channel_offset(ids.up).unwrap_or(0),
             layout.channel_offset(ids.down).unwrap_or(0),
@@ -184,7 +184,7 @@ impl SetpointScenario {
         let mut x0 = vec![0.0; 3 * n + ST_SCALARS];
         x0[..n].copy_from_slice(&self.q0);
         x0[2 * n..3 * n].copy_from_slice(&self.x_c0);
-        integ.reset(&mut sys, &x0, self.t_final_secs)?;
+        sys.reset(&mut integ, &x0, self.t_final_secs)?;
         Ok(WaveRun {
             scenario: self,
             sys,
@@ -198,7 +198,7 @@ impl SetpointScenario {
 /// A Chapter-5 run in progress (see [`SetpointScenario::start`]).
 pub struct WaveRun<'a> {
     scenario: &'a SetpointScenario,
-    sys: WaveSystem,
+    sys: AnyWaveSystem,
     integ: Integrator,
     bounds: Bounds,
     /// Offsets of the up, down and monitor channels in a recorded sample's channel values.
@@ -219,8 +219,8 @@ impl WaveRun<'_> {
     /// One integration step; the status once the run has ended (finished, or diverged past
     /// the scenario's `divergence_limit` or to a non-finite value).
     pub fn step(&mut self) -> Result<Option<Status>, WavesError> {
-        let n = self.sys.n;
-        let outcome = self.integ.step(&mut self.sys)?;
+        let n = self.sys.n();
+        let outcome = self.sys.step(&mut self.integ)?;
         let x = self.integ.state();
         let limit = self.scenario.divergence_limit;
         let over = (0..2 * n).find(|&k| x[k].is_nan() || x[k].abs() > limit);
@@ -255,7 +255,7 @@ impl WaveRun<'_> {
 
     /// What was recorded, ending with `status`.
     pub fn finish(self, status: Status) -> SetpointResult {
-        let n = self.sys.n;
+        let n = self.sys.n();
         let [up_off, down_off, mon_off] = self.offsets;
         let integ = self.integ;
         let rec = integ.recording();

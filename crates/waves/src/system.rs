@@ -28,13 +28,24 @@
 //!   `y_c = K1 u_c + p`, `z2 = (y_c − b u_c)/√(2b)`; direct: `u_c = q̇(t − T1)`.
 //!
 //! The plant is `M q̈ + C q̇ + g(q) = g(q) − τ_s + τ_e − B_n q̇`: the compensation cancels the
-//! model's own gravity exactly (ERRATA 17), leaving (5.37) (or (5.1) with `B_n = 0`).
+//! model's own gravity exactly (ERRATA 17), leaving (5.37) (or (5.1) with `B_n = 0`). For the
+//! Omni that cancellation is done in closed form ([`OmniDynamics`]: `g` is never evaluated);
+//! any other model adds `g(q)` and its forward dynamics subtracts it again.
+//!
+//! # Evaluation points
+//! Both sides are computed once per evaluation point from the reads there: the integrator
+//! asks for the right-hand side and the outputs of a node together
+//! ([`System::rhs_and_outputs`]), which also share the Omni's trigonometry with the recorded
+//! kinetic energy. The delay rates `Ṫ1`, `Ṫ2` of the channel energies come with the reads
+//! ([`Delayed::delay_rate`]).
 
 use std::sync::Arc;
 
 use netrobots_dde::{
-    ChannelId, ChannelKind, Delay, DelayModel, Delayed, History, Layout, Outputs, ReaderId, System,
+    ChannelId, ChannelKind, DdeError, Delayed, History, Integrator, Layout, Outputs, ReaderId,
+    StepOutcome, System,
 };
+use netrobots_dynamics::omni::{OmniDynamics, OmniPose};
 use netrobots_dynamics::{Robot, Workspace};
 
 use crate::error::WavesError;
@@ -53,25 +64,6 @@ pub(crate) const ST_SCALARS: usize = 5;
 pub(crate) const MON_BLOCKS: usize = 5;
 pub(crate) const MON_SCALARS: usize = 4;
 
-/// `dT/dt` of a delay model: exact for constants and sinusoids, a central difference
-/// (step 1e-7 s) otherwise.
-pub(crate) fn delay_rate(d: &Delay, t: f64) -> f64 {
-    match d {
-        Delay::Constant { .. } => 0.0,
-        Delay::Sinusoid {
-            amplitude_secs,
-            omega_rad_per_s,
-            phase_rad,
-            ..
-        } => amplitude_secs * omega_rad_per_s * (omega_rad_per_s * t + phase_rad).cos(),
-        Delay::Sum(parts) => parts.iter().map(|p| delay_rate(p, t)).sum(),
-        _ => {
-            let e = 1e-7;
-            (d.delay_secs(t + e) - d.delay_secs(t - e)) / (2.0 * e)
-        }
-    }
-}
-
 /// Channel and reader handles.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Ids {
@@ -84,43 +76,98 @@ pub(crate) struct Ids {
     r_q: Option<ReaderId>,
 }
 
-/// The delay system of one scenario.
+/// The robot's dynamics with its own gravity compensated.
 #[derive(Debug)]
-pub(crate) struct WaveSystem {
-    robot: Arc<dyn Robot>,
+enum Plant {
+    /// The Omni in fixed sizes, the compensation in closed form; `node` is the pose of the
+    /// last node (of `q0` before the first), from which a stage's pose is taken by angle
+    /// addition ([`OmniDynamics::pose_near`]).
+    Omni {
+        dynamics: OmniDynamics,
+        node: OmniPose,
+    },
+    /// Any other model through [`Robot`]: `g(q)` added to the torque, removed by its forward
+    /// dynamics.
+    Model {
+        robot: Arc<dyn Robot>,
+        ws: Workspace,
+    },
+}
+
+/// Per-joint storage: a fixed array for three-joint robots (the Omni), so that the per-joint
+/// loops have a constant length and unroll; a vector of `n` for any other robot.
+pub(crate) trait Joints: std::fmt::Debug + AsRef<[f64]> + AsMut<[f64]> {
+    /// The length when it is fixed.
+    const FIXED: Option<usize>;
+    /// `n` zeros.
+    fn zeros(n: usize) -> Self;
+    /// A copy of `v` (length `n`).
+    fn of(v: &[f64]) -> Self;
+}
+
+impl Joints for [f64; 3] {
+    const FIXED: Option<usize> = Some(3);
+    fn zeros(_: usize) -> Self {
+        [0.0; 3]
+    }
+    fn of(v: &[f64]) -> Self {
+        *joints(v)
+    }
+}
+
+impl Joints for Vec<f64> {
+    const FIXED: Option<usize> = None;
+    fn zeros(n: usize) -> Self {
+        vec![0.0; n]
+    }
+    fn of(v: &[f64]) -> Self {
+        v.to_vec()
+    }
+}
+
+/// Per-joint signals at one evaluation point (scratch).
+#[derive(Debug)]
+struct Signals<J> {
+    /// Received: `v1(t − T1)` (`q̇(t − T1)` for direct), `z2(t − T2)` (`y_c(t − T2)`),
+    /// `q(t − T1)` (position feedback only).
+    r_up: J,
+    r_down: J,
+    r_q: J,
+    tau_s: J,
+    u_c: J,
+    y_c: J,
+    v1: J,
+    z1: J,
+    v2: J,
+    z2: J,
+    /// The torque besides the compensation, `−τ_s + τ_e − B_n q̇` of (5.37).
+    tau: J,
+    /// `τ_e(t)` (zero, never written, without an external torque).
+    tau_ext: J,
+    qdd: J,
+}
+
+/// The delay system of one scenario, its per-joint values in `J`.
+#[derive(Debug)]
+pub(crate) struct WaveSystem<J> {
+    plant: Plant,
     pub(crate) n: usize,
     arch: Architecture,
-    k1: Vec<f64>,
-    k2: Vec<f64>,
+    k1: J,
+    k2: J,
     b: f64,
     sqrt2b: f64,
     /// Scaling of the received waves: `d1`, `d2` for (5.25), 1 otherwise.
     s_up: f64,
     s_down: f64,
-    b_n: Vec<f64>,
-    q_d: Vec<f64>,
+    b_n: J,
+    q_d: J,
     tau_e: Option<ExternalTorque>,
-    t1: Delay,
-    t2: Delay,
     pub(crate) ids: Ids,
-    ws: Workspace,
-    // scratch, length n each
-    r_up: Vec<f64>,
-    r_down: Vec<f64>,
-    r_q: Vec<f64>,
-    tau_s: Vec<f64>,
-    u_c: Vec<f64>,
-    y_c: Vec<f64>,
-    v1: Vec<f64>,
-    z1: Vec<f64>,
-    v2: Vec<f64>,
-    z2: Vec<f64>,
-    tau: Vec<f64>,
-    tau_ext: Vec<f64>,
-    qdd: Vec<f64>,
+    w: Signals<J>,
 }
 
-impl WaveSystem {
+impl<J: Joints> WaveSystem<J> {
     /// Builds the system and its layout from a validated scenario.
     pub(crate) fn new(s: &SetpointScenario) -> Result<(Self, Layout), WavesError> {
         let n = s.robot.dof();
@@ -172,22 +219,30 @@ impl WaveSystem {
         } else {
             (1.0, 1.0)
         };
-        let z = || vec![0.0; n];
+        let plant = match OmniDynamics::of(s.robot.as_ref()) {
+            Some(dynamics) => Plant::Omni {
+                node: dynamics.pose(joints(&s.q0)),
+                dynamics,
+            },
+            None => Plant::Model {
+                robot: s.robot.clone(),
+                ws: Workspace::new(s.robot.as_ref()),
+            },
+        };
+        let z = || J::zeros(n);
         let sys = Self {
-            robot: s.robot.clone(),
+            plant,
             n,
             arch: s.architecture,
-            k1: s.k1.clone(),
-            k2: s.k2.clone(),
+            k1: J::of(&s.k1),
+            k2: J::of(&s.k2),
             b: s.b,
             sqrt2b: (2.0 * s.b).sqrt(),
             s_up,
             s_down,
-            b_n: s.b_n.clone(),
-            q_d: s.q_d.clone(),
+            b_n: J::of(&s.b_n),
+            q_d: J::of(&s.q_d),
             tau_e: s.external_torque.clone(),
-            t1: s.t1.clone(),
-            t2: s.t2.clone(),
             ids: Ids {
                 up,
                 down,
@@ -197,118 +252,152 @@ impl WaveSystem {
                 r_down,
                 r_q,
             },
-            ws: Workspace::new(s.robot.as_ref()),
-            r_up: z(),
-            r_down: z(),
-            r_q: z(),
-            tau_s: z(),
-            u_c: z(),
-            y_c: z(),
-            v1: z(),
-            z1: z(),
-            v2: z(),
-            z2: z(),
-            tau: z(),
-            tau_ext: z(),
-            qdd: z(),
+            w: Signals {
+                r_up: z(),
+                r_down: z(),
+                r_q: z(),
+                tau_s: z(),
+                u_c: z(),
+                y_c: z(),
+                v1: z(),
+                z1: z(),
+                v2: z(),
+                z2: z(),
+                tau: z(),
+                tau_ext: z(),
+                qdd: z(),
+            },
         };
         Ok((sys, layout))
     }
 
-    /// Both sides of the network at time `t` from the state and the received signals.
+    /// Both sides of the network at the evaluation point from the state and the received
+    /// signals, into `self.w`.
+    #[inline]
     fn sides(&mut self, x: &[f64], d: &Delayed<'_>) {
-        let n = self.n;
-        let (_q, rest) = x.split_at(n);
-        let (qd, rest) = rest.split_at(n);
-        let xc = &rest[..n];
-        d.read_into(self.ids.r_down, &mut self.r_down);
-        d.read_into(self.ids.r_up, &mut self.r_up);
+        let n = J::FIXED.unwrap_or(self.n);
+        let (qd, xc) = (&x[n..2 * n], &x[2 * n..3 * n]);
+        let (k1, k2, q_d) = (self.k1.as_ref(), self.k2.as_ref(), self.q_d.as_ref());
+        let w = self.w.slices();
+        d.read_into(self.ids.r_down, w.r_down);
+        d.read_into(self.ids.r_up, w.r_up);
         if let Some(r) = self.ids.r_q {
-            d.read_into(r, &mut self.r_q);
+            d.read_into(r, w.r_q);
         }
         let (b, s2b) = (self.b, self.sqrt2b);
-        for i in 0..n {
-            if self.arch == Architecture::Direct {
+        if self.arch == Architecture::Direct {
+            for i in 0..n {
                 // Fig 5.3: τ_s(t) = y_c(t − T2), u_c(t) = q̇(t − T1), (5.2).
-                self.tau_s[i] = self.r_down[i];
-                self.u_c[i] = self.r_up[i];
-                self.y_c[i] = self.k1[i] * self.u_c[i] + self.k2[i] * (xc[i] - self.q_d[i]);
-                continue;
+                w.tau_s[i] = w.r_down[i];
+                w.u_c[i] = w.r_up[i];
+                w.y_c[i] = k1[i] * w.u_c[i] + k2[i] * (xc[i] - q_d[i]);
             }
+            return;
+        }
+        let pf = self.arch == Architecture::PositionFeedback;
+        for i in 0..n {
             // Robot side: (5.5)/(5.25)/(5.29) then (5.4) solved for τ_s ((5.31)) and v1.
-            self.z1[i] = self.s_down * self.r_down[i];
-            self.tau_s[i] = s2b * self.z1[i] + b * qd[i];
-            self.v1[i] = self.z1[i] + s2b * qd[i];
+            w.z1[i] = self.s_down * w.r_down[i];
+            w.tau_s[i] = s2b * w.z1[i] + b * qd[i];
+            w.v1[i] = w.z1[i] + s2b * qd[i];
             // Controller side: v2 from (5.5)/(5.25)/(5.29); (5.4) with (5.2) or (5.28) gives
             // (K1 + b) u_c + p = √(2b) v2 ((5.11)).
-            self.v2[i] = self.s_up * self.r_up[i];
-            let p = if self.arch == Architecture::PositionFeedback {
-                self.k2[i] * (self.r_q[i] - self.q_d[i]) // (5.28): q(t − T1(t)) received
+            w.v2[i] = self.s_up * w.r_up[i];
+            let p = if pf {
+                k2[i] * (w.r_q[i] - q_d[i]) // (5.28): q(t − T1(t)) received
             } else {
-                self.k2[i] * (xc[i] - self.q_d[i]) // (5.2)
+                k2[i] * (xc[i] - q_d[i]) // (5.2)
             };
-            self.u_c[i] = (s2b * self.v2[i] - p) / (self.k1[i] + b);
-            self.y_c[i] = self.k1[i] * self.u_c[i] + p;
-            self.z2[i] = (self.y_c[i] - b * self.u_c[i]) / s2b;
+            w.u_c[i] = (s2b * w.v2[i] - p) / (k1[i] + b);
+            w.y_c[i] = k1[i] * w.u_c[i] + p;
+            w.z2[i] = (w.y_c[i] - b * w.u_c[i]) / s2b;
         }
     }
-}
 
-impl System for WaveSystem {
-    fn state_dim(&self) -> usize {
-        3 * self.n + ST_SCALARS
-    }
-
-    fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
-        let n = self.n;
-        self.sides(x, d);
+    /// `dx/dt` from the sides in `self.w`; at a node (`at_node`) also `½ q̇ᵀ M q̇`, from the
+    /// same trigonometry for the Omni, whose pose there is computed directly and kept.
+    #[inline]
+    fn derivative(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        d: &Delayed<'_>,
+        dx: &mut [f64],
+        at_node: bool,
+    ) -> Option<f64> {
+        let n = J::FIXED.unwrap_or(self.n);
         let (q, qd) = (&x[..n], &x[n..2 * n]);
-        match &self.tau_e {
-            Some(te) => te.eval(t, &mut self.tau_ext),
-            None => self.tau_ext.fill(0.0),
+        let (k1, b_n) = (self.k1.as_ref(), self.b_n.as_ref());
+        let w = self.w.slices();
+        if let Some(te) = &self.tau_e {
+            te.eval(t, w.tau_ext);
         }
-        // Gravity compensation of the plant's own g(q), then (5.37): −τ_s + τ_e − B_n q̇.
-        self.robot.gravity(q, &mut self.tau);
         for i in 0..n {
-            self.tau[i] += -self.tau_s[i] + self.tau_ext[i] - self.b_n[i] * qd[i];
+            w.tau[i] = -w.tau_s[i] + w.tau_ext[i] - b_n[i] * qd[i]; // (5.37)
         }
-        self.robot
-            .forward_dynamics(q, qd, &self.tau, &mut self.ws, &mut self.qdd);
+        let energy = match &mut self.plant {
+            Plant::Omni { dynamics, node } => {
+                let (q, qd) = (joints(q), joints(qd));
+                let pose = if at_node {
+                    *node = dynamics.pose(q);
+                    *node
+                } else {
+                    dynamics.pose_near(q, node)
+                };
+                let qdd = dynamics.compensated_forward_dynamics(&pose, qd, joints(w.tau));
+                w.qdd.copy_from_slice(&qdd);
+                at_node.then(|| pose.kinetic_energy(qd))
+            }
+            Plant::Model { robot, ws } => {
+                // Gravity compensation of the plant's own g(q), removed again by the dynamics.
+                robot.gravity(q, w.qdd);
+                for i in 0..n {
+                    w.tau[i] += w.qdd[i];
+                }
+                robot.forward_dynamics(q, qd, w.tau, ws, w.qdd);
+                at_node.then(|| robot.kinetic_energy(q, qd, ws))
+            }
+        };
         dx[..n].copy_from_slice(qd);
-        dx[n..2 * n].copy_from_slice(&self.qdd);
-        dx[2 * n..3 * n].copy_from_slice(&self.u_c); // ẋ_c = u_c (5.2)
+        dx[n..2 * n].copy_from_slice(w.qdd);
+        dx[2 * n..3 * n].copy_from_slice(w.u_c); // ẋ_c = u_c (5.2)
         let s = &mut dx[3 * n..];
         if self.arch.uses_waves() {
-            let (r1, r2) = (1.0 - delay_rate(&self.t1, t), 1.0 - delay_rate(&self.t2, t));
+            let r1 = 1.0 - d.delay_rate(self.ids.r_up);
+            let r2 = 1.0 - d.delay_rate(self.ids.r_down);
             let sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
             // d/dt ½∫_{t−T(t)}^t |w|² = ½|w(t)|² − ½|w(t − T)|² (1 − Ṫ) (proof of Thm 5.2).
-            s[ST_E1] = 0.5 * (sq(&self.v1) - sq(&self.r_up) * r1);
-            s[ST_E2] = 0.5 * (sq(&self.z2) - sq(&self.r_down) * r2);
+            s[ST_E1] = 0.5 * (sq(w.v1) - sq(w.r_up) * r1);
+            s[ST_E2] = 0.5 * (sq(w.z2) - sq(w.r_down) * r2);
         } else {
             s[ST_E1] = 0.0;
             s[ST_E2] = 0.0;
         }
         let (mut dc, mut dn, mut we) = (0.0, 0.0, 0.0);
         for i in 0..n {
-            dc += self.k1[i] * self.u_c[i] * self.u_c[i];
-            dn += self.b_n[i] * qd[i] * qd[i];
-            we += self.tau_ext[i] * qd[i];
+            dc += k1[i] * w.u_c[i] * w.u_c[i];
+            dn += b_n[i] * qd[i] * qd[i];
+            we += w.tau_ext[i] * qd[i];
         }
         s[ST_DC] = dc;
         s[ST_DN] = dn;
         s[ST_WE] = we;
+        energy
     }
 
-    fn outputs(&mut self, _t: f64, x: &[f64], d: &Delayed<'_>, out: &mut Outputs<'_>) {
-        let n = self.n;
-        self.sides(x, d);
+    /// The channels from the sides in `self.w`; `kinetic` is `½ q̇ᵀ M q̇` when the caller has
+    /// it (else computed here if the monitor is wanted).
+    #[inline]
+    fn write_outputs(&mut self, x: &[f64], out: &mut Outputs<'_>, kinetic: Option<f64>) {
+        let n = J::FIXED.unwrap_or(self.n);
         let (q, qd, xc) = (&x[..n], &x[n..2 * n], &x[2 * n..3 * n]);
+        let w = &self.w;
         if self.arch.uses_waves() {
-            out.set(self.ids.up, &self.v1);
-            out.set(self.ids.down, &self.z2);
+            out.set(self.ids.up, w.v1.as_ref());
+            out.set(self.ids.down, w.z2.as_ref());
         } else {
             out.set(self.ids.up, qd);
-            out.set(self.ids.down, &self.y_c);
+            out.set(self.ids.down, w.y_c.as_ref());
         }
         if let Some(c) = self.ids.q {
             out.set(c, q);
@@ -316,13 +405,15 @@ impl System for WaveSystem {
         if !out.wants(self.ids.monitor) {
             return; // the monitor (torques, energies) is recorded, never read
         }
-        let kinetic = self.robot.kinetic_energy(q, qd, &mut self.ws);
+        let kinetic = kinetic.unwrap_or_else(|| self.plant.kinetic_energy(q, qd));
+        let w = &self.w;
+        let (k2, q_d) = (self.k2.as_ref(), self.q_d.as_ref());
         let pf = self.arch == Architecture::PositionFeedback;
         let mut potential = 0.0;
         for i in 0..n {
             // ½ K2 |x_c − q_d|² of (5.6), or ½ K2 |q − q_d|² of Theorem 5.3.
-            let e = if pf { q[i] } else { xc[i] } - self.q_d[i];
-            potential += 0.5 * self.k2[i] * e * e;
+            let e = if pf { q[i] } else { xc[i] } - q_d[i];
+            potential += 0.5 * k2[i] * e * e;
         }
         let s = &x[3 * n..];
         let channel = s[ST_E1] + s[ST_E2];
@@ -331,11 +422,11 @@ impl System for WaveSystem {
         if m.len() != MON_BLOCKS * n + MON_SCALARS {
             return; // unknown id: the integrator reports the misuse
         }
-        for (k, v) in [&self.tau_s, &self.u_c, &self.y_c, &self.z1, &self.v2]
+        for (k, v) in [&w.tau_s, &w.u_c, &w.y_c, &w.z1, &w.v2]
             .into_iter()
             .enumerate()
         {
-            m[k * n..(k + 1) * n].copy_from_slice(v);
+            m[k * n..(k + 1) * n].copy_from_slice(v.as_ref());
         }
         let o = MON_BLOCKS * n;
         m[o] = kinetic;
@@ -345,28 +436,143 @@ impl System for WaveSystem {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// [`Signals`] as slices, borrowed at once.
+struct SignalSlices<'a> {
+    r_up: &'a mut [f64],
+    r_down: &'a mut [f64],
+    r_q: &'a mut [f64],
+    tau_s: &'a mut [f64],
+    u_c: &'a mut [f64],
+    y_c: &'a mut [f64],
+    v1: &'a mut [f64],
+    z1: &'a mut [f64],
+    v2: &'a mut [f64],
+    z2: &'a mut [f64],
+    tau: &'a mut [f64],
+    tau_ext: &'a mut [f64],
+    qdd: &'a mut [f64],
+}
 
-    #[test]
-    fn delay_rates_match_finite_differences() {
-        let d = [
-            Delay::constant(0.3).unwrap(),
-            Delay::sinusoid(0.23, -0.19, 5.0 * std::f64::consts::PI / 3.0, 0.0).unwrap(),
-            Delay::piecewise_linear(vec![0.0, 1.0, 2.0], vec![0.1, 0.3, 0.2]).unwrap(),
-            Delay::sum(vec![
-                Delay::constant(0.1).unwrap(),
-                Delay::sinusoid(0.2, 0.05, 3.0, 0.4).unwrap(),
-            ])
-            .unwrap(),
-        ];
-        for (k, d) in d.iter().enumerate() {
-            for t in [0.13, 0.77, 1.5, 3.3] {
-                let e = 1e-6;
-                let fd = (d.delay_secs(t + e) - d.delay_secs(t - e)) / (2.0 * e);
-                assert!((delay_rate(d, t) - fd).abs() < 1e-6, "delay {k} at {t}");
-            }
+impl<J: Joints> Signals<J> {
+    #[inline(always)]
+    fn slices(&mut self) -> SignalSlices<'_> {
+        SignalSlices {
+            r_up: self.r_up.as_mut(),
+            r_down: self.r_down.as_mut(),
+            r_q: self.r_q.as_mut(),
+            tau_s: self.tau_s.as_mut(),
+            u_c: self.u_c.as_mut(),
+            y_c: self.y_c.as_mut(),
+            v1: self.v1.as_mut(),
+            z1: self.z1.as_mut(),
+            v2: self.v2.as_mut(),
+            z2: self.z2.as_mut(),
+            tau: self.tau.as_mut(),
+            tau_ext: self.tau_ext.as_mut(),
+            qdd: self.qdd.as_mut(),
+        }
+    }
+}
+
+/// The Omni's three joints of a per-joint slice (the plant has exactly three).
+#[inline(always)]
+fn joints(v: &[f64]) -> &[f64; 3] {
+    v.try_into().expect("the Omni has three joints")
+}
+
+impl Plant {
+    /// `½ q̇ᵀ M(q) q̇`.
+    fn kinetic_energy(&mut self, q: &[f64], qd: &[f64]) -> f64 {
+        match self {
+            Self::Omni { dynamics, .. } => dynamics.pose(joints(q)).kinetic_energy(joints(qd)),
+            Self::Model { robot, ws } => robot.kinetic_energy(q, qd, ws),
+        }
+    }
+}
+
+impl<J: Joints> System for WaveSystem<J> {
+    fn state_dim(&self) -> usize {
+        3 * self.n + ST_SCALARS
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+        self.sides(x, d);
+        self.derivative(t, x, d, dx, false);
+    }
+
+    fn outputs(&mut self, _t: f64, x: &[f64], d: &Delayed<'_>, out: &mut Outputs<'_>) {
+        self.sides(x, d);
+        self.write_outputs(x, out, None);
+    }
+
+    fn rhs_and_outputs(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        d: &Delayed<'_>,
+        dx: &mut [f64],
+        out: &mut Outputs<'_>,
+    ) {
+        self.sides(x, d);
+        let kinetic = self.derivative(t, x, d, dx, true);
+        self.write_outputs(x, out, kinetic);
+    }
+}
+
+/// The system with the per-joint storage its robot's size calls for (see [`Joints`]).
+#[derive(Debug)]
+pub(crate) enum AnyWaveSystem {
+    Three(WaveSystem<[f64; 3]>),
+    Any(WaveSystem<Vec<f64>>),
+}
+
+impl AnyWaveSystem {
+    /// Builds the system and its layout from a validated scenario.
+    pub(crate) fn new(s: &SetpointScenario) -> Result<(Self, Layout), WavesError> {
+        Ok(if s.robot.dof() == 3 {
+            let (sys, layout) = WaveSystem::new(s)?;
+            (Self::Three(sys), layout)
+        } else {
+            let (sys, layout) = WaveSystem::new(s)?;
+            (Self::Any(sys), layout)
+        })
+    }
+
+    /// Number of joints.
+    pub(crate) fn n(&self) -> usize {
+        match self {
+            Self::Three(s) => s.n,
+            Self::Any(s) => s.n,
+        }
+    }
+
+    /// Channel and reader handles.
+    pub(crate) fn ids(&self) -> Ids {
+        match self {
+            Self::Three(s) => s.ids,
+            Self::Any(s) => s.ids,
+        }
+    }
+
+    /// [`Integrator::reset`] on the system.
+    pub(crate) fn reset(
+        &mut self,
+        integ: &mut Integrator,
+        x0: &[f64],
+        t_end_secs: f64,
+    ) -> Result<(), DdeError> {
+        match self {
+            Self::Three(s) => integ.reset(s, x0, t_end_secs),
+            Self::Any(s) => integ.reset(s, x0, t_end_secs),
+        }
+    }
+
+    /// [`Integrator::step`] on the system.
+    #[inline]
+    pub(crate) fn step(&mut self, integ: &mut Integrator) -> Result<StepOutcome, DdeError> {
+        match self {
+            Self::Three(s) => integ.step(s),
+            Self::Any(s) => integ.step(s),
         }
     }
 }
