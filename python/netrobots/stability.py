@@ -117,23 +117,49 @@ def _horizon_grid(horizon: float, step: float) -> np.ndarray:
     return np.arange(0.0, horizon + 0.5 * step, step)
 
 
+def _grid_max(f: Any, t: np.ndarray) -> float:
+    """``max f`` over the grid ``t``, refined by a golden-section search between the neighbours of
+    the largest sample (to 1e-13 s), so smooth maxima between samples are found to round-off."""
+    v = f(t)
+    i = int(np.nanargmax(v))
+    best = float(v[i])
+    a, b = t[max(i - 1, 0)], t[min(i + 1, len(t) - 1)]
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = float(f(np.array([c]))[0]), float(f(np.array([d]))[0])
+    while b - a > 1e-13:
+        if fc >= fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = float(f(np.array([c]))[0])
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = float(f(np.array([d]))[0])
+    return max(best, fc, fd)
+
+
 def t_m(delay_forward: Mapping[str, Any], delay_backward: Mapping[str, Any], horizon: float = 0.0,
         step: float = 1e-3) -> float:
-    """The dissertation's T_M, ``max_t T1(t) + T2(t)``, sampled on ``[0, horizon + 1]`` with
-    ``step`` (the sampling of ``crates/waves/src/bounds.rs``). Delays: the tables of
+    """The dissertation's T_M, ``max_t T1(t) + T2(t)``: sampled on ``[0, horizon + 1]`` with
+    ``step`` and refined around the largest sample (``crates/waves/src/bounds.rs`` takes it over
+    one period in closed form; the two agree to round-off). Delays: the tables of
     ``docs/scenario.md`` (``{"kind": "sinusoid", "mean": …}``)."""
-    t = _horizon_grid(horizon, step)
-    return float(np.max(delay_value(delay_forward, t) + delay_value(delay_backward, t)))
+    return _grid_max(lambda t: delay_value(delay_forward, t) + delay_value(delay_backward, t),
+                     _horizon_grid(horizon, step))  # fmt: skip
 
 
 def round_trip(delay_forward: Mapping[str, Any], delay_backward: Mapping[str, Any], horizon: float = 0.0,
                step: float = 1e-3) -> float:
-    """The round trip the robot sees, ``max_t T2(t) + T1(t − T2(t))`` over ``t ≥ T2(t)``."""
-    t = _horizon_grid(horizon, step)
-    t2 = delay_value(delay_backward, t)
-    sent = t - t2
-    ok = sent >= 0
-    return float(np.max(t2[ok] + delay_value(delay_forward, sent[ok])))
+    """The round trip the robot sees, ``max_t T2(t) + T1(t − T2(t))`` over ``t ≥ T2(t)`` (sampled
+    and refined as :func:`t_m`)."""
+
+    def trip(t: np.ndarray) -> np.ndarray:
+        t2 = delay_value(delay_backward, t)
+        sent = t - t2
+        return np.where(sent >= 0, t2 + delay_value(delay_forward, np.maximum(sent, 0.0)), -np.inf)
+
+    return _grid_max(trip, _horizon_grid(horizon, step))
 
 
 # --- Chapter 4: Theorem 4.2 -----------------------------------------------------------------
