@@ -156,6 +156,8 @@ pub struct Layout {
     pub(crate) channels: Vec<ChannelSpec>,
     pub(crate) readers: Vec<ReaderSpec>,
     pub(crate) total_dim: usize,
+    /// The channels' names, for the duplicate check (a network of N robots has ~2N channels).
+    names: std::collections::HashSet<String>,
 }
 
 impl Layout {
@@ -175,7 +177,7 @@ impl Layout {
         if dim == 0 {
             return Err(DdeError::EmptyChannel(name.to_owned()));
         }
-        if self.channels.iter().any(|c| c.name == name) {
+        if self.names.contains(name) {
             return Err(DdeError::DuplicateChannel(name.to_owned()));
         }
         if let History::Constant(v) = &history {
@@ -195,6 +197,7 @@ impl Layout {
             }
         }
         let id = ChannelId(self.channels.len());
+        self.names.insert(name.to_owned());
         self.channels.push(ChannelSpec {
             name: name.to_owned(),
             dim,
