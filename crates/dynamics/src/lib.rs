@@ -22,6 +22,7 @@ pub mod linalg;
 pub mod omni;
 pub mod planar;
 pub mod robot;
+pub mod trig;
 
 pub use error::ModelError;
 pub use linalg::{MAX_DOF, MAX_TASK};

@@ -301,7 +301,7 @@ impl<const N: usize> Angles<N> {
         let mut phi = 0.0;
         for a in 0..n {
             phi += q[a];
-            (out.s[a], out.c[a]) = phi.sin_cos();
+            (out.s[a], out.c[a]) = crate::trig::sin_cos(phi);
         }
         if let Some(qd) = qd {
             out.phid = cumsum::<N>(qd, n);

@@ -28,7 +28,7 @@ impl Sinusoids {
                 if a[i] == 0.0 {
                     continue;
                 }
-                let (s, c) = (w[i] * t + p[i]).sin_cos();
+                let (s, c) = netrobots_dynamics::trig::sin_cos(w[i] * t + p[i]);
                 y[i] += a[i] * s;
                 yd[i] += a[i] * w[i] * c;
                 ydd[i] -= a[i] * w[i] * w[i] * s;
