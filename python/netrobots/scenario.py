@@ -158,7 +158,7 @@ class Scenario:
     _kind: Kind
     _handle: _native.Validated | None
     _text: str | None  # the TOML text the data was read from (its comments are written back)
-    _written: list[dict[str, Any]]  # the generated network's robots and edges, once asked for
+    _written: dict[str, Any] | None  # a generated network written out, once asked for
 
     def __init__(self, data: Mapping[str, Any] | Scenario, *, _source: str | None = None,
                  _text: str | None = None) -> None:  # fmt: skip
@@ -181,7 +181,7 @@ class Scenario:
         object.__setattr__(self, "_handle", handle)
         object.__setattr__(self, "_kind", handle.kind)
         object.__setattr__(self, "_filled", _plain(handle.normalized(), ""))
-        object.__setattr__(self, "_written", [])
+        object.__setattr__(self, "_written", None)
 
     # --- construction -------------------------------------------------------------------------
 
@@ -327,9 +327,10 @@ class Scenario:
         edges (computed on first use: 10 000 robots make a large table)."""
         if "network" not in self._filled:
             return self._filled
-        if not self._written:
-            self._written.append(_plain(self.handle.expanded(), ""))
-        return self._written[0]
+        if self._written is None:
+            object.__setattr__(self, "_written", _plain(self.handle.expanded(), ""))
+        assert self._written is not None
+        return self._written
 
     @property
     def kind(self) -> Kind:
@@ -436,7 +437,7 @@ def _restore(data: dict[str, Any], filled: dict[str, Any], kind: Kind, source: s
     """Unpickle a scenario validated before it was pickled (its handle is made on first use)."""
     sc = object.__new__(Scenario)
     for slot, value in (("_data", data), ("_filled", filled), ("_kind", kind), ("_source", source),
-                        ("_handle", None), ("_text", text), ("_written", [])):  # fmt: skip
+                        ("_handle", None), ("_text", text), ("_written", None)):  # fmt: skip
         object.__setattr__(sc, slot, value)
     return sc
 

@@ -116,6 +116,18 @@ fn rate_richardson(
         .collect()
 }
 
+/// Each entry of `rate` within `tol` of `want`, relative to the largest of `want` and the
+/// gradient `grad` (at least 1e-3).
+fn assert_rate(rate: &[f64], want: &[f64], grad: &[f64], tol: f64, what: &str) {
+    let scale = want
+        .iter()
+        .chain(grad)
+        .fold(1e-3_f64, |a, b| a.max(b.abs()));
+    for (i, (r, w)) in rate.iter().zip(want).enumerate() {
+        assert!((r - w).abs() <= tol * scale, "{what}_{i} = {r} against {w}");
+    }
+}
+
 #[test]
 fn subtask_gradient_rates_match_differences_of_the_gradients() {
     let mut rng = StdRng::seed_from_u64(5);
@@ -133,19 +145,13 @@ fn subtask_gradient_rates_match_differences_of_the_gradients() {
                 robot.det_jjt_gradient(q, &mut ws2, &mut g);
                 g
             });
-            let scale = want
-                .iter()
-                .chain(&grad)
-                .fold(1e-3_f64, |a, b| a.max(b.abs()));
-            for i in 0..n {
-                assert!(
-                    (rate[i] - want[i]).abs() <= 1e-8 * scale,
-                    "{} n={n}: d/dt ∂det/∂q_{i} = {} against {}",
-                    robot.name(),
-                    rate[i],
-                    want[i]
-                );
-            }
+            assert_rate(
+                &rate,
+                &want,
+                &grad,
+                1e-8,
+                &format!("{} n={n}: d/dt ∂det/∂q", robot.name()),
+            );
             // The manipulability, away from singular configurations.
             if robot.manipulability(&q, &mut ws2) < 0.05 {
                 continue;
@@ -156,19 +162,13 @@ fn subtask_gradient_rates_match_differences_of_the_gradients() {
                 robot.manipulability_gradient(q, &mut ws2, &mut g);
                 g
             });
-            let scale = want
-                .iter()
-                .chain(&grad)
-                .fold(1e-3_f64, |a, b| a.max(b.abs()));
-            for i in 0..n {
-                assert!(
-                    (rate[i] - want[i]).abs() <= 1e-6 * scale,
-                    "{} n={n}: d/dt ∂w/∂q_{i} = {} against {}",
-                    robot.name(),
-                    rate[i],
-                    want[i]
-                );
-            }
+            assert_rate(
+                &rate,
+                &want,
+                &grad,
+                1e-6,
+                &format!("{} n={n}: d/dt ∂w/∂q", robot.name()),
+            );
         }
     }
 }
