@@ -40,6 +40,17 @@ impl ReaderId {
     }
 }
 
+/// Handle of a sampling clock in a [`Layout`] (see [`Layout::add_clock`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ClockId(pub(crate) usize);
+
+impl ClockId {
+    /// Position of the clock in the layout (0-based, in creation order).
+    pub fn index(self) -> usize {
+        self.0
+    }
+}
+
 /// How a channel's value is produced (decides how its discontinuities propagate).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChannelKind {
@@ -140,6 +151,16 @@ pub(crate) struct ReaderSpec {
     pub(crate) feeds: Option<Vec<usize>>,
 }
 
+/// A clock of sample instants `t_k = offset + k period`, `k = 0, 1, …`, and the channels the
+/// system holds constant between them.
+#[derive(Debug, Clone)]
+pub(crate) struct ClockSpec {
+    pub(crate) period_secs: f64,
+    pub(crate) offset_secs: f64,
+    /// Algebraic channels held between the ticks (zero-order hold).
+    pub(crate) holds: Vec<usize>,
+}
+
 /// The channels and readers of a delay system.
 ///
 /// ```
@@ -156,6 +177,7 @@ pub struct Layout {
     pub(crate) channels: Vec<ChannelSpec>,
     pub(crate) readers: Vec<ReaderSpec>,
     pub(crate) total_dim: usize,
+    pub(crate) clocks: Vec<ClockSpec>,
     /// The channels' names, for the duplicate check (a network of N robots has ~2N channels).
     names: std::collections::HashSet<String>,
 }
@@ -283,6 +305,72 @@ impl Layout {
         })?;
         spec.feeds = Some(algebraic.iter().map(|c| c.0).collect());
         Ok(())
+    }
+
+    /// Adds a clock ticking at `t_k = offset_secs + k period_secs` (`k = 0, 1, …`): the
+    /// instants of a sampled-data controller. The integrator lands a step on every tick before
+    /// the end of the run (between ticks the regular grid goes on), calls
+    /// [`crate::System::sample`] there and evaluates the right limits, as at a breaking point:
+    /// what the system holds from one tick to the next (a torque, a controller's rate) may jump
+    /// there without costing RK4 its order.
+    ///
+    /// `holds` names the algebraic channels the system keeps constant between ticks (a
+    /// controller's output sent on): each of their readers sees a jump when a tick arrives
+    /// (`t − T(t) = t_k`), and the integrator lands a step there too. Later arrivals (the jump
+    /// echoed through the receiver's own outputs) are not landed; a state channel cannot be
+    /// held (integration makes it continuous), and a held channel's jumps at the ticks are not
+    /// propagated by the breaking-point schedule.
+    ///
+    /// ```
+    /// use netrobots_dde::{ChannelKind, History, Layout};
+    /// let mut layout = Layout::new();
+    /// let u = layout.add_channel("u", 1, ChannelKind::Algebraic, History::Zero).unwrap();
+    /// let clock = layout.add_clock(1e-3, 0.0, &[u]).unwrap();
+    /// assert_eq!(clock.index(), 0);
+    /// assert!(layout.add_clock(0.0, 0.0, &[]).is_err());
+    /// ```
+    pub fn add_clock(
+        &mut self,
+        period_secs: f64,
+        offset_secs: f64,
+        holds: &[ChannelId],
+    ) -> Result<ClockId, DdeError> {
+        if !(period_secs.is_finite() && period_secs > 0.0) {
+            return Err(DdeError::InvalidParameter {
+                name: "clock period_secs",
+                value: period_secs,
+                why: "must be finite and > 0",
+            });
+        }
+        if !(offset_secs.is_finite() && offset_secs >= 0.0) {
+            return Err(DdeError::InvalidParameter {
+                name: "clock offset_secs",
+                value: offset_secs,
+                why: "must be finite and >= 0",
+            });
+        }
+        let mut held = Vec::with_capacity(holds.len());
+        for c in holds {
+            let spec = self.channels.get(c.0).ok_or(DdeError::UnknownId {
+                what: "channel",
+                index: c.0,
+            })?;
+            if spec.kind != ChannelKind::Algebraic {
+                return Err(DdeError::HeldStateChannel(spec.name.clone()));
+            }
+            held.push(c.0);
+        }
+        self.clocks.push(ClockSpec {
+            period_secs,
+            offset_secs,
+            holds: held,
+        });
+        Ok(ClockId(self.clocks.len() - 1))
+    }
+
+    /// Number of clocks.
+    pub fn clock_count(&self) -> usize {
+        self.clocks.len()
     }
 
     /// Number of channels.

@@ -65,6 +65,9 @@ pub enum DdeError {
     /// Two channels share a name.
     #[error("a channel named '{0}' already exists")]
     DuplicateChannel(String),
+    /// A clock was asked to hold a state channel (see [`crate::Layout::add_clock`]).
+    #[error("channel '{0}' is a state channel: only algebraic channels can be held between ticks")]
+    HeldStateChannel(String),
     /// A channel of dimension zero was requested.
     #[error("channel '{0}' must have at least one component")]
     EmptyChannel(String),

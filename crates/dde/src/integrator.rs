@@ -27,10 +27,11 @@
 //! stage buffers, the history and the recording are sized in [`Integrator::reset`].
 
 use std::cell::Cell;
+use std::ops::ControlFlow;
 
 use crate::breaks;
-use crate::channel::{History, Layout};
-use crate::delay::SineArgs;
+use crate::channel::{ClockId, History, Layout};
+use crate::delay::{DelayModel, SineArgs};
 use crate::error::{DdeError, Divergence};
 use crate::history::{HistoryStore, Side};
 use crate::system::{DelayTerm, Delayed, Fault, Gather, Outputs, ReaderState, System};
@@ -107,6 +108,12 @@ pub enum Status {
         /// What went wrong.
         reason: Divergence,
     },
+    /// The system ended the run at a tick of one of its clocks ([`System::sample`] returned
+    /// `Break`), at `t_secs`; what was recorded before is kept.
+    Stopped {
+        /// The tick's time, seconds.
+        t_secs: f64,
+    },
 }
 
 /// Result of one [`Integrator::step`].
@@ -163,6 +170,31 @@ impl Recording {
     pub fn state_dim(&self) -> usize {
         self.state_dim
     }
+}
+
+/// A clock's next tick `t_k = offset + k period`.
+#[derive(Debug, Clone, Copy)]
+struct Tick {
+    period: f64,
+    offset: f64,
+    k: u64,
+    t_next: f64,
+}
+
+impl Tick {
+    /// The time of tick `k` (a product, not a running sum: no drift).
+    fn at(&self, k: u64) -> f64 {
+        self.offset + k as f64 * self.period
+    }
+}
+
+/// When tick `k` of `clock`, held on a channel, reaches `reader` (`t − T(t) = t_k`).
+#[derive(Debug, Clone, Copy)]
+struct Arrival {
+    reader: usize,
+    clock: usize,
+    k: u64,
+    t_next: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -256,6 +288,11 @@ pub struct Integrator {
     to_record: usize,
     breaks: Vec<f64>,
     next_break: usize,
+    /// The clocks' next ticks and, per reader of a held channel, the next tick's arrival
+    /// (see [`Layout::add_clock`]); `next_event` is the earliest of them (∞ without clocks).
+    ticks: Vec<Tick>,
+    arrivals: Vec<Arrival>,
+    next_event: f64,
     snap: f64,
     steps: usize,
     recording: Recording,
@@ -379,6 +416,9 @@ impl Integrator {
             to_record: 1,
             breaks: Vec::new(),
             next_break: 0,
+            ticks: Vec::new(),
+            arrivals: Vec::new(),
+            next_event: f64::INFINITY,
             snap: 0.0,
             steps: 0,
             recording: Recording::default(),
@@ -557,7 +597,7 @@ impl Integrator {
         // Breaks within `snap` of a regular node are landed at that node.
         self.next_break = 0;
         let t_m = self.layout.max_delay_secs();
-        let extra = breaks::max_in_window(&self.breaks, t_m + dt);
+        let extra = breaks::max_in_window(&self.breaks, t_m + dt) + self.events_in_window(t_m + dt);
         let cap = if self.layout.reader_count() == 0 {
             1
         } else {
@@ -650,6 +690,17 @@ impl Integrator {
             });
         }
         self.check_function_histories()?;
+        self.reset_events();
+        let mut stopped = false;
+        if self.next_event <= self.snap {
+            Self::stale(&self.g_aux);
+            stopped = self.fire_events(sys, 0.0).is_break();
+            self.take_fault()?;
+            // The held values at t = 0 are the first tick's.
+            Self::stale(&self.g_aux);
+            self.outputs_at(sys, 0.0, StateSel::X, Dest::YRight);
+            self.take_fault()?;
+        }
         {
             Self::stale(&self.g_aux);
             let d = delayed!(self, 0.0, Side::Right, &self.g_aux);
@@ -667,7 +718,9 @@ impl Integrator {
         rec.channels = Vec::with_capacity(n_rec * rec.channel_dim);
         self.record();
         self.phase = Phase::Running;
-        if let Some(reason) = self.check_divergence() {
+        if stopped {
+            self.phase = Phase::Done(Status::Stopped { t_secs: 0.0 });
+        } else if let Some(reason) = self.check_divergence() {
             let st = Status::Diverged {
                 t_secs: 0.0,
                 reason,
@@ -831,6 +884,82 @@ impl Integrator {
         true
     }
 
+    /// The clocks' first ticks and their first arrivals, at the start of a run.
+    fn reset_events(&mut self) {
+        self.ticks.clear();
+        self.arrivals.clear();
+        for (c, spec) in self.layout.clocks.iter().enumerate() {
+            self.ticks.push(Tick {
+                period: spec.period_secs,
+                offset: spec.offset_secs,
+                k: 0,
+                t_next: spec.offset_secs,
+            });
+            for (r, reader) in self.layout.readers.iter().enumerate() {
+                if spec.holds.contains(&reader.channel) {
+                    self.arrivals.push(Arrival {
+                        reader: r,
+                        clock: c,
+                        k: 0,
+                        t_next: reader.delay.arrival_secs(spec.offset_secs),
+                    });
+                }
+            }
+        }
+        self.update_next_event();
+    }
+
+    fn update_next_event(&mut self) {
+        let ticks = self.ticks.iter().map(|k| k.t_next);
+        let arrivals = self.arrivals.iter().map(|a| a.t_next);
+        self.next_event = ticks.chain(arrivals).fold(f64::INFINITY, f64::min);
+    }
+
+    /// At an event time `t` (a landed step's end, or `t = 0`): calls [`System::sample`] for
+    /// every clock ticking at `t` (in id order, reads as right limits through the auxiliary
+    /// gather, which the caller marked stale) and moves every tick and arrival at `t` to the
+    /// next one. `Break` when the system stopped the run.
+    #[inline(never)]
+    fn fire_events<S: System + ?Sized>(&mut self, sys: &mut S, t: f64) -> ControlFlow<()> {
+        let due = t + self.snap;
+        for c in 0..self.ticks.len() {
+            if self.ticks[c].t_next <= due {
+                let d = delayed!(self, t, Side::Right, &self.g_aux);
+                sys.sample(ClockId(c), t, &self.x, &d)?;
+                let tick = &mut self.ticks[c];
+                tick.k += 1;
+                tick.t_next = tick.at(tick.k);
+            }
+        }
+        for a in &mut self.arrivals {
+            if a.t_next <= due {
+                a.k += 1;
+                let sent = self.ticks[a.clock].at(a.k);
+                a.t_next = self.layout.readers[a.reader].delay.arrival_secs(sent);
+            }
+        }
+        self.update_next_event();
+        ControlFlow::Continue(())
+    }
+
+    /// An upper bound on the clock events in any window of length `w`: its ticks, and the
+    /// arrivals of each held channel's ticks at each of its readers (spaced at least
+    /// `period (1 − max rate) / ... ≥ period / 2`, since `|dT/dt| < 1`).
+    fn events_in_window(&self, w: f64) -> usize {
+        let mut n = 0.0;
+        for spec in &self.layout.clocks {
+            let per = (w / spec.period_secs).ceil() + 1.0;
+            let readers = self
+                .layout
+                .readers
+                .iter()
+                .filter(|r| spec.holds.contains(&r.channel))
+                .count() as f64;
+            n += per + readers * (2.0 * per + 1.0);
+        }
+        n.min(1e7) as usize
+    }
+
     fn record(&mut self) {
         let rec = &mut self.recording;
         if rec.times_secs.len() == rec.times_secs.capacity() {
@@ -890,17 +1019,27 @@ impl Integrator {
         }
         let ta = self.t;
         let t_reg = self.node_time(self.node + 1);
-        let (tb, regular, is_break) = match self.breaks.get(self.next_break) {
-            Some(&b) if b < t_reg - self.snap => {
-                self.next_break += 1;
-                (b, false, true)
-            }
-            Some(&b) if (b - t_reg).abs() <= self.snap => {
-                self.next_break += 1;
-                (t_reg, true, true)
-            }
-            _ => (t_reg, true, false),
+        // The next breaking point or clock event, whichever comes first.
+        let b = match self.breaks.get(self.next_break) {
+            Some(&b) => b.min(self.next_event),
+            None => self.next_event,
         };
+        let (tb, regular, is_break) = if b < t_reg - self.snap {
+            (b, false, true)
+        } else if (b - t_reg).abs() <= self.snap {
+            (t_reg, true, true)
+        } else {
+            (t_reg, true, false)
+        };
+        if is_break {
+            while self
+                .breaks
+                .get(self.next_break)
+                .is_some_and(|&b| b <= tb + self.snap)
+            {
+                self.next_break += 1;
+            }
+        }
         let h = tb - ta;
         let tm = ta + 0.5 * h;
         sys.begin_step(ta, h);
@@ -1035,6 +1174,22 @@ impl Integrator {
         }
         if is_break {
             Self::stale(&self.g_aux);
+            if self.next_event <= tb + self.snap && self.fire_events(sys, tb).is_break() {
+                self.take_fault()?;
+                // The run ends at t_b: its node is recorded with the left limits.
+                match self.whole_slice {
+                    Some(s0) => {
+                        let m = self.y_right.len();
+                        copy_short(&mut self.y_right, &self.x[s0..s0 + m]);
+                    }
+                    None => std::mem::swap(&mut self.y_right, &mut self.y_left),
+                }
+                self.steps += 1;
+                self.record();
+                let st = Status::Stopped { t_secs: tb };
+                self.phase = Phase::Done(st);
+                return Ok(StepOutcome::Done(st));
+            }
             self.node_eval(sys, tb, Side::Right, Node::Current, G::Aux, recorded);
             self.take_fault()?;
         } else {

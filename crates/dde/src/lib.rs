@@ -73,6 +73,16 @@
 //! through them (see the delay-line energy test), and recorded channel values at a break are
 //! right limits.
 //!
+//! # Clocks: sampled-data systems
+//! A system with a digital controller declares its sample instants with
+//! [`Layout::add_clock`] (`t_k = offset + k T_s`). The integrator lands a step on every tick,
+//! on the grid or off it, calls [`System::sample`] there once (the controller samples what it
+//! has and sets what it holds until the next tick) and evaluates the right limits, as at a
+//! breaking point; channels the clock holds (a controller's output sent on) also get a landed
+//! step where each tick arrives at each reader. Between events RK4 keeps its order
+//! (`tests/sampled.rs`: a zero-order-hold loop against its exact discretisation, a held
+//! channel through a time-varying delay integrated exactly).
+//!
 //! # Modules
 //! - [`test_problems`]: problems with exact solutions, shared by tests and benchmarks.
 
@@ -86,7 +96,7 @@ mod system;
 mod table;
 pub mod test_problems;
 
-pub use channel::{ChannelId, ChannelKind, History, Layout, PastFn, ReaderId};
+pub use channel::{ChannelId, ChannelKind, ClockId, History, Layout, PastFn, ReaderId};
 pub use delay::{Delay, DelayModel, PiecewiseLinear};
 pub use error::{DdeError, Divergence};
 pub use integrator::{Integrator, Params, Recording, Status, StepOutcome};

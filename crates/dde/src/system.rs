@@ -8,7 +8,9 @@
 
 use std::cell::Cell;
 
-use crate::channel::{ChannelId, ChannelSpec, ReaderId, ReaderSpec};
+use std::ops::ControlFlow;
+
+use crate::channel::{ChannelId, ChannelSpec, ClockId, ReaderId, ReaderSpec};
 use crate::delay::{Delay, DelayModel, SineArgs};
 use crate::history::{HistoryStore, Loc, Side};
 use crate::integrator::copy_short;
@@ -50,6 +52,31 @@ pub trait System {
     /// from `t_a`, say). The default does nothing.
     fn begin_step(&mut self, t_a_secs: f64, h_secs: f64) {
         let _ = (t_a_secs, h_secs);
+    }
+
+    /// Called at each tick `t_k` of the layout's clock `clock` ([`crate::Layout::add_clock`]),
+    /// on the state there and the delayed reads as right limits, before the right limits of
+    /// the right-hand side and the outputs are evaluated: a sampled-data controller takes its
+    /// samples and sets what it holds until the next tick (its torque, the rates of its own
+    /// states, the values of the channels the clock holds) in its own fields, which
+    /// [`System::rhs`] and [`System::outputs`] then read. A controller's discrete state is best
+    /// kept in `x` with a held rate (`x_{k+1} = x_k + T_s r_k` is then what RK4 integrates,
+    /// exactly up to rounding), so a tick never changes the state.
+    ///
+    /// Called exactly once per tick in time order (at `t = 0` after the histories are
+    /// resolved, before the first outputs and right-hand side; ticks of several clocks at one
+    /// instant in the order of their ids). `ControlFlow::Break(())` ends the run with
+    /// [`crate::Status::Stopped`] at `t_secs` (the system keeps its own reason). The default
+    /// does nothing.
+    fn sample(
+        &mut self,
+        clock: ClockId,
+        t_secs: f64,
+        x: &[f64],
+        delayed: &Delayed<'_>,
+    ) -> ControlFlow<()> {
+        let _ = (clock, t_secs, x, delayed);
+        ControlFlow::Continue(())
     }
 
     /// [`System::rhs`] and [`System::outputs`] at one evaluation point (the same `t_secs`, `x`

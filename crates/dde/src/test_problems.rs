@@ -14,9 +14,14 @@
 //! | [`SwitchOnLoop`] | two state channels in a loop, zero history, sinusoidal delays |
 //! | [`DelayLine`] | wave variables on a lossless line with a resistor: algebraic loop with jumps |
 //! | [`OscillatorChain`] | `n` coupled damped oscillators, neighbours seen with or without delay |
+//! | [`SampledScalar`] | `x' = a x + b u_k`, `u_k = −K x(t_k)` held between ticks: exact discretisation |
+//! | [`HeldDelayLine`] | a held channel read through a delay: `x' = u(t − T(t))`, piecewise linear |
+
+use std::ops::ControlFlow;
 
 use crate::{
-    ChannelId, ChannelKind, DdeError, Delay, Delayed, History, Layout, Outputs, ReaderId, System,
+    ChannelId, ChannelKind, ClockId, DdeError, Delay, DelayModel, Delayed, History, Layout,
+    Outputs, ReaderId, System,
 };
 
 /// Gauss–Legendre nodes and weights on `[-1, 1]` (Newton on `P_n`; Abramowitz & Stegun 25.4.29).
@@ -555,5 +560,185 @@ impl System for OscillatorChain {
         for (i, c) in self.ch.iter().enumerate() {
             out.set_scalar(*c, x[i]);
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// A sampled-data loop: `x' = a x + b u`, with `u = u_k = −K x(t_k)` computed at the ticks
+/// `t_k = offset + k T_s` of a clock and held until the next one (zero before the first).
+///
+/// Exact: between ticks the ODE is linear with a constant input,
+/// `x(t) = e^{a (t − t_k)} x_k + (b u_k / a) (e^{a (t − t_k)} − 1)`; the tick list is built
+/// here, independently of the integrator.
+#[derive(Debug, Clone)]
+pub struct SampledScalar {
+    /// `a`, 1/s.
+    pub a: f64,
+    /// `b`.
+    pub b: f64,
+    /// `K`.
+    pub gain: f64,
+    /// `T_s`, s.
+    pub period_secs: f64,
+    /// The first tick, s.
+    pub offset_secs: f64,
+    layout: Layout,
+    u: f64,
+    /// The times at which [`System::sample`] was called, in order.
+    pub ticks_seen: Vec<f64>,
+    /// Stop the run at the first tick at or after this time (∞: never).
+    pub stop_at_secs: f64,
+}
+
+impl SampledScalar {
+    /// Builds the loop.
+    pub fn new(
+        a: f64,
+        b: f64,
+        gain: f64,
+        period_secs: f64,
+        offset_secs: f64,
+    ) -> Result<Self, DdeError> {
+        let mut layout = Layout::new();
+        layout.add_clock(period_secs, offset_secs, &[])?;
+        Ok(Self {
+            a,
+            b,
+            gain,
+            period_secs,
+            offset_secs,
+            layout,
+            u: 0.0,
+            ticks_seen: Vec::new(),
+            stop_at_secs: f64::INFINITY,
+        })
+    }
+
+    /// The layout to hand to [`crate::Integrator::new`].
+    pub fn layout(&self) -> Layout {
+        self.layout.clone()
+    }
+
+    /// Exact `x(t)` from `x(0) = x0`.
+    pub fn exact(&self, x0: f64, t: f64) -> f64 {
+        let flow = |x: f64, u: f64, h: f64| {
+            let e = (self.a * h).exp();
+            e * x + self.b * u / self.a * (e - 1.0)
+        };
+        let (mut x, mut u, mut s) = (x0, 0.0, 0.0);
+        let mut k = 0u64;
+        loop {
+            let tk = self.offset_secs + k as f64 * self.period_secs;
+            if tk > t {
+                return flow(x, u, t - s);
+            }
+            x = flow(x, u, tk - s);
+            s = tk;
+            u = -self.gain * x;
+            k += 1;
+        }
+    }
+}
+
+impl System for SampledScalar {
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, dxdt: &mut [f64]) {
+        dxdt[0] = self.a * x[0] + self.b * self.u;
+    }
+    fn sample(&mut self, _c: ClockId, t: f64, x: &[f64], _d: &Delayed<'_>) -> ControlFlow<()> {
+        self.ticks_seen.push(t);
+        if t >= self.stop_at_secs {
+            return ControlFlow::Break(());
+        }
+        self.u = -self.gain * x[0];
+        ControlFlow::Continue(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// A held channel through a delay: `u` (algebraic, zero history) is `u_k = sin(ω t_k)` from tick
+/// `t_k = k T_s` on, held in between, and `x' = u(t − T(t))`, `x(0) = 0`.
+///
+/// Exact: `u(t − T(t))` is piecewise constant, `u_k` from the arrival `a_k` of tick `k`
+/// (`a_k − T(a_k) = t_k`, found here by bisection) to `a_{k+1}`, so `x(t) = Σ_k u_k |[a_k,
+/// a_{k+1}) ∩ [0, t]|`; RK4 integrates it exactly when a step lands on every arrival.
+#[derive(Debug, Clone)]
+pub struct HeldDelayLine {
+    /// `T_s`, s.
+    pub period_secs: f64,
+    /// `ω`, rad/s.
+    pub omega: f64,
+    layout: Layout,
+    delay: Delay,
+    ch: ChannelId,
+    reader: ReaderId,
+    held: f64,
+}
+
+impl HeldDelayLine {
+    /// Builds the line with its delay.
+    pub fn new(period_secs: f64, omega: f64, delay: Delay) -> Result<Self, DdeError> {
+        let mut layout = Layout::new();
+        let ch = layout.add_channel("u", 1, ChannelKind::Algebraic, History::Zero)?;
+        let reader = layout.add_reader(ch, delay.clone())?;
+        layout.add_clock(period_secs, 0.0, &[ch])?;
+        Ok(Self {
+            period_secs,
+            omega,
+            layout,
+            delay,
+            ch,
+            reader,
+            held: 0.0,
+        })
+    }
+
+    /// The layout to hand to [`crate::Integrator::new`].
+    pub fn layout(&self) -> Layout {
+        self.layout.clone()
+    }
+
+    /// Exact `x(t)`.
+    pub fn exact(&self, t: f64) -> f64 {
+        let (lo, hi) = (self.delay.min_delay_secs(), self.delay.max_delay_secs());
+        let arrival = |tk: f64| {
+            bisect(
+                |a| a - self.delay.delay_secs(a) - tk,
+                tk + lo,
+                tk + hi + 1e-12,
+            )
+        };
+        let mut x = 0.0;
+        let mut k = 0u64;
+        loop {
+            let tk = k as f64 * self.period_secs;
+            let a = arrival(tk);
+            if a >= t {
+                return x;
+            }
+            let b = arrival(tk + self.period_secs).min(t);
+            x += (self.omega * tk).sin() * (b - a);
+            k += 1;
+        }
+    }
+}
+
+impl System for HeldDelayLine {
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, _t: f64, _x: &[f64], d: &Delayed<'_>, dxdt: &mut [f64]) {
+        dxdt[0] = d.read(self.reader);
+    }
+    fn outputs(&mut self, _t: f64, _x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+        out.set(self.ch, &[self.held]);
+    }
+    fn sample(&mut self, _c: ClockId, t: f64, _x: &[f64], _d: &Delayed<'_>) -> ControlFlow<()> {
+        self.held = (self.omega * t).sin();
+        ControlFlow::Continue(())
     }
 }

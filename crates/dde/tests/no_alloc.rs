@@ -5,9 +5,9 @@ use std::alloc::{GlobalAlloc, Layout as AllocLayout, System as SysAlloc};
 use std::cell::Cell;
 
 use netrobots_dde::test_problems::{
-    DelayLine, Manufactured, OscillatorChain, ScalarLag, SwitchOnLoop,
+    DelayLine, HeldDelayLine, Manufactured, OscillatorChain, ScalarLag, SwitchOnLoop,
 };
-use netrobots_dde::{Integrator, Layout, Params, StepOutcome, System};
+use netrobots_dde::{Delay, Integrator, Layout, Params, StepOutcome, System};
 
 struct Counting;
 
@@ -98,6 +98,14 @@ fn steps_do_not_allocate() {
     let mut p = DelayLine::new(2.0, 0.5, 0.3137).unwrap();
     let r = count_steps(p.layout(), &mut p, &[0.0; 3], 5.0, 1);
     assert_eq!(r.1, 0, "DelayLine allocated");
+
+    // Clock ticks off the grid, their arrivals through a time-varying delay.
+    let mut p =
+        HeldDelayLine::new(0.013, 2.3, Delay::sinusoid(0.2, 0.08, 3.0, 0.4).unwrap()).unwrap();
+    let r = count_steps(p.layout(), &mut p, &[0.0], 5.0, 1);
+    assert_eq!(r.1, 0, "HeldDelayLine allocated");
+    // 500 grid steps, 385 ticks (every tenth on the grid), about as many arrivals.
+    assert!(r.0 > 500 + 340 + 340, "ticks and arrivals landed: {} steps", r.0);
 
     for delay in [None, Some(0.5)] {
         let mut p = OscillatorChain::new(10, delay).unwrap();

@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::document::Kind;
 use crate::error::SimError;
+use crate::law::Laws;
 use crate::run::{Run, Status};
 
 /// One run in progress.
@@ -28,8 +29,14 @@ pub trait Experiment {
         Self: 'a;
     /// The chapter.
     fn kind(&self) -> Kind;
-    /// Builds the system and its integrator at `t = 0`.
-    fn start(&self) -> Result<Self::Stepper<'_>, SimError>;
+    /// Builds the system and its integrator at `t = 0`, with every controller built in (a
+    /// document with a `kind = "python"` controller is refused: it needs [`Experiment::start_with`]).
+    fn start(&self) -> Result<Self::Stepper<'_>, SimError> {
+        self.start_with(Laws::none())
+    }
+    /// [`Experiment::start`] with the laws of the document's `kind = "python"` controllers
+    /// (checked against the document: [`crate::law::check_laws`]).
+    fn start_with(&self, laws: Laws) -> Result<Self::Stepper<'_>, SimError>;
     /// Warnings of validation (bypassed assumptions, gain checks).
     fn warnings(&self) -> &[String];
     /// The document with every default filled in.
@@ -37,6 +44,10 @@ pub trait Experiment {
     /// Runs to the end (or until `control` stops it).
     fn run(&self, control: &mut Control<'_>) -> Result<Run, SimError> {
         drive(self.start()?, control)
+    }
+    /// Runs to the end with the given laws (or until `control` stops it).
+    fn run_with(&self, laws: Laws, control: &mut Control<'_>) -> Result<Run, SimError> {
+        drive(self.start_with(laws)?, control)
     }
 }
 

@@ -12,6 +12,7 @@
 //!   tables) and [`spec::read_doc`], which reads a format struct naming the path of any error.
 //! - [`check`], [`model`], [`delay`]: field checks, each error a [`SimError`] naming the user's
 //!   field path; [`delay::channel_delay`] is the one rule for a channel's delay.
+//! - [`law`]: controllers run from outside the engine at sample instants (a Python object).
 //! - [`Run`], [`Status`], [`Signal`]: what every run returns; [`Experiment`] and [`drive`]: the
 //!   one driver loop (chunking, Ctrl-C, sweep cancellation, divergence) of every chapter.
 
@@ -20,6 +21,7 @@ pub mod delay;
 pub mod document;
 pub mod drive;
 pub mod error;
+pub mod law;
 pub mod model;
 pub mod run;
 pub mod spec;
@@ -27,6 +29,7 @@ pub mod spec;
 pub use document::{Document, Kind, MAX_DEPTH, PathError, assign};
 pub use drive::{Control, Experiment, Stepper, drive};
 pub use error::{SimError, show_vec};
+pub use law::{Law, LawError, LawInfo, Laws, Sample};
 pub use run::{Run, Signal, Status};
 
 /// Most integration steps a run may take (`t_final / dt`).

@@ -63,6 +63,14 @@ pub enum Status {
         /// What happened, in words.
         reason: String,
     },
+    /// Stopped by a controller's error at one of its samples (a Python law raised, say); what
+    /// was recorded up to it is kept.
+    Failed {
+        /// The sample's time, s.
+        t_secs: f64,
+        /// The controller's message.
+        reason: String,
+    },
     /// Stopped on request (Ctrl-C, a sweep's cancellation); what was recorded is kept.
     Cancelled {
         /// Simulated time reached, s.
@@ -76,11 +84,12 @@ impl Status {
         matches!(self, Self::Diverged { .. })
     }
 
-    /// `"finished"`, `"diverged"` or `"cancelled"`.
+    /// `"finished"`, `"diverged"`, `"failed"` or `"cancelled"`.
     pub fn word(&self) -> &'static str {
         match self {
             Self::Finished => "finished",
             Self::Diverged { .. } => "diverged",
+            Self::Failed { .. } => "failed",
             Self::Cancelled { .. } => "cancelled",
         }
     }

@@ -11,8 +11,11 @@
 use std::collections::BTreeMap;
 
 use netrobots_dde::{Divergence, Integrator, Params, StepOutcome};
+use netrobots_experiment::law::check_laws;
 use netrobots_experiment::model::{energy_unit, torque_unit};
-use netrobots_experiment::{Control, Experiment, Kind, Run, Signal, SimError, Status, Stepper};
+use netrobots_experiment::{
+    Control, Experiment, Kind, Laws, Run, Signal, SimError, Status, Stepper,
+};
 
 use crate::network::Network;
 use crate::scenario::{ControllerKind, Scenario, Space};
@@ -30,7 +33,8 @@ impl Experiment for Plan {
         Kind::Network
     }
 
-    fn start(&self) -> Result<NetworkRun<'_>, SimError> {
+    fn start_with(&self, laws: Laws) -> Result<NetworkRun<'_>, SimError> {
+        check_laws(&laws, &vec![None; self.robots.len()])?;
         NetworkRun::new(self)
     }
 
@@ -124,6 +128,10 @@ impl Stepper for NetworkRun<'_> {
                     reason: describe_divergence(&self.net, reason),
                 })
             }
+            StepOutcome::Done(netrobots_dde::Status::Stopped { t_secs }) => Some(Status::Failed {
+                t_secs,
+                reason: "a controller stopped the run".into(),
+            }),
         })
     }
 

@@ -311,6 +311,13 @@ pub(crate) fn run_dict(py: Python<'_>, run: Run, wall: f64) -> PyResult<Bound<'_
             out.set_item("diverged_at", *t_secs)?;
             out.set_item("reason", reason)?;
         }
+        Status::Failed { t_secs, reason } => {
+            out.set_item("diverged_at", py.None())?;
+            out.set_item(
+                "reason",
+                format!("controller failed at t = {t_secs} s: {reason}"),
+            )?;
+        }
         Status::Cancelled { t_secs } => {
             out.set_item("diverged_at", py.None())?;
             out.set_item("reason", format!("cancelled at t = {t_secs} s"))?;

@@ -30,8 +30,8 @@
 //! ```
 
 pub use netrobots_experiment::{
-    Control, Document, Experiment, Kind, MAX_DEPTH, PathError, Run, Signal, SimError, Status,
-    assign,
+    Control, Document, Experiment, Kind, Law, LawError, LawInfo, Laws, MAX_DEPTH, PathError, Run,
+    Sample, Signal, SimError, Status, assign,
 };
 
 use netrobots_network::Plan;
@@ -105,10 +105,16 @@ impl Validated {
 
     /// Runs it to the end, or until `control` stops it (status cancelled).
     pub fn run(&self, control: &mut Control<'_>) -> Result<Run, SimError> {
+        self.run_with(Laws::none(), control)
+    }
+
+    /// [`Validated::run`] with the laws of its `kind = "python"` controllers, by robot index
+    /// (checked against the document: a missing or an unasked-for law names its path).
+    pub fn run_with(&self, laws: Laws, control: &mut Control<'_>) -> Result<Run, SimError> {
         match self {
-            Self::Network(p) => p.run(control),
-            Self::Teleop(p) => p.run(control),
-            Self::Setpoint(p) => p.run(control),
+            Self::Network(p) => p.run_with(laws, control),
+            Self::Teleop(p) => p.run_with(laws, control),
+            Self::Setpoint(p) => p.run_with(laws, control),
         }
     }
 }

@@ -238,6 +238,11 @@ fn outcome_of(run: &RunSpec, seed: u64, r: Run, trace_every: Option<usize>) -> R
     let (status, diverged_at, reason) = match r.status {
         Status::Finished => ("finished", None, None),
         Status::Diverged { t_secs, reason } => ("diverged", Some(t_secs), Some(reason)),
+        Status::Failed { t_secs, reason } => (
+            "error",
+            None,
+            Some(format!("controller failed at t = {t_secs} s: {reason}")),
+        ),
         Status::Cancelled { t_secs } => (
             "cancelled",
             None,

@@ -67,9 +67,12 @@ use crate::{
 
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::error::Errors;
+use netrobots_experiment::law::check_laws;
 use netrobots_experiment::model::{BuiltModel, build_concrete_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, ModelSpec};
-use netrobots_experiment::{Experiment, Kind, Run, Signal, SimError, Status, Stepper, show_vec};
+use netrobots_experiment::{
+    Experiment, Kind, Laws, Run, Signal, SimError, Status, Stepper, show_vec,
+};
 
 fn default_min_manipulability() -> f64 {
     1e-2
@@ -1025,7 +1028,8 @@ impl Experiment for TeleopPlan {
         Kind::Teleop
     }
 
-    fn start(&self) -> Result<TeleopRun<'_>, SimError> {
+    fn start_with(&self, laws: Laws) -> Result<TeleopRun<'_>, SimError> {
+        check_laws(&laws, &[None, None])?;
         let sc = self.scenario.clone();
         let first_arrival = sc
             .delay_master_to_slave

@@ -50,9 +50,12 @@ use serde::{Deserialize, Serialize};
 
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::error::Errors;
+use netrobots_experiment::law::check_laws;
 use netrobots_experiment::model::{build_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
-use netrobots_experiment::{Experiment, Kind, Run, Signal, SimError, Status, Stepper, show_vec};
+use netrobots_experiment::{
+    Experiment, Kind, Laws, Run, Signal, SimError, Status, Stepper, show_vec,
+};
 
 use crate::{Architecture, Bounds, SetpointResult, SetpointScenario, WaveRun, WavesError};
 
@@ -638,7 +641,8 @@ impl Experiment for SetpointPlan {
         Kind::Setpoint
     }
 
-    fn start(&self) -> Result<SetpointRun<'_>, SimError> {
+    fn start_with(&self, laws: Laws) -> Result<SetpointRun<'_>, SimError> {
+        check_laws(&laws, &[None])?;
         Ok(SetpointRun {
             plan: self,
             run: self

@@ -278,6 +278,10 @@ impl WaveRun<'_> {
                     reason: format!("integrator: {reason}"),
                 })
             }
+            StepOutcome::Done(netrobots_dde::Status::Stopped { t_secs }) => Some(Status::Failed {
+                t_secs,
+                reason: "the controller stopped the run".into(),
+            }),
         })
     }
 
