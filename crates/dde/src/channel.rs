@@ -15,6 +15,8 @@
 
 use std::sync::Arc;
 
+use netrobots_links::{Link, LinkConfig, LinkDelay};
+
 use crate::delay::{Delay, DelayModel};
 use crate::error::DdeError;
 
@@ -149,6 +151,27 @@ pub(crate) struct ReaderSpec {
     /// Algebraic channels the read value can reach without passing through the state
     /// (`None`: all of them).
     pub(crate) feeds: Option<Vec<usize>>,
+    /// A packet link between the channel and this reader (see [`Layout::set_reader_link`]).
+    pub(crate) link: Option<ReaderLink>,
+}
+
+/// A packet link on one reader ([`Layout::set_reader_link`]): the checked `link` table, the
+/// link's seed, its field path (naming errors) and which components read zero once a packet
+/// has expired.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReaderLink {
+    /// The checked link ([`netrobots_links::LinkSpec::validate`]).
+    pub config: LinkConfig,
+    /// Its generator's seed ([`LinkConfig::seed_for`] of the scenario seed and channel name).
+    pub seed: u64,
+    /// The link table's field path (`edges."1->2".link`), for errors.
+    pub path: String,
+    /// Per channel component: `true` where the receiver reads zero while the packet in use has
+    /// expired (`hold = "zero"` after one sample period, `hold = "energy"` once its tank is
+    /// empty): wave variables and torques; `false` where the packet's value is kept (a
+    /// position carried in the same packet). The energy tank is filled and drained by the
+    /// `true` components' power `½ Σ u_i²`.
+    pub zero_on_expiry: Vec<bool>,
 }
 
 /// A clock of sample instants `t_k = offset + k period`, `k = 0, 1, …`, and the channels the
@@ -279,8 +302,36 @@ impl Layout {
             channel: channel.0,
             delay,
             feeds: None,
+            link: None,
         });
         Ok(id)
+    }
+
+    /// Puts a packet link between reader `r`'s channel and the reader (issue 19): the sender
+    /// samples the channel at the link's `k T_s`, packets arrive through the reader's delay
+    /// plus jitter unless lost (the `netrobots_links` crate docs), and the reader sees the
+    /// value of the packet in use, latched when it is taken: the sender's channel at the
+    /// packet's send time (right limit), zero in `zero_on_expiry` components once it has
+    /// expired, and before the first packet the channel's history (as a continuous reader
+    /// before its first arrival). The integrator lands a step on every arrival and expiry.
+    /// [`crate::Delayed::delay_secs`] gives the age `t − s` of the packet in use.
+    pub fn set_reader_link(&mut self, r: ReaderId, link: ReaderLink) -> Result<(), DdeError> {
+        let spec = self.readers.get(r.0).ok_or(DdeError::UnknownId {
+            what: "reader",
+            index: r.0,
+        })?;
+        let dim = self.channels[spec.channel].dim;
+        if link.zero_on_expiry.len() != dim {
+            return Err(DdeError::DimensionMismatch {
+                what: format!("zero_on_expiry of the link at {}", link.path),
+                expected: dim,
+                got: link.zero_on_expiry.len(),
+            });
+        }
+        // Built once here for its checks (the delay's bounds, packets in flight).
+        build_link(&link, &spec.delay)?;
+        self.readers[r.0].link = Some(link);
+        Ok(())
     }
 
     /// Declares which algebraic channels the value read by `r` enters directly (not through
@@ -461,4 +512,36 @@ impl Layout {
         }
         Ok(())
     }
+}
+
+/// The integrator's delay as a link sees it.
+#[derive(Debug)]
+struct LinkDelayOf(Delay);
+
+impl LinkDelay for LinkDelayOf {
+    fn delay_secs(&self, t_secs: f64) -> f64 {
+        self.0.delay_secs(t_secs)
+    }
+    fn min_delay_secs(&self) -> f64 {
+        self.0.min_delay_secs()
+    }
+    fn max_delay_secs(&self) -> f64 {
+        self.0.max_delay_secs()
+    }
+    fn max_rate(&self) -> f64 {
+        self.0.max_rate()
+    }
+    fn arrival_secs(&self, d_secs: f64) -> f64 {
+        self.0.arrival_secs(d_secs)
+    }
+}
+
+/// A fresh link of `spec` over `delay` (a new run starts from its seed).
+pub(crate) fn build_link(spec: &ReaderLink, delay: &Delay) -> Result<Link, DdeError> {
+    let delay = std::sync::Arc::new(LinkDelayOf(delay.clone()));
+    Link::new(&spec.path, &spec.config, delay, spec.seed).map_err(|e| DdeError::Link {
+        path: e.path().to_owned(),
+        value: e.value(),
+        reason: e.reason().to_owned(),
+    })
 }

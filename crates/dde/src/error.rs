@@ -68,6 +68,17 @@ pub enum DdeError {
     /// A clock was asked to hold a state channel (see [`crate::Layout::add_clock`]).
     #[error("channel '{0}' is a state channel: only algebraic channels can be held between ticks")]
     HeldStateChannel(String),
+    /// A packet link cannot be built over its reader's delay (see
+    /// [`crate::Layout::set_reader_link`]).
+    #[error("{path} = {value}: {reason}")]
+    Link {
+        /// The link field's path.
+        path: String,
+        /// The value, in words.
+        value: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// A channel of dimension zero was requested.
     #[error("channel '{0}' must have at least one component")]
     EmptyChannel(String),

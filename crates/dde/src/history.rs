@@ -84,6 +84,20 @@ pub(crate) struct HistoryStore {
     past_buf: RefCell<Vec<f64>>,
     /// Times closer than this are the same node.
     pub(crate) snap: f64,
+    /// The values in use of the readers behind packet links (written by the integrator at
+    /// events, copied by every gather).
+    pub(crate) latches: Vec<Latch>,
+}
+
+/// A link reader's value in use.
+#[derive(Debug, Default)]
+pub(crate) struct Latch {
+    pub(crate) reader: usize,
+    /// `false` before the first packet (the reader sees the channel's history).
+    pub(crate) latched: Cell<bool>,
+    /// The send time of the packet in use, s.
+    pub(crate) send_secs: Cell<f64>,
+    pub(crate) values: Vec<Cell<f64>>,
 }
 
 impl HistoryStore {

@@ -30,11 +30,13 @@ use std::cell::Cell;
 use std::ops::ControlFlow;
 
 use crate::breaks;
+use crate::channel::build_link;
 use crate::channel::{ClockId, History, Layout};
 use crate::delay::{DelayModel, SineArgs};
 use crate::error::{DdeError, Divergence};
-use crate::history::{HistoryStore, Side};
+use crate::history::{HistoryStore, Latch, Loc, Side};
 use crate::system::{DelayTerm, Delayed, Fault, Gather, Outputs, ReaderState, System};
+use netrobots_links::{EnergyHold, Hold, Link, Reading};
 
 /// Builds the read view from disjoint fields, so the stage buffers can be borrowed mutably.
 /// `$gather` holds the point's reads: the same gather serves only the same time, side and
@@ -172,6 +174,20 @@ impl Recording {
     }
 }
 
+/// A reader's packet link during a run.
+#[derive(Debug)]
+struct LinkRun {
+    reader: usize,
+    link: Link,
+    /// `hold = "energy"`: the receiver's tank.
+    tank: Option<EnergyHold>,
+    /// The packet latched last.
+    seq: Option<u64>,
+    zero: Vec<bool>,
+    /// History slot of the last latch's lookup.
+    cache: Cell<usize>,
+}
+
 /// A clock's next tick `t_k = offset + k period`.
 #[derive(Debug, Clone, Copy)]
 struct Tick {
@@ -293,6 +309,8 @@ pub struct Integrator {
     ticks: Vec<Tick>,
     arrivals: Vec<Arrival>,
     next_event: f64,
+    /// The packet links of the readers that have one (built at each reset from their seeds).
+    links: Vec<LinkRun>,
     snap: f64,
     steps: usize,
     recording: Recording,
@@ -419,6 +437,7 @@ impl Integrator {
             ticks: Vec::new(),
             arrivals: Vec::new(),
             next_event: f64::INFINITY,
+            links: Vec::new(),
             snap: 0.0,
             steps: 0,
             recording: Recording::default(),
@@ -596,8 +615,15 @@ impl Integrator {
         };
         // Breaks within `snap` of a regular node are landed at that node.
         self.next_break = 0;
-        let t_m = self.layout.max_delay_secs();
-        let extra = breaks::max_in_window(&self.breaks, t_m + dt) + self.events_in_window(t_m + dt);
+        let mut t_m = self.layout.max_delay_secs();
+        self.reset_links()?;
+        for l in &self.links {
+            // A packet is latched when it arrives: its send time is at most this far back.
+            t_m = t_m.max(l.link.max_latency_secs());
+        }
+        let extra = breaks::max_in_window(&self.breaks, t_m + dt)
+            + self.events_in_window(t_m + dt)
+            + self.link_events_in_window(t_m + dt);
         let cap = if self.layout.reader_count() == 0 {
             1
         } else {
@@ -884,6 +910,165 @@ impl Integrator {
         true
     }
 
+    /// Builds every reader's link afresh from its seed and clears the latched values.
+    fn reset_links(&mut self) -> Result<(), DdeError> {
+        self.links.clear();
+        self.store.latches.clear();
+        for (r, spec) in self.layout.readers.iter().enumerate() {
+            let Some(ls) = &spec.link else { continue };
+            let link = build_link(ls, &spec.delay)?;
+            let tank = (link.hold() == Hold::EnergyBounded)
+                .then(|| EnergyHold::new(ls.config.sample_period_secs()));
+            let dim = self.reader_state[r].dim;
+            self.links.push(LinkRun {
+                reader: r,
+                link,
+                tank,
+                seq: None,
+                zero: ls.zero_on_expiry.clone(),
+                cache: Cell::new(0),
+            });
+            self.store.latches.push(Latch {
+                reader: r,
+                latched: Cell::new(false),
+                send_secs: Cell::new(f64::NAN),
+                values: vec![Cell::new(0.0); dim],
+            });
+        }
+        Ok(())
+    }
+
+    /// An upper bound on the link events (arrivals, and with `hold = "zero"`/`"energy"` as many
+    /// expiries) in any window of length `w`: a trace's densest window of arrivals, or for the
+    /// models the packets sent in `w` widened by the spread of their latencies.
+    fn link_events_in_window(&self, w: f64) -> usize {
+        let mut n = 0usize;
+        for (l, spec) in self
+            .links
+            .iter()
+            .zip(self.layout.readers.iter().filter_map(|r| r.link.as_ref()))
+        {
+            let arrivals = match spec.config.trace() {
+                Some(trace) => {
+                    let mut a: Vec<f64> =
+                        trace.rows.iter().filter_map(|r| r.arrival_secs).collect();
+                    a.sort_by(f64::total_cmp);
+                    let (mut lo, mut best) = (0, 0);
+                    for hi in 0..a.len() {
+                        while a[hi] - a[lo] > w {
+                            lo += 1;
+                        }
+                        best = best.max(hi - lo + 1);
+                    }
+                    best
+                }
+                None => {
+                    let spread = l.link.max_latency_secs() - l.link.min_latency_secs();
+                    let per = ((w + spread) / spec.config.sample_period_secs()).ceil();
+                    per.min(1e7) as usize + 2
+                }
+            };
+            let expiries = if l.link.hold() == Hold::Last {
+                0
+            } else {
+                arrivals
+            };
+            n += arrivals + expiries;
+        }
+        n
+    }
+
+    /// The first instant in `(t, until]` at which some link's reading may change (an arrival,
+    /// an expiry, an energy tank running dry), or ∞. Events within `snap` of `t` were taken
+    /// at `t` (see [`Integrator::update_links`]).
+    fn next_link_event(&mut self, t: f64, until: f64) -> f64 {
+        let (t, until) = (t + self.snap, until + self.snap);
+        let mut next = f64::INFINITY;
+        for l in &mut self.links {
+            if let Some(e) = l.link.next_event_after(t, until) {
+                next = next.min(e);
+            }
+            if let Some(e) = l.tank.as_ref().and_then(EnergyHold::exhaustion_secs)
+                && e > t
+                && e <= until
+            {
+                next = next.min(e);
+            }
+        }
+        next
+    }
+
+    /// At an event `t`: each link's reading from `t` on (right limit); a packet not seen before
+    /// is latched from the sender's history at its send time. Events within `snap` after `t`
+    /// (an arrival one rounding away from the node it was landed on) count as at `t`.
+    #[inline(never)]
+    fn update_links(&mut self, t: f64) {
+        let t = t + self.snap;
+        for (l, latch) in self.links.iter_mut().zip(&self.store.latches) {
+            let (p, expired) = match l.link.read(t, netrobots_links::Side::Right) {
+                Reading::NothingYet => {
+                    latch.latched.set(false);
+                    continue;
+                }
+                Reading::Packet(p) => (p, false),
+                Reading::Expired(p) => (p, true),
+            };
+            if l.seq != Some(p.seq) {
+                let st = &self.reader_state[l.reader];
+                match self.store.locate(p.send_secs, Side::Right, &l.cache) {
+                    Loc::At { slot, theta, .. } => {
+                        self.store
+                            .values_into(slot, st.hist_offset, theta, &latch.values)
+                    }
+                    Loc::History { s } => {
+                        self.store
+                            .past_into(st.channel, st.offset, s, &latch.values)
+                    }
+                    Loc::Out { from, to } => {
+                        if self.fault.get().is_none() {
+                            self.fault.set(Some(Fault::OutOfRange {
+                                channel: st.channel,
+                                t: p.send_secs,
+                                from,
+                                to,
+                            }));
+                        }
+                    }
+                }
+                latch.send_secs.set(p.send_secs);
+                latch.latched.set(true);
+                l.seq = Some(p.seq);
+                if let Some(tank) = &mut l.tank {
+                    let power: f64 = latch
+                        .values
+                        .iter()
+                        .zip(&l.zero)
+                        .filter(|(_, z)| **z)
+                        .map(|(v, _)| 0.5 * v.get() * v.get())
+                        .sum();
+                    tank.take(t, p.seq, power);
+                }
+            }
+            let dry = l
+                .tank
+                .as_ref()
+                .is_some_and(|k| k.exhausted(t, netrobots_links::Side::Right));
+            if expired || dry {
+                for (v, _) in latch.values.iter().zip(&l.zero).filter(|(_, z)| **z) {
+                    v.set(0.0);
+                }
+            }
+        }
+    }
+
+    /// The packet counts of reader `r`'s link so far (`None`: it has no link).
+    pub fn link_counters(&self, r: crate::ReaderId) -> Option<netrobots_links::Counters> {
+        self.links
+            .iter()
+            .find(|l| l.reader == r.index())
+            .map(|l| l.link.counters())
+    }
+
     /// The clocks' first ticks and their first arrivals, at the start of a run.
     fn reset_events(&mut self) {
         self.ticks.clear();
@@ -1020,10 +1205,13 @@ impl Integrator {
         let ta = self.t;
         let t_reg = self.node_time(self.node + 1);
         // The next breaking point or clock event, whichever comes first.
-        let b = match self.breaks.get(self.next_break) {
+        let mut b = match self.breaks.get(self.next_break) {
             Some(&b) => b.min(self.next_event),
             None => self.next_event,
         };
+        if !self.links.is_empty() {
+            b = b.min(self.next_link_event(ta, t_reg));
+        }
         let (tb, regular, is_break) = if b < t_reg - self.snap {
             (b, false, true)
         } else if (b - t_reg).abs() <= self.snap {
@@ -1174,6 +1362,11 @@ impl Integrator {
         }
         if is_break {
             Self::stale(&self.g_aux);
+            // Arrivals first, then the clocks' samples (which read them).
+            if !self.links.is_empty() {
+                self.update_links(tb);
+                self.take_fault()?;
+            }
             if self.next_event <= tb + self.snap && self.fire_events(sys, tb).is_break() {
                 self.take_fault()?;
                 // The run ends at t_b: its node is recorded with the left limits.

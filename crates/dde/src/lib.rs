@@ -83,6 +83,16 @@
 //! (`tests/sampled.rs`: a zero-order-hold loop against its exact discretisation, a held
 //! channel through a time-varying delay integrated exactly).
 //!
+//! # Packet links
+//! A reader may have a packet link instead of a continuous delay line
+//! ([`Layout::set_reader_link`], the [`links`] crate): the sender's channel is sampled at the
+//! link's `k T_s`, packets arrive through the reader's delay plus jitter unless lost, and the
+//! reader sees the packet in use, latched from the sender's history at its send time. Every
+//! arrival and expiry is landed like a breaking point (an arrival at a clock's tick counts
+//! first: the tick's sample sees it), so a reading constant between events keeps RK4's order
+//! (`tests/links.rs`: a zero-order hold of the delayed samples and a replayed trace with
+//! losses, each integrated exactly; the link tends to the continuous channel as `T_s → 0`).
+//!
 //! # Modules
 //! - [`test_problems`]: problems with exact solutions, shared by tests and benchmarks.
 
@@ -96,9 +106,10 @@ mod system;
 mod table;
 pub mod test_problems;
 
-pub use channel::{ChannelId, ChannelKind, ClockId, History, Layout, PastFn, ReaderId};
+pub use channel::{ChannelId, ChannelKind, ClockId, History, Layout, PastFn, ReaderId, ReaderLink};
 pub use delay::{Delay, DelayModel, PiecewiseLinear};
 pub use error::{DdeError, Divergence};
 pub use integrator::{Integrator, Params, Recording, Status, StepOutcome};
+pub use netrobots_links as links;
 pub use system::{Delayed, Outputs, System};
 pub use table::Table;

@@ -292,8 +292,30 @@ impl Gather {
             delay.set((d, rate));
             any_out |= self.fill_one(st, t - d, side, store, slot);
         }
+        if !store.latches.is_empty() {
+            self.fill_links(t, store, state);
+        }
         self.any_out.set(any_out);
         self.ready.set(true);
+    }
+
+    /// The readers behind packet links: the latched packet's value and its age as the delay,
+    /// or before the first packet the channel's history (at `t − T(t)` while that is negative,
+    /// else just before `t = 0`).
+    #[inline(never)]
+    fn fill_links(&self, t: f64, store: &HistoryStore, state: &[ReaderState]) {
+        for l in &store.latches {
+            let st = &state[l.reader];
+            let out = &self.values[st.at..st.at + st.dim];
+            if l.latched.get() {
+                for (o, v) in out.iter().zip(&l.values) {
+                    o.set(v.get());
+                }
+                self.delays[l.reader].set((t - l.send_secs.get(), f64::NAN));
+            } else if t - self.delays[l.reader].get().0 >= 0.0 {
+                store.past_into(st.channel, st.offset, -0.0, out);
+            }
+        }
     }
 
     /// Writes a reader's values at its delayed time `s` (its lookup starting at `slot`); true

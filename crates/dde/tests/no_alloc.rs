@@ -4,10 +4,53 @@
 use std::alloc::{GlobalAlloc, Layout as AllocLayout, System as SysAlloc};
 use std::cell::Cell;
 
+use netrobots_dde::links::{Jitter, LinkSpec, Loss, Order};
 use netrobots_dde::test_problems::{
     DelayLine, HeldDelayLine, Manufactured, OscillatorChain, ScalarLag, SwitchOnLoop,
 };
-use netrobots_dde::{Delay, Integrator, Layout, Params, StepOutcome, System};
+use netrobots_dde::{
+    ChannelId, ChannelKind, Delay, Delayed, History, Integrator, Layout, Params, ReaderId,
+    ReaderLink, StepOutcome, System,
+};
+
+/// `y' = cos t`, `z' = y` read through a lossy, jittery packet link.
+struct Linked {
+    r: ReaderId,
+}
+
+impl System for Linked {
+    fn state_dim(&self) -> usize {
+        2
+    }
+    fn rhs(&mut self, t: f64, _x: &[f64], d: &Delayed<'_>, dxdt: &mut [f64]) {
+        dxdt[0] = t.cos();
+        dxdt[1] = d.read(self.r);
+    }
+}
+
+fn linked() -> (Layout, Linked, ChannelId) {
+    let mut layout = Layout::new();
+    let ch = layout.add_state_channel("y", 0, 1, History::Zero).unwrap();
+    let r = layout
+        .add_reader(ch, Delay::sinusoid(0.2, 0.05, 2.0, 0.0).unwrap())
+        .unwrap();
+    let spec = LinkSpec {
+        sample_period_secs: 0.02,
+        loss: Loss::Bernoulli { p: 0.2 },
+        jitter: Jitter::Uniform { max_secs: 0.03 },
+        order: Some(Order::Arrival),
+        ..LinkSpec::default()
+    };
+    let config = spec.validate("link", 0.01).unwrap().unwrap();
+    let link = ReaderLink {
+        config,
+        seed: 3,
+        path: "link".into(),
+        zero_on_expiry: vec![true],
+    };
+    layout.set_reader_link(r, link).unwrap();
+    (layout, Linked { r }, ch)
+}
 
 struct Counting;
 
@@ -105,7 +148,16 @@ fn steps_do_not_allocate() {
     let r = count_steps(p.layout(), &mut p, &[0.0], 5.0, 1);
     assert_eq!(r.1, 0, "HeldDelayLine allocated");
     // 500 grid steps, 385 ticks (every tenth on the grid), about as many arrivals.
-    assert!(r.0 > 500 + 340 + 340, "ticks and arrivals landed: {} steps", r.0);
+    assert!(
+        r.0 > 500 + 340 + 340,
+        "ticks and arrivals landed: {} steps",
+        r.0
+    );
+
+    let (layout, mut p, _) = linked();
+    let _ = ChannelKind::State;
+    let r = count_steps(layout, &mut p, &[0.0, 0.0], 5.0, 1);
+    assert_eq!(r.1, 0, "a packet link allocated");
 
     for delay in [None, Some(0.5)] {
         let mut p = OscillatorChain::new(10, delay).unwrap();

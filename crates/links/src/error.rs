@@ -55,6 +55,13 @@ impl LinkError {
         }
     }
 
+    /// The rule the value breaks.
+    pub fn reason(&self) -> &str {
+        match self {
+            Self::Invalid { reason, .. } | Self::Trace { reason, .. } => reason,
+        }
+    }
+
     /// The offending value as given (for a trace row, prefixed by `file:line: `).
     pub fn value(&self) -> String {
         match self {

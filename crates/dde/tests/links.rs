@@ -1,0 +1,198 @@
+//! Packet links on readers (`Layout::set_reader_link`, issue 19): the reader sees the value of
+//! the packet in use, latched from the sender's history at its send time; the integrator lands
+//! a step on every arrival and expiry, so a piecewise-constant reading is integrated exactly.
+//! Truth: a sender `y = sin t` (exact state of `y' = cos t`), a receiver `z' = read(y)` (and a
+//! second component for the hold rules), with packet times known independently: from the
+//! constant delay (`a_k = k T_s + T`), or from a replayed trace (lost packets named in it).
+
+use netrobots_dde::links::{Hold, LinkSpec, Loss, TraceSource};
+use netrobots_dde::{
+    ChannelId, ChannelKind, Delay, Delayed, History, Integrator, Layout, Outputs, Params, ReaderId,
+    ReaderLink, Status, System,
+};
+
+/// `y' = cos t` (y = sin t), channel `[y, y]`; `z_i' = read(y)_i`. State `[y, z0, z1]`.
+struct Receiver {
+    ch: ChannelId,
+    r: ReaderId,
+}
+
+impl System for Receiver {
+    fn state_dim(&self) -> usize {
+        3
+    }
+    fn rhs(&mut self, t: f64, _x: &[f64], d: &Delayed<'_>, dxdt: &mut [f64]) {
+        let mut v = [0.0; 2];
+        d.read_into(self.r, &mut v);
+        dxdt[0] = t.cos();
+        dxdt[1] = v[0];
+        dxdt[2] = v[1];
+    }
+    fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+        out.set(self.ch, &[x[0], x[0]]);
+    }
+}
+
+fn run(spec: LinkSpec, delay: f64, dt: f64, t_end: f64) -> (Integrator, Receiver) {
+    let mut layout = Layout::new();
+    let ch = layout
+        .add_channel("y", 2, ChannelKind::State, History::Zero)
+        .unwrap();
+    let r = layout
+        .add_reader(ch, Delay::constant(delay).unwrap())
+        .unwrap();
+    let path = "edges.\"0->1\".link";
+    let config = spec.validate(path, dt).unwrap().expect("a packet link");
+    let seed = config.seed_for(0, "0->1");
+    layout
+        .set_reader_link(
+            r,
+            ReaderLink {
+                config,
+                seed,
+                path: path.into(),
+                zero_on_expiry: vec![true, false],
+            },
+        )
+        .unwrap();
+    let mut sys = Receiver { ch, r };
+    let params = Params {
+        dt_secs: dt,
+        ..Params::default()
+    };
+    let mut integ = Integrator::new(layout, params).unwrap();
+    assert_eq!(
+        integ.run(&mut sys, &[0.0, 0.0, 0.0], t_end).unwrap(),
+        Status::Finished
+    );
+    (integ, sys)
+}
+
+/// `∫_0^t` of the reading that packets `(send, arrival)` (sorted by arrival, none reordered)
+/// give: `sin(s_k)` from `a_k` until the next arrival, and, with `expire = Some(T_s)`, zero
+/// from `a_k + T_s` on until then.
+fn exact(packets: &[(f64, f64)], t: f64, expire: Option<f64>) -> f64 {
+    let mut z = 0.0;
+    for (k, &(s, a)) in packets.iter().enumerate() {
+        if a >= t {
+            break;
+        }
+        let mut end = packets.get(k + 1).map_or(t, |p| p.1).min(t);
+        if let Some(ts) = expire {
+            end = end.min(a + ts);
+        }
+        z += s.sin() * (end - a).max(0.0);
+    }
+    z
+}
+
+#[test]
+fn a_sampled_link_without_loss_is_a_zero_order_hold_of_the_delayed_samples() {
+    let (ts, delay) = (0.01, 0.1);
+    let spec = LinkSpec {
+        sample_period_secs: ts,
+        ..LinkSpec::default()
+    };
+    let (integ, _) = run(spec, delay, 1e-3, 2.0);
+    let packets: Vec<(f64, f64)> = (0..200)
+        .map(|k| (k as f64 * ts, k as f64 * ts + delay))
+        .collect();
+    let rec = integ.recording();
+    let worst = (0..rec.len())
+        .map(|i| (rec.state(i)[1] - exact(&packets, rec.times_secs()[i], None)).abs())
+        .fold(0.0, f64::max);
+    // The latched value is the sender's RK4 solution at s_k (error ~1e-13): nothing else.
+    assert!(worst < 1e-11, "{worst:e}");
+}
+
+#[test]
+fn as_the_sample_period_shrinks_the_link_tends_to_the_continuous_channel() {
+    // Continuous: z(t) = ∫_T^t sin(σ − T) dσ = 1 − cos(t − T). ZOH of period T_s lags by
+    // T_s/2 on average: the error is O(T_s).
+    let (delay, t) = (0.1, 2.0);
+    let mut errs = Vec::new();
+    for ts in [0.04, 0.02, 0.01] {
+        let spec = LinkSpec {
+            sample_period_secs: ts,
+            ..LinkSpec::default()
+        };
+        let (integ, _) = run(spec, delay, 1e-3, t);
+        let z = integ.state()[1];
+        errs.push((z - (1.0 - (t - delay).cos())).abs());
+    }
+    for w in errs.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!((1.8..2.2).contains(&ratio), "first order in T_s: {errs:?}");
+    }
+}
+
+fn trace_spec(rows: &str, hold: Hold, ts: f64) -> LinkSpec {
+    LinkSpec {
+        sample_period_secs: ts,
+        hold: Some(hold),
+        trace: Some(TraceSource::Inline {
+            label: "test.csv".into(),
+            text: rows.into(),
+        }),
+        ..LinkSpec::default()
+    }
+}
+
+const TRACE: &str = "0,0.00,0.10\n1,0.02,0.13\n2,0.04,\n3,0.06,\n4,0.08,0.19\n5,0.10,0.21\n";
+
+#[test]
+fn a_replayed_trace_with_losses_is_integrated_exactly_under_both_holds() {
+    let packets = [(0.0, 0.10), (0.02, 0.13), (0.08, 0.19), (0.10, 0.21)];
+    // hold = "last": the packet sent at 0.02 stays in use through the two losses.
+    let (integ, _) = run(trace_spec(TRACE, Hold::Last, 0.02), 0.1, 1e-3, 0.3);
+    let got = integ.state();
+    assert!(
+        (got[1] - exact(&packets, 0.3, None)).abs() < 1e-12,
+        "{got:?}"
+    );
+    assert!((got[2] - got[1]).abs() < 1e-15, "both components held");
+    // hold = "zero": component 0 (a wave, a torque) reads zero T_s after each arrival;
+    // component 1 (a position in the same packet) keeps the value.
+    let (integ, sys) = run(trace_spec(TRACE, Hold::Zero, 0.02), 0.1, 1e-3, 0.3);
+    let got = integ.state();
+    // (The link holds for T_s (1 + 1e-9), so a regular stream's next packet comes first.)
+    let want0 = exact(&packets, 0.3, Some(0.02 * (1.0 + 1e-9)));
+    assert!((got[1] - want0).abs() < 1e-12, "{} vs {want0}", got[1]);
+    assert!((got[2] - exact(&packets, 0.3, None)).abs() < 1e-12);
+    let c = integ.link_counters(sys.r).unwrap();
+    assert_eq!((c.sent, c.lost, c.delivered), (6, 2, 4));
+}
+
+#[test]
+fn the_energy_hold_without_loss_is_the_zero_order_hold() {
+    // Each packet's tank runs dry exactly when the next one arrives (hold.rs).
+    let (ts, delay) = (0.01, 0.1);
+    let last = LinkSpec {
+        sample_period_secs: ts,
+        ..LinkSpec::default()
+    };
+    let energy = LinkSpec {
+        hold: Some(Hold::EnergyBounded),
+        ..last.clone()
+    };
+    let (a, _) = run(last, delay, 1e-3, 1.0);
+    let (b, _) = run(energy, delay, 1e-3, 1.0);
+    assert!((a.state()[1] - b.state()[1]).abs() < 1e-12);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_packets_and_another_seed_others() {
+    let lossy = |seed: Option<u64>| LinkSpec {
+        sample_period_secs: 0.01,
+        loss: Loss::Bernoulli { p: 0.3 },
+        seed,
+        ..LinkSpec::default()
+    };
+    let (a, sys) = run(lossy(Some(7)), 0.1, 1e-3, 2.0);
+    let (b, _) = run(lossy(Some(7)), 0.1, 1e-3, 2.0);
+    let (c, _) = run(lossy(Some(8)), 0.1, 1e-3, 2.0);
+    assert_eq!(a.state()[1].to_bits(), b.state()[1].to_bits());
+    assert_ne!(a.state()[1].to_bits(), c.state()[1].to_bits());
+    let k = a.link_counters(sys.r).unwrap();
+    assert!(k.lost > 30 && k.lost < 90, "{k:?}");
+}
