@@ -12,6 +12,7 @@
 //!   tables) and [`spec::read_doc`], which reads a format struct naming the path of any error.
 //! - [`check`], [`model`], [`delay`]: field checks, each error a [`SimError`] naming the user's
 //!   field path; [`delay::channel_delay`] is the one rule for a channel's delay.
+//! - [`link`]: a channel's `link` table (packet links, issue 19) → the reader's link.
 //! - [`law`]: controllers run from outside the engine at sample instants (a Python object).
 //! - [`Run`], [`Status`], [`Signal`]: what every run returns; [`Experiment`] and [`drive`]: the
 //!   one driver loop (chunking, Ctrl-C, sweep cancellation, divergence) of every chapter.
@@ -22,6 +23,7 @@ pub mod document;
 pub mod drive;
 pub mod error;
 pub mod law;
+pub mod link;
 pub mod model;
 pub mod run;
 pub mod spec;

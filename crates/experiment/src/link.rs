@@ -1,0 +1,290 @@
+//! The `link` table of a channel (issue 19), as every chapter reads it: [`LinkTable`] (serde,
+//! unknown fields refused, its errors naming the path like any other table) → [`reader_link`]
+//! (checked once, by `netrobots_links::LinkSpec::validate`, naming the user's path:
+//! `edges."1->2".link.loss.p`) → the [`ReaderLink`] the chapter puts on the channel's reader,
+//! seeded from the scenario's top-level `seed` and the channel's name.
+//!
+//! ```toml
+//! link = { sample_period = 1e-3, loss = { kind = "bernoulli", p = 0.05 },
+//!          jitter = { kind = "uniform", max = 0.01 }, order = "latest", hold = "last" }
+//! link = { kind = "trace", file = "measured.csv" }   # replay a per-packet trace
+//! ```
+//!
+//! Fields and units: docs/scenario.md ("Packet links"); the model of each: the
+//! `netrobots_links` crate.
+
+use netrobots_dde::ReaderLink;
+use netrobots_dde::links::{Hold, Jitter, LinkSpec, Loss, Order, TraceSource};
+use serde::Deserialize;
+
+use crate::error::SimError;
+
+/// A channel's `link` table as written. Every field optional; absent (or `sample_period = 0`
+/// without a trace) is the continuous channel.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkTable {
+    /// `"packets"` (default: the models below) or `"trace"` (replay `file`).
+    #[serde(default)]
+    pub kind: LinkKind,
+    /// A trace file (CSV: sequence, send time, arrival time or empty when lost), with
+    /// `kind = "trace"`; a relative path is taken from the working directory (the Python
+    /// reader of a TOML file makes it relative to the file).
+    pub file: Option<String>,
+    /// s: the sender samples at `offset + k sample_period`; 0 = continuous.
+    #[serde(default)]
+    pub sample_period: f64,
+    /// s, default 0.
+    #[serde(default)]
+    pub offset: f64,
+    /// `{ kind = "bernoulli", p }` or `{ kind = "gilbert_elliott", p_good_bad, p_bad_good,
+    /// loss_good, loss_bad }`.
+    pub loss: Option<LossTable>,
+    /// `{ kind = "uniform", max }`, `{ kind = "exponential", mean, max }` or `{ kind =
+    /// "table", samples }` (s).
+    pub jitter: Option<JitterTable>,
+    /// `"latest"` (default) or `"arrival"`.
+    pub order: Option<OrderWord>,
+    /// `"last"` (default), `"zero"` or `"energy"`.
+    pub hold: Option<HoldWord>,
+    /// packets/s; absent = unlimited.
+    pub bandwidth: Option<f64>,
+    /// packets waiting for the link, with `bandwidth`; default 0.
+    pub queue: Option<usize>,
+    /// The link's own seed; absent = derived from the scenario's `seed` and the channel name.
+    pub seed: Option<u64>,
+}
+
+/// `link.kind`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinkKind {
+    /// The statistical models.
+    #[default]
+    Packets,
+    /// Replay `file`.
+    Trace,
+}
+
+/// `link.loss`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LossTable {
+    /// No loss.
+    None,
+    /// Independent losses.
+    Bernoulli {
+        /// In `[0, 1]`.
+        p: f64,
+    },
+    /// Bursts (two-state Markov chain).
+    GilbertElliott {
+        /// P(good → bad) per packet.
+        p_good_bad: f64,
+        /// P(bad → good) per packet.
+        p_bad_good: f64,
+        /// Loss probability when good.
+        loss_good: f64,
+        /// Loss probability when bad.
+        loss_bad: f64,
+    },
+}
+
+/// `link.jitter` (s).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum JitterTable {
+    /// None.
+    None,
+    /// Uniform on `[0, max)`.
+    Uniform {
+        /// s.
+        max: f64,
+    },
+    /// Exponential of mean `mean`, truncated at `max`.
+    Exponential {
+        /// s.
+        mean: f64,
+        /// s.
+        max: f64,
+    },
+    /// One of `samples`, equally likely.
+    Table {
+        /// s.
+        samples: Vec<f64>,
+    },
+}
+
+/// `link.order`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OrderWord {
+    /// The newest by sequence number.
+    Latest,
+    /// The last to arrive.
+    Arrival,
+}
+
+/// `link.hold`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HoldWord {
+    /// Zero-order hold.
+    Last,
+    /// One sample period, then zero (waves, torques).
+    Zero,
+    /// Energy-bounded reconstruction.
+    Energy,
+}
+
+impl LinkTable {
+    /// As the links crate's spec (nothing checked yet); `path` names the `file` field.
+    fn spec(&self, path: &str) -> Result<LinkSpec, SimError> {
+        let trace = match (self.kind, &self.file) {
+            (LinkKind::Trace, Some(f)) => Some(TraceSource::File(f.into())),
+            (LinkKind::Trace, None) => {
+                return Err(SimError::invalid(
+                    format!("{path}.file"),
+                    "missing",
+                    "kind = \"trace\" replays a file: give file = \"trace.csv\"",
+                ));
+            }
+            (LinkKind::Packets, Some(f)) => {
+                return Err(SimError::invalid(
+                    format!("{path}.file"),
+                    f,
+                    "a trace file is replayed with kind = \"trace\"",
+                ));
+            }
+            (LinkKind::Packets, None) => None,
+        };
+        Ok(LinkSpec {
+            sample_period_secs: self.sample_period,
+            offset_secs: self.offset,
+            loss: match &self.loss {
+                None | Some(LossTable::None) => Loss::None,
+                Some(LossTable::Bernoulli { p }) => Loss::Bernoulli { p: *p },
+                Some(LossTable::GilbertElliott {
+                    p_good_bad,
+                    p_bad_good,
+                    loss_good,
+                    loss_bad,
+                }) => Loss::GilbertElliott {
+                    p_good_bad: *p_good_bad,
+                    p_bad_good: *p_bad_good,
+                    loss_good: *loss_good,
+                    loss_bad: *loss_bad,
+                },
+            },
+            jitter: match &self.jitter {
+                None | Some(JitterTable::None) => Jitter::None,
+                Some(JitterTable::Uniform { max }) => Jitter::Uniform { max_secs: *max },
+                Some(JitterTable::Exponential { mean, max }) => Jitter::Exponential {
+                    mean_secs: *mean,
+                    max_secs: *max,
+                },
+                Some(JitterTable::Table { samples }) => Jitter::Table {
+                    samples_secs: samples.clone(),
+                },
+            },
+            order: self.order.map(|o| match o {
+                OrderWord::Latest => Order::Latest,
+                OrderWord::Arrival => Order::Arrival,
+            }),
+            hold: self.hold.map(|h| match h {
+                HoldWord::Last => Hold::Last,
+                HoldWord::Zero => Hold::Zero,
+                HoldWord::Energy => Hold::EnergyBounded,
+            }),
+            bandwidth_pkts_per_sec: self.bandwidth,
+            queue_pkts: self.queue,
+            seed: self.seed,
+            trace,
+        })
+    }
+}
+
+/// The reader link of a channel's `link` table at `path` (`None`: the continuous channel):
+/// every field checked once, naming `path.<field>`; the seed is the table's own or derived
+/// from the scenario's `seed` and `channel` (the same packets on any thread count);
+/// `zero_on_expiry` says which of the channel's components read zero once a packet has
+/// expired (waves, torques) rather than keep its value (positions).
+pub fn reader_link(
+    path: &str,
+    table: &LinkTable,
+    dt: f64,
+    scenario_seed: u64,
+    channel: &str,
+    zero_on_expiry: Vec<bool>,
+) -> Result<Option<ReaderLink>, SimError> {
+    let spec = table.spec(path)?;
+    let config = spec
+        .validate(path, dt)
+        .map_err(|e| SimError::invalid(e.path(), e.value(), e.reason()))?;
+    Ok(config.map(|config| ReaderLink {
+        seed: config.seed_for(scenario_seed, channel),
+        config,
+        path: path.to_owned(),
+        zero_on_expiry,
+    }))
+}
+
+/// Puts `link` on reader `r` of `layout`, mapping the link's own checks against the reader's
+/// delay (its bounds, the packets in flight) to errors naming its path.
+pub fn attach(
+    layout: &mut netrobots_dde::Layout,
+    r: netrobots_dde::ReaderId,
+    link: ReaderLink,
+) -> Result<(), SimError> {
+    let path = link.path.clone();
+    layout.set_reader_link(r, link).map_err(|e| match e {
+        netrobots_dde::DdeError::Link {
+            path,
+            value,
+            reason,
+        } => SimError::invalid(path, value, reason),
+        other => SimError::invalid(path, "link", other.to_string()),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(v: serde_json::Value) -> LinkTable {
+        serde_json::from_value(v).unwrap()
+    }
+
+    #[test]
+    fn an_absent_or_continuous_table_is_no_link() {
+        let l = reader_link("e.link", &LinkTable::default(), 1e-3, 0, "c", vec![true]).unwrap();
+        assert!(l.is_none());
+    }
+
+    #[test]
+    fn every_error_names_the_field() {
+        let t = table(serde_json::json!({"sample_period": 1e-3, "loss": {"kind": "bernoulli", "p": 1.5}}));
+        let e = reader_link("edges.\"1->2\".link", &t, 1e-3, 0, "c", vec![true]).unwrap_err();
+        assert_eq!(e.path(), "edges.\"1->2\".link.loss.p");
+        let t = table(serde_json::json!({"kind": "trace"}));
+        let e = reader_link("x.link", &t, 1e-3, 0, "c", vec![true]).unwrap_err();
+        assert_eq!(e.path(), "x.link.file");
+        let t = table(serde_json::json!({"sample_period": 1e-4}));
+        let e = reader_link("x.link", &t, 1e-3, 0, "c", vec![true]).unwrap_err();
+        assert_eq!(e.path(), "x.link.sample_period");
+        assert!(serde_json::from_value::<LinkTable>(serde_json::json!({"loss": {"kind": "bernoulli", "q": 1}})).is_err());
+    }
+
+    #[test]
+    fn the_seed_is_derived_per_channel_unless_given() {
+        let t = table(serde_json::json!({"sample_period": 1e-3}));
+        let a = reader_link("p", &t, 1e-3, 5, "1->2", vec![true]).unwrap().unwrap();
+        let b = reader_link("p", &t, 1e-3, 5, "2->1", vec![true]).unwrap().unwrap();
+        let c = reader_link("p", &t, 1e-3, 6, "1->2", vec![true]).unwrap().unwrap();
+        assert_ne!(a.seed, b.seed);
+        assert_ne!(a.seed, c.seed);
+        let t = table(serde_json::json!({"sample_period": 1e-3, "seed": 99}));
+        let d = reader_link("p", &t, 1e-3, 5, "1->2", vec![true]).unwrap().unwrap();
+        assert_eq!(d.seed, t.seed.unwrap());
+    }
+}
