@@ -15,13 +15,13 @@
 
 use netrobots_dde::ReaderLink;
 use netrobots_dde::links::{Hold, Jitter, LinkSpec, Loss, Order, TraceSource};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
 
 /// A channel's `link` table as written. Every field optional; absent (or `sample_period = 0`
 /// without a trace) is the continuous channel.
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LinkTable {
     /// `"packets"` (default: the models below) or `"trace"` (replay `file`).
@@ -30,6 +30,7 @@ pub struct LinkTable {
     /// A trace file (CSV: sequence, send time, arrival time or empty when lost), with
     /// `kind = "trace"`; a relative path is taken from the working directory (the Python
     /// reader of a TOML file makes it relative to the file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file: Option<String>,
     /// s: the sender samples at `offset + k sample_period`; 0 = continuous.
     #[serde(default)]
@@ -39,24 +40,31 @@ pub struct LinkTable {
     pub offset: f64,
     /// `{ kind = "bernoulli", p }` or `{ kind = "gilbert_elliott", p_good_bad, p_bad_good,
     /// loss_good, loss_bad }`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loss: Option<LossTable>,
     /// `{ kind = "uniform", max }`, `{ kind = "exponential", mean, max }` or `{ kind =
     /// "table", samples }` (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub jitter: Option<JitterTable>,
     /// `"latest"` (default) or `"arrival"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub order: Option<OrderWord>,
     /// `"last"` (default), `"zero"` or `"energy"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hold: Option<HoldWord>,
     /// packets/s; absent = unlimited.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bandwidth: Option<f64>,
     /// packets waiting for the link, with `bandwidth`; default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub queue: Option<usize>,
     /// The link's own seed; absent = derived from the scenario's `seed` and the channel name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
 }
 
 /// `link.kind`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LinkKind {
     /// The statistical models.
@@ -67,7 +75,7 @@ pub enum LinkKind {
 }
 
 /// `link.loss`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum LossTable {
     /// No loss.
@@ -91,7 +99,7 @@ pub enum LossTable {
 }
 
 /// `link.jitter` (s).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum JitterTable {
     /// None.
@@ -116,7 +124,7 @@ pub enum JitterTable {
 }
 
 /// `link.order`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum OrderWord {
     /// The newest by sequence number.
@@ -126,7 +134,7 @@ pub enum OrderWord {
 }
 
 /// `link.hold`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HoldWord {
     /// Zero-order hold.
@@ -229,6 +237,29 @@ pub fn reader_link(
     }))
 }
 
+/// Checks `link` against the delay it will run over (the delay's bounds, the packets that can
+/// be in flight), naming the link's path: what [`attach`] would refuse, found at validation.
+pub fn check_over(link: &ReaderLink, delay: &netrobots_dde::Delay) -> Result<(), SimError> {
+    let mut layout = netrobots_dde::Layout::new();
+    let dim = link.zero_on_expiry.len().max(1);
+    let ch = layout
+        .add_channel(
+            "link check",
+            dim,
+            netrobots_dde::ChannelKind::Algebraic,
+            netrobots_dde::History::Zero,
+        )
+        .expect("a fresh layout takes a channel");
+    let r = layout
+        .add_reader(ch, delay.clone())
+        .map_err(|e| SimError::invalid(&link.path, "delay", e.to_string()))?;
+    let link = ReaderLink {
+        zero_on_expiry: vec![true; dim],
+        ..link.clone()
+    };
+    attach(&mut layout, r, link)
+}
+
 /// Puts `link` on reader `r` of `layout`, mapping the link's own checks against the reader's
 /// delay (its bounds, the packets in flight) to errors naming its path.
 pub fn attach(
@@ -263,7 +294,9 @@ mod tests {
 
     #[test]
     fn every_error_names_the_field() {
-        let t = table(serde_json::json!({"sample_period": 1e-3, "loss": {"kind": "bernoulli", "p": 1.5}}));
+        let t = table(
+            serde_json::json!({"sample_period": 1e-3, "loss": {"kind": "bernoulli", "p": 1.5}}),
+        );
         let e = reader_link("edges.\"1->2\".link", &t, 1e-3, 0, "c", vec![true]).unwrap_err();
         assert_eq!(e.path(), "edges.\"1->2\".link.loss.p");
         let t = table(serde_json::json!({"kind": "trace"}));
@@ -272,19 +305,32 @@ mod tests {
         let t = table(serde_json::json!({"sample_period": 1e-4}));
         let e = reader_link("x.link", &t, 1e-3, 0, "c", vec![true]).unwrap_err();
         assert_eq!(e.path(), "x.link.sample_period");
-        assert!(serde_json::from_value::<LinkTable>(serde_json::json!({"loss": {"kind": "bernoulli", "q": 1}})).is_err());
+        assert!(
+            serde_json::from_value::<LinkTable>(
+                serde_json::json!({"loss": {"kind": "bernoulli", "q": 1}})
+            )
+            .is_err()
+        );
     }
 
     #[test]
     fn the_seed_is_derived_per_channel_unless_given() {
         let t = table(serde_json::json!({"sample_period": 1e-3}));
-        let a = reader_link("p", &t, 1e-3, 5, "1->2", vec![true]).unwrap().unwrap();
-        let b = reader_link("p", &t, 1e-3, 5, "2->1", vec![true]).unwrap().unwrap();
-        let c = reader_link("p", &t, 1e-3, 6, "1->2", vec![true]).unwrap().unwrap();
+        let a = reader_link("p", &t, 1e-3, 5, "1->2", vec![true])
+            .unwrap()
+            .unwrap();
+        let b = reader_link("p", &t, 1e-3, 5, "2->1", vec![true])
+            .unwrap()
+            .unwrap();
+        let c = reader_link("p", &t, 1e-3, 6, "1->2", vec![true])
+            .unwrap()
+            .unwrap();
         assert_ne!(a.seed, b.seed);
         assert_ne!(a.seed, c.seed);
         let t = table(serde_json::json!({"sample_period": 1e-3, "seed": 99}));
-        let d = reader_link("p", &t, 1e-3, 5, "1->2", vec![true]).unwrap().unwrap();
+        let d = reader_link("p", &t, 1e-3, 5, "1->2", vec![true])
+            .unwrap()
+            .unwrap();
         assert_eq!(d.seed, t.seed.unwrap());
     }
 }

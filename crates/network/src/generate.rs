@@ -57,6 +57,7 @@ fn default_edge() -> EdgeSpec {
         weight: 1.0,
         d: 1.0,
         delay: DelaySpec::default(),
+        link: None,
     }
 }
 

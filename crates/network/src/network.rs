@@ -45,13 +45,14 @@ use rayon::prelude::*;
 
 use nalgebra::DMatrix;
 use netrobots_dde::{
-    ChannelId, ChannelKind, Delayed, History, Layout, Outputs, PastFn, ReaderId, System,
+    ChannelId, ChannelKind, Delayed, History, Layout, Outputs, PastFn, ReaderId, ReaderLink, System,
 };
 use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt_of, sum};
 use netrobots_dynamics::planar::PlanarPoint;
 use netrobots_dynamics::robot::rate_by_differences;
 use netrobots_dynamics::trig::NearAngle;
 use netrobots_dynamics::{MatMut, PlanarArm, Robot, Workspace};
+use netrobots_experiment::link::attach;
 use netrobots_experiment::model::ArmModel;
 
 use crate::scenario::{ControllerKind, HistorySpec, Law};
@@ -1053,6 +1054,8 @@ pub struct Network {
     parallel: bool,
     /// Channel names in creation order (index = channel index).
     pub(crate) channel_names: Vec<String>,
+    /// The edges with a packet link and the reader of their exchanged signal.
+    pub(crate) linked: Vec<(String, ReaderId)>,
 }
 
 impl Network {
@@ -1197,6 +1200,7 @@ impl Network {
         let storage_ch = layout.add_channel("V", 1, ChannelKind::State, History::InitialState)?;
         channel_names.push("V".to_owned());
         // Inputs (edges into each agent).
+        let mut linked = Vec::new();
         for e in &plan.edges {
             if plan.law == Law::None {
                 break;
@@ -1229,6 +1233,25 @@ impl Network {
                         }
                         None => None,
                     };
+                    // A packet link carries the exchanged signal (zero after an expiry: it
+                    // enters the coupling torque) and, for (2.30), the sender's q in the same
+                    // packets (one seed: the same schedule; held, a position). The storage's
+                    // running integral stays on the continuous delay (a measurement).
+                    if let Some(l) = &e.link {
+                        let sig = ReaderLink {
+                            zero_on_expiry: vec![true; sender.k],
+                            ..l.clone()
+                        };
+                        attach(&mut layout, sr, sig)?;
+                        if let Some(qr) = qr {
+                            let q = ReaderLink {
+                                zero_on_expiry: vec![false; sender.n],
+                                ..l.clone()
+                            };
+                            attach(&mut layout, qr, q)?;
+                        }
+                        linked.push((e.key.clone(), sr));
+                    }
                     (Some(sr), Some(ir), qr)
                 }
                 None => (None, None, None),
@@ -1280,6 +1303,7 @@ impl Network {
             x0: x0.clone(),
             parallel: nr >= PARALLEL_FROM && rayon::current_num_threads() > 1,
             channel_names,
+            linked,
         };
         // |y_i(0)|² for the history correction of the delay integrals.
         net.tb.at(&net.traj, 0.0);

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::generate::NetworkSpec;
 use netrobots_experiment::SimError;
+use netrobots_experiment::link::LinkTable;
 pub use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
 use netrobots_experiment::spec::{brief, one, read_doc};
 
@@ -66,6 +67,10 @@ pub struct Scenario {
     /// The robots, agent `i + 1` at index `i`. Required unless `network` generates them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub robots: Vec<RobotSpec>,
+    /// The seed of every random thing in the run (the packet links' losses and jitter: each
+    /// link's own seed derives from it and its channel's name). Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub seed: u64,
     /// Directed edges keyed `"j->i"` (agents numbered from 1): agent i receives agent j's output.
     #[serde(default)]
     pub edges: BTreeMap<String, EdgeSpec>,
@@ -313,6 +318,10 @@ pub struct EdgeSpec {
     /// The link's delay. Default none.
     #[serde(default)]
     pub delay: DelaySpec,
+    /// A packet link on the edge (issue 19; docs/scenario.md "Packet links"): the receiver
+    /// sees the sender's output as packets sampled, lost, jittered, queued. Needs a delay.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<LinkTable>,
 }
 
 impl Scenario {
@@ -335,4 +344,8 @@ impl Scenario {
     pub fn to_value(&self) -> serde_json::Value {
         serde_json::to_value(self).expect("a scenario always serializes")
     }
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }

@@ -199,8 +199,17 @@ impl Stepper for NetworkRun<'_> {
                 "robot {i}'s Jacobian was nearly singular (det(JJᵀ)/(tr(JJᵀ)/m)^m = {c:.2e} at t = {ts:.6} s): the task controller is ill-conditioned there"
             ));
         }
-        let metrics = metrics(plan, &t, &outputs, &storage);
+        let mut metrics = metrics(plan, &t, &outputs, &storage);
         let signal_name = plan.robots.first().map_or("s", |r| signal_name(r.kind));
+        let mut info = serde_json::json!({ "signal_name": signal_name });
+        if !net.linked.is_empty() {
+            let counts: Vec<_> = net
+                .linked
+                .iter()
+                .filter_map(|(key, r)| Some((key.as_str(), self.integ.link_counters(*r)?)))
+                .collect();
+            link_metrics(&counts, &mut metrics, &mut info);
+        }
         Ok(Run {
             kind: Kind::Network,
             t_secs: t,
@@ -211,7 +220,7 @@ impl Stepper for NetworkRun<'_> {
             metrics,
             warnings,
             steps,
-            info: serde_json::json!({ "signal_name": signal_name }),
+            info,
         })
     }
 }
@@ -361,4 +370,39 @@ fn metrics(
         netrobots_experiment::check::max_rise(storage),
     );
     m
+}
+
+/// The packet counts of a run's links: their totals as metrics (`packets_sent`, `_lost`,
+/// `_delivered`, `_reordered`, `_dropped`, `packet_loss_rate`) and per channel in
+/// `info["links"]`.
+pub(crate) fn link_metrics(
+    counts: &[(&str, netrobots_dde::links::Counters)],
+    metrics: &mut std::collections::BTreeMap<String, f64>,
+    info: &mut serde_json::Value,
+) {
+    let mut total = [0u64; 5];
+    let mut per = serde_json::Map::new();
+    for (key, c) in counts {
+        let v = [c.sent, c.lost, c.delivered, c.reordered, c.dropped];
+        for (t, x) in total.iter_mut().zip(v) {
+            *t += x;
+        }
+        per.insert(
+            (*key).to_owned(),
+            serde_json::json!({"sent": c.sent, "lost": c.lost, "delivered": c.delivered,
+                               "reordered": c.reordered, "dropped": c.dropped}),
+        );
+    }
+    for (name, x) in ["sent", "lost", "delivered", "reordered", "dropped"]
+        .iter()
+        .zip(total)
+    {
+        metrics.insert(format!("packets_{name}"), x as f64);
+    }
+    let sent = total[0].max(1) as f64;
+    metrics.insert(
+        "packet_loss_rate".into(),
+        (total[1] + total[4]) as f64 / sent,
+    );
+    info["links"] = serde_json::Value::Object(per);
 }

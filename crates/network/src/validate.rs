@@ -5,12 +5,13 @@
 
 use std::sync::Arc;
 
-use netrobots_dde::{Delay, DelayModel};
+use netrobots_dde::{Delay, DelayModel, ReaderLink};
 use netrobots_experiment::check::{
     careless_warnings, finite, finite_vec, gain, non_negative, positive, recording_size, time_span,
     torque_table,
 };
 use netrobots_experiment::delay::channel_delay;
+use netrobots_experiment::link::{check_over, reader_link};
 use netrobots_experiment::model::{ArmModel, build_arm_model_at};
 
 use crate::generate::{self, NetworkSpec};
@@ -160,6 +161,8 @@ pub struct EdgePlan {
     pub d: f64,
     /// `None`: no delay (read the sender's current value).
     pub delay: Option<Delay>,
+    /// A packet link on the delayed channel (its seed derived from the scenario's and `key`).
+    pub link: Option<ReaderLink>,
 }
 
 /// A validated scenario, ready to be built into a delay system. Valid by construction: built
@@ -402,7 +405,7 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
                 .iter()
                 .map(|d| ("network.edge.delay".to_owned(), d.max_delay_secs()))
                 .collect();
-            let (robots, edges) = generated(net, count, &template, &edge)?;
+            let (robots, edges) = generated(net, count, &template, &edge, sc.seed)?;
             (robots, trajectory, edges, delays)
         }
         None => {
@@ -909,7 +912,7 @@ fn check_edge(
 ) -> Result<EdgePlan, SimError> {
     let (from, to) = parse_edge_key(key, sc.robots.len())?;
     let fields = check_edge_fields(&format!("edges.{key}"), e, sc, warnings)?;
-    Ok(fields.between(key.to_owned(), from, to))
+    Ok(fields.between(key.to_owned(), from, to, sc.seed))
 }
 
 /// An edge's checked fields, before it is placed between two agents.
@@ -918,12 +921,23 @@ struct EdgeFields {
     weight: f64,
     d: f64,
     delay: Option<Delay>,
+    link: Option<ReaderLink>,
 }
 
 impl EdgeFields {
-    /// The edge `from → to` (0-based) named `key`.
-    fn between(self, key: String, from: usize, to: usize) -> EdgePlan {
-        let Self { weight, d, delay } = self;
+    /// The edge `from → to` (0-based) named `key`; its link's seed from the scenario's `seed`
+    /// and the key (unless the link gives its own).
+    fn between(self, key: String, from: usize, to: usize, seed: u64) -> EdgePlan {
+        let Self {
+            weight,
+            d,
+            delay,
+            link,
+        } = self;
+        let link = link.map(|l| ReaderLink {
+            seed: l.config.seed_for(seed, &key),
+            ..l
+        });
         EdgePlan {
             key,
             from,
@@ -931,6 +945,7 @@ impl EdgeFields {
             weight,
             d,
             delay,
+            link,
         }
     }
 }
@@ -981,7 +996,33 @@ fn check_edge_fields(
             "(3.22) needs d_ji > 0",
         ));
     }
-    Ok(EdgeFields { weight, d, delay })
+    let link = match (&e.link, &delay) {
+        (None, _) => None,
+        (Some(_), None) => {
+            return Err(SimError::invalid(
+                format!("{ep}.link"),
+                "a link table",
+                "a packet link needs the edge's delay (a packet sent at s arrives at the a with \
+                 a − T(a) = s): give the edge a delay",
+            ));
+        }
+        (Some(t), Some(dl)) => {
+            // The seed is set when the edge's key is known (`between`); the components' hold
+            // rule when its signal's dimension is (every component of s_j / r_j reads zero
+            // after an expiry: they enter the coupling torque).
+            let l = reader_link(&format!("{ep}.link"), t, sc.dt, 0, "", vec![true])?;
+            if let Some(l) = &l {
+                check_over(l, dl)?;
+            }
+            l
+        }
+    };
+    Ok(EdgeFields {
+        weight,
+        d,
+        delay,
+        link,
+    })
 }
 
 /// Refuses a delay history larger than [`MAX_HISTORY_FLOATS`] before anything is allocated,
@@ -1037,6 +1078,7 @@ fn generated(
     edge_count: usize,
     template: &RobotPlan,
     edge: &EdgeFields,
+    seed: u64,
 ) -> Result<(Vec<RobotPlan>, Vec<EdgePlan>), SimError> {
     let robots = generate::initial_angles(net, &template.q0)?
         .into_iter()
@@ -1047,7 +1089,10 @@ fn generated(
         .collect();
     let edges = generate::edges(net, edge_count)
         .into_iter()
-        .map(|(from, to)| edge.clone().between(generate::edge_key(from, to), from, to))
+        .map(|(from, to)| {
+            let key = generate::edge_key(from, to);
+            edge.clone().between(key, from, to, seed)
+        })
         .collect();
     Ok((robots, edges))
 }
