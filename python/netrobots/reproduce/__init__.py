@@ -25,6 +25,7 @@ The package, one concern per module:
 - :mod:`~netrobots.reproduce.claims` — each preset's claim and its check;
 - :mod:`~netrobots.reproduce.maps` — the stability maps (sweeps and bounds);
 - :mod:`~netrobots.reproduce.beyond` — the section beyond the dissertation (its claims and maps);
+- :mod:`~netrobots.reproduce.packets` — the claims of the presets over packet links (issue 19);
 - :mod:`~netrobots.reproduce.pool` — the job list, the process pool, failures captured as rows;
 - :mod:`~netrobots.reproduce.report` — ``report.md``, ``index.html``, ``summary.json``;
 - here: :func:`reproduce`, the selection ``only``, and the command line (``_cli_add`` /
@@ -43,12 +44,13 @@ from pathlib import Path
 from typing import Any
 
 from netrobots.errors import InvalidInput
-from netrobots.reproduce import beyond, pool, report
+from netrobots.reproduce import beyond, packets, pool, report
 from netrobots.reproduce.claims import CLAIMS, Claim, Context
 from netrobots.reproduce.maps import MAPS, MapSpec
 
 # One registry of claims: the beyond section's join the dissertation's (the pool reads this dict).
 CLAIMS.update(beyond.CLAIMS)
+CLAIMS.update(packets.CLAIMS)
 
 __all__ = ["CLAIMS", "MAPS", "Claim", "MapSpec", "reproduce"]
 
