@@ -13,6 +13,7 @@ from typing import Any, NoReturn
 
 import netrobots
 from netrobots.errors import InvalidInput, NetRobotsError
+from netrobots.network_ns3 import _cli_add as _ns3_cli_add, _cli_run as _ns3_cli_run
 from netrobots.reproduce import _cli_add as _reproduce_cli_add, _cli_run as _reproduce_cli_run
 from netrobots.sweep import _cli_add as _sweep_cli_add, _cli_run as _sweep_cli_run
 
@@ -266,6 +267,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                      help="with --animate: simulated seconds per second of video (default 1, real time)")
     _sweep_cli_add(sub)
     _reproduce_cli_add(sub)
+    _ns3_cli_add(sub)  # netrobots network ns3 ...
     args = parser.parse_args(argv)
     try:
         if args.command == "info":
@@ -278,6 +280,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command == "sweep":
             return _sweep_cli_run(args)
+        if args.command == "network":
+            return _ns3_cli_run(args)
         if args.command == "reproduce":
             from netrobots.sweep import check_workers
 
