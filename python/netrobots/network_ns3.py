@@ -316,6 +316,7 @@ def generate(scenario: Any, topology: str, out: str | os.PathLike[str], *, stati
     record = {
         "topology": topology, "seed": seed, "stations": stations, "options": options,
         "ns3": " ".join(_find_ns3()[0]),
+        "network": [line[2:] for line in done.stdout.splitlines() if line.startswith("# ")],
         "channels": [asdict(c) for c in chans],
         "stats": {c.name: trace_stats(paths[c.path]) for c in chans},
     }

@@ -629,6 +629,25 @@ main(int argc, char* argv[])
     Simulator::Stop(Seconds(g_warmup + end + drain));
     Simulator::Run();
 
+    if (topology == "wifi")
+    {
+        // after Run: the PHY's operating channel is set when the simulation starts
+        Ptr<Node> node = g_channels[0].tx->GetNode();
+        Ptr<WifiNetDevice> dev;
+        for (uint32_t i = 0; i < node->GetNDevices() && !dev; ++i)
+        {
+            dev = DynamicCast<WifiNetDevice>(node->GetDevice(i));
+        }
+        if (dev)
+        {
+            Ptr<WifiPhy> phy = dev->GetPhy();
+            std::cout << "# wifi: 802.11" << standard << ", channel "
+                      << unsigned(phy->GetChannelNumber()) << ", " << phy->GetFrequency() << " MHz, "
+                      << phy->GetChannelWidth() << " MHz wide, " << wifiMode << ", "
+                      << (wifiRate.empty() ? "IdealWifiManager" : wifiRate) << "\n";
+        }
+    }
+
     std::cout << "channel,sent,delivered,lost,mean_latency_s,max_latency_s\n";
     for (const auto& c : g_channels)
     {
