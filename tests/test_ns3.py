@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 
 import netrobots
-from netrobots import network_ns3 as ns3
+import netrobots.network_ns3 as ns3
 from netrobots.errors import InvalidInput, NetRobotsError
 
 
