@@ -48,6 +48,7 @@
 
 pub mod generate;
 pub mod graph;
+pub mod leader;
 pub mod network;
 pub mod normalize;
 pub mod scenario;

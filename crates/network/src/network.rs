@@ -403,6 +403,8 @@ pub(crate) struct Agent {
     qdd: Vec<f64>,
     /// Worst conditioning of J Jᵀ seen (see `task_kinematics`) and when.
     pub(crate) min_cond: (f64, f64),
+    /// Its own reference in place of `q_d` (a `[reference]` table, [`crate::leader`]).
+    pub(crate) lead: Option<Box<crate::leader::Lead>>,
 }
 
 impl Agent {
@@ -455,7 +457,10 @@ impl Agent {
                 None => self.model.prepare(q, qd, &mut self.ws),
             }
         }
-        let (y, yd, ydd) = (&traj.y[..n], &traj.yd[..n], &traj.ydd[..n]);
+        let (y, yd, ydd) = match &self.lead {
+            Some(l) => (&l.y[..n], &l.yd[..n], &l.ydd[..n]),
+            None => (&traj.y[..n], &traj.yd[..n], &traj.ydd[..n]),
+        };
         let (v, a, s) = (&mut self.v[..n], &mut self.a[..n], &mut self.s[..n]);
         let (lambda, sig) = (&self.lambda[..n], &mut sig[..n]);
         for i in 0..n {
@@ -858,8 +863,9 @@ impl Agent {
         }
         match self.kind {
             ControllerKind::Joint => {
+                let y = self.lead.as_ref().map_or(&traj.y[..], |l| &l.y[..]);
                 for i in 0..n {
-                    let qt = q[i] - traj.y[i];
+                    let qt = q[i] - y[i];
                     // ERRATA 13: the factor 2 of (2.15).
                     v += 2.0 * qt * self.lambda[i] * self.k_t[i] * qt;
                 }
@@ -1051,6 +1057,8 @@ pub struct Network {
     pub(crate) x0: Vec<f64>,
     /// Whether the robots run on all threads ([`PARALLEL_FROM`]).
     parallel: bool,
+    /// Whether some robot tracks its own reference ([`crate::leader`]).
+    leads: bool,
     /// Channel names in creation order (index = channel index).
     pub(crate) channel_names: Vec<String>,
 }
@@ -1064,6 +1072,12 @@ impl Network {
         let mut delayed_sender = vec![false; nr];
         for e in plan.edges.iter().filter(|e| e.delay.is_some()) {
             delayed_sender[e.from] = true;
+        }
+        // A robot with its own reference records its `s` from its channel (crate::leader).
+        if let Some(lp) = &plan.leader {
+            for (i, d) in delayed_sender.iter_mut().enumerate() {
+                *d |= lp.own_reference(i);
+            }
         }
         let mut agents = Vec::with_capacity(nr);
         let mut channel_names = Vec::new();
@@ -1192,7 +1206,19 @@ impl Network {
                 tau_tot: vec![0.0; n],
                 qdd: vec![0.0; n],
                 min_cond: (1.0, 0.0),
+                lead: None,
             });
+        }
+        if let Some(lp) = &plan.leader {
+            crate::leader::attach(
+                lp,
+                &plan.edges,
+                plan.law.weighted(),
+                plan.history,
+                &mut agents,
+                &mut layout,
+                &mut channel_names,
+            )?;
         }
         let storage_ch = layout.add_channel("V", 1, ChannelKind::State, History::InitialState)?;
         channel_names.push("V".to_owned());
@@ -1279,10 +1305,14 @@ impl Network {
             history: plan.history,
             x0: x0.clone(),
             parallel: nr >= PARALLEL_FROM && rayon::current_num_threads() > 1,
+            leads: plan.leader.is_some(),
             channel_names,
         };
         // |y_i(0)|² for the history correction of the delay integrals.
         net.tb.at(&net.traj, 0.0);
+        if net.leads {
+            crate::leader::start(&mut net.agents, &net.traj, net.history, &x0);
+        }
         for i in 0..net.agents.len() {
             let o = net.sig_off[i];
             let k = net.agents[i].k;
@@ -1324,6 +1354,12 @@ impl Network {
             .filter(|(_, a)| a.kind == ControllerKind::Task && a.min_cond.0 < threshold)
             .map(|(i, a)| (i, a.min_cond.0, a.min_cond.1))
             .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// The channel of agent `i`'s exchanged output, if it has one (a delayed sender, or a robot
+    /// with its own reference).
+    pub fn signal_channel(&self, i: usize) -> Option<ChannelId> {
+        self.agents[i].sig_ch
     }
 
     /// Control torque `u` of agent `i` at the last right-hand-side evaluation.
@@ -1368,6 +1404,9 @@ impl System for Network {
     }
 
     fn rhs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]) {
+        if self.leads {
+            crate::leader::update(&mut self.agents, &self.traj, t, delayed);
+        }
         self.phase1(t, x, Need::Rhs);
         let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
         if !self.parallel {
@@ -1398,6 +1437,9 @@ impl System for Network {
         } else {
             Need::Output
         };
+        if self.leads {
+            crate::leader::update(&mut self.agents, &self.traj, t, delayed);
+        }
         self.phase1(t, x, need);
         self.write_outputs(t, x, delayed, out);
     }

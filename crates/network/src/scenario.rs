@@ -73,6 +73,26 @@ pub struct Scenario {
     /// and `edges`: see [`crate::generate`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub network: Option<NetworkSpec>,
+    /// Only some robots receive the desired trajectory (issue 17, Chapter 6.1): see
+    /// [`crate::leader`]. Absent: every robot knows `q_d(t)` undelayed (the dissertation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceSpec>,
+}
+
+/// The `[reference]` table: the desired trajectory as a node of the graph with (delayed)
+/// edges to the informed robots only ([`crate::leader`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// The agents (numbered from 1, as in the edge keys `"j->i"`) that receive `q_d`; at least
+    /// one, each once.
+    pub informed: Vec<usize>,
+    /// The delay of the reference's signal to every informed robot. Default none.
+    #[serde(default)]
+    pub delay: DelaySpec,
+    /// Per informed robot (one per entry of `informed`), instead of `delay`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delays: Option<Vec<DelaySpec>>,
 }
 
 /// Coupling law of the network.

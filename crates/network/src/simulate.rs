@@ -53,6 +53,9 @@ pub struct NetworkRun<'a> {
     taus: Vec<Vec<f64>>,
     /// Where the storage channel sits in a recorded sample's channel values.
     storage_offset: usize,
+    /// Per robot with its own reference ([`crate::leader`]), where its exchanged output sits
+    /// in a recorded sample's channel values (its `s` needs the delayed reads of the run).
+    own_sig_offset: Vec<Option<usize>>,
 }
 
 impl<'a> NetworkRun<'a> {
@@ -62,6 +65,14 @@ impl<'a> NetworkRun<'a> {
         let storage_offset = layout
             .channel_offset(net.storage_channel())
             .expect("storage channel exists");
+        let own_sig_offset = (0..plan.robots.len())
+            .map(|i| match &plan.leader {
+                Some(lp) if lp.own_reference(i) => {
+                    net.signal_channel(i).and_then(|c| layout.channel_offset(c))
+                }
+                _ => None,
+            })
+            .collect();
         let params = Params {
             dt_secs: sc.dt,
             record_every: sc.record_every as usize,
@@ -90,6 +101,7 @@ impl<'a> NetworkRun<'a> {
             integ,
             taus,
             storage_offset,
+            own_sig_offset,
         };
         if run.integ.recording().len() == 1 {
             run.capture();
@@ -164,7 +176,11 @@ impl Stepper for NetworkRun<'_> {
                     Some(o) => theta_hat.extend_from_slice(&xs[o..o + p]),
                     None => theta_hat.extend_from_slice(&rp.theta0),
                 }
-                net.signal_at(i, t[s], xs, &mut signal[s * k..(s + 1) * k]);
+                let out = &mut signal[s * k..(s + 1) * k];
+                match self.own_sig_offset[i] {
+                    Some(o) => out.copy_from_slice(&rec.channel_values(s)[o..o + k]),
+                    None => net.signal_at(i, t[s], xs, out),
+                }
             }
             outputs.push(match plan.space {
                 Space::Joint => (q.clone(), n),
@@ -191,7 +207,10 @@ impl Stepper for NetworkRun<'_> {
                 "robot {i}'s Jacobian was nearly singular (det(JJᵀ)/(tr(JJᵀ)/m)^m = {c:.2e} at t = {ts:.6} s): the task controller is ill-conditioned there"
             ));
         }
-        let metrics = metrics(plan, &t, &outputs, &storage);
+        let mut metrics = metrics(plan, &t, &outputs, &storage);
+        if let Some(lp) = &plan.leader {
+            crate::leader::group_metrics(plan, lp, &t, &outputs, &mut metrics);
+        }
         let signal_name = plan.robots.first().map_or("s", |r| signal_name(r.kind));
         Ok(Run {
             kind: Kind::Network,

@@ -15,6 +15,7 @@ use netrobots_experiment::model::{ArmModel, build_arm_model_at};
 
 use crate::generate::{self, NetworkSpec};
 use crate::graph::{Edge, Graph, GraphError};
+use crate::leader::LeaderPlan;
 use crate::scenario::{
     ControllerKind, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space, Subtask, Weights,
 };
@@ -186,6 +187,9 @@ pub struct Plan {
     pub(crate) history: HistorySpec,
     /// Warnings (assumptions bypassed, a step that is likely too long, …).
     pub(crate) warnings: Vec<String>,
+    /// Who receives the reference (a `[reference]` table, [`crate::leader`]; `None`: everyone,
+    /// undelayed).
+    pub(crate) leader: Option<LeaderPlan>,
 }
 
 impl Plan {
@@ -224,6 +228,10 @@ impl Plan {
     /// Validation warnings.
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+    /// Who receives the reference (`None`: every robot, undelayed).
+    pub fn leader(&self) -> Option<&LeaderPlan> {
+        self.leader.as_ref()
     }
 
     /// Gives robot `robot` (0-based) the sub-task velocity `gain · ψ(q)` of (3.17) computed
@@ -519,6 +527,7 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
                 .push("the robots' K_s differ: the theorems assume one synchronizing gain".into());
         }
     }
+    let leader = crate::leader::check(sc, &robots, &edges, law)?;
     let any_delay = edges.iter().any(|e| e.delay.is_some());
     match law {
         Law::L2_14 | Law::L2_33 if any_delay => warnings.push(format!(
@@ -571,6 +580,7 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
         gamma,
         history: sc.history,
         warnings,
+        leader,
     };
     stiffness_warning(&mut plan, sc.dt);
     Ok(plan)
