@@ -21,6 +21,7 @@ from mkdocs.structure.files import File, Files
 # preset -> the plot_result files shown in the chapter pages
 FIGURES: dict[str, tuple[str, ...]] = {
     "ch2.planar5_sync_delay": ("sync.png", "tracking.png"),
+    "beyond.leader_subset_1": ("tracking.png",),
     "ch3.planar4_tv": ("paths.png", "sync.png"),
     "ch4.teleop_obstacle": ("paths.png", "errors.png"),
     "ch5.position_feedback": ("configuration.png", "storage.png"),

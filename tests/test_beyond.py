@@ -18,7 +18,8 @@ import netrobots
 from netrobots import reproduce as rp
 from netrobots.reproduce import beyond
 
-BEYOND_PRESETS = ["beyond.position_feedback_tracking", "beyond.scattering_tracking", "beyond.teleop_tv_delay"]
+BEYOND_PRESETS = ["beyond.leader_subset_1", "beyond.leader_subset_2", "beyond.leader_subset_5",
+                  "beyond.position_feedback_tracking", "beyond.scattering_tracking", "beyond.teleop_tv_delay"]
 
 
 def _moving_reference_built() -> bool:
@@ -35,7 +36,7 @@ needs_rebuild = pytest.mark.skipif(not _moving_reference_built(),
 
 def test_only_selects_exactly_the_beyond_section() -> None:
     presets, maps = rp._select("beyond.*,map.beyond_*")
-    assert presets == BEYOND_PRESETS and maps == ["map.beyond_tracking", "map.beyond_teleop_tv"]
+    assert presets == BEYOND_PRESETS and maps == ["map.beyond_tracking", "map.beyond_teleop_tv", "map.beyond_leader"]
     assert set(presets) <= set(rp.CLAIMS) and all(beyond.is_beyond(n) for n in presets + maps)
     # a bare run: every preset, the dissertation's four maps
     assert rp._select(None)[1] == list(rp.MAPS) and not any(beyond.is_beyond(n) for n in rp.MAPS)

@@ -50,6 +50,9 @@ def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | 
     error = unit("X" if signal_name == "r" else "q")
     out = {f"{what}_{w}": error for what in ("tracking_error", "sync_error")
            for w in ("final", "peak", "peak_after_transient")}  # fmt: skip
+    # a [reference] table (crates/network/src/leader.rs): the tracking error of each group
+    out |= {f"tracking_error_{g}_{w}": error for g in ("informed", "uninformed")
+            for w in ("final", "peak_after_transient")}  # fmt: skip
     return out | {"time_to_converge": "s", "storage_max_increase": unit("storage")}
 
 

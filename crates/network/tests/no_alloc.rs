@@ -107,3 +107,23 @@ fn task_network_with_subtasks_and_time_varying_delays() {
     v["robots"][3]["controller"]["subtask"] = json!({"kind": "manipulability", "gain": 2.0});
     assert!(count(&v).0 > 400);
 }
+
+#[test]
+fn robots_with_their_own_reference() {
+    // crates/network/src/leader.rs: agent 1 informed through a time-varying delay, agents 2 and
+    // 3 following their neighbours' delayed positions.
+    let mut v = common::joint_net(3, "2.36", true, 0.6, 1e-3);
+    for (k, t) in [
+        ("1->2", 0.05),
+        ("2->1", 0.1),
+        ("2->3", 0.07),
+        ("3->2", 0.2),
+        ("3->1", 0.03),
+        ("1->3", 0.11),
+    ] {
+        v["edges"][k]["delay"] = json!({"kind": "constant", "value": t});
+    }
+    v["reference"] = json!({"informed": [1], "delay":
+        {"kind": "sinusoid", "mean": 0.1, "amplitude": 0.05, "omega": 2.0}});
+    assert!(count(&v).0 > 500);
+}

@@ -16,6 +16,14 @@ claimed to cover the run.
 - ``map.beyond_tracking``: delay (``T_M`` of (5.40) scaled) × the reference's frequency on
   ``beyond.position_feedback_tracking``, coloured by the late tracking error, with Corollary 5.1's
   set-point condition overlaid.
+- ``beyond.leader_subset_1``, ``_2``, ``_5`` (Section 6.1: "only a subset of the robots ... can
+  receive the desired trajectory ... subjected to time delays"): Fig 2.13's network with a
+  ``[reference]`` table (crates/network/src/leader.rs): each robot's lag behind ``q_d`` against the
+  lag its path's delays predict, the tracking and sync errors, the storage with ``q̃`` against each
+  robot's own reference.
+- ``map.beyond_leader``: the number of informed robots × their delay from the reference on
+  ``beyond.leader_subset_1``, coloured by the tracking and sync errors and the lag prediction's
+  residual.
 - ``map.beyond_teleop_tv``: the delays' amplitude × their rate (max dT/dt) on
   ``beyond.teleop_tv_delay``, coloured by the tracking error, the force-reflection error and
   max V/V(0), with Theorem 4.2's constant-delay condition at the mean delay overlaid.
@@ -132,6 +140,103 @@ def _teleop_tv(res: Any, ctx: Context) -> tuple[str, bool]:
     ])
 
 
+# --- only some robots know the trajectory (Section 6.1) ----------------------------------------
+
+
+def _q_d(sc: Any, t: np.ndarray) -> np.ndarray:
+    """The scenario's joint trajectory ``offset + Σ a sin(ω t + φ)`` at the times ``t``, one row each."""
+    traj = sc.to_dict(filled=True)["trajectory"]
+    out = np.tile(np.asarray(traj["offset"], float), (len(t), 1))
+    for term in traj.get("terms", []):
+        a, w, ph = (np.asarray(term[k], float) for k in ("amplitude", "omega", "phase"))
+        out += a * np.sin(np.outer(t, w) + ph)
+    return out
+
+
+def _constant(delay: Any) -> float:
+    """A constant delay's value (0 for ``{kind = "none"}``), s."""
+    kind = delay.get("kind", "none") if delay else "none"
+    if kind == "none":
+        return 0.0
+    if kind != "constant":
+        raise ValueError(f"the lag prediction needs constant delays, not {kind!r}")
+    return float(delay["value"])
+
+
+def path_lags(sc: Any) -> list[float] | None:
+    """Each robot's predicted lag behind q_d (crates/network/src/leader.rs): T_i0 for an informed
+    robot, L_j + T_ji for an uninformed one with a single in-neighbour j; None when some uninformed
+    robot averages several neighbours (no pure lag) or a delay is not constant."""
+    d = sc.to_dict(filled=True)
+    ref = d["reference"]
+    n = len(d["robots"])
+    delays = ref.get("delays") or [ref.get("delay")] * len(ref["informed"])
+    lag = {a - 1: _constant(dl) for a, dl in zip(ref["informed"], delays)}
+    into: dict[int, list[tuple[int, float]]] = {}
+    for key, e in d.get("edges", {}).items():
+        j, i = (int(x) - 1 for x in key.split("->"))
+        into.setdefault(i, []).append((j, _constant(e.get("delay"))))
+    for _ in range(n):  # along the chains, one hop per pass
+        for i in range(n):
+            if i not in lag and len(into.get(i, [])) == 1 and into[i][0][0] in lag:
+                j, t = into[i][0]
+                lag[i] = lag[j] + t
+    return [lag[i] for i in range(n)] if len(lag) == n else None
+
+
+def _lag_residuals(res: Any, lags: Sequence[float], start: float) -> list[tuple[float, float]]:
+    """Per robot over t ≥ ``start``: (max |q_i(t) − q_d(t − L_i)|, max |q_d(t) − q_d(t − L_i)|), rad:
+    the residual of the lag prediction and the size of the lag itself."""
+    w = res.window(start)
+    t = np.asarray(res.t)[w]
+    q_d = _q_d(res.scenario, t)
+    out = []
+    for i, lag in enumerate(lags):
+        late = _q_d(res.scenario, t - lag)
+        out.append((float(np.max(np.linalg.norm(res.signal("q", robot=i)[w] - late, axis=1))),
+                    float(np.max(np.linalg.norm(q_d - late, axis=1)))))
+    return out
+
+
+def _lag_residual(res: Any, lags: Sequence[float], start: float) -> float:
+    """max over robots and t ≥ ``start`` of |q_i(t) − q_d(t − L_i)|, rad."""
+    return max(r for r, _ in _lag_residuals(res, lags, start))
+
+
+_LAG_SHARE = 0.15
+"""The claim: each robot's residual is below this share of its own lag (measured at most 11 %)."""
+
+
+def _leader_subset(res: Any, ctx: Context) -> tuple[str, bool]:
+    """Each robot settles onto q_d delayed by its path's total delay from the reference (the limit
+    leader.rs derives: s_i → 0 against each robot's own reference): over t ≥ transient
+    |q_i(t) − q_d(t − L_i)| is below 15 % of the lag's own size |q_d(t) − q_d(t − L_i)|; the tracking
+    error vs q_d(t) of the informed and the uninformed robots and the sync error reported; the storage
+    (Theorem 2.6's functional, q̃ against each robot's own reference) nonincreasing (the derivation's,
+    constant delays)."""
+    m = res.metrics
+    lags = path_lags(res.scenario)
+    start = float(res.scenario.get("transient"))
+    v = res.signal("storage")
+    parts = [_finished(res)]
+    if lags is not None:
+        per = _lag_residuals(res, lags, start)
+        share = max(r / s for r, s in per)
+        parts.append((f"lags behind q_d predicted from the paths L = [{', '.join(f'{x:g}' for x in lags)}] s: over "
+                      f"t ≥ {start:g} s |q_i(t) − q_d(t − L_i)| = [{', '.join(f'{r:.1e}' for r, _ in per)}] rad against "
+                      f"the lags |q_d(t) − q_d(t − L_i)| = [{', '.join(f'{s:.3f}' for _, s in per)}] rad: at most "
+                      f"{share:.0%} (< {_LAG_SHARE:.0%})", share < _LAG_SHARE))
+    parts += [
+        (f"|q_i − q_d(t)| over t ≥ {start:g} s: informed max {m['tracking_error_informed_peak_after_transient']:.3f} rad, "
+         f"uninformed max {m['tracking_error_uninformed_peak_after_transient']:.3f} rad; sync error max "
+         f"{m['sync_error_peak_after_transient']:.3f} rad (measured)", bool(np.isfinite(m["tracking_error_peak_after_transient"]))),
+        (f"storage {res.storage_name} (q̃ against each robot's own reference; leader.rs's derivation for constant "
+         f"delays, no published theorem) max rise {m['storage_max_increase']:.1e} of V(0) = {v[0]:.3g}",
+         m["storage_max_increase"] <= 1e-9 * float(v[0])),
+    ]
+    return _verdict(parts)
+
+
 CLAIMS: dict[str, Claim] = {
     "beyond.scattering_tracking": Claim(
         "beyond the dissertation (the text's Section 6.3: only set-point control): scattering (Fig 5.4) tracks a "
@@ -144,6 +249,11 @@ CLAIMS: dict[str, Claim] = {
         "beyond the dissertation (the text's Section 6.2): Fig 4.3a's teleoperation under sinusoidal delays keeps "
         "e_i, ė_i → 0 and V ≤ V(0); Theorem 4.2's constant-delay condition checked at the mean delay — measured, no "
         "theorem claimed", _teleop_tv),
+    **{f"beyond.leader_subset_{k}": Claim(
+        f"beyond the dissertation (the text's Section 6.1: only a subset receives q_d, with delays): Fig 2.13's network "
+        f"with {k} informed robot{'s' if k > 1 else ''}; every robot settles onto q_d lagged by its path's delays and the "
+        "storage stays nonincreasing (leader.rs's derivation) — measured, no theorem claimed", _leader_subset)
+       for k in (1, 2, 5)},
 }
 """Preset name → its claim (merged into :data:`netrobots.reproduce.CLAIMS`)."""
 
@@ -195,6 +305,49 @@ def _teleop_table() -> Any:
             row["force_reflection_error"] = _force_reflection_error(res, half) if ok else np.nan
             rows.append(row)
     return _frame(rows, {"amplitude": "s", "max dT/dt": "", "tracking_error": "m", "force_reflection_error": "N"})
+
+
+# map.beyond_leader: the number of informed robots (agents in this order) × their delay from the
+# reference (s; 0: none), on beyond.leader_subset_1
+_INFORMED_ORDER = [1, 4, 2, 5, 3]
+_N_INFORMED = [1, 2, 3, 4, 5]
+_T_REF = [0.0, 0.1, 0.2, 0.4, 0.8]
+_MAPL_T = 80.0
+
+
+def _leader_table() -> Any:
+    """``beyond.leader_subset_1`` over (number informed, their delay): one run per point, with the
+    residual of the path-lag prediction where it applies."""
+    import netrobots
+
+    base = netrobots.preset("beyond.leader_subset_1").update(
+        {"t_final": _MAPL_T, "transient": 0.75 * _MAPL_T, "record_every": 100})
+    rows = []
+    for k in _N_INFORMED:
+        for t_ref in _T_REF:
+            delay = {"kind": "constant", "value": float(t_ref)} if t_ref > 0 else {"kind": "none"}
+            sc = base.update({"reference.informed": _INFORMED_ORDER[:k], "reference.delay": delay})
+            res = netrobots.simulate(sc)
+            row = {"informed": int(k), "T_ref": float(t_ref)} | _row(res)
+            lags = path_lags(sc)
+            ok = res.status == "finished" and lags is not None
+            row["lag_residual"] = _lag_residual(res, lags, 0.75 * _MAPL_T) if ok and lags is not None else np.nan
+            rows.append(row)
+    return _frame(rows, {"informed": "", "T_ref": "s", "tracking_error_peak_after_transient": "rad",
+                         "sync_error_peak_after_transient": "rad", "lag_residual": "rad"})
+
+
+def _leader_summary(df: Any) -> str:
+    fin = df["status"] == "finished"
+    by = df.pivot_table(index="informed", columns="T_ref", values="tracking_error_peak_after_transient")
+    sync = df.pivot_table(index="informed", columns="T_ref", values="sync_error_peak_after_transient")
+    t0, t1 = by.columns.min(), by.columns.max()
+    return (f"{int(fin.sum())}/{len(df)} runs finished; max_i |q_i − q_d(t)| over the last quarter (rad) at T_ref = {t0:g} s "
+            "for " + ", ".join(f"{k} informed {by.loc[k, t0]:.3f}" for k in by.index)
+            + f"; at T_ref = {t1:g} s " + ", ".join(f"{by.loc[k, t1]:.3f}" for k in by.index)
+            + f"; sync error at T_ref = {t0:g} s " + ", ".join(f"{sync.loc[k, t0]:.3f}" for k in sync.index)
+            + f"; path-lag prediction residual max {np.nanmax(df['lag_residual']):.1e} rad; storage max rise "
+            f"{df['storage_max_increase'].max():.1e}")
 
 
 def _row(res: Any) -> dict[str, Any]:
@@ -250,5 +403,17 @@ MAPS: dict[str, MapSpec] = {
         _teleop_table,
         lambda a, r: np.broadcast_to(st.theorem_4_2(0.8, 12.0, 8.0, 0.7), np.broadcast(np.asarray(a), np.asarray(r)).shape),
         panels=("tracking_error", "force_reflection_error", "storage_max_over_initial"), summary=_teleop_summary),
+    "map.beyond_leader": MapSpec(
+        "Beyond (Section 6.1): only some robots know q_d, over (number informed, their delay): beyond.leader_subset_1",
+        "leader.rs's derivation (constant delays): s_i → 0, q_i → its own reference at every point; no published theorem",
+        "informed", "T_ref",
+        f"beyond.leader_subset_1 (ch2.planar5_sync_delay's network and gains, law 2.36), t_final = {_MAPL_T:g} s; the first "
+        f"k of the agents {_INFORMED_ORDER} informed, k ∈ {_N_INFORMED}, through a constant delay T_ref ∈ {_T_REF} s "
+        "(0: none). Coloured by the peak over the last quarter of max_i |q_i − q_d(t)|, of the sync error and of the "
+        "residual of the path-lag prediction |q_i(t) − q_d(t − L_i)|. Measured, no theorem claimed.",
+        _leader_table,
+        lambda k, t: np.broadcast_to(True, np.broadcast(np.asarray(k), np.asarray(t)).shape),
+        panels=("tracking_error_peak_after_transient", "sync_error_peak_after_transient", "lag_residual"),
+        summary=_leader_summary),
 }
 """Map name → its spec; selected by ``--only`` patterns (``map.beyond_*``), not by a bare run."""
