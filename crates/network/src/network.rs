@@ -1339,7 +1339,9 @@ impl Network {
         &self.x0
     }
 
-    /// Exchanged output of agent `i` at `(t, x)` into `out` (length: signal dimension).
+    /// Exchanged output of agent `i` at `(t, x)` into `out` (length: signal dimension). A
+    /// robot with its own reference ([`crate::leader`]) needs the run's delayed reads: this uses
+    /// the reference of its last evaluation (a run records its `s` from [`Network::signal_channel`]).
     pub fn signal_at(&mut self, i: usize, t: f64, x: &[f64], out: &mut [f64]) {
         self.tb.at(&self.traj, t);
         self.agents[i].kinematics(t, x, &self.tb, Need::Full, out);
