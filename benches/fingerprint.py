@@ -34,8 +34,9 @@ def record(out: Path, runner: Path, only: str | None) -> None:
     for f in sorted(PRESETS.glob("*.toml")):
         if only and not any(f.stem.startswith(p) for p in only.split(",")):
             continue
-        subprocess.run([str(runner), str(f), "--dump", str(out / f"{f.stem}.json")], check=True,
-                       capture_output=True)  # fmt: skip
+        # From the presets' folder: a packet link's relative trace file resolves as netrobots.preset does.
+        subprocess.run([str(runner), str(f.resolve()), "--dump", str((out / f"{f.stem}.json").resolve())],
+                       check=True, capture_output=True, cwd=PRESETS)  # fmt: skip
         print(f"recorded {f.stem}", flush=True)
 
 

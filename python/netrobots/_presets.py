@@ -55,4 +55,5 @@ def preset_path(name: str) -> Traversable:
 def preset(name: str) -> Scenario:
     """The named preset as a validated :class:`Scenario`."""
     f = preset_path(name)
-    return Scenario.from_toml_string(f.read_text(encoding="utf-8"), source=f"preset {name}")
+    return Scenario.from_toml_string(f.read_text(encoding="utf-8"), source=f"preset {name}",
+                                     base=str(_folder()))

@@ -150,7 +150,7 @@ class Scenario:
     :class:`netrobots.InvalidInput` naming the field path and the value when it is wrong.
     """
 
-    __slots__ = ("_data", "_filled", "_source", "_kind", "_handle", "_text", "_written")
+    __slots__ = ("_data", "_filled", "_source", "_kind", "_handle", "_text", "_written", "_base")
 
     _data: dict[str, Any]
     _filled: dict[str, Any]
@@ -161,9 +161,9 @@ class Scenario:
     _written: dict[str, Any] | None  # a generated network written out, once asked for
 
     def __init__(self, data: Mapping[str, Any] | Scenario, *, _source: str | None = None,
-                 _text: str | None = None) -> None:  # fmt: skip
+                 _text: str | None = None, _base: str | None = None) -> None:  # fmt: skip
         if isinstance(data, Scenario):  # already validated: share it
-            for slot in ("_data", "_filled", "_kind", "_handle", "_written"):
+            for slot in ("_data", "_filled", "_kind", "_handle", "_written", "_base"):
                 object.__setattr__(self, slot, getattr(data, slot))
             object.__setattr__(self, "_source", _source if _source is not None else data._source)
             object.__setattr__(self, "_text", _text if _text is not None else data._text)
@@ -174,8 +174,9 @@ class Scenario:
 
         check_depth(data)  # before _plain, which recurses
         raw = _plain(data, "")
-        handle = _native.validate(raw)
+        handle = _native.validate(_trace_files_from(raw, _base))
         object.__setattr__(self, "_data", raw)
+        object.__setattr__(self, "_base", _base)
         object.__setattr__(self, "_source", _source)
         object.__setattr__(self, "_text", _text)
         object.__setattr__(self, "_handle", handle)
@@ -200,22 +201,23 @@ class Scenario:
 
         name = os.fspath(path)
         data = read_toml(name, "scenario file")
-        return cls._from_loaded(data, name, _reread_text(name))
+        return cls._from_loaded(data, name, _reread_text(name), os.path.dirname(os.path.abspath(name)))
 
     @classmethod
-    def from_toml_string(cls, text: str, *, source: str = "<string>") -> Scenario:
+    def from_toml_string(cls, text: str, *, source: str = "<string>", base: str | None = None) -> Scenario:
         """Parse a scenario from TOML text (errors name ``source``; nesting bounded as in
-        :meth:`from_toml`)."""
+        :meth:`from_toml`). ``base``: the directory a relative trace ``file`` of a packet link is
+        taken from (default: the working directory; :meth:`from_toml` uses the file's)."""
         from netrobots._files import parse_toml
 
         if not isinstance(text, str):
             raise InvalidInput(f"{source}: expected TOML text (str), got {type(text).__name__}")
-        return cls._from_loaded(parse_toml(text, source), source, text)
+        return cls._from_loaded(parse_toml(text, source), source, text, base)
 
     @classmethod
-    def _from_loaded(cls, data: dict[str, Any], source: str, text: str | None) -> Scenario:
+    def _from_loaded(cls, data: dict[str, Any], source: str, text: str | None, base: str | None) -> Scenario:
         try:
-            return cls(data, _source=source, _text=text)
+            return cls(data, _source=source, _text=text, _base=base)
         except InvalidInput as err:  # the message names the file; path/value/reason stay the field's
             raise InvalidInput(f"{source}: {err}", path=err.path, value=err.value, reason=err.reason,
                                errors=err.errors) from None  # fmt: skip
@@ -300,7 +302,7 @@ class Scenario:
             _split(path)
             # the one assignment rule, shared with sweeps (netrobots_experiment::assign)
             raw = _native.assign(raw, self._filled, path, _plain(value, path))
-        return Scenario(raw, _text=self._text)
+        return Scenario(raw, _text=self._text, _base=self._base)
 
     # --- convenience --------------------------------------------------------------------------
 
@@ -699,3 +701,25 @@ class _TomlEditor:
             grown = len(new.as_string()) - len(old.as_string())
             new.trivia.comment_ws = " " * max(1, len(trivia.comment_ws) - grown)
         return new
+
+
+def _trace_files_from(data: dict[str, Any], base: str | None) -> dict[str, Any]:
+    """``data`` for the engine, with every packet link's relative trace ``file`` (a table under
+    a key ``link…`` with ``kind = "trace"``) taken from ``base`` (a TOML file's directory, the
+    presets' folder); ``data`` itself (as given, written back by ``to_toml``) keeps the path as
+    written. Unchanged without ``base`` or such a file."""
+    if base is None:
+        return data
+
+    def walk(v: Any, key: str) -> Any:
+        if isinstance(v, dict):
+            if (key.startswith("link") and v.get("kind") == "trace" and isinstance(v.get("file"), str)
+                    and not os.path.isabs(v["file"])):
+                return {**v, "file": os.path.join(base, v["file"])}
+            return {k: walk(x, k) for k, x in v.items()}
+        if isinstance(v, list):
+            return [walk(x, key) for x in v]
+        return v
+
+    out: dict[str, Any] = walk(data, "")
+    return out

@@ -7,6 +7,10 @@ run shows, with its numbers; no theorem covers a packet channel.
   every edge — the delayed-output synchronization error still decreases window by window, and the
   links lost what the loss model says (a binomial count).
 - ``ch3.planar4_tv_packets``: Fig 3.5b's ring with (3.22) over the time-varying delays, likewise.
+- ``ch2.planar5_sync_wifi`` / ``ch2.planar5_sync_wifi_bernoulli``: the five-arm network over one
+  802.11n cell simulated by ns-3 (replayed traces, ``presets/traces/ch2.planar5_wifi``) and over
+  the statistical model with each edge's mean loss and latency: the losses' burstiness the model
+  misses, and what it changes in the controller's synchronization.
 """
 
 from __future__ import annotations
@@ -65,7 +69,63 @@ def _planar4_tv_packets(res: Any, ctx: Context) -> tuple[str, bool]:
     ])
 
 
+def _burstiness(res: Any) -> tuple[float, float]:
+    """Over the run's trace files: the loss rate and P(loss | previous lost), all edges pooled."""
+    import csv
+
+    pairs = lost_n = n = 0
+    # The filled scenario names the files as the engine read them (from the presets' folder).
+    for _, edge in sorted(res.scenario.to_dict(filled=True)["edges"].items()):
+        link = edge.get("link", {})
+        if link.get("kind") != "trace":
+            continue
+        with open(link["file"], newline="") as f:
+            rows = [r for r in csv.reader(f) if r and not r[0].startswith("#") and r[0].strip().isdigit()]
+        lost = [len(r) < 3 or not r[2].strip() for r in rows]
+        n += len(lost)
+        lost_n += sum(lost)
+        pairs += sum(1 for a, b in zip(lost, lost[1:]) if a and b)
+    rate = lost_n / max(n, 1)
+    return rate, pairs / max(lost_n, 1)
+
+
+def _wifi(res: Any, ctx: Context) -> tuple[str, bool]:
+    """ns-3's Wi-Fi cell against the statistical model of the same mean loss and latency per
+    edge: the cell loses in bursts and queues in order (FIFO: nothing reordered, latencies
+    correlated), the model loses independently and reorders; the controller tracks worse over
+    the cell (the late tracking-error peak more than 15 % above the model's)."""
+    model = ctx.run("ch2.planar5_sync_wifi_bernoulli")
+    rate, burst = _burstiness(res)
+    m, mm = res.metrics, model.metrics
+    tr, tr_m = m["tracking_error_peak_after_transient"], mm["tracking_error_peak_after_transient"]
+    sy, sy_m = m["sync_error_peak_after_transient"], mm["sync_error_peak_after_transient"]
+    return _verdict([
+        _finished(res), _finished(model),
+        (f"ns-3: {rate:.2%} lost, P(loss | previous lost) = {burst:.2f} (bursts), {m['packets_reordered']:.0f} "
+         f"reordered; the model: {mm['packet_loss_rate']:.2%} lost independently, {mm['packets_reordered']:.0f} "
+         "reordered by its independent jitter", burst > 5 * rate and m["packets_reordered"] < mm["packets_reordered"]),
+        (f"after 5 s: tracking-error peak {tr:.4f} rad over the cell vs {tr_m:.4f} rad over the model "
+         f"(+{tr / tr_m - 1:.0%}, > 15 %); sync-error peak {sy:.4f} vs {sy_m:.4f} rad", tr > 1.15 * tr_m),
+    ])
+
+
+def _wifi_model(res: Any, ctx: Context) -> tuple[str, bool]:
+    """The statistical model of the Wi-Fi cell runs to the end and loses what it should."""
+    m = res.metrics
+    return _verdict([
+        _finished(res),
+        (f"{m['packets_sent']:.0f} packets sent, {m['packet_loss_rate']:.2%} lost (the edges' ns-3 rates, 0.08-9.6 %), "
+         f"{m['packets_reordered']:.0f} reordered by the exponential jitter", m["packets_reordered"] > 0),
+    ])
+
+
 CLAIMS: dict[str, Claim] = {
+    "ch2.planar5_sync_wifi": Claim(
+        "over ns-3's Wi-Fi cell: burst losses a Bernoulli model misses, and a different synchronization (issue 19)",
+        _wifi),
+    "ch2.planar5_sync_wifi_bernoulli": Claim(
+        "the Wi-Fi cell's statistical model (same mean loss and latency per edge) runs and reorders (issue 19)",
+        _wifi_model),
     "ch2.planar5_sync_packets": Claim(
         "over 1 kHz links with 5 % loss and jitter the delayed-output sync error still decreases (issue 19)",
         _planar5_sync_packets),
