@@ -39,13 +39,14 @@
 //!
 //! Nothing here allocates after construction: all matrices are per-robot scratch.
 
+use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
 use nalgebra::DMatrix;
 use netrobots_dde::{
-    ChannelId, ChannelKind, Delayed, History, Layout, Outputs, PastFn, ReaderId, System,
+    ChannelId, ChannelKind, ClockId, Delayed, History, Layout, Outputs, PastFn, ReaderId, System,
 };
 use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt_of, sum};
 use netrobots_dynamics::planar::PlanarPoint;
@@ -105,6 +106,10 @@ macro_rules! by_shape {
         }
     }};
 }
+
+mod sampled;
+use sampled::{Held, add_clocks};
+pub(crate) use sampled::{check_controller, python_paths};
 
 /// Which storage function is computed, with its name in results.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -286,6 +291,8 @@ struct Input {
     int_coef: f64,
     /// Weight of `e_ijᵀ Λ e_ij` in (2.24).
     e_coef: f64,
+    /// The sender's output dimension.
+    len: usize,
 }
 
 /// A joint-space planar arm's evaluation point for [`PlanarArm`]'s kernels compiled for its
@@ -403,6 +410,8 @@ pub(crate) struct Agent {
     qdd: Vec<f64>,
     /// Worst conditioning of J Jᵀ seen (see `task_kinematics`) and when.
     pub(crate) min_cond: (f64, f64),
+    /// A sampled controller's hold (`sample_period`, [`sampled`]); `None`: the continuous law.
+    held: Option<Box<Held>>,
 }
 
 impl Agent {
@@ -787,9 +796,46 @@ impl Agent {
         debug_assert_eq!(p, self.p);
         debug_assert_eq!(k, self.k);
         let own_sig = &own_sig[..k];
-        let tau_s = &self.tau_s[..k];
-        // Phase 3: u, the plant, the adaptation.
+        // Phase 3: u (a sampled controller holds its tick's), the plant, the adaptation.
+        if self.held.is_none() {
+            self.control_p(n, p, x);
+        }
         let qd = &x[self.off + n..self.off + 2 * n];
+        let (u, tau) = (&self.u[..n], &mut self.tau_tot[..n]);
+        tau.copy_from_slice(u);
+        let qdd = &mut self.qdd[..n];
+        if let Some(h) = &self.human {
+            h.eval(t, qdd);
+            for r in 0..n {
+                tau[r] += qdd[r];
+            }
+        }
+        by_point!(&self.point, pt, N => {
+            let arm = self.planar.as_deref().expect("a point is a planar arm's");
+            qdd.copy_from_slice(&arm.forward_dynamics_of::<N>(pt, first(tau)))
+        }, None => self.model.forward_dynamics_at(&mut self.ws, tau, qdd));
+        let out = &mut dxdt[..2 * n];
+        out[..n].copy_from_slice(qd);
+        out[n..].copy_from_slice(qdd);
+        if let Some(o) = self.off_th {
+            let o = o - self.off;
+            match &self.held {
+                None => self.theta_rate_p(n, p, &mut dxdt[o..o + p]),
+                Some(h) => dxdt[o..o + p].copy_from_slice(&h.th_rate),
+            }
+        }
+        if let Some(o) = self.off_int {
+            dxdt[o - self.off] = sum(k, |c| own_sig[c] * own_sig[c]);
+        }
+    }
+
+    /// The control `u` of (2.3)/(3.3) into `self.u`, after [`Agent::kinematics`] (with
+    /// `Need::Rhs`) and [`Agent::couple`]; `p` the parameter count (a constant where
+    /// [`Agent::plant`] makes it one). The regressor stays in `self.y`.
+    #[inline(always)]
+    fn control_p(&mut self, n: usize, p: usize, x: &[f64]) {
+        let k = self.k;
+        let tau_s = &self.tau_s[..k];
         let y = &mut self.y[..n * p];
         by_point!(&self.point, pt, N => {
             let arm = self.planar.as_deref().expect("a point is a planar arm's");
@@ -800,7 +846,7 @@ impl Agent {
             None => &self.theta_fixed[..p],
         };
         let (u, s) = (&mut self.u[..n], &self.s[..n]);
-        let (k_t, tau) = (&self.k_t[..n], &mut self.tau_tot[..n]);
+        let k_t = &self.k_t[..n];
         for r in 0..n {
             let yt: f64 = sum(p, |c| y[r + c * n] * theta[c]);
             u[r] = yt - k_t[r] * s[r];
@@ -819,31 +865,27 @@ impl Agent {
                 }
             }
         }
-        tau.copy_from_slice(u);
-        let qdd = &mut self.qdd[..n];
-        if let Some(h) = &self.human {
-            h.eval(t, qdd);
-            for r in 0..n {
-                tau[r] += qdd[r];
-            }
+    }
+
+    /// The adaptation's rate `−Γ⁻¹ Yᵀ s` (ERRATA 6) into `out` (p entries), after
+    /// [`Agent::control_p`].
+    #[inline(always)]
+    fn theta_rate_p(&self, n: usize, p: usize, out: &mut [f64]) {
+        let (y, s, gamma_inv) = (&self.y[..n * p], &self.s[..n], &self.gamma_inv[..p]);
+        for (c, d) in out[..p].iter_mut().enumerate() {
+            let yts: f64 = sum(n, |r| y[r + c * n] * s[r]);
+            *d = -gamma_inv[c] * yts;
         }
-        by_point!(&self.point, pt, N => {
-            let arm = self.planar.as_deref().expect("a point is a planar arm's");
-            qdd.copy_from_slice(&arm.forward_dynamics_of::<N>(pt, first(tau)))
-        }, None => self.model.forward_dynamics_at(&mut self.ws, tau, qdd));
-        let out = &mut dxdt[..2 * n];
-        out[..n].copy_from_slice(qd);
-        out[n..].copy_from_slice(qdd);
-        if let Some(o) = self.off_th {
-            let (gamma_inv, o) = (&self.gamma_inv[..p], o - self.off);
-            for (c, d) in dxdt[o..o + p].iter_mut().enumerate() {
-                let yts: f64 = sum(n, |r| y[r + c * n] * s[r]);
-                *d = -gamma_inv[c] * yts;
-            }
-        }
-        if let Some(o) = self.off_int {
-            dxdt[o - self.off] = sum(k, |c| own_sig[c] * own_sig[c]);
-        }
+    }
+
+    /// [`Agent::control_p`] at a tick, for `n` joints.
+    fn control(&mut self, n: usize, x: &[f64]) {
+        self.control_p(n, self.p, x);
+    }
+
+    /// [`Agent::theta_rate_p`] at a tick.
+    fn theta_rate(&self, out: &mut [f64]) {
+        self.theta_rate_p(self.n, self.p, out);
     }
 
     /// `V_i` of the agent's controller (without the weight `v_coef`), after [`Agent::kinematics`].
@@ -1053,6 +1095,13 @@ pub struct Network {
     parallel: bool,
     /// Channel names in creation order (index = channel index).
     pub(crate) channel_names: Vec<String>,
+    /// Per clock of the layout (by index), the robots it samples ([`sampled`]).
+    clocks: Vec<Vec<usize>>,
+    /// Why a tick stopped the run (a law's error or non-finite torque).
+    pub(crate) failure: Option<String>,
+    /// Whether the storage function cannot be computed (a python robot's K_t and Θ̂ are its
+    /// law's): the recorded storage is then NaN.
+    pub(crate) storage_nan: bool,
 }
 
 impl Network {
@@ -1192,14 +1241,16 @@ impl Network {
                 tau_tot: vec![0.0; n],
                 qdd: vec![0.0; n],
                 min_cond: (1.0, 0.0),
+                held: None,
             });
         }
         let storage_ch = layout.add_channel("V", 1, ChannelKind::State, History::InitialState)?;
         channel_names.push("V".to_owned());
         // Inputs (edges into each agent).
         for e in &plan.edges {
-            if plan.law == Law::None {
-                break;
+            // Under no coupling only a python robot reads its edges (its law may couple).
+            if plan.law == Law::None && !plan.robots[e.to].python {
+                continue;
             }
             let i = e.to;
             let ks = plan.robots[i].k_s;
@@ -1248,6 +1299,7 @@ impl Network {
             } else {
                 0.0
             };
+            let len = agents[e.from].k;
             agents[i].inputs.push(Input {
                 from: e.from,
                 alpha,
@@ -1257,7 +1309,19 @@ impl Network {
                 q_reader,
                 int_coef,
                 e_coef,
+                len,
             });
+        }
+        let clocks = add_clocks(plan, &mut layout)?;
+        for (agent, r) in agents.iter_mut().zip(&plan.robots) {
+            if r.sample_period.is_some() {
+                let recv = if r.python {
+                    agent.inputs.iter().map(|inp| inp.len).sum()
+                } else {
+                    0
+                };
+                agent.held = Some(Held::new(agent, recv));
+            }
         }
         let mut x0 = vec![0.0; off];
         for (a, r) in agents.iter().zip(&plan.robots) {
@@ -1280,6 +1344,9 @@ impl Network {
             x0: x0.clone(),
             parallel: nr >= PARALLEL_FROM && rayon::current_num_threads() > 1,
             channel_names,
+            clocks,
+            failure: None,
+            storage_nan: plan.robots.iter().any(|r| r.python),
         };
         // |y_i(0)|² for the history correction of the delay integrals.
         net.tb.at(&net.traj, 0.0);
@@ -1374,7 +1441,9 @@ impl System for Network {
             for (i, agent) in self.agents.iter_mut().enumerate() {
                 let (own, (from, to)) = (sig_off[i], agent.block());
                 by_shape!(agent, n, k => {
-                    agent.couple(k, delayed, sigs, own, sig_off);
+                    if agent.held.is_none() {
+                        agent.couple(k, delayed, sigs, own, sig_off);
+                    }
                     agent.plant(n, k, t, x, &sigs[own..], &mut dxdt[from..to]);
                 });
             }
@@ -1383,7 +1452,9 @@ impl System for Network {
         // Phase 2 reads the delayed channels (a view of one evaluation point, not shared
         // across threads): in order; then phase 3 in parallel chunks of robots.
         for (i, agent) in self.agents.iter_mut().enumerate() {
-            by_shape!(agent, _n, k => agent.couple(k, delayed, sigs, sig_off[i], sig_off));
+            if agent.held.is_none() {
+                by_shape!(agent, _n, k => agent.couple(k, delayed, sigs, sig_off[i], sig_off));
+            }
         }
         let plant = |agent: &mut Agent, i: usize, block: &mut [f64]| {
             by_shape!(agent, n, k => agent.plant(n, k, t, x, &sigs[sig_off[i]..], block));
@@ -1400,6 +1471,16 @@ impl System for Network {
         };
         self.phase1(t, x, need);
         self.write_outputs(t, x, delayed, out);
+    }
+
+    fn sample(
+        &mut self,
+        clock: ClockId,
+        t_secs: f64,
+        x: &[f64],
+        delayed: &Delayed<'_>,
+    ) -> ControlFlow<()> {
+        self.sample_tick(clock.index(), t_secs, x, delayed)
     }
 
     /// At a node the right-hand side's first phase has already computed everything the

@@ -28,14 +28,20 @@ pub fn normalized(plan: &Plan) -> Scenario {
     for (spec, rp) in out.robots.iter_mut().zip(&plan.robots) {
         spec.q0 = Some(rp.q0.clone());
         spec.qd0 = Some(rp.qd0.clone());
-        spec.controller.theta0 = Some(rp.theta0.clone());
+        if !rp.python {
+            spec.controller.theta0 = Some(rp.theta0.clone());
+            spec.controller.adapt = Some(rp.adapt);
+        }
         spec.model = spec.model.with_defaults();
     }
     if let (Some(net), Some(first)) = (&mut out.network, plan.robots.first()) {
         let robot = &mut net.robot;
         robot.q0 = Some(robot.q0.clone().unwrap_or_else(|| vec![0.0; first.n]));
         robot.qd0 = Some(first.qd0.clone());
-        robot.controller.theta0 = Some(first.theta0.clone());
+        if !first.python {
+            robot.controller.theta0 = Some(first.theta0.clone());
+            robot.controller.adapt = Some(first.adapt);
+        }
         robot.model = robot.model.with_defaults();
     }
     for term in &mut out.trajectory.terms {

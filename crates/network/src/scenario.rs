@@ -16,9 +16,6 @@ use netrobots_experiment::SimError;
 pub use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
 use netrobots_experiment::spec::{brief, one, read_doc};
 
-fn yes() -> bool {
-    true
-}
 fn default_divergence_limit() -> f64 {
     1e8
 }
@@ -203,7 +200,8 @@ pub struct RobotSpec {
     pub human: Option<HumanSpec>,
 }
 
-/// Joint-space (Chapter 2) or task-space (Chapter 3) controller.
+/// Joint-space (Chapter 2) or task-space (Chapter 3) controller: the built-in law a robot
+/// runs, and the output it sends (`s` of (2.4) or `r` of (3.5)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
@@ -213,27 +211,55 @@ pub enum ControllerKind {
     Task,
 }
 
+/// The `kind` of a `[robots.controller]` table: a built-in law, or `"python"`, a law given at
+/// run time (a [`netrobots_experiment::Law`]) that sends `s` of (2.4) as a joint controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerType {
+    /// Slotine–Li (2.3)–(2.6).
+    Joint,
+    /// (3.3)–(3.7), (3.17) when redundant.
+    Task,
+    /// A law supplied at run time, evaluated at its `sample_period` (joint space only).
+    Python,
+}
+
+impl ControllerType {
+    /// The built-in controller whose output the robot sends (`"python"` sends `s` of (2.4)).
+    pub fn sends(self) -> ControllerKind {
+        match self {
+            Self::Joint | Self::Python => ControllerKind::Joint,
+            Self::Task => ControllerKind::Task,
+        }
+    }
+}
+
 /// The `[robots.controller]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
-    /// Joint or task.
-    pub kind: ControllerKind,
-    /// Λ: n entries (joint) or m entries (task).
+    /// Joint, task or python.
+    pub kind: ControllerType,
+    /// The sample period T_s, s (> 0, ≥ dt): the law is evaluated at `k T_s` and its torque
+    /// (and the adaptation's rate) held until the next tick. Default none: the continuous law.
+    /// Required for `"python"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_period: Option<f64>,
+    /// Λ: n entries (joint, python) or m entries (task).
     #[serde(rename = "Lambda")]
     pub lambda: Gain,
-    /// K_t: n entries.
-    #[serde(rename = "K_t")]
-    pub k_t: Gain,
+    /// K_t: n entries. Required but for `"python"`, which refuses it.
+    #[serde(rename = "K_t", default, skip_serializing_if = "Option::is_none")]
+    pub k_t: Option<Gain>,
     /// K_J: task only, m entries.
     #[serde(rename = "K_J", default, skip_serializing_if = "Option::is_none")]
     pub k_j: Option<Gain>,
     /// Synchronizing gain K_s (a number ≥ 0). Default 1.
     #[serde(rename = "K_s", default = "one")]
     pub k_s: f64,
-    /// Integrate Θ̂ by (2.6)/(3.7). Default true.
-    #[serde(default = "yes")]
-    pub adapt: bool,
+    /// Integrate Θ̂ by (2.6)/(3.7). Default true (`"python"` refuses it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adapt: Option<bool>,
     /// Γ⁻¹ of (2.6)/(3.7) (ERRATA 6): p entries or a number. Required when `adapt`.
     #[serde(rename = "Gamma_inv", default, skip_serializing_if = "Option::is_none")]
     pub gamma_inv: Option<Gain>,

@@ -34,8 +34,8 @@ impl Experiment for Plan {
     }
 
     fn start_with(&self, laws: Laws) -> Result<NetworkRun<'_>, SimError> {
-        check_laws(&laws, &vec![None; self.robots.len()])?;
-        NetworkRun::new(self)
+        check_laws(&laws, &crate::network::python_paths(self))?;
+        NetworkRun::new(self, laws)
     }
 
     fn warnings(&self) -> &[String] {
@@ -60,9 +60,10 @@ pub struct NetworkRun<'a> {
 }
 
 impl<'a> NetworkRun<'a> {
-    fn new(plan: &'a Plan) -> Result<Self, SimError> {
+    fn new(plan: &'a Plan, laws: Laws) -> Result<Self, SimError> {
         let sc = &plan.scenario;
         let (mut net, layout) = Network::build(plan)?;
+        net.install_laws(plan, laws);
         let storage_offset = layout
             .channel_offset(net.storage_channel())
             .expect("storage channel exists");
@@ -130,7 +131,11 @@ impl Stepper for NetworkRun<'_> {
             }
             StepOutcome::Done(netrobots_dde::Status::Stopped { t_secs }) => Some(Status::Failed {
                 t_secs,
-                reason: "a controller stopped the run".into(),
+                reason: self
+                    .net
+                    .failure
+                    .clone()
+                    .unwrap_or_else(|| "a controller stopped the run".into()),
             }),
         })
     }
@@ -144,7 +149,12 @@ impl Stepper for NetworkRun<'_> {
         let rec = self.integ.recording();
         let t: Vec<f64> = rec.times_secs().to_vec();
         let ns = t.len();
-        let storage: Vec<f64> = (0..ns).map(|k| rec.channel_values(k)[v_off]).collect();
+        // With a python robot the storage function is unknown (its K_t and Θ̂ are its law's).
+        let storage: Vec<f64> = if net.storage_nan {
+            vec![f64::NAN; ns]
+        } else {
+            (0..ns).map(|k| rec.channel_values(k)[v_off]).collect()
+        };
         let unit = |i: usize| torque_unit(&*plan.robots[i].model);
         let mut signals = Vec::with_capacity(6 * plan.robots.len() + 1);
         let mut outputs = Vec::with_capacity(plan.robots.len());
@@ -356,9 +366,11 @@ fn metrics(
         }
     };
     m.insert("time_to_converge".into(), ttc);
-    m.insert(
-        "storage_max_increase".into(),
-        netrobots_experiment::check::max_rise(storage),
-    );
+    let rise = if storage.iter().any(|v| v.is_nan()) {
+        f64::NAN
+    } else {
+        netrobots_experiment::check::max_rise(storage)
+    };
+    m.insert("storage_max_increase".into(), rise);
     m
 }

@@ -16,7 +16,8 @@ use netrobots_experiment::model::{ArmModel, build_arm_model_at};
 use crate::generate::{self, NetworkSpec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::scenario::{
-    ControllerKind, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space, Subtask, Weights,
+    ControllerKind, ControllerType, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space,
+    Subtask, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 use netrobots_experiment::error::Errors;
@@ -133,6 +134,12 @@ pub struct RobotPlan {
     pub subtask: Option<SubtaskPlan>,
     /// τ_h(t) of (2.22).
     pub human: Option<Table>,
+    /// The controller's sample period T_s, s (`None`: the continuous law).
+    pub sample_period: Option<f64>,
+    /// Whether the robot's torque is a [`netrobots_experiment::Law`]'s (`kind = "python"`:
+    /// `kind` is then [`ControllerKind::Joint`], the output it sends; `k_t` zeros and no
+    /// adaptation, which it has none of).
+    pub python: bool,
 }
 
 impl RobotPlan {
@@ -596,14 +603,17 @@ fn check_robot(
     finite_vec(&format!("{pre}.qd0"), &qd0, n, "one per joint")?;
     let c = &r.controller;
     let cp = format!("{pre}.controller");
+    let python = c.kind == ControllerType::Python;
+    let sample_period = crate::network::check_controller(&cp, c, space, law, sc.dt)?;
+    let kind = c.kind.sends();
     let want = match space {
         Space::Joint => ControllerKind::Joint,
         Space::Task => ControllerKind::Task,
     };
-    if c.kind != want {
+    if kind != want {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
-            format!("{:?}", c.kind).to_lowercase(),
+            format!("{:?}", kind).to_lowercase(),
             format!(
                 "the trajectory is in {} space, so every controller must be \"{}\"",
                 if space == Space::Joint {
@@ -619,12 +629,12 @@ fn check_robot(
             ),
         ));
     }
-    if (law.joint_space() && c.kind != ControllerKind::Joint)
-        || (law.task_space() && c.kind != ControllerKind::Task)
+    if (law.joint_space() && kind != ControllerKind::Joint)
+        || (law.task_space() && kind != ControllerKind::Task)
     {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
-            format!("{:?}", c.kind).to_lowercase(),
+            format!("{:?}", kind).to_lowercase(),
             format!(
                 "coupling law {} needs {} controllers",
                 law.as_str(),
@@ -632,7 +642,7 @@ fn check_robot(
             ),
         ));
     }
-    if c.kind == ControllerKind::Task && n < m {
+    if kind == ControllerKind::Task && n < m {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
             "task",
@@ -641,7 +651,7 @@ fn check_robot(
             ),
         ));
     }
-    let sig = match c.kind {
+    let sig = match kind {
         ControllerKind::Joint => n,
         ControllerKind::Task => m,
     };
@@ -651,7 +661,7 @@ fn check_robot(
             show_vec(&sc.trajectory.offset),
             format!(
                 "has {dim} entries but {who} has {} {sig}",
-                if c.kind == ControllerKind::Joint {
+                if kind == ControllerKind::Joint {
                     "DOF"
                 } else {
                     "task dimension"
@@ -663,15 +673,26 @@ fn check_robot(
         &format!("{cp}.Lambda"),
         &c.lambda,
         sig,
-        if c.kind == ControllerKind::Joint {
+        if kind == ControllerKind::Joint {
             "one per joint"
         } else {
             "one per task coordinate"
         },
         true,
     )?;
-    let k_t = gain(&format!("{cp}.K_t"), &c.k_t, n, "one per joint", true)?;
-    let k_j = match (c.kind, &c.k_j) {
+    let k_t = match (&c.k_t, python) {
+        (Some(g), _) => gain(&format!("{cp}.K_t"), g, n, "one per joint", true)?,
+        (None, true) => vec![0.0; n],
+        (None, false) => {
+            return Err(SimError::invalid(
+                format!("{cp}.K_t"),
+                "(missing)",
+                "a joint or task controller needs K_t",
+            ));
+        }
+    };
+    let adapt = c.adapt.unwrap_or(!python);
+    let k_j = match (kind, &c.k_j) {
         (ControllerKind::Task, Some(g)) => {
             gain(&format!("{cp}.K_J"), g, m, "one per task coordinate", true)?
         }
@@ -701,7 +722,7 @@ fn check_robot(
         p,
         "one per model parameter",
     )?;
-    let gamma_inv = match (&c.gamma_inv, c.adapt) {
+    let gamma_inv = match (&c.gamma_inv, adapt) {
         (Some(g), _) => gain(
             &format!("{cp}.Gamma_inv"),
             g,
@@ -718,7 +739,7 @@ fn check_robot(
         }
         (None, false) => Vec::new(),
     };
-    if !c.adapt
+    if !adapt
         && theta0
             .iter()
             .zip(&theta_true)
@@ -729,7 +750,7 @@ fn check_robot(
         ));
     }
     let task_scale = positive(&format!("{cp}.task_scale"), c.task_scale)?;
-    if c.kind == ControllerKind::Joint && task_scale != 1.0 {
+    if kind == ControllerKind::Joint && task_scale != 1.0 {
         return Err(SimError::invalid(
             format!("{cp}.task_scale"),
             task_scale,
@@ -740,7 +761,7 @@ fn check_robot(
         None => None,
         Some(st) => {
             let sp = format!("{cp}.subtask");
-            if c.kind != ControllerKind::Task {
+            if kind != ControllerKind::Task {
                 return Err(SimError::invalid(
                     sp,
                     "(given)",
@@ -846,7 +867,7 @@ fn check_robot(
     };
     Ok(RobotPlan {
         model,
-        kind: c.kind,
+        kind: kind,
         n,
         m,
         p,
@@ -856,13 +877,15 @@ fn check_robot(
         k_t,
         k_j,
         k_s,
-        adapt: c.adapt,
+        adapt,
         gamma_inv,
         theta0,
         theta_true,
         task_scale,
         subtask,
         human,
+        sample_period,
+        python,
     })
 }
 
