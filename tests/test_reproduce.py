@@ -59,7 +59,8 @@ def test_only_filters_presets_and_maps() -> None:
     # grouped presets stay together, and only when both are selected
     jobs = rp.pool._jobs(*rp._select("ch2.planar5_*,ch5.scaled"))
     assert ("group", ("ch2.planar5_nosync", "ch2.planar5_sync")) in jobs
-    assert ("preset", "ch5.scaled") in jobs and ("preset", "ch2.planar5_sync_delay") in jobs
+    assert ("preset", "ch5.scaled") in jobs
+    assert ("group", ("ch2.planar5_sync_delay", "ch2.planar5_sync_delay_1khz")) in jobs
 
 
 def test_quick_run_writes_the_report(tmp_path: Path) -> None:

@@ -200,6 +200,27 @@ def _planar5_sync_delay(res: Any, ctx: Context) -> tuple[str, bool]:
     ])
 
 
+def _sampled_gap(res: Any, cont: Any) -> tuple[float, float]:
+    """max |q − q_cont| (rad, over every robot and sample) between a sampled run and its continuous
+    preset, and the largest |q| of the continuous run (its scale)."""
+    n = len(res.scenario.robots())
+    gap = max(float(np.max(np.abs(res.signal("q", robot=i) - cont.signal("q", robot=i)))) for i in range(n))
+    return gap, max(float(np.max(np.abs(cont.signal("q", robot=i)))) for i in range(n))
+
+
+def _planar5_sync_delay_1khz(res: Any, ctx: Context) -> tuple[str, bool]:
+    """Fig 2.13 with every controller sampled at 1 kHz (torque and Θ̂ rate held): Theorem 2.6's
+    conclusion still holds (the criteria of ``ch2.planar5_sync_delay``), and the run stays within
+    1 % of the continuous one's scale."""
+    gap, scale = _sampled_gap(res, ctx.run("ch2.planar5_sync_delay"))
+    text, ok = _planar5_sync_delay(res, ctx)
+    return _verdict([
+        (text, ok),
+        (f"sampled at 1 kHz: max |q − q_cont| = {gap:.2e} rad over the run (< 1 % of max |q| = {scale:.2f} rad)",
+         gap < 0.01 * scale),
+    ])
+
+
 # --- Chapter 3: task-space synchronization (couplings (3.15), (3.22)) ---------------------------
 
 
@@ -275,6 +296,21 @@ def _planar4_tv(res: Any, ctx: Context) -> tuple[str, bool]:
     return _verdict([
         _finished(res), *_tv_pair(res, ctx.run("ch3.planar4_tv_naive")),
         (f"keeps shrinking: peak after 20 s {late * 1000:.3g} mm < 10-20 s {mid * 1000:.3g} mm", late < mid),
+    ])
+
+
+def _planar4_tv_1khz(res: Any, ctx: Context) -> tuple[str, bool]:
+    """Figs 3.5b–3.7 with every controller sampled at 1 kHz (T_s = dt): (3.22) still beats the
+    continuous naive coupling and its sync error keeps shrinking (Theorem 3.2's conclusion), within
+    1 % of the continuous run's scale."""
+    gap, scale = _sampled_gap(res, ctx.run("ch3.planar4_tv"))
+    e = res.sync_error()
+    late, mid = _peak(res, e, 20.0), _peak(res, e, 10.0, 20.0)
+    return _verdict([
+        _finished(res), *_tv_pair(res, ctx.run("ch3.planar4_tv_naive")),
+        (f"keeps shrinking: peak after 20 s {late * 1000:.3g} mm < 10-20 s {mid * 1000:.3g} mm", late < mid),
+        (f"sampled at 1 kHz: max |q − q_cont| = {gap:.2e} rad over the run (< 1 % of max |q| = {scale:.2f} rad)",
+         gap < 0.01 * scale),
     ])
 
 
@@ -460,12 +496,16 @@ CLAIMS: dict[str, Claim] = {
                                 lambda r, c: _planar5_pair(r, c, coupled=False)),
     "ch2.planar5_sync": Claim("tracking and sync both better (Fig 2.12)", lambda r, c: _planar5_pair(r, c, coupled=True)),
     "ch2.planar5_sync_delay": Claim("stable, sync errors → 0 (Fig 2.13)", _planar5_sync_delay),
+    "ch2.planar5_sync_delay_1khz": Claim("sampled at 1 kHz: still stable, sync errors → 0 (Fig 2.13, Theorem 2.6), "
+                                         "close to the continuous run", _planar5_sync_delay_1khz),
     "ch3.planar4_nosync": Claim("each tip tracks alone (Fig 3.2a)", _planar4_nosync),
     "ch3.planar4_sync": Claim("tips synchronize, then track (Fig 3.2b); q_11 stays within 0.96–1.17 rad, about the "
                               "sub-task's target 1 rad (Fig 3.3b); manipulability of agent 4 rises (Fig 3.4)",
                               _planar4_sync),
     "ch3.planar4_tv_naive": Claim("abnormal oscillations (Fig 3.5a): worse synchronization than (3.22)", _planar4_tv_naive),
     "ch3.planar4_tv": Claim("sync without the oscillations, faster (Fig 3.5b, 3.6, 3.7)", _planar4_tv),
+    "ch3.planar4_tv_1khz": Claim("sampled at 1 kHz: (3.22) still synchronizes without the oscillations (Fig 3.5b, "
+                                 "Theorem 3.2), close to the continuous run", _planar4_tv_1khz),
     "ch3.omni3_tv": Claim("bounded torques and estimates, sync errors → 0 (Fig 3.8b–3.10)", _omni3_tv),
     "ch4.teleop_damping": Claim("e_i, ė_i → 0 (Fig 4.3a, 4.4a); gains satisfy Theorem 4.2", _teleop_damping),
     "ch4.teleop_joint_limits": Claim("tracking kept, joints stay in range (Fig 4.3b, c, 4.4b)", _teleop_joint_limits),
