@@ -867,7 +867,7 @@ fn check_robot(
     };
     Ok(RobotPlan {
         model,
-        kind: kind,
+        kind,
         n,
         m,
         p,

@@ -107,3 +107,22 @@ fn task_network_with_subtasks_and_time_varying_delays() {
     v["robots"][3]["controller"]["subtask"] = json!({"kind": "manipulability", "gain": 2.0});
     assert!(count(&v).0 > 400);
 }
+
+#[test]
+fn sampled_controllers_allocate_nothing_at_their_ticks() {
+    let mut v = common::joint_net(3, "2.20", true, 0.6, 1e-3);
+    for (k, t) in [("1->2", 0.05), ("2->3", 0.07), ("3->1", 0.03)] {
+        v["edges"][k]["delay"] = json!({"kind": "constant", "value": t});
+    }
+    for i in 0..3 {
+        v["robots"][i]["controller"]["sample_period"] = json!(if i == 2 { 2e-3 } else { 1.5e-3 });
+    }
+    assert!(count(&v).0 > 600);
+    let mut v = common::task_net("3.22", 10.0, 0.5, 1e-3);
+    for i in 0..4 {
+        v["robots"][i]["controller"]["sample_period"] = json!(1.3e-3);
+    }
+    v["robots"][0]["controller"]["adapt"] = json!(true);
+    v["robots"][0]["controller"]["Gamma_inv"] = json!(0.05);
+    assert!(count(&v).0 > 400);
+}
