@@ -5,7 +5,8 @@
 //!
 //! Signals, per robot i: `q` (rad), `qd` (rad/s), `X` (task position as the controller sees it,
 //! `task_scale × tip(q)`), `tau` (the control torque u of (2.3)/(3.3), human torque excluded),
-//! `theta_hat`, and the exchanged output `s` (joint space) or `r` (task space); of the run:
+//! `theta_hat` (NaN for a `kind = "python"` robot: its law's own), and the exchanged output `s`
+//! (joint space) or `r` (task space); of the run:
 //! `storage`, the theorem's storage function (its name in [`Run::storage_name`]).
 
 use std::collections::BTreeMap;
@@ -180,6 +181,8 @@ impl Stepper for NetworkRun<'_> {
                 x.extend(tip.iter().map(|v| v * rp.task_scale));
                 match off_th {
                     Some(o) => theta_hat.extend_from_slice(&xs[o..o + p]),
+                    // A python robot's estimate, if any, is its law's.
+                    None if rp.python => theta_hat.extend(std::iter::repeat_n(f64::NAN, p)),
                     None => theta_hat.extend_from_slice(&rp.theta0),
                 }
                 net.signal_at(i, t[s], xs, &mut signal[s * k..(s + 1) * k]);

@@ -327,6 +327,7 @@ fn a_rust_law_of_the_equations_gives_the_built_in_sampled_run() {
         let v = &r.signal("storage", None).unwrap().data;
         assert!(v.iter().all(|x| x.is_nan()));
         assert!(r.metrics["storage_max_increase"].is_nan());
+        assert!(data(&r, "theta_hat", python[0]).iter().all(|x| x.is_nan()));
     }
     // and it is sampled: the continuous law is a different run.
     let cont = run(&joint_doc(None, 5e-4, 3.0));
