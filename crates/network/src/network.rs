@@ -417,6 +417,11 @@ pub(crate) struct Agent {
 impl Agent {
     /// Phase 1: tracking signals `v`, `a` (when `acc`), `s` and the exchanged output into `sig`.
     fn kinematics(&mut self, t: f64, x: &[f64], traj: &TrajBuf, need: Need, sig: &mut [f64]) {
+        let need = match need {
+            Need::Tick => Need::Rhs,
+            Need::Rhs if self.held.is_some() && self.kind == ControllerKind::Task => Need::Full,
+            need => need,
+        };
         let q = &x[self.off..self.off + self.n];
         let qd = &x[self.off + self.n..self.off + 2 * self.n];
         let acc = need == Need::Rhs;
@@ -963,6 +968,9 @@ enum Need {
     Full,
     /// The exchanged output only.
     Output,
+    /// A tick of a sampled controller ([`sampled`]): `Rhs` for every agent. (In a right-hand
+    /// side a sampled task controller, which holds its torque, needs only `Full`.)
+    Tick,
 }
 
 /// The shared desired trajectory at the current evaluation time.

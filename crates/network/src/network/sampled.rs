@@ -258,7 +258,7 @@ impl Network {
     ) -> ControlFlow<()> {
         // Every output at t_k (the undelayed edges read the senders' current ones) and the
         // sampled robots' v, a, s and evaluation point.
-        self.phase1(t, x, Need::Rhs);
+        self.phase1(t, x, Need::Tick);
         let on = std::mem::take(&mut self.clocks[clock]);
         let mut flow = ControlFlow::Continue(());
         for &i in &on {
