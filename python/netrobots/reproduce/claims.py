@@ -203,7 +203,7 @@ def _planar5_sync_delay(res: Any, ctx: Context) -> tuple[str, bool]:
 def _sampled_gap(res: Any, cont: Any) -> tuple[float, float]:
     """max |q − q_cont| (rad, over every robot and sample) between a sampled run and its continuous
     preset, and the largest |q| of the continuous run (its scale)."""
-    n = len(res.scenario.robots())
+    n = res.n_robots
     gap = max(float(np.max(np.abs(res.signal("q", robot=i) - cont.signal("q", robot=i)))) for i in range(n))
     return gap, max(float(np.max(np.abs(cont.signal("q", robot=i)))) for i in range(n))
 
@@ -301,14 +301,19 @@ def _planar4_tv(res: Any, ctx: Context) -> tuple[str, bool]:
 
 def _planar4_tv_1khz(res: Any, ctx: Context) -> tuple[str, bool]:
     """Figs 3.5b–3.7 with every controller sampled at 1 kHz (T_s = dt): (3.22) still beats the
-    continuous naive coupling and its sync error keeps shrinking (Theorem 3.2's conclusion), within
-    1 % of the continuous run's scale."""
-    gap, scale = _sampled_gap(res, ctx.run("ch3.planar4_tv"))
-    e = res.sync_error()
-    late, mid = _peak(res, e, 20.0), _peak(res, e, 10.0, 20.0)
+    continuous naive coupling on every axis, but Theorem 3.2's asymptotic synchronization becomes
+    ultimate boundedness: after 20 s the sync error holds a residual of order T_s (halved at
+    T_s = 0.5 ms) where the continuous run goes to ~1e-10 m."""
+    cont = ctx.run("ch3.planar4_tv")
+    gap, scale = _sampled_gap(res, cont)
+    half = ctx.run("ch3.planar4_tv_1khz", {"dt": 5e-4, **{f"robots.{i}.controller.sample_period": 5e-4
+                                                          for i in range(res.n_robots)}})
+    late, late_half, late_cont = (_peak(r, r.sync_error(), 20.0) for r in (res, half, cont))
+    ratio = late / late_half
     return _verdict([
         _finished(res), *_tv_pair(res, ctx.run("ch3.planar4_tv_naive")),
-        (f"keeps shrinking: peak after 20 s {late * 1000:.3g} mm < 10-20 s {mid * 1000:.3g} mm", late < mid),
+        (f"sync-error residual after 20 s: {late * 1000:.3g} mm at T_s = 1 ms, {late_half * 1000:.3g} mm at 0.5 ms "
+         f"(ratio {ratio:.2f}: O(T_s)); continuous {late_cont * 1000:.2g} mm", late < 1e-4 and 1.8 < ratio < 2.2),
         (f"sampled at 1 kHz: max |q − q_cont| = {gap:.2e} rad over the run (< 1 % of max |q| = {scale:.2f} rad)",
          gap < 0.01 * scale),
     ])
@@ -504,8 +509,8 @@ CLAIMS: dict[str, Claim] = {
                               _planar4_sync),
     "ch3.planar4_tv_naive": Claim("abnormal oscillations (Fig 3.5a): worse synchronization than (3.22)", _planar4_tv_naive),
     "ch3.planar4_tv": Claim("sync without the oscillations, faster (Fig 3.5b, 3.6, 3.7)", _planar4_tv),
-    "ch3.planar4_tv_1khz": Claim("sampled at 1 kHz: (3.22) still synchronizes without the oscillations (Fig 3.5b, "
-                                 "Theorem 3.2), close to the continuous run", _planar4_tv_1khz),
+    "ch3.planar4_tv_1khz": Claim("sampled at 1 kHz: (3.22) still beats the naive coupling (Fig 3.5b–3.7), but "
+                                 "Theorem 3.2's sync error → 0 becomes a residual of order T_s", _planar4_tv_1khz),
     "ch3.omni3_tv": Claim("bounded torques and estimates, sync errors → 0 (Fig 3.8b–3.10)", _omni3_tv),
     "ch4.teleop_damping": Claim("e_i, ė_i → 0 (Fig 4.3a, 4.4a); gains satisfy Theorem 4.2", _teleop_damping),
     "ch4.teleop_joint_limits": Claim("tracking kept, joints stay in range (Fig 4.3b, c, 4.4b)", _teleop_joint_limits),
