@@ -46,13 +46,15 @@ use rayon::prelude::*;
 
 use nalgebra::DMatrix;
 use netrobots_dde::{
-    ChannelId, ChannelKind, ClockId, Delayed, History, Layout, Outputs, PastFn, ReaderId, System,
+    ChannelId, ChannelKind, ClockId, Delayed, History, Layout, Outputs, PastFn, ReaderId,
+    ReaderLink, System,
 };
 use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt_of, sum};
 use netrobots_dynamics::planar::PlanarPoint;
 use netrobots_dynamics::robot::rate_by_differences;
 use netrobots_dynamics::trig::NearAngle;
 use netrobots_dynamics::{MatMut, PlanarArm, Robot, Workspace};
+use netrobots_experiment::link::attach;
 use netrobots_experiment::model::ArmModel;
 
 use crate::scenario::{ControllerKind, HistorySpec, Law};
@@ -1110,6 +1112,8 @@ pub struct Network {
     /// Whether the storage function cannot be computed (a python robot's K_t and Θ̂ are its
     /// law's): the recorded storage is then NaN.
     pub(crate) storage_nan: bool,
+    /// The edges with a packet link and the reader of their exchanged signal.
+    pub(crate) linked: Vec<(String, ReaderId)>,
 }
 
 impl Network {
@@ -1255,6 +1259,7 @@ impl Network {
         let storage_ch = layout.add_channel("V", 1, ChannelKind::State, History::InitialState)?;
         channel_names.push("V".to_owned());
         // Inputs (edges into each agent).
+        let mut linked = Vec::new();
         for e in &plan.edges {
             // Under no coupling only a python robot reads its edges (its law may couple).
             if plan.law == Law::None && !plan.robots[e.to].python {
@@ -1288,6 +1293,25 @@ impl Network {
                         }
                         None => None,
                     };
+                    // A packet link carries the exchanged signal (zero after an expiry: it
+                    // enters the coupling torque) and, for (2.30), the sender's q in the same
+                    // packets (one seed: the same schedule; held, a position). The storage's
+                    // running integral stays on the continuous delay (a measurement).
+                    if let Some(l) = &e.link {
+                        let sig = ReaderLink {
+                            zero_on_expiry: vec![true; sender.k],
+                            ..l.clone()
+                        };
+                        attach(&mut layout, sr, sig)?;
+                        if let Some(qr) = qr {
+                            let q = ReaderLink {
+                                zero_on_expiry: vec![false; sender.n],
+                                ..l.clone()
+                            };
+                            attach(&mut layout, qr, q)?;
+                        }
+                        linked.push((e.key.clone(), sr));
+                    }
                     (Some(sr), Some(ir), qr)
                 }
                 None => (None, None, None),
@@ -1355,6 +1379,7 @@ impl Network {
             clocks,
             failure: None,
             storage_nan: plan.robots.iter().any(|r| r.python),
+            linked,
         };
         // |y_i(0)|² for the history correction of the delay integrals.
         net.tb.at(&net.traj, 0.0);
