@@ -563,3 +563,46 @@ fn a_large_sampled_network_gives_the_same_bits_on_any_thread_count() {
         );
     }
 }
+
+/// A law that records what it receives and returns no torque.
+struct Recorder(Arc<Mutex<Vec<Vec<f64>>>>);
+
+impl Law for Recorder {
+    fn reset(&mut self, _: &LawInfo) -> Result<(), LawError> {
+        Ok(())
+    }
+    fn sample(&mut self, s: &Sample<'_>, out: &mut [f64]) -> Result<(), LawError> {
+        self.0.lock().unwrap().push(s.received.to_vec());
+        out.fill(0.0);
+        Ok(())
+    }
+}
+
+#[test]
+fn over_a_packet_link_a_python_law_receives_the_last_packet() {
+    // Ticks at 1 kHz, packets every 10 ms over a 0.05 s delay: the law sees each packet held
+    // until the next arrives, so what it receives changes at most once per packet.
+    let t_final = 0.5;
+    let changes = |link: Option<Value>| {
+        let mut doc = probe_doc(1e-3, 5e-4, t_final);
+        doc["edges"]["2->1"] = json!({"delay": {"kind": "constant", "value": 0.05}});
+        if let Some(l) = link {
+            doc["edges"]["2->1"]["link"] = l;
+        }
+        let seen = Arc::new(Mutex::new(Vec::new()));
+        let mut laws = Laws::none();
+        laws.0.insert(0, Box::new(Recorder(seen.clone())));
+        assert_eq!(run_with(&doc, laws).status, Status::Finished);
+        let seen = seen.lock().unwrap().clone();
+        assert_eq!(seen.len(), 501);
+        seen.windows(2).filter(|w| w[0] != w[1]).count()
+    };
+    let continuous = changes(None);
+    let packets = changes(Some(json!({"sample_period": 0.01})));
+    // (t_final − delay) / 10 ms packets arrive in the run, each one change at most.
+    assert!(
+        packets <= 46 && packets >= 40,
+        "{packets} changes over the link"
+    );
+    assert!(continuous > 400, "{continuous} changes without it");
+}
