@@ -190,6 +190,53 @@ pub struct SetpointSpec {
     /// External torque `τ_e(t)` of (5.1): piecewise linear, held outside. Default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub external_torque: Option<HumanSpec>,
+    /// The remote controller's timing and who runs it ([`ControllerSpec`]). Default: the
+    /// continuous built-in controller of the text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerSpec>,
+}
+
+/// Who runs a controller: the engine (`"builtin"`) or an object given at run time
+/// (`"python"`, a [`netrobots_experiment::Law`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The law of the architecture, (5.2)/(5.28).
+    #[default]
+    Builtin,
+    /// A law supplied at run time (needs `sample_period`).
+    Python,
+}
+
+/// `setpoint.controller`: the remote controller of Figs 5.3–5.6 as a sampled-data controller
+/// (issue 16). Absent, or without `sample_period` and `kind = "builtin"`: the continuous law.
+///
+/// ```
+/// use netrobots_waves::doc::validate_setpoint_value;
+/// let text = include_str!(concat!(
+///     env!("CARGO_MANIFEST_DIR"),
+///     "/../../python/netrobots/presets/ch5.position_feedback.toml"
+/// ));
+/// let mut v: serde_json::Value = toml::from_str(text).unwrap();
+/// v["setpoint"]["controller"] = serde_json::json!({"sample_period": 1e-3});
+/// assert_eq!(validate_setpoint_value(&v)?.scenario().sample_period_secs, Some(1e-3));
+/// v["setpoint"]["controller"] = serde_json::json!({"sample_period": 1e-4}); // < dt
+/// let err = validate_setpoint_value(&v).unwrap_err();
+/// assert_eq!(err.path(), "setpoint.controller.sample_period");
+/// v["setpoint"]["controller"] = serde_json::json!({"kind": "python"});
+/// assert_eq!(validate_setpoint_value(&v).unwrap_err().path(), "setpoint.controller.sample_period");
+/// # Ok::<(), netrobots_experiment::SimError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// `"builtin"` (default) or `"python"`.
+    #[serde(default)]
+    pub kind: ControllerKind,
+    /// `T_s`, s: finite, `≥ dt` (at most one sample per step; need not be a multiple of `dt`).
+    /// Required for `"python"`; absent for `"builtin"`: continuous.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_period: Option<f64>,
 }
 
 /// `setpoint.q_d`: a set point, or a moving reference `q_d(t)` (docs/scenario.md).
@@ -493,6 +540,7 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
         Some(h) => external_torque(h, n).map(Some),
     });
     let limit = errors.keep(positive("divergence_limit", doc.divergence_limit));
+    let sample_period = errors.keep(sample_period(sp.controller.as_ref(), dt));
     errors.finish()?;
     let checked = "every field was checked above";
     let (q0, k1, k2, b, (d1, d2)) = (
@@ -522,6 +570,7 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
     s.t_final_secs = t_final;
     s.record_every = doc.record_every as usize;
     s.divergence_limit = limit;
+    s.sample_period_secs = sample_period.expect(checked);
     // Every field the physics' own `SetpointScenario::validate` checks was checked above,
     // naming the user's path; the run does not check again (`start_checked`).
     let bounds = Bounds::of(&s);
@@ -545,6 +594,67 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
         bounds,
         warnings,
     })
+}
+
+/// `setpoint.controller.sample_period`: finite, `≥ dt`; required for `kind = "python"`.
+fn sample_period(c: Option<&ControllerSpec>, dt: f64) -> Result<Option<f64>, SimError> {
+    let path = "setpoint.controller.sample_period";
+    let Some(c) = c else { return Ok(None) };
+    match c.sample_period {
+        None if c.kind == ControllerKind::Python => Err(SimError::invalid(
+            path,
+            "(missing)",
+            "a Python controller is sampled: give sample_period (s), e.g. 1e-3",
+        )),
+        None => Ok(None),
+        Some(ts) => {
+            positive(path, ts)?;
+            if ts < dt {
+                return Err(SimError::invalid(
+                    path,
+                    ts,
+                    format!("must be >= dt = {dt} s (at most one sample per step)"),
+                ));
+            }
+            Ok(Some(ts))
+        }
+    }
+}
+
+/// Whether the document's remote controller is run by an external law.
+fn is_python(doc: &SetpointDoc) -> bool {
+    doc.setpoint
+        .controller
+        .as_ref()
+        .is_some_and(|c| c.kind == ControllerKind::Python)
+}
+
+/// `LawInfo::extra` of the document's external law (module `sampled` adds the scenario's
+/// gains): `model` (kind and parameters as normalized, `theta` the regressor's Θ),
+/// `controller` (the table as normalized), `scenario` (its name), `q_d`, `delay_forward`,
+/// `delay_backward` as normalized.
+fn law_extra(plan: &SetpointPlan) -> serde_json::Value {
+    let norm = normalized_setpoint(plan);
+    let robot = &plan.scenario.robot;
+    let mut theta = vec![0.0; robot.n_params()];
+    robot.params(&mut theta);
+    let mut model = serde_json::to_value(norm.robots[0].model.with_defaults())
+        .expect("a model always serializes");
+    model["theta"] = theta.into();
+    let sp = &norm.setpoint;
+    serde_json::json!({
+        "model": model,
+        "controller": json(&sp.controller),
+        "scenario": norm.name,
+        "q_d": json(&sp.q_d),
+        "delay_forward": json(&sp.delay_forward),
+        "delay_backward": json(&sp.delay_backward),
+    })
+}
+
+/// A document's field as JSON.
+fn json<T: Serialize>(v: &T) -> serde_json::Value {
+    serde_json::to_value(v).expect("a document's field always serializes")
 }
 
 fn wave_impedance(
@@ -641,13 +751,15 @@ impl Experiment for SetpointPlan {
         Kind::Setpoint
     }
 
-    fn start_with(&self, laws: Laws) -> Result<SetpointRun<'_>, SimError> {
-        check_laws(&laws, &[None])?;
+    fn start_with(&self, mut laws: Laws) -> Result<SetpointRun<'_>, SimError> {
+        let python = is_python(&self.doc).then(|| "setpoint.controller.kind".to_string());
+        check_laws(&laws, &[python])?;
+        let law = laws.take(0).map(|law| (law, law_extra(self)));
         Ok(SetpointRun {
             plan: self,
             run: self
                 .scenario
-                .start_checked(self.bounds.clone(), Some(3))
+                .start_checked_with(self.bounds.clone(), Some(3), law)
                 .map_err(waves_fault)?,
         })
     }

@@ -43,7 +43,9 @@
 //!
 //! Modules: [`doc`] (the `[setpoint]` section of the scenario format, validated into the
 //! chapter's `Experiment`), [`scenario`] (inputs), [`bounds`] (the theorems' conditions),
-//! `system` (the closed loop), `run` (results), [`error`].
+//! `system` (the closed loop), `sampled` (the remote controller at the ticks of
+//! `setpoint.controller.sample_period`, built in or an external [`netrobots_experiment::Law`]),
+//! `run` (results), [`error`].
 
 // Index loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -52,6 +54,7 @@ pub mod bounds;
 pub mod doc;
 pub mod error;
 mod run;
+mod sampled;
 pub mod scenario;
 mod system;
 

@@ -15,9 +15,11 @@
 
 use netrobots_dde::{Integrator, Params, StepOutcome};
 use netrobots_experiment::Status;
+use netrobots_experiment::law::Law;
 
 use crate::bounds::Bounds;
 use crate::error::WavesError;
+use crate::sampled::{External, law_info};
 use crate::scenario::SetpointScenario;
 use crate::system::{
     AnyWaveSystem, MON_BLOCKS, ST_DC, ST_DN, ST_E1, ST_E2, ST_SCALARS, ST_WE, ST_WR,
@@ -190,8 +192,44 @@ impl SetpointScenario {
         bounds: Bounds,
         max_break_order: Option<u32>,
     ) -> Result<WaveRun<'_>, WavesError> {
+        self.start_checked_with(bounds, max_break_order, None)
+    }
+
+    /// As [`SetpointScenario::start`] with the remote controller run by `law` at the ticks of
+    /// [`SetpointScenario::sample_period_secs`] (required): it returns the wave `z2` (direct:
+    /// `y_c`) from what the controller received (module `sampled` of this crate, and
+    /// [`netrobots_experiment::LawInfo`] for what it is told; `extra` is merged into
+    /// `LawInfo::extra`). A law's error or a non-finite output stops the run as
+    /// [`Status::Failed`] at that tick.
+    pub fn start_with_law(
+        &self,
+        law: Box<dyn Law>,
+        extra: serde_json::Value,
+    ) -> Result<WaveRun<'_>, WavesError> {
+        self.validate()?;
+        self.start_checked_with(Bounds::of(self), Some(3), Some((law, extra)))
+    }
+
+    /// [`SetpointScenario::start_checked`] with an optional external law (see
+    /// [`SetpointScenario::start_with_law`]).
+    pub fn start_checked_with(
+        &self,
+        bounds: Bounds,
+        max_break_order: Option<u32>,
+        law: Option<(Box<dyn Law>, serde_json::Value)>,
+    ) -> Result<WaveRun<'_>, WavesError> {
         debug_assert!(self.validate().is_ok(), "{:?}", self.validate());
-        let (mut sys, layout) = AnyWaveSystem::new(self)?;
+        if law.is_some() && self.sample_period_secs.is_none() {
+            return Err(WavesError::Invalid {
+                field: "sample_period_secs".into(),
+                why: "an external law needs a sample period".into(),
+            });
+        }
+        let external = law.map(|(law, extra)| External {
+            law,
+            info: law_info(self, extra),
+        });
+        let (mut sys, layout) = AnyWaveSystem::new(self, external)?;
         let n = sys.n();
         let ids = sys.ids();
         let offsets = [
@@ -280,7 +318,11 @@ impl WaveRun<'_> {
             }
             StepOutcome::Done(netrobots_dde::Status::Stopped { t_secs }) => Some(Status::Failed {
                 t_secs,
-                reason: "the controller stopped the run".into(),
+                reason: self
+                    .sys
+                    .sampler()
+                    .and_then(|h| h.error.clone())
+                    .unwrap_or_else(|| "the controller stopped the run".into()),
             }),
         })
     }
@@ -345,6 +387,19 @@ impl WaveRun<'_> {
             st.dissipated_natural.push(s[ST_DN]);
             st.external_work.push(s[ST_WE]);
             st.reference_work.push(s[ST_WR]);
+        }
+        if self.sys.sampler().is_some_and(|h| h.is_external()) {
+            // An external law's gains are its own: the terms built from the document's K1, K2
+            // would be another controller's (module `sampled`).
+            let st = &mut r.storage;
+            for v in [
+                &mut st.potential,
+                &mut st.total,
+                &mut st.dissipated_control,
+                &mut st.reference_work,
+            ] {
+                v.fill(f64::NAN);
+            }
         }
         r
     }

@@ -367,6 +367,11 @@ pub struct SetpointScenario {
     pub t2: Delay,
     /// External torque `τ_e(t)` of (5.1); `None` is zero.
     pub external_torque: Option<ExternalTorque>,
+    /// The remote controller's sample period `T_s`, seconds (`≥ dt_secs`, finite): `None` is
+    /// the continuous controller of the text; `Some` evaluates it at `t_k = k T_s` on what it
+    /// has received then and holds its output (`crate::sampled`'s docs; format
+    /// `setpoint.controller.sample_period`).
+    pub sample_period_secs: Option<f64>,
     /// Fixed RK4 step, seconds (≤ the smallest delay). Default of the presets `1e-3`.
     pub dt_secs: f64,
     /// End of the run, seconds.
@@ -409,6 +414,7 @@ impl SetpointScenario {
             t1,
             t2,
             external_torque: None,
+            sample_period_secs: None,
             dt_secs: 1e-3,
             t_final_secs: 10.0,
             record_every: 10,
@@ -450,6 +456,15 @@ impl SetpointScenario {
                 self.dt_secs,
                 "must be finite and > 0",
             ));
+        }
+        if let Some(ts) = self.sample_period_secs {
+            if !(ts.is_finite() && ts >= self.dt_secs) {
+                return Err(WavesError::value(
+                    "sample_period_secs",
+                    ts,
+                    "must be finite and >= dt_secs (at most one sample per step)",
+                ));
+            }
         }
         if !(self.t_final_secs.is_finite() && self.t_final_secs >= self.dt_secs) {
             return Err(WavesError::value(

@@ -34,6 +34,14 @@
 //!   reference taken at the controller's clock (constant for Chapter 5), then
 //!   `y_c = K1 u_c + p`, `z2 = (y_c − b u_c)/√(2b)`; direct: `u_c = q̇(t − T1)`.
 //!
+//! # Sampled controller (`SetpointScenario::sample_period_secs`)
+//! With a sample period the controller side is evaluated only at the ticks `t_k = k T_s` of
+//! one clock, `add_clock(T_s, 0, &[down, monitor])` (module `sampled`): at a tick the
+//! controller's equations above run on `v2 = d1 v1(t_k − T1)`, `q(t_k − T1)`, `x_c(t_k)` and
+//! `q_d(t_k)` (or an external law gives `z2`), and `z2` (`y_c`), `u_c`, `y_c`, `v2` are held
+//! until the next tick; `ẋ_c = u_c,k` is a held rate (forward Euler). The robot side is
+//! unchanged. Without a sample period nothing of this runs (the same arithmetic, bit for bit).
+//!
 //! The plant is `M q̈ + C q̇ + g(q) = g(q) − τ_s + τ_e − B_n q̇`: the compensation cancels the
 //! model's own gravity exactly (ERRATA 17), leaving (5.37) (or (5.1) with `B_n = 0`). For the
 //! Omni that cancellation is done in closed form ([`OmniDynamics`]: `g` is never evaluated);
@@ -46,16 +54,18 @@
 //! kinetic energy. The delay rates `Ṫ1`, `Ṫ2` of the channel energies come with the reads
 //! ([`Delayed::delay_rate`]).
 
+use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use netrobots_dde::{
-    ChannelId, ChannelKind, DdeError, Delayed, History, Integrator, Layout, Outputs, ReaderId,
-    StepOutcome, System,
+    ChannelId, ChannelKind, ClockId, DdeError, Delayed, History, Integrator, Layout, Outputs,
+    ReaderId, StepOutcome, System,
 };
 use netrobots_dynamics::omni::{OmniDynamics, OmniPose};
 use netrobots_dynamics::{Robot, Workspace};
 
 use crate::error::WavesError;
+use crate::sampled::{External, Sampler};
 use crate::scenario::{Architecture, ExternalTorque, Reference, SetpointScenario};
 
 /// Offsets of the scalar entries of the state after `[q, q̇, x_c]` (times `3n`).
@@ -192,11 +202,17 @@ pub(crate) struct WaveSystem<J: Joints> {
     tau_e: Option<ExternalTorque>,
     pub(crate) ids: Ids,
     w: Signals<J>,
+    /// The sampled controller (`None`: the continuous one).
+    pub(crate) sampled: Option<Box<Sampler>>,
 }
 
 impl<J: Joints> WaveSystem<J> {
-    /// Builds the system and its layout from a validated scenario.
-    pub(crate) fn new(s: &SetpointScenario) -> Result<(Self, Layout), WavesError> {
+    /// Builds the system and its layout from a validated scenario (`external`: the law of a
+    /// sampled controller run outside the engine).
+    pub(crate) fn new(
+        s: &SetpointScenario,
+        external: Option<External>,
+    ) -> Result<(Self, Layout), WavesError> {
         let n = s.robot.dof();
         let waves = s.architecture.uses_waves();
         let mut layout = Layout::new();
@@ -232,6 +248,14 @@ impl<J: Joints> WaveSystem<J> {
         // What each read enters directly (the breaking-point schedule follows these).
         layout.set_reader_feeds(r_up, &[down, monitor])?;
         layout.set_reader_feeds(r_down, &[up, monitor])?;
+        let sampled = match s.sample_period_secs {
+            Some(ts) => {
+                // The controller's output and its recorded signals are held (module `sampled`).
+                layout.add_clock(ts, 0.0, &[down, monitor])?;
+                Some(Box::new(Sampler::new(s, r_up, external)))
+            }
+            None => None,
+        };
         let (s_up, s_down) = if s.architecture == Architecture::RateScaled {
             (s.d1, s.d2)
         } else {
@@ -285,6 +309,7 @@ impl<J: Joints> WaveSystem<J> {
                 tau_ext: z(),
                 qd_rate: z(),
             },
+            sampled,
         };
         Ok((sys, layout))
     }
@@ -311,6 +336,26 @@ impl<J: Joints> WaveSystem<J> {
         }
         let (r_up, r_q) = w.r_up.split_at(n);
         let (b, s2b) = (self.b, self.sqrt2b);
+        if let Some(h) = &self.sampled {
+            // The controller's side is what it holds since its last tick (module `sampled`).
+            for i in 0..n {
+                if self.waves {
+                    // Robot side as below: (5.5)/(5.25)/(5.29), (5.4)/(5.31).
+                    let z1 = self.s_down * w.r_down[i];
+                    w.tau_s[i] = s2b * z1 + b * qd[i];
+                    w.v1[i] = z1 + s2b * qd[i];
+                    w.z2[i] = h.z2[i];
+                    if MONITOR {
+                        (w.z1[i], w.v2[i]) = (z1, h.v2[i]);
+                    }
+                } else {
+                    w.tau_s[i] = w.r_down[i]; // τ_s(t) = y_c(t − T2), Fig 5.3
+                }
+                w.u_c[i] = h.u_c[i];
+                w.y_c[i] = h.y_c[i];
+            }
+            return;
+        }
         if !self.waves {
             for i in 0..n {
                 // Fig 5.3: τ_s(t) = y_c(t − T2), u_c(t) = q̇(t − T1), (5.2).
@@ -399,7 +444,7 @@ impl<J: Joints> WaveSystem<J> {
             }
         };
         dx[..n].copy_from_slice(qd);
-        dx[2 * n..3 * n].copy_from_slice(w.u_c); // ẋ_c = u_c (5.2)
+        dx[2 * n..3 * n].copy_from_slice(w.u_c); // ẋ_c = u_c (5.2); sampled: u_c,k held
         let s = &mut dx[3 * n..];
         if self.waves {
             let r1 = 1.0 - d.delay_rate(self.ids.r_up);
@@ -551,6 +596,14 @@ impl<J: Joints> System for WaveSystem<J> {
         3 * self.n + ST_SCALARS
     }
 
+    fn sample(&mut self, _clock: ClockId, t: f64, x: &[f64], d: &Delayed<'_>) -> ControlFlow<()> {
+        let n = self.n;
+        match self.sampled.as_deref_mut() {
+            Some(h) => h.tick(t, &x[2 * n..3 * n], d), // x_c(t_k)
+            None => ControlFlow::Continue(()),
+        }
+    }
+
     #[inline(always)]
     fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
         self.sides::<false>(t, x, d);
@@ -596,14 +649,25 @@ pub(crate) enum AnyWaveSystem {
 
 impl AnyWaveSystem {
     /// Builds the system and its layout from a validated scenario.
-    pub(crate) fn new(s: &SetpointScenario) -> Result<(Self, Layout), WavesError> {
+    pub(crate) fn new(
+        s: &SetpointScenario,
+        external: Option<External>,
+    ) -> Result<(Self, Layout), WavesError> {
         Ok(if s.robot.dof() == 3 {
-            let (sys, layout) = WaveSystem::new(s)?;
+            let (sys, layout) = WaveSystem::new(s, external)?;
             (Self::Three(sys), layout)
         } else {
-            let (sys, layout) = WaveSystem::new(s)?;
+            let (sys, layout) = WaveSystem::new(s, external)?;
             (Self::Any(sys), layout)
         })
+    }
+
+    /// The sampled controller, if any.
+    pub(crate) fn sampler(&self) -> Option<&Sampler> {
+        match self {
+            Self::Three(s) => s.sampled.as_deref(),
+            Self::Any(s) => s.sampled.as_deref(),
+        }
     }
 
     /// Number of joints.
