@@ -182,10 +182,7 @@ impl Sampler {
                     received: &self.received,
                 };
                 if let Err(err) = e.law.sample(&sample, &mut self.out) {
-                    self.error = Some(format!(
-                        "controllers[0] raised at t = {} s: {err}",
-                        secs(t)
-                    ));
+                    self.error = Some(format!("controllers[0] raised at t = {} s: {err}", secs(t)));
                     return ControlFlow::Break(());
                 }
                 if let Some(i) = self.out.iter().position(|v| !v.is_finite()) {

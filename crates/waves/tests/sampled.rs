@@ -35,7 +35,10 @@ fn scenario(v: &Value) -> SetpointScenario {
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -187,10 +190,15 @@ fn a_law_written_from_5_28_to_5_31_gives_the_built_in_sampled_controller() {
     let mut laws = Laws::none();
     laws.0.insert(0, Box::new(PositionFeedback::new()));
     let law = run(&v, laws);
-    assert_eq!((&built_in.status, &law.status), (&Status::Finished, &Status::Finished));
+    assert_eq!(
+        (&built_in.status, &law.status),
+        (&Status::Finished, &Status::Finished)
+    );
     assert_eq!(built_in.steps, law.steps);
     let mut worst = 0.0f64;
-    for name in ["q", "qd", "tau", "x_c", "u_c", "y_c", "v1", "z1", "z2", "v2"] {
+    for name in [
+        "q", "qd", "tau", "x_c", "u_c", "y_c", "v1", "z1", "z2", "v2",
+    ] {
         let d = max_diff(signal(&built_in, name), signal(&law, name));
         worst = worst.max(d);
         assert!(d <= 1e-9, "{name}: {d:e}");
@@ -199,11 +207,23 @@ fn a_law_written_from_5_28_to_5_31_gives_the_built_in_sampled_controller() {
     assert!(built_in.metrics["final_error"] < 1e-2);
     // The storage terms that need the controller's gains are NaN with an external law, the
     // others are the built-in run's.
-    for name in ["storage", "storage.potential", "storage.dissipated_control", "storage.balance"] {
+    for name in [
+        "storage",
+        "storage.potential",
+        "storage.dissipated_control",
+        "storage.balance",
+    ] {
         assert!(signal(&law, name).iter().all(|x| x.is_nan()), "{name}");
     }
-    for name in ["storage.kinetic", "storage.channel", "storage.dissipated_natural"] {
-        assert!(max_diff(signal(&built_in, name), signal(&law, name)) < 1e-9, "{name}");
+    for name in [
+        "storage.kinetic",
+        "storage.channel",
+        "storage.dissipated_natural",
+    ] {
+        assert!(
+            max_diff(signal(&built_in, name), signal(&law, name)) < 1e-9,
+            "{name}"
+        );
     }
 }
 
@@ -294,7 +314,10 @@ fn a_law_returning_nan_or_raising_stops_the_run_at_that_tick_with_the_recording_
         };
         assert_eq!(reason, want);
         let last = *r.t_secs.last().unwrap();
-        assert!((last - 0.513).abs() < 1e-12 && r.t_secs.len() > 10, "{last}");
+        assert!(
+            (last - 0.513).abs() < 1e-12 && r.t_secs.len() > 10,
+            "{last}"
+        );
     }
 }
 
@@ -328,7 +351,10 @@ fn format_errors_name_their_paths() {
     let plan = validate_setpoint_value(&v).unwrap();
     let mut laws = Laws::none();
     laws.0.insert(0, Box::new(PositionFeedback::new()));
-    assert_eq!(plan.start_with(laws).err().unwrap().path(), "controllers[0]");
+    assert_eq!(
+        plan.start_with(laws).err().unwrap().path(),
+        "controllers[0]"
+    );
 }
 
 #[test]

@@ -14,17 +14,22 @@ running a preset or a map) makes :func:`reproduce` report ``crashed`` and the co
 
 ``only``: a shell pattern (or several, comma-separated) matched against preset names and the map
 names (``map.thm_5_3``, ``map.cor_5_1``, ``map.thm_4_2``, ``map.eq_3_21``, and the beyond
-section's ``map.beyond_tracking``, ``map.beyond_teleop_tv``), e.g. ``"ch5.*"``,
+section's ``map.beyond_tracking``, ``map.beyond_teleop_tv``, and the sampled controllers'
+``map.sampled_ch5``), e.g. ``"ch5.*"``,
 ``"ch5.direct*,map.thm_5_3"``, ``"map.*"``. ``"beyond.*,map.beyond_*"`` runs exactly the section
 "beyond the dissertation: measured, no theorem claimed" (:mod:`~netrobots.reproduce.beyond`: the
-future work of Chapter 6 as presets and maps). Without ``only`` every preset (the ``beyond.*``
-ones included) and the four maps of the dissertation run; the beyond maps only when named.
+future work of Chapter 6 as presets and maps); ``"map.sampled_*"`` the sampled-data controllers'
+maps (:mod:`~netrobots.reproduce.sampled`). Without ``only`` every preset (the ``beyond.*``
+ones included) and the four maps of the dissertation run; the beyond and sampled maps only when
+named.
 
 The package, one concern per module:
 
 - :mod:`~netrobots.reproduce.claims` — each preset's claim and its check;
 - :mod:`~netrobots.reproduce.maps` — the stability maps (sweeps and bounds);
 - :mod:`~netrobots.reproduce.beyond` — the section beyond the dissertation (its claims and maps);
+- :mod:`~netrobots.reproduce.sampled` — the sampled-data controllers (the ``*_1khz`` presets'
+  claims, the ``map.sampled_*`` maps);
 - :mod:`~netrobots.reproduce.pool` — the job list, the process pool, failures captured as rows;
 - :mod:`~netrobots.reproduce.report` — ``report.md``, ``index.html``, ``summary.json``;
 - here: :func:`reproduce`, the selection ``only``, and the command line (``_cli_add`` /
@@ -43,12 +48,13 @@ from pathlib import Path
 from typing import Any
 
 from netrobots.errors import InvalidInput
-from netrobots.reproduce import beyond, pool, report
+from netrobots.reproduce import beyond, pool, report, sampled
 from netrobots.reproduce.claims import CLAIMS, Claim, Context
 from netrobots.reproduce.maps import MAPS, MapSpec
 
 # One registry of claims: the beyond section's join the dissertation's (the pool reads this dict).
 CLAIMS.update(beyond.CLAIMS)
+CLAIMS.update(sampled.CLAIMS)
 
 __all__ = ["CLAIMS", "MAPS", "Claim", "MapSpec", "reproduce"]
 
@@ -60,7 +66,7 @@ def _select(only: str | Sequence[str] | None) -> tuple[list[str], list[str]]:
     presets, names = list(netrobots.list_presets()), list(MAPS)
     if only is None:
         return presets, names
-    names += list(beyond.MAPS)  # the beyond section's maps run when a pattern names them
+    names += list(beyond.MAPS) + list(sampled.MAPS)  # these maps run when a pattern names them
     patterns = [p.strip() for p in (only.split(",") if isinstance(only, str) else only) if p.strip()]
     if not patterns:
         raise InvalidInput(f"only: {only!r}: expected a pattern such as 'ch5.*' or 'map.*'")

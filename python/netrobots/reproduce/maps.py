@@ -167,11 +167,12 @@ MAPS: dict[str, MapSpec] = {
 
 
 def spec(key: str) -> MapSpec:
-    """The map named ``key``: one of :data:`MAPS` or of the beyond section's
-    (:data:`netrobots.reproduce.beyond.MAPS`)."""
-    from netrobots.reproduce import beyond
+    """The map named ``key``: one of :data:`MAPS`, of the beyond section's
+    (:data:`netrobots.reproduce.beyond.MAPS`) or of the sampled controllers'
+    (:data:`netrobots.reproduce.sampled.MAPS`)."""
+    from netrobots.reproduce import beyond, sampled
 
-    return MAPS[key] if key in MAPS else beyond.MAPS[key]
+    return MAPS[key] if key in MAPS else beyond.MAPS[key] if key in beyond.MAPS else sampled.MAPS[key]
 
 
 def _panels(spec: MapSpec, table: Any, png: Path) -> Any:

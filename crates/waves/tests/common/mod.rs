@@ -24,12 +24,13 @@ macro_rules! preset_file {
 }
 
 /// Every `ch5.*` preset: its name and its TOML text.
-pub const PRESETS: [(&str, &str); 5] = [
+pub const PRESETS: [(&str, &str); 6] = [
     preset_file!("ch5.direct"),
     preset_file!("ch5.scattering"),
     preset_file!("ch5.scaled"),
     preset_file!("ch5.position_feedback"),
     preset_file!("ch5.position_feedback_fast"),
+    preset_file!("ch5.position_feedback_1khz"),
 ];
 
 /// The document of preset `name` (e.g. `"ch5.scattering"`) as a JSON-like value.
