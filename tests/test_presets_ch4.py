@@ -19,8 +19,8 @@ import pytest
 import netrobots
 from netrobots.cli import main
 
-CH4 = ["ch4.teleop_damping", "ch4.teleop_joint_limits", "ch4.teleop_obstacle_off", "ch4.teleop_obstacle",
-       "ch4.teleop_wall"]  # fmt: skip
+CH4 = ["ch4.teleop_damping", "ch4.teleop_damping_1khz", "ch4.teleop_joint_limits", "ch4.teleop_obstacle_off",
+       "ch4.teleop_obstacle", "ch4.teleop_wall"]  # fmt: skip
 SIGNALS = ("q", "qd", "X", "tau", "F", "e", "ed", "theta_hat", "manipulability")
 MASTER, SLAVE = 0, 1
 

@@ -82,6 +82,8 @@ def field_unit(path: str, scenario: Any = None) -> str:
     omni = torque == "mN·m"
     if len(parts) == 1 and last in ("t_final", "dt", "transient"):
         return "s"
+    if last == "sample_period":  # a controller's T_s (issue 16)
+        return "s"
     if any(p.startswith("delay") for p in parts):
         return {"value": "s", "mean": "s", "amplitude": "s", "values": "s", "times": "s", "omega": "rad/s",
                 "phase": "rad"}.get(last, "")  # fmt: skip

@@ -59,15 +59,16 @@ use netrobots_dde::{Delay, DelayModel};
 use netrobots_dynamics::{PlanarArm, ThetaConvention};
 use serde::{Deserialize, Serialize};
 
+use crate::sampled::check_controller;
 use crate::{
-    ArmConfig, ArmModel, Environment, ForceTrace, GainReport, HumanModel, JointLimit, JointTarget,
-    Obstacle, ProtectedPoint, SetPoint, SubTask, TeleopError, TeleopResult, TeleopScenario,
-    TeleopSim, Wall, WeightedSubTask,
+    ArmConfig, ArmController, ArmModel, ControllerMode, Environment, ForceTrace, GainReport,
+    HumanModel, JointLimit, JointTarget, Obstacle, ProtectedPoint, SetPoint, SubTask, TeleopError,
+    TeleopResult, TeleopScenario, TeleopSim, Wall, WeightedSubTask,
 };
 
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::error::Errors;
-use netrobots_experiment::law::check_laws;
+use netrobots_experiment::law::{LawInfo, check_laws};
 use netrobots_experiment::model::{BuiltModel, build_concrete_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, ModelSpec};
 use netrobots_experiment::{
@@ -167,6 +168,37 @@ pub struct TeleopRobot {
     /// Null-space sub-tasks through ψ (4.38), summed with their weights. Default none.
     #[serde(default)]
     pub subtasks: Vec<SubtaskSpec>,
+    /// How the arm's control law runs: continuous (absent, the default), sampled at
+    /// `sample_period`, or a law supplied at run time (`kind = "python"`). The gains stay
+    /// where they are ([`crate::sampled`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerSpec>,
+}
+
+/// `robots.<i>.controller`: the arm's control law as built in or supplied at run time, and its
+/// sample period.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// `"builtin"` (the default: (4.5)/(4.7)/(4.10)/(4.11)) or `"python"` (the law given at
+    /// run time for this robot's index).
+    #[serde(default)]
+    pub kind: ControllerKind,
+    /// `T_s`, s: the law is evaluated at `k T_s` and its torque held between (≥ dt, finite).
+    /// Absent: the continuous law (built in only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_period: Option<f64>,
+}
+
+/// Who evaluates an arm's control law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// The built-in law of (4.5)/(4.7)/(4.10)/(4.11).
+    #[default]
+    Builtin,
+    /// A `netrobots_experiment::Law` supplied at run time (a Python object).
+    Python,
 }
 
 /// One limited joint of (4.40).
@@ -413,6 +445,8 @@ pub struct TeleopPlan {
     reach: Vec<String>,
     /// The [`careless_warnings`] alone (the run's own list starts with the others).
     careless: Vec<String>,
+    /// How each arm's law runs (`robots.<i>.controller`), master first.
+    controllers: [ControllerMode; 2],
 }
 
 fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
@@ -858,10 +892,10 @@ fn read_trace_file(doc: &TeleopDoc) -> Result<Option<ForceTrace>, SimError> {
         .map_err(|e| SimError::invalid(p, format!("{f:?}"), e.to_string()))
 }
 
-fn build(
-    doc: &TeleopDoc,
-    trace: &Option<ForceTrace>,
-) -> Result<(TeleopScenario, TeleopDoc), SimError> {
+/// The physics' input, the normalized document and each arm's controller.
+type Built = (TeleopScenario, TeleopDoc, [ControllerMode; 2]);
+
+fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<Built, SimError> {
     let steps = time_span(doc.t_final, doc.dt, doc.record_every)?;
     let (t_final, dt) = (doc.t_final, doc.dt);
     if doc.robots.len() != 2 {
@@ -904,7 +938,10 @@ fn build(
         tp.warn_manipulability,
     ));
     let max_abs_state = errors.keep(positive("divergence_limit", doc.divergence_limit));
+    let controllers =
+        [0, 1].map(|i| errors.keep(check_controller(i, &doc.robots[i].controller, dt)));
     errors.finish()?;
+    let controllers = controllers.map(|c| c.expect("checked above"));
     let checked = "every field was checked above";
     let ((master, nm), (slave, ns)) = (master.expect(checked), slave.expect(checked));
     let nt = master.robot.task_dim();
@@ -947,7 +984,7 @@ fn build(
     };
     let mut norm = doc.clone();
     norm.robots = vec![nm, ns];
-    Ok((sc, norm))
+    Ok((sc, norm, controllers))
 }
 
 /// Every semantic check of a teleoperation scenario, each failure naming the user's field
@@ -955,7 +992,7 @@ fn build(
 /// (4.29) and the static reachability warnings come with the plan.
 pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
     let trace = read_trace_file(doc)?;
-    let (scenario, normalized) = build(doc, &trace)?;
+    let (scenario, normalized, controllers) = build(doc, &trace)?;
     let gains = crate::run::gain_report(&scenario);
     let careless = careless_warnings(
         doc.t_final,
@@ -984,6 +1021,7 @@ pub fn validate_teleop(doc: &TeleopDoc) -> Result<TeleopPlan, SimError> {
         warnings,
         reach,
         careless,
+        controllers,
     })
 }
 
@@ -1003,6 +1041,61 @@ impl TeleopPlan {
     /// The physics' input, as validated (each run clones it).
     pub fn scenario(&self) -> &TeleopScenario {
         &self.scenario
+    }
+
+    /// How each arm's law runs (`robots.<i>.controller`), master first.
+    pub fn controllers(&self) -> [ControllerMode; 2] {
+        self.controllers
+    }
+
+    /// What a law given at run time for arm `i` is told (see [`crate::sampled`] for `extra`).
+    pub fn law_info(&self, i: usize, period_secs: f64) -> LawInfo {
+        let sc = &self.scenario;
+        let arms = [&sc.master, &sc.slave];
+        let (a, norm) = (arms[i], &self.normalized);
+        let (n, m, p) = (a.robot.dof(), a.robot.task_dim(), a.robot.n_params());
+        let model = |k: usize| {
+            let mut theta = vec![0.0; arms[k].robot.n_params()];
+            arms[k].robot.params(&mut theta);
+            let mut v = serde_json::to_value(norm.robots[k].model.with_defaults())
+                .expect("a model spec serializes");
+            v["theta"] = theta.into();
+            v
+        };
+        let robot = |k: usize| {
+            let mut v = serde_json::to_value(&norm.robots[k]).expect("a robot serializes");
+            v["model"] = model(k);
+            v
+        };
+        let diag = |g: &DMatrix<f64>| g.diagonal().iter().copied().collect::<Vec<f64>>();
+        let role = ["master", "slave"][i];
+        LawInfo {
+            role,
+            index: i,
+            dof: n,
+            dt_secs: sc.dt_secs,
+            sample_period_secs: period_secs,
+            output: ("tau", n),
+            received: vec![("X".into(), m), ("Xdot".into(), m)],
+            extra: serde_json::json!({
+                "model": model(i),
+                "controller": norm.robots[i].controller,
+                "scenario": norm.name,
+                "base": a.base_m,
+                "K": diag(&a.k_s),
+                "adapt": a.gamma.is_some(),
+                "Gamma": a.gamma.as_ref().map(diag),
+                "theta0": a.theta_hat0,
+                "robots": [robot(0), robot(1)],
+                "teleop": norm.teleop,
+                "lambda": sc.lambda,
+                "k_r": sc.k_r,
+                "K_J": diag(&sc.k_j),
+                "dof": n,
+                "task_dim": m,
+                "n_params": p,
+            }),
+        }
     }
 
     /// The storage functional of the theorem that covers this scenario.
@@ -1028,8 +1121,23 @@ impl Experiment for TeleopPlan {
         Kind::Teleop
     }
 
-    fn start_with(&self, laws: Laws) -> Result<TeleopRun<'_>, SimError> {
-        check_laws(&laws, &[None, None])?;
+    fn start_with(&self, mut laws: Laws) -> Result<TeleopRun<'_>, SimError> {
+        let python = [0, 1].map(|i| {
+            matches!(self.controllers[i], ControllerMode::External { .. })
+                .then(|| format!("robots.{i}.controller.kind"))
+        });
+        check_laws(&laws, &python)?;
+        let controllers = [0, 1].map(|i| match self.controllers[i] {
+            ControllerMode::Continuous => ArmController::Continuous,
+            ControllerMode::Sampled { period_secs } => ArmController::Sampled { period_secs },
+            ControllerMode::External { period_secs } => ArmController::Law {
+                period_secs,
+                law: laws
+                    .take(i)
+                    .expect("check_laws: every python arm has its law"),
+                info: self.law_info(i, period_secs),
+            },
+        });
         let sc = self.scenario.clone();
         let first_arrival = sc
             .delay_master_to_slave
@@ -1042,9 +1150,9 @@ impl Experiment for TeleopPlan {
         ];
         let joule = energy_unit(&*sc.slave.robot);
         // Checked and its gains computed at validation: the run starts without doing either again.
-        let sim =
-            TeleopSim::start_checked(sc, self.doc.history, self.gains.clone(), self.reach.clone())
-                .map_err(teleop_fault)?;
+        let (history, gains, reach) = (self.doc.history, self.gains.clone(), self.reach.clone());
+        let sim = TeleopSim::start_with_controllers(sc, history, gains, reach, controllers)
+            .map_err(teleop_fault)?;
         Ok(TeleopRun {
             plan: self,
             sim,

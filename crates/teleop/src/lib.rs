@@ -14,6 +14,8 @@
 //! - [`gains`]: the conditions of Theorems 4.2, 4.3 and (4.29).
 //! - [`mod@run`]: [`TeleopSim`] / [`run()`] and the [`TeleopResult`] (signals, storage
 //!   functionals of Theorems 4.1–4.3, status).
+//! - [`sampled`]: an arm's law sampled at its own clock, or supplied at run time
+//!   (`robots.<i>.controller`).
 //! - [`doc`]: the chapter's section of the scenario format (`[teleop]`), its validation into a
 //!   [`doc::TeleopPlan`] (the chapter's `Experiment`) and its `Run`.
 //!
@@ -44,6 +46,7 @@ pub mod doc;
 pub mod error;
 pub mod gains;
 pub mod run;
+pub mod sampled;
 pub mod scenario;
 pub mod subtask;
 mod system;
@@ -52,6 +55,7 @@ pub use error::TeleopError;
 pub use gains::{GainReport, Inequality429Check, Theorem42Check, Theorem43Check, check_gains};
 pub use netrobots_experiment::Status;
 pub use run::{Series, StorageSeries, TeleopResult, TeleopSim, run};
+pub use sampled::{ArmController, ControllerMode};
 pub use scenario::{
     ArmConfig, ArmModel, Environment, ForceTrace, HumanModel, SetPoint, TeleopScenario, Wall,
 };

@@ -22,6 +22,7 @@ use crate::gains::{GainReport, check_gains};
 use crate::scenario::{ArmConfig, Environment, HumanModel, TeleopScenario, check_spd, check_vec};
 use netrobots_experiment::Status;
 
+use crate::sampled::{ArmController, Sampler};
 use crate::subtask::SubTaskSet;
 use crate::system::{Arm, Coupling, Diag, Gain, Kernel, TeleopSystem};
 
@@ -309,6 +310,21 @@ impl TeleopSim {
         gains: GainReport,
         static_warnings: Vec<String>,
     ) -> Result<Self, TeleopError> {
+        let continuous = [ArmController::Continuous, ArmController::Continuous];
+        Self::start_with_controllers(scenario, history, gains, static_warnings, continuous)
+    }
+
+    /// [`TeleopSim::start_checked`] with each arm's controller (master first): continuous,
+    /// sampled, or a law given at run time ([`crate::sampled`]; each period ≥ dt, checked by
+    /// the document's validation). A law's failure in [`netrobots_experiment::Law::reset`]
+    /// or at `t = 0` ends the run there as `Status::Failed`, with nothing recorded.
+    pub fn start_with_controllers(
+        scenario: TeleopScenario,
+        history: HistorySpec,
+        gains: GainReport,
+        static_warnings: Vec<String>,
+        controllers: [ArmController; 2],
+    ) -> Result<Self, TeleopError> {
         debug_assert!(
             scenario.validate_common().is_ok(),
             "{:?}",
@@ -337,8 +353,8 @@ impl TeleopSim {
                 w.normal.iter_mut().for_each(|x| *x /= nrm);
             }
         }
-        let (m, km, mut x0) = build_arm(master, "master", 0)?;
-        let (s, ks, xs0) = build_arm(slave, "slave", m.state_len())?;
+        let (mut m, km, mut x0) = build_arm(master, "master", 0)?;
+        let (mut s, ks, xs0) = build_arm(slave, "slave", m.state_len())?;
         x0.extend_from_slice(&xs0);
         let nt = m.nt;
         let mut layout = Layout::new();
@@ -354,6 +370,10 @@ impl TeleopSim {
         let chs = layout.add_channel("slave", 2 * nt + 3, ChannelKind::State, past())?;
         let rd_m = layout.add_reader(chs, delay_slave_to_master)?;
         let rd_s = layout.add_reader(chm, delay_master_to_slave)?;
+        let state_dim = x0.len();
+        let dims = [(m.n, m.p), (s.n, s.p)];
+        let (sampler, [held_m, held_s]) = Sampler::new(&mut layout, controllers, dims, state_dim)?;
+        (m.held, s.held) = (held_m, held_s);
         let params = Params {
             dt_secs,
             record_every: usize::MAX,
@@ -363,7 +383,6 @@ impl TeleopSim {
         };
         let mut integ = Integrator::new(layout, params)?;
         let (nm, ns, pm, ps) = (m.n, s.n, m.p, s.p);
-        let state_dim = x0.len();
         let mut sys = TeleopSystem {
             arms: [m, s],
             kernels: [km, ks],
@@ -382,6 +401,7 @@ impl TeleopSim {
             zero_past,
             last_t: 0.0,
             last_delays: [0.0; 2],
+            sampler,
         };
         integ.reset(&mut sys, &x0, t_final_secs)?;
         sys.storage(integ.state());
@@ -434,7 +454,9 @@ impl TeleopSim {
             warned_manip: [false; 2],
         };
         sim.res.warnings.extend(static_warnings);
-        if let Some(st) = sim.check(0.0) {
+        if let Some(st) = sim.failed(0.0) {
+            sim.done = Some(st);
+        } else if let Some(st) = sim.check(0.0) {
             sim.done = Some(st);
         } else {
             sim.record(0.0);
@@ -492,10 +514,18 @@ impl TeleopSim {
                 return stop(NON_FINITE.into());
             }
         }
-        if self.sys.diag.v.iter().any(|x| !x.is_finite()) {
+        // With a law given at run time the storage is NaN by design (crate::sampled).
+        let external = self.sys.sampler.external();
+        if !external.contains(&true) && self.sys.diag.v.iter().any(|x| !x.is_finite()) {
             return stop(NON_FINITE.into());
         }
         None
+    }
+
+    /// `Status::Failed` at `t` when a law stopped the run (its message).
+    fn failed(&mut self, t: f64) -> Option<Status> {
+        let reason = self.sys.sampler.failure.take()?;
+        Some(Status::Failed { t_secs: t, reason })
     }
 
     fn record(&mut self, t: f64) {
@@ -554,6 +584,21 @@ impl TeleopSim {
                 ));
             }
         }
+        // A law given at run time: its Θ̂ and s are its own (crate::sampled).
+        let external = self.sys.sampler.external();
+        for (i, (th, s)) in [
+            (&mut r.theta_hat1, &mut r.s1),
+            (&mut r.theta_hat2, &mut r.s2),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if external[i] {
+                let (a, b) = (th.data.len() - th.dim, s.data.len() - s.dim);
+                th.data[a..].fill(f64::NAN);
+                s.data[b..].fill(f64::NAN);
+            }
+        }
         r.storage.thm_4_1.push(self.sys.diag.v[0]);
         r.storage.thm_4_2.push(self.sys.diag.v[1]);
         r.storage.thm_4_3.push(self.sys.diag.v[2]);
@@ -567,6 +612,12 @@ impl TeleopSim {
         }
         let outcome = self.integ.step(&mut self.sys)?;
         let t = self.integ.time_secs();
+        if let StepOutcome::Done(netrobots_dde::Status::Stopped { t_secs }) = outcome {
+            // A law stopped the run at its tick: nothing of that tick is recorded.
+            self.done = self.failed(t_secs);
+            debug_assert!(self.done.is_some(), "only a law stops a run");
+            return Ok(self.done.clone());
+        }
         let k = (t / self.dt).round();
         let regular = (t - k * self.dt).abs() <= 1e-9 * self.dt;
         let last = matches!(outcome, StepOutcome::Done(_)) || t >= self.t_final - 1e-9 * self.dt;

@@ -54,11 +54,12 @@
 use std::sync::Arc;
 
 use nalgebra::DMatrix;
-use netrobots_dde::{ChannelId, Delayed, Outputs, ReaderId, System};
+use netrobots_dde::{ChannelId, ClockId, Delayed, Outputs, ReaderId, System};
 use netrobots_dynamics::planar::PlanarPoint;
 use netrobots_dynamics::trig::NearAngle;
 use netrobots_dynamics::{MAX_DOF, MAX_TASK, PlanarArm, Robot, Workspace, linalg};
 
+use crate::sampled::{Held, Sampler};
 use crate::scenario::{ArmModel, Environment, HumanModel};
 use crate::subtask::SubTaskSet;
 
@@ -373,6 +374,9 @@ pub(crate) struct Arm {
     mm: Vec<f64>,
     pub manip: f64,
     pub damped: bool,
+    /// A sampled arm's torque and Θ̂' held since its last tick ([`crate::sampled`]); None:
+    /// the continuous law.
+    pub held: Option<Held>,
 }
 
 impl Arm {
@@ -414,6 +418,7 @@ impl Arm {
             mm: vec![0.0; n * n],
             manip: 0.0,
             damped: false,
+            held: None,
             robot,
         }
     }
@@ -689,6 +694,10 @@ impl Arm {
             }
             tau[i] = ti;
         }
+        if let Some(h) = &self.held {
+            // Sampled: the torque of the last tick, held.
+            tau[..n].copy_from_slice(&h.tau[..n]);
+        }
         self.x_tip[..m].copy_from_slice(&x_tip[..m]);
         self.xd[..m].copy_from_slice(&xd[..m]);
         self.e[..m].copy_from_slice(&e[..m]);
@@ -709,20 +718,22 @@ impl Arm {
         let th_d = &mut out[2 * n..2 * n + p];
         // (4.11): Θ̂' = −Γ Yᵀ s.
         let ys = &self.tmp_p[..p];
-        match &self.gamma {
-            Some(Gain::Diagonal(d)) => {
+        match (&self.held, &self.gamma) {
+            // Sampled: the rate of the last tick, held (forward Euler, `crate::sampled`).
+            (Some(h), _) => th_d.copy_from_slice(&h.theta_rate[..p]),
+            (None, Some(Gain::Diagonal(d))) => {
                 let d = &d[..p];
                 for c in 0..p {
                     th_d[c] = -(d[c] * ys[c]);
                 }
             }
-            Some(g) => {
+            (None, Some(g)) => {
                 g.mul_into(ys, th_d);
                 for o in th_d.iter_mut() {
                     *o = -*o;
                 }
             }
-            None => th_d.fill(0.0),
+            (None, None) => th_d.fill(0.0),
         }
         // The quadratures W, P, Q.
         let mut pk = 0.0;
@@ -801,6 +812,8 @@ pub(crate) struct TeleopSystem {
     /// `t` and `[T1(t), T2(t)]` of the last right-hand side (what the storage reads).
     pub last_t: f64,
     pub last_delays: [f64; 2],
+    /// The arms' clocks and laws when sampled ([`crate::sampled`]).
+    pub sampler: Sampler,
 }
 
 /// The force model at an arm's tip.
@@ -908,7 +921,11 @@ impl TeleopSystem {
         for i in 0..2 {
             let other = 1 - i;
             let ti = delays[i];
-            let (sms, tt) = self.arms[i].energy_terms(&mut self.kernels[i], x);
+            let (mut sms, mut tt) = self.arms[i].energy_terms(&mut self.kernels[i], x);
+            if self.sampler.is_external(i) {
+                // A law given at run time: its s and Θ̂ are its own (crate::sampled).
+                (sms, tt) = (f64::NAN, f64::NAN);
+            }
             let a = &self.arms[i];
             let qo = a.quad_off();
             let (w, pp, qq) = (x[qo], x[qo + 1], x[qo + 2]);
@@ -982,6 +999,17 @@ impl System for TeleopSystem {
                 }
             }
         }
+    }
+
+    /// A sampled arm's tick ([`crate::sampled`]).
+    fn sample(
+        &mut self,
+        clock: ClockId,
+        t_secs: f64,
+        x: &[f64],
+        delayed: &Delayed<'_>,
+    ) -> std::ops::ControlFlow<()> {
+        self.sample_arm(clock, t_secs, x, delayed)
     }
 
     /// The right-hand side, then the channels from the tips and tip velocities it computed.

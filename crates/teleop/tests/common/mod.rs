@@ -27,8 +27,9 @@ macro_rules! preset_file {
 }
 
 /// Every `ch4.*` preset: its name and its TOML text.
-pub const PRESETS: [(&str, &str); 5] = [
+pub const PRESETS: [(&str, &str); 6] = [
     preset_file!("ch4.teleop_damping"),
+    preset_file!("ch4.teleop_damping_1khz"),
     preset_file!("ch4.teleop_joint_limits"),
     preset_file!("ch4.teleop_obstacle"),
     preset_file!("ch4.teleop_obstacle_off"),
