@@ -45,8 +45,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-#[test]
-fn steps_do_not_allocate() {
+/// Every feature on: adaptation, joint limits, singularity and collision avoidance, a wall, a
+/// time-varying delay.
+fn everything() -> TeleopScenario {
     // The protected points of ch4.teleop_obstacle, the wall of ch4.teleop_wall.
     let obstacle = preset("ch4.teleop_obstacle", Uncertainty::Known, 1.0);
     let SubTask::CollisionAvoidance { points, .. } = obstacle.slave.subtasks[0].task.clone() else {
@@ -72,7 +73,12 @@ fn steps_do_not_allocate() {
     sc.environment = wall;
     sc.delay_master_to_slave = Delay::sinusoid(0.3, 0.05, 3.0, 0.0).unwrap();
     sc.record_every = 3;
-    let mut sim = TeleopSim::new(sc).unwrap();
+    sc
+}
+
+/// Steps `sim` to its end counting allocations; returns (steps, allocations).
+fn count(sim: &mut TeleopSim) -> (usize, usize) {
+    COUNT.with(|c| c.set(0));
     let mut steps = 0;
     loop {
         ON.with(|c| c.set(true));
@@ -83,7 +89,13 @@ fn steps_do_not_allocate() {
             break;
         }
     }
-    let n = COUNT.with(Cell::get);
+    (steps, COUNT.with(Cell::get))
+}
+
+#[test]
+fn steps_do_not_allocate() {
+    let mut sim = TeleopSim::new(everything()).unwrap();
+    let (steps, n) = count(&mut sim);
     let res = sim.run().unwrap();
     assert_eq!(res.status, Status::Finished);
     assert!(res.warnings.is_empty(), "{:?}", res.warnings);
@@ -93,4 +105,69 @@ fn steps_do_not_allocate() {
     );
     assert!(steps >= 1000);
     assert_eq!(n, 0);
+}
+
+/// A joint-space PD towards `q0`, allocating nothing.
+struct Pd {
+    q0: Vec<f64>,
+}
+
+impl netrobots_experiment::Law for Pd {
+    fn reset(
+        &mut self,
+        _: &netrobots_experiment::LawInfo,
+    ) -> Result<(), netrobots_experiment::LawError> {
+        Ok(())
+    }
+    fn sample(
+        &mut self,
+        s: &netrobots_experiment::Sample<'_>,
+        out: &mut [f64],
+    ) -> Result<(), netrobots_experiment::LawError> {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = 60.0 * (self.q0[i] - s.q[i]) - 8.0 * s.qd[i];
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn sampled_steps_do_not_allocate() {
+    // The master's built-in law at 3 ms (every other tick off the 2 ms grid), the slave run by
+    // a law at 2 ms.
+    let sc = everything();
+    let q0 = sc.slave.q0_rad.clone();
+    let n = q0.len();
+    let info = netrobots_experiment::LawInfo {
+        role: "slave",
+        index: 1,
+        dof: n,
+        dt_secs: sc.dt_secs,
+        sample_period_secs: 2e-3,
+        output: ("tau", n),
+        received: vec![("X".into(), 2), ("Xdot".into(), 2)],
+        extra: serde_json::Value::Null,
+    };
+    let controllers = [
+        ArmController::Sampled { period_secs: 3e-3 },
+        ArmController::Law {
+            period_secs: 2e-3,
+            law: Box::new(Pd { q0 }),
+            info,
+        },
+    ];
+    let (gains, reach) = (run::gain_report(&sc), run::reach_warnings(&sc));
+    let history = netrobots_experiment::spec::HistorySpec::InitialState;
+    let mut sim =
+        TeleopSim::start_with_controllers(sc, history, gains, reach, controllers).unwrap();
+    let (steps, allocations) = count(&mut sim);
+    let res = sim.run().unwrap();
+    assert!(
+        !matches!(res.status, Status::Failed { .. }),
+        "{:?}",
+        res.status
+    );
+    println!("{steps} steps, {allocations} allocations");
+    assert!(steps >= 1000 + 1000 / 3);
+    assert_eq!(allocations, 0);
 }
