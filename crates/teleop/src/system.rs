@@ -29,6 +29,9 @@
 //! Θ̂'_i = −Γ_i Y_iᵀ s_i                                                  (4.11), ERRATA 6
 //! M q̈ + C q̇ + g = τ_i + J_iᵀ F1 (master) or τ_i − J_iᵀ F2 (slave)        (4.1)
 //! ```
+//! A sampled arm ([`crate::sampled`]) evaluates the same body, with `τ_i` and `Θ̂'_i` replaced
+//! by the values held since its last tick ([`System::sample`]).
+//!
 //! `d/dt(N ψ) = Ṅ ψ + N ψ̇` with `Ṅ = −(d/dt J⁺) J − J⁺ J̇` exact and `ψ̇ = (∂ψ/∂q) q̇` exact
 //! ([`crate::SubTaskSet::psi_and_rate`]; for singularity avoidance the model's
 //! `manipulability_gradient_at` rate, exact for planar arms, a central difference of the exact
