@@ -232,7 +232,7 @@ impl Sampler {
         self.laws[i].is_some()
     }
 
-    /// Whether any arm is.
+    /// Which arms are (master first).
     pub(crate) fn external(&self) -> [bool; 2] {
         [self.is_external(0), self.is_external(1)]
     }
