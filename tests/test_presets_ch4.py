@@ -272,3 +272,26 @@ def test_a_step_too_long_for_the_local_loop_is_named() -> None:
     assert res.status == "diverged" and res.diverged_at is not None and res.diverged_at < 0.3
     assert any("before the first delayed signal arrived" in w and "smaller dt" in w for w in res.warnings)
     assert netrobots.simulate(sc.set("dt", 1e-3)).status == "finished"
+
+
+def test_sampled_arms_through_the_scenario() -> None:
+    """Issue 16: ``robots.<i>.controller`` from Python. A sample period under dt is refused naming
+    its path; the master's torque at 2 ms is exactly constant between its ticks (recorded every 1 ms
+    step), and with ``kind = "builtin"`` and no period it is the continuous law, bit for bit."""
+    sc = netrobots.preset("ch4.teleop_damping_1khz")
+    with pytest.raises(netrobots.InvalidInput) as err:
+        sc.set("robots.1.controller.sample_period", 5e-4)
+    assert err.value.path == "robots.1.controller.sample_period" and "at most one sample per step" in str(err.value)
+    two = netrobots.simulate(sc.update({"t_final": 0.2, "record_every": 1, "robots.0.controller.sample_period": 2e-3}))
+    tau = two.signal("tau", robot=0)  # t = 0, 1, 2, … ms: pairs (2k, 2k + 1) ms share a tick
+    assert np.array_equal(tau[0::2][:100], tau[1::2][:100])
+    assert not (tau[1::2][:99] == tau[2::2][:99]).all(axis=1).any()
+    data = sc.update({"t_final": 1.0}).to_dict()
+    for robot in data["robots"]:
+        robot["controller"] = {"kind": "builtin"}
+    builtin = netrobots.simulate(netrobots.Scenario(data))
+    cont = netrobots.simulate(netrobots.preset("ch4.teleop_damping").update({"t_final": 1.0, "dt": 1e-3,
+                                                                              "record_every": 20}))
+    for name in SIGNALS:
+        for i in (MASTER, SLAVE):
+            assert np.array_equal(builtin.signal(name, robot=i), cont.signal(name, robot=i)), name
