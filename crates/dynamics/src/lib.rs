@@ -10,6 +10,7 @@
 //! - [`PlanarArm`]: any number of revolute links in a vertical (or horizontal) plane, SI units.
 //! - [`Omni`]: the three actuated joints of the PHANToM Omni (Appendix B), re-derived; see its
 //!   docs for where it departs from the print and for its unit system.
+//! - [`PlanarPose`]: a planar arm whose task is its end-effector's pose `(x, y, φ)`.
 //!
 //! Evaluation never allocates: outputs are written into caller-provided slices and `nalgebra`
 //! views, and the provided methods that need temporaries take a [`Workspace`].
@@ -21,6 +22,7 @@ pub mod error;
 pub mod linalg;
 pub mod omni;
 pub mod planar;
+pub mod pose;
 pub mod robot;
 pub mod trig;
 
@@ -28,4 +30,5 @@ pub use error::ModelError;
 pub use linalg::{MAX_DOF, MAX_TASK};
 pub use omni::{Omni, OmniParams};
 pub use planar::{PlanarArm, PlanarArmParams, ThetaConvention};
+pub use pose::PlanarPose;
 pub use robot::{MatMut, Robot, Workspace};

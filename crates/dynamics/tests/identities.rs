@@ -1,11 +1,14 @@
-//! Identities every [`Robot`] must satisfy, checked for planar arms of 1..6 links and the Omni:
+//! Identities every [`Robot`] must satisfy, checked for planar arms of 1..6 links, the Omni and
+//! the pose `(x, y, φ)` of 3- and 4-link arms ([`PlanarPose`]):
 //! Property A.2 (`Y Θ = M a + C v + g`), Property A.1 (`Ṁ − 2C` skew-symmetric, `Ṁ` by central
 //! differences), `g = ∂P/∂q`, `J`, `J̇`, `∂J/∂q` against differences of the forward kinematics,
 //! the manipulability gradient against differences of `det(J Jᵀ)`, and energy conservation of
 //! the unforced arm under a fine fixed-step RK4.
 
 use nalgebra::{DMatrix, DVector};
-use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot, Workspace};
+use netrobots_dynamics::{
+    Omni, OmniParams, PlanarArm, PlanarArmParams, PlanarPose, Robot, Workspace,
+};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
@@ -31,6 +34,10 @@ fn models() -> Vec<Box<dyn Robot>> {
         .collect();
     v.push(Box::new(Omni::new(OmniParams::default()).unwrap()));
     v.push(Box::new(Omni::new(OmniParams::appendix_b()).unwrap()));
+    // The pose (x, y, φ) of planar arms of 3 and 4 links (issue 17 part 3).
+    for n in [3, 4] {
+        v.push(Box::new(PlanarPose::new(random_arm(n, &mut rng))));
+    }
     v
 }
 
@@ -281,8 +288,11 @@ fn manipulability_gradient_matches_differences() {
                 let fd = (a.0 - 8.0 * b.0 + 8.0 * c.0 - d.0) / (12.0 * h);
                 let fdw = (a.1 - 8.0 * b.1 + 8.0 * c.1 - d.1) / (12.0 * h);
                 let scale = g.iter().map(|x| x.abs()).fold(1e-6, f64::max);
+                // plus the difference's rounding, ≈ 1.5 ε |det| / h = 3e-11 |det| (it shows
+                // where the exact gradient vanishes: the pose's det(JJᵀ) ignores q_0)
+                let rounding = 1e-10 * robot.det_jjt(&q, &mut ws).abs();
                 assert!(
-                    (g[i] - fd).abs() < 1e-7 * scale,
+                    (g[i] - fd).abs() < 1e-7 * scale + rounding,
                     "{} ∂det/∂q[{i}]",
                     robot.name()
                 );

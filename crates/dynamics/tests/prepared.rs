@@ -1,13 +1,14 @@
 //! The evaluation-point API ([`Robot::prepare`] and the `*_at` methods) against the plain
 //! methods, for planar arms of 1..7 links (the exact-size kernels and the capacity path) and the
-//! Omni (the provided versions): the same numbers, bit for bit. And the exact rate of the
+//! Omni (the provided versions) and the pose of a 4-link arm ([`PlanarPose`]): the same numbers,
+//! bit for bit. And the exact rate of the
 //! sub-task gradients, `d/dt ∇det(JJᵀ) = H(q) q̇` and `d/dt ∇w`, against a Richardson-extrapolated
 //! central difference of the exact gradients along `q̇` (truncation `O(ε⁴)`).
 
 use nalgebra::DMatrix;
 mod common;
 
-use netrobots_dynamics::{Omni, OmniParams, Robot, Workspace};
+use netrobots_dynamics::{Omni, OmniParams, PlanarPose, Robot, Workspace};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
@@ -16,6 +17,7 @@ fn models(rng: &mut StdRng) -> Vec<Box<dyn Robot>> {
         .map(|n| Box::new(common::random_planar(n, rng)) as Box<dyn Robot>)
         .collect();
     v.push(Box::new(Omni::new(OmniParams::default()).unwrap()));
+    v.push(Box::new(PlanarPose::new(common::random_planar(4, rng))));
     v
 }
 
@@ -193,11 +195,19 @@ fn subtask_gradient_rates_match_differences_of_the_gradients() {
                 robot.det_jjt_gradient(q, &mut ws2, &mut g);
                 g
             });
+            // The pose's rate is the provided central difference of the exact gradient (step
+            // 1e-6 rad): its rounding, u |terms| / 1e-6 with the adjugate's terms cancelling
+            // to a hundredth of their size, reaches 2e-8 of the gradient.
+            let tol = if robot.name() == "PlanarPose" {
+                1e-7
+            } else {
+                1e-8
+            };
             assert_rate(
                 &rate,
                 &want,
                 &grad,
-                1e-8,
+                tol,
                 &format!("{} n={n}: d/dt ∂det/∂q", robot.name()),
             );
             // The manipulability, away from singular configurations.
