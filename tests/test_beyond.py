@@ -18,7 +18,8 @@ import netrobots
 from netrobots import reproduce as rp
 from netrobots.reproduce import beyond
 
-BEYOND_PRESETS = ["beyond.position_feedback_tracking", "beyond.scattering_tracking", "beyond.teleop_tv_delay"]
+BEYOND_PRESETS = ["beyond.planar4_pose", "beyond.position_feedback_tracking", "beyond.scattering_tracking",
+                  "beyond.teleop_pose", "beyond.teleop_tv_delay"]
 
 
 def _moving_reference_built() -> bool:
@@ -91,3 +92,60 @@ def test_a_small_tracking_map(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
     (m,) = summary["maps"]
     assert m["error"] is None and m["runs"] == 4 and m["inside"] == 2  # Corollary 5.1: T_M < 90/370 = 0.243 s
     assert "RMS |q − q_d|" in m["measured"]
+
+
+# --- end-effector orientation (issue 17 part 3) ---------------------------------------------------
+
+
+def test_planar4_pose_claim_and_numbers(tmp_path: Path) -> None:
+    """Two 4-link arms on the pose (x, y, φ): the orientation error from 0.8 rad to below 1e-3 rad past
+    the transient, the storage (3.16) never rising, and the figures with φ − φ_d."""
+    res = netrobots.simulate(netrobots.preset("beyond.planar4_pose"))
+    rp.Context.clear()
+    measured, passed = rp.CLAIMS["beyond.planar4_pose"].check(res, rp.Context("beyond.planar4_pose", res))
+    assert passed, measured
+    x, xd = res.signal("X", robot=0), res.desired()
+    assert x.shape[1] == 3 == xd.shape[1]
+    # φ = Σ q, independently of the engine's kinematics
+    assert np.allclose(x[:, 2], res.signal("q", robot=0).sum(axis=1), atol=1e-12)
+    assert abs(x[0, 2] - xd[0, 2]) == pytest.approx(0.8, abs=1e-12)
+    assert res.metrics["orientation_error_peak_after_transient"] < 1e-3
+    assert res.metric_units["orientation_error_final"] == "rad"
+    assert res.metrics["storage_max_increase"] <= 1e-9 * res.signal("storage")[0]
+    files = {p.name for p in netrobots.plot_result(res, tmp_path)}
+    assert "orientation.png" in files
+
+
+def test_teleop_pose_claim_and_numbers(tmp_path: Path) -> None:
+    res = netrobots.simulate(netrobots.preset("beyond.teleop_pose"))
+    rp.Context.clear()
+    measured, passed = rp.CLAIMS["beyond.teleop_pose"].check(res, rp.Context("beyond.teleop_pose", res))
+    assert passed, measured
+    x1, x2 = res.signal("X", robot=0), res.signal("X", robot=1)
+    # φ_1(0) = 1.2 + 0.8 − 0.5, φ_2(0) = 0.5 − 0.3 + 0.3: 1 rad apart
+    assert (x1[0, 2], x2[0, 2]) == (pytest.approx(1.5, abs=1e-12), pytest.approx(0.5, abs=1e-12))
+    assert res.metrics["orientation_error_peak"] == pytest.approx(1.0, abs=1e-9)
+    assert res.metrics["orientation_error_final"] < 1e-3
+    assert res.metrics["storage_max_over_initial"] <= 1.0 + 1e-9
+    assert "Λ = 1.620 > λ = 0.8" in measured
+    files = {p.name for p in netrobots.plot_result(res, tmp_path)}
+    assert "orientation.png" in files
+
+
+@pytest.mark.parametrize(("path", "value", "where"), [
+    ("robots.0.controller.task", "attitude", "robots.0.controller.task"),
+    ("robots.0.controller.task_scale", 10.0, "robots.0.controller.task_scale"),
+    ("trajectory.offset", [1.4, 1.0], "trajectory.offset"),
+])
+def test_a_bad_pose_field_is_refused_by_name(path: str, value: object, where: str) -> None:
+    with pytest.raises(netrobots.InvalidInput) as err:
+        netrobots.preset("beyond.planar4_pose").update({path: value})
+    assert err.value.path == where
+
+
+def test_a_two_link_master_cannot_hold_a_pose() -> None:
+    sc = netrobots.preset("ch4.teleop_damping").to_dict()
+    sc["teleop"]["task"] = "pose"
+    with pytest.raises(netrobots.InvalidInput) as err:
+        netrobots.Scenario(sc)
+    assert err.value.path == "teleop.task" and "robots.0" in str(err.value)

@@ -45,7 +45,8 @@ def test_the_kind_is_the_validators_and_matches_the_chapter(name: str) -> None:
     chapter = {"ch2": "network", "ch3": "network", "ch4": "teleop", "ch5": "setpoint"}
     # the beyond.* presets extend a chapter each (docs: issue 17)
     beyond = {"beyond.teleop_tv_delay": "teleop", "beyond.scattering_tracking": "setpoint",
-              "beyond.position_feedback_tracking": "setpoint"}  # fmt: skip
+              "beyond.position_feedback_tracking": "setpoint", "beyond.planar4_pose": "network",
+              "beyond.teleop_pose": "teleop"}  # fmt: skip
     want = beyond[name] if name.startswith("beyond.") else chapter[name[:3]]
     assert sc.kind == want == sc.handle.kind
     assert sc.is_setpoint == (want == "setpoint")

@@ -46,10 +46,13 @@ def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | 
                 "min_clearance_minus_r": unit("min_clearance")}  # fmt: skip
         for k in (1, 2, 3):
             out |= {f"thm_4_{k}_max_over_initial": "1", f"thm_4_{k}_max_increase": unit("storage")}
-        return out
+        # teleop.task = "pose": |φ_2 − φ_1|
+        return out | {"orientation_error_final": "rad", "orientation_error_peak": "rad"}
     error = unit("X" if signal_name == "r" else "q")
     out = {f"{what}_{w}": error for what in ("tracking_error", "sync_error")
            for w in ("final", "peak", "peak_after_transient")}  # fmt: skip
+    # controller.task = "pose": |φ_i − φ_d|
+    out |= {"orientation_error_final": "rad", "orientation_error_peak_after_transient": "rad"}
     return out | {"time_to_converge": "s", "storage_max_increase": unit("storage")}
 
 

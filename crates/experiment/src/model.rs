@@ -3,7 +3,7 @@
 use std::ops::Deref;
 use std::sync::Arc;
 
-use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, Robot};
+use netrobots_dynamics::{Omni, OmniParams, PlanarArm, PlanarArmParams, PlanarPose, Robot};
 
 use crate::error::SimError;
 use crate::spec::ModelSpec;
@@ -158,6 +158,36 @@ pub fn build_arm_model_at(path: &str, spec: &ModelSpec) -> Result<ArmModel, SimE
         BuiltModel::Planar(arm) => ArmModel::from(arm),
         BuiltModel::Omni(omni) => ArmModel::Other(Arc::new(omni)),
     })
+}
+
+/// The model whose task is the end-effector pose `(x, y, φ)` (issue 17 part 3,
+/// [`PlanarPose`]): a planar arm's, behind the `Robot` trait (`m = 3`). Another model is
+/// refused at `path` (the field that asked for the pose, e.g. `robots.0.controller.task`).
+/// The pose has three coordinates: an arm of fewer than three joints is refused too.
+pub fn pose_model(path: &str, model: ArmModel) -> Result<ArmModel, SimError> {
+    match model {
+        ArmModel::Planar(arm) if arm.dof() < 3 => Err(SimError::invalid(
+            path,
+            "pose",
+            format!(
+                "the pose (x, y, φ) has 3 coordinates: it needs an arm of at least 3 joints \
+                 (this one has {})",
+                arm.dof()
+            ),
+        )),
+        ArmModel::Planar(arm) => Ok(ArmModel::Other(Arc::new(PlanarPose::new(
+            Arc::unwrap_or_clone(arm),
+        )))),
+        ArmModel::Other(robot) => Err(SimError::invalid(
+            path,
+            "pose",
+            format!(
+                "the pose (x, y, φ) is for planar arms; this model ({}) has the task of its tip \
+                 position",
+                robot.name()
+            ),
+        )),
+    }
 }
 
 /// [`build_concrete_model_at`] behind the `Robot` trait.

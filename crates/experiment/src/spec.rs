@@ -188,6 +188,19 @@ pub struct HumanSpec {
     pub values: Vec<Vec<f64>>,
 }
 
+/// What a task controller controls (`robots.<i>.controller.task` in Chapters 2–3,
+/// `teleop.task` in Chapter 4; issue 17 part 3). Absent = `"position"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskKind {
+    /// The tip position (m = 2 for planar arms, 3 for the Omni). Default.
+    #[default]
+    Position,
+    /// A planar arm's end-effector pose `(x, y, φ)`: metres, metres, and `φ` the sum of the
+    /// joint angles in radians (m = 3; `netrobots_dynamics::PlanarPose`).
+    Pose,
+}
+
 /// The top-level `history` of every chapter's document: what a receiver reads for
 /// `t − T(t) < 0`, before anything sent at `t ≥ 0` has arrived (docs/scenario.md, "The history
 /// before t = 0"). Each chapter keeps its own default and may refuse a choice that its

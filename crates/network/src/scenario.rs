@@ -13,7 +13,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::generate::NetworkSpec;
 use netrobots_experiment::SimError;
-pub use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
+pub use netrobots_experiment::spec::{
+    DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec, TaskKind,
+};
 use netrobots_experiment::spec::{brief, one, read_doc};
 
 fn yes() -> bool {
@@ -246,6 +248,10 @@ pub struct ControllerSpec {
     /// Task only: the sub-task velocity ψ of (3.17).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub subtask: Option<Subtask>,
+    /// Task only: what the task is, the tip position (`"position"`, the default) or, for a
+    /// planar arm, its pose `(x, y, φ)` with `φ = Σ q` in rad (`"pose"`, m = 3; issue 17 part 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<TaskKind>,
 }
 
 /// Sub-task velocity ψ of (3.17) for redundant arms.

@@ -352,5 +352,45 @@ fn metrics(
         "storage_max_increase".into(),
         netrobots_experiment::check::max_rise(storage),
     );
+    orientation_metrics(plan, t, outputs, &mut m);
     m
+}
+
+/// With pose tasks (`controller.task = "pose"`): `orientation_error_final` and
+/// `orientation_error_peak_after_transient`, the largest `|φ_i − φ_d|` (rad) over the robots
+/// with a pose, `φ` the third task coordinate. Nothing otherwise.
+fn orientation_metrics(
+    plan: &Plan,
+    t: &[f64],
+    outputs: &[(Vec<f64>, usize)],
+    m: &mut BTreeMap<String, f64>,
+) {
+    let pose: Vec<usize> = (0..plan.robots.len())
+        .filter(|&i| plan.robots[i].is_pose())
+        .collect();
+    if pose.is_empty() {
+        return;
+    }
+    let mut yd = vec![0.0; plan.trajectory.dim()];
+    let err: Vec<f64> = (0..t.len())
+        .map(|s| {
+            plan.trajectory.value(t[s], &mut yd);
+            pose.iter()
+                .map(|&i| (outputs[i].0[s * 3 + 2] - yd[2]).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let tr = plan.scenario.transient;
+    let late = err
+        .iter()
+        .zip(t)
+        .filter(|(_, ti)| **ti >= tr)
+        .map(|(e, _)| *e)
+        .fold(f64::NAN, f64::max);
+    let last = err.last().copied().unwrap_or(0.0);
+    m.insert("orientation_error_final".into(), last);
+    m.insert(
+        "orientation_error_peak_after_transient".into(),
+        if late.is_nan() { last } else { late },
+    );
 }

@@ -11,12 +11,13 @@ use netrobots_experiment::check::{
     torque_table,
 };
 use netrobots_experiment::delay::channel_delay;
-use netrobots_experiment::model::{ArmModel, build_arm_model_at};
+use netrobots_experiment::model::{ArmModel, build_arm_model_at, pose_model};
 
 use crate::generate::{self, NetworkSpec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::scenario::{
-    ControllerKind, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space, Subtask, Weights,
+    ControllerKind, ControllerSpec, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space,
+    Subtask, TaskKind, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 use netrobots_experiment::error::Errors;
@@ -136,6 +137,11 @@ pub struct RobotPlan {
 }
 
 impl RobotPlan {
+    /// Whether its task is a planar arm's pose `(x, y, φ)` (`controller.task = "pose"`).
+    pub fn is_pose(&self) -> bool {
+        self.model.name() == "PlanarPose"
+    }
+
     /// Dimension of the exchanged signal (`s`: n, `r`: m).
     pub fn signal_dim(&self) -> usize {
         match self.kind {
@@ -589,6 +595,7 @@ fn check_robot(
     let (law, space) = (sc.coupling.law, sc.trajectory.space);
     let dim = sc.trajectory.offset.len();
     let model = build_arm_model_at(&format!("{pre}.model"), &r.model)?;
+    let model = task_model(pre, &r.controller, model)?;
     let (n, m, p) = (model.dof(), model.task_dim(), model.n_params());
     let q0 = r.q0.clone().unwrap_or_else(|| vec![0.0; n]);
     finite_vec(&format!("{pre}.q0"), &q0, n, "one per joint")?;
@@ -864,6 +871,29 @@ fn check_robot(
         subtask,
         human,
     })
+}
+
+/// The model a controller's `task` asks for (issue 17 part 3): the plant itself for the tip
+/// position (the default), a planar arm's pose `(x, y, φ)` for `task = "pose"` (a task
+/// controller, `task_scale = 1`: the scale is for lengths, the gains Λ and K_J are per
+/// coordinate).
+fn task_model(pre: &str, c: &ControllerSpec, model: ArmModel) -> Result<ArmModel, SimError> {
+    let path = format!("{pre}.controller.task");
+    match c.task {
+        None | Some(TaskKind::Position) => Ok(model),
+        Some(TaskKind::Pose) if c.kind != ControllerKind::Task => Err(SimError::invalid(
+            path,
+            "pose",
+            "only task controllers (kind = \"task\") take a pose task",
+        )),
+        Some(TaskKind::Pose) if c.task_scale != 1.0 => Err(SimError::invalid(
+            format!("{pre}.controller.task_scale"),
+            c.task_scale,
+            "with task = \"pose\" the task mixes m and rad: task_scale must be 1 (give Λ and K_J \
+             per coordinate instead)",
+        )),
+        Some(TaskKind::Pose) => pose_model(&path, model),
+    }
 }
 
 /// `trajectory.terms`: one amplitude, angular frequency and phase per dimension each.

@@ -67,8 +67,10 @@ use crate::{
 
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::error::Errors;
-use netrobots_experiment::model::{BuiltModel, build_concrete_model, energy_unit, torque_unit};
-use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, ModelSpec};
+use netrobots_experiment::model::{
+    BuiltModel, build_concrete_model, energy_unit, pose_model, torque_unit,
+};
+use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, ModelSpec, TaskKind};
 use netrobots_experiment::{Experiment, Kind, Run, Signal, SimError, Status, Stepper, show_vec};
 
 fn default_min_manipulability() -> f64 {
@@ -370,6 +372,11 @@ pub struct TeleopSpec {
     /// Warn (once per arm) below this manipulability. Default 0.2.
     #[serde(default = "default_warn_manipulability")]
     pub warn_manipulability: f64,
+    /// Both arms' task: the tip position (`"position"`, the default) or, for planar arms of at
+    /// least 3 joints, the end-effector pose `(x, y, φ)`, `φ = Σ q` in rad (`"pose"`, m = 3;
+    /// issue 17 part 3): then `base`, set-points, `K_J` and walls have 3 entries.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<TaskKind>,
 }
 
 /// Whether a JSON-like scenario is a teleoperation (Chapter 4) one: it has a `teleop` table.
@@ -435,9 +442,28 @@ fn arm(
     i: usize,
     spec: &TeleopRobot,
     nt_expected: Option<usize>,
+    task: Option<TaskKind>,
 ) -> Result<(ArmConfig, TeleopRobot), SimError> {
     let p0 = format!("robots.{i}");
     let (robot, planar) = build_arc(i, &spec.model)?;
+    let pose = task == Some(TaskKind::Pose);
+    let robot = if pose {
+        // the error names teleop.task, and says which arm cannot take it
+        pose_model("teleop.task", robot).map_err(|e| match e {
+            SimError::Invalid {
+                path,
+                value,
+                reason,
+            } => SimError::Invalid {
+                path,
+                value,
+                reason: format!("robots.{i}: {reason}"),
+            },
+            e => e,
+        })?
+    } else {
+        robot
+    };
     let (n, nt, p) = (robot.dof(), robot.task_dim(), robot.n_params());
     if let Some(m) = nt_expected
         && m != nt
@@ -568,6 +594,13 @@ fn arm(
                     });
                 }
                 (*weight, SubTask::JointTargets(out))
+            }
+            SubtaskSpec::Collision { .. } if pose => {
+                return Err(SimError::invalid(
+                    ps,
+                    "collision",
+                    "obstacle distances are distances of positions: not with teleop.task = \"pose\"",
+                ));
             }
             SubtaskSpec::Collision {
                 points,
@@ -872,9 +905,9 @@ fn build(
     // them is reported at once (the slave's task dimension is checked against the master's).
     let tp = &doc.teleop;
     let mut errors = Errors::default();
-    let master = errors.keep(arm(0, &doc.robots[0], None));
+    let master = errors.keep(arm(0, &doc.robots[0], None, tp.task));
     let nt_master = master.as_ref().map(|(m, _)| m.robot.task_dim());
-    let slave = errors.keep(arm(1, &doc.robots[1], nt_master));
+    let slave = errors.keep(arm(1, &doc.robots[1], nt_master, tp.task));
     let nt = nt_master.or(slave.as_ref().map(|(s, _)| s.robot.task_dim()));
     let lambda = errors.keep(positive("teleop.lambda", tp.lambda));
     let k_r = errors.keep(positive("teleop.k_r", tp.k_r));
@@ -1206,6 +1239,23 @@ impl Stepper for TeleopRun<'_> {
 }
 
 /// The metrics of docs/scenario.md (listed at [`TeleopRun::finish`]).
+/// With `teleop.task = "pose"`: `orientation_error_final` and `orientation_error_peak`, the
+/// slave's orientation against the master's, `|φ_2 − φ_1|` (rad, undelayed; the third
+/// coordinate of `X`).
+fn orientation_metrics(r: &TeleopResult, m: &mut BTreeMap<String, f64>) {
+    let err: Vec<f64> = (0..r.t_secs.len())
+        .map(|i| (r.x2.row(i)[2] - r.x1.row(i)[2]).abs())
+        .collect();
+    m.insert(
+        "orientation_error_final".into(),
+        err.last().copied().unwrap_or(f64::NAN),
+    );
+    m.insert(
+        "orientation_error_peak".into(),
+        err.iter().copied().fold(0.0, f64::max),
+    );
+}
+
 fn metrics(plan: &TeleopPlan, r: &TeleopResult) -> BTreeMap<String, f64> {
     let mut m = BTreeMap::new();
     for (name, s) in [
@@ -1257,6 +1307,9 @@ fn metrics(plan: &TeleopPlan, r: &TeleopResult) -> BTreeMap<String, f64> {
             .copied()
             .fold(f64::INFINITY, f64::min),
     );
+    if plan.doc.teleop.task == Some(TaskKind::Pose) {
+        orientation_metrics(r, &mut m);
+    }
     if let EnvironmentSpec::Walls { walls } = &plan.doc.teleop.environment {
         let mut contact = f64::INFINITY;
         'outer: for i in 0..r.t_secs.len() {

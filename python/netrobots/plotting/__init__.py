@@ -6,7 +6,9 @@ Task-space runs (Chapter 3): tip paths with X_d, tip coordinates against time, s
 errors per axis (Figs 3.6, 3.7), joint angles of the redundant agents (Fig 3.3), manipulability of
 the agents with a manipulability sub-task (Fig 3.4), estimates. Every run: the control torques
 (Fig 3.9b shows only their synchronizing part, which is not recorded separately) and the storage
-function.
+function. A pose task (x, y, φ) (``controller.task = "pose"``, ``teleop.task = "pose"``) adds the
+orientation error: ``orientation.png`` with φ_i − φ_d (Chapter 3) or φ_1, φ_2 and |φ_2 − φ_1|
+(Chapter 4), φ in rad.
 Set-point runs (Chapter 5, Figs 5.7–5.10): the configuration q against the set point q_d (with the
 controller state x_c), the torque τ_s applied to the robot, and the storage functional with the
 energy the channels hold and the dissipation ∫K1|u_c|² of (5.8).
@@ -62,6 +64,17 @@ def _sig(r: Any, name: str, robot: int | None = None) -> np.ndarray:
 
 def _per_robot(r: Any, name: str) -> list[np.ndarray]:
     return [_sig(r, name, i) for i in range(r.n_robots)]
+
+
+def _is_pose(r: Any) -> bool:
+    """Whether the run's task is the end-effector pose (x, y, φ) (``controller.task`` /
+    ``teleop.task = "pose"``, issue 17 part 3): its third task coordinate is φ in rad."""
+    if _kind(r) == "teleop":
+        return (r.scenario.get("teleop").get("task") or "position") == "pose"
+    if _kind(r) != "network" or r.scenario.space != "task":
+        return False
+    return any((r.scenario.get(f"robots.{i}.controller").get("task") or "position") == "pose"
+               for i in range(r.n_robots))
 
 
 def _title(result: Any, what: str) -> str:
@@ -352,12 +365,14 @@ def _task_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     _save(plt, fig, out, "paths.png", saved)
 
     fig, axes = _axes(plt, m)
-    names = "xyz"
+    pose = _is_pose(r)
+    names = ["x", "y", "φ" if pose else "z"]
+    units = [unit, unit, "rad" if pose else unit]
     for k, ax in enumerate(axes):
         for i, x in enumerate(tips):
             ax.plot(t, x[:, k], lw=1, label=f"agent {i + 1}")
         ax.plot(t, xd[:, k], "k--", lw=1, label="$X_d$")
-        ax.set_ylabel(f"{names[k]} [{unit}]")
+        ax.set_ylabel(f"{names[k]} [{units[k]}]")
     axes[0].legend(ncol=min(6, r.n_robots + 1), fontsize=7, loc="upper right")
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title(_title(r, "end-effector coordinates"), fontsize=9)
@@ -369,11 +384,24 @@ def _task_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
         for k, ax in enumerate(axes):
             for j, i in edges:
                 ax.plot(t, tips[j][:, k] - tips[i][:, k], lw=1, label=f"$X_{{{j + 1}}} - X_{{{i + 1}}}$")
-            ax.set_ylabel(f"{names[k]}-axis [{unit}]")
+            ax.set_ylabel(f"{names[k]}-axis [{units[k]}]")
         axes[0].legend(ncol=min(6, len(edges)), fontsize=7, loc="upper right")
         axes[-1].set_xlabel("t [s]")
         axes[0].set_title(_title(r, "synchronization errors per axis"), fontsize=9)
         _save(plt, fig, out, "sync.png", saved)
+
+    if pose:  # the orientation error φ_i − φ_d, linear and logarithmic
+        fig, axes = _axes(plt, 2)
+        for i, x in enumerate(tips):
+            if x.shape[1] == 3:
+                axes[0].plot(t, x[:, 2] - xd[:, 2], lw=1, label=f"agent {i + 1}")
+                axes[1].semilogy(t, np.maximum(np.abs(x[:, 2] - xd[:, 2]), 1e-16), lw=1)
+        axes[0].set_ylabel("$φ_i - φ_d$ [rad]")
+        axes[1].set_ylabel("$|φ_i - φ_d|$ [rad]")
+        axes[0].legend(ncol=min(6, r.n_robots), fontsize=7, loc="upper right")
+        axes[-1].set_xlabel("t [s]")
+        axes[0].set_title(_title(r, "orientation error φ − φ_d (φ = Σ q)"), fontsize=9)
+        _save(plt, fig, out, "orientation.png", saved)
 
     _redundant_agents(plt, r, out, saved, range(r.n_robots))
 
@@ -490,7 +518,7 @@ def _setpoint_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
 def _teleop_links(r: Any, robot: int, q: np.ndarray) -> np.ndarray:
     """The joint positions (base, joints, tip) of ``robots.<robot>`` at ``q``, world frame, (n+1, 2)."""
     model = r.scenario.model(robot)
-    base = np.asarray(r.scenario.get(f"robots.{robot}.base"), dtype=float)
+    base = np.asarray(r.scenario.get(f"robots.{robot}.base"), dtype=float)[:2]  # a pose's base: (x, y, φ)
     pts = [base]
     for k, length in enumerate(model.link_lengths):
         pts.append(base + np.asarray(model.fk(q, link=k, at=length), dtype=float)[:2])
@@ -520,8 +548,8 @@ def _teleop_scene(ax: Any, r: Any) -> None:
                 ax.add_patch(_circle(c, o["r"], fill=True, color="tab:red", alpha=0.25))
     human = tp.get("human", {})
     for k, sp in enumerate(human.get("schedule", []) if human.get("kind") == "spring_damper" else []):
-        ax.plot(*sp["target"], "kx", ms=7)
-        ax.annotate(f"X*{k + 1}", sp["target"], fontsize=7, xytext=(3, 3), textcoords="offset points")
+        ax.plot(*sp["target"][:2], "kx", ms=7)
+        ax.annotate(f"X*{k + 1}", sp["target"][:2], fontsize=7, xytext=(3, 3), textcoords="offset points")
 
 
 def _circle(center: Any, radius: float, **kw: Any) -> Any:
@@ -544,8 +572,9 @@ def _task_vector_panels(plt: Any, r: Any, names: tuple[tuple[str, int], ...], la
     fig, axes = _axes(plt, len(names), height=height)
     for ax, (name, robot), label in zip(axes, names, labels):
         sig = _sig(r, name, robot)
+        axes_names = ("x", "y", "φ") if _is_pose(r) else ("x", "y", "z")
         for k in range(sig.shape[1]):
-            ax.plot(r.t, sig[:, k], lw=1, label="xyz"[k])
+            ax.plot(r.t, sig[:, k], lw=1, label=axes_names[k])
         ax.set_ylabel(label)
     axes[0].legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("t [s]")
@@ -587,6 +616,18 @@ def _teleop_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     ax.legend(fontsize=6, ncol=2, loc="lower left")
     ax.set_title("(b) slave (solid) and master (dotted) configurations over time", fontsize=9)
     _save(plt, fig, out, "paths.png", saved)
+
+    if _is_pose(r):  # the orientations and the slave's orientation error φ_2 − φ_1
+        fig, axes = _axes(plt, 2)
+        axes[0].plot(t, x1[:, 2], lw=1, label="master $φ_1$")
+        axes[0].plot(t, x2[:, 2], lw=1, label="slave $φ_2$")
+        axes[0].set_ylabel("φ [rad]")
+        axes[0].legend(fontsize=7, loc="upper right")
+        axes[1].semilogy(t, np.maximum(np.abs(x2[:, 2] - x1[:, 2]), 1e-16), lw=1, color="k")
+        axes[1].set_ylabel("$|φ_2 - φ_1|$ [rad]")
+        axes[-1].set_xlabel("t [s]")
+        axes[0].set_title(_title(r, "orientation (φ = Σ q) and the orientation error"), fontsize=9)
+        _save(plt, fig, out, "orientation.png", saved)
 
     # errors (4.3): components of e_i and ė_i (Figs 4.3a, 4.4a)
     _task_vector_panels(plt, r, (("e", 0), ("e", 1), ("ed", 0), ("ed", 1)),

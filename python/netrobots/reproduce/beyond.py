@@ -13,6 +13,11 @@ claimed to cover the run.
   measures the integration).
 - ``beyond.teleop_tv_delay`` (Section 6.2: Chapter 4 assumed constant delays): ``ch4.teleop_damping``
   with sinusoidal ``T1``, ``T2``: tracking, force reflection, the storage bound.
+- ``beyond.planar4_pose``, ``beyond.teleop_pose`` (Section 6.2: "algorithms for end-effector attitude
+  tracking"): the task (x, y, φ), φ the sum of the joint angles (``controller.task = "pose"``,
+  ``teleop.task = "pose"``): two 4-link arms of Chapter 3, each with one degree of redundancy for its
+  sub-task, and Chapter 4's teleoperation with a 3-link master: the orientation error, the position
+  error and the storage (no map: the delays and gains are those of Chapters 3 and 4).
 - ``map.beyond_tracking``: delay (``T_M`` of (5.40) scaled) × the reference's frequency on
   ``beyond.position_feedback_tracking``, coloured by the late tracking error, with Corollary 5.1's
   set-point condition overlaid.
@@ -132,6 +137,62 @@ def _teleop_tv(res: Any, ctx: Context) -> tuple[str, bool]:
     ])
 
 
+# --- End-effector orientation (Section 6.2: "algorithms for end-effector attitude tracking") ------
+
+
+def _pose_net(res: Any, ctx: Context) -> tuple[str, bool]:
+    """Chapter 3 on the pose (x, y, φ): past the transient |φ_i − φ_d| < 1e-3 rad and |p_i − p_d| <
+    1e-3 m; (3.16) never rises (Theorem 3.1's argument, which does not use the task dimension);
+    the sub-tasks in the 1-D null space measured (agent 1's q_1 against its target)."""
+    tr = float(res.scenario.get("transient"))
+    late = res.window(tr)
+    xd = res.desired()
+    pos = max(float(np.max(np.linalg.norm(res.signal("X", robot=i)[:, :2] - xd[:, :2], axis=1)[late]))
+              for i in range(res.n_robots))
+    phi0 = max(abs(float(res.signal("X", robot=i)[0, 2] - xd[0, 2])) for i in range(res.n_robots))
+    m = res.metrics
+    orient = float(m["orientation_error_peak_after_transient"])
+    v = res.signal("storage")
+    target = float(res.scenario.get("robots.0.controller.subtask.target")[0])
+    q1 = res.signal("q", robot=0)[late, 0]
+    return _verdict([
+        _finished(res),
+        (f"orientation: max_i |φ_i − φ_d| over t ≥ {tr:g} s {orient:.1e} rad (< 1e-3; {phi0:.2f} rad at t = 0), "
+         f"{float(m['orientation_error_final']):.1e} rad at the end", orient < 1e-3),
+        (f"position: max_i |p_i − p_d| over t ≥ {tr:g} s {pos:.1e} m (< 1e-3)", pos < 1e-3),
+        (f"storage (3.16) never rises: largest rise {float(m['storage_max_increase']):.1e} (V(0) = {v[0]:.3g} J)",
+         bool(m["storage_max_increase"] <= 1e-9 * v[0])),
+        (f"sub-task in the 1-D null space: agent 1's q_1 over t ≥ {tr:g} s within [{q1.min():.3f}, {q1.max():.3f}] rad "
+         f"of its target {target:g} rad (the pose moves, so the null-space motion keeps chasing it; measured)",
+         bool(np.all(np.isfinite(q1)))),
+    ])
+
+
+def _teleop_pose(res: Any, ctx: Context) -> tuple[str, bool]:
+    """Chapter 4 on the pose (x, y, φ): |φ_2 − φ_1| from 1 rad to < 1e-3 rad at the end, e_i, ė_i <
+    1e-3, V ≤ V(0); Theorem 4.2's condition checked (its bounds do not involve the task dimension)."""
+    k_d = float(res.scenario.get("teleop.human.k_d"))
+    k_r, lam = float(res.scenario.get("teleop.k_r")), float(res.scenario.get("teleop.lambda"))
+    t_bar = float(res.scenario.get("teleop.delay_master_to_slave.value")) + float(
+        res.scenario.get("teleop.delay_slave_to_master.value"))
+    m = res.metrics
+    v = res.signal("storage")
+    ends = {k: float(m[k]) for k in ("e1_final", "e2_final", "ed1_final", "ed2_final")}
+    x1, x2 = res.signal("X", robot=0), res.signal("X", robot=1)
+    return _verdict([
+        _finished(res),
+        (f"orientation: |φ_2 − φ_1| {float(m['orientation_error_peak']):.2f} rad at its peak, "
+         f"{float(m['orientation_error_final']):.1e} rad at the end (< 1e-3), both at φ = {x1[-1, 2]:.4f}, "
+         f"{x2[-1, 2]:.4f} rad", float(m["orientation_error_final"]) < 1e-3),
+        ("at the end " + ", ".join(f"|{k[:-6]}| {x:.1e}" for k, x in ends.items()) + " (< 1e-3, m and rad)",
+         max(ends.values()) < 1e-3),
+        (f"V ≤ V(0): max V / V(0) = {v.max() / v[0]:.9f} ({res.storage_name})", bool(v.max() <= v[0] * (1 + 1e-9))),
+        (f"Theorem 4.2's condition at T̄ = {t_bar:g} s: Λ = {st.lambda_upper(k_d, k_r, t_bar):.3f} > λ = {lam:g} > "
+         f"k_d/(2k_r) = {st.lambda_lower(k_d, k_r):.3f} (its proof does not use the task dimension)",
+         bool(st.theorem_4_2(lam, k_d, k_r, t_bar))),
+    ])
+
+
 CLAIMS: dict[str, Claim] = {
     "beyond.scattering_tracking": Claim(
         "beyond the dissertation (the text's Section 6.3: only set-point control): scattering (Fig 5.4) tracks a "
@@ -144,6 +205,14 @@ CLAIMS: dict[str, Claim] = {
         "beyond the dissertation (the text's Section 6.2): Fig 4.3a's teleoperation under sinusoidal delays keeps "
         "e_i, ė_i → 0 and V ≤ V(0); Theorem 4.2's constant-delay condition checked at the mean delay — measured, no "
         "theorem claimed", _teleop_tv),
+    "beyond.planar4_pose": Claim(
+        "beyond the dissertation (the text's Section 6.2: end-effector attitude): two 4-link arms under (3.3)-(3.7), "
+        "(3.15), (3.17) track the pose (x, y, φ = Σq), each with its sub-task in the 1-D null space; (3.16) never rises "
+        "— measured, no theorem claimed", _pose_net),
+    "beyond.teleop_pose": Claim(
+        "beyond the dissertation (the text's Section 6.2): Fig 4.3a's teleoperation with the pose (x, y, φ) as the task "
+        "of a 3-link master and the 3-link slave: e_i, ė_i → 0 with the orientations, V ≤ V(0) — measured, no theorem "
+        "claimed", _teleop_pose),
 }
 """Preset name → its claim (merged into :data:`netrobots.reproduce.CLAIMS`)."""
 
