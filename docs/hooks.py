@@ -24,6 +24,8 @@ FIGURES: dict[str, tuple[str, ...]] = {
     "ch3.planar4_tv": ("paths.png", "sync.png"),
     "ch4.teleop_obstacle": ("paths.png", "errors.png"),
     "ch5.position_feedback": ("configuration.png", "storage.png"),
+    "beyond.planar4_pose": ("orientation.png",),
+    "beyond.teleop_pose": ("orientation.png",),
 }
 
 _rendered: dict[str, bytes] = {}
