@@ -16,6 +16,7 @@ import pytest
 
 import netrobots
 from netrobots import reproduce as rp
+from netrobots.plotting import plot_result
 from netrobots.reproduce import beyond
 
 BEYOND_PRESETS = ["beyond.planar4_pose", "beyond.position_feedback_tracking", "beyond.scattering_tracking",
@@ -112,7 +113,7 @@ def test_planar4_pose_claim_and_numbers(tmp_path: Path) -> None:
     assert res.metrics["orientation_error_peak_after_transient"] < 1e-3
     assert res.metric_units["orientation_error_final"] == "rad"
     assert res.metrics["storage_max_increase"] <= 1e-9 * res.signal("storage")[0]
-    files = {p.name for p in netrobots.plot_result(res, tmp_path)}
+    files = {p.name for p in plot_result(res, tmp_path)}
     assert "orientation.png" in files
 
 
@@ -128,7 +129,7 @@ def test_teleop_pose_claim_and_numbers(tmp_path: Path) -> None:
     assert res.metrics["orientation_error_final"] < 1e-3
     assert res.metrics["storage_max_over_initial"] <= 1.0 + 1e-9
     assert "Λ = 1.620 > λ = 0.8" in measured
-    files = {p.name for p in netrobots.plot_result(res, tmp_path)}
+    files = {p.name for p in plot_result(res, tmp_path)}
     assert "orientation.png" in files
 
 

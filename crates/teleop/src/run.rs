@@ -178,9 +178,16 @@ pub fn reach_warnings(sc: &TeleopScenario) -> Vec<String> {
         }
         x
     };
+    // Distances of positions: a pose's third coordinate, φ (rad), is not part of the reach.
+    let dims = if m.robot.name() == "PlanarPose" {
+        2
+    } else {
+        m.robot.task_dim()
+    };
     let dist = |a: &[f64], b: &[f64]| {
         a.iter()
             .zip(b)
+            .take(dims)
             .map(|(x, y)| (x - y).powi(2))
             .sum::<f64>()
             .sqrt()

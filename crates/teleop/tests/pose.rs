@@ -41,11 +41,19 @@ fn both_poses_agree_at_rest_and_the_theorem_4_2_functional_never_rises() {
     // φ = Σ q (+ the base's φ entry, 0): master 1.5 rad, slave 0.5 rad at t = 0
     assert!((x1[2] - 1.5).abs() < 1e-12 && (x2[2] - 0.5).abs() < 1e-12);
     assert!((m["orientation_error_peak"] - 1.0).abs() < 1e-12, "{m:?}");
-    // at rest together: measured |φ_2 − φ_1| 1.4e-5 rad, |e_i| ≤ 3e-5 at t = 40 s
-    assert!(m["orientation_error_final"] < 1e-3, "{m:?}");
+    // at rest together (known parameters): measured |φ_2 − φ_1| 4.7e-12 rad, |e_i| ≤ 2.5e-11
+    // at t = 40 s
+    assert!(m["orientation_error_final"] < 1e-9, "{m:?}");
     for k in ["e1_final", "e2_final", "ed1_final", "ed2_final"] {
-        assert!(m[k] < 1e-3, "{k}: {m:?}");
+        assert!(m[k] < 1e-9, "{k}: {m:?}");
     }
+    // the reach is of positions: the master's tip is 2.92 m from the slave base (reach 3.0 m),
+    // 3.29 m if φ counted
+    assert!(
+        r.warnings.iter().all(|w| !w.contains("reach")),
+        "{:?}",
+        r.warnings
+    );
 }
 
 #[test]
@@ -53,7 +61,7 @@ fn a_pose_teleoperation_refuses_what_it_cannot_control() {
     let path = |v: &Value| validate_teleop_value(v).unwrap_err().path().to_owned();
     let mut v = doc();
     v["robots"][0]["model"] = json!({"kind": "planar", "lengths": [1.04, 0.96],
-        "masses": [3.14, 2.26], "inertias": [0.16, 0.07]});
+        "masses": [3.1, 2.3], "inertias": [0.16, 0.07]});
     v["robots"][0]["q0"] = json!([1.2, 0.8]);
     assert_eq!(path(&v), "teleop.task");
     let mut v = doc();

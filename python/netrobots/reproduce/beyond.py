@@ -162,8 +162,8 @@ def _pose_net(res: Any, ctx: Context) -> tuple[str, bool]:
         (f"position: max_i |p_i − p_d| over t ≥ {tr:g} s {pos:.1e} m (< 1e-3)", pos < 1e-3),
         (f"storage (3.16) never rises: largest rise {float(m['storage_max_increase']):.1e} (V(0) = {v[0]:.3g} J)",
          bool(m["storage_max_increase"] <= 1e-9 * v[0])),
-        (f"sub-task in the 1-D null space: agent 1's q_1 over t ≥ {tr:g} s within [{q1.min():.3f}, {q1.max():.3f}] rad "
-         f"of its target {target:g} rad (the pose moves, so the null-space motion keeps chasing it; measured)",
+        (f"sub-task in the 1-D null space: agent 1's q_1 over t ≥ {tr:g} s spans [{q1.min():.3f}, {q1.max():.3f}] rad "
+         f"around its target {target:g} rad (the moving pose sweeps the self-motion line; measured)",
          bool(np.all(np.isfinite(q1)))),
     ])
 
