@@ -98,7 +98,7 @@ def field_unit(path: str, scenario: Any = None) -> str:
         return "m/s²" if last == "gravity" else ""
     if parts[0] == "setpoint":
         return {"K1": f"{torque}·s/rad", "b": f"{torque}·s/rad", "B_n": f"{torque}·s/rad", "K2": f"{torque}/rad",
-                "d": "1", "q_d": "rad", "x_c0": "rad"}.get(last, "s" if last == "times" else "")  # fmt: skip
+                "d": "1", "q_d": "rad", "x_c0": "rad", "sample_period": "s"}.get(last, "s" if last == "times" else "")  # fmt: skip
     if parts[0] == "teleop":
         return {"lambda": "1/s", "k_r": "N·s/m", "K_J": "N·s/m", "k_d": "N·s/m", "stiffness": "N/m",
                 "damping": "N·s/m", "start": "s", "end": "s", "times": "s", "target": "m"}.get(last, "")  # fmt: skip
