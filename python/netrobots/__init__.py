@@ -21,7 +21,7 @@ from __future__ import annotations
 from netrobots._native import MAX_DOF, CancelFlag, Graph, Omni, PlanarArm, RobotModel, __version__
 from netrobots._presets import list_presets, preset
 from netrobots.plotting.animation import animate
-from netrobots.errors import FieldError, InvalidInput, MissingDependency, NetRobotsError, SimulationError
+from netrobots.errors import ControllerError, FieldError, InvalidInput, MissingDependency, NetRobotsError, SimulationError
 from netrobots.result import Result, SignalInfo, load, simulate
 from netrobots.scenario import Scenario
 from netrobots.stability import stability_map
@@ -30,6 +30,7 @@ from netrobots.sweep import grid, log_uniform, normal, sweep, truncated_normal, 
 __all__ = [
     "MAX_DOF",
     "CancelFlag",
+    "ControllerError",
     "FieldError",
     "Graph",
     "InvalidInput",

@@ -11,15 +11,18 @@ first equal to path / value / reason). ``str(err)`` is ``"{path}: {value}: {reas
 >>> err.errors[0] == FieldError("setpoint.K2.1", "-600", "must be positive")
 True
 
-A fault of the engine itself (not of the user's input) is a :class:`SimulationError`.
+A fault of the engine itself (not of the user's input) is a :class:`SimulationError`; a
+controller written in Python that fails during a run (raises, returns a wrong shape or a
+non-finite value) is a :class:`ControllerError`, raised from the controller's own exception.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
-__all__ = ["NetRobotsError", "InvalidInput", "FieldError", "SimulationError", "MissingDependency", "require"]
+__all__ = ["NetRobotsError", "InvalidInput", "FieldError", "SimulationError", "ControllerError", "MissingDependency",
+           "require"]
 
 
 class NetRobotsError(Exception):
@@ -87,6 +90,22 @@ class InvalidInput(NetRobotsError, ValueError):
 
 class SimulationError(NetRobotsError, RuntimeError):
     """The engine itself failed (an integrator fault or a bug), not the user's input."""
+
+
+class ControllerError(NetRobotsError, RuntimeError):
+    """A controller written in Python (``simulate(..., controllers={i: obj})``) failed during a
+    run: it raised (the exception is ``__cause__``, its traceback attached), returned a value of
+    the wrong type or length, or a non-finite entry. ``t`` is the sample time (s; None when it
+    failed in ``reset``), ``result`` the partial :class:`~netrobots.Result` (status
+    ``"failed"``, recorded up to the failing sample; None when it failed in ``reset``)."""
+
+    t: float | None
+    result: Any
+
+    def __init__(self, message: str = "", *, t: float | None = None) -> None:
+        super().__init__(message)
+        self.t = t
+        self.result = None
 
 
 class MissingDependency(NetRobotsError, ImportError):

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING, Any, Literal, TypedDict
 import numpy as np
 
 from netrobots import _native
-from netrobots.errors import InvalidInput, SimulationError, require
+from netrobots.errors import ControllerError, InvalidInput, SimulationError, require
 from netrobots.scenario import Kind, Scenario
 
 if TYPE_CHECKING:
@@ -47,7 +47,7 @@ if TYPE_CHECKING:
 
 __all__ = ["NPZ_META", "Kind", "Result", "SignalInfo", "Status", "load", "simulate"]
 
-Status = Literal["finished", "diverged", "cancelled"]
+Status = Literal["finished", "diverged", "cancelled", "failed"]
 NPZ_META = "_netrobots"
 """The entry of a ``save_npz`` file that holds everything but the arrays (JSON text, a 0-d array)."""
 _NPZ_FORMAT = 1
@@ -117,8 +117,10 @@ class Result:
 
     @property
     def status(self) -> Status:
-        """``"finished"``, ``"diverged"`` (see ``diverged_at``, ``reason``) or ``"cancelled"``
-        (a cancel flag or Ctrl-C; the arrays hold what was recorded up to ``stopped_at``)."""
+        """``"finished"``, ``"diverged"`` (see ``diverged_at``, ``reason``), ``"cancelled"``
+        (a cancel flag or Ctrl-C; the arrays hold what was recorded up to ``stopped_at``) or
+        ``"failed"`` (a controller written in Python failed: the partial result of a
+        :class:`~netrobots.ControllerError`, ``reason`` says why)."""
         return self._raw["status"]
 
     @property
@@ -530,7 +532,7 @@ class Result:
 
     def __repr__(self) -> str:
         extra = f", diverged_at={self.diverged_at:.4g}" if self.diverged_at is not None else ""
-        if self.status == "cancelled":
+        if self.status in ("cancelled", "failed"):
             extra = f", stopped_at={self.stopped_at:.4g}"
         return (
             f"Result({self.scenario.name!r}, kind={self.kind!r}, status={self.status!r}{extra}, "
@@ -651,16 +653,25 @@ def simulate(
     *,
     cancel: _native.CancelFlag | None = None,
     progress: Callable[[float], object] | None = None,
+    controllers: Mapping[int, Any] | None = None,
 ) -> Result:
     """Run a scenario (a :class:`Scenario` or a dict) with the native engine; every chapter
     gives a :class:`Result`. Every 0.5 simulated s the run checks ``cancel`` (a
     :class:`netrobots.CancelFlag`, settable from any thread or from ``progress``: once set, the run
     stops with status ``"cancelled"`` and keeps what it recorded) and calls ``progress(t)``. On Ctrl-C it raises ``KeyboardInterrupt`` whose ``result`` is the
-    partial :class:`Result` (status ``"cancelled"``)."""
+    partial :class:`Result` (status ``"cancelled"``).
+
+    ``controllers``: ``{robot index: object}``, the controllers written in Python of the robots
+    whose controller table says ``kind = "python"`` (docs/python_controllers.md): each object's
+    optional ``reset(info)`` is called once, then ``obj(t, q, qd, received)`` at every sample;
+    the objects themselves are run (not copies). A controller that fails raises
+    :class:`~netrobots.ControllerError` from its exception, with ``t`` and the partial
+    ``result``."""
     sc = scenario if isinstance(scenario, Scenario) else Scenario(scenario)
     try:
-        raw = _native.simulate(sc.handle, cancel=cancel, progress=progress)
-    except KeyboardInterrupt as err:
+        raw = _native.simulate(sc.handle, cancel=cancel, progress=progress,
+                               controllers=None if controllers is None else dict(controllers))
+    except (KeyboardInterrupt, ControllerError) as err:
         partial = getattr(err, "partial", None)
         if partial is not None:
             setattr(err, "result", Result(partial, sc))

@@ -36,10 +36,12 @@ table of the kept runs). ``client=`` (a ``distributed.Client``) runs the chunks 
 
 from __future__ import annotations
 
+import copy
 import itertools
 import json
 import math
 import os
+import pickle
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -340,15 +342,16 @@ def _check_space(sc: Scenario, base: Mapping[str, Any], axes: Mapping[str, Grid 
                     raise invalid(target, _short_repr(value), why + where)
 
 
-def _probe(sc: Scenario) -> dict[str, str] | None:
+def _probe(sc: Scenario, controllers: Mapping[int, Any] | None = None) -> dict[str, str] | None:
     """``{metric: unit}`` of the metrics runs of ``sc`` report, from a run of 20 steps (None when
-    it fails)."""
+    it fails; with copies of the controllers)."""
     from netrobots.result import simulate
 
     try:
         dt = float(sc.get("dt"))
         short = sc.set("t_final", min(float(sc.get("t_final")), 20 * dt))
-        return simulate(short).metric_units
+        copies = None if controllers is None else {i: copy.deepcopy(c) for i, c in controllers.items()}
+        return simulate(short, controllers=copies).metric_units
     except (NetRobotsError, TypeError, ValueError):
         return None
 
@@ -415,8 +418,44 @@ def _as_scenario(scenario: Any) -> Scenario:
     raise InvalidInput(f"scenario: expected a Scenario, a dict, a preset name or a TOML file, got {type(scenario).__name__}")
 
 
+def check_controllers(controllers: Any, *, pickled: bool = False) -> dict[int, Any] | None:
+    """``controllers`` of a sweep checked: ``{robot index: object}``, each object a callable
+    instance (not a class) that ``copy.deepcopy`` copies (every run gets its own copy) and, with
+    ``pickled`` (Dask), that ``pickle.dumps`` takes. Errors name ``controllers[i]``."""
+    if controllers is None:
+        return None
+    if not isinstance(controllers, Mapping):
+        raise InvalidInput(f"controllers: {type(controllers).__name__}: expected a dict {{robot index: object}}",
+                           path="controllers", value=type(controllers).__name__,
+                           reason="expected a dict {robot index: object}, e.g. controllers={0: MyLaw()}")
+    out: dict[int, Any] = {}
+    for key, obj in controllers.items():
+        if isinstance(key, bool) or not isinstance(key, (int, np.integer)) or key < 0:
+            raise invalid(f"controllers[{key!r}]", _short_repr(key), "keys are robot indices (integers from 0)")
+        where = f"controllers[{int(key)}]"
+        if isinstance(obj, type):
+            raise invalid(where, f"the class {obj.__name__}",
+                          f"is a class, not an object: pass an instance, controllers={{{int(key)}: {obj.__name__}()}}")
+        if not callable(obj):
+            raise invalid(where, _short_repr(obj), f"a {type(obj).__name__} is not callable: a controller object has "
+                                                   "__call__(self, t, q, qd, received) returning its output")
+        try:
+            copy.deepcopy(obj)
+        except Exception as err:
+            raise invalid(where, _short_repr(obj), f"copy.deepcopy fails ({type(err).__name__}: {err}): every run of "
+                                                   "a sweep gets its own copy") from err
+        if pickled:
+            try:
+                pickle.dumps(obj)
+            except Exception as err:
+                raise invalid(where, _short_repr(obj), f"not picklable ({type(err).__name__}: {err}): a Dask sweep "
+                                                       "sends it to the workers (define its class at module level)") from err
+        out[int(key)] = obj
+    return out
+
+
 def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, metrics: Sequence[str] | None,
-          trace_every: int | None = None) -> _Plan:
+          trace_every: int | None = None, controllers: Mapping[int, Any] | None = None) -> _Plan:
     sc = _as_scenario(scenario)
     if trace_every is not None and (isinstance(trace_every, bool) or not isinstance(trace_every, (int, np.integer))
                                     or trace_every < 1):
@@ -431,7 +470,7 @@ def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, met
     axes = {str(path): _axis(str(path), spec) for path, spec in space.items()}
     targets = {path: _expand(path, base) for path in axes}
     _check_space(sc, base, axes, targets)
-    probe = _probe(sc)
+    probe = _probe(sc, controllers)
     metrics = _check_metrics(sc, metrics, None if probe is None else set(probe))
     grids = [p for p, a in axes.items() if isinstance(a, Grid)]
     dists = [p for p, a in axes.items() if isinstance(a, Distribution)]
@@ -458,6 +497,8 @@ def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, met
     }
     if trace_every is not None:  # only then, so that older datasets' manifests still match
         spec["trace_every"] = int(trace_every)
+    if controllers:  # likewise; the classes only (a resumed sweep must use the same ones)
+        spec["controllers"] = {str(i): f"{type(c).__module__}.{type(c).__qualname__}" for i, c in controllers.items()}
     return _Plan(base, columns, targets, values, samples, spec, _units(sc, columns, probe))
 
 
@@ -466,14 +507,17 @@ def _plan(scenario: Any, space: Mapping[str, Any], n: int | None, seed: int, met
 
 def _run_chunk(base: dict[str, Any], runs: list[list[tuple[str, Any]]], indices: list[int], seed: int,
                threads: int | None, trace_every: int | None = None,
-               progress: Callable[[int], object] | None = None) -> list[dict[str, Any]]:
+               progress: Callable[[int], object] | None = None,
+               controllers: dict[int, Any] | None = None) -> list[dict[str, Any]]:
     """One chunk through the native engine (also what a Dask worker runs); ``progress(k)`` is
-    called as runs finish (k runs each time)."""
+    called as runs finish (k runs each time); every run gets its own ``copy.deepcopy`` of each
+    of ``controllers``."""
     if progress is None:
-        out = _native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every)
+        out = _native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every,
+                                  controllers=controllers)
     else:
         out = _native.sweep_chunk(base, runs, threads, seed=seed, indices=indices, trace_every=trace_every,
-                                  progress=progress)
+                                  progress=progress, controllers=controllers)
     return [dict(o) for o in out]
 
 
@@ -675,6 +719,7 @@ def sweep(
     chunk_size: int | None = None,
     client: Any = None,
     trace_every: int | None = None,
+    controllers: Mapping[int, Any] | None = None,
 ) -> Any:
     """Run ``scenario`` over ``space``; returns a pandas DataFrame with one row per run.
 
@@ -690,11 +735,17 @@ def sweep(
     - ``trace_every``: keep every k-th recorded sample of each run (``trace_t``,
       ``trace_storage``, ``trace_q`` list columns; Chapter 2–3 scenarios), default none: a run
       keeps only its metrics.
+    - ``controllers``: ``{robot index: object}`` for the scenario's ``kind = "python"``
+      controllers (as in :func:`netrobots.simulate`); every run gets its own
+      ``copy.deepcopy`` of each, so the same seed gives the same numbers on any thread count;
+      a controller that fails makes its run's status ``"error"`` (the message in ``reason``).
+      With ``client`` they must be picklable (checked first).
     """
     import pandas as pd  # noqa: F401  (a dependency; fail early if missing)
 
     workers = check_workers(workers)  # first: workers=10**6 is refused at once
-    plan = _plan(scenario, space, n, seed, metrics, trace_every)
+    laws = check_controllers(controllers, pickled=client is not None)
+    plan = _plan(scenario, space, n, seed, metrics, trace_every, laws)
     metrics = plan.spec["metrics"]
     total = len(plan.values)
     threads = workers if workers is not None else (1 if client is not None else None)
@@ -731,9 +782,9 @@ def sweep(
         if client is None:
             for chunk in chunks:
                 finish(chunk, _run_chunk(plan.base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"],
-                                         threads, trace_every, tick if bar is not None else None))
+                                         threads, trace_every, tick if bar is not None else None, laws))
         else:
-            _dask_run(client, plan, chunks, threads, finish)
+            _dask_run(client, plan, chunks, threads, finish, laws)
     except KeyboardInterrupt as stop:
         # keep what is finished: the parts on disk (the same call resumes) or the rows in memory
         kept = store.read() if store is not None else rows
@@ -749,7 +800,8 @@ def sweep(
 
 
 def _dask_run(client: Any, plan: _Plan, chunks: list[list[int]], threads: int | None,
-              finish: Callable[[list[int], Sequence[Mapping[str, Any]]], None]) -> None:
+              finish: Callable[[list[int], Sequence[Mapping[str, Any]]], None],
+              controllers: dict[int, Any] | None = None) -> None:
     try:
         from distributed import as_completed
     except ImportError:  # pragma: no cover
@@ -758,7 +810,7 @@ def _dask_run(client: Any, plan: _Plan, chunks: list[list[int]], threads: int | 
     futures = {}
     for chunk in chunks:
         fut = client.submit(_run_chunk, base, [plan.assignments(i) for i in chunk], chunk, plan.spec["seed"],
-                            threads, plan.spec.get("trace_every"), pure=False)
+                            threads, plan.spec.get("trace_every"), None, controllers, pure=False)
         futures[fut] = chunk
     for fut in as_completed(futures):  # type: ignore[no-untyped-call]  # distributed ships no types
         finish(futures[fut], fut.result())

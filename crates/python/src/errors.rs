@@ -113,3 +113,30 @@ impl From<CoreError> for PyErr {
         Python::attach(|py| invalid_input(py, e.0.to_string()))
     }
 }
+
+static CONTROLLER_ERROR: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+
+/// `netrobots.ControllerError(message, t=)`: a controller written in Python failed at the
+/// sample `t` (s; None: before the run); raised from `cause` (the law's own exception, its
+/// traceback kept) when there is one, with `partial` = what was recorded up to it.
+pub fn controller_error(
+    py: Python<'_>,
+    message: String,
+    t_secs: Option<f64>,
+    partial: Option<&Bound<'_, PyAny>>,
+    cause: Option<PyErr>,
+) -> PyErr {
+    let build = || -> PyResult<PyErr> {
+        let ty = class(py, &CONTROLLER_ERROR, "ControllerError")?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("t", t_secs)?;
+        let exc = ty.bind(py).call((message,), Some(&kwargs))?;
+        if let Some(p) = partial {
+            exc.setattr("partial", p)?;
+        }
+        let err = PyErr::from_value(exc);
+        err.set_cause(py, cause);
+        Ok(err)
+    };
+    build().unwrap_or_else(|e| e)
+}

@@ -4,6 +4,7 @@
 mod convert;
 mod errors;
 mod graph;
+mod law;
 mod robots;
 mod run;
 mod sweep;

@@ -9,13 +9,14 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use netrobots_sim::{Control, Document, MAX_DEPTH, Run, Status, Validated};
+use netrobots_sim::{Control, Document, Laws, MAX_DEPTH, Run, Status, Validated};
 use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyList, PyTuple};
 
-use crate::errors::{invalid_at, sim_error};
+use crate::errors::{controller_error, invalid_at, sim_error};
+use crate::law::{FailureCell, describe, is_interrupt, laws_of, read_controllers};
 
 /// The first problem found walking `obj` (an explicit stack, so depth cannot overflow it):
 /// nesting deeper than [`MAX_DEPTH`] or a float JSON cannot carry. Paths are dotted from
@@ -223,17 +224,25 @@ impl CancelFlag {
 }
 
 /// Runs a scenario (a dict or a `Validated`); returns the run dict (see `_native.pyi`).
+/// `controllers`: the objects of its `kind = "python"` controllers, by robot index (each run
+/// by itself, not a copy: its state after the run is the user's to read).
 #[pyfunction]
-#[pyo3(signature = (doc, *, cancel = None, progress = None))]
+#[pyo3(signature = (doc, *, cancel = None, progress = None, controllers = None))]
 pub fn simulate<'py>(
     py: Python<'py>,
     doc: &Bound<'py, PyAny>,
     cancel: Option<PyRef<'py, CancelFlag>>,
     progress: Option<Bound<'py, PyAny>>,
+    controllers: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let plan: Arc<Validated> = match doc.cast::<PyValidated>() {
         Ok(v) => v.get().inner.clone(),
         Err(_) => validate(py, doc)?.inner,
+    };
+    let failure = FailureCell::default();
+    let laws = match &controllers {
+        Some(c) if !c.is_none() => laws_of(py, &read_controllers(py, c)?, &failure, false)?,
+        _ => Laws::none(),
     };
     let flag = cancel.map(|c| c.flag.clone());
     let progress: Option<Py<PyAny>> = progress.map(Bound::unbind);
@@ -260,17 +269,55 @@ pub fn simulate<'py>(
             cancel: flag.as_deref(),
             ..Control::default()
         };
-        plan.run(&mut control)
+        plan.run_with(laws, &mut control)
     });
     let wall = start.elapsed().as_secs_f64();
-    let run = outcome.map_err(|e| sim_error(py, e))?;
+    let failed = failure
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take();
+    let mut run = match outcome {
+        Ok(run) => run,
+        // A law's exception before any recording (in `reset`): raised from it, no result.
+        Err(e) => match failed {
+            Some(f) => {
+                let msg = format!("{e}: controllers[{}] raised {}", f.index, describe(py, &f.err));
+                return Err(controller_error(py, msg, f.t_secs, None, Some(f.err)));
+            }
+            None => return Err(sim_error(py, e)),
+        },
+    };
+    let mut law_err = None;
+    if let Some(f) = failed {
+        if is_interrupt(py, &f.err) {
+            // Ctrl-C while a law ran: the run was interrupted, not failed.
+            run.status = Status::Cancelled {
+                t_secs: f.t_secs.unwrap_or(run.stopped_at_secs),
+            };
+            stop.get_or_insert(f.err);
+        } else {
+            law_err = Some(f.err);
+        }
+    }
+    let failed_at = match &run.status {
+        Status::Failed { t_secs, .. } => Some(*t_secs),
+        _ => None,
+    };
     let out = run_dict(py, run, wall)?;
-    match stop {
+    if let Some(e) = stop {
+        // Ctrl-C (or the progress callback's own error): what was recorded goes with it.
+        let _ = e.value(py).setattr("partial", &out);
+        return Err(e);
+    }
+    match failed_at {
         None => Ok(out),
-        Some(e) => {
-            // Ctrl-C (or the progress callback's own error): what was recorded goes with it.
-            let _ = e.value(py).setattr("partial", &out);
-            Err(e)
+        Some(t) => {
+            let reason: String = out
+                .get_item("reason")?
+                .map(|r| r.extract())
+                .transpose()?
+                .unwrap_or_default();
+            Err(controller_error(py, reason, Some(t), Some(out.as_any()), law_err))
         }
     }
 }

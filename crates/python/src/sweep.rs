@@ -9,13 +9,15 @@ use std::sync::Once;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use netrobots_sweep::{RunOutcome, RunSpec, SweepControl, SweepOptions};
+use netrobots_sim::Laws;
+use netrobots_sweep::{MakeLaws, RunOutcome, RunSpec, SweepControl, SweepOptions};
 use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::errors::{invalid_at, invalid_input};
+use crate::law::{FailureCell, describe, laws_of, read_controllers};
 use crate::run::{json_of, scan};
 
 static USED_THREADS: AtomicBool = AtomicBool::new(false);
@@ -79,7 +81,7 @@ fn outcome_dict<'py>(py: Python<'py>, o: RunOutcome) -> PyResult<Bound<'py, PyDi
 
 /// Runs a chunk of a sweep; see `_native.pyi`.
 #[pyfunction]
-#[pyo3(signature = (base, runs, threads=None, *, seed=0, indices=None, trace_every=None, progress=None))]
+#[pyo3(signature = (base, runs, threads=None, *, seed=0, indices=None, trace_every=None, progress=None, controllers=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn sweep_chunk<'py>(
     py: Python<'py>,
@@ -90,7 +92,12 @@ pub fn sweep_chunk<'py>(
     indices: Option<Vec<u64>>,
     trace_every: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
+    controllers: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyList>> {
+    let controllers = match &controllers {
+        Some(c) if !c.is_none() => read_controllers(py, c)?,
+        _ => Vec::new(),
+    };
     if threads == Some(0) {
         return Err(invalid_at(
             py,
@@ -177,10 +184,29 @@ pub fn sweep_chunk<'py>(
     let progress: Option<Py<PyAny>> = progress.map(Bound::unbind);
     let mut reported = 0usize;
     let mut interrupt: Option<PyErr> = None;
+    // Each run gets its own copy.deepcopy of every controller (a law has state), made on the
+    // thread that runs it with the GIL taken for the copy; its samples take the GIL likewise.
+    let make = |run: &RunSpec| -> Result<Laws, String> {
+        Python::attach(|py| {
+            laws_of(py, &controllers, &FailureCell::default(), true).map_err(|e| {
+                format!(
+                    "run {}: copying the controllers (copy.deepcopy) raised {}",
+                    run.index,
+                    describe(py, &e)
+                )
+            })
+        })
+    };
+    let make_laws: Option<MakeLaws<'_>> = if controllers.is_empty() {
+        None
+    } else {
+        Some(&make)
+    };
     let result = py.detach(|| {
         std::thread::scope(|scope| {
-            let worker = scope
-                .spawn(|| netrobots_sweep::sweep(&base_value, &only, &opts, &control, threads));
+            let worker = scope.spawn(|| {
+                netrobots_sweep::sweep_with(&base_value, &only, &opts, &control, threads, make_laws)
+            });
             loop {
                 let finished = worker.is_finished();
                 let done = control.done.load(Ordering::Relaxed);

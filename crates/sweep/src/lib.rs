@@ -47,7 +47,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use netrobots_experiment::assign;
-use netrobots_sim::{Control, Run, SimError, Status, validate_value};
+use netrobots_sim::{Control, Laws, Run, SimError, Status, validate_value};
 use rayon::prelude::*;
 use serde_json::Value;
 
@@ -198,12 +198,17 @@ fn empty_outcome(run: &RunSpec, seed: u64, status: &'static str, reason: String)
     }
 }
 
+/// Makes the laws of one run (its `kind = "python"` controllers, [`netrobots_sim::Law`]),
+/// each run its own: a law has state. `Err` (why, in words) makes the run's status `"error"`.
+pub type MakeLaws<'a> = &'a (dyn Fn(&RunSpec) -> Result<Laws, String> + Sync);
+
 fn run_inner(
     base: &Value,
     run: &RunSpec,
     seed: u64,
     opts: &SweepOptions,
     cancel: &AtomicBool,
+    make_laws: Option<MakeLaws<'_>>,
 ) -> RunOutcome {
     let mut value = base.clone();
     for (path, new) in &run.assignments {
@@ -221,11 +226,16 @@ fn run_inner(
         Ok(p) => p,
         Err(e) => return sim_failure(run, seed, e),
     };
+    let laws = match make_laws.map(|make| make(run)) {
+        None => Laws::none(),
+        Some(Ok(laws)) => laws,
+        Some(Err(why)) => return empty_outcome(run, seed, "error", why),
+    };
     let mut control = Control {
         cancel: Some(cancel),
         ..Control::default()
     };
-    match plan.run(&mut control) {
+    match plan.run_with(laws, &mut control) {
         Ok(r) => outcome_of(run, seed, r, opts.trace_every),
         Err(e) => sim_failure(run, seed, e),
     }
@@ -303,13 +313,24 @@ pub fn run_one(
     opts: &SweepOptions,
     control: &SweepControl,
 ) -> RunOutcome {
+    run_one_with(base, run, opts, control, None)
+}
+
+/// [`run_one`] with the run's laws made by `make_laws`.
+pub fn run_one_with(
+    base: &Value,
+    run: &RunSpec,
+    opts: &SweepOptions,
+    control: &SweepControl,
+    make_laws: Option<MakeLaws<'_>>,
+) -> RunOutcome {
     let seed = run_seed(opts.seed, run.index);
     let start = Instant::now();
     let mut out = if control.cancel.load(Ordering::Relaxed) {
         empty_outcome(run, seed, "cancelled", "cancelled before it started".into())
     } else {
         catch_unwind(AssertUnwindSafe(|| {
-            run_inner(base, run, seed, opts, &control.cancel)
+            run_inner(base, run, seed, opts, &control.cancel, make_laws)
         }))
         .unwrap_or_else(|p| {
             empty_outcome(run, seed, "error", format!("panic: {}", panic_message(&*p)))
@@ -335,6 +356,19 @@ pub fn sweep(
     control: &SweepControl,
     threads: Option<usize>,
 ) -> Result<Vec<RunOutcome>, SweepError> {
+    sweep_with(base, runs, opts, control, threads, None)
+}
+
+/// [`sweep`] with each run's laws made by `make_laws` (called once per run, on the thread
+/// that runs it).
+pub fn sweep_with(
+    base: &Value,
+    runs: &[RunSpec],
+    opts: &SweepOptions,
+    control: &SweepControl,
+    threads: Option<usize>,
+    make_laws: Option<MakeLaws<'_>>,
+) -> Result<Vec<RunOutcome>, SweepError> {
     if let Some(t) = threads {
         let limit = max_threads();
         if t > limit {
@@ -344,7 +378,7 @@ pub fn sweep(
     if threads == Some(1) || runs.len() <= 1 {
         return Ok(runs
             .iter()
-            .map(|r| run_one(base, r, opts, control))
+            .map(|r| run_one_with(base, r, opts, control, make_laws))
             .collect());
     }
     let n = threads.unwrap_or(0);
@@ -356,7 +390,7 @@ pub fn sweep(
     Ok(pool.install(|| {
         runs.par_iter()
             .with_max_len(1)
-            .map(|r| run_one(base, r, opts, control))
+            .map(|r| run_one_with(base, r, opts, control, make_laws))
             .collect()
     }))
 }
