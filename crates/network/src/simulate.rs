@@ -5,7 +5,8 @@
 //!
 //! Signals, per robot i: `q` (rad), `qd` (rad/s), `X` (task position as the controller sees it,
 //! `task_scale × tip(q)`), `tau` (the control torque u of (2.3)/(3.3), human torque excluded),
-//! `theta_hat`, and the exchanged output `s` (joint space) or `r` (task space); of the run:
+//! `theta_hat` (NaN for a `kind = "python"` robot: its law's own), and the exchanged output `s`
+//! (joint space) or `r` (task space); of the run:
 //! `storage`, the theorem's storage function (its name in [`Run::storage_name`]).
 
 use std::collections::BTreeMap;
@@ -34,8 +35,8 @@ impl Experiment for Plan {
     }
 
     fn start_with(&self, laws: Laws) -> Result<NetworkRun<'_>, SimError> {
-        check_laws(&laws, &vec![None; self.robots.len()])?;
-        NetworkRun::new(self)
+        check_laws(&laws, &crate::network::python_paths(self))?;
+        NetworkRun::new(self, laws)
     }
 
     fn warnings(&self) -> &[String] {
@@ -60,9 +61,10 @@ pub struct NetworkRun<'a> {
 }
 
 impl<'a> NetworkRun<'a> {
-    fn new(plan: &'a Plan) -> Result<Self, SimError> {
+    fn new(plan: &'a Plan, laws: Laws) -> Result<Self, SimError> {
         let sc = &plan.scenario;
         let (mut net, layout) = Network::build(plan)?;
+        net.install_laws(plan, laws);
         let storage_offset = layout
             .channel_offset(net.storage_channel())
             .expect("storage channel exists");
@@ -130,7 +132,11 @@ impl Stepper for NetworkRun<'_> {
             }
             StepOutcome::Done(netrobots_dde::Status::Stopped { t_secs }) => Some(Status::Failed {
                 t_secs,
-                reason: "a controller stopped the run".into(),
+                reason: self
+                    .net
+                    .failure
+                    .clone()
+                    .unwrap_or_else(|| "a controller stopped the run".into()),
             }),
         })
     }
@@ -144,7 +150,12 @@ impl Stepper for NetworkRun<'_> {
         let rec = self.integ.recording();
         let t: Vec<f64> = rec.times_secs().to_vec();
         let ns = t.len();
-        let storage: Vec<f64> = (0..ns).map(|k| rec.channel_values(k)[v_off]).collect();
+        // With a python robot the storage function is unknown (its K_t and Θ̂ are its law's).
+        let storage: Vec<f64> = if net.storage_nan {
+            vec![f64::NAN; ns]
+        } else {
+            (0..ns).map(|k| rec.channel_values(k)[v_off]).collect()
+        };
         let unit = |i: usize| torque_unit(&*plan.robots[i].model);
         let mut signals = Vec::with_capacity(6 * plan.robots.len() + 1);
         let mut outputs = Vec::with_capacity(plan.robots.len());
@@ -170,6 +181,8 @@ impl Stepper for NetworkRun<'_> {
                 x.extend(tip.iter().map(|v| v * rp.task_scale));
                 match off_th {
                     Some(o) => theta_hat.extend_from_slice(&xs[o..o + p]),
+                    // A python robot's estimate, if any, is its law's.
+                    None if rp.python => theta_hat.extend(std::iter::repeat_n(f64::NAN, p)),
                     None => theta_hat.extend_from_slice(&rp.theta0),
                 }
                 net.signal_at(i, t[s], xs, &mut signal[s * k..(s + 1) * k]);
@@ -199,8 +212,17 @@ impl Stepper for NetworkRun<'_> {
                 "robot {i}'s Jacobian was nearly singular (det(JJᵀ)/(tr(JJᵀ)/m)^m = {c:.2e} at t = {ts:.6} s): the task controller is ill-conditioned there"
             ));
         }
-        let metrics = metrics(plan, &t, &outputs, &storage);
+        let mut metrics = metrics(plan, &t, &outputs, &storage);
         let signal_name = plan.robots.first().map_or("s", |r| signal_name(r.kind));
+        let mut info = serde_json::json!({ "signal_name": signal_name });
+        if !net.linked.is_empty() {
+            let counts: Vec<_> = net
+                .linked
+                .iter()
+                .filter_map(|(key, r)| Some((key.as_str(), self.integ.link_counters(*r)?)))
+                .collect();
+            link_metrics(&counts, &mut metrics, &mut info);
+        }
         Ok(Run {
             kind: Kind::Network,
             t_secs: t,
@@ -211,7 +233,7 @@ impl Stepper for NetworkRun<'_> {
             metrics,
             warnings,
             steps,
-            info: serde_json::json!({ "signal_name": signal_name }),
+            info,
         })
     }
 }
@@ -356,9 +378,46 @@ fn metrics(
         }
     };
     m.insert("time_to_converge".into(), ttc);
-    m.insert(
-        "storage_max_increase".into(),
-        netrobots_experiment::check::max_rise(storage),
-    );
+    let rise = if storage.iter().any(|v| v.is_nan()) {
+        f64::NAN
+    } else {
+        netrobots_experiment::check::max_rise(storage)
+    };
+    m.insert("storage_max_increase".into(), rise);
     m
+}
+
+/// The packet counts of a run's links: their totals as metrics (`packets_sent`, `_lost`,
+/// `_delivered`, `_reordered`, `_dropped`, `packet_loss_rate`) and per channel in
+/// `info["links"]`.
+pub(crate) fn link_metrics(
+    counts: &[(&str, netrobots_dde::links::Counters)],
+    metrics: &mut std::collections::BTreeMap<String, f64>,
+    info: &mut serde_json::Value,
+) {
+    let mut total = [0u64; 5];
+    let mut per = serde_json::Map::new();
+    for (key, c) in counts {
+        let v = [c.sent, c.lost, c.delivered, c.reordered, c.dropped];
+        for (t, x) in total.iter_mut().zip(v) {
+            *t += x;
+        }
+        per.insert(
+            (*key).to_owned(),
+            serde_json::json!({"sent": c.sent, "lost": c.lost, "delivered": c.delivered,
+                               "reordered": c.reordered, "dropped": c.dropped}),
+        );
+    }
+    for (name, x) in ["sent", "lost", "delivered", "reordered", "dropped"]
+        .iter()
+        .zip(total)
+    {
+        metrics.insert(format!("packets_{name}"), x as f64);
+    }
+    let sent = total[0].max(1) as f64;
+    metrics.insert(
+        "packet_loss_rate".into(),
+        (total[1] + total[4]) as f64 / sent,
+    );
+    info["links"] = serde_json::Value::Object(per);
 }

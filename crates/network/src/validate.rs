@@ -5,18 +5,20 @@
 
 use std::sync::Arc;
 
-use netrobots_dde::{Delay, DelayModel};
+use netrobots_dde::{Delay, DelayModel, ReaderLink};
 use netrobots_experiment::check::{
     careless_warnings, finite, finite_vec, gain, non_negative, positive, recording_size, time_span,
     torque_table,
 };
 use netrobots_experiment::delay::channel_delay;
+use netrobots_experiment::link::{check_over, reader_link};
 use netrobots_experiment::model::{ArmModel, build_arm_model_at};
 
 use crate::generate::{self, NetworkSpec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::scenario::{
-    ControllerKind, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space, Subtask, Weights,
+    ControllerKind, ControllerType, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space,
+    Subtask, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 use netrobots_experiment::error::Errors;
@@ -133,6 +135,12 @@ pub struct RobotPlan {
     pub subtask: Option<SubtaskPlan>,
     /// τ_h(t) of (2.22).
     pub human: Option<Table>,
+    /// The controller's sample period T_s, s (`None`: the continuous law).
+    pub sample_period: Option<f64>,
+    /// Whether the robot's torque is a [`netrobots_experiment::Law`]'s (`kind = "python"`:
+    /// `kind` is then [`ControllerKind::Joint`], the output it sends; `k_t` zeros and no
+    /// adaptation, which it has none of).
+    pub python: bool,
 }
 
 impl RobotPlan {
@@ -160,6 +168,8 @@ pub struct EdgePlan {
     pub d: f64,
     /// `None`: no delay (read the sender's current value).
     pub delay: Option<Delay>,
+    /// A packet link on the delayed channel (its seed derived from the scenario's and `key`).
+    pub link: Option<ReaderLink>,
 }
 
 /// A validated scenario, ready to be built into a delay system. Valid by construction: built
@@ -402,7 +412,7 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
                 .iter()
                 .map(|d| ("network.edge.delay".to_owned(), d.max_delay_secs()))
                 .collect();
-            let (robots, edges) = generated(net, count, &template, &edge)?;
+            let (robots, edges) = generated(net, count, &template, &edge, sc.seed)?;
             (robots, trajectory, edges, delays)
         }
         None => {
@@ -596,14 +606,17 @@ fn check_robot(
     finite_vec(&format!("{pre}.qd0"), &qd0, n, "one per joint")?;
     let c = &r.controller;
     let cp = format!("{pre}.controller");
+    let python = c.kind == ControllerType::Python;
+    let sample_period = crate::network::check_controller(&cp, c, space, law, sc.dt)?;
+    let kind = c.kind.sends();
     let want = match space {
         Space::Joint => ControllerKind::Joint,
         Space::Task => ControllerKind::Task,
     };
-    if c.kind != want {
+    if kind != want {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
-            format!("{:?}", c.kind).to_lowercase(),
+            format!("{:?}", kind).to_lowercase(),
             format!(
                 "the trajectory is in {} space, so every controller must be \"{}\"",
                 if space == Space::Joint {
@@ -619,12 +632,12 @@ fn check_robot(
             ),
         ));
     }
-    if (law.joint_space() && c.kind != ControllerKind::Joint)
-        || (law.task_space() && c.kind != ControllerKind::Task)
+    if (law.joint_space() && kind != ControllerKind::Joint)
+        || (law.task_space() && kind != ControllerKind::Task)
     {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
-            format!("{:?}", c.kind).to_lowercase(),
+            format!("{:?}", kind).to_lowercase(),
             format!(
                 "coupling law {} needs {} controllers",
                 law.as_str(),
@@ -632,7 +645,7 @@ fn check_robot(
             ),
         ));
     }
-    if c.kind == ControllerKind::Task && n < m {
+    if kind == ControllerKind::Task && n < m {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
             "task",
@@ -641,7 +654,7 @@ fn check_robot(
             ),
         ));
     }
-    let sig = match c.kind {
+    let sig = match kind {
         ControllerKind::Joint => n,
         ControllerKind::Task => m,
     };
@@ -651,7 +664,7 @@ fn check_robot(
             show_vec(&sc.trajectory.offset),
             format!(
                 "has {dim} entries but {who} has {} {sig}",
-                if c.kind == ControllerKind::Joint {
+                if kind == ControllerKind::Joint {
                     "DOF"
                 } else {
                     "task dimension"
@@ -663,15 +676,26 @@ fn check_robot(
         &format!("{cp}.Lambda"),
         &c.lambda,
         sig,
-        if c.kind == ControllerKind::Joint {
+        if kind == ControllerKind::Joint {
             "one per joint"
         } else {
             "one per task coordinate"
         },
         true,
     )?;
-    let k_t = gain(&format!("{cp}.K_t"), &c.k_t, n, "one per joint", true)?;
-    let k_j = match (c.kind, &c.k_j) {
+    let k_t = match (&c.k_t, python) {
+        (Some(g), _) => gain(&format!("{cp}.K_t"), g, n, "one per joint", true)?,
+        (None, true) => vec![0.0; n],
+        (None, false) => {
+            return Err(SimError::invalid(
+                format!("{cp}.K_t"),
+                "(missing)",
+                "a joint or task controller needs K_t",
+            ));
+        }
+    };
+    let adapt = c.adapt.unwrap_or(!python);
+    let k_j = match (kind, &c.k_j) {
         (ControllerKind::Task, Some(g)) => {
             gain(&format!("{cp}.K_J"), g, m, "one per task coordinate", true)?
         }
@@ -701,7 +725,7 @@ fn check_robot(
         p,
         "one per model parameter",
     )?;
-    let gamma_inv = match (&c.gamma_inv, c.adapt) {
+    let gamma_inv = match (&c.gamma_inv, adapt) {
         (Some(g), _) => gain(
             &format!("{cp}.Gamma_inv"),
             g,
@@ -718,7 +742,7 @@ fn check_robot(
         }
         (None, false) => Vec::new(),
     };
-    if !c.adapt
+    if !adapt
         && theta0
             .iter()
             .zip(&theta_true)
@@ -729,7 +753,7 @@ fn check_robot(
         ));
     }
     let task_scale = positive(&format!("{cp}.task_scale"), c.task_scale)?;
-    if c.kind == ControllerKind::Joint && task_scale != 1.0 {
+    if kind == ControllerKind::Joint && task_scale != 1.0 {
         return Err(SimError::invalid(
             format!("{cp}.task_scale"),
             task_scale,
@@ -740,7 +764,7 @@ fn check_robot(
         None => None,
         Some(st) => {
             let sp = format!("{cp}.subtask");
-            if c.kind != ControllerKind::Task {
+            if kind != ControllerKind::Task {
                 return Err(SimError::invalid(
                     sp,
                     "(given)",
@@ -846,7 +870,7 @@ fn check_robot(
     };
     Ok(RobotPlan {
         model,
-        kind: c.kind,
+        kind,
         n,
         m,
         p,
@@ -856,13 +880,15 @@ fn check_robot(
         k_t,
         k_j,
         k_s,
-        adapt: c.adapt,
+        adapt,
         gamma_inv,
         theta0,
         theta_true,
         task_scale,
         subtask,
         human,
+        sample_period,
+        python,
     })
 }
 
@@ -909,7 +935,7 @@ fn check_edge(
 ) -> Result<EdgePlan, SimError> {
     let (from, to) = parse_edge_key(key, sc.robots.len())?;
     let fields = check_edge_fields(&format!("edges.{key}"), e, sc, warnings)?;
-    Ok(fields.between(key.to_owned(), from, to))
+    Ok(fields.between(key.to_owned(), from, to, sc.seed))
 }
 
 /// An edge's checked fields, before it is placed between two agents.
@@ -918,12 +944,23 @@ struct EdgeFields {
     weight: f64,
     d: f64,
     delay: Option<Delay>,
+    link: Option<ReaderLink>,
 }
 
 impl EdgeFields {
-    /// The edge `from → to` (0-based) named `key`.
-    fn between(self, key: String, from: usize, to: usize) -> EdgePlan {
-        let Self { weight, d, delay } = self;
+    /// The edge `from → to` (0-based) named `key`; its link's seed from the scenario's `seed`
+    /// and the key (unless the link gives its own).
+    fn between(self, key: String, from: usize, to: usize, seed: u64) -> EdgePlan {
+        let Self {
+            weight,
+            d,
+            delay,
+            link,
+        } = self;
+        let link = link.map(|l| ReaderLink {
+            seed: l.config.seed_for(seed, &key),
+            ..l
+        });
         EdgePlan {
             key,
             from,
@@ -931,6 +968,7 @@ impl EdgeFields {
             weight,
             d,
             delay,
+            link,
         }
     }
 }
@@ -981,7 +1019,33 @@ fn check_edge_fields(
             "(3.22) needs d_ji > 0",
         ));
     }
-    Ok(EdgeFields { weight, d, delay })
+    let link = match (&e.link, &delay) {
+        (None, _) => None,
+        (Some(_), None) => {
+            return Err(SimError::invalid(
+                format!("{ep}.link"),
+                "a link table",
+                "a packet link needs the edge's delay (a packet sent at s arrives at the a with \
+                 a − T(a) = s): give the edge a delay",
+            ));
+        }
+        (Some(t), Some(dl)) => {
+            // The seed is set when the edge's key is known (`between`); the components' hold
+            // rule when its signal's dimension is (every component of s_j / r_j reads zero
+            // after an expiry: they enter the coupling torque).
+            let l = reader_link(&format!("{ep}.link"), t, sc.dt, 0, "", vec![true])?;
+            if let Some(l) = &l {
+                check_over(l, dl)?;
+            }
+            l
+        }
+    };
+    Ok(EdgeFields {
+        weight,
+        d,
+        delay,
+        link,
+    })
 }
 
 /// Refuses a delay history larger than [`MAX_HISTORY_FLOATS`] before anything is allocated,
@@ -1037,6 +1101,7 @@ fn generated(
     edge_count: usize,
     template: &RobotPlan,
     edge: &EdgeFields,
+    seed: u64,
 ) -> Result<(Vec<RobotPlan>, Vec<EdgePlan>), SimError> {
     let robots = generate::initial_angles(net, &template.q0)?
         .into_iter()
@@ -1047,7 +1112,10 @@ fn generated(
         .collect();
     let edges = generate::edges(net, edge_count)
         .into_iter()
-        .map(|(from, to)| edge.clone().between(generate::edge_key(from, to), from, to))
+        .map(|(from, to)| {
+            let key = generate::edge_key(from, to);
+            edge.clone().between(key, from, to, seed)
+        })
         .collect();
     Ok((robots, edges))
 }
