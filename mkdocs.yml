@@ -16,6 +16,7 @@ validation:
 nav:
   - Home: index.md
   - The scenario format: scenario.md
+  - Controllers in Python: python_controllers.md
   - Chapters:
       - "2: joint-space synchronization": chapters/ch2.md
       - "3: task-space synchronization": chapters/ch3.md

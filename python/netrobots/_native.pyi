@@ -109,7 +109,7 @@ class Graph:
 # --- one pipeline for every chapter: validate -> simulate -> RunDict ------------------------
 
 _Kind: TypeAlias = Literal["network", "teleop", "setpoint"]
-_RunStatus: TypeAlias = Literal["finished", "diverged", "cancelled"]
+_RunStatus: TypeAlias = Literal["finished", "diverged", "cancelled", "failed"]
 _OutcomeStatus: TypeAlias = Literal["finished", "diverged", "invalid", "cancelled", "error"]
 
 @type_check_only
@@ -224,11 +224,16 @@ def simulate(
     *,
     cancel: CancelFlag | None = None,
     progress: Callable[[float], object] | None = None,
+    controllers: dict[int, Any] | None = None,
 ) -> RunDict:
     """Runs a scenario (validating a dict first) with the GIL released. Every 0.5 simulated s it
     checks Ctrl-C and ``cancel`` and calls ``progress(t)``. A set ``cancel`` stops the run with
     status ``"cancelled"`` and what was recorded so far; Ctrl-C raises ``KeyboardInterrupt``
-    whose ``partial`` is that RunDict. A fault of the engine raises ``netrobots.SimulationError``."""
+    whose ``partial`` is that RunDict. A fault of the engine raises ``netrobots.SimulationError``.
+    ``controllers``: ``{robot index: object}`` for the ``kind = "python"`` controllers, each
+    called with the GIL taken at its samples; one that fails raises
+    ``netrobots.ControllerError`` from its exception, ``t`` the sample time and ``partial`` the
+    RunDict (status ``"failed"``)."""
     ...
 
 def sweep_chunk(
@@ -240,13 +245,15 @@ def sweep_chunk(
     indices: list[int] | None = None,
     trace_every: int | None = None,
     progress: Callable[[int], object] | None = None,
+    controllers: dict[int, Any] | None = None,
 ) -> list[SweepOutcome]:
     """Runs a chunk of a sweep (``netrobots.sweep`` drives it): each run applies its
     ``(path, value)`` assignments to a copy of ``base``, validates and simulates it, keeping only
     metrics (and, with ``trace_every``, every ``trace_every``-th recorded sample of t, storage
     and q). Runs go in parallel on a pool of ``threads`` (None: one per core) with the GIL
     released; Ctrl-C cancels the rest and raises KeyboardInterrupt; ``progress(k)`` is called with
-    the number of runs finished since its last call. Run ``k`` has index ``indices[k]``
+    the number of runs finished since its last call; ``controllers`` (``{robot index:
+    object}``): every run gets its own ``copy.deepcopy`` of each. Run ``k`` has index ``indices[k]``
     (default ``k``) and seed ``splitmix64``-derived from ``(seed, index)``. Returns the outcomes
     in the order of ``runs``."""
     ...

@@ -670,7 +670,7 @@ def simulate(
     sc = scenario if isinstance(scenario, Scenario) else Scenario(scenario)
     try:
         raw = _native.simulate(sc.handle, cancel=cancel, progress=progress,
-                               controllers=None if controllers is None else dict(controllers))
+                               controllers=dict(controllers) if isinstance(controllers, Mapping) else controllers)
     except (KeyboardInterrupt, ControllerError) as err:
         partial = getattr(err, "partial", None)
         if partial is not None:

@@ -437,7 +437,7 @@ def check_controllers(controllers: Any, *, pickled: bool = False) -> dict[int, A
             raise invalid(where, f"the class {obj.__name__}",
                           f"is a class, not an object: pass an instance, controllers={{{int(key)}: {obj.__name__}()}}")
         if not callable(obj):
-            raise invalid(where, _short_repr(obj), f"a {type(obj).__name__} is not callable: a controller object has "
+            raise invalid(where, _short_repr(obj), f"is not callable (type {type(obj).__name__}): a controller object has "
                                                    "__call__(self, t, q, qd, received) returning its output")
         try:
             copy.deepcopy(obj)
