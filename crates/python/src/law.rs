@@ -346,7 +346,7 @@ pub(crate) fn read_controllers(
                 &path,
                 short_repr(&v),
                 &format!(
-                    "a {} is not callable: a controller object has __call__(self, t, q, qd, received) returning its output",
+                    "is not callable (type {}): a controller object has __call__(self, t, q, qd, received) returning its output",
                     type_name(&v)
                 ),
             ));
