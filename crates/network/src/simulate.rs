@@ -58,6 +58,9 @@ pub struct NetworkRun<'a> {
     taus: Vec<Vec<f64>>,
     /// Where the storage channel sits in a recorded sample's channel values.
     storage_offset: usize,
+    /// Per robot with its own reference ([`crate::leader`]), where its exchanged output sits
+    /// in a recorded sample's channel values (its `s` needs the delayed reads of the run).
+    own_sig_offset: Vec<Option<usize>>,
 }
 
 impl<'a> NetworkRun<'a> {
@@ -68,6 +71,14 @@ impl<'a> NetworkRun<'a> {
         let storage_offset = layout
             .channel_offset(net.storage_channel())
             .expect("storage channel exists");
+        let own_sig_offset = (0..plan.robots.len())
+            .map(|i| match &plan.leader {
+                Some(lp) if lp.own_reference(i) => {
+                    net.signal_channel(i).and_then(|c| layout.channel_offset(c))
+                }
+                _ => None,
+            })
+            .collect();
         let params = Params {
             dt_secs: sc.dt,
             record_every: sc.record_every as usize,
@@ -96,6 +107,7 @@ impl<'a> NetworkRun<'a> {
             integ,
             taus,
             storage_offset,
+            own_sig_offset,
         };
         if run.integ.recording().len() == 1 {
             run.capture();
@@ -185,7 +197,11 @@ impl Stepper for NetworkRun<'_> {
                     None if rp.python => theta_hat.extend(std::iter::repeat_n(f64::NAN, p)),
                     None => theta_hat.extend_from_slice(&rp.theta0),
                 }
-                net.signal_at(i, t[s], xs, &mut signal[s * k..(s + 1) * k]);
+                let out = &mut signal[s * k..(s + 1) * k];
+                match self.own_sig_offset[i] {
+                    Some(o) => out.copy_from_slice(&rec.channel_values(s)[o..o + k]),
+                    None => net.signal_at(i, t[s], xs, out),
+                }
             }
             outputs.push(match plan.space {
                 Space::Joint => (q.clone(), n),
@@ -213,6 +229,9 @@ impl Stepper for NetworkRun<'_> {
             ));
         }
         let mut metrics = metrics(plan, &t, &outputs, &storage);
+        if let Some(lp) = &plan.leader {
+            crate::leader::group_metrics(plan, lp, &t, &outputs, &mut metrics);
+        }
         let signal_name = plan.robots.first().map_or("s", |r| signal_name(r.kind));
         let mut info = serde_json::json!({ "signal_name": signal_name });
         if !net.linked.is_empty() {
