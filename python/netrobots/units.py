@@ -28,6 +28,11 @@ _SETPOINT = {"final_error": "q", "peak_error": "q", "error_after_half": "q", "er
 _TELEOP_PREFIX = (("ed1_", "ed"), ("ed2_", "ed"), ("e1_", "e"), ("e2_", "e"), ("manipulability_", "manipulability"))
 
 
+# Packet links (issue 19, every chapter): counts over the run's links and the fraction lost.
+_PACKETS = {f"packets_{w}": "packets" for w in ("sent", "lost", "delivered", "reordered", "dropped")} | {
+    "packet_loss_rate": "1"}
+
+
 def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | None = None) -> dict[str, str]:
     """``{metric: unit}`` for every metric a run of ``kind`` reports (docs/scenario.md), from the
     units of the run's signals (``{name: unit}``, as ``Result.signal_info(name)["unit"]``);
@@ -37,7 +42,7 @@ def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | 
         return of if of in ("1", "s") else str(signal_units.get(of, ""))
 
     if kind == "setpoint":
-        return {name: unit(of) for name, of in _SETPOINT.items()}
+        return {name: unit(of) for name, of in _SETPOINT.items()} | _PACKETS
     if kind == "teleop":
         out = {f"{e}_{w}": unit(of) for prefix, of in _TELEOP_PREFIX[:4]
                for e in [prefix[:-1]] for w in ("final", "peak")}  # fmt: skip
@@ -47,7 +52,7 @@ def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | 
         for k in (1, 2, 3):
             out |= {f"thm_4_{k}_max_over_initial": "1", f"thm_4_{k}_max_increase": unit("storage")}
         # teleop.task = "pose": |φ_2 − φ_1|
-        return out | {"orientation_error_final": "rad", "orientation_error_peak": "rad"}
+        return out | {"orientation_error_final": "rad", "orientation_error_peak": "rad"} | _PACKETS
     error = unit("X" if signal_name == "r" else "q")
     out = {f"{what}_{w}": error for what in ("tracking_error", "sync_error")
            for w in ("final", "peak", "peak_after_transient")}  # fmt: skip
@@ -56,7 +61,7 @@ def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | 
             for w in ("final", "peak_after_transient")}  # fmt: skip
     # controller.task = "pose": |φ_i − φ_d|
     out |= {"orientation_error_final": "rad", "orientation_error_peak_after_transient": "rad"}
-    return out | {"time_to_converge": "s", "storage_max_increase": unit("storage")}
+    return out | {"time_to_converge": "s", "storage_max_increase": unit("storage")} | _PACKETS
 
 
 def _torque(doc: Mapping[str, Any] | None, robot: int) -> str:

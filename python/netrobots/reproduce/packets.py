@@ -121,15 +121,15 @@ def _wifi_model(res: Any, ctx: Context) -> tuple[str, bool]:
 
 CLAIMS: dict[str, Claim] = {
     "ch2.planar5_sync_wifi": Claim(
-        "over ns-3's Wi-Fi cell: burst losses a Bernoulli model misses, and a different synchronization (issue 19)",
+        "Fig 2.13 over ns-3's Wi-Fi cell: burst losses a Bernoulli model misses, and worse tracking (issue 19; beyond the text)",
         _wifi),
     "ch2.planar5_sync_wifi_bernoulli": Claim(
-        "the Wi-Fi cell's statistical model (same mean loss and latency per edge) runs and reorders (issue 19)",
+        "Fig 2.13 over the Wi-Fi cell's statistical model (same mean loss and latency per edge): it runs and reorders (issue 19)",
         _wifi_model),
     "ch2.planar5_sync_packets": Claim(
-        "over 1 kHz links with 5 % loss and jitter the delayed-output sync error still decreases (issue 19)",
+        "Fig 2.13 over 1 kHz links with 5 % loss and jitter: the delayed-output sync error still decreases (issue 19; beyond the text)",
         _planar5_sync_packets),
     "ch3.planar4_tv_packets": Claim(
-        "over 1 kHz links with 5 % loss and jitter (3.22) still synchronizes the tips (issue 19)",
+        "Fig 3.5b over 1 kHz links with 5 % loss and jitter: (3.22) still synchronizes the tips (issue 19; beyond the text)",
         _planar4_tv_packets),
 }
