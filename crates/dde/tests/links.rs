@@ -216,8 +216,15 @@ impl System for Filtered {
 fn between_packet_events_rk4_keeps_fourth_order() {
     // Arrivals off every grid (a trace with irregular latencies and a loss): with each event
     // landed, halving dt divides the error by 2^4.
-    let rows = "0,0.00,0.1037\n1,0.04,0.1411\n2,0.08,\n3,0.12,0.2333\n4,0.16,0.2719\n5,0.20,0.3188\n";
-    let packets = [(0.0, 0.1037), (0.04, 0.1411), (0.12, 0.2333), (0.16, 0.2719), (0.20, 0.3188)];
+    let rows =
+        "0,0.00,0.1037\n1,0.04,0.1411\n2,0.08,\n3,0.12,0.2333\n4,0.16,0.2719\n5,0.20,0.3188\n";
+    let packets = [
+        (0.0, 0.1037),
+        (0.04, 0.1411),
+        (0.12, 0.2333),
+        (0.16, 0.2719),
+        (0.20, 0.3188),
+    ];
     let t_end: f64 = 0.5;
     // Exact: z(t) = e^{−(t − a)} z(a) + u (1 − e^{−(t − a)}) on each piece, u = sin(s_k).
     let (mut z, mut prev, mut u) = (0.0_f64, 0.0_f64, 0.0_f64);
@@ -231,13 +238,33 @@ fn between_packet_events_rk4_keeps_fourth_order() {
     for dt in [0.02, 0.01, 0.005] {
         let mut layout = Layout::new();
         let ch = layout.add_state_channel("y", 0, 1, History::Zero).unwrap();
-        let r = layout.add_reader(ch, Delay::constant(0.1).unwrap()).unwrap();
-        let config = trace_spec(rows, Hold::Last, 0.0).validate("link", dt).unwrap().unwrap();
-        let link = ReaderLink { config, seed: 0, path: "link".into(), zero_on_expiry: vec![true] };
+        let r = layout
+            .add_reader(ch, Delay::constant(0.1).unwrap())
+            .unwrap();
+        let config = trace_spec(rows, Hold::Last, 0.0)
+            .validate("link", dt)
+            .unwrap()
+            .unwrap();
+        let link = ReaderLink {
+            config,
+            seed: 0,
+            path: "link".into(),
+            zero_on_expiry: vec![true],
+        };
         layout.set_reader_link(r, link).unwrap();
         let mut sys = Filtered { r };
-        let mut integ = Integrator::new(layout, Params { dt_secs: dt, ..Params::default() }).unwrap();
-        assert_eq!(integ.run(&mut sys, &[0.0, 0.0], t_end).unwrap(), Status::Finished);
+        let mut integ = Integrator::new(
+            layout,
+            Params {
+                dt_secs: dt,
+                ..Params::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            integ.run(&mut sys, &[0.0, 0.0], t_end).unwrap(),
+            Status::Finished
+        );
         errs.push((integ.state()[1] - exact).abs());
     }
     eprintln!("errors at dt = 0.02, 0.01, 0.005: {errs:?}");

@@ -278,6 +278,41 @@ pub fn attach(
     })
 }
 
+/// The packet counts of a run's links: their totals as metrics (`packets_sent`, `_lost`,
+/// `_delivered`, `_reordered`, `_dropped`, `packet_loss_rate`) and per channel in
+/// `info["links"]`.
+pub fn link_metrics(
+    counts: &[(&str, netrobots_dde::links::Counters)],
+    metrics: &mut std::collections::BTreeMap<String, f64>,
+    info: &mut serde_json::Value,
+) {
+    let mut total = [0u64; 5];
+    let mut per = serde_json::Map::new();
+    for (key, c) in counts {
+        let v = [c.sent, c.lost, c.delivered, c.reordered, c.dropped];
+        for (t, x) in total.iter_mut().zip(v) {
+            *t += x;
+        }
+        per.insert(
+            (*key).to_owned(),
+            serde_json::json!({"sent": c.sent, "lost": c.lost, "delivered": c.delivered,
+                               "reordered": c.reordered, "dropped": c.dropped}),
+        );
+    }
+    for (name, x) in ["sent", "lost", "delivered", "reordered", "dropped"]
+        .iter()
+        .zip(total)
+    {
+        metrics.insert(format!("packets_{name}"), x as f64);
+    }
+    let sent = total[0].max(1) as f64;
+    metrics.insert(
+        "packet_loss_rate".into(),
+        (total[1] + total[4]) as f64 / sent,
+    );
+    info["links"] = serde_json::Value::Object(per);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -18,8 +18,8 @@ use crate::generate::{self, NetworkSpec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::leader::LeaderPlan;
 use crate::scenario::{
-    ControllerKind, ControllerSpec, ControllerType, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario,
-    Space, Subtask, TaskKind, Weights,
+    ControllerKind, ControllerSpec, ControllerType, EdgeSpec, HistorySpec, Law, RobotSpec,
+    Scenario, Space, Subtask, TaskKind, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 use netrobots_experiment::error::Errors;

@@ -601,7 +601,7 @@ fn over_a_packet_link_a_python_law_receives_the_last_packet() {
     let packets = changes(Some(json!({"sample_period": 0.01})));
     // (t_final − delay) / 10 ms packets arrive in the run, each one change at most.
     assert!(
-        packets <= 46 && packets >= 40,
+        (40..=46).contains(&packets),
         "{packets} changes over the link"
     );
     assert!(continuous > 400, "{continuous} changes without it");

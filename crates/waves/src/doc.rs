@@ -51,6 +51,7 @@ use serde::{Deserialize, Serialize};
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::error::Errors;
 use netrobots_experiment::law::check_laws;
+use netrobots_experiment::link::{LinkTable, check_over, link_metrics, reader_link};
 use netrobots_experiment::model::{build_model, energy_unit, torque_unit};
 use netrobots_experiment::spec::{DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec};
 use netrobots_experiment::{
@@ -85,6 +86,10 @@ pub struct SetpointDoc {
     /// Record every k steps (≥ 1). Default 1.
     #[serde(default = "one_u64")]
     pub record_every: u64,
+    /// The seed of the packet links' losses and jitter (each link's derives from it and its
+    /// channel's name, `"forward"` / `"backward"`). Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub seed: u64,
     /// Stop as diverged when some `|q_i|` (rad) or `|q̇_i|` (rad/s) exceeds this (the same
     /// field in every chapter). Default 1e3.
     #[serde(default = "default_divergence_limit")]
@@ -194,6 +199,13 @@ pub struct SetpointSpec {
     /// continuous built-in controller of the text.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller: Option<ControllerSpec>,
+    /// A packet link on the forward channel (robot → controller; issue 19, docs/scenario.md
+    /// "Packet links"). Default none: the continuous channel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_forward: Option<LinkTable>,
+    /// A packet link on the backward channel (controller → robot).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_backward: Option<LinkTable>,
 }
 
 /// Who runs a controller: the engine (`"builtin"`) or an object given at run time
@@ -539,6 +551,21 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
         None => Ok(None),
         Some(h) => external_torque(h, n).map(Some),
     });
+    let links = [
+        ("setpoint.link_forward", &sp.link_forward, &t1, "forward"),
+        ("setpoint.link_backward", &sp.link_backward, &t2, "backward"),
+    ]
+    .map(|(path, table, delay, channel)| match (table, delay) {
+        (Some(t), Some(d)) => errors.keep(
+            reader_link(path, t, dt, doc.seed, channel, vec![true]).and_then(|l| {
+                if let Some(l) = &l {
+                    check_over(l, d)?;
+                }
+                Ok(l)
+            }),
+        ),
+        _ => Some(None),
+    });
     let limit = errors.keep(positive("divergence_limit", doc.divergence_limit));
     let sample_period = errors.keep(sample_period(sp.controller.as_ref(), dt));
     errors.finish()?;
@@ -571,6 +598,9 @@ pub fn validate_setpoint(doc: &SetpointDoc) -> Result<SetpointPlan, SimError> {
     s.record_every = doc.record_every as usize;
     s.divergence_limit = limit;
     s.sample_period_secs = sample_period.expect(checked);
+    let [link_forward, link_backward] = links;
+    s.link_forward = link_forward.expect(checked);
+    s.link_backward = link_backward.expect(checked);
     // Every field the physics' own `SetpointScenario::validate` checks was checked above,
     // naming the user's path; the run does not check again (`start_checked`).
     let bounds = Bounds::of(&s);
@@ -811,7 +841,7 @@ impl Stepper for SetpointRun<'_> {
         let stopped_at_secs = self.run.time_secs();
         // The physics' own status is not used: `status` says how the run ended.
         let r = self.run.finish(Status::Finished);
-        let metrics = metrics(plan, &r);
+        let mut metrics = metrics(plan, &r);
         let sc = &plan.scenario;
         let (ns, n) = (r.len(), r.dof);
         let st = &r.storage;
@@ -824,6 +854,11 @@ impl Stepper for SetpointRun<'_> {
             "reference": sc.q_d.kind(),
             "breaking_points": r.breaking_points,
         });
+        let mut info = info;
+        if !r.links.is_empty() {
+            let counts: Vec<_> = r.links.iter().map(|(k, c)| (*k, *c)).collect();
+            link_metrics(&counts, &mut metrics, &mut info);
+        }
         let unit = torque_unit(&*sc.robot);
         let joule = energy_unit(&*sc.robot);
         let robot = Some(0);
@@ -1069,4 +1104,8 @@ mod tests {
         v["edges"] = json!({});
         assert_eq!(validate_setpoint_value(&v).unwrap_err().path(), "edges");
     }
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }

@@ -106,6 +106,8 @@ pub struct SetpointResult {
     pub breaking_points: usize,
     /// Integration steps taken (regular and shortened).
     pub steps: usize,
+    /// The packet counts of the channels with a link: `("forward" | "backward", counts)`.
+    pub links: Vec<(&'static str, netrobots_dde::links::Counters)>,
 }
 
 impl SetpointResult {
@@ -353,6 +355,13 @@ impl WaveRun<'_> {
             bounds: self.bounds,
             breaking_points: integ.breaking_points().len(),
             steps: integ.steps_taken(),
+            links: [
+                ("forward", self.sys.ids().r_up),
+                ("backward", self.sys.ids().r_down),
+            ]
+            .into_iter()
+            .filter_map(|(name, r)| Some((name, integ.link_counters(r)?)))
+            .collect(),
         };
         let waves = self.scenario.architecture.uses_waves();
         for i in 0..len {

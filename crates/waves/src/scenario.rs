@@ -372,6 +372,13 @@ pub struct SetpointScenario {
     /// has received then and holds its output (`crate::sampled`'s docs; format
     /// `setpoint.controller.sample_period`).
     pub sample_period_secs: Option<f64>,
+    /// A packet link on the forward channel (robot → controller, `setpoint.link_forward`,
+    /// issue 19): the wave `v1` (and position feedback's `q`, held after an expiry) as packets.
+    /// `None`: the continuous channel.
+    pub link_forward: Option<netrobots_dde::ReaderLink>,
+    /// A packet link on the backward channel (controller → robot, `setpoint.link_backward`):
+    /// the wave `z2` (direct: `y_c`) as packets.
+    pub link_backward: Option<netrobots_dde::ReaderLink>,
     /// Fixed RK4 step, seconds (≤ the smallest delay). Default of the presets `1e-3`.
     pub dt_secs: f64,
     /// End of the run, seconds.
@@ -415,6 +422,8 @@ impl SetpointScenario {
             t2,
             external_torque: None,
             sample_period_secs: None,
+            link_forward: None,
+            link_backward: None,
             dt_secs: 1e-3,
             t_final_secs: 10.0,
             record_every: 10,

@@ -89,8 +89,8 @@ pub(crate) struct Ids {
     pub(crate) up: ChannelId,
     pub(crate) down: ChannelId,
     pub(crate) monitor: ChannelId,
-    r_up: ReaderId,
-    r_down: ReaderId,
+    pub(crate) r_up: ReaderId,
+    pub(crate) r_down: ReaderId,
 }
 
 /// The robot's dynamics with its own gravity compensated.
@@ -248,6 +248,25 @@ impl<J: Joints> WaveSystem<J> {
         // What each read enters directly (the breaking-point schedule follows these).
         layout.set_reader_feeds(r_up, &[down, monitor])?;
         layout.set_reader_feeds(r_down, &[up, monitor])?;
+        // Packet links (issue 19): after an expiry the waves (and the direct loop's velocity
+        // and torque) read zero, position feedback's q keeps the packet's value.
+        let up_zero: Vec<bool> = (0..layout.channel_dim(up).unwrap_or(n))
+            .map(|k| k < n)
+            .collect();
+        for (r, link, zero) in [
+            (r_up, &s.link_forward, up_zero),
+            (r_down, &s.link_backward, vec![true; n]),
+        ] {
+            if let Some(l) = link {
+                layout.set_reader_link(
+                    r,
+                    netrobots_dde::ReaderLink {
+                        zero_on_expiry: zero,
+                        ..l.clone()
+                    },
+                )?;
+            }
+        }
         let sampled = match s.sample_period_secs {
             Some(ts) => {
                 // The controller's output and its recorded signals are held (module `sampled`).
