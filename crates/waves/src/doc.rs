@@ -1015,6 +1015,10 @@ fn bounds_json(b: &Bounds) -> serde_json::Value {
     })
 }
 
+fn is_zero(v: &u64) -> bool {
+    *v == 0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1104,8 +1108,4 @@ mod tests {
         v["edges"] = json!({});
         assert_eq!(validate_setpoint_value(&v).unwrap_err().path(), "edges");
     }
-}
-
-fn is_zero(v: &u64) -> bool {
-    *v == 0
 }
