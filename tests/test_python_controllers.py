@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import operator
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -91,7 +92,7 @@ def test_arguments_are_read_only() -> None:
     class Meddler(Zero):
         def __call__(self, t: float, q: np.ndarray, qd: np.ndarray, received: Any) -> np.ndarray:
             for what, poke in (("array", lambda: received["v2"].__setitem__(0, 1.0)),
-                               ("mapping", lambda: received.__setitem__("v2", None))):
+                               ("mapping", lambda: operator.setitem(received, "v2", None))):
                 try:
                     poke()
                     tried[what] = None
@@ -115,7 +116,7 @@ def test_the_object_itself_is_run() -> None:
 def test_a_python_controller_without_its_object_is_refused_naming_its_path() -> None:
     with pytest.raises(InvalidInput, match="controllers=") as err:
         netrobots.simulate(_ch5(0.1))
-    assert err.value.path == "setpoint.controller"
+    assert err.value.path == "setpoint.controller.kind"
 
 
 def test_an_object_for_a_built_in_controller_is_refused() -> None:

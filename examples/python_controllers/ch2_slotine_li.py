@@ -2,14 +2,14 @@
 
     python3 examples/python_controllers/ch2_slotine_li.py
 
-The network ``ch2.planar5_sync_delay_1khz`` (five planar arms, constant delays, every
-controller sampled at 1 kHz) with the coupling (2.20), run twice: by the engine's built-in
-sampled controllers and with every robot's controller ``kind = "python"``, run by the object
-below. At each sample t_k the law sees its robot's ``q``, ``q̇`` and the ``s_j`` of (2.4) its
+The network ``ch2.omni_sync_delay`` (Fig 2.4: two PHANToM Omnis coupled by (2.20) over
+delays of 0.3 s and 0.5 s) with every controller sampled at 1 kHz, run twice: by the engine's
+built-in sampled controllers and with every robot's controller ``kind = "python"``, run by the
+object below. At each sample t_k the law sees its robot's ``q``, ``q̇`` and the ``s_j`` of (2.4) its
 neighbours sent, as delivered (``received["j->i"]``), and returns the torque held until the
 next sample. Θ̂ follows (2.6) discretised by forward Euler at the samples (what the engine's
 sampled controller does: its rate is held between ticks). The regressor Y is netrobots' own
-robot model (``netrobots.PlanarArm.regressor``). The two runs agree to rounding:
+robot model (``netrobots.Omni.regressor``; ``netrobots.PlanarArm`` for planar arms). The two runs agree to rounding:
 max |Δq| ≤ 1e-9 rad.
 """
 
@@ -37,17 +37,19 @@ class SlotineLi:
 
     def __init__(self, k_t: Any, gamma_inv: float, theta0: Any) -> None:
         self.k_t_given = k_t
-        self.gamma_inv = float(gamma_inv)
+        self.gamma_inv = np.asarray(gamma_inv, dtype=float)  # a number or Γ⁻¹'s diagonal
         self.theta = np.array(theta0, dtype=float)
 
     def reset(self, info: dict[str, Any]) -> None:
         n = info["dof"]
-        m = info["model"]
-        assert m["kind"] == "planar", m
-        self.model = netrobots.PlanarArm(m["lengths"], m["masses"], m["inertias"], com=m.get("com"),
-                                         gravity=m.get("gravity"), gravity_direction=m.get("gravity_direction"))
+        m = dict(info["model"])
+        kind, theta = m.pop("kind"), m.pop("theta")
+        if kind == "omni":
+            self.model: netrobots.RobotModel = netrobots.Omni(**m)
+        else:
+            self.model = netrobots.PlanarArm(m.pop("lengths"), m.pop("masses"), m.pop("inertias"), **m)
         # the regressor's parameter order is the engine's: Θ(model) as the engine computed it
-        assert np.allclose(self.model.params(), m["theta"], rtol=1e-12, atol=0.0)
+        assert np.allclose(self.model.params(), theta, rtol=1e-12, atol=0.0)
         self.k_t = _vector(self.k_t_given, n)
         self.lam = _vector(info["controller"]["Lambda"], n)
         self.ts = float(info["sample_period"])
@@ -94,14 +96,16 @@ def with_python_robots(sc: netrobots.Scenario) -> tuple[netrobots.Scenario, dict
 
 
 def main(t_final: float = 10.0) -> float:
-    base = netrobots.preset("ch2.planar5_sync_delay_1khz").set("t_final", t_final).set("coupling.law", "2.20")
+    base = netrobots.preset("ch2.omni_sync_delay").set("t_final", t_final)
+    for i in range(base.n_robots):
+        base = base.set(f"robots.{i}.controller.sample_period", 1e-3)  # dt = 1e-3: one sample per step
     builtin = netrobots.simulate(base)
     sc, laws = with_python_robots(base)
     python = netrobots.simulate(sc, controllers=laws)
     assert builtin.status == python.status == "finished", (builtin.status, python.status)
     dq = max(float(np.max(np.abs(python.signal("q", robot=i) - builtin.signal("q", robot=i))))
              for i in range(builtin.n_robots))
-    print(f"ch2.planar5_sync_delay_1khz with (2.20), {t_final:.0f} s at 1 kHz, {len(laws)} robots in Python: "
+    print(f"ch2.omni_sync_delay, (2.20), {t_final:.0f} s at 1 kHz, {len(laws)} robots in Python: "
           f"max |Δq| = {dq:.3e} rad vs the built-in sampled controllers")
     print(f"sync error at the end {python.metrics['sync_error_final']:.3e} rad; wall {python.wall_time:.2f} s "
           f"(built-in {builtin.wall_time:.2f} s)")

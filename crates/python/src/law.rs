@@ -140,7 +140,10 @@ fn info_dict<'py>(py: Python<'py>, info: &LawInfo) -> PyResult<Bound<'py, PyDict
 }
 
 fn short_repr(v: &Bound<'_, PyAny>) -> String {
-    let r = v.repr().map(|s| s.to_string()).unwrap_or_else(|_| "?".into());
+    let r = v
+        .repr()
+        .map(|s| s.to_string())
+        .unwrap_or_else(|_| "?".into());
     if r.chars().count() > 80 {
         format!("{}…", r.chars().take(79).collect::<String>())
     } else {
@@ -250,7 +253,12 @@ impl Law for PyLaw {
                 fill(py, a, &s.received[start..start + n]).map_err(|e| self.fail(py, e, t))?;
                 start += n;
             }
-            let args = (s.t_secs, bufs.q.bind(py), bufs.qd.bind(py), bufs.view.bind(py));
+            let args = (
+                s.t_secs,
+                bufs.q.bind(py),
+                bufs.qd.bind(py),
+                bufs.view.bind(py),
+            );
             let value = self
                 .obj
                 .bind(py)
@@ -337,7 +345,9 @@ pub(crate) fn read_controllers(
                 py,
                 &path,
                 format!("the class {name}"),
-                &format!("is a class, not an object: pass an instance, controllers={{{index}: {name}()}}"),
+                &format!(
+                    "is a class, not an object: pass an instance, controllers={{{index}: {name}()}}"
+                ),
             ));
         }
         if !v.is_callable() {

@@ -281,7 +281,11 @@ pub fn simulate<'py>(
         // A law's exception before any recording (in `reset`): raised from it, no result.
         Err(e) => match failed {
             Some(f) => {
-                let msg = format!("{e}: controllers[{}] raised {}", f.index, describe(py, &f.err));
+                let msg = format!(
+                    "{e}: controllers[{}] raised {}",
+                    f.index,
+                    describe(py, &f.err)
+                );
                 return Err(controller_error(py, msg, f.t_secs, None, Some(f.err)));
             }
             None => return Err(sim_error(py, e)),
@@ -317,7 +321,13 @@ pub fn simulate<'py>(
                 .map(|r| r.extract())
                 .transpose()?
                 .unwrap_or_default();
-            Err(controller_error(py, reason, Some(t), Some(out.as_any()), law_err))
+            Err(controller_error(
+                py,
+                reason,
+                Some(t),
+                Some(out.as_any()),
+                law_err,
+            ))
         }
     }
 }
