@@ -161,9 +161,10 @@ fn read_output(value: &Bound<'_, PyAny>, out: &mut [f64]) -> Result<(), String> 
         if a.len() != n {
             return Err(format!("{} values, expected {n}", a.len()));
         }
-        if let Ok(ro) = a.try_readonly()
-            && let Ok(s) = ro.as_slice()
-        {
+        // SAFETY: the GIL is held and no Rust reference to the array's data is alive (the
+        // copy ends before any Python code can run); contiguity was checked. Skips rust-numpy's
+        // borrow tracking, a shared table looked up per call.
+        if let Ok(s) = unsafe { a.as_slice() } {
             out.copy_from_slice(s);
             return Ok(());
         }
