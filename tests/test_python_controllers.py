@@ -288,3 +288,28 @@ def test_a_sweep_refuses_a_class() -> None:
     with pytest.raises(InvalidInput, match=r"controllers\[0\].*is a class"):
         netrobots.sweep(_ch5(0.1), {"setpoint.K2": netrobots.grid([300.0])}, controllers={0: Zero},
                         verbose=False)
+
+
+@pytest.mark.parametrize(("preset", "table", "key", "role", "received"), [
+    ("ch2.omni_sync_delay", "robots.0.controller", 0, "robot", {"2->1": 3}),
+    ("ch4.teleop_damping", "robots.0.controller", 0, "master", None),
+    ("ch4.teleop_damping", "robots.1.controller", 1, "slave", None),
+])
+def test_a_python_controller_sits_in_every_role(preset: str, table: str, key: int, role: str,
+                                                 received: dict[str, int] | None) -> None:
+    sc = netrobots.preset(preset).set("t_final", 0.05)
+    old = sc.to_dict(filled=True)
+    for part in table.split("."):
+        old = old[int(part)] if part.isdigit() else old[part]
+    new = {"kind": "python", "sample_period": 1e-2}
+    if role == "robot":  # a network robot still sends s_i of (2.4): its Lambda, its K_s
+        new |= {"Lambda": old["Lambda"], "K_s": old["K_s"]}
+    law = Zero()
+    r = netrobots.simulate(sc.set(table, new), controllers={key: law})
+    assert r.status == "finished"
+    assert law.info is not None and law.info["role"] == role and law.info["output"] == "tau"
+    assert law.calls == 6  # t = 0, 0.01, ..., 0.05
+    if received is not None:
+        assert law.info["received"] == received
+    else:
+        assert set(law.info["received"]) == {"X", "Xdot"}
