@@ -20,7 +20,8 @@ pytest.importorskip("mkdocs", reason="the docs build needs mkdocs: pip install '
 pytest.importorskip("mkdocstrings", reason="the API reference needs mkdocstrings[python]: pip install '.[test]'")
 pytest.importorskip("mkdocstrings_handlers.python", reason="the API reference needs mkdocstrings[python]")
 
-PAGES = ["index.html", "scenario/index.html", "python_controllers/index.html", *(f"chapters/ch{k}/index.html" for k in (2, 3, 4, 5)),
+PAGES = ["index.html", "scenario/index.html", "python_controllers/index.html",
+         *(f"chapters/ch{k}/index.html" for k in (2, 3, 4, 5)),
          *(f"reference/{p}/index.html" for p in ("results", "scenarios", "sweeps", "stability", "plotting",
                                                  "models", "errors", "units")),
          "reference/index.html"]  # fmt: skip

@@ -298,11 +298,9 @@ def test_a_sweep_refuses_a_class() -> None:
 def test_a_python_controller_sits_in_every_role(preset: str, table: str, key: int, role: str,
                                                  received: dict[str, int] | None) -> None:
     sc = netrobots.preset(preset).set("t_final", 0.05)
-    old = sc.to_dict(filled=True)
-    for part in table.split("."):
-        old = old[int(part)] if part.isdigit() else old[part]
     new = {"kind": "python", "sample_period": 1e-2}
     if role == "robot":  # a network robot still sends s_i of (2.4): its Lambda, its K_s
+        old = sc.to_dict(filled=True)["robots"][key]["controller"]
         new |= {"Lambda": old["Lambda"], "K_s": old["K_s"]}
     law = Zero()
     r = netrobots.simulate(sc.set(table, new), controllers={key: law})
