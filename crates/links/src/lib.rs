@@ -19,6 +19,9 @@
 //!   the [`Reading`] at `(t, side)`, [`Link::next_event_after`] the next instant it may change,
 //!   [`Link::counters`] the packet counts;
 //! - [`EnergyHold`] is the value-level tank of `hold = "energy"`;
+//! - [`shared::share_queues`] computes, once per scenario, the departures of the channels
+//!   whose links name one `share` (one FIFO server for several channels: delay grows with
+//!   load) and puts them into their configs;
 //! - [`rng`] holds the generator and the seed derivation, [`trace`] the CSV format.
 //!
 //! # How the integrator is meant to use it
@@ -65,6 +68,7 @@ mod error;
 mod hold;
 mod link;
 pub mod rng;
+pub mod shared;
 mod spec;
 pub mod trace;
 

@@ -14,7 +14,8 @@
 //!    already describes an unloaded link (propagation plus transmission); the queue adds only
 //!    the wait, so load shows up as delay. Instants within `1e-9 min(1/B, T_s)` of each
 //!    other are taken as one (a departure due at a sample instant does not depend on
-//!    rounding).
+//!    rounding). With a `share`, the server is one for every channel naming it and the
+//!    departures come from its schedule ([`crate::shared`]), computed once for the run.
 //! 2. **Loss**: a packet that departs is lost on the link with the probability of the loss
 //!    model ([`crate::Loss`]); a lost packet still used the link's time.
 //! 3. **Arrival**: `a_k = â(d_k) + j_k`, where `â(d)` is the root of `â − T(â) = d`
@@ -59,7 +60,8 @@
 //!
 //! # Counters
 //! `sent`, `lost` (on the link) and `dropped` (by the queue) count packets sent by `t`;
-//! `delivered` and `reordered` count arrivals by `t` ([`Counters`]).
+//! `delivered` and `reordered` count arrivals by `t`, whose latencies `a − s` are summed and
+//! their maximum kept ([`Counters`]).
 
 use std::cmp::{Ordering, Reverse};
 use std::collections::{BinaryHeap, VecDeque};
@@ -68,6 +70,7 @@ use std::sync::Arc;
 use crate::delay::LinkDelay;
 use crate::error::{LinkError, join};
 use crate::rng::Xoshiro256StarStar;
+use crate::shared::Fifo;
 use crate::spec::{Hold, Jitter, LinkConfig, Loss, Order};
 
 /// Most packets a link may hold in flight (a bound on the buffer sized at construction).
@@ -131,7 +134,7 @@ impl Reading {
 }
 
 /// Packet counts of one channel (see the module doc for what is counted when).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Counters {
     /// Packets sent (samples taken) by `t`.
     pub sent: u64,
@@ -143,6 +146,11 @@ pub struct Counters {
     pub delivered: u64,
     /// Of those, arrived after a packet with a higher sequence number.
     pub reordered: u64,
+    /// Sum of the latencies `a − s` of the packets arrived by `t`, seconds (their mean is
+    /// `latency_sum_secs / delivered`).
+    pub latency_sum_secs: f64,
+    /// Largest latency `a − s` of the packets arrived by `t`, seconds (0 before the first).
+    pub latency_max_secs: f64,
 }
 
 /// A packet in flight, ordered by `(arrival, seq)`.
@@ -177,6 +185,18 @@ enum Fate {
     Dropped,
 }
 
+/// The sender-side queue of a model link.
+#[derive(Debug)]
+enum Queue {
+    /// No bandwidth: every packet departs when sent.
+    None,
+    /// The link's own server (`bandwidth`, `queue`).
+    Own(Fifo),
+    /// A share's server: the departure of sample `k` (NaN: dropped), computed for the whole
+    /// run by [`crate::shared::share_queues`].
+    Shared(Arc<[f64]>),
+}
+
 /// The random models' sender side.
 #[derive(Debug)]
 struct Model {
@@ -184,18 +204,13 @@ struct Model {
     offset_secs: f64,
     loss: Loss,
     jitter: Jitter,
-    /// `1/B`, seconds per packet.
-    service_secs: Option<f64>,
-    queue: usize,
+    /// The sender-side queue: the link's own server, or a share's departures.
+    queue: Queue,
     delay: Arc<dyn LinkDelay>,
     rng: Xoshiro256StarStar,
     /// Gilbert–Elliott state of the next packet.
     bad: bool,
     next_k: u64,
-    /// Departure of the last accepted packet (`-inf` before the first).
-    last_departure: f64,
-    /// Departures of accepted packets not yet departed at the last send time.
-    waiting: VecDeque<f64>,
     /// Packets generated and not yet counted: `(send time, fate)`, in send order.
     pending: VecDeque<(f64, Fate)>,
     in_flight: BinaryHeap<Reverse<ByArrival>>,
@@ -253,29 +268,22 @@ impl Model {
                     samples_secs[((u_jitter * n as f64) as usize).min(n - 1)]
                 }
             };
-            let departure = match self.service_secs {
-                None => s,
-                Some(service) => {
-                    // Instants closer than `tie` are one instant (a departure due at a sample
-                    // time must not wait for the rounding of `d_prev + 1/B` vs `k T_s`).
-                    let tie = 1e-9 * service.min(self.period_secs);
-                    while self.waiting.front().is_some_and(|&d| d <= s + tie) {
-                        self.waiting.pop_front();
-                    }
-                    let mut d = s.max(self.last_departure + service);
-                    if d <= s + tie {
-                        d = s;
-                    }
-                    if d > s && self.waiting.len() >= self.queue {
-                        self.pending.push_back((s, Fate::Dropped));
-                        continue;
-                    }
-                    if d > s {
-                        self.waiting.push_back(d);
-                    }
-                    self.last_departure = d;
-                    d
+            let departure = match &mut self.queue {
+                Queue::None => Some(s),
+                Queue::Own(fifo) => fifo.offer(s),
+                Queue::Shared(departures) => {
+                    // The schedule reaches past the run's end (one period); a link asked for
+                    // more is used beyond the horizon it was scheduled for (a caller's bug).
+                    debug_assert!(
+                        (k as usize) < departures.len(),
+                        "packet {k} sent at {s} s is past the shared queue's schedule"
+                    );
+                    departures.get(k as usize).copied().filter(|d| !d.is_nan())
                 }
+            };
+            let Some(departure) = departure else {
+                self.pending.push_back((s, Fate::Dropped));
+                continue;
             };
             if lost {
                 self.pending.push_back((s, Fate::Lost));
@@ -452,6 +460,20 @@ impl Link {
             } if p_good_bad + p_bad_good > 0.0 => u0 < p_good_bad / (p_good_bad + p_bad_good),
             _ => false,
         };
+        let queue = match (service, &config.share, &config.departures) {
+            (None, _, _) => Queue::None,
+            (Some(service), None, _) => Queue::Own(Fifo::new(service, queue, period)),
+            (Some(_), Some(_), Some(d)) => Queue::Shared(d.clone()),
+            (Some(_), Some(name), None) => {
+                return Err(LinkError::invalid(
+                    join(path, "share"),
+                    format!("{name:?}"),
+                    "a shared queue is scheduled over the whole scenario's channels; this \
+                     channel's scenario does not compute one (shares are supported on the \
+                     edges of Chapters 2-3)",
+                ));
+            }
+        };
         link.min_latency_secs = lo;
         link.max_latency_secs = max_latency;
         link.source = Source::Model(Box::new(Model {
@@ -459,14 +481,11 @@ impl Link {
             offset_secs: config.offset_secs,
             loss: config.loss.clone(),
             jitter: config.jitter.clone(),
-            service_secs: service,
             queue,
             delay,
             rng,
             bad,
             next_k: 0,
-            last_departure: f64::NEG_INFINITY,
-            waiting: VecDeque::with_capacity(queue + 1),
             pending: VecDeque::with_capacity(16),
             in_flight: BinaryHeap::with_capacity(capacity),
         }));
@@ -587,6 +606,9 @@ impl Link {
 
     fn deliver(&mut self, p: Packet) {
         self.counters.delivered += 1;
+        let latency = p.arrival_secs - p.send_secs;
+        self.counters.latency_sum_secs += latency;
+        self.counters.latency_max_secs = self.counters.latency_max_secs.max(latency);
         if self.newest_seq.is_some_and(|n| p.seq < n) {
             self.counters.reordered += 1;
         }

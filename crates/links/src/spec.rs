@@ -16,10 +16,12 @@
 //! | `hold` | [`LinkSpec::hold`] | – | `"last"` | `"zero"` needs a sample period |
 //! | `bandwidth` | [`LinkSpec::bandwidth_pkts_per_sec`] | packets/s | none (unlimited) | finite, `> 0` |
 //! | `queue` | [`LinkSpec::queue_pkts`] | packets | 0 with a bandwidth | needs `bandwidth` |
+//! | `share` | [`LinkSpec::share`] | – | none (own queue) | non-empty, needs `bandwidth`; see [`crate::shared`] |
 //! | `seed` | [`LinkSpec::seed`] | – | derived ([`crate::rng::channel_seed`]) | |
 //! | `kind = "trace"`, `file` | [`LinkSpec::trace`] | – | none | see [`crate::trace`] |
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use crate::error::{LinkError, join};
 use crate::rng::channel_seed;
@@ -184,6 +186,10 @@ pub struct LinkSpec {
     /// Sender-side FIFO capacity, packets waiting for the link (format `queue`); only with a
     /// bandwidth, default 0 (a packet finding the link busy is dropped).
     pub queue_pkts: Option<usize>,
+    /// The name of a queue shared with other channels (format `share`): every link naming it
+    /// goes through one FIFO server of their common `bandwidth` and `queue`
+    /// ([`crate::shared`]); absent = the link's own queue.
+    pub share: Option<String>,
     /// The channel's own seed (format `seed`); absent = derived from the scenario seed and
     /// the channel name ([`LinkConfig::seed_for`]).
     pub seed: Option<u64>,
@@ -202,6 +208,10 @@ pub struct LinkConfig {
     pub(crate) hold: Hold,
     pub(crate) bandwidth_pkts_per_sec: Option<f64>,
     pub(crate) queue_pkts: usize,
+    pub(crate) share: Option<String>,
+    /// The departure of each sample `k` from the shared server (NaN: dropped), set by
+    /// [`crate::shared::share_queues`].
+    pub(crate) departures: Option<Arc<[f64]>>,
     pub(crate) seed: Option<u64>,
     pub(crate) trace: Option<Trace>,
 }
@@ -335,6 +345,22 @@ impl LinkSpec {
                 "a queue needs a bandwidth (packets wait only while the link is busy)",
             ));
         }
+        if let Some(name) = &self.share {
+            if name.trim().is_empty() {
+                return Err(LinkError::invalid(
+                    join(path, "share"),
+                    format!("{name:?}"),
+                    "a share is named by a non-empty string (the links naming it share one queue)",
+                ));
+            }
+            if self.bandwidth_pkts_per_sec.is_none() && self.trace.is_none() {
+                return Err(LinkError::invalid(
+                    join(path, "share"),
+                    format!("{name:?}"),
+                    "a shared queue needs the link's bandwidth (packets/s of the one server)",
+                ));
+            }
+        }
 
         if let Some(source) = &self.trace {
             // The trace gives every packet's send time and fate: the random models and the
@@ -368,6 +394,13 @@ impl LinkSpec {
             if let Some(s) = self.seed {
                 return Err(LinkError::invalid(join(path, "seed"), s, unused));
             }
+            if let Some(s) = &self.share {
+                return Err(LinkError::invalid(
+                    join(path, "share"),
+                    format!("{s:?}"),
+                    unused,
+                ));
+            }
             let hold = self.hold.unwrap_or_default();
             if hold == Hold::Zero && ts == 0.0 {
                 return Err(LinkError::invalid(
@@ -394,6 +427,8 @@ impl LinkSpec {
                 hold,
                 bandwidth_pkts_per_sec: None,
                 queue_pkts: 0,
+                share: None,
+                departures: None,
                 seed: None,
                 trace: Some(trace),
             }));
@@ -402,7 +437,7 @@ impl LinkSpec {
         if ts == 0.0 {
             let continuous =
                 "needs sample_period > 0 (without it the channel is continuous and has no packets)";
-            let given: [(bool, &str, String); 8] = [
+            let given: [(bool, &str, String); 9] = [
                 (
                     self.offset_secs != 0.0,
                     "offset",
@@ -427,6 +462,7 @@ impl LinkSpec {
                     format!("{:?}", self.queue_pkts),
                 ),
                 (self.seed.is_some(), "seed", format!("{:?}", self.seed)),
+                (self.share.is_some(), "share", format!("{:?}", self.share)),
             ];
             if let Some((_, field, value)) = given.into_iter().find(|g| g.0) {
                 return Err(LinkError::invalid(join(path, field), value, continuous));
@@ -443,6 +479,8 @@ impl LinkSpec {
             hold: self.hold.unwrap_or_default(),
             bandwidth_pkts_per_sec: self.bandwidth_pkts_per_sec,
             queue_pkts: self.queue_pkts.unwrap_or(0),
+            share: self.share.clone(),
+            departures: None,
             seed: self.seed,
             trace: None,
         }))
@@ -481,6 +519,16 @@ impl LinkConfig {
     /// Queue capacity, packets.
     pub fn queue_pkts(&self) -> usize {
         self.queue_pkts
+    }
+    /// The share whose queue this link goes through, if any.
+    pub fn share(&self) -> Option<&str> {
+        self.share.as_deref()
+    }
+    /// The departures from the shared server of samples `0, 1, …` (NaN: dropped by the
+    /// queue), once [`crate::shared::share_queues`] has computed them; `None` for a link
+    /// without a share (or before).
+    pub fn departures(&self) -> Option<&Arc<[f64]>> {
+        self.departures.as_ref()
     }
     /// The replayed trace, if any.
     pub fn trace(&self) -> Option<&Trace> {

@@ -255,6 +255,7 @@ fn good_specs_pass() {
         hold: Some(Hold::EnergyBounded),
         bandwidth_pkts_per_sec: Some(400.0),
         queue_pkts: Some(0),
+        share: None,
         seed: Some(1),
         trace: None,
     };
