@@ -8,7 +8,12 @@
 //! link = { sample_period = 1e-3, loss = { kind = "bernoulli", p = 0.05 },
 //!          jitter = { kind = "uniform", max = 0.01 }, order = "latest", hold = "last" }
 //! link = { kind = "trace", file = "measured.csv" }   # replay a per-packet trace
+//! link = { sample_period = 1e-3, bandwidth = 2e4, queue = 16, share = "uplink" }  # one queue for all
 //! ```
+//!
+//! A `share` is scheduled over the whole scenario's channels by the chapter
+//! (`netrobots_links::shared::share_queues`, Chapters 2–3); [`check_over`] and [`attach`] see
+//! the link's departures once the chapter has put them in (before, a share is refused).
 //!
 //! Fields and units: docs/scenario.md ("Packet links"); the model of each: the
 //! `netrobots_links` crate.
@@ -58,6 +63,10 @@ pub struct LinkTable {
     /// packets waiting for the link, with `bandwidth`; default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub queue: Option<usize>,
+    /// The name of a queue shared with other channels (with `bandwidth`): every link naming it
+    /// goes through one FIFO server (Chapters 2–3's edges; `netrobots_links::shared`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub share: Option<String>,
     /// The link's own seed; absent = derived from the scenario's `seed` and the channel name.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
@@ -206,6 +215,7 @@ impl LinkTable {
             }),
             bandwidth_pkts_per_sec: self.bandwidth,
             queue_pkts: self.queue,
+            share: self.share.clone(),
             seed: self.seed,
             trace,
         })

@@ -40,7 +40,9 @@ use crate::spec::LinkConfig;
 pub const MAX_SHARED_PACKETS: usize = 1 << 23;
 
 /// A FIFO server of fixed service time with a bounded queue: the bandwidth queue of one link,
-/// or of a share.
+/// or of a share. Within a busy period that starts at `b` the `n`-th packet departs at
+/// `b + n/B`, computed so (not by adding `1/B` to the last departure: over a long busy period
+/// that sum drifts by more than the tie tolerance).
 #[derive(Debug, Clone)]
 pub(crate) struct Fifo {
     /// `1/B`, seconds.
@@ -49,8 +51,10 @@ pub(crate) struct Fifo {
     queue: usize,
     /// Instants closer than this are one, seconds.
     tie_secs: f64,
-    /// Departure of the last accepted packet (`-inf` before the first).
-    last_departure: f64,
+    /// Start of the current busy period (`-inf` before the first packet), seconds.
+    busy_start: f64,
+    /// Packets accepted in it after the first.
+    served: u64,
     /// Departures of accepted packets not yet departed at the last offer.
     waiting: VecDeque<f64>,
 }
@@ -63,7 +67,8 @@ impl Fifo {
             service_secs,
             queue,
             tie_secs: 1e-9 * service_secs.min(period_secs),
-            last_departure: f64::NEG_INFINITY,
+            busy_start: f64::NEG_INFINITY,
+            served: 0,
             waiting: VecDeque::with_capacity(queue + 1),
         }
     }
@@ -72,23 +77,24 @@ impl Fifo {
     /// drops it.
     pub(crate) fn offer(&mut self, s: f64) -> Option<f64> {
         // Instants closer than `tie` are one instant (a departure due at a sample time must
-        // not wait for the rounding of `d_prev + 1/B` vs `k T_s`).
+        // not wait for the rounding of `b + n/B` vs `k T_s`).
         let tie = self.tie_secs;
         while self.waiting.front().is_some_and(|&d| d <= s + tie) {
             self.waiting.pop_front();
         }
-        let mut d = s.max(self.last_departure + self.service_secs);
-        if d <= s + tie {
-            d = s;
+        let next = self.busy_start + (self.served + 1) as f64 * self.service_secs;
+        if next <= s + tie {
+            // The server is free: a new busy period starts with this packet.
+            self.busy_start = s;
+            self.served = 0;
+            return Some(s);
         }
-        if d > s && self.waiting.len() >= self.queue {
+        if self.waiting.len() >= self.queue {
             return None;
         }
-        if d > s {
-            self.waiting.push_back(d);
-        }
-        self.last_departure = d;
-        Some(d)
+        self.waiting.push_back(next);
+        self.served += 1;
+        Some(next)
     }
 }
 

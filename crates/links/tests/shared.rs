@@ -119,7 +119,7 @@ fn an_overloaded_server_never_idles_and_accepts_c_m_plus_q_plus_1_by_burst_m() {
     // departs at j/B; one sent at m T_s is accepted iff its slot j <= 4m + Q, so by burst m
     // (inclusive) min(6 (m + 1), 4m + Q + 1) are accepted.
     let (n, b, q) = (6usize, 4000.0, 8usize);
-    let bursts = 40u64;
+    let bursts = 3000u64; // long enough for a drifting sum of 1/B to miss a tie
     let configs = scheduled(&vec![spec(0.0, b, q); n], (bursts - 1) as f64 * TS + 1e-4);
     let mut accepted: Vec<f64> = Vec::new();
     let mut dropped = 0u64;

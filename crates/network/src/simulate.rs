@@ -229,6 +229,21 @@ impl Stepper for NetworkRun<'_> {
                 .collect();
             link_metrics(&counts, &mut metrics, &mut info);
         }
+        if !plan.shares().is_empty() {
+            info["shares"] = plan
+                .shares()
+                .iter()
+                .map(|r| {
+                    (
+                        r.name.clone(),
+                        serde_json::json!({"channels": r.channels, "bandwidth": r.bandwidth_pkts_per_sec,
+                                           "queue": r.queue_pkts, "load": r.load,
+                                           "packets_scheduled": r.packets, "dropped_scheduled": r.dropped}),
+                    )
+                })
+                .collect::<serde_json::Map<_, _>>()
+                .into();
+        }
         Ok(Run {
             kind: Kind::Network,
             t_secs: t,
@@ -392,7 +407,8 @@ fn metrics(
 }
 
 /// The packet counts of a run's links: their totals as metrics (`packets_sent`, `_lost`,
-/// `_delivered`, `_reordered`, `_dropped`, `packet_loss_rate`) and per channel in
+/// `_delivered`, `_reordered`, `_dropped`, `packet_loss_rate`, and over the delivered packets
+/// `packet_latency_mean` / `_max`, s: arrival − send, 0 when none arrived) and per channel in
 /// `info["links"]`.
 pub(crate) fn link_metrics(
     counts: &[(&str, netrobots_dde::links::Counters)],
@@ -400,16 +416,21 @@ pub(crate) fn link_metrics(
     info: &mut serde_json::Value,
 ) {
     let mut total = [0u64; 5];
+    let (mut latency_sum, mut latency_max) = (0.0, 0.0f64);
     let mut per = serde_json::Map::new();
     for (key, c) in counts {
         let v = [c.sent, c.lost, c.delivered, c.reordered, c.dropped];
         for (t, x) in total.iter_mut().zip(v) {
             *t += x;
         }
+        latency_sum += c.latency_sum_secs;
+        latency_max = latency_max.max(c.latency_max_secs);
         per.insert(
             (*key).to_owned(),
             serde_json::json!({"sent": c.sent, "lost": c.lost, "delivered": c.delivered,
-                               "reordered": c.reordered, "dropped": c.dropped}),
+                               "reordered": c.reordered, "dropped": c.dropped,
+                               "latency_mean": c.latency_sum_secs / c.delivered.max(1) as f64,
+                               "latency_max": c.latency_max_secs}),
         );
     }
     for (name, x) in ["sent", "lost", "delivered", "reordered", "dropped"]
@@ -423,5 +444,10 @@ pub(crate) fn link_metrics(
         "packet_loss_rate".into(),
         (total[1] + total[4]) as f64 / sent,
     );
+    metrics.insert(
+        "packet_latency_mean".into(),
+        latency_sum / total[2].max(1) as f64,
+    );
+    metrics.insert("packet_latency_max".into(), latency_max);
     info["links"] = serde_json::Value::Object(per);
 }

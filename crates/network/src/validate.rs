@@ -5,6 +5,7 @@
 
 use std::sync::Arc;
 
+use netrobots_dde::links::shared::{ShareReport, SharedMember, share_queues};
 use netrobots_dde::{Delay, DelayModel, ReaderLink};
 use netrobots_experiment::check::{
     careless_warnings, finite, finite_vec, gain, non_negative, positive, recording_size, time_span,
@@ -193,6 +194,8 @@ pub struct Plan {
     /// Who receives the reference (a `[reference]` table, [`crate::leader`]; `None`: everyone,
     /// undelayed).
     pub(crate) leader: Option<LeaderPlan>,
+    /// The shared queues of the edges' links (`share`), one per name.
+    pub(crate) shares: Vec<ShareReport>,
 }
 
 impl Plan {
@@ -231,6 +234,11 @@ impl Plan {
     /// Validation warnings.
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+    /// The shared queues of the edges' links (`share`), one per name, with their load and
+    /// schedule size.
+    pub fn shares(&self) -> &[ShareReport] {
+        &self.shares
     }
     /// Who receives the reference (`None`: every robot, undelayed).
     pub fn leader(&self) -> Option<&LeaderPlan> {
@@ -451,6 +459,7 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
     let nr = robots.len();
     let trajectory = trajectory.expect("checked");
     edges.sort_by_key(|e| (e.to, e.from));
+    let shares = share_links(&mut edges, sc.t_final, &mut warnings)?;
 
     // The graph.
     let mut gamma = None;
@@ -584,6 +593,7 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
         history: sc.history,
         warnings,
         leader,
+        shares,
     };
     stiffness_warning(&mut plan, sc.dt);
     Ok(plan)
@@ -1021,7 +1031,9 @@ fn check_edge_fields(
             // rule when its signal's dimension is (every component of s_j / r_j reads zero
             // after an expiry: they enter the coupling torque).
             let l = reader_link(&format!("{ep}.link"), t, sc.dt, 0, "", vec![true])?;
-            if let Some(l) = &l {
+            // A shared link is checked over its delay once its schedule is known
+            // (`share_links`).
+            if let Some(l) = l.as_ref().filter(|l| l.config.share().is_none()) {
                 check_over(l, dl)?;
             }
             l
@@ -1033,6 +1045,67 @@ fn check_edge_fields(
         delay,
         link,
     })
+}
+
+/// The departures of the edges whose links name a `share` (one FIFO server per share, issue
+/// 19): scheduled once for the run's samples up to `t_final` plus one period
+/// ([`share_queues`]: the group's bandwidth and queue must agree, the schedule's size is
+/// bounded), then each shared link checked over its delay (once per field path: a generated
+/// network's edges share `network.edge.link`). A share loaded beyond its rate (`ρ ≥ 1`) is
+/// said: its queue fills and drops.
+fn share_links(
+    edges: &mut [EdgePlan],
+    t_final: f64,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<ShareReport>, SimError> {
+    let period = edges
+        .iter()
+        .filter_map(|e| e.link.as_ref())
+        .filter(|l| l.config.share().is_some())
+        .map(|l| l.config.sample_period_secs())
+        .fold(0.0, f64::max);
+    if period == 0.0 {
+        return Ok(Vec::new());
+    }
+    let mut members: Vec<SharedMember<'_>> = edges
+        .iter_mut()
+        .filter_map(|e| {
+            let l = e.link.as_mut()?;
+            l.config.share()?;
+            Some(SharedMember {
+                path: &l.path,
+                channel: &e.key,
+                config: &mut l.config,
+            })
+        })
+        .collect();
+    let reports = share_queues(&mut members, t_final + period)
+        .map_err(|e| SimError::invalid(e.path(), e.value(), e.reason()))?;
+    let mut checked: Vec<&str> = Vec::new();
+    for e in edges.iter() {
+        let (Some(l), Some(dl)) = (&e.link, &e.delay) else {
+            continue;
+        };
+        if l.config.share().is_some() && !checked.contains(&l.path.as_str()) {
+            check_over(l, dl)?;
+            checked.push(&l.path);
+        }
+    }
+    for r in &reports {
+        if r.load >= 1.0 {
+            warnings.push(format!(
+                "share \"{}\": {} channels offer ρ = {:.3} times its bandwidth of {} packets/s: \
+                 its queue fills and drops {} of {} packets",
+                r.name,
+                r.channels.len(),
+                r.load,
+                r.bandwidth_pkts_per_sec,
+                r.dropped,
+                r.packets
+            ));
+        }
+    }
+    Ok(reports)
 }
 
 /// Refuses a delay history larger than [`MAX_HISTORY_FLOATS`] before anything is allocated,
