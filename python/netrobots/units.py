@@ -53,6 +53,9 @@ def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | 
     # a [reference] table (crates/network/src/leader.rs): the tracking error of each group
     out |= {f"tracking_error_{g}_{w}": error for g in ("informed", "uninformed")
             for w in ("final", "peak_after_transient")}  # fmt: skip
+    # packet links (docs/scenario.md "Packet links"): counts, a ratio and latencies
+    out |= {f"packets_{w}": "" for w in ("sent", "lost", "delivered", "reordered", "dropped")}
+    out |= {"packet_loss_rate": "1", "packet_latency_mean": "s", "packet_latency_max": "s"}
     return out | {"time_to_converge": "s", "storage_max_increase": unit("storage")}
 
 

@@ -11,6 +11,10 @@ run shows, with its numbers; no theorem covers a packet channel.
   802.11n cell simulated by ns-3 (replayed traces, ``presets/traces/ch2.planar5_wifi``) and over
   the statistical model with each edge's mean loss and latency: the losses' burstiness the model
   misses, and what it changes in the controller's synchronization.
+- ``ch2.ring_shared_uplink``: a ring of N = 16 arms whose every edge goes through one shared
+  queue (``share = "uplink"``) of B = 20 000 packets/s at 1 kHz (load 0.8): the mean latency is
+  the D/D/1 queue's ``T + (N - 1)/(2B)`` exactly, nothing is dropped, and the same ring with
+  N = 2, 4, 8 shows the delay growing linearly with the load.
 """
 
 from __future__ import annotations
@@ -119,7 +123,45 @@ def _wifi_model(res: Any, ctx: Context) -> tuple[str, bool]:
     ])
 
 
+def _shared_uplink(res: Any, ctx: Context) -> tuple[str, bool]:
+    """N robots on one queued uplink: every burst of N simultaneous samples waits 0, 1/B, …,
+    (N - 1)/B, so the mean latency over the delivered packets is T + (N - 1)/(2B) (D/D/1, exact:
+    t_final falls between two bursts' arrivals); nothing is dropped (queue >= N - 1); the same
+    ring at N = 2, 4, 8 (2 s each) follows the formula, linear in N; the ring synchronizes."""
+    sc = res.scenario
+    n, b = int(sc.get("network.n")), float(sc.get("network.edge.link.bandwidth"))
+    t, ts = float(sc.get("network.edge.delay.value")), float(sc.get("network.edge.link.sample_period"))
+    m = res.metrics
+
+    def wait_ms(k: int) -> float:
+        return 1e3 * (k - 1) / (2 * b)
+
+    def row(k: int, r: Any) -> tuple[str, bool]:
+        lat, truth = r.metrics["packet_latency_mean"], t + (k - 1) / (2 * b)
+        return (f"N = {k} (rho = {k / (ts * b):.1f}): {1e3 * lat:.4f} ms = T + {wait_ms(k):.4f} ms",
+                abs(lat - truth) < 1e-9 and r.metrics["packets_dropped"] == 0)
+
+    rows = [row(k, ctx.run("ch2.ring_shared_uplink", {"network.n": k, "t_final": 2.0})) for k in (2, 4, 8)]
+    rows.append(row(n, res))
+    sync0, sync = _peak(res, res.sync_error(), 0.0, 1.0), _peak(res, res.sync_error(), 15.0)
+    return _verdict([
+        _finished(res),
+        (f"{m['packets_sent']:.0f} packets sent, {m['packets_delivered']:.0f} delivered, "
+         f"{m['packets_dropped']:.0f} dropped by the shared queue (16 places hold a burst of {n})",
+         m["packets_dropped"] == 0 and m["packets_lost"] == 0),
+        (f"mean latency {1e3 * m['packet_latency_mean']:.4f} ms vs D/D/1 T + (N - 1)/(2B) = "
+         f"{1e3 * t:.1f} + {wait_ms(n):.3f} ms; max {1e3 * m['packet_latency_max']:.4f} ms "
+         f"= T + (N - 1)/B", abs(m["packet_latency_mean"] - (t + (n - 1) / (2 * b))) < 1e-9
+         and abs(m["packet_latency_max"] - (t + (n - 1) / b)) < 1e-9),
+        _verdict(rows),
+        (f"sync error peak after 15 s {sync:.2e} rad < first second's {sync0:.2e} rad", sync < 0.1 * sync0),
+    ])
+
+
 CLAIMS: dict[str, Claim] = {
+    "ch2.ring_shared_uplink": Claim(
+        "N robots on one queued uplink: the mean latency is the D/D/1 queue's T + (N - 1)/(2B), linear in N (issue 19)",
+        _shared_uplink),
     "ch2.planar5_sync_wifi": Claim(
         "over ns-3's Wi-Fi cell: burst losses a Bernoulli model misses, and a different synchronization (issue 19)",
         _wifi),
