@@ -28,6 +28,12 @@ _SETPOINT = {"final_error": "q", "peak_error": "q", "error_after_half": "q", "er
 _TELEOP_PREFIX = (("ed1_", "ed"), ("ed2_", "ed"), ("e1_", "e"), ("e2_", "e"), ("manipulability_", "manipulability"))
 
 
+# Packet links (issue 19, every chapter): counts over the run's links, the fraction lost and the
+# delivered packets' latency (arrival − send, s).
+_PACKETS = {f"packets_{w}": "packets" for w in ("sent", "lost", "delivered", "reordered", "dropped")} | {
+    "packet_loss_rate": "1", "packet_latency_mean": "s", "packet_latency_max": "s"}
+
+
 def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | None = None) -> dict[str, str]:
     """``{metric: unit}`` for every metric a run of ``kind`` reports (docs/scenario.md), from the
     units of the run's signals (``{name: unit}``, as ``Result.signal_info(name)["unit"]``);
@@ -37,7 +43,7 @@ def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | 
         return of if of in ("1", "s") else str(signal_units.get(of, ""))
 
     if kind == "setpoint":
-        return {name: unit(of) for name, of in _SETPOINT.items()}
+        return {name: unit(of) for name, of in _SETPOINT.items()} | _PACKETS
     if kind == "teleop":
         out = {f"{e}_{w}": unit(of) for prefix, of in _TELEOP_PREFIX[:4]
                for e in [prefix[:-1]] for w in ("final", "peak")}  # fmt: skip
@@ -46,17 +52,17 @@ def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | 
                 "min_clearance_minus_r": unit("min_clearance")}  # fmt: skip
         for k in (1, 2, 3):
             out |= {f"thm_4_{k}_max_over_initial": "1", f"thm_4_{k}_max_increase": unit("storage")}
-        return out
+        # teleop.task = "pose": |φ_2 − φ_1|
+        return out | {"orientation_error_final": "rad", "orientation_error_peak": "rad"} | _PACKETS
     error = unit("X" if signal_name == "r" else "q")
     out = {f"{what}_{w}": error for what in ("tracking_error", "sync_error")
            for w in ("final", "peak", "peak_after_transient")}  # fmt: skip
     # a [reference] table (crates/network/src/leader.rs): the tracking error of each group
     out |= {f"tracking_error_{g}_{w}": error for g in ("informed", "uninformed")
             for w in ("final", "peak_after_transient")}  # fmt: skip
-    # packet links (docs/scenario.md "Packet links"): counts, a ratio and latencies
-    out |= {f"packets_{w}": "" for w in ("sent", "lost", "delivered", "reordered", "dropped")}
-    out |= {"packet_loss_rate": "1", "packet_latency_mean": "s", "packet_latency_max": "s"}
-    return out | {"time_to_converge": "s", "storage_max_increase": unit("storage")}
+    # controller.task = "pose": |φ_i − φ_d|
+    out |= {"orientation_error_final": "rad", "orientation_error_peak_after_transient": "rad"}
+    return out | {"time_to_converge": "s", "storage_max_increase": unit("storage")} | _PACKETS
 
 
 def _torque(doc: Mapping[str, Any] | None, robot: int) -> str:
@@ -88,6 +94,8 @@ def field_unit(path: str, scenario: Any = None) -> str:
     omni = torque == "mN·m"
     if len(parts) == 1 and last in ("t_final", "dt", "transient"):
         return "s"
+    if last == "sample_period":  # a controller's T_s (issue 16)
+        return "s"
     if any(p.startswith("delay") for p in parts):
         return {"value": "s", "mean": "s", "amplitude": "s", "values": "s", "times": "s", "omega": "rad/s",
                 "phase": "rad"}.get(last, "")  # fmt: skip
@@ -104,7 +112,7 @@ def field_unit(path: str, scenario: Any = None) -> str:
         return "m/s²" if last == "gravity" else ""
     if parts[0] == "setpoint":
         return {"K1": f"{torque}·s/rad", "b": f"{torque}·s/rad", "B_n": f"{torque}·s/rad", "K2": f"{torque}/rad",
-                "d": "1", "q_d": "rad", "x_c0": "rad"}.get(last, "s" if last == "times" else "")  # fmt: skip
+                "d": "1", "q_d": "rad", "x_c0": "rad", "sample_period": "s"}.get(last, "s" if last == "times" else "")  # fmt: skip
     if parts[0] == "teleop":
         return {"lambda": "1/s", "k_r": "N·s/m", "K_J": "N·s/m", "k_d": "N·s/m", "stiffness": "N/m",
                 "damping": "N·s/m", "start": "s", "end": "s", "times": "s", "target": "m"}.get(last, "")  # fmt: skip

@@ -13,13 +13,14 @@ use netrobots_experiment::check::{
 };
 use netrobots_experiment::delay::channel_delay;
 use netrobots_experiment::link::{check_over, reader_link};
-use netrobots_experiment::model::{ArmModel, build_arm_model_at};
+use netrobots_experiment::model::{ArmModel, build_arm_model_at, pose_model};
 
 use crate::generate::{self, NetworkSpec};
 use crate::graph::{Edge, Graph, GraphError};
 use crate::leader::LeaderPlan;
 use crate::scenario::{
-    ControllerKind, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario, Space, Subtask, Weights,
+    ControllerKind, ControllerSpec, ControllerType, EdgeSpec, HistorySpec, Law, RobotSpec, Scenario,
+    Space, Subtask, TaskKind, Weights,
 };
 use crate::trajectory::{Sinusoids, Table};
 use netrobots_experiment::error::Errors;
@@ -136,9 +137,20 @@ pub struct RobotPlan {
     pub subtask: Option<SubtaskPlan>,
     /// τ_h(t) of (2.22).
     pub human: Option<Table>,
+    /// The controller's sample period T_s, s (`None`: the continuous law).
+    pub sample_period: Option<f64>,
+    /// Whether the robot's torque is a [`netrobots_experiment::Law`]'s (`kind = "python"`:
+    /// `kind` is then [`ControllerKind::Joint`], the output it sends; `k_t` zeros and no
+    /// adaptation, which it has none of).
+    pub python: bool,
 }
 
 impl RobotPlan {
+    /// Whether its task is a planar arm's pose `(x, y, φ)` (`controller.task = "pose"`).
+    pub fn is_pose(&self) -> bool {
+        self.model.name() == "PlanarPose"
+    }
+
     /// Dimension of the exchanged signal (`s`: n, `r`: m).
     pub fn signal_dim(&self) -> usize {
         match self.kind {
@@ -612,6 +624,7 @@ fn check_robot(
     let (law, space) = (sc.coupling.law, sc.trajectory.space);
     let dim = sc.trajectory.offset.len();
     let model = build_arm_model_at(&format!("{pre}.model"), &r.model)?;
+    let model = task_model(pre, &r.controller, model)?;
     let (n, m, p) = (model.dof(), model.task_dim(), model.n_params());
     let q0 = r.q0.clone().unwrap_or_else(|| vec![0.0; n]);
     finite_vec(&format!("{pre}.q0"), &q0, n, "one per joint")?;
@@ -619,14 +632,17 @@ fn check_robot(
     finite_vec(&format!("{pre}.qd0"), &qd0, n, "one per joint")?;
     let c = &r.controller;
     let cp = format!("{pre}.controller");
+    let python = c.kind == ControllerType::Python;
+    let sample_period = crate::network::check_controller(&cp, c, space, law, sc.dt)?;
+    let kind = c.kind.sends();
     let want = match space {
         Space::Joint => ControllerKind::Joint,
         Space::Task => ControllerKind::Task,
     };
-    if c.kind != want {
+    if kind != want {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
-            format!("{:?}", c.kind).to_lowercase(),
+            format!("{:?}", kind).to_lowercase(),
             format!(
                 "the trajectory is in {} space, so every controller must be \"{}\"",
                 if space == Space::Joint {
@@ -642,12 +658,12 @@ fn check_robot(
             ),
         ));
     }
-    if (law.joint_space() && c.kind != ControllerKind::Joint)
-        || (law.task_space() && c.kind != ControllerKind::Task)
+    if (law.joint_space() && kind != ControllerKind::Joint)
+        || (law.task_space() && kind != ControllerKind::Task)
     {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
-            format!("{:?}", c.kind).to_lowercase(),
+            format!("{:?}", kind).to_lowercase(),
             format!(
                 "coupling law {} needs {} controllers",
                 law.as_str(),
@@ -655,7 +671,7 @@ fn check_robot(
             ),
         ));
     }
-    if c.kind == ControllerKind::Task && n < m {
+    if kind == ControllerKind::Task && n < m {
         return Err(SimError::invalid(
             format!("{cp}.kind"),
             "task",
@@ -664,7 +680,7 @@ fn check_robot(
             ),
         ));
     }
-    let sig = match c.kind {
+    let sig = match kind {
         ControllerKind::Joint => n,
         ControllerKind::Task => m,
     };
@@ -674,7 +690,7 @@ fn check_robot(
             show_vec(&sc.trajectory.offset),
             format!(
                 "has {dim} entries but {who} has {} {sig}",
-                if c.kind == ControllerKind::Joint {
+                if kind == ControllerKind::Joint {
                     "DOF"
                 } else {
                     "task dimension"
@@ -686,15 +702,26 @@ fn check_robot(
         &format!("{cp}.Lambda"),
         &c.lambda,
         sig,
-        if c.kind == ControllerKind::Joint {
+        if kind == ControllerKind::Joint {
             "one per joint"
         } else {
             "one per task coordinate"
         },
         true,
     )?;
-    let k_t = gain(&format!("{cp}.K_t"), &c.k_t, n, "one per joint", true)?;
-    let k_j = match (c.kind, &c.k_j) {
+    let k_t = match (&c.k_t, python) {
+        (Some(g), _) => gain(&format!("{cp}.K_t"), g, n, "one per joint", true)?,
+        (None, true) => vec![0.0; n],
+        (None, false) => {
+            return Err(SimError::invalid(
+                format!("{cp}.K_t"),
+                "(missing)",
+                "a joint or task controller needs K_t",
+            ));
+        }
+    };
+    let adapt = c.adapt.unwrap_or(!python);
+    let k_j = match (kind, &c.k_j) {
         (ControllerKind::Task, Some(g)) => {
             gain(&format!("{cp}.K_J"), g, m, "one per task coordinate", true)?
         }
@@ -724,7 +751,7 @@ fn check_robot(
         p,
         "one per model parameter",
     )?;
-    let gamma_inv = match (&c.gamma_inv, c.adapt) {
+    let gamma_inv = match (&c.gamma_inv, adapt) {
         (Some(g), _) => gain(
             &format!("{cp}.Gamma_inv"),
             g,
@@ -741,7 +768,7 @@ fn check_robot(
         }
         (None, false) => Vec::new(),
     };
-    if !c.adapt
+    if !adapt
         && theta0
             .iter()
             .zip(&theta_true)
@@ -752,7 +779,7 @@ fn check_robot(
         ));
     }
     let task_scale = positive(&format!("{cp}.task_scale"), c.task_scale)?;
-    if c.kind == ControllerKind::Joint && task_scale != 1.0 {
+    if kind == ControllerKind::Joint && task_scale != 1.0 {
         return Err(SimError::invalid(
             format!("{cp}.task_scale"),
             task_scale,
@@ -763,7 +790,7 @@ fn check_robot(
         None => None,
         Some(st) => {
             let sp = format!("{cp}.subtask");
-            if c.kind != ControllerKind::Task {
+            if kind != ControllerKind::Task {
                 return Err(SimError::invalid(
                     sp,
                     "(given)",
@@ -869,7 +896,7 @@ fn check_robot(
     };
     Ok(RobotPlan {
         model,
-        kind: c.kind,
+        kind,
         n,
         m,
         p,
@@ -879,14 +906,39 @@ fn check_robot(
         k_t,
         k_j,
         k_s,
-        adapt: c.adapt,
+        adapt,
         gamma_inv,
         theta0,
         theta_true,
         task_scale,
         subtask,
         human,
+        sample_period,
+        python,
     })
+}
+
+/// The model a controller's `task` asks for (issue 17 part 3): the plant itself for the tip
+/// position (the default), a planar arm's pose `(x, y, φ)` for `task = "pose"` (a task
+/// controller, `task_scale = 1`: the scale is for lengths, the gains Λ and K_J are per
+/// coordinate).
+fn task_model(pre: &str, c: &ControllerSpec, model: ArmModel) -> Result<ArmModel, SimError> {
+    let path = format!("{pre}.controller.task");
+    match c.task {
+        None | Some(TaskKind::Position) => Ok(model),
+        Some(TaskKind::Pose) if c.kind != ControllerType::Task => Err(SimError::invalid(
+            path,
+            "pose",
+            "only task controllers (kind = \"task\") take a pose task",
+        )),
+        Some(TaskKind::Pose) if c.task_scale != 1.0 => Err(SimError::invalid(
+            format!("{pre}.controller.task_scale"),
+            c.task_scale,
+            "with task = \"pose\" the task mixes m and rad: task_scale must be 1 (give Λ and K_J \
+             per coordinate instead)",
+        )),
+        Some(TaskKind::Pose) => pose_model(&path, model),
+    }
 }
 
 /// `trajectory.terms`: one amplitude, angular frequency and phase per dimension each.
