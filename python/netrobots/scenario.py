@@ -159,6 +159,7 @@ class Scenario:
     _handle: _native.Validated | None
     _text: str | None  # the TOML text the data was read from (its comments are written back)
     _written: dict[str, Any] | None  # a generated network written out, once asked for
+    _base: str | None  # the folder a packet link's relative trace file is taken from
 
     def __init__(self, data: Mapping[str, Any] | Scenario, *, _source: str | None = None,
                  _text: str | None = None, _base: str | None = None) -> None:  # fmt: skip

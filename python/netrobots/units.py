@@ -28,9 +28,10 @@ _SETPOINT = {"final_error": "q", "peak_error": "q", "error_after_half": "q", "er
 _TELEOP_PREFIX = (("ed1_", "ed"), ("ed2_", "ed"), ("e1_", "e"), ("e2_", "e"), ("manipulability_", "manipulability"))
 
 
-# Packet links (issue 19, every chapter): counts over the run's links and the fraction lost.
+# Packet links (issue 19, every chapter): counts over the run's links, the fraction lost and the
+# delivered packets' latency (arrival − send, s).
 _PACKETS = {f"packets_{w}": "packets" for w in ("sent", "lost", "delivered", "reordered", "dropped")} | {
-    "packet_loss_rate": "1"}
+    "packet_loss_rate": "1", "packet_latency_mean": "s", "packet_latency_max": "s"}
 
 
 def metric_units(kind: str, signal_units: Mapping[str, str], signal_name: str | None = None) -> dict[str, str]:

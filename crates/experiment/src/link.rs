@@ -8,7 +8,12 @@
 //! link = { sample_period = 1e-3, loss = { kind = "bernoulli", p = 0.05 },
 //!          jitter = { kind = "uniform", max = 0.01 }, order = "latest", hold = "last" }
 //! link = { kind = "trace", file = "measured.csv" }   # replay a per-packet trace
+//! link = { sample_period = 1e-3, bandwidth = 2e4, queue = 16, share = "uplink" }  # one queue for all
 //! ```
+//!
+//! A `share` is scheduled over the whole scenario's channels by the chapter
+//! (`netrobots_links::shared::share_queues`, Chapters 2–3); [`check_over`] and [`attach`] see
+//! the link's departures once the chapter has put them in (before, a share is refused).
 //!
 //! Fields and units: docs/scenario.md ("Packet links"); the model of each: the
 //! `netrobots_links` crate.
@@ -58,6 +63,10 @@ pub struct LinkTable {
     /// packets waiting for the link, with `bandwidth`; default 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub queue: Option<usize>,
+    /// The name of a queue shared with other channels (with `bandwidth`): every link naming it
+    /// goes through one FIFO server (Chapters 2–3's edges; `netrobots_links::shared`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub share: Option<String>,
     /// The link's own seed; absent = derived from the scenario's `seed` and the channel name.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
@@ -206,6 +215,7 @@ impl LinkTable {
             }),
             bandwidth_pkts_per_sec: self.bandwidth,
             queue_pkts: self.queue,
+            share: self.share.clone(),
             seed: self.seed,
             trace,
         })
@@ -279,7 +289,8 @@ pub fn attach(
 }
 
 /// The packet counts of a run's links: their totals as metrics (`packets_sent`, `_lost`,
-/// `_delivered`, `_reordered`, `_dropped`, `packet_loss_rate`) and per channel in
+/// `_delivered`, `_reordered`, `_dropped`, `packet_loss_rate`, and over the delivered packets
+/// `packet_latency_mean` / `_max`, s: arrival − send, 0 when none arrived) and per channel in
 /// `info["links"]`.
 pub fn link_metrics(
     counts: &[(&str, netrobots_dde::links::Counters)],
@@ -287,16 +298,21 @@ pub fn link_metrics(
     info: &mut serde_json::Value,
 ) {
     let mut total = [0u64; 5];
+    let (mut latency_sum, mut latency_max) = (0.0, 0.0f64);
     let mut per = serde_json::Map::new();
     for (key, c) in counts {
         let v = [c.sent, c.lost, c.delivered, c.reordered, c.dropped];
         for (t, x) in total.iter_mut().zip(v) {
             *t += x;
         }
+        latency_sum += c.latency_sum_secs;
+        latency_max = latency_max.max(c.latency_max_secs);
         per.insert(
             (*key).to_owned(),
             serde_json::json!({"sent": c.sent, "lost": c.lost, "delivered": c.delivered,
-                               "reordered": c.reordered, "dropped": c.dropped}),
+                               "reordered": c.reordered, "dropped": c.dropped,
+                               "latency_mean": c.latency_sum_secs / c.delivered.max(1) as f64,
+                               "latency_max": c.latency_max_secs}),
         );
     }
     for (name, x) in ["sent", "lost", "delivered", "reordered", "dropped"]
@@ -310,6 +326,11 @@ pub fn link_metrics(
         "packet_loss_rate".into(),
         (total[1] + total[4]) as f64 / sent,
     );
+    metrics.insert(
+        "packet_latency_mean".into(),
+        latency_sum / total[2].max(1) as f64,
+    );
+    metrics.insert("packet_latency_max".into(), latency_max);
     info["links"] = serde_json::Value::Object(per);
 }
 

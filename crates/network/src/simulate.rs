@@ -242,6 +242,21 @@ impl Stepper for NetworkRun<'_> {
                 .collect();
             netrobots_experiment::link::link_metrics(&counts, &mut metrics, &mut info);
         }
+        if !plan.shares().is_empty() {
+            info["shares"] = plan
+                .shares()
+                .iter()
+                .map(|r| {
+                    (
+                        r.name.clone(),
+                        serde_json::json!({"channels": r.channels, "bandwidth": r.bandwidth_pkts_per_sec,
+                                           "queue": r.queue_pkts, "load": r.load,
+                                           "packets_scheduled": r.packets, "dropped_scheduled": r.dropped}),
+                    )
+                })
+                .collect::<serde_json::Map<_, _>>()
+                .into();
+        }
         Ok(Run {
             kind: Kind::Network,
             t_secs: t,
