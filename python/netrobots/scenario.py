@@ -706,17 +706,26 @@ class _TomlEditor:
 
 def _trace_files_from(data: dict[str, Any], base: str | None) -> dict[str, Any]:
     """``data`` for the engine, with every packet link's relative trace ``file`` (a table under
-    a key ``link…`` with ``kind = "trace"``) taken from ``base`` (a TOML file's directory, the
-    presets' folder); ``data`` itself (as given, written back by ``to_toml``) keeps the path as
-    written. Unchanged without ``base`` or such a file."""
-    if base is None:
-        return data
+    a key ``link…`` with ``kind = "trace"``) taken from ``base`` (a TOML file's folder; the
+    working directory without one) or, when it is not there, from the presets' folder (the
+    traces shipped with the package, so a preset copied elsewhere still finds them). ``data``
+    itself (as given, written back by ``to_toml``) keeps the path as written."""
+    from importlib import resources
+
+    shipped = str(resources.files("netrobots") / "presets")
+
+    def resolve(file: str) -> str:
+        for folder in (base or os.getcwd(), shipped):
+            candidate = os.path.join(folder, file)
+            if os.path.isfile(candidate):
+                return candidate
+        return file  # the engine names the link's file field and the path it could not read
 
     def walk(v: Any, key: str) -> Any:
         if isinstance(v, dict):
             if (key.startswith("link") and v.get("kind") == "trace" and isinstance(v.get("file"), str)
                     and not os.path.isabs(v["file"])):
-                return {**v, "file": os.path.join(base, v["file"])}
+                return {**v, "file": resolve(v["file"])}
             return {k: walk(x, k) for k, x in v.items()}
         if isinstance(v, list):
             return [walk(x, key) for x in v]
