@@ -60,7 +60,8 @@ def test_only_filters_presets_and_maps() -> None:
     jobs = rp.pool._jobs(*rp._select("ch2.planar5_*,ch5.scaled"))
     assert ("group", ("ch2.planar5_nosync", "ch2.planar5_sync")) in jobs
     assert ("preset", "ch5.scaled") in jobs
-    assert ("group", ("ch2.planar5_sync_delay", "ch2.planar5_sync_delay_1khz")) in jobs
+    assert ("group", ("ch2.planar5_sync_delay", "ch2.planar5_sync_delay_1khz", "ch2.planar5_sync_packets")) in jobs
+    assert ("group", ("ch2.planar5_sync_wifi", "ch2.planar5_sync_wifi_bernoulli")) in jobs
 
 
 def test_quick_run_writes_the_report(tmp_path: Path) -> None:
