@@ -160,7 +160,9 @@ def _shared_uplink(res: Any, ctx: Context) -> tuple[str, bool]:
 
 CLAIMS: dict[str, Claim] = {
     "ch2.ring_shared_uplink": Claim(
-        "N robots on one queued uplink: the mean latency is the D/D/1 queue's T + (N - 1)/(2B), linear in N (issue 19)",
+        "Theorem 2.2's ring (law (2.20)) with its N robots on one queued uplink: the mean latency is the D/D/1 "
+        "queue's T + (N - 1)/(2B), linear in N, nothing dropped at load 0.8, and the ring still synchronizes "
+        "(issue 19; beyond the text)",
         _shared_uplink),
     "ch2.planar5_sync_wifi": Claim(
         "Fig 2.13 over ns-3's Wi-Fi cell: burst losses a Bernoulli model misses, and worse tracking (issue 19; beyond the text)",
