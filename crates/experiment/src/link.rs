@@ -370,6 +370,21 @@ mod tests {
     }
 
     #[test]
+    fn a_share_without_its_schedule_is_refused_naming_it() {
+        // A chapter that does not schedule shares (Chapters 4–5) refuses one at validation.
+        let t = table(
+            serde_json::json!({"sample_period": 1e-3, "bandwidth": 2000.0,
+                                         "queue": 2, "share": "uplink"}),
+        );
+        let l = reader_link("setpoint.link_forward", &t, 1e-3, 0, "forward", vec![true])
+            .unwrap()
+            .unwrap();
+        let delay = netrobots_dde::Delay::constant(0.05).unwrap();
+        let e = check_over(&l, &delay).unwrap_err();
+        assert_eq!(e.path(), "setpoint.link_forward.share");
+    }
+
+    #[test]
     fn the_seed_is_derived_per_channel_unless_given() {
         let t = table(serde_json::json!({"sample_period": 1e-3}));
         let a = reader_link("p", &t, 1e-3, 5, "1->2", vec![true])
