@@ -263,7 +263,7 @@ class Scenario:
 
     def validate(self) -> Scenario:
         """Validate again with the native engine (done on construction too); returns ``self``."""
-        _native.validate(self._data)
+        _native.validate(_trace_files_from(self._data, self._base))
         return self
 
     @property
@@ -271,7 +271,7 @@ class Scenario:
         """The native validated document that ``netrobots.simulate`` and sweeps run (kept from
         construction; re-created on first use after unpickling)."""
         if self._handle is None:
-            object.__setattr__(self, "_handle", _native.validate(self._data))
+            object.__setattr__(self, "_handle", _native.validate(_trace_files_from(self._data, self._base)))
         assert self._handle is not None
         return self._handle
 
@@ -426,7 +426,7 @@ class Scenario:
 
     def __reduce__(self) -> tuple[Any, ...]:
         # the native handle is not pickled: re-created on first use (``handle``)
-        return (_restore, (self._data, self._filled, self._kind, self._source, self._text))
+        return (_restore, (self._data, self._filled, self._kind, self._source, self._text, self._base))
 
     def __repr__(self) -> str:
         f = self._filled
@@ -448,11 +448,11 @@ class Scenario:
 
 
 def _restore(data: dict[str, Any], filled: dict[str, Any], kind: Kind, source: str | None,
-             text: str | None = None) -> Scenario:  # fmt: skip
+             text: str | None = None, base: str | None = None) -> Scenario:  # fmt: skip
     """Unpickle a scenario validated before it was pickled (its handle is made on first use)."""
     sc = object.__new__(Scenario)
     for slot, value in (("_data", data), ("_filled", filled), ("_kind", kind), ("_source", source),
-                        ("_handle", None), ("_text", text), ("_written", None)):  # fmt: skip
+                        ("_handle", None), ("_text", text), ("_written", None), ("_base", base)):  # fmt: skip
         object.__setattr__(sc, slot, value)
     return sc
 
