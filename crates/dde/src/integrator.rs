@@ -1128,7 +1128,7 @@ impl Integrator {
     }
 
     /// An upper bound on the clock events in any window of length `w`: its ticks, and the
-    /// arrivals of each held channel's ticks at each of its readers (spaced at least
+    /// arrivals of each held channel's ticks at each of its readers (spaced
     /// at least `period / (1 + max rate) ≥ period / 2` apart, since `|dT/dt| < 1`).
     fn events_in_window(&self, w: f64) -> usize {
         let mut n = 0.0;
