@@ -127,7 +127,8 @@ pub enum StepOutcome {
     Done(Status),
 }
 
-/// Recorded samples, preallocated at reset: times, states and (optionally) channel values.
+/// Recorded samples, preallocated at reset: times, states, (optionally) channel values, and
+/// for every reader behind a packet link what it was sent, what it uses and that value's age.
 ///
 /// Channel values at a breaking point are recorded as right limits.
 #[derive(Debug, Clone, Default)]
@@ -137,6 +138,34 @@ pub struct Recording {
     channels: Vec<f64>,
     state_dim: usize,
     channel_dim: usize,
+    /// Per sample, per link reader (in [`Recording::link_columns`] order): `sent` (dim),
+    /// `received` (dim), `age` (1).
+    links: Vec<f64>,
+    link_dim: usize,
+    link_columns: Vec<LinkColumns>,
+}
+
+/// Where one packet-link reader's samples sit in a [`Recording`]'s rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinkColumns {
+    /// The reader behind the link.
+    pub reader: crate::ReaderId,
+    /// Its channel's dimension.
+    pub dim: usize,
+    /// Offset of its `2 dim + 1` values in a row.
+    at: usize,
+}
+
+/// One recorded sample of a packet-link reader.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkSample<'a> {
+    /// The sender's channel at the sample time (what a packet sent then would carry).
+    pub sent: &'a [f64],
+    /// The value the reader uses: the packet in use (zeroed where its hold has expired); NaN
+    /// before the first packet, when the reader still sees the channel's history.
+    pub received: &'a [f64],
+    /// The age of the value in use, `t − send time`, s (NaN before the first packet).
+    pub age_secs: f64,
 }
 
 impl Recording {
@@ -168,6 +197,20 @@ impl Recording {
     pub fn channel_values(&self, i: usize) -> &[f64] {
         &self.channels[i * self.channel_dim..(i + 1) * self.channel_dim]
     }
+    /// The packet-link readers recorded, in layout order.
+    pub fn link_columns(&self) -> &[LinkColumns] {
+        &self.link_columns
+    }
+    /// Reader `r`'s link at sample `i` (`None`: it has no link).
+    pub fn link_sample(&self, i: usize, r: crate::ReaderId) -> Option<LinkSample<'_>> {
+        let c = self.link_columns.iter().find(|c| c.reader == r)?;
+        let row = &self.links[i * self.link_dim + c.at..][..2 * c.dim + 1];
+        Some(LinkSample {
+            sent: &row[..c.dim],
+            received: &row[c.dim..2 * c.dim],
+            age_secs: row[2 * c.dim],
+        })
+    }
     /// Length of one state row.
     pub fn state_dim(&self) -> usize {
         self.state_dim
@@ -186,6 +229,50 @@ struct LinkRun {
     zero: Vec<bool>,
     /// History slot of the last latch's lookup.
     cache: Cell<usize>,
+    /// Whether the zeroed components are zero now (an expiry or a dry tank since the last packet).
+    zeroed: bool,
+    /// The reading's first [`LINK_LOG_CHANGES`] changes: rows `[t, send time, values…]`.
+    log: Vec<f64>,
+}
+
+/// How many changes of a link reader's value [`Integrator::link_log`] keeps (the first ones:
+/// a few seconds of a 1 kHz link, enough to draw its steps).
+pub const LINK_LOG_CHANGES: usize = 2048;
+
+impl LinkRun {
+    /// Logs the reading from `t` on (capacity reserved at reset: never reallocates).
+    fn log_change(&mut self, t: f64, send: f64, values: &[Cell<f64>]) {
+        let row = 2 + values.len();
+        if self.log.len() + row <= self.log.capacity() {
+            self.log.push(t);
+            self.log.push(send);
+            self.log.extend(values.iter().map(Cell::get));
+        }
+    }
+}
+
+/// The first changes of a link reader's value ([`Integrator::link_log`]): from `t_secs[k]` on
+/// the reader uses `values(k)`, carried by the packet sent at `send_secs[k]`.
+#[derive(Debug, Clone, Copy)]
+pub struct LinkLog<'a> {
+    rows: &'a [f64],
+    dim: usize,
+}
+
+impl LinkLog<'_> {
+    /// Number of changes logged (at most [`LINK_LOG_CHANGES`]).
+    pub fn len(&self) -> usize {
+        self.rows.len() / (self.dim + 2)
+    }
+    /// Whether nothing was logged.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+    /// Change `k`: its time, the packet's send time (s) and the values used from then on.
+    pub fn change(&self, k: usize) -> (f64, f64, &[f64]) {
+        let row = &self.rows[k * (self.dim + 2)..(k + 1) * (self.dim + 2)];
+        (row[0], row[1], &row[2..])
+    }
 }
 
 /// A clock's next tick `t_k = offset + k period`.
@@ -742,6 +829,18 @@ impl Integrator {
         rec.times_secs = Vec::with_capacity(n_rec);
         rec.states = Vec::with_capacity(n_rec * n);
         rec.channels = Vec::with_capacity(n_rec * rec.channel_dim);
+        rec.link_columns.clear();
+        rec.link_dim = 0;
+        for l in &self.links {
+            let dim = self.reader_state[l.reader].dim;
+            rec.link_columns.push(LinkColumns {
+                reader: crate::ReaderId(l.reader),
+                dim,
+                at: rec.link_dim,
+            });
+            rec.link_dim += 2 * dim + 1;
+        }
+        rec.links = Vec::with_capacity(n_rec * rec.link_dim);
         self.record();
         self.phase = Phase::Running;
         if stopped {
@@ -927,6 +1026,8 @@ impl Integrator {
                 seq: None,
                 zero: ls.zero_on_expiry.clone(),
                 cache: Cell::new(0),
+                zeroed: false,
+                log: Vec::with_capacity(LINK_LOG_CHANGES * (2 + dim)),
             });
             self.store.latches.push(Latch {
                 reader: r,
@@ -1013,6 +1114,7 @@ impl Integrator {
                 Reading::Packet(p) => (p, false),
                 Reading::Expired(p) => (p, true),
             };
+            let mut fresh = false;
             if l.seq != Some(p.seq) {
                 let st = &self.reader_state[l.reader];
                 match self.store.locate(p.send_secs, Side::Right, &l.cache) {
@@ -1038,6 +1140,8 @@ impl Integrator {
                 latch.send_secs.set(p.send_secs);
                 latch.latched.set(true);
                 l.seq = Some(p.seq);
+                l.zeroed = false;
+                fresh = true;
                 if let Some(tank) = &mut l.tank {
                     let power: f64 = latch
                         .values
@@ -1053,12 +1157,26 @@ impl Integrator {
                 .tank
                 .as_ref()
                 .is_some_and(|k| k.exhausted(t, netrobots_links::Side::Right));
-            if expired || dry {
+            let zero_now = (expired || dry) && !l.zeroed;
+            if zero_now {
                 for (v, _) in latch.values.iter().zip(&l.zero).filter(|(_, z)| **z) {
                     v.set(0.0);
                 }
+                l.zeroed = l.zero.iter().any(|z| *z);
+            }
+            if fresh || (zero_now && l.zeroed) {
+                l.log_change(t - self.snap, latch.send_secs.get(), &latch.values);
             }
         }
+    }
+
+    /// The first changes of reader `r`'s value in use (`None`: it has no link).
+    pub fn link_log(&self, r: crate::ReaderId) -> Option<LinkLog<'_>> {
+        let l = self.links.iter().find(|l| l.reader == r.index())?;
+        Some(LinkLog {
+            rows: &l.log,
+            dim: self.reader_state[l.reader].dim,
+        })
     }
 
     /// The packet counts of reader `r`'s link so far (`None`: it has no link).
@@ -1154,6 +1272,23 @@ impl Integrator {
         rec.states.extend_from_slice(&self.x);
         if self.params.record_channels {
             rec.channels.extend_from_slice(&self.y_right);
+        }
+        for latch in &self.store.latches {
+            let st = &self.reader_state[latch.reader];
+            rec.links
+                .extend_from_slice(&self.y_right[st.offset..st.offset + st.dim]);
+            let on = latch.latched.get();
+            rec.links.extend(
+                latch
+                    .values
+                    .iter()
+                    .map(|v| if on { v.get() } else { f64::NAN }),
+            );
+            rec.links.push(if on {
+                self.t - latch.send_secs.get()
+            } else {
+                f64::NAN
+            });
         }
     }
 

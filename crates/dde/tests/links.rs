@@ -106,6 +106,43 @@ fn a_sampled_link_without_loss_is_a_zero_order_hold_of_the_delayed_samples() {
 }
 
 #[test]
+fn the_recording_shows_what_was_sent_what_is_used_and_its_age() {
+    // Packets k T_s arrive at k T_s + T; at a recorded t the one in use is the last with
+    // k T_s + T <= t (arrival first): received = sin(k T_s) (component 0 zeroed from its
+    // arrival + T_s on, never here: the next one arrives then), age = t − k T_s; sent = sin t.
+    let (ts, delay) = (0.01, 0.1);
+    let spec = LinkSpec {
+        sample_period_secs: ts,
+        hold: Some(Hold::Zero),
+        ..LinkSpec::default()
+    };
+    let (integ, sys) = run(spec, delay, 1e-3, 1.0);
+    let rec = integ.recording();
+    assert_eq!(rec.link_columns().len(), 1);
+    let mut seen = 0;
+    for i in 0..rec.len() {
+        let t = rec.times_secs()[i];
+        let s = rec.link_sample(i, sys.r).unwrap();
+        assert!((s.sent[0] - t.sin()).abs() < 1e-12 && s.sent[1] == s.sent[0]);
+        let k = ((t - delay) / ts + 1e-6).floor();
+        if k < 0.0 {
+            assert!(s.received[0].is_nan() && s.age_secs.is_nan(), "t = {t}");
+            continue;
+        }
+        let send = k * ts;
+        assert!(
+            (s.age_secs - (t - send)).abs() < 1e-9,
+            "t = {t}: {}",
+            s.age_secs
+        );
+        assert!((s.received[1] - send.sin()).abs() < 1e-12, "t = {t}");
+        assert_eq!(s.received[0], s.received[1]);
+        seen += 1;
+    }
+    assert!(seen > 800, "{seen}");
+}
+
+#[test]
 fn as_the_sample_period_shrinks_the_link_tends_to_the_continuous_channel() {
     // Continuous: z(t) = ∫_T^t sin(σ − T) dσ = 1 − cos(t − T). ZOH of period T_s lags by
     // T_s/2 on average: the error is O(T_s).
@@ -161,6 +198,36 @@ fn a_replayed_trace_with_losses_is_integrated_exactly_under_both_holds() {
     assert!((got[2] - exact(&packets, 0.3, None)).abs() < 1e-12);
     let c = integ.link_counters(sys.r).unwrap();
     assert_eq!((c.sent, c.lost, c.delivered), (6, 2, 4));
+}
+
+#[test]
+fn the_log_lists_each_change_of_the_value_in_use() {
+    // The trace's four delivered packets under hold = "zero": each arrival a_k brings
+    // [sin s_k, sin s_k]; component 0 reads zero from a_k + T_s on unless the next packet came
+    // first (0.10 → 0.13, 0.13 → 0.15 expires, 0.19 → 0.21 arrives at 0.21 ≈ 0.19 + T_s: the
+    // hold lasts T_s (1 + 1e-9), so the arrival comes first, then 0.21 → 0.23 expires).
+    let (integ, sys) = run(trace_spec(TRACE, Hold::Zero, 0.02), 0.1, 1e-3, 0.3);
+    let log = integ.link_log(sys.r).unwrap();
+    let want: [(f64, f64, f64); 6] = [
+        (0.10, 0.00, 0.00f64.sin()),
+        (0.12, 0.00, 0.0),
+        (0.13, 0.02, 0.02f64.sin()),
+        (0.15, 0.02, 0.0),
+        (0.19, 0.08, 0.08f64.sin()),
+        (0.21, 0.10, 0.10f64.sin()),
+    ];
+    let got: Vec<_> = (0..log.len()).map(|k| log.change(k)).collect();
+    assert_eq!(got.len(), want.len() + 1, "{got:?}");
+    for ((t, s, v), (wt, ws, w0)) in got.iter().zip(&want) {
+        assert!((t - wt).abs() < 1e-9 && (s - ws).abs() < 1e-12, "{got:?}");
+        assert!((v[0] - w0).abs() < 1e-12, "{got:?}");
+        assert!(
+            (v[1] - ws.sin()).abs() < 1e-12,
+            "the position is held: {got:?}"
+        );
+    }
+    let (t, _, v) = got[6];
+    assert!((t - 0.23).abs() < 1e-9 && v[0] == 0.0 && (v[1] - 0.1f64.sin()).abs() < 1e-12);
 }
 
 #[test]

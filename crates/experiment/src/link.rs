@@ -334,6 +334,69 @@ pub fn link_metrics(
     info["links"] = serde_json::Value::Object(per);
 }
 
+/// A link reader's first value changes ([`netrobots_dde::LinkLog`]) for `info["links"][key]
+/// ["log"]`: `{"t": [s], "send_t": [s], "value": [[…], …]}` — from `t[k]` on the receiver uses
+/// `value[k]`, sent at `send_t[k]` (its received signal exactly, as steps).
+pub fn link_log_json(log: netrobots_dde::LinkLog<'_>) -> serde_json::Value {
+    let rows: Vec<_> = (0..log.len()).map(|k| log.change(k)).collect();
+    serde_json::json!({
+        "t": rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+        "send_t": rows.iter().map(|r| r.1).collect::<Vec<_>>(),
+        "value": rows.iter().map(|r| r.2.to_vec()).collect::<Vec<_>>(),
+    })
+}
+
+/// One packet link's recorded samples as three signals of its receiving robot (`None`: of the
+/// run): `link.<key>.sent` (the sender's channel, what a packet sent then carries),
+/// `link.<key>.received` (the value the receiver uses; NaN before the first packet) in the
+/// channel's `unit`, and `link.<key>.age` (s: its age, `t` − the packet's send time).
+pub struct LinkSignal<'a> {
+    /// The channel's name, as in `info["links"]` (`"1->2"`, `"forward"`).
+    pub key: &'a str,
+    /// The reader behind the link.
+    pub reader: netrobots_dde::ReaderId,
+    /// The robot that receives it.
+    pub robot: Option<usize>,
+    /// The unit of the values carried.
+    pub unit: &'static str,
+}
+
+/// Appends each link's `sent`, `received` and `age` signals (see [`LinkSignal`]) from `rec`.
+pub fn link_signals(
+    rec: &netrobots_dde::Recording,
+    links: &[LinkSignal<'_>],
+    signals: &mut Vec<crate::run::Signal>,
+) {
+    use crate::run::Signal;
+    let ns = rec.len();
+    for l in links {
+        let Some(dim) = (ns > 0)
+            .then(|| rec.link_sample(0, l.reader).map(|s| s.sent.len()))
+            .flatten()
+        else {
+            continue;
+        };
+        let (mut sent, mut received) = (Vec::with_capacity(ns * dim), Vec::with_capacity(ns * dim));
+        let mut age = Vec::with_capacity(ns);
+        for i in 0..ns {
+            let s = rec.link_sample(i, l.reader).expect("a recorded link");
+            sent.extend_from_slice(s.sent);
+            received.extend_from_slice(s.received);
+            age.push(s.age_secs);
+        }
+        let name = |what: &str| format!("link.{}.{what}", l.key);
+        signals.push(Signal::new(name("sent"), l.robot, l.unit, dim, sent));
+        signals.push(Signal::new(
+            name("received"),
+            l.robot,
+            l.unit,
+            dim,
+            received,
+        ));
+        signals.push(Signal::new(name("age"), l.robot, "s", 0, age));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

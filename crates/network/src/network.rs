@@ -1120,8 +1120,9 @@ pub struct Network {
     /// Whether the storage function cannot be computed (a python robot's K_t and Θ̂ are its
     /// law's): the recorded storage is then NaN.
     pub(crate) storage_nan: bool,
-    /// The edges with a packet link and the reader of their exchanged signal.
-    pub(crate) linked: Vec<(String, ReaderId)>,
+    /// The edges with a packet link, the reader of their exchanged signal and the receiving
+    /// agent.
+    pub(crate) linked: Vec<(String, ReaderId, usize)>,
 }
 
 impl Network {
@@ -1336,7 +1337,7 @@ impl Network {
                             };
                             attach(&mut layout, qr, q)?;
                         }
-                        linked.push((e.key.clone(), sr));
+                        linked.push((e.key.clone(), sr, i));
                     }
                     (Some(sr), Some(ir), qr)
                 }

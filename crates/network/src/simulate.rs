@@ -238,9 +238,26 @@ impl Stepper for NetworkRun<'_> {
             let counts: Vec<_> = net
                 .linked
                 .iter()
-                .filter_map(|(key, r)| Some((key.as_str(), self.integ.link_counters(*r)?)))
+                .filter_map(|(key, r, _)| Some((key.as_str(), self.integ.link_counters(*r)?)))
                 .collect();
             netrobots_experiment::link::link_metrics(&counts, &mut metrics, &mut info);
+            let links: Vec<_> = net
+                .linked
+                .iter()
+                .map(|(key, r, i)| netrobots_experiment::link::LinkSignal {
+                    key,
+                    reader: *r,
+                    robot: Some(*i),
+                    unit: "",
+                })
+                .collect();
+            netrobots_experiment::link::link_signals(self.integ.recording(), &links, &mut signals);
+            for (key, r, _) in &net.linked {
+                if let Some(log) = self.integ.link_log(*r) {
+                    info["links"][key.as_str()]["log"] =
+                        netrobots_experiment::link::link_log_json(log);
+                }
+            }
         }
         if !plan.shares().is_empty() {
             info["shares"] = plan

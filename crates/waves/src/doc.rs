@@ -858,6 +858,9 @@ impl Stepper for SetpointRun<'_> {
         if !r.links.is_empty() {
             let counts: Vec<_> = r.links.iter().map(|(k, c)| (*k, *c)).collect();
             link_metrics(&counts, &mut metrics, &mut info);
+            for (key, log) in r.link_logs.iter().cloned() {
+                info["links"][key]["log"] = log;
+            }
         }
         let unit = torque_unit(&*sc.robot);
         let joule = energy_unit(&*sc.robot);
@@ -897,6 +900,7 @@ impl Stepper for SetpointRun<'_> {
             Signal::new("storage.external_work", None, joule, 0, st.external_work),
             Signal::new("storage.balance", None, joule, 0, balance),
         ];
+        signals.extend(r.link_signals);
         if moving {
             signals.push(Signal::new("q_d", None, "rad", n, q_d_samples));
             signals.push(Signal::new(

@@ -108,6 +108,12 @@ pub struct SetpointResult {
     pub steps: usize,
     /// The packet counts of the channels with a link: `("forward" | "backward", counts)`.
     pub links: Vec<(&'static str, netrobots_dde::links::Counters)>,
+    /// Their recorded samples: `link.forward.*` (received by the controller, a signal of the
+    /// run) and `link.backward.*` (received by the robot), see
+    /// [`netrobots_experiment::link::link_signals`].
+    pub link_signals: Vec<netrobots_experiment::Signal>,
+    /// Their first value changes ([`netrobots_experiment::link::link_log_json`]) by channel.
+    pub link_logs: Vec<(&'static str, serde_json::Value)>,
 }
 
 impl SetpointResult {
@@ -362,7 +368,34 @@ impl WaveRun<'_> {
             .into_iter()
             .filter_map(|(name, r)| Some((name, integ.link_counters(r)?)))
             .collect(),
+            link_signals: Vec::new(),
+            link_logs: Vec::new(),
         };
+        {
+            use netrobots_experiment::link::{LinkSignal, link_signals};
+            let ids = self.sys.ids();
+            let links = [
+                LinkSignal {
+                    key: "forward",
+                    reader: ids.r_up,
+                    robot: None,
+                    unit: "",
+                },
+                LinkSignal {
+                    key: "backward",
+                    reader: ids.r_down,
+                    robot: Some(0),
+                    unit: "",
+                },
+            ];
+            link_signals(rec, &links, &mut r.link_signals);
+            for l in &links {
+                if let Some(log) = integ.link_log(l.reader) {
+                    r.link_logs
+                        .push((l.key, netrobots_experiment::link::link_log_json(log)));
+                }
+            }
+        }
         let waves = self.scenario.architecture.uses_waves();
         for i in 0..len {
             let x = rec.state(i);
