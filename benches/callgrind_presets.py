@@ -45,15 +45,17 @@ ROOT = Path(__file__).resolve().parent.parent
 PRESETS = ROOT / "python" / "netrobots" / "presets"
 
 
-def counted(name: str, t_final: float, workdir: Path, native: Path | None) -> tuple[int, int, int]:
-    """(instructions, steps, robots) of one run of ``name`` shortened to ``t_final``."""
+def counted(name: str, t_final: float, workdir: Path, native: Path | None,
+            presets: Path = PRESETS) -> tuple[int, int, int]:
+    """(instructions, steps, robots) of one run of ``name`` shortened to ``t_final`` (natively:
+    of the file ``presets / name.toml``)."""
     out = workdir / f"{name}.{t_final}.callgrind"
     if native is None:
         driver = workdir / "driver.py"
         driver.write_text(DRIVER, encoding="utf-8")
         command = [sys.executable, str(driver), name, str(t_final)]
     else:
-        command = [str(native), str(PRESETS / f"{name}.toml"), str(t_final)]
+        command = [str(native), str(presets / f"{name}.toml"), str(t_final)]
     proc = subprocess.run(
         ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", *command],
         capture_output=True, text=True, check=True,

@@ -6,7 +6,9 @@ Task-space runs (Chapter 3): tip paths with X_d, tip coordinates against time, s
 errors per axis (Figs 3.6, 3.7), joint angles of the redundant agents (Fig 3.3), manipulability of
 the agents with a manipulability sub-task (Fig 3.4), estimates. Every run: the control torques
 (Fig 3.9b shows only their synchronizing part, which is not recorded separately) and the storage
-function. A pose task (x, y, φ) (``controller.task = "pose"``, ``teleop.task = "pose"``) adds the
+function. A run over packet links (issue 19) adds ``links.png``: the received signal against the
+sent one (its steps), the age of the value in use, the packet counts and the storage function.
+A pose task (x, y, φ) (``controller.task = "pose"``, ``teleop.task = "pose"``) adds the
 orientation error: ``orientation.png`` with φ_i − φ_d (Chapter 3) or φ_1, φ_2 and |φ_2 − φ_1|
 (Chapter 4), φ in rad.
 Set-point runs (Chapter 5, Figs 5.7–5.10): the configuration q against the set point q_d (with the
@@ -166,10 +168,17 @@ def plot_result(result: Any, out_dir: str | os.PathLike[str], *,
     kind = _kind(result)
     if kind == "setpoint":
         _setpoint_plots(plt, result, out, saved)
-        return saved
-    if kind == "teleop":  # Chapter 4
+    elif kind == "teleop":  # Chapter 4
         _teleop_plots(plt, result, out, saved)
-        return saved
+    else:
+        _network_plots(plt, result, out, saved)
+    if result.info.get("links"):
+        _link_plots(plt, result, out, saved)
+    return saved
+
+
+def _network_plots(plt: Any, result: Any, out: Path, saved: list[Path]) -> None:
+    """Chapters 2–3: the joint- or task-space figures, estimates, torques, storage."""
     big = result.n_robots > BIG
     if result.scenario.space == "task":
         (_task_summary if big else _task_plots)(plt, result, out, saved)
@@ -182,7 +191,6 @@ def plot_result(result: Any, out_dir: str | os.PathLike[str], *,
         _estimates(plt, result, out, saved)
         _torques(plt, result, out, saved)
     _storage(plt, result, out, saved)
-    return saved
 
 
 # --- large networks: summaries -----------------------------------------------------------------
@@ -472,6 +480,92 @@ def _storage(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
     ax.set_ylabel(r.storage_name or "V")
     ax.set_title(_title(r, f"storage function {r.storage_name}"), fontsize=9)
     _save(plt, fig, out, "storage.png", saved)
+
+
+# --- packet links (issue 19) -------------------------------------------------------------------
+
+_LOG_STEPS = 40  # value changes drawn in the received-against-sent panel
+
+
+def _link_robot(r: Any, name: str) -> int | None:
+    robots = r.signal_info(name)["robots"]
+    return None if robots is None else int(robots[0])
+
+
+def _channel_delay(r: Any, key: str, t: np.ndarray) -> np.ndarray | None:
+    """The continuous channel's delay T(t) of link ``key``, s (None when unknown)."""
+    sc = r.scenario
+    kind = _kind(r)
+    if kind == "setpoint" and key in ("forward", "backward"):
+        return np.asarray(sc.setpoint_delays(t)[0 if key == "forward" else 1], float)
+    if kind == "teleop" and key in ("master_to_slave", "slave_to_master"):
+        from netrobots.scenario import delay_value
+
+        return np.asarray(delay_value(sc.get("teleop").get(f"delay_{key}"), t), float)
+    if kind == "network" and "->" in key:
+        j, i = (int(x) - 1 for x in key.split("->"))
+        return np.asarray(sc.delay(j, i, t), float)
+    return None
+
+
+def _link_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
+    """``links.png``: (a) over the first changes of the value in use of the channel that lost
+    most (``info["links"][key]["log"]``), the received signal (steps, a dot at each change)
+    against the sent one through the continuous channel, x_sent(t − T(t)) interpolated from the
+    recording, (b) the age of the value in use per channel, (c) each channel's packet counts,
+    (d) the storage function."""
+    links: dict[str, Any] = r.info["links"]
+    keys = sorted(links, key=lambda k: (-links[k]["lost"] - links[k]["dropped"], k))
+    fig, axes = plt.subplots(4, 1, figsize=(7.0, 9.5))
+    key = keys[0]
+    ax = axes[0]
+    log = links[key].get("log") or {}
+    lt = np.asarray(log.get("t", []), float)
+    lv = np.asarray(log.get("value", []), float).reshape(lt.size, -1)
+    if lt.size:
+        n = min(lt.size, _LOG_STEPS)
+        lo = lt[0]
+        hi = lt[n] if n < lt.size else lt[-1] + (lt[-1] - lt[0]) / max(n - 1, 1)
+        name = f"link.{key}.sent"
+        sent = np.asarray(r.signal(name, robot=_link_robot(r, name)), float)
+        sent = sent.reshape(sent.shape[0], -1)[:, 0]
+        tt = np.linspace(lo, hi, 400)
+        delay = _channel_delay(r, key, tt)
+        if delay is not None:
+            ax.plot(tt, np.interp(tt - delay, r.t, sent), "-", color="tab:blue", lw=1,
+                    label="sent, through the continuous channel: x(t − T(t))")
+        ax.step(np.append(lt[:n], hi), np.append(lv[:n, 0], lv[n - 1, 0]), where="post",
+                color="tab:red", lw=1, label="received (value in use)")
+        ax.plot(lt[:n], lv[:n, 0], "o", ms=2.5, color="tab:red", label="arrivals / expiries")
+        ax.set_xlim(lo, hi)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("component 0")
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(_title(r, f"channel {key}: received against sent (its first value changes)"), fontsize=9)
+    ax = axes[1]
+    for k in keys[:8]:
+        name = f"link.{k}.age"
+        age = np.asarray(r.signal(name, robot=_link_robot(r, name)), float)
+        step = _stride(r.t)
+        ax.plot(r.t[::step], age[::step] * 1e3, lw=0.8, label=k)
+    ax.set_ylabel("age of the value in use [ms]")
+    ax.set_xlabel("t [s]")
+    ax.legend(fontsize=6, ncol=4, loc="upper right")
+    ax = axes[2]
+    what = ("sent", "delivered", "lost", "dropped", "reordered")
+    x = np.arange(len(keys))
+    width = 0.8 / len(what)
+    for j, w in enumerate(what):
+        ax.bar(x + (j - 2) * width, [links[k][w] for k in keys], width, label=w)
+    ax.set_xticks(x, keys, fontsize=7)
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_ylabel("packets")
+    ax.legend(fontsize=6, ncol=5, loc="upper right")
+    ax = axes[3]
+    ax.plot(r.t, r.storage, lw=1)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r.storage_name or "V")
+    _save(plt, fig, out, "links.png", saved)
 
 
 def _setpoint_plots(plt: Any, r: Any, out: Path, saved: list[Path]) -> None:
