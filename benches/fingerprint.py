@@ -41,12 +41,17 @@ def record(out: Path, runner: Path, only: str | None) -> None:
 
 
 def worst(a: dict, b: dict) -> tuple[float, str]:
-    """The largest |difference| between two dumps and where it is."""
+    """The largest |difference| between two dumps and where it is. Signals and metrics only in
+    ``b`` are new (named, not a difference); one missing from ``b`` is."""
     big, where = 0.0, ""
+    new = []
     for group in ("signals", "metrics"):
         for key in sorted(set(a[group]) | set(b[group])):
-            if key not in a[group] or key not in b[group]:
-                return math.inf, f"{group}.{key} only on one side"
+            if key not in a[group]:
+                new.append(key)
+                continue
+            if key not in b[group]:
+                return math.inf, f"{group}.{key} missing after"
             x, y = a[group][key], b[group][key]  # null: a NaN or an infinity
             xs, ys = (x, y) if isinstance(x, list) else ([x], [y])
             if len(xs) != len(ys):
@@ -55,6 +60,8 @@ def worst(a: dict, b: dict) -> tuple[float, str]:
                 d = 0.0 if u == v else abs(u - v) if u is not None and v is not None else math.inf
                 if d > big or math.isnan(d):
                     big, where = d, f"{group}.{key}"
+    if new:
+        where += f"{'; ' if where else ''}new: {', '.join(new[:3])}{' …' if len(new) > 3 else ''}"
     return big, where
 
 
