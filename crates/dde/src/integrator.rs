@@ -446,10 +446,16 @@ impl Integrator {
         let mut sine_args = SineArgs::default();
         let mut at = 0;
         let mut reader_state: Vec<ReaderState> = Vec::with_capacity(layout.readers.len());
+        let mut latches = 0;
         for spec in &layout.readers {
             let ch = &layout.channels[spec.channel];
             let delay = DelayTerm::of(&spec.delay, &mut sine_args);
             at += ch.dim;
+            // The latches are the linked readers' in layout order (`reset_links`).
+            let latch = spec.link.is_some().then(|| {
+                latches += 1;
+                latches - 1
+            });
             reader_state.push(ReaderState {
                 channel: spec.channel,
                 offset: ch.offset,
@@ -457,6 +463,7 @@ impl Integrator {
                 dim: ch.dim,
                 at: at - ch.dim,
                 delay,
+                latch,
             });
         }
         // Adjacent slices that continue each other in both vectors are copied as one.
@@ -941,6 +948,27 @@ impl Integrator {
         }
     }
 
+    /// The channels at the new node `(t_b, x_b)`, left limits (read ones only) into `y_left`,
+    /// without `f` (see `dense_rk4` in [`Integrator::step`]).
+    fn outputs_new_left<S: System + ?Sized>(&mut self, sys: &mut S, t: f64) {
+        if self.call_outputs {
+            let d = delayed!(self, t, Side::Left, &self.g_end);
+            let mut out = Outputs {
+                values: &mut self.y_left,
+                channels: &self.layout.channels,
+                fault: &self.fault,
+                all: false,
+            };
+            sys.outputs(t, &self.x_new, &d, &mut out);
+        }
+        for &(start, offset, dim) in &self.state_slices {
+            copy_short(
+                &mut self.y_left[offset..offset + dim],
+                &self.x_new[start..start + dim],
+            );
+        }
+    }
+
     /// `f(t, x)` and the channels at a node, one evaluation point: the new node `(t_b, x_b)`
     /// into `f_new`, `y_left` or the current one into `f_right`, `y_right`; every channel
     /// when the values are recorded (`recorded`), else the read ones (see [`Outputs::wants`]).
@@ -1401,7 +1429,15 @@ impl Integrator {
                 sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
             }
         }
-        if self.whole_slice.is_none() {
+        // In a run with packet links, a step ending on a breaking point (an arrival, mostly:
+        // with `sample_period = dt` every step) needs no f(t_b−): the next step starts from
+        // f(t_b+), and the channel samples inside use RK4's own dense output (third order, as
+        // the cubic Hermite's that f(t_b−) would serve). Only the channels' left limits are
+        // evaluated.
+        let dense_rk4 = is_break && !self.links.is_empty() && self.whole_slice.is_none();
+        if dense_rk4 {
+            self.outputs_new_left(sys, tb);
+        } else if self.whole_slice.is_none() {
             // f(t_b) and the channels at t_b (left limits): the same point as stage 4.
             // At a breaking point the recorded values are the right limits, evaluated below.
             self.node_eval(
@@ -1444,19 +1480,30 @@ impl Integrator {
             } else {
                 &CUBIC_SAMPLE_WEIGHTS
             };
-            combine6_pair(
-                &mut self.k2,
-                &mut self.k3,
-                w13,
-                w23,
-                h,
-                &self.x_prev,
-                &self.f_prev,
-                &self.x,
-                &self.f_right,
-                &self.x_new,
-                &self.f_new,
-            );
+            if dense_rk4 {
+                rk4_dense_pair(
+                    &mut self.k2,
+                    &mut self.k3,
+                    h,
+                    &self.x,
+                    &self.f_right,
+                    &self.k4,
+                );
+            } else {
+                combine6_pair(
+                    &mut self.k2,
+                    &mut self.k3,
+                    w13,
+                    w23,
+                    h,
+                    &self.x_prev,
+                    &self.f_prev,
+                    &self.x,
+                    &self.f_right,
+                    &self.x_new,
+                    &self.f_new,
+                );
+            }
             if let Some(s0) = self.whole_slice {
                 // The channels are x[s0..]: their samples are the state's.
                 let r = s0..s0 + self.layout.total_dim;
@@ -1621,6 +1668,21 @@ fn rk4_combine(out: &mut [f64], x: &[f64], h6: f64, k: [&[f64]; 4]) {
     let (x, [k1, k2, k3, k4]) = (&x[..n], k.map(|s| &s[..n]));
     for i in 0..n {
         out[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    }
+}
+
+/// RK4's continuous extension (HNW I, §II.6, order 3) at θ = 1/3 and 2/3, written over the
+/// stages: `k2 ← x + h Σ b_i(1/3) k_i`, `k3 ← x + h Σ b_i(2/3) k_i` with `b_1(θ) = θ − 3θ²/2 +
+/// 2θ³/3`, `b_2 = b_3 = θ² − 2θ³/3`, `b_4 = −θ²/2 + 2θ³/3`: (31, 14, 14, −5)/162 and
+/// (32, 40, 40, −4)/162.
+fn rk4_dense_pair(k2: &mut [f64], k3: &mut [f64], h: f64, x: &[f64], k1: &[f64], k4: &[f64]) {
+    let n = k2.len();
+    let (k3, x, k1, k4) = (&mut k3[..n], &x[..n], &k1[..n], &k4[..n]);
+    let c = h / 162.0;
+    for i in 0..n {
+        let (a, b) = (k2[i], k3[i]);
+        k2[i] = x[i] + c * (31.0 * k1[i] + 14.0 * (a + b) - 5.0 * k4[i]);
+        k3[i] = x[i] + c * (32.0 * k1[i] + 40.0 * (a + b) - 4.0 * k4[i]);
     }
 }
 

@@ -172,6 +172,8 @@ pub(crate) struct ReaderState {
     pub(crate) at: usize,
     /// How its delay is evaluated.
     pub(crate) delay: DelayTerm,
+    /// Its packet link's index among the history's latches, if it has one.
+    pub(crate) latch: Option<usize>,
 }
 
 impl ReaderState {
@@ -290,6 +292,10 @@ impl Gather {
         for (r, ((st, delay), slot)) in per_reader.enumerate() {
             let (d, rate) = st.delay_and_rate(t, &self.sines, specs, r);
             delay.set((d, rate));
+            // A link reader with a packet in use reads it (`fill_links`), not the channel.
+            if st.latch.is_some_and(|k| store.latches[k].latched.get()) {
+                continue;
+            }
             any_out |= self.fill_one(st, t - d, side, store, slot);
         }
         if !store.latches.is_empty() {

@@ -340,3 +340,112 @@ fn between_packet_events_rk4_keeps_fourth_order() {
         assert!(order >= 3.7, "order {order:.2} between events: {errs:?}");
     }
 }
+
+/// `y = sin(W t)` (`y' = W cos(W t)`) sent as an output channel (not a state slice) over a
+/// packet link and read
+/// continuously through an off-grid delay `D` as well: `z' = −z + u(t)` with `u` the packet
+/// in use, `w' = y(t − D)`. State `[y, z, w]`.
+const W: f64 = 8.0;
+
+struct FilteredEcho {
+    y: ChannelId,
+    z: ChannelId,
+    r_link: ReaderId,
+    r_echo: ReaderId,
+}
+
+impl System for FilteredEcho {
+    fn state_dim(&self) -> usize {
+        3
+    }
+    fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dxdt: &mut [f64]) {
+        dxdt[0] = W * (W * t).cos();
+        dxdt[1] = -x[1] + d.read(self.r_link);
+        dxdt[2] = d.read(self.r_echo);
+    }
+    fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+        out.set(self.y, &[x[0]]);
+        out.set(self.z, &[x[1]]);
+    }
+}
+
+#[test]
+fn channels_sampled_inside_steps_that_end_on_arrivals_keep_fourth_order() {
+    // The steps ending on an arrival use RK4's dense output for the channel samples inside
+    // them (no f(t_b−)): a continuous reader of y through an off-grid delay reads those
+    // samples, and w = ∫ y(σ − D) dσ = (1 − cos W(t − D)) / W still converges at fourth order, as
+    // z does. (A reader of z itself would meet z's kinks at a_k + D, not landed: second
+    // order, the limit the docs name.)
+    let rows =
+        "0,0.00,0.1037\n1,0.04,0.1411\n2,0.08,\n3,0.12,0.2333\n4,0.16,0.2719\n5,0.20,0.3188\n";
+    let packets: [(f64, f64); 5] = [
+        (0.0, 0.1037),
+        (0.04, 0.1411),
+        (0.12, 0.2333),
+        (0.16, 0.2719),
+        (0.20, 0.3188),
+    ];
+    let (t_end, echo): (f64, f64) = (0.5, 0.0737);
+    // Exact: on each piece [a, b) z = u + (z(a) − u) e^{−(t − a)}.
+    let (mut z, mut prev, mut u) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for &(s, a) in &packets {
+        z = (-(a - prev)).exp() * z + u * (1.0 - (-(a - prev)).exp());
+        prev = a;
+        u = (W * s).sin();
+    }
+    let z_end = (-(t_end - prev)).exp() * z + u * (1.0 - (-(t_end - prev)).exp());
+    let w_end = (1.0 - (W * (t_end - echo)).cos()) / W;
+    let mut errs = Vec::new();
+    for dt in [0.005, 0.0025, 0.00125] {
+        let mut layout = Layout::new();
+        let y = layout
+            .add_channel("y", 1, ChannelKind::State, History::Zero)
+            .unwrap();
+        let z = layout
+            .add_channel("z", 1, ChannelKind::State, History::Zero)
+            .unwrap();
+        let r_link = layout.add_reader(y, Delay::constant(0.1).unwrap()).unwrap();
+        let r_echo = layout
+            .add_reader(y, Delay::constant(echo).unwrap())
+            .unwrap();
+        let config = trace_spec(rows, Hold::Last, 0.0)
+            .validate("link", dt)
+            .unwrap()
+            .unwrap();
+        let link = ReaderLink {
+            config,
+            seed: 0,
+            path: "link".into(),
+            zero_on_expiry: vec![true],
+        };
+        layout.set_reader_link(r_link, link).unwrap();
+        let mut sys = FilteredEcho {
+            y,
+            z,
+            r_link,
+            r_echo,
+        };
+        let mut integ = Integrator::new(
+            layout,
+            Params {
+                dt_secs: dt,
+                ..Params::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            integ.run(&mut sys, &[0.0, 0.0, 0.0], t_end).unwrap(),
+            Status::Finished
+        );
+        let x = integ.state();
+        errs.push(((x[1] - z_end).abs(), (x[2] - w_end).abs()));
+    }
+    eprintln!("errors (z, w) at dt = 0.005, 0.0025, 0.00125: {errs:?}");
+    for w in errs.windows(2) {
+        let (oz, ow) = ((w[0].0 / w[1].0).log2(), (w[0].1 / w[1].1).log2());
+        assert!(
+            oz >= 3.7 && ow >= 3.7,
+            "orders z {oz:.2}, w {ow:.2}: {errs:?}"
+        );
+    }
+}

@@ -213,7 +213,51 @@ struct Model {
     next_k: u64,
     /// Packets generated and not yet counted: `(send time, fate)`, in send order.
     pending: VecDeque<(f64, Fate)>,
-    in_flight: BinaryHeap<Reverse<ByArrival>>,
+    in_flight: InFlight,
+}
+
+/// The packets on the link, taken out by `(arrival, seq)`.
+#[derive(Debug)]
+enum InFlight {
+    /// Without jitter the packets arrive in the order they were sent (their departures never
+    /// decrease and `a − T(a) = d` is increasing in `d` for `|Ṫ| < 1`): a queue.
+    Fifo(VecDeque<Packet>),
+    /// With jitter they may overtake each other: a heap.
+    Heap(BinaryHeap<Reverse<ByArrival>>),
+}
+
+impl InFlight {
+    fn push(&mut self, p: Packet) {
+        match self {
+            Self::Fifo(q) => {
+                debug_assert!(q.back().is_none_or(|b| ByArrival(*b) <= ByArrival(p)));
+                q.push_back(p);
+            }
+            Self::Heap(h) => h.push(Reverse(ByArrival(p))),
+        }
+    }
+    fn peek(&self) -> Option<Packet> {
+        match self {
+            Self::Fifo(q) => q.front().copied(),
+            Self::Heap(h) => h.peek().map(|r| r.0.0),
+        }
+    }
+    fn pop(&mut self) {
+        match self {
+            Self::Fifo(q) => {
+                q.pop_front();
+            }
+            Self::Heap(h) => {
+                h.pop();
+            }
+        }
+    }
+    fn capacity(&self) -> usize {
+        match self {
+            Self::Fifo(q) => q.capacity(),
+            Self::Heap(h) => h.capacity(),
+        }
+    }
 }
 
 impl Model {
@@ -230,11 +274,17 @@ impl Model {
                 return;
             }
             self.next_k += 1;
-            let (u_loss, u_switch, u_jitter) = (
-                self.rng.next_f64(),
-                self.rng.next_f64(),
-                self.rng.next_f64(),
-            );
+            // A link without loss or jitter draws nothing (its packets are the same).
+            let random = !(matches!(self.loss, Loss::None) && matches!(self.jitter, Jitter::None));
+            let (u_loss, u_switch, u_jitter) = if random {
+                (
+                    self.rng.next_f64(),
+                    self.rng.next_f64(),
+                    self.rng.next_f64(),
+                )
+            } else {
+                (1.0, 1.0, 0.0)
+            };
             let lost = match self.loss {
                 Loss::None => false,
                 Loss::Bernoulli { p } => u_loss < p,
@@ -291,11 +341,11 @@ impl Model {
             }
             let arrival = self.delay.arrival_secs(departure) + jitter;
             self.pending.push_back((s, Fate::InFlight));
-            self.in_flight.push(Reverse(ByArrival(Packet {
+            self.in_flight.push(Packet {
                 seq: k,
                 send_secs: s,
                 arrival_secs: arrival,
-            })));
+            });
         }
     }
 }
@@ -487,7 +537,11 @@ impl Link {
             bad,
             next_k: 0,
             pending: VecDeque::with_capacity(16),
-            in_flight: BinaryHeap::with_capacity(capacity),
+            in_flight: if matches!(config.jitter, Jitter::None) {
+                InFlight::Fifo(VecDeque::with_capacity(capacity))
+            } else {
+                InFlight::Heap(BinaryHeap::with_capacity(capacity))
+            },
         }));
         Ok(link)
     }
@@ -532,7 +586,7 @@ impl Link {
     /// The next packet to arrive, if known.
     fn peek_arrival(&self) -> Option<Packet> {
         match &self.source {
-            Source::Model(m) => m.in_flight.peek().map(|r| r.0.0),
+            Source::Model(m) => m.in_flight.peek(),
             Source::Replay(r) => r.arrivals.get(r.next_arrival).copied(),
         }
     }
