@@ -824,7 +824,9 @@ impl Stepper for SetpointRun<'_> {
     /// `storage.dissipated_control`, `storage.dissipated_natural`, `storage.external_work`,
     /// `storage.balance` (`S(t) − S(0) + D_c + D_n − W_e − W_r`, (5.8)); with a moving
     /// reference also `q_d` (the reference at the samples, rad) and `storage.reference_work`
-    /// (`W_r`, the work the moving reference does on the storage's spring).
+    /// (`W_r`, the work the moving reference does on the storage's spring); with a packet link
+    /// on either channel also `storage.channel_forward` and `storage.channel_backward` (the two
+    /// terms of `storage.channel`; over a link the energy sent minus the energy delivered).
     ///
     /// Metrics: `final_error` (`|q − q_d(t)|`, Euclidean, at the last sample), `peak_error`,
     /// `error_after_half` (peak over `t ≥ t_end / 2`), `storage_max_increase` (largest rise of
@@ -855,7 +857,8 @@ impl Stepper for SetpointRun<'_> {
             "breaking_points": r.breaking_points,
         });
         let mut info = info;
-        if !r.links.is_empty() {
+        let linked = !r.links.is_empty();
+        if linked {
             let counts: Vec<_> = r.links.iter().map(|(k, c)| (*k, *c)).collect();
             link_metrics(&counts, &mut metrics, &mut info);
         }
@@ -897,6 +900,10 @@ impl Stepper for SetpointRun<'_> {
             Signal::new("storage.external_work", None, joule, 0, st.external_work),
             Signal::new("storage.balance", None, joule, 0, balance),
         ];
+        if linked {
+            signals.push(Signal::new("storage.channel_forward", None, joule, 0, st.channel_forward));
+            signals.push(Signal::new("storage.channel_backward", None, joule, 0, st.channel_backward));
+        }
         if moving {
             signals.push(Signal::new("q_d", None, "rad", n, q_d_samples));
             signals.push(Signal::new(

@@ -40,6 +40,11 @@ pub struct StorageTrace {
     /// Energy held by the channels, `½ ∫_{t−T1(t)}^t |v1|² + ½ ∫_{t−T2(t)}^t |z2|²` (zero for
     /// direct transmission).
     pub channel: Vec<f64>,
+    /// The forward channel's part of `channel`, `E1` (robot → controller; over a packet link
+    /// the energy sent minus the energy delivered, `system.rs`).
+    pub channel_forward: Vec<f64>,
+    /// The backward channel's part of `channel`, `E2` (controller → robot).
+    pub channel_backward: Vec<f64>,
     /// The theorem's storage functional (see the type docs).
     pub total: Vec<f64>,
     /// `∫_0^t Σ K1_i u_ci²`, the dissipation of (5.8).
@@ -392,6 +397,8 @@ impl WaveRun<'_> {
             st.total.push(m[o + 3]);
             let s = &x[3 * n..];
             debug_assert!((s[ST_E1] + s[ST_E2] - m[o + 2]).abs() <= 1e-9 * (1.0 + m[o + 2].abs()));
+            st.channel_forward.push(s[ST_E1]);
+            st.channel_backward.push(s[ST_E2]);
             st.dissipated_control.push(s[ST_DC]);
             st.dissipated_natural.push(s[ST_DN]);
             st.external_work.push(s[ST_WE]);

@@ -7,7 +7,13 @@
 //! - `E1 = ½ ∫_{t−T1(t)}^t |v1|²`, `E2 = ½ ∫_{t−T2(t)}^t |z2|²`: the energy held by the two
 //!   channels (the integrals of (5.6)/(5.7) and (5.26)), integrated exactly as
 //!   `Ė1 = ½|v1(t)|² − ½|v1(t − T1)|² (1 − Ṫ1(t))` (Leibniz rule, as in the proof of
-//!   Theorem 5.2); `E1(0) = E2(0) = 0` because nothing was sent before `t = 0`;
+//!   Theorem 5.2); `E1(0) = E2(0) = 0` because nothing was sent before `t = 0`. Over a packet
+//!   link (issue 19) the receiver's output is the packet in use `u_r`, whose power `½|u_r|²`
+//!   is what the channel delivers, so `Ė1 = ½|v1(t)|² − ½|u_r(t)|²` (no `1 − Ṫ`: that factor
+//!   maps the continuous line's window onto the sender's clock, and a packet channel has no
+//!   such window): `E` is the energy sent minus the energy delivered, negative exactly when
+//!   the channel has given out more than it took in (for constant delays the two definitions
+//!   agree: `Ṫ = 0`);
 //! - `D_c = ∫ Σ K1_i u_ci²` (the dissipation of (5.8)), `D_n = ∫ Σ B_n,i q̇_i²` ((5.37)),
 //!   `W_e = ∫ τ_eᵀ q̇` (the supply of (5.8));
 //! - `W_r = −∫ Σ K2_i (s_i − q_d,i(t)) q̇_d,i(t)`, with `s = x_c` (`q` for position feedback)
@@ -201,6 +207,9 @@ pub(crate) struct WaveSystem<J: Joints> {
     moving: Option<Reference>,
     tau_e: Option<ExternalTorque>,
     pub(crate) ids: Ids,
+    /// Whether the up / down reader carries a packet link (its channel energy is then sent
+    /// minus delivered, module docs).
+    linked: [bool; 2],
     w: Signals<J>,
     /// The sampled controller (`None`: the continuous one).
     pub(crate) sampled: Option<Box<Sampler>>,
@@ -314,6 +323,7 @@ impl<J: Joints> WaveSystem<J> {
                 r_up,
                 r_down,
             },
+            linked: [s.link_forward.is_some(), s.link_backward.is_some()],
             w: Signals {
                 r_up: J::pair_zeros(n),
                 r_down: z(),
@@ -466,8 +476,17 @@ impl<J: Joints> WaveSystem<J> {
         dx[2 * n..3 * n].copy_from_slice(w.u_c); // ẋ_c = u_c (5.2); sampled: u_c,k held
         let s = &mut dx[3 * n..];
         if self.waves {
-            let r1 = 1.0 - d.delay_rate(self.ids.r_up);
-            let r2 = 1.0 - d.delay_rate(self.ids.r_down);
+            // Over a packet link the delivered power is the packet's, unweighted (module docs).
+            let r1 = if self.linked[0] {
+                1.0
+            } else {
+                1.0 - d.delay_rate(self.ids.r_up)
+            };
+            let r2 = if self.linked[1] {
+                1.0
+            } else {
+                1.0 - d.delay_rate(self.ids.r_down)
+            };
             let sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
             // d/dt ½∫_{t−T(t)}^t |w|² = ½|w(t)|² − ½|w(t − T)|² (1 − Ṫ) (proof of Thm 5.2).
             s[ST_E1] = 0.5 * (sq(w.v1) - sq(&w.r_up[..n]) * r1);

@@ -14,14 +14,15 @@ running a preset or a map) makes :func:`reproduce` report ``crashed`` and the co
 
 ``only``: a shell pattern (or several, comma-separated) matched against preset names and the map
 names (``map.thm_5_3``, ``map.cor_5_1``, ``map.thm_4_2``, ``map.eq_3_21``, and the beyond
-section's ``map.beyond_tracking``, ``map.beyond_teleop_tv``, and the sampled controllers'
-``map.sampled_ch5``), e.g. ``"ch5.*"``,
+section's ``map.beyond_tracking``, ``map.beyond_teleop_tv``, the sampled controllers'
+``map.sampled_ch5``, and Chapter 5 over packet links' ``map.lossy_ch5``, ``map.packets_ch5``), e.g. ``"ch5.*"``,
 ``"ch5.direct*,map.thm_5_3"``, ``"map.*"``. ``"beyond.*,map.beyond_*"`` runs exactly the section
 "beyond the dissertation: measured, no theorem claimed" (:mod:`~netrobots.reproduce.beyond`: the
 future work of Chapter 6 as presets and maps); ``"map.sampled_*"`` the sampled-data controllers'
-maps (:mod:`~netrobots.reproduce.sampled`). Without ``only`` every preset (the ``beyond.*``
-ones included) and the four maps of the dissertation run; the beyond and sampled maps only when
-named.
+maps (:mod:`~netrobots.reproduce.sampled`); ``"map.lossy_ch5,map.packets_ch5"`` Chapter 5's maps over
+packet links (:mod:`~netrobots.reproduce.lossy`). Without ``only`` every preset (the ``beyond.*``
+ones included) and the four maps of the dissertation run; the beyond, sampled and packet-link maps
+only when named.
 
 The package, one concern per module:
 
@@ -29,6 +30,9 @@ The package, one concern per module:
 - :mod:`~netrobots.reproduce.maps` — the stability maps (sweeps and bounds);
 - :mod:`~netrobots.reproduce.beyond` — the section beyond the dissertation (its claims and maps);
 - :mod:`~netrobots.reproduce.packets` — the claims of the presets over packet links (issue 19);
+- :mod:`~netrobots.reproduce.lossy` — Chapter 5 over lossy packet links: the ``*_lossy`` presets'
+  claims (the channel's energy audit under each hold), the ``map.lossy_ch5`` and
+  ``map.packets_ch5`` maps;
 - :mod:`~netrobots.reproduce.sampled` — the sampled-data controllers (the ``*_1khz`` presets'
   claims, the ``map.sampled_*`` maps);
 - :mod:`~netrobots.reproduce.pool` — the job list, the process pool, failures captured as rows;
@@ -49,7 +53,7 @@ from pathlib import Path
 from typing import Any
 
 from netrobots.errors import InvalidInput
-from netrobots.reproduce import beyond, packets, pool, report, sampled
+from netrobots.reproduce import beyond, lossy, packets, pool, report, sampled
 from netrobots.reproduce.claims import CLAIMS, Claim, Context
 from netrobots.reproduce.maps import MAPS, MapSpec
 
@@ -57,6 +61,7 @@ from netrobots.reproduce.maps import MAPS, MapSpec
 CLAIMS.update(beyond.CLAIMS)
 CLAIMS.update(packets.CLAIMS)
 CLAIMS.update(sampled.CLAIMS)
+CLAIMS.update(lossy.CLAIMS)
 
 __all__ = ["CLAIMS", "MAPS", "Claim", "MapSpec", "reproduce"]
 
@@ -68,7 +73,7 @@ def _select(only: str | Sequence[str] | None) -> tuple[list[str], list[str]]:
     presets, names = list(netrobots.list_presets()), list(MAPS)
     if only is None:
         return presets, names
-    names += list(beyond.MAPS) + list(sampled.MAPS)  # these maps run when a pattern names them
+    names += list(beyond.MAPS) + list(sampled.MAPS) + list(lossy.MAPS)  # these run when a pattern names them
     patterns = [p.strip() for p in (only.split(",") if isinstance(only, str) else only) if p.strip()]
     if not patterns:
         raise InvalidInput(f"only: {only!r}: expected a pattern such as 'ch5.*' or 'map.*'")

@@ -168,11 +168,15 @@ MAPS: dict[str, MapSpec] = {
 
 def spec(key: str) -> MapSpec:
     """The map named ``key``: one of :data:`MAPS`, of the beyond section's
-    (:data:`netrobots.reproduce.beyond.MAPS`) or of the sampled controllers'
-    (:data:`netrobots.reproduce.sampled.MAPS`)."""
-    from netrobots.reproduce import beyond, sampled
+    (:data:`netrobots.reproduce.beyond.MAPS`), of the sampled controllers'
+    (:data:`netrobots.reproduce.sampled.MAPS`) or of Chapter 5 over packet links
+    (:data:`netrobots.reproduce.lossy.MAPS`)."""
+    from netrobots.reproduce import beyond, lossy, sampled
 
-    return MAPS[key] if key in MAPS else beyond.MAPS[key] if key in beyond.MAPS else sampled.MAPS[key]
+    for maps in (MAPS, beyond.MAPS, sampled.MAPS):
+        if key in maps:
+            return maps[key]
+    return lossy.MAPS[key]
 
 
 def _panels(spec: MapSpec, table: Any, png: Path) -> Any:
