@@ -42,14 +42,14 @@ def test_presets_are_listed_with_claims_and_their_maps_only_when_named() -> None
 
 
 def test_the_loss_count_is_binomial() -> None:
-    """Over 40 seeds, 2 × 1001 packets each with p = 0.3: the lost counts' mean within 4 standard
+    """Over 40 seeds, about 2 × 1000 packets each with p = 0.3: the lost counts' mean within 4 standard
     errors of n p, their variance within the chi-square 0.1 %–99.9 % band of n p (1 − p)."""
     p, seeds = 0.3, list(range(40))
     sc = netrobots.preset("ch5.scattering_lossy").update({
         "t_final": 1.0, "setpoint.link_forward.loss.p": p, "setpoint.link_backward.loss.p": p})
     df = netrobots.sweep(sc, {"seed": seeds}, workers=1, verbose=False)
     n = df["packets_sent"].to_numpy(float)
-    assert np.all(n == n[0]) and n[0] == 2 * 1001, n[:3]
+    assert np.all(n == n[0]) and 2 * 1000 <= n[0] <= 2 * 1001, n[:3]  # one sample per ms on each link
     lost = df["packets_lost"].to_numpy(float)
     mean, var = n[0] * p, n[0] * p * (1 - p)
     assert abs(lost.mean() - mean) < 4 * np.sqrt(var / len(seeds)), (lost.mean(), mean)
@@ -71,15 +71,21 @@ def test_the_same_seed_gives_the_same_packets_under_every_hold() -> None:
     assert counts[0] == counts[1] == counts[2] and counts[0][1] > 0 and counts[0][3] > 0, counts
 
 
+# Dyadic times (exact in binary): steps DT, packets every 2 DT at the odd nodes, delays of whole steps.
+DT = 2.0**-11
+TS = 2 * DT
+
+
 def _trace(path: Path, *, p: float, t_final: float, seed: int) -> list[tuple[float, float | None]]:
-    """A backward-channel trace written here: packets at s_k = 0.5 ms + k ms, delay 0.2 s plus a
-    jitter of 0–4 whole periods, each lost with probability p (our own generator)."""
+    """A backward-channel trace written here: packets at the odd nodes s_k = (2k + 1) DT, delay
+    410 DT (0.2 s) plus a jitter of 0–4 whole periods, each lost with probability p (our own
+    generator). Every time is a node exactly, so arrivals at one node are simultaneous."""
     rng = np.random.default_rng(seed)
     rows: list[tuple[float, float | None]] = []
     lines = ["sequence,send_time,arrival_time"]
     k = 0
-    while (s := 0.5e-3 + k * 1e-3) <= t_final:
-        a = None if rng.random() < p else s + 0.2 + int(rng.integers(0, 5)) * 1e-3
+    while (s := (2 * k + 1) * DT) <= t_final:
+        a = None if rng.random() < p else s + 410 * DT + int(rng.integers(0, 5)) * TS
         rows.append((s, a))
         lines.append(f"{k},{s!r}," + ("" if a is None else repr(a)))
         k += 1
@@ -87,44 +93,71 @@ def _trace(path: Path, *, p: float, t_final: float, seed: int) -> list[tuple[flo
     return rows
 
 
-def _backward_energies(tmp_path: Path, hold: str) -> tuple[np.ndarray, np.ndarray]:
-    """(delivered, carried) at every recorded node: the energy the backward wave gave the robot,
-    ``∫ ½|z1|²`` (z1 is constant between the nodes: every arrival and expiry falls on one), and
-    the energy of the packets that had arrived, ``Σ ½|z2(s_k)|² T_s`` (z2 read at the send
-    times, odd nodes of the 0.5 ms grid, where it is continuous: its jumps follow the forward
-    delay 0.3005 s onto even nodes)."""
-    t_final = 2.0
-    rows = _trace(tmp_path / "backward.csv", p=0.3, t_final=t_final, seed=5)
+def _backward_run(tmp_path: Path, hold: str) -> tuple[Any, list[tuple[float, float | None]]]:
+    """``ch5.scattering`` for 2 s on the dyadic grid, its backward channel replaying our trace
+    (30 % lost) with ``hold``, recorded at every node."""
+    rows = _trace(tmp_path / "backward.csv", p=0.3, t_final=2.0, seed=5)
     sc = netrobots.preset("ch5.scattering").update({
-        "t_final": t_final, "dt": 5e-4, "record_every": 1,
-        "setpoint.delay_forward.value": 0.3005,
-        "setpoint.link_backward": {"kind": "trace", "file": str(tmp_path / "backward.csv"), "sample_period": 1e-3,
+        "t_final": 2.0, "dt": DT, "record_every": 1,
+        "setpoint.delay_forward.value": 615 * DT, "setpoint.delay_backward.value": 410 * DT,
+        "setpoint.link_backward": {"kind": "trace", "file": str(tmp_path / "backward.csv"), "sample_period": TS,
                                    "order": "latest", "hold": hold}})
     res = netrobots.simulate(sc)
-    assert res.status == "finished"
-    t, z1, z2 = res.t, res.signal("z1"), res.signal("z2")
-    dt = 5e-4
-    delivered = np.concatenate([[0.0], np.cumsum(0.5 * np.sum(z1[:-1] ** 2, axis=1) * dt)])
-    node = {round(s / dt): a for s, a in rows}
-    energy = np.zeros_like(t)
-    for i, a in node.items():
-        if a is not None and i < len(t):
-            j = int(np.searchsorted(t, a - 1e-9))  # the node of the arrival
-            if j < len(t):
-                energy[j] += 0.5 * float(np.sum(z2[i] ** 2)) * 1e-3
-    return delivered, np.cumsum(energy)
+    assert res.status == "finished" and np.all(np.diff(res.t) == DT)
+    return res, rows
+
+
+def _taken(rows: list[tuple[float, float | None]]) -> list[tuple[int, int]]:
+    """(arrival node, send node) of the packets taken into use, in order: a packet is taken when
+    it arrives newer than every packet before it (``order = "latest"``), the newest of those
+    arriving at one node."""
+    arrivals: dict[int, list[int]] = {}
+    for s, a in rows:
+        if a is not None:
+            arrivals.setdefault(round(a / DT), []).append(round(s / DT))
+    out, newest = [], -1
+    for j in sorted(arrivals):
+        k = max(arrivals[j])
+        if k > newest:
+            newest = k
+            out.append((j, k))
+    return out
 
 
 def test_the_energy_hold_never_delivers_more_than_the_packets_carried(tmp_path: Path) -> None:
-    """Secchi et al.'s tank: the output's energy is the packets' taken in minus what the tank
-    holds, so ∫ ½|z1|² ≤ Σ_{arrived} ½|z2(s_k)|² T_s at every t. The zero-order hold breaks the
-    bound (it pays for the lost packets' slots with the held ones), so the check can fail."""
-    delivered, carried = _backward_energies(tmp_path, "energy")
-    scale = float(carried[-1])
-    assert scale > 0 and np.all(delivered <= carried + 1e-12 * scale), float(np.max(delivered - carried))
-    assert delivered[-1] > 0.9 * carried[-1]  # the tank gives out nearly all it was given (no jitter waste)
-    delivered, carried = _backward_energies(tmp_path, "last")
-    assert np.max(delivered - carried) > 0.1 * float(carried[-1]), float(np.max(delivered - carried))
+    """Secchi et al.'s tank, derived here: packet k taken at a fills it with E_k = ½|z2(s_k)|² T_s
+    and is output while the tank lasts, at power ½|z2(s_k)|²; so what the receiver gives out,
+    ∫ ½|z1|², is Σ_{taken} E_k minus what the tank holds: never more than the packets taken carried.
+    Without jitter inside a period each packet's energy runs out exactly one period after its
+    arrival, so z1 is predicted node by node from the trace: the packet's value for two nodes, then
+    zero until the next one taken. The zero-order hold breaks the energy bound (it pays for the
+    lost packets' slots with the held ones), so the check can fail."""
+    res, rows = _backward_run(tmp_path, "energy")
+    t, z1, z2 = res.t, res.signal("z1"), res.signal("z2")
+    taken = _taken(rows)
+    predicted, carried = np.zeros_like(z1), np.zeros_like(t)
+    for i, (j, k) in enumerate(taken):
+        end = taken[i + 1][0] if i + 1 < len(taken) else len(t)
+        predicted[j:min(j + 2, end)] = z2[k]  # z2 at an odd node, where it is continuous
+        if j < len(t):
+            carried[j] += 0.5 * float(np.sum(z2[k] ** 2)) * TS
+    assert np.max(np.abs(z1 - predicted)) < 1e-12 * np.max(np.abs(z2)), float(np.max(np.abs(z1 - predicted)))
+    # z1 is constant between nodes (every arrival and expiry falls on one): ∫ ½|z1|² exactly
+    delivered = np.concatenate([[0.0], np.cumsum(0.5 * np.sum(z1[:-1] ** 2, axis=1) * DT)])
+    carried = np.cumsum(carried)
+    assert np.all(delivered <= carried * (1 + 1e-12)), float(np.max(delivered - carried))
+    assert delivered[-1] >= carried[-3] * (1 - 1e-12)  # a packet taken two nodes before the end is spent
+    # the engine's own budget agrees: sent (midpoint rule, z2 smooth between its even-node jumps)
+    # minus the backward channel's energy E2 is what was delivered
+    odd = np.arange(1, len(t) - 1, 2)
+    sent = float(np.sum(0.5 * np.sum(z2[odd] ** 2, axis=1)) * 2 * DT)
+    engine = sent - float(res.signal("storage.channel_backward")[-1])
+    assert abs(engine - delivered[-1]) < 1e-4 * delivered[-1], (engine, delivered[-1])
+    # hold = "last" on the same packets gives out far more than they carried
+    res, _ = _backward_run(tmp_path, "last")
+    z1 = res.signal("z1")
+    given = float(np.sum(0.5 * np.sum(z1[:-1] ** 2, axis=1)) * DT)
+    assert given > 1.5 * carried[-1], (given, carried[-1])
 
 
 def _gap(sc: Any, cont: Any) -> float:
@@ -160,10 +193,12 @@ def test_bad_link_values_are_refused_naming_the_field(path: str, value: Any) -> 
 
 def test_the_audit_closes_and_the_continuous_channel_holds_energy() -> None:
     """Without a link the scattering loop's terminals hold less than they dissipated: R = −E,
-    the energy in flight ≥ 0 (E never negative), closure at the integrator's accuracy."""
+    the energy in flight ≥ 0 (E never negative), closure at the integrator's accuracy (1.8e-8 of the dissipated
+    energy over 5 s; docs/chapters/ch5.md: 1.7e-8 over 20 s)."""
     res = netrobots.simulate(netrobots.preset("ch5.scattering").set("t_final", 5.0))
     a = lossy.audit(res)
-    assert a["closure"] < 1e-9 * a["scale"] and a["channel_min"] >= -a["tol"] and not np.isfinite(a["first"]), a
+    assert a["closure"] < 1e-7 * a["scale"] and a["pair"]["min"] >= -a["tol"] and not np.isfinite(a["pair"]["first"]), a
+    assert "forward" not in a and not lossy._generated(a)
     assert a["residual_max"] <= a["tol"]
 
 

@@ -901,8 +901,20 @@ impl Stepper for SetpointRun<'_> {
             Signal::new("storage.balance", None, joule, 0, balance),
         ];
         if linked {
-            signals.push(Signal::new("storage.channel_forward", None, joule, 0, st.channel_forward));
-            signals.push(Signal::new("storage.channel_backward", None, joule, 0, st.channel_backward));
+            signals.push(Signal::new(
+                "storage.channel_forward",
+                None,
+                joule,
+                0,
+                st.channel_forward,
+            ));
+            signals.push(Signal::new(
+                "storage.channel_backward",
+                None,
+                joule,
+                0,
+                st.channel_backward,
+            ));
         }
         if moving {
             signals.push(Signal::new("q_d", None, "rad", n, q_d_samples));

@@ -69,7 +69,8 @@ def _hold(hold: str) -> dict[str, Any]:
 
 def audit(res: Any) -> dict[str, Any]:
     """The channel audit of a Chapter 5 run over packet links (module docs), energies in the
-    robot's unit: per channel (``"forward"``, ``"backward"`` and their sum ``"pair"``) the least
+    robot's unit: per channel (``"forward"``, ``"backward"``: those with a link, and their sum
+    ``"pair"``) the least
     ``E(t)`` (``min``; < 0: that channel gave out more than it took in), where it is (``at``) and
     the first time ``E < −tol`` (``first``, NaN if never); ``tol`` (ten times the closure error
     ``max |R + E|`` for the scattering loops, 1e-9 of ``scale`` otherwise); ``residual_max`` (the
@@ -87,8 +88,10 @@ def audit(res: Any) -> dict[str, Any]:
     else:
         closure, tol, r_max = float("nan"), 1e-9 * scale, float("nan")
     out: dict[str, Any] = {"tol": tol, "residual_max": r_max, "closure": closure, "scale": scale}
-    for key, e in (("forward", res.signal("storage.channel_forward")),
-                   ("backward", res.signal("storage.channel_backward")), ("pair", pair)):
+    names = set(res.signal_names())  # the per-channel terms exist when a channel has a link
+    channels = [(k, res.signal(f"storage.channel_{k}")) for k in ("forward", "backward")
+                if f"storage.channel_{k}" in names]
+    for key, e in [*channels, ("pair", pair)]:
         below = np.flatnonzero(e < -tol)
         out[key] = {"min": float(np.min(e)), "at": float(t[np.argmin(e)]),
                     "first": float(t[below[0]]) if below.size else float("nan")}
@@ -97,7 +100,7 @@ def audit(res: Any) -> dict[str, Any]:
 
 def _generated(a: dict[str, Any]) -> bool:
     """Whether some channel (or the pair) gave out more than it took in, beyond rounding."""
-    return any(np.isfinite(a[k]["first"]) for k in ("forward", "backward", "pair"))
+    return any(np.isfinite(a[k]["first"]) for k in ("forward", "backward", "pair") if k in a)
 
 
 def _same_packets(runs: Mapping[str, Any]) -> tuple[str, bool]:
@@ -114,6 +117,8 @@ def _channel_text(hold: str, a: dict[str, Any], unit: str) -> str:
     """The audit of one run in words."""
     parts = []
     for k in ("forward", "backward", "pair"):
+        if k not in a:
+            continue
         c = a[k]
         when = (f"below −{a['tol']:.0e} from t = {c['first']:.2f} s, min {c['min']:+.3g} {unit} at {c['at']:.2f} s"
                 if np.isfinite(c["first"]) else f"min {c['min']:+.2g} {unit}")
