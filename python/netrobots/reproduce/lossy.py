@@ -33,8 +33,8 @@ packets (the counts are compared).
 
 - ``map.lossy_ch5``: loss rate × delay (the delays (5.40) scaled, ``T_M`` their largest sum) on
   ``ch5.position_feedback_lossy``, coloured by outcome and by the late error, with Corollary 5.1's
-  ``T_M < (K1 + B_n)/max K2`` of the continuous loop overlaid (a vertical line: loss is outside
-  it). Position feedback rather than scattering, because Theorem 5.1 holds for every constant
+  ``T_M < (K1 + B_n)/max K2`` of the continuous loop overlaid (a horizontal line: blind to the
+  loss). Position feedback rather than scattering, because Theorem 5.1 holds for every constant
   delay: its region would be the whole map, and nothing could be read against it.
 - ``map.packets_ch5``: the links' sample period × K2 on ``ch5.position_feedback`` over lossless
   links (both channels sampled, held, the controller continuous; compare ``map.sampled_ch5``,
@@ -183,7 +183,7 @@ CLAIMS: dict[str, Claim] = {
 # ch5.position_feedback: K1 = b = 50, B_n = 40, K2 = (250, 330, 370): Corollary 5.1 needs T_M < 90/370
 _K1, _BN, _K2_PRESET = 50.0, 40.0, 370.0
 _LOSS = [0.0, 0.1, 0.2, 0.3]
-_TM = [0.1, 0.2, 0.3, 0.4, 0.5]
+_TM = [0.1, 0.2, 0.25, 0.3, 0.35, 0.4]
 _LOSSY_T = 12.0
 _LOSS_PATHS = ("setpoint.link_forward.loss.p", "setpoint.link_backward.loss.p")
 
@@ -209,13 +209,17 @@ def _lossy_table() -> Any:
 def _lossy_summary(df: Any) -> str:
     cats = st.classify(df).to_numpy()
     p, tm = df[_LOSS_PATHS[0]].to_numpy(float), df["T_M"].to_numpy(float)
+    late = df["late_error"].to_numpy(float)
     parts = []
     for v in sorted(set(p)):
         sel = p == v
         stable = sorted(float(t) for t, c in zip(tm[sel], cats[sel]) if c == "stable")
-        parts.append(f"p = {v:.0%}: stable up to T_M = {max(stable):.2g} s" if stable else f"p = {v:.0%}: none stable")
+        at = sel & np.isclose(tm, 0.3)
+        mid = f", late error {late[at][0]:.2e} rad at T_M = 0.3 s" if at.any() else ""
+        parts.append((f"p = {v:.0%}: stable up to T_M = {max(stable):.2g} s" if stable else f"p = {v:.0%}: none stable")
+                     + mid)
     return (f"the continuous loop's Corollary 5.1 (T_M < (K1 + B_n)/max K2 = {(_K1 + _BN) / _K2_PRESET:.3f} s) is a "
-            "vertical line; measured, per loss rate: " + ", ".join(parts))
+            "horizontal line, blind to the loss; measured per loss rate: " + "; ".join(parts))
 
 
 # --- map.packets_ch5: link sample period × K2 on ch5.position_feedback ------------------------------
