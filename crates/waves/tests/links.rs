@@ -78,3 +78,33 @@ fn a_lossy_link_is_counted_and_reproducible() {
     w["seed"] = json!(3);
     assert_ne!(q(&run(&w)), q(&a));
 }
+
+#[test]
+fn a_linked_channel_records_its_energy_terms() {
+    // Without a link there are no per-channel terms; with one they add up to storage.channel,
+    // and over a lossless 1 kHz link with jitter the pair is sent minus delivered: at t = 0
+    // nothing was sent (0); at 0.1 s, before z2 reaches the robot (T2(0) = 0.15 s under (5.40)),
+    // the backward channel holds all it was sent and the robot has sent nothing.
+    let plain = run(&doc(None, 1.0));
+    assert!(plain.signal("storage.channel_forward", None).is_none());
+    let link = json!({"sample_period": 1e-3, "jitter": {"kind": "uniform", "max": 0.002}});
+    let r = run(&doc(Some(link), 1.0));
+    let f = &r.signal("storage.channel_forward", None).unwrap().data;
+    let b = &r.signal("storage.channel_backward", None).unwrap().data;
+    let c = &r.signal("storage.channel", None).unwrap().data;
+    for i in 0..c.len() {
+        assert!(
+            (f[i] + b[i] - c[i]).abs() <= 1e-12 * (1.0 + c[i].abs()),
+            "{i}"
+        );
+    }
+    assert_eq!(c[0], 0.0);
+    let t = &r.t_secs;
+    let before = t.iter().position(|&s| s >= 0.1).unwrap();
+    assert!(
+        b[before] > 1.0 && f[before].abs() < 1e-12,
+        "{} {}",
+        b[before],
+        f[before]
+    );
+}
