@@ -69,6 +69,7 @@ use crate::{
 use netrobots_experiment::delay::required_channel_delay;
 use netrobots_experiment::error::Errors;
 use netrobots_experiment::law::{LawInfo, check_laws};
+use netrobots_experiment::link::{HoldWord, LinkTable, check_over, link_metrics, reader_link};
 use netrobots_experiment::model::{
     BuiltModel, build_concrete_model, energy_unit, pose_model, torque_unit,
 };
@@ -88,6 +89,9 @@ fn default_divergence_limit() -> f64 {
 }
 fn default_history() -> HistorySpec {
     HistorySpec::InitialState
+}
+fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 /// A Chapter-4 scenario (docs/scenario.md). Field names follow the file format exactly.
@@ -113,6 +117,10 @@ pub struct TeleopDoc {
     /// chapter). Default 1e6.
     #[serde(default = "default_divergence_limit")]
     pub divergence_limit: f64,
+    /// The seed of the packet links' losses and jitter (each link's derives from it and its
+    /// channel's name, `"master_to_slave"` / `"slave_to_master"`). Default 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub seed: u64,
     /// What each arm reads of the other for `t − T < 0` (the same field in every chapter):
     /// its `[X, Ẋ]` held at the `t = 0` values (`"initial_state"`, the default, and
     /// `"constant_state"`, the same here: the channels are functions of the state only) or
@@ -412,6 +420,13 @@ pub struct TeleopSpec {
     /// issue 17 part 3): then `base`, set-points, `K_J` and walls have 3 entries.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub task: Option<TaskKind>,
+    /// A packet link on the master → slave channel (issue 19, docs/scenario.md "Packet
+    /// links"). Default none: the continuous channel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_master_to_slave: Option<LinkTable>,
+    /// A packet link on the slave → master channel.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link_slave_to_master: Option<LinkTable>,
 }
 
 /// Whether a JSON-like scenario is a teleoperation (Chapter 4) one: it has a `teleop` table.
@@ -454,6 +469,36 @@ pub struct TeleopPlan {
     careless: Vec<String>,
     /// How each arm's law runs (`robots.<i>.controller`), master first.
     controllers: [ControllerMode; 2],
+}
+
+/// The packet link of the channel at `path` (`teleop.link_master_to_slave` or
+/// `teleop.link_slave_to_master`), checked once against `dt` and the channel's delay, every
+/// error naming the user's path. The channel carries `[X, Ẋ, W, P, Q]` (task dimension `nt`):
+/// `Ẋ` reads zero after an expiry (`hold = "zero"`), the rest is held (see
+/// [`crate::run`]); the energy-bounded hold of wave variables (Chapter 5) is refused.
+fn link(
+    path: &str,
+    table: &LinkTable,
+    delay: &Delay,
+    dt: f64,
+    seed: u64,
+    channel: &str,
+    nt: usize,
+) -> Result<Option<netrobots_dde::ReaderLink>, SimError> {
+    if table.hold == Some(HoldWord::Energy) {
+        return Err(SimError::invalid(
+            format!("{path}.hold"),
+            "\"energy\"",
+            "the energy-bounded hold reconstructs wave variables (Chapter 5); Chapter 4's \
+             channels carry X and Xdot: use \"last\" or \"zero\"",
+        ));
+    }
+    let mask = (0..2 * nt + 3).map(|k| (nt..2 * nt).contains(&k)).collect();
+    let l = reader_link(path, table, dt, seed, channel, mask)?;
+    if let Some(l) = &l {
+        check_over(l, delay)?;
+    }
+    Ok(l)
 }
 
 fn delay(path: &str, spec: &DelaySpec, dt: f64) -> Result<Delay, SimError> {
@@ -960,6 +1005,24 @@ fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<Built, SimError>
         &tp.delay_slave_to_master,
         dt,
     ));
+    let links = [
+        (
+            "teleop.link_master_to_slave",
+            &tp.link_master_to_slave,
+            &t1,
+            "master_to_slave",
+        ),
+        (
+            "teleop.link_slave_to_master",
+            &tp.link_slave_to_master,
+            &t2,
+            "slave_to_master",
+        ),
+    ]
+    .map(|(path, table, delay, channel)| match (table, delay, nt) {
+        (Some(t), Some(d), Some(nt)) => errors.keep(link(path, t, d, dt, doc.seed, channel, nt)),
+        _ => Some(None),
+    });
     let human = nt.and_then(|nt| errors.keep(human(&tp.human, nt, trace)));
     let environment = nt.and_then(|nt| errors.keep(environment(&tp.environment, nt)));
     let min_manipulability = errors.keep(non_negative(
@@ -992,6 +1055,7 @@ fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<Built, SimError>
         k_j.expect(checked),
     );
     let (t1, t2) = (t1.expect(checked), t2.expect(checked));
+    let [link_m2s, link_s2m] = links.map(|l| l.expect(checked));
     let (human, environment) = (human.expect(checked), environment.expect(checked));
     let (min_manipulability, warn_manipulability, max_abs_state) = (
         min_manipulability.expect(checked),
@@ -1014,6 +1078,8 @@ fn build(doc: &TeleopDoc, trace: &Option<ForceTrace>) -> Result<Built, SimError>
         min_manipulability,
         warn_manipulability,
         max_abs_state,
+        link_master_to_slave: link_m2s,
+        link_slave_to_master: link_s2m,
     };
     let mut norm = doc.clone();
     norm.robots = vec![nm, ns];
@@ -1255,12 +1321,16 @@ impl Stepper for TeleopRun<'_> {
                 ));
             }
         }
-        let metrics = metrics(plan, &r);
+        let mut metrics = metrics(plan, &r);
         let storage_name = plan.storage_name();
         // The run's own list starts with the validation's gain checks and reachability.
         let mut warnings = r.warnings.clone();
         warnings.extend(plan.careless.iter().cloned());
-        let info = serde_json::json!({ "gains": gains_json(&r.gains) });
+        let mut info = serde_json::json!({ "gains": gains_json(&r.gains) });
+        if !r.links.is_empty() {
+            let counts: Vec<_> = r.links.iter().map(|(k, c)| (*k, *c)).collect();
+            link_metrics(&counts, &mut metrics, &mut info);
+        }
         let stored = match storage_name {
             "thm_4_1" => r.storage.thm_4_1.clone(),
             "thm_4_2" => r.storage.thm_4_2.clone(),

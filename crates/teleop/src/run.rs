@@ -137,6 +137,9 @@ pub struct TeleopResult {
     pub gains: GainReport,
     /// Gain warnings and events of the run (singular stop, a protected point inside `r`).
     pub warnings: Vec<String>,
+    /// The packet counts of the channels with a link (`"master_to_slave"`,
+    /// `"slave_to_master"`), as of the end of what was recorded; empty without links.
+    pub links: Vec<(&'static str, netrobots_dde::links::Counters)>,
 }
 
 /// The gain checks of Theorems 4.2/4.3 and (4.29) for a scenario (`T̄ = max T1 + max T2`;
@@ -353,6 +356,8 @@ impl TeleopSim {
             min_manipulability,
             warn_manipulability,
             max_abs_state,
+            link_master_to_slave,
+            link_slave_to_master,
         } = scenario;
         if let Environment::Walls(ws) = &mut environment {
             for w in ws {
@@ -377,6 +382,22 @@ impl TeleopSim {
         let chs = layout.add_channel("slave", 2 * nt + 3, ChannelKind::State, past())?;
         let rd_m = layout.add_reader(chs, delay_slave_to_master)?;
         let rd_s = layout.add_reader(chm, delay_master_to_slave)?;
+        // Packet links (issue 19) on the channels [X, Ẋ, W, P, Q]: after an expiry
+        // (`hold = "zero"`) the velocity Ẋ, which enters (4.3)'s ė and (4.10)'s K_J ė, reads
+        // zero; the position X of (4.3) and the quadratures of the storage are held.
+        let mask: Vec<bool> = (0..2 * nt + 3).map(|k| (nt..2 * nt).contains(&k)).collect();
+        for (r, link) in [(rd_m, link_slave_to_master), (rd_s, link_master_to_slave)] {
+            if let Some(l) = link {
+                let zero_on_expiry = mask.clone();
+                layout.set_reader_link(
+                    r,
+                    netrobots_dde::ReaderLink {
+                        zero_on_expiry,
+                        ..l
+                    },
+                )?;
+            }
+        }
         let state_dim = x0.len();
         let dims = [(m.n, m.p), (s.n, s.p)];
         let (sampler, [held_m, held_s]) = Sampler::new(&mut layout, controllers, dims, state_dim)?;
@@ -446,6 +467,7 @@ impl TeleopSim {
             status: Status::Finished,
             warnings: gains.warnings.clone(),
             gains,
+            links: Vec::new(),
         };
         let mut sim = Self {
             sys,
@@ -492,9 +514,19 @@ impl TeleopSim {
     }
 
     /// What was recorded so far (the status field as set by [`TeleopSim::run`]: call that to
-    /// run to the end).
-    pub fn into_result(self) -> TeleopResult {
+    /// run to the end), with the links' packet counts.
+    pub fn into_result(mut self) -> TeleopResult {
+        self.res.links = self.link_counts();
         self.res
+    }
+
+    /// The packet counts of the channels with a link, master → slave first.
+    fn link_counts(&self) -> Vec<(&'static str, netrobots_dde::links::Counters)> {
+        let [rd_m, rd_s] = self.sys.rd;
+        [("master_to_slave", rd_s), ("slave_to_master", rd_m)]
+            .into_iter()
+            .filter_map(|(name, r)| Some((name, self.integ.link_counters(r)?)))
+            .collect()
     }
 
     /// Whether a status has been reached.
@@ -667,6 +699,7 @@ impl TeleopSim {
                 .push(format!("run stopped at t = {t_secs:.3} s: {reason}"));
         }
         self.res.status = st;
+        self.res.links = self.link_counts();
         Ok(self.res)
     }
 }

@@ -211,6 +211,13 @@ pub struct TeleopScenario {
     pub warn_manipulability: f64,
     /// The run stops as diverged when a state component exceeds this. Default use: `1e6`.
     pub max_abs_state: f64,
+    /// A packet link on the master → slave channel (`teleop.link_master_to_slave`, issue 19),
+    /// checked by the document's validation; `None`: the continuous channel. Its
+    /// `zero_on_expiry` is set by the run ([`crate::run`]: `Ẋ` zeroed, `X` and the storage's
+    /// quadratures held).
+    pub link_master_to_slave: Option<netrobots_dde::ReaderLink>,
+    /// A packet link on the slave → master channel (`teleop.link_slave_to_master`).
+    pub link_slave_to_master: Option<netrobots_dde::ReaderLink>,
 }
 
 pub(crate) fn check_spd(
