@@ -38,7 +38,8 @@ needs_rebuild = pytest.mark.skipif(not _moving_reference_built(),
 
 def test_only_selects_exactly_the_beyond_section() -> None:
     presets, maps = rp._select("beyond.*,map.beyond_*")
-    assert presets == BEYOND_PRESETS and maps == ["map.beyond_tracking", "map.beyond_teleop_tv", "map.beyond_leader"]
+    assert presets == BEYOND_PRESETS and maps == ["map.beyond_tracking", "map.beyond_teleop_tv",
+                                                       "map.beyond_teleop_packets", "map.beyond_leader"]
     assert set(presets) <= set(rp.CLAIMS) and all(beyond.is_beyond(n) for n in presets + maps)
     # a bare run: every preset, the dissertation's four maps
     assert rp._select(None)[1] == list(rp.MAPS) and not any(beyond.is_beyond(n) for n in rp.MAPS)
@@ -69,6 +70,23 @@ def test_a_small_teleop_tv_map_in_the_report(tmp_path: Path, monkeypatch: pytest
     md = (out / "report.md").read_text(encoding="utf-8")
     assert f"## {beyond.SECTION}" in md and "- measured: 4/4 runs finished" in md
     assert (out / "maps" / "map.beyond_teleop_tv.png").exists()
+
+
+def test_a_small_teleop_packets_map_in_the_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """map.beyond_teleop_packets shrunk to 2 × 2 runs of 10 s: T_s = 2 ms is inside Theorem 4.2's
+    region at T̄ = 0.7 + 4 T_s, T_s = 0.3 s (T̄ = 1.9 s > the 1.72 s where Λ = λ = 0.8) outside."""
+    monkeypatch.setattr(beyond, "_TS", [0.002, 0.3])
+    monkeypatch.setattr(beyond, "_LOSS", [0.0, 0.3])
+    monkeypatch.setattr(beyond, "_MAPP_T", 10.0)
+    out = tmp_path / "p"
+    summary = rp.reproduce(out=out, only="map.beyond_teleop_packets", verbose=False, workers=1)
+    (m,) = summary["maps"]
+    assert m["error"] is None and m["runs"] == 4 and m["inside"] == 2
+    table = np.genfromtxt(out / "maps" / "map.beyond_teleop_packets.csv", delimiter=",", names=True)
+    # each run's links sent one packet per period on each of the two channels
+    for ts, sent in zip(table["sample_period"], table["packets_sent"]):
+        assert sent == 2 * np.ceil(10.0 / ts - 1e-9)
+    assert (out / "maps" / "map.beyond_teleop_packets.png").exists()
 
 
 @needs_rebuild

@@ -32,6 +32,17 @@ claimed to cover the run.
 - ``map.beyond_teleop_tv``: the delays' amplitude × their rate (max dT/dt) on
   ``beyond.teleop_tv_delay``, coloured by the tracking error, the force-reflection error and
   max V/V(0), with Theorem 4.2's constant-delay condition at the mean delay overlaid.
+- ``map.beyond_teleop_packets``: the same teleoperation (``ch4.teleop_damping``: human damping, free
+  space, T1 = 0.3 s, T2 = 0.4 s) over packet links on both channels (issues 17 part 2 and 19), over
+  the link's sample period T_s × its Bernoulli loss p, with uniform jitter of up to one period,
+  the newest packet held. These axes, not the delays' amplitude × rate at one T_s: what a packet
+  link adds to a continuous delay is the age of the value in use — up to T_s + jitter beyond T
+  without loss, one more T_s per consecutive loss — so T_s and p set how far the channel is from
+  the one Theorem 4.2 covers, while the delays' variation is already mapped over the continuous
+  channel (``map.beyond_teleop_tv``) and a fixed fast link would redraw that map. Coloured like
+  it (tracking error at the end, force-reflection error, max V/V(0) of (4.22)), with Theorem 4.2's
+  constant-delay condition overlaid at T̄ = T1 + T2 + 2 (T_s + jitter), the largest ages without
+  loss (losses are not in it: no theorem covers them).
 
 The set-point parts read the signals ``q_d`` and ``storage.reference_work`` and the metric
 ``error_rms_after_half`` that ``crates/waves`` records for a moving reference. The grids are
@@ -376,6 +387,59 @@ def _teleop_table() -> Any:
     return _frame(rows, {"amplitude": "s", "max dT/dt": "", "tracking_error": "m", "force_reflection_error": "N"})
 
 
+# map.beyond_teleop_packets: both channels' sample period T_s (s) and Bernoulli loss p, uniform
+# jitter of up to one period, on ch4.teleop_damping
+_TS = [0.002, 0.01, 0.03, 0.1, 0.3]
+_LOSS = [0.0, 0.1, 0.3, 0.5]
+_MAPP_T = 30.0
+
+
+def _packet_link(ts: float, p: float) -> dict[str, Any]:
+    """A link table at sample period ``ts`` with Bernoulli loss ``p`` and jitter up to ``ts``."""
+    return {"sample_period": float(ts), "loss": {"kind": "bernoulli", "p": float(p)},
+            "jitter": {"kind": "uniform", "max": float(ts)}}
+
+
+def _teleop_packets_table() -> Any:
+    """``ch4.teleop_damping`` over (T_s, p) on both channels' links: one run per point."""
+    import netrobots
+
+    base = netrobots.preset("ch4.teleop_damping").update({"t_final": _MAPP_T, "record_every": 25})
+    rows = []
+    for ts in _TS:
+        for p in _LOSS:
+            link = _packet_link(ts, p)
+            res = netrobots.simulate(base.update({"teleop.link_master_to_slave": link,
+                                                  "teleop.link_slave_to_master": link}))
+            row = {"sample_period": float(ts), "loss": float(p)} | _row(res)
+            ok = res.status == "finished"
+            row["tracking_error"] = max(row.get("e1_final", np.nan), row.get("e2_final", np.nan))
+            row["force_reflection_error"] = _force_reflection_error(res, float(res.t[-1]) / 2.0) if ok else np.nan
+            rows.append(row)
+    return _frame(rows, {"sample_period": "s", "loss": "", "tracking_error": "m", "force_reflection_error": "N"})
+
+
+def _teleop_packets_bound(ts: Any, p: Any) -> Any:
+    """Theorem 4.2 (λ = 0.8, k_d = 12, k_r = 8) at T̄ = 0.7 + 2 (T_s + jitter) = 0.7 + 4 T_s."""
+    ts = np.asarray(ts, float)
+    return np.broadcast_to(st.theorem_4_2(0.8, 12.0, 8.0, 0.7 + 4.0 * ts), np.broadcast(ts, np.asarray(p)).shape)
+
+
+def _teleop_packets_summary(df: Any) -> str:
+    fin = df["status"] == "finished"
+    v = df.pivot_table(index="loss", columns="sample_period", values="storage_max_over_initial")
+    e = df.pivot_table(index="loss", columns="sample_period", values="tracking_error")
+    worst = df.loc[df["storage_max_over_initial"].idxmax()]
+    return (f"{int(fin.sum())}/{len(df)} runs finished; max V/V(0) of (4.22) without loss at T_s = "
+            + ", ".join(f"{1e3 * c:g} ms {v.loc[0.0, c]:.6f}" for c in v.columns)
+            + f"; at p = {v.index.max():g}: " + ", ".join(f"{v.loc[v.index.max(), c]:.6f}" for c in v.columns)
+            + f"; largest {worst['storage_max_over_initial']:.6f} at T_s = {1e3 * worst['sample_period']:g} ms, "
+            f"p = {worst['loss']:g}; max(|e1|, |e2|) at the end, p = 0: "
+            + ", ".join(f"{e.loc[0.0, c]:.1e}" for c in e.columns) + f" m; p = {e.index.max():g}: "
+            + ", ".join(f"{e.loc[e.index.max(), c]:.1e}" for c in e.columns)
+            + f" m; Theorem 4.2 at T̄ = 0.7 + 4 T_s holds up to T_s = {max(t for t in _TS if _teleop_packets_bound(t, 0)):g} s")
+
+
 # map.beyond_leader: the number of informed robots (agents in this order) × their delay from the
 # reference (s; 0: none), on beyond.leader_subset_1
 _INFORMED_ORDER = [1, 4, 2, 5, 3]
@@ -472,6 +536,16 @@ MAPS: dict[str, MapSpec] = {
         _teleop_table,
         lambda a, r: np.broadcast_to(st.theorem_4_2(0.8, 12.0, 8.0, 0.7), np.broadcast(np.asarray(a), np.asarray(r)).shape),
         panels=("tracking_error", "force_reflection_error", "storage_max_over_initial"), summary=_teleop_summary),
+    "map.beyond_teleop_packets": MapSpec(
+        "Beyond (Sections 6.2, 6.3): teleoperation over packet links, sample period × loss: ch4.teleop_damping",
+        "Theorem 4.2 at T̄ = T1 + T2 + 2 (T_s + jitter): Λ > λ > k_d/(2k_r)", "sample_period", "loss",
+        f"ch4.teleop_damping (λ = 0.8, k_r = 8, k_d = 12, T1 = 0.3 s, T2 = 0.4 s), t_final = {_MAPP_T:g} s; both channels "
+        f"sampled at T_s ∈ {_TS} s with Bernoulli loss p ∈ {_LOSS}, uniform jitter up to T_s, the newest packet held "
+        "(\"last\"). Coloured by max(|e1|, |e2|) at the end (m), the force-reflection error max |F1 − F2| over the second "
+        "half (N) and max V/V(0) of (4.22). Measured, no theorem claimed: the overlay is the constant-delay condition at "
+        "the largest packet age without loss.",
+        _teleop_packets_table, _teleop_packets_bound,
+        panels=("tracking_error", "force_reflection_error", "storage_max_over_initial"), summary=_teleop_packets_summary),
     "map.beyond_leader": MapSpec(
         "Beyond (Section 6.1): only some robots know q_d, over (number informed, their delay): beyond.leader_subset_1",
         "leader.rs's derivation (constant delays): s_i → 0, q_i → its own reference at every point; no published theorem",

@@ -15,6 +15,12 @@ run shows, with its numbers; no theorem covers a packet channel.
   queue (``share = "uplink"``) of B = 20 000 packets/s at 1 kHz (load 0.8): the mean latency is
   the D/D/1 queue's ``T + (N - 1)/(2B)`` exactly, nothing is dropped, and the same ring with
   N = 2, 4, 8 shows the delay growing linearly with the load.
+- ``ch4.teleop_wall_packets``: Fig 4.7's wall run (``ch4.teleop_wall``) with the master → slave
+  channel at 500 Hz (jitter up to 5 ms) and the slave → master channel at 100 Hz (up to 20 ms),
+  2 % loss on both: contact and force reflection by the measures of ``ch4.teleop_wall``'s claim,
+  beside the continuous channel's numbers; the storage (4.22) of Theorem 4.2 over the free-motion
+  part before the operator acts (t < 15 s: F1 = F2 = 0, where over the continuous channel Theorem
+  4.2 with k_d = 0 gives V(t) ≤ V(0)), measured over packets; each channel's packet count.
 """
 
 from __future__ import annotations
@@ -158,6 +164,58 @@ def _shared_uplink(res: Any, ctx: Context) -> tuple[str, bool]:
     ])
 
 
+def _storage_free_part(res: Any, until: float) -> float:
+    """max V / V(0) of the storage (4.22) (``storage.thm_4_2``) over t < ``until``."""
+    v = res.signal("storage.thm_4_2")
+    w = res.t < until
+    return float(v[w].max() / v[0])
+
+
+def _teleop_wall_packets(res: Any, ctx: Context) -> tuple[str, bool]:
+    """Fig 4.7 over packets: first contact in 18–20.5 s, the contact force reflected to the master
+    over t ∈ [22, 30) (x1 held back > −0.42 m, F1x < −3 N, F2x < −2 N), errors bounded by |e1(0)|, as
+    ``ch4.teleop_wall``'s claim measures them (the continuous channel's numbers beside); the storage
+    (4.22) before the operator acts (t < 15 s) stays below V(0) as over the continuous channel; each
+    channel sent one packet per sample period and lost what Bernoulli(2 %) says."""
+    cont = ctx.run("ch4.teleop_wall")
+
+    def measures(r: Any) -> tuple[float, float, float, float, float, float]:
+        x2 = r.signal("X", robot=1)
+        contact = float(r.t[np.argmax(x2[:, 0] < 0.0)]) if x2[:, 0].min() < 0.0 else float("inf")
+        pull = r.window(22.0, 29.98)
+        x1, f1, f2 = r.signal("X", robot=0)[pull], r.signal("F", robot=0)[pull], r.signal("F", robot=1)[pull]
+        e1, e2 = r.norm("e", robot=0), r.norm("e", robot=1)
+        return (contact, float(x1[:, 0].min()), float(f1[:, 0].max()), float(f2[:, 0].max()),
+                float(max(e1.max(), e2.max()) / e1[0]), float(max(e1[-1], e2[-1])))
+
+    c, x1, f1, f2, ebound, eend = measures(res)
+    c0, x10, f10, f20, ebound0, eend0 = measures(cont)
+    v, v0 = _storage_free_part(res, 15.0), _storage_free_part(cont, 15.0)
+    t_final = float(res.t[-1])
+    rows = []
+    for key in ("master_to_slave", "slave_to_master"):
+        ts = float(res.scenario.get(f"teleop.link_{key}.sample_period"))
+        p = float(res.scenario.get(f"teleop.link_{key}.loss.p"))
+        link = res.info["links"][key]
+        n, lost = int(link["sent"]), int(link["lost"])
+        want = int(np.ceil(t_final / ts - 1e-9))
+        sd = float(np.sqrt(n * p * (1 - p)))
+        rows.append((f"{key}: {n} packets sent (one per T_s = {1e3 * ts:g} ms over {t_final:g} s: {want}), {lost} lost "
+                     f"(Bernoulli {p:.0%}: {n * p:.0f} ± {4 * sd:.0f}), {int(link['reordered'])} reordered by the jitter",
+                     n == want and abs(lost - n * p) <= 4 * sd))
+    return _verdict([
+        _finished(res), _finished(cont),
+        (f"first contact at t = {c:.2f} s (18-20.5; continuous channel {c0:.2f} s)", bool(18.0 <= c <= 20.5)),
+        (f"t ∈ [22, 30): master x1 ≥ {x1:.3f} m (> −0.42), F1x ≤ {f1:.2f} N (< −3), F2x ≤ {f2:.2f} N (< −2); "
+         f"continuous channel {x10:.3f} m, {f10:.2f} N, {f20:.2f} N", x1 > -0.42 and f1 < -3.0 and f2 < -2.0),
+        (f"bounded: max |e_i| / |e1(0)| = {ebound:.3f} (≤ 1), max(|e1|, |e2|) at the end {eend:.1e} m (< 5e-3); "
+         f"continuous channel {ebound0:.3f}, {eend0:.1e} m", ebound <= 1.0 + 1e-9 and eend < 5e-3),
+        (f"storage (4.22) over t < 15 s (F1 = F2 = 0): max V/V(0) = {v:.6f} over packets, {v0:.6f} over the continuous "
+         "channel (Theorem 4.2 with k_d = 0: ≤ 1; no theorem covers packets)", v <= 1.0 + 1e-9 and v0 <= 1.0 + 1e-9),
+        _verdict(rows),
+    ])
+
+
 CLAIMS: dict[str, Claim] = {
     "ch2.ring_shared_uplink": Claim(
         "Theorem 2.2's ring (law (2.20)) with its N robots on one queued uplink: the mean latency is the D/D/1 "
@@ -173,6 +231,11 @@ CLAIMS: dict[str, Claim] = {
     "ch2.planar5_sync_packets": Claim(
         "Fig 2.13 over 1 kHz links with 5 % loss and jitter: the delayed-output sync error still decreases (issue 19; beyond the text)",
         _planar5_sync_packets),
+    "ch4.teleop_wall_packets": Claim(
+        "Fig 4.7 over packet links (500 Hz and 100 Hz, jitter, 2 % loss): contact and force reflection still happen, "
+        "errors stay bounded, and the storage (4.22) of Theorem 4.2 stays below V(0) before the operator acts "
+        "(issue 19; beyond the text)",
+        _teleop_wall_packets),
     "ch3.planar4_tv_packets": Claim(
         "Fig 3.5b over 1 kHz links with 5 % loss and jitter: (3.22) still synchronizes the tips (issue 19; beyond the text)",
         _planar4_tv_packets),

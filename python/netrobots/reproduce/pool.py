@@ -35,7 +35,7 @@ _GROUPS = [("ch2.omni_sync", "ch2.omni_sync_delay"), ("ch2.planar5_nosync", "ch2
            ("ch2.planar5_sync_delay", "ch2.planar5_sync_delay_1khz", "ch2.planar5_sync_packets"),
            ("ch2.planar5_sync_wifi", "ch2.planar5_sync_wifi_bernoulli"), ("ch3.planar4_nosync", "ch3.planar4_sync"),
            ("ch3.planar4_tv", "ch3.planar4_tv_naive", "ch3.planar4_tv_1khz", "ch3.planar4_tv_packets"),
-           ("ch5.position_feedback", "ch5.scaled")]  # fmt: skip
+           ("ch4.teleop_wall", "ch4.teleop_wall_packets"), ("ch5.position_feedback", "ch5.scaled")]  # fmt: skip
 # rough CPU cost of each job in seconds (for scheduling the longest first)
 _COST = {"map.thm_4_2": 14, "map.thm_5_3": 9, "map.cor_5_1": 9, "map.eq_3_21": 9, "ch3.planar4_nosync": 22,
          "ch3.planar4_tv": 18, "ch2.planar5_nosync": 14, "ch2.omni_sync": 11, "map.beyond_tracking": 8,
