@@ -74,8 +74,8 @@ def test_a_small_teleop_tv_map_in_the_report(tmp_path: Path, monkeypatch: pytest
 
 def test_a_small_teleop_packets_map_in_the_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """map.beyond_teleop_packets shrunk to 2 × 2 runs of 10 s: T_s = 2 ms is inside Theorem 4.2's
-    region at T̄ = 0.7 + 4 T_s, T_s = 0.3 s (T̄ = 1.9 s > the 1.72 s where Λ = λ = 0.8) outside."""
-    monkeypatch.setattr(beyond, "_TS", [0.002, 0.3])
+    region at T̄ = 0.7 + 4 T_s, T_s = 0.5 s (T̄ = 2.7 s > the 1.72 s where Λ = λ = 0.8) outside."""
+    monkeypatch.setattr(beyond, "_TS", [0.002, 0.5])
     monkeypatch.setattr(beyond, "_LOSS", [0.0, 0.3])
     monkeypatch.setattr(beyond, "_MAPP_T", 10.0)
     out = tmp_path / "p"

@@ -493,7 +493,7 @@ fn link(
              channels carry X and Xdot: use \"last\" or \"zero\"",
         ));
     }
-    let mask = (0..2 * nt + 3).map(|k| (nt..2 * nt).contains(&k)).collect();
+    let mask = crate::system::zero_on_expiry(nt);
     let l = reader_link(path, table, dt, seed, channel, mask)?;
     if let Some(l) = &l {
         check_over(l, delay)?;
@@ -1301,7 +1301,9 @@ impl Stepper for TeleopRun<'_> {
     /// `thm_4_k_max_increase`; `manipulability_slave_min`, `manipulability_slave_mean`,
     /// `manipulability_master_min`; with walls `contact_time` (first sample with the slave tip
     /// on a wall's closed side, `inf` when never); with a collision sub-task
-    /// `min_clearance_minus_r` (smallest `d − r`).
+    /// `min_clearance_minus_r` (smallest `d − r`); with packet links the links' counts
+    /// (`packets_sent`, …, `netrobots_experiment::link::link_metrics`; per channel,
+    /// `"master_to_slave"` and `"slave_to_master"`, in `info["links"]`).
     fn finish(self, status: Status) -> Result<Run, SimError> {
         let plan = self.plan;
         let steps = self.sim.steps_taken();

@@ -385,10 +385,9 @@ impl TeleopSim {
         // Packet links (issue 19) on the channels [X, Ẋ, W, P, Q]: after an expiry
         // (`hold = "zero"`) the velocity Ẋ, which enters (4.3)'s ė and (4.10)'s K_J ė, reads
         // zero; the position X of (4.3) and the quadratures of the storage are held.
-        let mask: Vec<bool> = (0..2 * nt + 3).map(|k| (nt..2 * nt).contains(&k)).collect();
         for (r, link) in [(rd_m, link_slave_to_master), (rd_s, link_master_to_slave)] {
             if let Some(l) = link {
-                let zero_on_expiry = mask.clone();
+                let zero_on_expiry = crate::system::zero_on_expiry(nt);
                 layout.set_reader_link(
                     r,
                     netrobots_dde::ReaderLink {

@@ -126,6 +126,14 @@ macro_rules! by_shape {
     }};
 }
 
+/// Which components of a published channel `[X, Ẋ, W, P, Q]` (task dimension `nt`) a packet
+/// link's receiver reads as zero once the packet in use has expired (`hold = "zero"`): the
+/// velocity `Ẋ` of (4.3)'s `ė` and (4.10)'s `K_J ė`; the position `X` of (4.3)'s `e` and the
+/// storage's running integrals `W, P, Q` keep the packet's value (docs/scenario.md).
+pub(crate) fn zero_on_expiry(nt: usize) -> Vec<bool> {
+    (0..2 * nt + 3).map(|k| (nt..2 * nt).contains(&k)).collect()
+}
+
 /// A constant gain matrix (`K_i`, `Γ_i`, `Γ_i⁻¹`, `K_J`): its diagonal when every off-diagonal
 /// entry is zero, else all of it (column-major). The diagonal's products and sums are the
 /// dense ones without their exact-zero terms, so both give the same values.

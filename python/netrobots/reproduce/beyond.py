@@ -40,7 +40,8 @@ claimed to cover the run.
   without loss, one more T_s per consecutive loss — so T_s and p set how far the channel is from
   the one Theorem 4.2 covers, while the delays' variation is already mapped over the continuous
   channel (``map.beyond_teleop_tv``) and a fixed fast link would redraw that map. Coloured like
-  it (tracking error at the end, force-reflection error, max V/V(0) of (4.22)), with Theorem 4.2's
+  it (tracking error at the end, force-reflection error; the storage (4.22) by its largest rise, since
+  its maximum stays V(0) on the whole grid), with Theorem 4.2's
   constant-delay condition overlaid at T̄ = T1 + T2 + 2 (T_s + jitter), the largest ages without
   loss (losses are not in it: no theorem covers them).
 
@@ -389,7 +390,7 @@ def _teleop_table() -> Any:
 
 # map.beyond_teleop_packets: both channels' sample period T_s (s) and Bernoulli loss p, uniform
 # jitter of up to one period, on ch4.teleop_damping
-_TS = [0.002, 0.01, 0.03, 0.1, 0.3]
+_TS = [0.002, 0.01, 0.05, 0.2, 0.5, 1.0]
 _LOSS = [0.0, 0.1, 0.3, 0.5]
 _MAPP_T = 30.0
 
@@ -427,17 +428,17 @@ def _teleop_packets_bound(ts: Any, p: Any) -> Any:
 
 def _teleop_packets_summary(df: Any) -> str:
     fin = df["status"] == "finished"
-    v = df.pivot_table(index="loss", columns="sample_period", values="storage_max_over_initial")
+    rise = df.pivot_table(index="loss", columns="sample_period", values="storage_max_increase")
     e = df.pivot_table(index="loss", columns="sample_period", values="tracking_error")
-    worst = df.loc[df["storage_max_over_initial"].idxmax()]
-    return (f"{int(fin.sum())}/{len(df)} runs finished; max V/V(0) of (4.22) without loss at T_s = "
-            + ", ".join(f"{1e3 * c:g} ms {v.loc[0.0, c]:.6f}" for c in v.columns)
-            + f"; at p = {v.index.max():g}: " + ", ".join(f"{v.loc[v.index.max(), c]:.6f}" for c in v.columns)
-            + f"; largest {worst['storage_max_over_initial']:.6f} at T_s = {1e3 * worst['sample_period']:g} ms, "
-            f"p = {worst['loss']:g}; max(|e1|, |e2|) at the end, p = 0: "
-            + ", ".join(f"{e.loc[0.0, c]:.1e}" for c in e.columns) + f" m; p = {e.index.max():g}: "
-            + ", ".join(f"{e.loc[e.index.max(), c]:.1e}" for c in e.columns)
-            + f" m; Theorem 4.2 at T̄ = 0.7 + 4 T_s holds up to T_s = {max(t for t in _TS if _teleop_packets_bound(t, 0)):g} s")
+    top = rise.index.max()
+    inside = [float(t) for t in rise.columns if _teleop_packets_bound(t, 0.0)]
+    return (f"{int(fin.sum())}/{len(df)} runs finished; max V/V(0) of (4.22) over the grid "
+            f"{df['storage_max_over_initial'].max():.6f}; its largest rise between samples without loss at T_s = "
+            + ", ".join(f"{c:g} s {rise.loc[0.0, c]:.2g}" for c in rise.columns)
+            + f"; at p = {top:g}: " + ", ".join(f"{rise.loc[top, c]:.2g}" for c in rise.columns)
+            + " J; max(|e1|, |e2|) at the end, p = 0: " + ", ".join(f"{e.loc[0.0, c]:.1e}" for c in e.columns)
+            + f" m; p = {top:g}: " + ", ".join(f"{e.loc[top, c]:.1e}" for c in e.columns)
+            + f" m; Theorem 4.2 at T̄ = 0.7 + 4 T_s holds for T_s ≤ {max(inside):g} s on the grid")
 
 
 # map.beyond_leader: the number of informed robots (agents in this order) × their delay from the
@@ -542,10 +543,10 @@ MAPS: dict[str, MapSpec] = {
         f"ch4.teleop_damping (λ = 0.8, k_r = 8, k_d = 12, T1 = 0.3 s, T2 = 0.4 s), t_final = {_MAPP_T:g} s; both channels "
         f"sampled at T_s ∈ {_TS} s with Bernoulli loss p ∈ {_LOSS}, uniform jitter up to T_s, the newest packet held "
         "(\"last\"). Coloured by max(|e1|, |e2|) at the end (m), the force-reflection error max |F1 − F2| over the second "
-        "half (N) and max V/V(0) of (4.22). Measured, no theorem claimed: the overlay is the constant-delay condition at "
+        "half (N) and the largest rise of (4.22) between recorded samples (J; max V/V(0) in the table). Measured, no theorem claimed: the overlay is the constant-delay condition at "
         "the largest packet age without loss.",
         _teleop_packets_table, _teleop_packets_bound,
-        panels=("tracking_error", "force_reflection_error", "storage_max_over_initial"), summary=_teleop_packets_summary),
+        panels=("tracking_error", "force_reflection_error", "storage_max_increase"), summary=_teleop_packets_summary),
     "map.beyond_leader": MapSpec(
         "Beyond (Section 6.1): only some robots know q_d, over (number informed, their delay): beyond.leader_subset_1",
         "leader.rs's derivation (constant delays): s_i → 0, q_i → its own reference at every point; no published theorem",
