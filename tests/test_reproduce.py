@@ -62,6 +62,8 @@ def test_only_filters_presets_and_maps() -> None:
     assert ("preset", "ch5.scaled") in jobs
     assert ("group", ("ch2.planar5_sync_delay", "ch2.planar5_sync_delay_1khz", "ch2.planar5_sync_packets")) in jobs
     assert ("group", ("ch2.planar5_sync_wifi", "ch2.planar5_sync_wifi_bernoulli")) in jobs
+    # the packet run's claim compares with the continuous channel's: one job
+    assert ("group", ("ch4.teleop_wall", "ch4.teleop_wall_packets")) in rp.pool._jobs(*rp._select("ch4.teleop_wall*"))
 
 
 def test_quick_run_writes_the_report(tmp_path: Path) -> None:

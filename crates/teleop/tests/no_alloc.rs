@@ -171,3 +171,26 @@ fn sampled_steps_do_not_allocate() {
     assert!(steps >= 1000 + 1000 / 3);
     assert_eq!(allocations, 0);
 }
+
+#[test]
+fn steps_over_packet_links_do_not_allocate() {
+    // Both channels over lossy, jittered links (reordering, expiries with hold = "zero").
+    let mut doc = document("ch4.teleop_damping");
+    let link = serde_json::json!({"sample_period": 4e-3, "loss": {"kind": "bernoulli", "p": 0.2},
+                                  "jitter": {"kind": "uniform", "max": 0.01}, "hold": "zero"});
+    doc["teleop"]["link_master_to_slave"] = link.clone();
+    doc["teleop"]["link_slave_to_master"] = link;
+    let linked = scenario_of(&doc);
+    let mut sc = everything();
+    sc.link_master_to_slave = linked.link_master_to_slave;
+    sc.link_slave_to_master = linked.link_slave_to_master;
+    let mut sim = TeleopSim::new(sc).unwrap();
+    let (steps, n) = count(&mut sim);
+    let res = sim.run().unwrap();
+    assert_eq!(res.status, Status::Finished);
+    let sent: u64 = res.links.iter().map(|(_, c)| c.sent).sum();
+    let reordered: u64 = res.links.iter().map(|(_, c)| c.reordered).sum();
+    println!("{steps} steps, {sent} packets sent, {reordered} reordered, {n} allocations");
+    assert!(sent >= 900 && reordered > 0);
+    assert_eq!(n, 0);
+}

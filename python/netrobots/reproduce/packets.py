@@ -164,11 +164,11 @@ def _shared_uplink(res: Any, ctx: Context) -> tuple[str, bool]:
     ])
 
 
-def _storage_free_part(res: Any, until: float) -> float:
-    """max V / V(0) of the storage (4.22) (``storage.thm_4_2``) over t < ``until``."""
-    v = res.signal("storage.thm_4_2")
-    w = res.t < until
-    return float(v[w].max() / v[0])
+def _storage_free_part(res: Any, until: float) -> tuple[float, float]:
+    """max V / V(0) of the storage (4.22) (``storage.thm_4_2``) over t < ``until``, and its largest
+    rise between recorded samples (J; ≤ 0 when it never rises)."""
+    v = res.signal("storage.thm_4_2")[res.t < until]
+    return float(v.max() / v[0]), float(np.diff(v).max())
 
 
 def _teleop_wall_packets(res: Any, ctx: Context) -> tuple[str, bool]:
@@ -190,7 +190,7 @@ def _teleop_wall_packets(res: Any, ctx: Context) -> tuple[str, bool]:
 
     c, x1, f1, f2, ebound, eend = measures(res)
     c0, x10, f10, f20, ebound0, eend0 = measures(cont)
-    v, v0 = _storage_free_part(res, 15.0), _storage_free_part(cont, 15.0)
+    (v, rise), (v0, rise0) = _storage_free_part(res, 15.0), _storage_free_part(cont, 15.0)
     t_final = float(res.t[-1])
     rows = []
     for key in ("master_to_slave", "slave_to_master"):
@@ -210,8 +210,9 @@ def _teleop_wall_packets(res: Any, ctx: Context) -> tuple[str, bool]:
          f"continuous channel {x10:.3f} m, {f10:.2f} N, {f20:.2f} N", x1 > -0.42 and f1 < -3.0 and f2 < -2.0),
         (f"bounded: max |e_i| / |e1(0)| = {ebound:.3f} (≤ 1), max(|e1|, |e2|) at the end {eend:.1e} m (< 5e-3); "
          f"continuous channel {ebound0:.3f}, {eend0:.1e} m", ebound <= 1.0 + 1e-9 and eend < 5e-3),
-        (f"storage (4.22) over t < 15 s (F1 = F2 = 0): max V/V(0) = {v:.6f} over packets, {v0:.6f} over the continuous "
-         "channel (Theorem 4.2 with k_d = 0: ≤ 1; no theorem covers packets)", v <= 1.0 + 1e-9 and v0 <= 1.0 + 1e-9),
+        (f"storage (4.22) over t < 15 s (F1 = F2 = 0): max V/V(0) = {v:.6f}, largest rise between samples {rise:.2e} J "
+         f"over packets; {v0:.6f}, {rise0:.2e} J over the continuous channel (Theorem 4.2 with k_d = 0: V ≤ V(0), "
+         "non-increasing; no theorem covers packets)", v <= 1.0 + 1e-9 and v0 <= 1.0 + 1e-9),
         _verdict(rows),
     ])
 
