@@ -90,6 +90,15 @@ def test_a_bad_link_is_refused_by_name(field: str, value: object, path: str) -> 
     assert err.value.path == path
 
 
+def test_the_link_fields_have_their_units() -> None:
+    from netrobots.units import field_unit
+
+    assert field_unit("teleop.link_master_to_slave.sample_period") == "s"
+    assert field_unit("teleop.link_slave_to_master.jitter.max") == "s"
+    assert field_unit("teleop.link_slave_to_master.loss.p") == "1"
+    assert field_unit('edges."1->2".link.bandwidth') == "packets/s"
+
+
 def test_an_absent_link_is_the_continuous_channel() -> None:
     base = netrobots.preset("ch4.teleop_damping").update({"t_final": 2.0})
     a = netrobots.simulate(base)

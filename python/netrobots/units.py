@@ -96,6 +96,9 @@ def field_unit(path: str, scenario: Any = None) -> str:
         return "s"
     if last == "sample_period":  # a controller's T_s (issue 16)
         return "s"
+    if any(p == "link" or p.startswith("link_") for p in parts):  # a packet link (issue 19), every chapter
+        return {"offset": "s", "max": "s", "mean": "s", "samples": "s", "bandwidth": "packets/s", "queue": "packets",
+                "p": "1", "p_good_bad": "1", "p_bad_good": "1", "loss_good": "1", "loss_bad": "1"}.get(last, "")  # fmt: skip
     if any(p.startswith("delay") for p in parts):
         return {"value": "s", "mean": "s", "amplitude": "s", "values": "s", "times": "s", "omega": "rad/s",
                 "phase": "rad"}.get(last, "")  # fmt: skip
