@@ -26,7 +26,8 @@ macro_rules! preset_file {
     };
 }
 
-/// Every `ch4.*` preset: its name and its TOML text.
+/// Every Section 4.5 `ch4.*` preset: its name and its TOML text (not `ch4.teleop_wall_packets`,
+/// `ch4.teleop_wall` over packet links: tests/test_teleop_links.py).
 pub const PRESETS: [(&str, &str); 6] = [
     preset_file!("ch4.teleop_damping"),
     preset_file!("ch4.teleop_damping_1khz"),
