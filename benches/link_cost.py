@@ -15,6 +15,7 @@ benches/callgrind_presets.py), then timed in the same run, interleaved, ``--repe
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -27,7 +28,7 @@ from callgrind_presets import ROOT, counted  # noqa: E402
 
 import netrobots  # noqa: E402
 
-RUNNER = ROOT / "target" / "release" / "examples" / "run_preset"
+RUNNER = Path(os.environ.get("NETROBOTS_RUNNER", ROOT / "target" / "release" / "examples" / "run_preset"))
 
 
 def variants(name: str, folder: Path) -> tuple[str, str]:
