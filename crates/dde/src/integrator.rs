@@ -1301,23 +1301,50 @@ impl Integrator {
         if self.params.record_channels {
             rec.channels.extend_from_slice(&self.y_right);
         }
-        for latch in &self.store.latches {
-            let st = &self.reader_state[latch.reader];
-            rec.links
-                .extend_from_slice(&self.y_right[st.offset..st.offset + st.dim]);
-            let on = latch.latched.get();
-            rec.links.extend(
-                latch
-                    .values
-                    .iter()
-                    .map(|v| if on { v.get() } else { f64::NAN }),
-            );
-            rec.links.push(if on {
-                self.t - latch.send_secs.get()
-            } else {
-                f64::NAN
-            });
+        for k in 0..self.store.latches.len() {
+            rec.links.extend(Self::link_row(
+                &self.store.latches[k],
+                &self.reader_state,
+                &self.y_right,
+                self.t,
+            ));
         }
+    }
+
+    /// A link reader's `[sent (dim), received (dim), age]` now (see [`LinkSample`]).
+    fn link_row<'a>(
+        latch: &'a Latch,
+        state: &'a [ReaderState],
+        y: &'a [f64],
+        t: f64,
+    ) -> impl Iterator<Item = f64> + 'a {
+        let st = &state[latch.reader];
+        let on = latch.latched.get();
+        let nan = move |v: f64| if on { v } else { f64::NAN };
+        y[st.offset..st.offset + st.dim]
+            .iter()
+            .copied()
+            .chain(latch.values.iter().map(move |v| nan(v.get())))
+            .chain(std::iter::once(nan(t - latch.send_secs.get())))
+    }
+
+    /// Reader `r`'s link at the current time into `out` (`2 dim + 1` values: sent, received,
+    /// age, as a [`Recording`] row of [`LinkSample`]); false when it has no link. For a
+    /// system that records its own samples between steps.
+    pub fn link_now(&self, r: crate::ReaderId, out: &mut [f64]) -> bool {
+        let Some(k) = self.reader_state.get(r.index()).and_then(|st| st.latch) else {
+            return false;
+        };
+        let row = Self::link_row(
+            &self.store.latches[k],
+            &self.reader_state,
+            &self.y_right,
+            self.t,
+        );
+        for (o, v) in out.iter_mut().zip(row) {
+            *o = v;
+        }
+        true
     }
 
     #[inline]

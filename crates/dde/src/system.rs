@@ -305,20 +305,19 @@ impl Gather {
         self.ready.set(true);
     }
 
-    /// The readers behind packet links: the latched packet's value and its age as the delay,
-    /// or before the first packet the channel's history (at `t − T(t)` while that is negative,
-    /// else just before `t = 0`).
+    /// The readers behind packet links before their first packet: the channel's history (at
+    /// `t − T(t)` while that is negative, else just before `t = 0`). With a packet in use a
+    /// read goes to the latch itself ([`Delayed::read_into`]), which holds its value and
+    /// send time.
     #[inline(never)]
     fn fill_links(&self, t: f64, store: &HistoryStore, state: &[ReaderState]) {
         for l in &store.latches {
-            let st = &state[l.reader];
-            let out = &self.values[st.at..st.at + st.dim];
             if l.latched.get() {
-                for (o, v) in out.iter().zip(&l.values) {
-                    o.set(v.get());
-                }
-                self.delays[l.reader].set((t - l.send_secs.get(), f64::NAN));
-            } else if t - self.delays[l.reader].get().0 >= 0.0 {
+                continue;
+            }
+            let st = &state[l.reader];
+            if t - self.delays[l.reader].get().0 >= 0.0 {
+                let out = &self.values[st.at..st.at + st.dim];
                 store.past_into(st.channel, st.offset, -0.0, out);
             }
         }
@@ -407,9 +406,15 @@ impl Delayed<'_> {
     /// fault for an unknown reader.
     #[inline(always)]
     fn delay_and_rate(&self, r: ReaderId) -> Option<(f64, f64)> {
-        self.reader(r)?;
+        let st = self.reader(r)?;
         if !self.gather.ready.get() {
             self.fill();
+        }
+        if let Some(l) = st.latch.map(|k| &self.store.latches[k])
+            && l.latched.get()
+        {
+            // Behind a link: the age of the packet in use.
+            return Some((self.t - l.send_secs.get(), f64::NAN));
         }
         Some(self.gather.delays[r.0].get())
     }
@@ -422,6 +427,12 @@ impl Delayed<'_> {
         let g = self.gather;
         if !g.ready.get() {
             self.fill();
+        }
+        if let Some(l) = st.latch.map(|k| &self.store.latches[k])
+            && l.latched.get()
+        {
+            // The packet in use, as the integrator latched it at its last event.
+            return Some((st, &l.values[..]));
         }
         if g.any_out.get() && self.out_of_range(r, st) {
             return None;

@@ -1332,6 +1332,9 @@ impl Stepper for TeleopRun<'_> {
         if !r.links.is_empty() {
             let counts: Vec<_> = r.links.iter().map(|(k, c)| (*k, *c)).collect();
             link_metrics(&counts, &mut metrics, &mut info);
+            for (key, log) in r.link_logs.iter().cloned() {
+                info["links"][key]["log"] = log;
+            }
         }
         let stored = match storage_name {
             "thm_4_1" => r.storage.thm_4_1.clone(),
@@ -1385,6 +1388,7 @@ impl Stepper for TeleopRun<'_> {
             0,
             r.min_clearance_m,
         ));
+        signals.extend(r.link_signals.iter().cloned());
         signals.push(Signal::new("storage", None, self.joule, 0, stored));
         signals.push(Signal::new(
             "storage.thm_4_1",

@@ -15,6 +15,7 @@
 use nalgebra::DMatrix;
 use netrobots_dde::{ChannelKind, DelayModel, History, Integrator, Layout, Params, StepOutcome};
 
+use netrobots_experiment::Signal;
 use netrobots_experiment::spec::HistorySpec;
 
 use crate::error::TeleopError;
@@ -140,6 +141,11 @@ pub struct TeleopResult {
     /// The packet counts of the channels with a link (`"master_to_slave"`,
     /// `"slave_to_master"`), as of the end of what was recorded; empty without links.
     pub links: Vec<(&'static str, netrobots_dde::links::Counters)>,
+    /// Their recorded samples, `link.<key>.sent`, `.received`, `.age` of the receiving robot
+    /// (see [`netrobots_experiment::link::link_signals`]).
+    pub link_signals: Vec<Signal>,
+    /// Their first value changes ([`netrobots_experiment::link::link_log_json`]) by channel.
+    pub link_logs: Vec<(&'static str, serde_json::Value)>,
 }
 
 /// The gain checks of Theorems 4.2/4.3 and (4.29) for a scenario (`T̄ = max T1 + max T2`;
@@ -234,6 +240,19 @@ pub struct TeleopSim {
     done: Option<Status>,
     warned_clearance: bool,
     warned_manip: [bool; 2],
+    /// Per channel with a packet link: its name, reader, receiving robot, and its recorded
+    /// rows `[sent, received, age]` ([`netrobots_dde::Integrator::link_now`]).
+    link_rec: Vec<LinkRec>,
+}
+
+/// A linked channel's recorded rows.
+#[derive(Debug)]
+struct LinkRec {
+    key: &'static str,
+    reader: netrobots_dde::ReaderId,
+    robot: usize,
+    dim: usize,
+    rows: Vec<f64>,
 }
 
 fn build_arm(
@@ -467,6 +486,8 @@ impl TeleopSim {
             warnings: gains.warnings.clone(),
             gains,
             links: Vec::new(),
+            link_signals: Vec::new(),
+            link_logs: Vec::new(),
         };
         let mut sim = Self {
             sys,
@@ -480,7 +501,21 @@ impl TeleopSim {
             done: None,
             warned_clearance: false,
             warned_manip: [false; 2],
+            link_rec: Vec::new(),
         };
+        let dim = 2 * nt + 3;
+        let [rd_m, rd_s] = sim.sys.rd;
+        for (key, reader, robot) in [("master_to_slave", rd_s, 1), ("slave_to_master", rd_m, 0)] {
+            if sim.integ.link_counters(reader).is_some() {
+                sim.link_rec.push(LinkRec {
+                    key,
+                    reader,
+                    robot,
+                    dim,
+                    rows: Vec::with_capacity(cap * (2 * dim + 1)),
+                });
+            }
+        }
         sim.res.warnings.extend(static_warnings);
         if let Some(st) = sim.failed(0.0) {
             sim.done = Some(st);
@@ -516,6 +551,25 @@ impl TeleopSim {
     /// run to the end), with the links' packet counts.
     pub fn into_result(mut self) -> TeleopResult {
         self.res.links = self.link_counts();
+        for l in std::mem::take(&mut self.link_rec) {
+            let (d, w) = (l.dim, 2 * l.dim + 1);
+            let rows = l.rows.chunks_exact(w);
+            let col = |range: std::ops::Range<usize>| -> Vec<f64> {
+                rows.clone()
+                    .flat_map(|r| r[range.clone()].to_vec())
+                    .collect()
+            };
+            let robot = Some(l.robot);
+            let name = |what: &str| format!("link.{}.{what}", l.key);
+            let sig = &mut self.res.link_signals;
+            sig.push(Signal::new(name("sent"), robot, "", d, col(0..d)));
+            sig.push(Signal::new(name("received"), robot, "", d, col(d..2 * d)));
+            sig.push(Signal::new(name("age"), robot, "s", 0, col(2 * d..w)));
+            if let Some(log) = self.integ.link_log(l.reader) {
+                let json = netrobots_experiment::link::link_log_json(log);
+                self.res.link_logs.push((l.key, json));
+            }
+        }
         self.res
     }
 
@@ -567,6 +621,14 @@ impl TeleopSim {
     }
 
     fn record(&mut self, t: f64) {
+        for l in &mut self.link_rec {
+            // Within the capacity reserved at construction: no allocation.
+            let at = l.rows.len();
+            if at + 2 * l.dim < l.rows.capacity() {
+                l.rows.resize(at + 2 * l.dim + 1, f64::NAN);
+                self.integ.link_now(l.reader, &mut l.rows[at..]);
+            }
+        }
         let x = self.integ.state();
         let r = &mut self.res;
         let [m, s] = &mut self.sys.arms;
