@@ -39,7 +39,8 @@ needs_rebuild = pytest.mark.skipif(not _moving_reference_built(),
 def test_only_selects_exactly_the_beyond_section() -> None:
     presets, maps = rp._select("beyond.*,map.beyond_*")
     assert presets == BEYOND_PRESETS and maps == ["map.beyond_tracking", "map.beyond_teleop_tv",
-                                                       "map.beyond_teleop_packets", "map.beyond_leader"]
+                                                       "map.beyond_teleop_tv_packets", "map.beyond_teleop_packets",
+                                                       "map.beyond_leader"]
     assert set(presets) <= set(rp.CLAIMS) and all(beyond.is_beyond(n) for n in presets + maps)
     # a bare run: every preset, the dissertation's four maps
     assert rp._select(None)[1] == list(rp.MAPS) and not any(beyond.is_beyond(n) for n in rp.MAPS)
@@ -70,6 +71,21 @@ def test_a_small_teleop_tv_map_in_the_report(tmp_path: Path, monkeypatch: pytest
     md = (out / "report.md").read_text(encoding="utf-8")
     assert f"## {beyond.SECTION}" in md and "- measured: 4/4 runs finished" in md
     assert (out / "maps" / "map.beyond_teleop_tv.png").exists()
+
+
+def test_a_small_teleop_tv_map_over_packets(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """map.beyond_teleop_tv_packets shrunk to 2 × 2 runs of 10 s: every run over 100 Hz links
+    sends one packet per period on each channel and keeps (4.22) at or below V(0)."""
+    monkeypatch.setattr(beyond, "_AMP", [0.05, 0.28])
+    monkeypatch.setattr(beyond, "_RATE", [0.1, 0.9])
+    monkeypatch.setattr(beyond, "_MAPV_T", 10.0)
+    out = tmp_path / "v"
+    summary = rp.reproduce(out=out, only="map.beyond_teleop_tv_packets", verbose=False, workers=1)
+    (m,) = summary["maps"]
+    assert m["error"] is None and m["runs"] == 4 and m["inside"] == 4
+    table = np.genfromtxt(out / "maps" / "map.beyond_teleop_tv_packets.csv", delimiter=",", names=True)
+    assert np.all(table["packets_sent"] == 2 * np.ceil(10.0 / 0.01 - 1e-9))
+    assert np.all(table["storage_max_over_initial"] <= 1.0 + 1e-9)
 
 
 def test_a_small_teleop_packets_map_in_the_report(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -32,6 +32,9 @@ claimed to cover the run.
 - ``map.beyond_teleop_tv``: the delays' amplitude × their rate (max dT/dt) on
   ``beyond.teleop_tv_delay``, coloured by the tracking error, the force-reflection error and
   max V/V(0), with Theorem 4.2's constant-delay condition at the mean delay overlaid.
+- ``map.beyond_teleop_tv_packets``: ``map.beyond_teleop_tv`` with both channels over packet links
+  (100 Hz, jitter up to 5 ms, 2 % loss, the newest packet held): the delays' variation with packets,
+  the overlay at the mean delay plus the largest packet age without loss.
 - ``map.beyond_teleop_packets``: the same teleoperation (``ch4.teleop_damping``: human damping, free
   space, T1 = 0.3 s, T2 = 0.4 s) over packet links on both channels (issues 17 part 2 and 19), over
   the link's sample period T_s × its Bernoulli loss p, with uniform jitter of up to one period,
@@ -368,11 +371,14 @@ _RATE = [0.1, 0.3, 0.5, 0.7, 0.9]
 _MAPV_T = 40.0
 
 
-def _teleop_table() -> Any:
-    """``beyond.teleop_tv_delay`` over (amplitude, max dT/dt): ω = rate / amplitude on both delays."""
+def _teleop_table(links: dict[str, Any] | None = None) -> Any:
+    """``beyond.teleop_tv_delay`` over (amplitude, max dT/dt): ω = rate / amplitude on both delays;
+    with ``links`` (a link table), over that packet link on both channels."""
     import netrobots
 
     base = netrobots.preset("beyond.teleop_tv_delay").update({"t_final": _MAPV_T})
+    if links is not None:
+        base = base.update({"teleop.link_master_to_slave": links, "teleop.link_slave_to_master": links})
     rows = []
     for a in _AMP:
         for rate in _RATE:
@@ -386,6 +392,16 @@ def _teleop_table() -> Any:
             row["force_reflection_error"] = _force_reflection_error(res, half) if ok else np.nan
             rows.append(row)
     return _frame(rows, {"amplitude": "s", "max dT/dt": "", "tracking_error": "m", "force_reflection_error": "N"})
+
+
+# map.beyond_teleop_tv_packets: the same axes over a 100 Hz link on both channels, jitter up to
+# 5 ms, 2 % Bernoulli loss, the newest packet held (the rate of ch4.teleop_wall_packets' slow channel)
+_TV_LINK: dict[str, Any] = {"sample_period": 0.01, "loss": {"kind": "bernoulli", "p": 0.02},
+                            "jitter": {"kind": "uniform", "max": 0.005}}
+
+
+def _teleop_tv_packets_table() -> Any:
+    return _teleop_table(_TV_LINK)
 
 
 # map.beyond_teleop_packets: both channels' sample period T_s (s) and Bernoulli loss p, uniform
@@ -536,6 +552,19 @@ MAPS: dict[str, MapSpec] = {
         "and max V/V(0). Measured, no theorem claimed: the overlay is the constant-delay condition at the mean delay.",
         _teleop_table,
         lambda a, r: np.broadcast_to(st.theorem_4_2(0.8, 12.0, 8.0, 0.7), np.broadcast(np.asarray(a), np.asarray(r)).shape),
+        panels=("tracking_error", "force_reflection_error", "storage_max_over_initial"), summary=_teleop_summary),
+    "map.beyond_teleop_tv_packets": MapSpec(
+        "Beyond (Sections 6.2, 6.3): teleoperation under sinusoidal delays over packet links, (amplitude, rate): "
+        "beyond.teleop_tv_delay",
+        "Theorem 4.2 at the mean T̄ = 0.7 s + 2 (T_s + jitter): Λ > λ > k_d/(2k_r)", "amplitude", "max dT/dt",
+        f"map.beyond_teleop_tv's runs (t_final = {_MAPV_T:g} s, a ∈ {_AMP} s, max dT/dt ∈ {_RATE}) with both channels "
+        f"over packet links: T_s = {_TV_LINK['sample_period']:g} s, Bernoulli loss {_TV_LINK['loss']['p']:g}, uniform "
+        f"jitter up to {_TV_LINK['jitter']['max']:g} s, the newest packet held. Coloured like map.beyond_teleop_tv. "
+        "Measured, no theorem claimed: the overlay is the constant-delay condition at the mean delay plus the largest "
+        "packet age without loss.",
+        _teleop_tv_packets_table,
+        lambda a, r: np.broadcast_to(st.theorem_4_2(0.8, 12.0, 8.0, 0.7 + 2 * (0.01 + 0.005)),
+                                     np.broadcast(np.asarray(a), np.asarray(r)).shape),
         panels=("tracking_error", "force_reflection_error", "storage_max_over_initial"), summary=_teleop_summary),
     "map.beyond_teleop_packets": MapSpec(
         "Beyond (Sections 6.2, 6.3): teleoperation over packet links, sample period × loss: ch4.teleop_damping",

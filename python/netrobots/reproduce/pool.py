@@ -40,7 +40,7 @@ _GROUPS = [("ch2.omni_sync", "ch2.omni_sync_delay"), ("ch2.planar5_nosync", "ch2
 # rough CPU cost of each job in seconds (for scheduling the longest first)
 _COST = {"map.thm_4_2": 14, "map.thm_5_3": 9, "map.cor_5_1": 9, "map.eq_3_21": 9, "ch3.planar4_nosync": 22,
          "ch3.planar4_tv": 18, "ch2.planar5_nosync": 14, "ch2.omni_sync": 11, "map.beyond_tracking": 8,
-         "map.beyond_teleop_tv": 4, "map.sampled_ch5": 12, "map.lossy_ch5": 10, "map.packets_ch5": 12,
+         "map.beyond_teleop_tv": 4, "map.beyond_teleop_tv_packets": 8, "map.sampled_ch5": 12, "map.lossy_ch5": 10, "map.packets_ch5": 12,
          "ch2.ring_shared_uplink": 14}  # fmt: skip (the ring's claim also runs N = 2, 4, 8)
 
 
