@@ -142,6 +142,33 @@ pub enum DdeError {
         /// What happened.
         why: &'static str,
     },
+    /// With error control ([`crate::Params::tolerance`]): the error test asked for a step
+    /// shorter than [`crate::Tolerance::min_step_secs`] (a stiff or non-smooth stretch the
+    /// tolerance cannot be met on with explicit RK4).
+    #[error(
+        "at t = {t_secs} s the error test asks for a step of {h_secs:e} s, below the smallest \
+         allowed step {min_step_secs:e} s: loosen the tolerance or lower the smallest step"
+    )]
+    StepTooSmall {
+        /// The node the step starts from, seconds.
+        t_secs: f64,
+        /// The step the error test asked for, seconds.
+        h_secs: f64,
+        /// The smallest allowed step, seconds.
+        min_step_secs: f64,
+    },
+    /// With error control: more steps fell within the longest delay than the history holds
+    /// (it is sized for `T_M / dt_secs` steps, see [`crate::Params::tolerance`]).
+    #[error(
+        "at t = {t_secs} s more than {intervals} steps fall within the longest delay, more than \
+         the history holds: loosen the tolerance or lower dt (which sizes the history)"
+    )]
+    HistoryFull {
+        /// The end of the step that did not fit, seconds.
+        t_secs: f64,
+        /// The history's capacity, in steps.
+        intervals: usize,
+    },
     /// [`crate::Integrator::step`] was called before [`crate::Integrator::reset`] or after the
     /// run ended.
     #[error("integrator is not running: call reset() first")]

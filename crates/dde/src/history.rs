@@ -197,6 +197,11 @@ impl HistoryStore {
         ))
     }
 
+    /// The end of the interval the next push overwrites (`None` while the ring has room).
+    pub(crate) fn overwritten_end(&self) -> Option<f64> {
+        (self.count >= self.cap).then(|| self.spans[self.head].b)
+    }
+
     /// Stores the interval `[ta, tb]` from the channel samples at θ = 0, 1/3, 2/3, 1 (flat
     /// over all channels; the stored segments are taken).
     pub(crate) fn push(

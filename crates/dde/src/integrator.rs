@@ -83,6 +83,50 @@ pub struct Params {
     pub max_breaking_points: usize,
     /// Whether the recording also keeps every channel's value. Default `true`.
     pub record_channels: bool,
+    /// Error control: `None` (the default) integrates with the fixed step `dt_secs`; `Some`
+    /// chooses each step from a local error estimate (see [`Tolerance`]). Then `dt_secs` no
+    /// longer is the step: the recording grid is `record_every × dt_secs` (the same times as the
+    /// fixed-step run records), every grid time is landed on, and the history is sized as for
+    /// the fixed step `dt_secs` (`T_M / dt_secs` steps within the longest delay `T_M`, plus the
+    /// landings; more ends the run with [`DdeError::HistoryFull`]).
+    pub tolerance: Option<Tolerance>,
+}
+
+/// Error control of the step ([`Params::tolerance`]).
+///
+/// Each step's local error is estimated from the embedded third-order solution
+/// `x̂_b = x_a + h/6 (k1 + 2 k2 + 2 k3 + f(t_b, x_b))` (the FSAL evaluation at the new node,
+/// which the history needs anyway, in place of `k4`; weights `b̂ = (1/6, 1/3, 1/3, 0, 1/6)` on
+/// the nodes `c = (0, 1/2, 1/2, 1, 1)`): `e_i = h/6 |k4_i − f_i(t_b, x_b)|`, measured in the max
+/// norm of `e_i / (atol + rtol max(|x_a,i|, |x_b,i|))`. A step passes when that is ≤ 1; RK4's
+/// fourth-order solution is kept (local extrapolation). The next step is
+/// `h · min(5, max(0.2, 0.9 err^(-1/4)))` (no growth right after a rejection), capped at the
+/// largest step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Relative tolerance (dimensionless), finite and > 0.
+    pub rtol: f64,
+    /// Absolute tolerance (state units), finite and > 0.
+    pub atol: f64,
+    /// Largest step, seconds (`∞`: no limit of its own). The step is also capped at the shortest
+    /// delay (so every delayed read falls in a stored interval). Default `∞`.
+    pub max_step_secs: f64,
+    /// Smallest step the error test may ask for, seconds: asking for less ends the run with
+    /// [`DdeError::StepTooSmall`] (a singularity, or a stiffness the tolerance cannot be met
+    /// through). `0` (the default): `1e-6 ×` the largest step.
+    pub min_step_secs: f64,
+}
+
+impl Tolerance {
+    /// `rtol`, `atol` with the default step limits.
+    pub fn new(rtol: f64, atol: f64) -> Self {
+        Self {
+            rtol,
+            atol,
+            max_step_secs: f64::INFINITY,
+            min_step_secs: 0.0,
+        }
+    }
 }
 
 impl Default for Params {
@@ -94,6 +138,7 @@ impl Default for Params {
             max_break_order: Some(3),
             max_breaking_points: 100_000,
             record_channels: true,
+            tolerance: None,
         }
     }
 }
@@ -264,6 +309,8 @@ pub struct Integrator {
     f_prev: Vec<f64>,
     h_prev: f64,
     prev_valid: bool,
+    /// With error control: the previous step's midpoint stage `k3` (its quadrature check).
+    k3_prev: Vec<f64>,
     y13: Vec<f64>,
     y23: Vec<f64>,
     y_left: Vec<f64>,
@@ -315,6 +362,28 @@ pub struct Integrator {
     steps: usize,
     recording: Recording,
     phase: Phase,
+    /// Regular node `j` is at `(j · node_stride) · dt`: `node_stride` is 1 with the fixed step,
+    /// `record_every` with error control (the regular nodes are then the recording grid).
+    node_stride: usize,
+    /// Regular nodes per recorded one (`record_every`, or 1 with error control).
+    rec_every: usize,
+    /// Error control's state (`None`: fixed step).
+    adapt: Option<Adapt>,
+    /// How far back a read may reach (the longest delay or link latency), seconds.
+    reach: f64,
+}
+
+/// The step-size controller's state ([`Tolerance`]).
+#[derive(Debug, Clone, Copy)]
+struct Adapt {
+    rtol: f64,
+    atol: f64,
+    /// Largest and smallest step, seconds.
+    h_max: f64,
+    h_min: f64,
+    /// The next step the controller proposes (landings may shorten it).
+    h: f64,
+    rejected: usize,
 }
 
 impl Integrator {
@@ -343,7 +412,13 @@ impl Integrator {
                 why: "must be > 0 (use infinity for no bound)",
             });
         }
-        layout.check_step(dt)?;
+        let adapt = match params.tolerance {
+            None => {
+                layout.check_step(dt)?;
+                None
+            }
+            Some(tol) => Some(Self::check_tolerance(&layout, &tol)?),
+        };
         // The read channels, as merged runs, and each one's offset among them.
         let mut segments: Vec<(usize, usize)> = Vec::new();
         let mut hist_offset = vec![0; layout.channels.len()];
@@ -400,7 +475,6 @@ impl Integrator {
             call_outputs,
             whole_slice,
             layout,
-            params,
             n: 0,
             t: 0.0,
             x: Vec::new(),
@@ -416,6 +490,7 @@ impl Integrator {
             f_prev: Vec::new(),
             h_prev: 0.0,
             prev_valid: false,
+            k3_prev: Vec::new(),
             y13: Vec::new(),
             y23: Vec::new(),
             y_left: Vec::new(),
@@ -442,6 +517,75 @@ impl Integrator {
             steps: 0,
             recording: Recording::default(),
             phase: Phase::Idle,
+            node_stride: if adapt.is_some() {
+                params.record_every
+            } else {
+                1
+            },
+            rec_every: if adapt.is_some() {
+                1
+            } else {
+                params.record_every
+            },
+            adapt,
+            reach: 0.0,
+            params,
+        })
+    }
+
+    /// Checks a tolerance and derives the step limits: the largest step is
+    /// `min(max_step_secs, shortest delay)`, the smallest `min_step_secs` or a hundredth of it.
+    fn check_tolerance(layout: &Layout, tol: &Tolerance) -> Result<Adapt, DdeError> {
+        let bad = |name, value, why| Err(DdeError::InvalidParameter { name, value, why });
+        if !(tol.rtol.is_finite() && tol.rtol > 0.0) {
+            return bad("tolerance.rtol", tol.rtol, "must be finite and > 0");
+        }
+        if !(tol.atol.is_finite() && tol.atol > 0.0) {
+            return bad("tolerance.atol", tol.atol, "must be finite and > 0");
+        }
+        if tol.max_step_secs.is_nan() || tol.max_step_secs <= 0.0 {
+            return bad("tolerance.max_step_secs", tol.max_step_secs, "must be > 0");
+        }
+        let shortest = layout
+            .readers
+            .iter()
+            .map(|r| r.delay.min_delay_secs())
+            .fold(f64::INFINITY, f64::min);
+        let h_max = tol.max_step_secs.min(shortest);
+        if !h_max.is_finite() {
+            return bad(
+                "tolerance.max_step_secs",
+                tol.max_step_secs,
+                "must be finite when no reader bounds the step by its delay",
+            );
+        }
+        if h_max.is_nan() || h_max <= 0.0 {
+            return bad(
+                "tolerance.max_step_secs",
+                h_max,
+                "a reader's delay is not > 0",
+            );
+        }
+        let h_min = if tol.min_step_secs == 0.0 {
+            1e-6 * h_max
+        } else {
+            tol.min_step_secs
+        };
+        if !(h_min.is_finite() && h_min > 0.0 && h_min <= h_max) {
+            return bad(
+                "tolerance.min_step_secs",
+                tol.min_step_secs,
+                "must be finite, >= 0 and no longer than the largest step",
+            );
+        }
+        layout.check_step(h_max)?;
+        Ok(Adapt {
+            rtol: tol.rtol,
+            atol: tol.atol,
+            h_max,
+            h_min,
+            h: h_max,
+            rejected: 0,
         })
     }
 
@@ -477,6 +621,14 @@ impl Integrator {
     /// Steps taken so far, including shortened ones.
     pub fn steps_taken(&self) -> usize {
         self.steps
+    }
+    /// Steps rejected by the error test so far (0 with the fixed step).
+    pub fn steps_rejected(&self) -> usize {
+        self.adapt.map_or(0, |a| a.rejected)
+    }
+    /// The largest and smallest step of error control, seconds (`None` with the fixed step).
+    pub fn step_limits_secs(&self) -> Option<(f64, f64)> {
+        self.adapt.map(|a| (a.h_max, a.h_min))
     }
     /// Number of step intervals currently held in the history.
     pub fn history_len(&self) -> usize {
@@ -555,7 +707,7 @@ impl Integrator {
         if j >= self.last_node {
             self.t_end
         } else {
-            j as f64 * self.params.dt_secs
+            (j * self.node_stride) as f64 * self.params.dt_secs
         }
     }
 
@@ -601,7 +753,8 @@ impl Integrator {
         }
         self.n = n;
         self.t_end = t_end_secs;
-        self.last_node = ((t_end_secs / dt) - 1e-9).ceil().max(1.0) as usize;
+        let grid = dt * self.node_stride as f64;
+        self.last_node = ((t_end_secs / grid) - 1e-9).ceil().max(1.0) as usize;
         self.snap = 1e-9 * dt + 8.0 * f64::EPSILON * t_end_secs;
         self.breaks = match self.params.max_break_order {
             Some(k) => breaks::schedule(
@@ -621,11 +774,21 @@ impl Integrator {
             // A packet is latched when it arrives: its send time is at most this far back.
             t_m = t_m.max(l.link.max_latency_secs());
         }
-        let extra = breaks::max_in_window(&self.breaks, t_m + dt)
-            + self.events_in_window(t_m + dt)
-            + self.link_events_in_window(t_m + dt);
+        // Steps in a window of the history: with the fixed step, t_m / dt regular ones plus one
+        // per landing; with error control as many free steps, and each landing (a breaking
+        // point, an event, a grid node) at most two (one halved step before it); more is
+        // refused at the push (`HistoryFull`).
+        self.reach = t_m;
+        let step = self.adapt.map_or(dt, |a| a.h_max);
+        let w = t_m + step;
+        let extra = breaks::max_in_window(&self.breaks, w)
+            + self.events_in_window(w)
+            + self.link_events_in_window(w);
         let cap = if self.layout.reader_count() == 0 {
             1
+        } else if self.adapt.is_some() {
+            let grid_nodes = (w / grid).ceil() as usize + 1;
+            (t_m / dt).ceil() as usize + 3 + 2 * (extra + grid_nodes)
         } else {
             (t_m / dt).ceil() as usize + 3 + extra
         };
@@ -651,6 +814,9 @@ impl Integrator {
             v.clear();
             v.resize(n, 0.0);
         }
+        self.k3_prev.clear();
+        self.k3_prev
+            .resize(if self.adapt.is_some() { n } else { 0 }, 0.0);
         for v in [
             &mut self.y_right,
             &mut self.y13,
@@ -663,7 +829,7 @@ impl Integrator {
         self.x.copy_from_slice(x0);
         self.t = 0.0;
         self.node = 0;
-        self.to_record = self.params.record_every;
+        self.to_record = self.rec_every;
         self.steps = 0;
         self.prev_valid = false;
         self.h_prev = 0.0;
@@ -735,7 +901,7 @@ impl Integrator {
         self.take_fault()?;
 
         // Recording, preallocated.
-        let n_rec = self.last_node / self.params.record_every + 2;
+        let n_rec = self.last_node / self.rec_every + 2;
         let rec = &mut self.recording;
         rec.state_dim = n;
         rec.channel_dim = if self.params.record_channels { m } else { 0 };
@@ -743,6 +909,10 @@ impl Integrator {
         rec.states = Vec::with_capacity(n_rec * n);
         rec.channels = Vec::with_capacity(n_rec * rec.channel_dim);
         self.record();
+        if let Some(a) = &mut self.adapt {
+            a.rejected = 0;
+            a.h = initial_step(a, &self.x, &self.f_right);
+        }
         self.phase = Phase::Running;
         if stopped {
             self.phase = Phase::Done(Status::Stopped { t_secs: 0.0 });
@@ -1192,6 +1362,180 @@ impl Integrator {
         None
     }
 
+    /// Where a fixed step from the current node ends: the next regular node `t_reg`, or the
+    /// breaking point or event `b` before it (`(t_b, regular, is_break)`; a break within `snap`
+    /// of the node is landed at the node).
+    #[inline]
+    fn landing(&self, t_reg: f64, b: f64) -> (f64, bool, bool) {
+        if b < t_reg - self.snap {
+            (b, false, true)
+        } else if (b - t_reg).abs() <= self.snap {
+            (t_reg, true, true)
+        } else {
+            (t_reg, true, false)
+        }
+    }
+
+    /// Where an error-controlled step of proposed length `h` from `t_a` ends: on the next
+    /// landing time (grid node, breaking point, event) when it is within reach, half-way to it
+    /// when it is less than two steps away (no sliver of a step before it), else `t_a + h`.
+    #[inline]
+    fn adaptive_end(&self, ta: f64, t_reg: f64, b: f64, h: f64) -> (f64, bool, bool) {
+        let room = b.min(t_reg) - ta;
+        if room <= h + self.snap {
+            self.landing(t_reg, b)
+        } else if room < 2.0 * h {
+            (ta + 0.5 * room, false, false)
+        } else {
+            (ta + h, false, false)
+        }
+    }
+
+    /// With error control: refuses to overwrite a stored interval a later read may still need
+    /// (its end within the reach of `t_b`).
+    fn check_room(&mut self, tb: f64) -> Result<(), DdeError> {
+        match self.store.overwritten_end() {
+            Some(b) if b > tb - self.reach - self.snap && self.layout.reader_count() > 0 => {
+                self.phase = Phase::Idle;
+                Err(DdeError::HistoryFull {
+                    t_secs: tb,
+                    intervals: self.store.cap,
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The scaled local error of the step just computed (max norm, see [`Tolerance`]):
+    /// `max_i e_i / (atol + rtol max(|x_a,i|, |x_b,i|))`, `e_i` the largest of the embedded
+    /// estimate `(h/6) |k4_i − f_new_i|` and, when the previous step lies in the same smooth
+    /// segment, the quadrature check `(h/120) |D_i|` (see [`quadrature_check_weights`]) and
+    /// the history check (see [`Integrator::dense_check_weights`]).
+    #[inline]
+    fn error_norm(&mut self, h: f64) -> f64 {
+        let checks = if self.prev_valid {
+            Some((
+                quadrature_check_weights(self.h_prev / h),
+                self.dense_check_weights(h),
+            ))
+        } else {
+            None
+        };
+        let Some(a) = &self.adapt else { return 0.0 };
+        let n = self.x.len();
+        let (xa, xn, k4, fb) = (
+            &self.x[..n],
+            &self.x_new[..n],
+            &self.k4[..n],
+            &self.f_new[..n],
+        );
+        let (fa, k3) = (&self.f_right[..n], &self.k3[..n]);
+        let (xp, fp, k3p) = (&self.x_prev[..n], &self.f_prev[..n], &self.k3_prev[..n]);
+        let (h6, h120) = (h / 6.0, h / 120.0);
+        let mut worst = 0.0f64;
+        for i in 0..n {
+            let scale = a.atol + a.rtol * xa[i].abs().max(xn[i].abs());
+            let mut e = h6 * (k4[i] - fb[i]).abs();
+            if let Some((q, w)) = &checks {
+                let d = q[0] * fa[i] + q[1] * k3[i] + q[2] * fb[i] + q[3] * fp[i] + q[4] * k3p[i];
+                let c = w[0] * xp[i]
+                    + w[1] * fp[i]
+                    + w[2] * xa[i]
+                    + w[3] * fa[i]
+                    + w[4] * xn[i]
+                    + w[5] * fb[i];
+                e = e.max(h120 * d.abs()).max(c.abs());
+            }
+            let e = e / scale;
+            // `max` would drop a NaN: keep it, so a non-finite step is seen.
+            worst = if e > worst || e.is_nan() { e } else { worst };
+        }
+        worst
+    }
+
+    /// The history check's weights on `[x_p, f_p, x_a, f_a, x_b, f_b]`: the quintic Hermite
+    /// interpolant at `θ = 1/2` minus the cubic the history will store for the step (through
+    /// the state's samples at `θ = 0, 1/3, 2/3, 1`, which are the quintic's or, when the
+    /// previous step is much shorter, the cubic Hermite's; the cubic through four equispaced
+    /// values is `(−y_0 + 9 y_1 + 9 y_2 − y_3)/16` at `θ = 1/2`). The stored cubic's error
+    /// (`O(h⁴)`, against RK4's `O(h⁵)` per step) is what delayed reads see: on a delay
+    /// equation with long steps it dominates, and no estimate of the step alone sees it.
+    fn dense_check_weights(&mut self, h: f64) -> [f64; 6] {
+        let a = -self.h_prev / h;
+        if (a - self.quintic_cache.0).abs() > 1e-8 * a.abs() {
+            self.quintic_cache = (
+                a,
+                [
+                    quintic_hermite_weights(a, 1.0 / 3.0),
+                    quintic_hermite_weights(a, 2.0 / 3.0),
+                ],
+            );
+        }
+        let [s13, s23] = if self.h_prev >= 0.5 * h {
+            self.quintic_cache.1
+        } else {
+            CUBIC_SAMPLE_WEIGHTS
+        };
+        let mut w = quintic_hermite_weights(a, 0.5);
+        for k in 0..6 {
+            let ends = if k == 2 || k == 4 { -1.0 } else { 0.0 };
+            w[k] -= (ends + 9.0 * (s13[k] + s23[k])) / 16.0;
+        }
+        for k in [1, 3, 5] {
+            w[k] *= h;
+        }
+        w
+    }
+    /// The step controller: true when the step `[t_a, t_b]` (length `h`, scaled error `err`)
+    /// is accepted, with the next proposal set; false when it is rejected, with a shorter
+    /// proposal. A non-finite error (a non-finite state) is accepted: the divergence check
+    /// ends the run as with the fixed step.
+    fn control(
+        &mut self,
+        ta: f64,
+        tb: f64,
+        h: f64,
+        err: f64,
+        retried: bool,
+    ) -> Result<bool, DdeError> {
+        let Some(a) = &mut self.adapt else {
+            return Ok(true);
+        };
+        let fac = if err == 0.0 {
+            MAX_GROWTH
+        } else {
+            (SAFETY / err.sqrt().sqrt()).clamp(MAX_SHRINK, MAX_GROWTH)
+        };
+        if err <= 1.0 || !err.is_finite() {
+            let mut next = h * if retried { fac.min(1.0) } else { fac };
+            // A step shortened to land that passed with room to spare says nothing against
+            // the proposal it was shortened from.
+            if fac >= 1.0 && tb < ta + a.h {
+                next = next.max(a.h);
+            }
+            // Without the quadrature check (the first step after t = 0 or a breaking point) a
+            // pure quadrature is not seen: such a step does not raise the proposal.
+            if !self.prev_valid {
+                next = next.min(a.h);
+            }
+            a.h = next.clamp(a.h_min, a.h_max);
+            return Ok(true);
+        }
+        a.rejected += 1;
+        let next = h * fac;
+        if next < a.h_min {
+            let min_step_secs = a.h_min;
+            self.phase = Phase::Idle;
+            return Err(DdeError::StepTooSmall {
+                t_secs: ta,
+                h_secs: next,
+                min_step_secs,
+            });
+        }
+        a.h = next;
+        Ok(false)
+    }
+
     /// Takes one step (a regular `dt` step, or a shortened one ending on a breaking point).
     ///
     /// Allocates nothing. Errors are for misuse (not running, a callback fault); divergence is
@@ -1212,13 +1556,77 @@ impl Integrator {
         if !self.links.is_empty() {
             b = b.min(self.next_link_event(ta, t_reg));
         }
-        let (tb, regular, is_break) = if b < t_reg - self.snap {
-            (b, false, true)
-        } else if (b - t_reg).abs() <= self.snap {
-            (t_reg, true, true)
-        } else {
-            (t_reg, true, false)
+        // With error control a rejected step is tried again, shorter, from the same node:
+        // nothing of the node (state, history, events) changes before a step is accepted.
+        let mut retried = false;
+        let (tb, h, regular, is_break, finished, recorded, rotate) = loop {
+            let (tb, regular, is_break) = match &self.adapt {
+                None => self.landing(t_reg, b),
+                Some(a) => self.adaptive_end(ta, t_reg, b, a.h),
+            };
+            let h = tb - ta;
+            let tm = ta + 0.5 * h;
+            sys.begin_step(ta, h);
+            let finished = regular && self.node + 1 >= self.last_node;
+            // Whether t_b's channel values are recorded (a regular node on the recording grid,
+            // or the last one).
+            let recorded = regular && (self.to_record == 1 || finished);
+            // The sines of the sinusoidal delays: at t_b directly, inside the step by angle
+            // addition from t_a.
+            let rotate = self.sine_args.len() > 0 && self.step_sines(h, tm, tb);
+            // Every read of the step's stages falls in stored intervals (each delay is at least
+            // one step): gather both points now.
+            let (store, specs, state) = (&self.store, &self.layout.readers, &self.reader_state[..]);
+            self.g_mid.fill(tm, Side::Right, store, specs, state);
+            self.g_end.fill(tb, Side::Left, store, specs, state);
+
+            // RK4 stages (k1 = f_right); one read view per evaluation point.
+            {
+                let d = delayed!(self, tm, Side::Right, &self.g_mid);
+                axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.f_right);
+                sys.rhs(tm, &self.xs, &d, &mut self.k2);
+                axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.k2);
+                sys.rhs(tm, &self.xs, &d, &mut self.k3);
+            }
+            {
+                let d = delayed!(self, tb, Side::Left, &self.g_end);
+                axpy_into(&mut self.xs, &self.x, h, &self.k3);
+                sys.rhs(tb, &self.xs, &d, &mut self.k4);
+                rk4_combine(
+                    &mut self.x_new,
+                    &self.x,
+                    h / 6.0,
+                    [&self.f_right, &self.k2, &self.k3, &self.k4],
+                );
+                if self.whole_slice.is_some() {
+                    sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
+                }
+            }
+            if self.whole_slice.is_none() {
+                // f(t_b) and the channels at t_b (left limits): the same point as stage 4.
+                // At a breaking point the recorded values are the right limits, evaluated below.
+                self.node_eval(
+                    sys,
+                    tb,
+                    Side::Left,
+                    Node::New,
+                    G::End,
+                    recorded && !is_break,
+                );
+            }
+            if self.adapt.is_some() && self.fault.get().is_none() {
+                let err = self.error_norm(h);
+                if !self.control(ta, tb, h, err, retried)? {
+                    retried = true;
+                    continue;
+                }
+            }
+            break (tb, h, regular, is_break, finished, recorded, rotate);
         };
+        if self.adapt.is_some() {
+            // Kept before the inner samples take the stage buffers.
+            self.k3_prev.copy_from_slice(&self.k3);
+        }
         if is_break {
             while self
                 .breaks
@@ -1228,62 +1636,14 @@ impl Integrator {
                 self.next_break += 1;
             }
         }
-        let h = tb - ta;
-        let tm = ta + 0.5 * h;
-        sys.begin_step(ta, h);
-        let finished = regular && self.node + 1 >= self.last_node;
-        // Whether t_b's channel values are recorded (a regular node on the recording grid, or
-        // the last one).
-        let recorded = regular && (self.to_record == 1 || finished);
-        // The sines of the sinusoidal delays: at t_b directly, inside the step by angle
-        // addition from t_a.
-        let rotate = self.sine_args.len() > 0 && self.step_sines(h, tm, tb);
-        // Every read of the step's stages falls in stored intervals (each delay is at least
-        // one step): gather both points now.
-        let (store, specs, state) = (&self.store, &self.layout.readers, &self.reader_state[..]);
-        self.g_mid.fill(tm, Side::Right, store, specs, state);
-        self.g_end.fill(tb, Side::Left, store, specs, state);
-
-        // RK4 stages (k1 = f_right); one read view per evaluation point.
-        {
-            let d = delayed!(self, tm, Side::Right, &self.g_mid);
-            axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.f_right);
-            sys.rhs(tm, &self.xs, &d, &mut self.k2);
-            axpy_into(&mut self.xs, &self.x, 0.5 * h, &self.k2);
-            sys.rhs(tm, &self.xs, &d, &mut self.k3);
-        }
-        {
-            let d = delayed!(self, tb, Side::Left, &self.g_end);
-            axpy_into(&mut self.xs, &self.x, h, &self.k3);
-            sys.rhs(tb, &self.xs, &d, &mut self.k4);
-            rk4_combine(
-                &mut self.x_new,
-                &self.x,
-                h / 6.0,
-                [&self.f_right, &self.k2, &self.k3, &self.k4],
-            );
-            if self.whole_slice.is_some() {
-                sys.rhs(tb, &self.x_new, &d, &mut self.f_new);
-            }
-        }
-        if self.whole_slice.is_none() {
-            // f(t_b) and the channels at t_b (left limits): the same point as stage 4.
-            // At a breaking point the recorded values are the right limits, evaluated below.
-            self.node_eval(
-                sys,
-                tb,
-                Side::Left,
-                Node::New,
-                G::End,
-                recorded && !is_break,
-            );
-        }
-
         // Channel samples at θ = 1/3, 2/3 on a Hermite interpolant of the state (HNW I, §II.6):
         // quintic through (x, f) at the previous, current and new node when the previous step
         // lies in the same smooth segment (no breaking point at t_a) and is not much shorter;
         // the cubic on [t_a, t_b] otherwise (after t = 0 and after each breaking point).
         if self.layout.total_dim > 0 {
+            if self.adapt.is_some() {
+                self.check_room(tb)?;
+            }
             let quintic = self.prev_valid && self.h_prev >= 0.5 * h;
             if quintic {
                 let a = -self.h_prev / h;
@@ -1385,6 +1745,11 @@ impl Integrator {
             }
             self.node_eval(sys, tb, Side::Right, Node::Current, G::Aux, recorded);
             self.take_fault()?;
+            if let Some(a) = &mut self.adapt {
+                // The first step after a breaking point has no history or quadrature check (no
+                // smooth previous step): it starts afresh, as at t = 0.
+                a.h = a.h.min(initial_step(a, &self.x, &self.f_right));
+            }
         } else {
             std::mem::swap(&mut self.f_right, &mut self.f_new);
             match self.whole_slice {
@@ -1402,7 +1767,7 @@ impl Integrator {
             // A countdown instead of `node % record_every` (an integer division per step).
             self.to_record -= 1;
             if self.to_record == 0 || finished {
-                self.to_record = self.params.record_every;
+                self.to_record = self.rec_every;
                 self.record();
             }
         }
@@ -1450,6 +1815,56 @@ impl Integrator {
             }
         }
     }
+}
+
+/// The step controller's safety factor and its limits on one step's change (HNW I, §II.4).
+const SAFETY: f64 = 0.9;
+const MAX_GROWTH: f64 = 5.0;
+const MAX_SHRINK: f64 = 0.2;
+
+/// Weights of the fourth divided difference of the derivative samples at
+/// `τ = 0, 1/2, 1, −r, −r/2` (in units of the step, from `t_a`; `r = h_prev / h`): `k1`, `k3`,
+/// `f(t_b, x_b)`, the previous step's `f(t_p)` and `k3`.
+///
+/// Why: on a component whose right-hand side does not depend on the current state (a pure
+/// quadrature `x' = g(t)`, a pure delay `x' = −x(t − τ)`) the stages at `t_b` coincide and the
+/// embedded estimate is zero, although RK4 is Simpson's rule there, with error
+/// `−g⁗ h⁵ / 2880`. The rule exact for quartics on these five nodes minus Simpson's is
+/// `h g[τ_0..τ_4] ∫_0^1 τ(τ − ½)(τ − 1)(τ + r) dτ = −h g[τ_0..τ_4] / 120` (the Newton term of
+/// the quartic; Simpson integrates the cubic part exactly and the term vanishes at its nodes),
+/// and `g[τ_0..τ_4] → h⁴ g⁗ / 24`: Simpson's error itself, for every `r`. On other components
+/// it is of the embedded estimate's order (`k3` is third-order accurate at the midpoint).
+fn quadrature_check_weights(r: f64) -> [f64; 5] {
+    let tau = [0.0, 0.5, 1.0, -r, -0.5 * r];
+    let mut w = [0.0; 5];
+    for (j, wj) in w.iter_mut().enumerate() {
+        let mut p = 1.0;
+        for (k, tk) in tau.iter().enumerate() {
+            if k != j {
+                p *= tau[j] - tk;
+            }
+        }
+        *wj = 1.0 / p;
+    }
+    w
+}
+
+/// The first step of error control: `0.01 ‖x_0‖ / ‖f_0‖` in the tolerance's scaled max norm
+/// (HNW I, §II.4, without its extra evaluation), `1e-6 s` when either is tiny, within the
+/// step limits (the controller corrects it from the first step on).
+fn initial_step(a: &Adapt, x: &[f64], f: &[f64]) -> f64 {
+    let (mut d0, mut d1) = (0.0f64, 0.0f64);
+    for (&xi, &fi) in x.iter().zip(f) {
+        let scale = a.atol + a.rtol * xi.abs();
+        d0 = d0.max(xi.abs() / scale);
+        d1 = d1.max(fi.abs() / scale);
+    }
+    let h = if d0 < 1e-5 || d1 < 1e-5 || !(d0 / d1).is_finite() {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
+    h.clamp(a.h_min, a.h_max)
 }
 
 /// `dst.copy_from_slice(src)` without a `memcpy` call for the short slices channels are

@@ -109,7 +109,7 @@ pub mod test_problems;
 pub use channel::{ChannelId, ChannelKind, ClockId, History, Layout, PastFn, ReaderId, ReaderLink};
 pub use delay::{Delay, DelayModel, PiecewiseLinear};
 pub use error::{DdeError, Divergence};
-pub use integrator::{Integrator, Params, Recording, Status, StepOutcome};
+pub use integrator::{Integrator, Params, Recording, Status, StepOutcome, Tolerance};
 pub use netrobots_links as links;
 pub use system::{Delayed, Outputs, System};
 pub use table::Table;

@@ -10,7 +10,7 @@ use netrobots_dde::test_problems::{
 };
 use netrobots_dde::{
     ChannelId, ChannelKind, Delay, Delayed, History, Integrator, Layout, Params, ReaderId,
-    ReaderLink, StepOutcome, System,
+    ReaderLink, StepOutcome, System, Tolerance,
 };
 
 /// `y' = cos t`, `z' = y` read through a lossy, jittery packet link.
@@ -99,6 +99,16 @@ fn count_steps<S: System>(
         record_every,
         ..Params::default()
     };
+    count_steps_with(layout, sys, x0, t_end, params)
+}
+
+fn count_steps_with<S: System>(
+    layout: Layout,
+    sys: &mut S,
+    x0: &[f64],
+    t_end: f64,
+    params: Params,
+) -> (usize, usize) {
     let mut integ = Integrator::new(layout, params).unwrap();
     integ.reset(sys, x0, t_end).unwrap();
     COUNT.with(|c| c.set(0));
@@ -166,4 +176,33 @@ fn steps_do_not_allocate() {
         assert_eq!(r.1, 0, "OscillatorChain {delay:?} allocated");
         assert!(r.0 >= 500);
     }
+}
+
+#[test]
+fn error_controlled_steps_do_not_allocate() {
+    let params = Params {
+        dt_secs: 0.01,
+        record_every: 10,
+        tolerance: Some(Tolerance::new(1e-7, 1e-7)),
+        ..Params::default()
+    };
+    let mut p = Manufactured::new().unwrap();
+    let x0 = p.initial_state();
+    let r = count_steps_with(p.layout(), &mut p, &x0, 5.0, params.clone());
+    assert_eq!(r.1, 0, "Manufactured allocated");
+    let mut p = SwitchOnLoop::new().unwrap();
+    let x0 = p.initial_state();
+    let r = count_steps_with(p.layout(), &mut p, &x0, 5.0, params.clone());
+    assert_eq!(r.1, 0, "SwitchOnLoop allocated");
+    let mut p =
+        HeldDelayLine::new(0.013, 2.3, Delay::sinusoid(0.2, 0.08, 3.0, 0.4).unwrap()).unwrap();
+    let r = count_steps_with(p.layout(), &mut p, &[0.0], 5.0, params.clone());
+    assert_eq!(r.1, 0, "HeldDelayLine allocated");
+    let (layout, mut p, _) = linked();
+    let r = count_steps_with(layout, &mut p, &[0.0, 0.0], 5.0, params.clone());
+    assert_eq!(r.1, 0, "a packet link allocated");
+    let mut p = OscillatorChain::new(10, Some(0.5)).unwrap();
+    let x0 = p.initial_state();
+    let r = count_steps_with(p.layout(), &mut p, &x0, 5.0, params);
+    assert_eq!(r.1, 0, "OscillatorChain allocated");
 }
