@@ -2,6 +2,7 @@
 accuracy, measured in the same run.
 
     python3 benches/ch2_jitcdde.py [--t-final 30] [--repeat 3] [--rtols 1e-4,1e-5,1e-6,1e-7] [--breakdown]
+                                   [--nr-rtols 1e-6,3e-7]
 
 The JiTCDDE model is generated here from the preset's data: five two-link planar arms (M, C, g
 and the regressor Y written symbolically with symengine, the closed forms of
@@ -28,6 +29,10 @@ time at netrobots' error is interpolated log-linearly in log(error) between the 
 rtols (or the nearest point, marked) and the ratio printed (from medians, and from the fastest
 samples, which are less affected by other load on the machine). netrobots' time is its Rust-side
 `wall_time` (planning + integration, no Python conversion).
+
+`--nr-rtols` adds netrobots with error control (the `[integrator]` table, issue 15: `rtol`, atol
+= rtol, the preset's dt sizing the history and the 0.01 s grid) at each rtol, timed in the same
+rounds, with JiTCDDE's time interpolated at each one's error the same way.
 """
 
 from __future__ import annotations
@@ -278,6 +283,7 @@ def main() -> int:
     parser.add_argument("--rtols", default="1e-4,1e-5,1e-6,1e-7", help="JiTCDDE rtols, comma-separated (default 1e-4,1e-5,1e-6,1e-7)")
     parser.add_argument("--ref-factor", type=int, default=4, help="reference dt = preset dt / this (default 4)")
     parser.add_argument("--breakdown", action="store_true", help="also time netrobots variants (no delays, no adaptation)")
+    parser.add_argument("--nr-rtols", default="", help="netrobots with error control at these rtols, comma-separated (default: none)")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f} (2-core machine; timings are sensitive to it)")
 
@@ -329,10 +335,18 @@ def main() -> int:
 
     # Interleaved rounds (netrobots, then every rtol), so both see the same load on the machine.
     nr_walls: list[float] = []
+    nr_rtols = [float(v) for v in args.nr_rtols.split(",") if v]
+    tol_sc = {r: sc.set("integrator", {"rtol": r, "atol": r}) for r in nr_rtols}
+    tol_walls: dict[float, list[float]] = {r: [] for r in nr_rtols}
+    tol_res: dict[float, object] = {}
     jit_walls: dict[float, list[float]] = {rtol: [] for rtol in rtols}
     jit_x: dict[float, np.ndarray] = {}
     for _ in range(args.repeat):
         nr_walls.append(netrobots.simulate(sc).wall_time)
+        for r in nr_rtols:
+            res = netrobots.simulate(tol_sc[r])
+            tol_walls[r].append(res.wall_time)
+            tol_res.setdefault(r, res)
         for rtol in rtols:
             x, wall = run_jitcdde(dde, delays, rtol, t_grid, x0, min_step=1e-16, first_step=1e-4)
             jit_walls[rtol].append(wall)
@@ -374,6 +388,22 @@ def main() -> int:
             f"{near['param']} (error {near['err']:.2e}, {near['secs']:.3f} s) -> {near['secs'] / nr_secs:.2f}x"
         )
     print(f"netrobots: {nr_secs / steps / nr * 1e9:.0f} ns per robot per step ({steps} steps)")
+    if nr_rtols:
+        print(f"\nnetrobots with error control ([integrator] rtol = atol; dt = {dt:g} sizes the history and grid):")
+        print(f"{'setting':>14}{'max |Δq| vs ref':>18}{'steps':>8}{'rejected':>10}{'median [s]':>12}{'best [s]':>10}"
+              f"{'JiTCDDE/it':>12}{'fixed/it':>10}")
+        for r in nr_rtols:
+            res = tol_res[r]
+            assert np.allclose(res.t, t_grid), "error control keeps the recording grid"
+            e = float(np.max(np.abs(netrobots_q(res) - q_ref)))
+            med, best = statistics.median(tol_walls[r]), min(tol_walls[r])
+            ratio = ""
+            if jit_rows:
+                w, how = interp_time(e, [(row["err"], row["secs"]) for row in jit_rows])
+                ratio = f"{w / med:.2f}x" + ("" if how == "interp" else " (nearest)")
+            info = res.info
+            print(f"{'rtol=' + format(r, 'g'):>14}{e:>18.2e}{res.steps:>8}{str(info.get('steps_rejected', '?')):>10}"
+                  f"{med:>12.3f}{best:>10.3f}{ratio:>12}{nr_secs / med:>9.2f}x")
     if args.breakdown:
         breakdown(data, args.repeat)
     print(f"load average after: {os.getloadavg()[0]:.2f}")

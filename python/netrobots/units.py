@@ -96,6 +96,8 @@ def field_unit(path: str, scenario: Any = None) -> str:
         return "s"
     if last == "sample_period":  # a controller's T_s (issue 16)
         return "s"
+    if parts[0] == "integrator":  # error control (issue 15): steps in s, rtol dimensionless
+        return "s" if last in ("max_step", "min_step") else ""
     if any(p.startswith("delay") for p in parts):
         return {"value": "s", "mean": "s", "amplitude": "s", "values": "s", "times": "s", "omega": "rad/s",
                 "phase": "rad"}.get(last, "")  # fmt: skip

@@ -2,7 +2,7 @@
 //! the value), and the storage-function metrics every chapter reports.
 
 use crate::error::{SimError, show_vec};
-use crate::spec::{Gain, HumanSpec};
+use crate::spec::{Gain, HumanSpec, IntegratorSpec};
 use crate::{MAX_RECORDED_FLOATS, MAX_STEPS};
 
 pub fn finite(path: &str, x: f64) -> Result<f64, SimError> {
@@ -29,6 +29,57 @@ pub fn non_negative(path: &str, x: f64) -> Result<f64, SimError> {
     } else {
         Err(SimError::invalid(path, x, "must be non-negative"))
     }
+}
+
+/// The `[integrator]` table as the integrator's error control (`None`: the fixed step),
+/// each bad value refused naming `{path}.rtol` and so on.
+pub fn tolerance(
+    path: &str,
+    spec: Option<&IntegratorSpec>,
+) -> Result<Option<netrobots_dde::Tolerance>, SimError> {
+    let Some(spec) = spec else { return Ok(None) };
+    let field = |f: &str| format!("{path}.{f}");
+    let Some(rtol) = spec.rtol else {
+        for (name, v) in [
+            ("atol", spec.atol),
+            ("max_step", spec.max_step),
+            ("min_step", spec.min_step),
+        ] {
+            if let Some(v) = v {
+                return Err(SimError::invalid(
+                    &field(name),
+                    v,
+                    "applies with error control only: give integrator.rtol too",
+                ));
+            }
+        }
+        return Ok(None);
+    };
+    positive(&field("rtol"), rtol)?;
+    if !(1e-13..=1.0).contains(&rtol) {
+        return Err(SimError::invalid(
+            &field("rtol"),
+            rtol,
+            "must be between 1e-13 (rounding) and 1",
+        ));
+    }
+    let atol = positive(&field("atol"), spec.atol.unwrap_or(rtol))?;
+    let mut tol = netrobots_dde::Tolerance::new(rtol, atol);
+    if let Some(h) = spec.max_step {
+        tol.max_step_secs = positive(&field("max_step"), h)?;
+    }
+    if let Some(h) = spec.min_step {
+        positive(&field("min_step"), h)?;
+        if h > tol.max_step_secs {
+            return Err(SimError::invalid(
+                &field("min_step"),
+                h,
+                "must not exceed integrator.max_step",
+            ));
+        }
+        tol.min_step_secs = h;
+    }
+    Ok(Some(tol))
 }
 
 /// A vector of exactly `len` finite entries (`what` says what one entry is, for the message).

@@ -24,6 +24,31 @@ fn default_gravity_direction() -> [f64; 2] {
     [0.0, -1.0]
 }
 
+/// The `[integrator]` table (issue 15): error control instead of the fixed step `dt`.
+///
+/// Absent (or without `rtol`): the fixed step `dt`, as before. With `rtol`, each step is chosen
+/// from a local error estimate ([`netrobots_dde::Tolerance`]); `dt` then sets the recording
+/// grid (`record_every × dt`, the same times as the fixed-step run) and the history's size.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSpec {
+    /// Relative tolerance (dimensionless), > 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance, in each state component's units (rad, rad/s, the parameters' units),
+    /// > 0. Default: `rtol`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
+    /// Largest step, s (> 0). Default: no limit of its own (the shortest delay and the
+    /// recording grid still bound the step).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_step: Option<f64>,
+    /// Smallest step the error test may ask for, s (> 0, ≤ `max_step`); asking for less
+    /// stops the run with an error. Default: `1e-6 ×` the largest step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_step: Option<f64>,
+}
+
 /// The robot model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]

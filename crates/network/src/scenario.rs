@@ -15,7 +15,7 @@ use crate::generate::NetworkSpec;
 use netrobots_experiment::SimError;
 use netrobots_experiment::link::LinkTable;
 pub use netrobots_experiment::spec::{
-    DelaySpec, Gain, HistorySpec, HumanSpec, ModelSpec, TaskKind,
+    DelaySpec, Gain, HistorySpec, HumanSpec, IntegratorSpec, ModelSpec, TaskKind,
 };
 use netrobots_experiment::spec::{brief, one, read_doc};
 
@@ -45,6 +45,10 @@ pub struct Scenario {
     /// Record every k steps (≥ 1). Default 1.
     #[serde(default = "netrobots_experiment::spec::one_u64")]
     pub record_every: u64,
+    /// Error control instead of the fixed step (issue 15, docs/scenario.md "Error control"):
+    /// `rtol`, `atol`, `max_step`, `min_step`. Absent: the fixed step `dt`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<IntegratorSpec>,
     /// Stop as diverged when `|x|_∞` of the state (q, q̇, Θ̂, the delay integrals) exceeds
     /// this (the same field in every chapter). Default 1e8.
     #[serde(default = "default_divergence_limit")]

@@ -83,6 +83,7 @@ impl<'a> NetworkRun<'a> {
             dt_secs: sc.dt,
             record_every: sc.record_every as usize,
             max_abs_state: sc.divergence_limit,
+            tolerance: plan.tolerance,
             ..Params::default()
         };
         let mut integ = Integrator::new(layout, params)?;
@@ -234,6 +235,10 @@ impl Stepper for NetworkRun<'_> {
         }
         let signal_name = plan.robots.first().map_or("s", |r| signal_name(r.kind));
         let mut info = serde_json::json!({ "signal_name": signal_name });
+        if plan.tolerance.is_some() {
+            // Error control: the steps the error test refused (tried again shorter).
+            info["steps_rejected"] = self.integ.steps_rejected().into();
+        }
         if !net.linked.is_empty() {
             let counts: Vec<_> = net
                 .linked

@@ -208,6 +208,8 @@ pub struct Plan {
     pub(crate) leader: Option<LeaderPlan>,
     /// The shared queues of the edges' links (`share`), one per name.
     pub(crate) shares: Vec<ShareReport>,
+    /// Error control from the `[integrator]` table (`None`: the fixed step `dt`).
+    pub(crate) tolerance: Option<netrobots_dde::Tolerance>,
 }
 
 impl Plan {
@@ -340,6 +342,7 @@ fn graph_error(e: GraphError) -> SimError {
 pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
     let mut warnings = Vec::new();
     let steps = time_span(sc.t_final, sc.dt, sc.record_every)?;
+    let tolerance = netrobots_experiment::check::tolerance("integrator", sc.integrator.as_ref())?;
     if sc.divergence_limit.is_nan() || sc.divergence_limit <= 0.0 {
         return Err(SimError::invalid(
             "divergence_limit",
@@ -606,8 +609,12 @@ pub fn validate(sc: &Scenario) -> Result<Plan, SimError> {
         warnings,
         leader,
         shares,
+        tolerance,
     };
-    stiffness_warning(&mut plan, sc.dt);
+    // With error control the step is the controller's, not dt.
+    if tolerance.is_none() {
+        stiffness_warning(&mut plan, sc.dt);
+    }
     Ok(plan)
 }
 
