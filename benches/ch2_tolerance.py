@@ -7,9 +7,8 @@ fixed step, at equal error, counted with callgrind: no Python, the native runner
 Error: max |Δq| over the 0.01 s recording grid, every robot and joint, against the fixed step
 at dt/4 (as benches/ch2_jitcdde.py computes it). Cost: instructions (callgrind's total) per
 robot per simulated second, setup excluded by differencing two run lengths (`--short`,
-`--t-final`); the error is that of the longer run. Steps are the accepted ones; the rejected
-ones are counted by the run's `info["steps_rejected"]` (not in the dump: shown as accepted
-steps only).
+`--t-final`, both without the dump); the error is that of the longer run. Steps are the
+accepted ones (the rejected ones are in the run's `info["steps_rejected"]`, not in the dump).
 """
 
 from __future__ import annotations
@@ -99,11 +98,13 @@ def main() -> int:
     base = None
     for mode, setting, toml in rows:
         dump = work / f"{toml.stem}.json"
-        steps, robots, ir_long = run(args.runner, toml, args.t_final, dump, not args.no_callgrind, work)
+        steps, robots, _ = run(args.runner, toml, args.t_final, dump, False, work)
         err = error(dump)
         per = ""
         ratio = ""
         if not args.no_callgrind:
+            # Both counted runs without the dump (its cost grows with the run length).
+            _, _, ir_long = run(args.runner, toml, args.t_final, None, True, work)
             _, _, ir_short = run(args.runner, toml, args.short, None, True, work)
             cost = (ir_long - ir_short) / (args.t_final - args.short) / robots
             base = cost if base is None else base

@@ -342,6 +342,9 @@ pub struct Integrator {
     whole_slice: Option<usize>,
     /// Quintic Hermite weights at θ = 1/3, 2/3 for the last step-length ratio `a`.
     quintic_cache: (f64, [[f64; 6]; 2]),
+    /// With error control: the history check's weights (before the factors `h`) for the last
+    /// step-length ratio (see [`Integrator::dense_check_weights`]).
+    dense_cache: (f64, [f64; 6]),
     fault: Cell<Option<Fault>>,
     // grid and schedule
     t_end: f64,
@@ -495,6 +498,7 @@ impl Integrator {
             y23: Vec::new(),
             y_left: Vec::new(),
             store: HistoryStore::default(),
+            dense_cache: (f64::NAN, [0.0; 6]),
             quintic_cache: (
                 -1.0,
                 [
@@ -1071,7 +1075,10 @@ impl Integrator {
         if (h - self.rot_h).abs() <= 4.0 * f64::EPSILON * tb.max(1.0) {
             return true;
         }
-        if (h - self.params.dt_secs).abs() > 1e-9 * self.params.dt_secs {
+        // The regular step: dt, or with error control the controller's proposal (a landing
+        // step is not).
+        let regular = self.adapt.map_or(self.params.dt_secs, |a| a.h);
+        if (h - regular).abs() > 1e-9 * regular {
             return false;
         }
         self.rot_h = h;
@@ -1462,25 +1469,29 @@ impl Integrator {
     /// equation with long steps it dominates, and no estimate of the step alone sees it.
     fn dense_check_weights(&mut self, h: f64) -> [f64; 6] {
         let a = -self.h_prev / h;
-        if (a - self.quintic_cache.0).abs() > 1e-8 * a.abs() {
-            self.quintic_cache = (
-                a,
-                [
-                    quintic_hermite_weights(a, 1.0 / 3.0),
-                    quintic_hermite_weights(a, 2.0 / 3.0),
-                ],
-            );
+        if a != self.dense_cache.0 {
+            if (a - self.quintic_cache.0).abs() > 1e-8 * a.abs() {
+                self.quintic_cache = (
+                    a,
+                    [
+                        quintic_hermite_weights(a, 1.0 / 3.0),
+                        quintic_hermite_weights(a, 2.0 / 3.0),
+                    ],
+                );
+            }
+            let [s13, s23] = if self.h_prev >= 0.5 * h {
+                self.quintic_cache.1
+            } else {
+                CUBIC_SAMPLE_WEIGHTS
+            };
+            let mut w = quintic_hermite_weights(a, 0.5);
+            for k in 0..6 {
+                let ends = if k == 2 || k == 4 { -1.0 } else { 0.0 };
+                w[k] -= (ends + 9.0 * (s13[k] + s23[k])) / 16.0;
+            }
+            self.dense_cache = (a, w);
         }
-        let [s13, s23] = if self.h_prev >= 0.5 * h {
-            self.quintic_cache.1
-        } else {
-            CUBIC_SAMPLE_WEIGHTS
-        };
-        let mut w = quintic_hermite_weights(a, 0.5);
-        for k in 0..6 {
-            let ends = if k == 2 || k == 4 { -1.0 } else { 0.0 };
-            w[k] -= (ends + 9.0 * (s13[k] + s23[k])) / 16.0;
-        }
+        let mut w = self.dense_cache.1;
         for k in [1, 3, 5] {
             w[k] *= h;
         }
@@ -1517,6 +1528,11 @@ impl Integrator {
             // pure quadrature is not seen: such a step does not raise the proposal.
             if !self.prev_valid {
                 next = next.min(a.h);
+            }
+            // A small rise keeps the proposal as it is: a step length that stays the same
+            // keeps the angle-addition rotations and the Hermite weights of the last steps.
+            if next >= a.h && next < HOLD * a.h {
+                next = a.h;
             }
             a.h = next.clamp(a.h_min, a.h_max);
             return Ok(true);
@@ -1821,6 +1837,8 @@ impl Integrator {
 const SAFETY: f64 = 0.9;
 const MAX_GROWTH: f64 = 5.0;
 const MAX_SHRINK: f64 = 0.2;
+/// Proposals less than this factor above the current one are not taken (hysteresis).
+const HOLD: f64 = 1.2;
 
 /// Weights of the fourth divided difference of the derivative samples at
 /// `τ = 0, 1/2, 1, −r, −r/2` (in units of the step, from `t_a`; `r = h_prev / h`): `k1`, `k3`,

@@ -58,7 +58,7 @@ fn slope(tols: &[f64], errs: &[f64]) -> f64 {
     sxy / sxx
 }
 
-const TOLS: [f64; 4] = [1e-4, 1e-5, 1e-6, 1e-7];
+const TOLS: [f64; 4] = [1e-5, 1e-6, 1e-7, 1e-8];
 
 /// Error per unit of tolerance along three decades: error/tol within a factor 8 and between
 /// 0.05 and 10, the log-log slope within 0.3 of 1 (control of the error per step gives
@@ -70,6 +70,7 @@ fn check_tracks(name: &str, tols: &[f64], errs: &[f64]) {
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(l, h), &r| (l.min(r), h.max(r)));
     let s = slope(tols, errs);
+    eprintln!("{name}: error/tol {ratios:.3?}, slope {s:.3}");
     assert!(
         hi / lo < 8.0 && (0.7..=1.3).contains(&s) && hi < 10.0 && lo > 0.05,
         "{name}: error/tol {ratios:?}, slope {s:.3}"

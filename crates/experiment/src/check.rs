@@ -47,7 +47,7 @@ pub fn tolerance(
         ] {
             if let Some(v) = v {
                 return Err(SimError::invalid(
-                    &field(name),
+                    field(name),
                     v,
                     "applies with error control only: give integrator.rtol too",
                 ));
@@ -58,7 +58,7 @@ pub fn tolerance(
     positive(&field("rtol"), rtol)?;
     if !(1e-13..=1.0).contains(&rtol) {
         return Err(SimError::invalid(
-            &field("rtol"),
+            field("rtol"),
             rtol,
             "must be between 1e-13 (rounding) and 1",
         ));
@@ -72,7 +72,7 @@ pub fn tolerance(
         positive(&field("min_step"), h)?;
         if h > tol.max_step_secs {
             return Err(SimError::invalid(
-                &field("min_step"),
+                field("min_step"),
                 h,
                 "must not exceed integrator.max_step",
             ));
