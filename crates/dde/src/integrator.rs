@@ -1,4 +1,6 @@
-//! The fixed-step RK4 delay integrator: [`Params`], [`Integrator`], [`Status`], [`Recording`].
+//! The RK4 delay integrator: [`Params`], [`Integrator`], [`Status`], [`Recording`]; fixed step,
+//! or steps chosen from a tolerance ([`Tolerance`]: an estimate at no extra evaluation, the
+//! step rejected and tried again shorter, every landing kept).
 //!
 //! One step from node `t_a` to `t_b` (`h = t_b - t_a`, the fixed `dt` unless shortened to land
 //! on a breaking point) is classic RK4 (Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.1),
