@@ -11,8 +11,18 @@ use serde_json::json;
 
 #[test]
 fn a_large_network_gives_the_same_bits_on_any_thread_count() {
+    same_bits_on_any_thread_count(None);
+}
+
+/// With error control the steps themselves must not depend on the thread count either.
+#[test]
+fn error_control_gives_the_same_steps_on_any_thread_count() {
+    same_bits_on_any_thread_count(Some(json!({"rtol": 1e-4})));
+}
+
+fn same_bits_on_any_thread_count(integrator: Option<serde_json::Value>) {
     let n = PARALLEL_FROM + 44; // not a multiple of the chunk size
-    let doc = json!({
+    let mut doc = json!({
         "name": "parallel", "t_final": 0.06, "dt": 1e-3, "record_every": 5,
         "coupling": {"law": "2.20", "allow_unbalanced": true},
         "trajectory": {"space": "joint", "offset": [0.0, 0.3],
@@ -27,6 +37,9 @@ fn a_large_network_gives_the_same_bits_on_any_thread_count() {
             "edge": {"delay": {"kind": "constant", "value": 0.02}},
         },
     });
+    if let Some(t) = integrator {
+        doc["integrator"] = t;
+    }
     let plan = validate_value(&doc).unwrap();
     let run_on = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -55,5 +68,6 @@ fn a_large_network_gives_the_same_bits_on_any_thread_count() {
             );
         }
         assert_eq!(one.metrics, many.metrics);
+        assert_eq!((one.steps, &one.info), (many.steps, &many.info));
     }
 }
