@@ -111,7 +111,7 @@ pub use delay::{Delay, DelayModel, PiecewiseLinear};
 pub use error::{DdeError, Divergence};
 pub use integrator::{
     Integrator, LINK_LOG_CHANGES, LinkColumns, LinkLog, LinkSample, Params, Recording, Status,
-    StepOutcome,
+    StepOutcome, Tolerance,
 };
 pub use netrobots_links as links;
 pub use system::{Delayed, Outputs, System};
