@@ -288,12 +288,14 @@ impl Gather {
         state: &[ReaderState],
     ) {
         let mut any_out = false;
+        let linked = !store.latches.is_empty();
         let per_reader = state.iter().zip(&self.delays).zip(&self.slots);
         for (r, ((st, delay), slot)) in per_reader.enumerate() {
             let (d, rate) = st.delay_and_rate(t, &self.sines, specs, r);
             delay.set((d, rate));
-            // A link reader with a packet in use reads it (`fill_links`), not the channel.
-            if st.latch.is_some_and(|k| store.latches[k].latched.get()) {
+            // A link reader with a packet in use reads it (`Delayed::read_into`), not the
+            // channel.
+            if linked && st.latch.is_some_and(|k| store.latches[k].latched.get()) {
                 continue;
             }
             any_out |= self.fill_one(st, t - d, side, store, slot);
@@ -410,11 +412,8 @@ impl Delayed<'_> {
         if !self.gather.ready.get() {
             self.fill();
         }
-        if let Some(l) = st.latch.map(|k| &self.store.latches[k])
-            && l.latched.get()
-        {
-            // Behind a link: the age of the packet in use.
-            return Some((self.t - l.send_secs.get(), f64::NAN));
+        if let Some(k) = st.latch {
+            return Some(self.link_delay(r, k));
         }
         Some(self.gather.delays[r.0].get())
     }
@@ -428,16 +427,35 @@ impl Delayed<'_> {
         if !g.ready.get() {
             self.fill();
         }
-        if let Some(l) = st.latch.map(|k| &self.store.latches[k])
-            && l.latched.get()
+        if let Some(k) = st.latch
+            && let Some(v) = self.latched_values(k)
         {
-            // The packet in use, as the integrator latched it at its last event.
-            return Some((st, &l.values[..]));
+            return Some((st, v));
         }
         if g.any_out.get() && self.out_of_range(r, st) {
             return None;
         }
         Some((st, &g.values[st.at..st.at + st.dim]))
+    }
+
+    /// Behind link `k`: the packet in use, as the integrator latched it at its last event
+    /// (`None` before the first packet). Out of line: the readers without a link stay small.
+    #[inline(never)]
+    fn latched_values(&self, k: usize) -> Option<&[Cell<f64>]> {
+        let l = &self.store.latches[k];
+        l.latched.get().then_some(&l.values[..])
+    }
+
+    /// Behind link `k`: the age of the packet in use as reader `r`'s delay (before the first
+    /// packet, the channel's `T(t)`).
+    #[inline(never)]
+    fn link_delay(&self, r: ReaderId, k: usize) -> (f64, f64) {
+        let l = &self.store.latches[k];
+        if l.latched.get() {
+            (self.t - l.send_secs.get(), f64::NAN)
+        } else {
+            self.gather.delays[r.0].get()
+        }
     }
 
     /// Reader `r`'s record, or `None` and a fault for an id from another layout.
