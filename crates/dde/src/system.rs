@@ -388,14 +388,14 @@ impl Delayed<'_> {
     }
 
     /// The reader's delay `T(t)` at the evaluation time, seconds.
-    #[inline]
+    #[inline(always)]
     pub fn delay_secs(&self, r: ReaderId) -> f64 {
         self.delay_and_rate(r).map_or(f64::NAN, |(d, _)| d)
     }
 
     /// The rate `dT/dt` of the reader's delay at the evaluation time ([`Delay::rate`]: exact
     /// for constants, sinusoids and their sums).
-    #[inline]
+    #[inline(always)]
     pub fn delay_rate(&self, r: ReaderId) -> f64 {
         match self.delay_and_rate(r) {
             Some((_, rate)) if !rate.is_nan() => rate,
