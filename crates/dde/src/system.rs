@@ -439,15 +439,15 @@ impl Delayed<'_> {
     }
 
     /// Behind link `k`: the packet in use, as the integrator latched it at its last event
-    /// (`None` before the first packet). Out of line: the readers without a link stay small.
-    #[inline(never)]
+    /// (`None` before the first packet).
+    #[inline(always)]
     fn latched_values(&self, k: usize) -> Option<&[Cell<f64>]> {
         let l = &self.store.latches[k];
         l.latched.get().then_some(&l.values[..])
     }
 
     /// Behind link `k`: the age of the packet in use as reader `r`'s delay (before the first
-    /// packet, the channel's `T(t)`).
+    /// packet, the channel's `T(t)`). Out of line: `delay_secs`/`delay_rate` stay small.
     #[inline(never)]
     fn link_delay(&self, r: ReaderId, k: usize) -> (f64, f64) {
         let l = &self.store.latches[k];
