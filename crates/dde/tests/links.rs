@@ -279,6 +279,32 @@ impl System for Filtered {
     }
 }
 
+/// `z(t_end)` for `z' = −z + u`, `z(0) = 0`, with `u` the packets' `send(s_k)` from each arrival
+/// `a_k` on (sorted, none reordered): `z = e^{−(t − a)} z(a) + u (1 − e^{−(t − a)})` per piece.
+fn filtered_exact(packets: &[(f64, f64)], t_end: f64, send: impl Fn(f64) -> f64) -> f64 {
+    let (mut z, mut prev, mut u) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for &(s, a) in packets {
+        z = (-(a - prev)).exp() * z + u * (1.0 - (-(a - prev)).exp());
+        prev = a;
+        u = send(s);
+    }
+    (-(t_end - prev)).exp() * z + u * (1.0 - (-(t_end - prev)).exp())
+}
+
+/// The replayed trace `rows` as a one-component link (held, zeroed on expiry), validated at `dt`.
+fn trace_link(rows: &str, dt: f64) -> ReaderLink {
+    let config = trace_spec(rows, Hold::Last, 0.0)
+        .validate("link", dt)
+        .unwrap()
+        .unwrap();
+    ReaderLink {
+        config,
+        seed: 0,
+        path: "link".into(),
+        zero_on_expiry: vec![true],
+    }
+}
+
 #[test]
 fn between_packet_events_rk4_keeps_fourth_order() {
     // Arrivals off every grid (a trace with irregular latencies and a loss): with each event
@@ -293,14 +319,7 @@ fn between_packet_events_rk4_keeps_fourth_order() {
         (0.20, 0.3188),
     ];
     let t_end: f64 = 0.5;
-    // Exact: z(t) = e^{−(t − a)} z(a) + u (1 − e^{−(t − a)}) on each piece, u = sin(s_k).
-    let (mut z, mut prev, mut u) = (0.0_f64, 0.0_f64, 0.0_f64);
-    for &(s, a) in &packets {
-        z = (-(a - prev)).exp() * z + u * (1.0 - (-(a - prev)).exp());
-        prev = a;
-        u = f64::sin(s);
-    }
-    let exact = (-(t_end - prev)).exp() * z + u * (1.0 - (-(t_end - prev)).exp());
+    let exact = filtered_exact(&packets, t_end, f64::sin);
     let mut errs = Vec::new();
     for dt in [0.02, 0.01, 0.005] {
         let mut layout = Layout::new();
@@ -308,17 +327,7 @@ fn between_packet_events_rk4_keeps_fourth_order() {
         let r = layout
             .add_reader(ch, Delay::constant(0.1).unwrap())
             .unwrap();
-        let config = trace_spec(rows, Hold::Last, 0.0)
-            .validate("link", dt)
-            .unwrap()
-            .unwrap();
-        let link = ReaderLink {
-            config,
-            seed: 0,
-            path: "link".into(),
-            zero_on_expiry: vec![true],
-        };
-        layout.set_reader_link(r, link).unwrap();
+        layout.set_reader_link(r, trace_link(rows, dt)).unwrap();
         let mut sys = Filtered { r };
         let mut integ = Integrator::new(
             layout,
@@ -386,14 +395,7 @@ fn channels_sampled_inside_steps_that_end_on_arrivals_keep_fourth_order() {
         (0.20, 0.3188),
     ];
     let (t_end, echo): (f64, f64) = (0.5, 0.0737);
-    // Exact: on each piece [a, b) z = u + (z(a) − u) e^{−(t − a)}.
-    let (mut z, mut prev, mut u) = (0.0_f64, 0.0_f64, 0.0_f64);
-    for &(s, a) in &packets {
-        z = (-(a - prev)).exp() * z + u * (1.0 - (-(a - prev)).exp());
-        prev = a;
-        u = (W * s).sin();
-    }
-    let z_end = (-(t_end - prev)).exp() * z + u * (1.0 - (-(t_end - prev)).exp());
+    let z_end = filtered_exact(&packets, t_end, |s| (W * s).sin());
     let w_end = (1.0 - (W * (t_end - echo)).cos()) / W;
     let mut errs = Vec::new();
     for dt in [0.005, 0.0025, 0.00125] {
@@ -408,17 +410,9 @@ fn channels_sampled_inside_steps_that_end_on_arrivals_keep_fourth_order() {
         let r_echo = layout
             .add_reader(y, Delay::constant(echo).unwrap())
             .unwrap();
-        let config = trace_spec(rows, Hold::Last, 0.0)
-            .validate("link", dt)
-            .unwrap()
+        layout
+            .set_reader_link(r_link, trace_link(rows, dt))
             .unwrap();
-        let link = ReaderLink {
-            config,
-            seed: 0,
-            path: "link".into(),
-            zero_on_expiry: vec![true],
-        };
-        layout.set_reader_link(r_link, link).unwrap();
         let mut sys = FilteredEcho {
             y,
             z,
