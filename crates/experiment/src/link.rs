@@ -346,6 +346,17 @@ pub fn link_log_json(log: netrobots_dde::LinkLog<'_>) -> serde_json::Value {
     })
 }
 
+/// Each link's first value changes as [`link_log_json`], by key, for `info["links"][key]["log"]`.
+pub fn link_logs<'a>(
+    integ: &netrobots_dde::Integrator,
+    links: &[LinkSignal<'a>],
+) -> Vec<(&'a str, serde_json::Value)> {
+    links
+        .iter()
+        .filter_map(|l| Some((l.key, link_log_json(integ.link_log(l.reader)?))))
+        .collect()
+}
+
 /// One packet link's recorded samples as three signals of its receiving robot (`None`: of the
 /// run): `link.<key>.sent` (the sender's channel, what a packet sent then carries),
 /// `link.<key>.received` (the value the receiver uses; NaN before the first packet) in the

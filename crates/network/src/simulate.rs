@@ -257,11 +257,8 @@ impl Stepper for NetworkRun<'_> {
                 })
                 .collect();
             netrobots_experiment::link::link_signals(self.integ.recording(), &links, &mut signals);
-            for (key, r, _) in &net.linked {
-                if let Some(log) = self.integ.link_log(*r) {
-                    info["links"][key.as_str()]["log"] =
-                        netrobots_experiment::link::link_log_json(log);
-                }
+            for (key, log) in netrobots_experiment::link::link_logs(&self.integ, &links) {
+                info["links"][key]["log"] = log;
             }
         }
         if !plan.shares().is_empty() {

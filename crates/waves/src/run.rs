@@ -377,7 +377,7 @@ impl WaveRun<'_> {
             link_logs: Vec::new(),
         };
         {
-            use netrobots_experiment::link::{LinkSignal, link_signals};
+            use netrobots_experiment::link::{LinkSignal, link_logs, link_signals};
             let ids = self.sys.ids();
             let links = [
                 LinkSignal {
@@ -394,12 +394,7 @@ impl WaveRun<'_> {
                 },
             ];
             link_signals(rec, &links, &mut r.link_signals);
-            for l in &links {
-                if let Some(log) = integ.link_log(l.reader) {
-                    r.link_logs
-                        .push((l.key, netrobots_experiment::link::link_log_json(log)));
-                }
-            }
+            r.link_logs = link_logs(&integ, &links);
         }
         let waves = self.scenario.architecture.uses_waves();
         for i in 0..len {
