@@ -463,6 +463,9 @@ pub struct Integrator {
     adapt: Option<Adapt>,
     /// How far back a read may reach (the longest delay or link latency), seconds.
     reach: f64,
+    /// The shortest delay of any reader or latency of any link (∞ without readers), seconds:
+    /// every read at a node `t` is before `t` by at least this.
+    shortest_delay: f64,
 }
 
 /// The step-size controller's state ([`Tolerance`]).
@@ -629,6 +632,7 @@ impl Integrator {
             },
             adapt,
             reach: 0.0,
+            shortest_delay: f64::INFINITY,
             params,
         })
     }
@@ -870,9 +874,11 @@ impl Integrator {
         self.next_break = 0;
         let mut t_m = self.layout.max_delay_secs();
         self.reset_links()?;
+        self.shortest_delay = self.layout.min_delay_secs();
         for l in &self.links {
             // A packet is latched when it arrives: its send time is at most this far back.
             t_m = t_m.max(l.link.max_latency_secs());
+            self.shortest_delay = self.shortest_delay.min(l.link.min_latency_secs());
         }
         // Steps in a window of the history: with the fixed step, t_m / dt regular ones plus one
         // per landing; with error control as many free steps, and each landing (a breaking
@@ -1767,7 +1773,7 @@ impl Integrator {
         // With error control a rejected step is tried again, shorter, from the same node:
         // nothing of the node (state, history, events) changes before a step is accepted.
         let mut retried = false;
-        let (tb, h, regular, is_break, finished, recorded, rotate, dense_rk4) = loop {
+        let (tb, h, regular, is_break, finished, recorded, rotate, dense_rk4, late_push) = loop {
             let (tb, regular, is_break) = match &self.adapt {
                 None => self.landing(t_reg, b),
                 Some(a) => self.adaptive_end(ta, t_reg, b, a.h),
@@ -1820,8 +1826,19 @@ impl Integrator {
                 && !self.links.is_empty()
                 && self.whole_slice.is_none()
                 && self.adapt.is_none();
+            // When the channels do not read delayed values, their left limits at t_b are
+            // their right limits: they come from the right-limit evaluation below, and the
+            // step's interval is stored after it (`late_push`). Every read until then is
+            // strictly before t_a (the step is shorter than the shortest delay), and no clock
+            // ticks at t_b (a tick may stop the run on the left limits).
+            let late_push = dense_rk4
+                && sys.outputs_free_of_delays()
+                && h < self.shortest_delay - 2.0 * self.snap
+                && self.next_event > tb + self.snap;
             if dense_rk4 {
-                self.outputs_new_left(sys, tb);
+                if !late_push {
+                    self.outputs_new_left(sys, tb);
+                }
             } else if self.whole_slice.is_none() {
                 // f(t_b) and the channels at t_b (left limits): the same point as stage 4.
                 // At a breaking point the recorded values are the right limits, evaluated below.
@@ -1842,7 +1859,7 @@ impl Integrator {
                 }
             }
             break (
-                tb, h, regular, is_break, finished, recorded, rotate, dense_rk4,
+                tb, h, regular, is_break, finished, recorded, rotate, dense_rk4, late_push,
             );
         };
         if self.adapt.is_some() {
@@ -1935,8 +1952,10 @@ impl Integrator {
                     self.outputs_at(sys, ta + th * h, sel, dest);
                 }
                 self.take_fault()?;
-                self.store
-                    .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
+                if !late_push {
+                    self.store
+                        .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
+                }
             }
         }
         self.take_fault()?;
@@ -1976,8 +1995,16 @@ impl Integrator {
                 self.phase = Phase::Done(st);
                 return Ok(StepOutcome::Done(st));
             }
+            if late_push {
+                // y_left keeps t_a's channels for the push (its left limits were not taken).
+                std::mem::swap(&mut self.y_right, &mut self.y_left);
+            }
             self.node_eval(sys, tb, Side::Right, Node::Current, G::Aux, recorded);
             self.take_fault()?;
+            if late_push {
+                self.store
+                    .push(ta, tb, &self.y_left, &self.y13, &self.y23, &self.y_right);
+            }
             if let Some(a) = &mut self.adapt {
                 // The first step after a breaking point has no history or quadrature check (no
                 // smooth previous step): it starts afresh, as at t = 0.

@@ -44,6 +44,17 @@ pub trait System {
         let _ = (t_secs, x, delayed, out);
     }
 
+    /// Whether the read channels' values (what [`System::outputs`] writes when
+    /// [`Outputs::wants`] asks only for them, at an unrecorded point) are functions of
+    /// `(t, x)` alone, never of `delayed` or of anything a clock's tick changes. Then a
+    /// channel's left and right limits at a breaking point are equal, and at a packet link's
+    /// arrival the integrator takes the node's channels from its right-limit evaluation
+    /// instead of evaluating the outputs once more for the left limits. The default, `false`,
+    /// is always correct.
+    fn outputs_free_of_delays(&self) -> bool {
+        false
+    }
+
     /// Called when a step from `t_a_secs` of length `h_secs` starts, before any evaluation
     /// inside it: RK4's stages at `t_a + h/2` and `t_b`, the channels' samples at
     /// `t_a + θ h` for `θ = 1/3, 2/3` (each time computed as `t_a_secs + θ * h_secs`, so a

@@ -56,16 +56,20 @@ fn run(spec: LinkSpec, delay: f64, dt: f64, t_end: f64) -> (Integrator, Receiver
         )
         .unwrap();
     let mut sys = Receiver { ch, r };
+    let integ = run_to_end(layout, &mut sys, dt, t_end);
+    (integ, sys)
+}
+
+/// Runs `sys` on `layout` from the zero state at step `dt` to `t_end`, which it must reach.
+fn run_to_end(layout: Layout, sys: &mut impl System, dt: f64, t_end: f64) -> Integrator {
     let params = Params {
         dt_secs: dt,
         ..Params::default()
     };
     let mut integ = Integrator::new(layout, params).unwrap();
-    assert_eq!(
-        integ.run(&mut sys, &[0.0, 0.0, 0.0], t_end).unwrap(),
-        Status::Finished
-    );
-    (integ, sys)
+    let x0 = vec![0.0; sys.state_dim()];
+    assert_eq!(integ.run(sys, &x0, t_end).unwrap(), Status::Finished);
+    integ
 }
 
 /// `∫_0^t` of the reading that packets `(send, arrival)` (sorted by arrival, none reordered)
@@ -361,6 +365,8 @@ struct FilteredEcho {
     z: ChannelId,
     r_link: ReaderId,
     r_echo: ReaderId,
+    /// What [`System::outputs_free_of_delays`] answers (true: the channels are the state's).
+    free: bool,
 }
 
 impl System for FilteredEcho {
@@ -376,6 +382,49 @@ impl System for FilteredEcho {
         out.set(self.y, &[x[0]]);
         out.set(self.z, &[x[1]]);
     }
+    fn outputs_free_of_delays(&self) -> bool {
+        self.free
+    }
+}
+
+/// [`FilteredEcho`] over the trace `rows` at step `dt`, the link's constant delay `link_delay`:
+/// the final state and every recorded channel value.
+fn filtered_echo(
+    rows: &str,
+    dt: f64,
+    link_delay: f64,
+    echo: f64,
+    t_end: f64,
+    free: bool,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut layout = Layout::new();
+    let y = layout
+        .add_channel("y", 1, ChannelKind::State, History::Zero)
+        .unwrap();
+    let z = layout
+        .add_channel("z", 1, ChannelKind::State, History::Zero)
+        .unwrap();
+    let r_link = layout
+        .add_reader(y, Delay::constant(link_delay).unwrap())
+        .unwrap();
+    let r_echo = layout
+        .add_reader(y, Delay::constant(echo).unwrap())
+        .unwrap();
+    layout
+        .set_reader_link(r_link, trace_link(rows, dt))
+        .unwrap();
+    let mut sys = FilteredEcho {
+        y,
+        z,
+        r_link,
+        r_echo,
+        free,
+    };
+    let integ = run_to_end(layout, &mut sys, dt, t_end);
+    (
+        integ.state().to_vec(),
+        integ.recording().channels().to_vec(),
+    )
 }
 
 #[test]
@@ -399,39 +448,7 @@ fn channels_sampled_inside_steps_that_end_on_arrivals_keep_fourth_order() {
     let w_end = (1.0 - (W * (t_end - echo)).cos()) / W;
     let mut errs = Vec::new();
     for dt in [0.005, 0.0025, 0.00125] {
-        let mut layout = Layout::new();
-        let y = layout
-            .add_channel("y", 1, ChannelKind::State, History::Zero)
-            .unwrap();
-        let z = layout
-            .add_channel("z", 1, ChannelKind::State, History::Zero)
-            .unwrap();
-        let r_link = layout.add_reader(y, Delay::constant(0.1).unwrap()).unwrap();
-        let r_echo = layout
-            .add_reader(y, Delay::constant(echo).unwrap())
-            .unwrap();
-        layout
-            .set_reader_link(r_link, trace_link(rows, dt))
-            .unwrap();
-        let mut sys = FilteredEcho {
-            y,
-            z,
-            r_link,
-            r_echo,
-        };
-        let mut integ = Integrator::new(
-            layout,
-            Params {
-                dt_secs: dt,
-                ..Params::default()
-            },
-        )
-        .unwrap();
-        assert_eq!(
-            integ.run(&mut sys, &[0.0, 0.0, 0.0], t_end).unwrap(),
-            Status::Finished
-        );
-        let x = integ.state();
+        let (x, _) = filtered_echo(rows, dt, 0.1, echo, t_end, true);
         errs.push(((x[1] - z_end).abs(), (x[2] - w_end).abs()));
     }
     eprintln!("errors (z, w) at dt = 0.005, 0.0025, 0.00125: {errs:?}");
@@ -442,4 +459,34 @@ fn channels_sampled_inside_steps_that_end_on_arrivals_keep_fourth_order() {
             "orders z {oz:.2}, w {ow:.2}: {errs:?}"
         );
     }
+}
+
+#[test]
+fn channels_free_of_delays_are_taken_from_the_right_limits_at_arrivals_unchanged() {
+    // A system whose channels are functions of the state declares it: at an arrival the
+    // integrator stores the step's interval with the right-limit evaluation's channel values
+    // instead of evaluating the channels once more for the left limits. The two are the same
+    // function at the same (t_b, x_b), so the run is the same to the bit; with the link's delay
+    // equal to the step (a read at t_a itself) the integrator keeps the left limits, and the
+    // run is the same too.
+    let rows = "0,0.00,0.1037\n1,0.04,0.1411\n2,0.08,\n3,0.12,0.2333\n4,0.16,0.2719\n";
+    for (dt, link_delay, echo) in [(0.005, 0.1, 0.0737), (0.0025, 0.1, 0.0737)] {
+        let late = filtered_echo(rows, dt, link_delay, echo, 0.4, true);
+        let left = filtered_echo(rows, dt, link_delay, echo, 0.4, false);
+        assert_eq!(late, left, "dt = {dt}");
+    }
+    // Packets every step over a delay of one step: each send time is the start of the step
+    // that ends on its arrival.
+    let dt = 0.01;
+    let rows: String = (0..30)
+        .map(|k| format!("{k},{:.2},{:.2}\n", k as f64 * dt, (k + 1) as f64 * dt))
+        .collect();
+    let late = filtered_echo(&rows, dt, dt, 0.05, 0.3, true);
+    let left = filtered_echo(&rows, dt, dt, 0.05, 0.3, false);
+    assert_eq!(late, left);
+    assert!(
+        late.0[1].abs() > 0.1,
+        "the link delivered: z = {}",
+        late.0[1]
+    );
 }

@@ -1551,6 +1551,13 @@ impl System for Network {
         self.write_outputs(t, x, delayed, out);
     }
 
+    /// The channels (`s_i` or `r_i`, the integral states, `q_i`) are computed from `(t, x)`;
+    /// only a leader's reference (read through its delayed channel) and the recorded storage
+    /// function read delayed values.
+    fn outputs_free_of_delays(&self) -> bool {
+        !self.leads
+    }
+
     fn sample(
         &mut self,
         clock: ClockId,

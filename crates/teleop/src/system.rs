@@ -1012,6 +1012,11 @@ impl System for TeleopSystem {
         }
     }
 
+    /// The channels `[X, Ẋ, W, P, Q]` are the arm's own state and tip kinematics.
+    fn outputs_free_of_delays(&self) -> bool {
+        true
+    }
+
     /// A sampled arm's tick ([`crate::sampled`]).
     fn sample(
         &mut self,
