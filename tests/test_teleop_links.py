@@ -105,3 +105,26 @@ def test_an_absent_link_is_the_continuous_channel() -> None:
     b = netrobots.simulate(base.update({"teleop.link_master_to_slave": {"sample_period": 0.0}}))
     assert np.array_equal(a.signal("q", robot=1), b.signal("q", robot=1))
     assert "packets_sent" not in a.metrics and "packets_sent" not in b.metrics
+
+
+def test_sampled_arms_over_links_of_their_own_period_see_what_the_continuous_channel_gives() -> None:
+    """Both arms' laws sampled at 1 kHz read the other side only at their ticks k T_s. A link
+    sampling at the same instants (no loss, no jitter) delivers at k T_s + T the value sent at
+    k T_s, and an arrival at a tick counts as arrived: each tick reads X(t_k − T), exactly what the
+    continuous channel gives there. So the motion is the same up to rounding; at T_s = 2 ms the
+    ticks read packets up to 1 ms old and it is not."""
+    sc = netrobots.preset("ch4.teleop_damping_1khz").set("t_final", 3.0)
+    ref = netrobots.simulate(sc)
+
+    def over_links(ts: float) -> netrobots.Result:
+        linked = sc
+        for key in ("master_to_slave", "slave_to_master"):
+            linked = linked.set(f"teleop.link_{key}", {"sample_period": ts})
+        return netrobots.simulate(linked)
+
+    same, coarser = over_links(1e-3), over_links(2e-3)
+    for i in range(2):
+        q = np.asarray(ref.signal("q", i))
+        assert np.abs(np.asarray(same.signal("q", i)) - q).max() < 1e-13
+        assert np.abs(np.asarray(coarser.signal("q", i)) - q).max() > 1e-6
+    assert same.info["links"]["master_to_slave"]["delivered"] > 0
