@@ -880,6 +880,74 @@ impl PlanarArm {
         self.regressor_k(N, &at.0, v, a, out)
     }
 
+    /// `Y Θ` (returned) and `Yᵀ s` (into `ys`, p entries) for `Y = Y(q, q̇, v, a)` at `at`
+    /// ([`PlanarArm::regressor_of`]) without forming `Y`: the products over its structurally
+    /// non-zero entries alone (row i of `Y` is zero in the columns `D_c`, `G_c` with c < i and
+    /// `P_ab` with b < i), each sum in the dense products' order (`(YΘ)_i` over Θ's columns from
+    /// +0, `(Yᵀs)_c` over the rows from −0). The dropped terms are exact zeros, so for finite Θ
+    /// and `s` the values are the dense products' (a zero's sign aside).
+    #[inline(always)]
+    pub fn regressor_products_of<const N: usize>(
+        &self,
+        at: &PlanarPoint<N>,
+        v: &[f64; N],
+        a: &[f64; N],
+        theta: &[f64],
+        s: &[f64; N],
+        ys: &mut [f64],
+    ) -> [f64; N] {
+        let k = &at.0;
+        let (c, sn, phid) = (&k.c, &k.s, &k.phid);
+        let (nu, alpha) = (cumsum::<N>(v, N), cumsum::<N>(a, N));
+        let g0 = N * (N + 1) / 2;
+        let (theta, ys) = (&theta[..g0 + N], &mut ys[..g0 + N]);
+        // The entries of `regressor_k`: column P_ab is `on_a + on_b` in rows ≤ a, `on_b` in
+        // rows a < i ≤ b; D_c is α_c in row c and a_c above it; G_c is g's column in rows ≤ c.
+        let (mut both, mut on_b) = ([[0.0; N]; N], [[0.0; N]; N]);
+        for ia in 0..N {
+            for ib in ia + 1..N {
+                let cab = c[ia] * c[ib] + sn[ia] * sn[ib]; // cos(φ_a − φ_b)
+                let sab = sn[ia] * c[ib] - c[ia] * sn[ib]; // sin(φ_a − φ_b)
+                let oa = cab * alpha[ib] + sab * phid[ib] * nu[ib];
+                let ob = cab * alpha[ia] - sab * phid[ia] * nu[ia];
+                both[ia][ib] = oa + ob;
+                on_b[ia][ib] = ob;
+            }
+        }
+        let gc: [f64; N] = std::array::from_fn(|ka| self.gravity_column(c[ka], sn[ka]));
+        let entry = |i: usize, ia: usize, ib: usize| {
+            if ia == ib {
+                if ia == i { alpha[i] } else { a[ia] }
+            } else if i <= ia {
+                both[ia][ib]
+            } else {
+                on_b[ia][ib]
+            }
+        };
+        let mut yt = [0.0; N];
+        for (i, yt) in yt.iter_mut().enumerate() {
+            let mut acc = 0.0;
+            for ia in 0..N {
+                for ib in ia.max(i)..N {
+                    acc += entry(i, ia, ib) * theta[tri(N, ia, ib)];
+                }
+            }
+            for ka in i..N {
+                acc += gc[ka] * theta[g0 + ka];
+            }
+            *yt = acc;
+        }
+        for ia in 0..N {
+            for ib in ia..N {
+                ys[tri(N, ia, ib)] = crate::linalg::sum(ib + 1, |i| entry(i, ia, ib) * s[i]);
+            }
+        }
+        for ka in 0..N {
+            ys[g0 + ka] = crate::linalg::sum(ka + 1, |i| gc[ka] * s[i]);
+        }
+        yt
+    }
+
     /// `q̈` of (A.1) under `tau` at `at` ([`Robot::forward_dynamics`]; NaN where `M` is not
     /// positive definite).
     #[inline(always)]

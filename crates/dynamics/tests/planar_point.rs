@@ -1,6 +1,7 @@
 //! The compile-time-size planar API ([`PlanarPoint`] and the `PlanarArm::*_of` methods) for
 //! arms of 1..4 links: the same numbers as the plain methods, bit for bit, and Property A.2,
-//! `Y(q, q̇, v, a) Θ = M(q) a + C(q, q̇) v + g(q)`, on its own values.
+//! `Y(q, q̇, v, a) Θ = M(q) a + C(q, q̇) v + g(q)`, on its own values; the structured products
+//! `Y Θ`, `Yᵀ s` equal the dense ones.
 
 mod common;
 
@@ -43,6 +44,22 @@ fn check<const N: usize>(rng: &mut StdRng) {
         let mut y_of = vec![0.0; N * p];
         arm.regressor_of(&at, &v, &a, &mut y_of);
         assert_eq!(y_of, y.as_slice());
+        // Y Θ and Yᵀ s without forming Y: the dense products' values, bit for bit (Θ, s
+        // random, so no exact zero hides a difference in the order of the sums).
+        let (th, s) = (vec_of::<14>(rng, 4.0), vec_of::<N>(rng, 2.0));
+        let mut ys = vec![0.0; p];
+        let yt = arm.regressor_products_of(&at, &v, &a, &th[..p], &s, &mut ys);
+        for i in 0..N {
+            let mut dense = 0.0;
+            for k in 0..p {
+                dense += y_of[i + k * N] * th[k];
+            }
+            assert_eq!(yt[i].to_bits(), dense.to_bits(), "(Y Θ)_{i}");
+        }
+        for k in 0..p {
+            let dense: f64 = (0..N).map(|i| y_of[i + k * N] * s[i]).sum();
+            assert_eq!(ys[k], dense, "(Yᵀ s)_{k}");
+        }
 
         let mut m = DMatrix::zeros(N, N);
         arm.mass_matrix(&q, m.as_view_mut());

@@ -283,8 +283,17 @@ impl Kernel {
 trait AtPoint<const N: usize, const M: usize> {
     /// The tip (base excluded), `J` and `J̇`, column `i` of each in entry `i`.
     fn tip_kinematics(&self, tip: &mut [f64; M], j: &mut [[f64; M]; N], jd: &mut [[f64; M]; N]);
-    /// `Y(q, q̇, v, a)` into `y` (n × p, column-major).
-    fn regressor(&self, v: &[f64; N], a: &[f64; N], y: &mut [f64]);
+    /// `Y Θ` (returned) and `Yᵀ s` (into `ys`, p entries) for `Y = Y(q, q̇, v, a)` (`y`:
+    /// scratch for it, n × p, where the model forms it).
+    fn regressor_products(
+        &self,
+        v: &[f64; N],
+        a: &[f64; N],
+        theta: &[f64],
+        s: &[f64; N],
+        y: &mut [f64],
+        ys: &mut [f64],
+    ) -> [f64; N];
     /// `q̈` of (4.1) under the joint torques `tau` into `qdd` (n entries).
     fn forward_dynamics(&mut self, tau: &[f64; N], qdd: &mut [f64]);
 }
@@ -302,9 +311,18 @@ impl<const N: usize> AtPoint<N, 2> for PlanarAt<'_, N> {
         *j = self.arm.jacobian_of(&self.at);
         *jd = self.arm.jacobian_dot_of(&self.at);
     }
+    /// Without forming `Y` ([`PlanarArm::regressor_products_of`]).
     #[inline(always)]
-    fn regressor(&self, v: &[f64; N], a: &[f64; N], y: &mut [f64]) {
-        self.arm.regressor_of(&self.at, v, a, y);
+    fn regressor_products(
+        &self,
+        v: &[f64; N],
+        a: &[f64; N],
+        theta: &[f64],
+        s: &[f64; N],
+        _y: &mut [f64],
+        ys: &mut [f64],
+    ) -> [f64; N] {
+        self.arm.regressor_products_of(&self.at, v, a, theta, s, ys)
     }
     #[inline(always)]
     fn forward_dynamics(&mut self, tau: &[f64; N], qdd: &mut [f64]) {
@@ -331,10 +349,29 @@ impl<const N: usize, const M: usize> AtPoint<N, M> for GeneralAt<'_> {
             Some(&mut jd.as_flattened_mut()[..m * n]),
         );
     }
+    /// `Y` formed, then the dense products.
     #[inline(always)]
-    fn regressor(&self, v: &[f64; N], a: &[f64; N], y: &mut [f64]) {
+    fn regressor_products(
+        &self,
+        v: &[f64; N],
+        a: &[f64; N],
+        theta: &[f64],
+        s: &[f64; N],
+        y: &mut [f64],
+        ys: &mut [f64],
+    ) -> [f64; N] {
         let n = self.n;
         self.robot.regressor_at(&*self.ws, &v[..n], &a[..n], y);
+        let mut yt = [0.0; N];
+        for (col, th_c) in y.chunks_exact(n).zip(theta) {
+            for i in 0..n {
+                yt[i] += col[i] * th_c;
+            }
+        }
+        for (c, ys) in ys.iter_mut().enumerate() {
+            *ys = (0..n).map(|i| y[i + c * n] * s[i]).sum();
+        }
+        yt
     }
     #[inline(always)]
     fn forward_dynamics(&mut self, tau: &[f64; N], qdd: &mut [f64]) {
@@ -686,16 +723,7 @@ impl Arm {
         }
         // (4.5), and Yᵀ s of (4.11).
         let (y, ys) = (&mut self.y[..n * p], &mut self.tmp_p[..p]);
-        at.regressor(&v, &a, y);
-        let mut tq = [0.0; N];
-        for (col, th_c) in y.chunks_exact(n).zip(th) {
-            for i in 0..n {
-                tq[i] += col[i] * th_c;
-            }
-        }
-        for (c, ys) in ys.iter_mut().enumerate() {
-            *ys = (0..n).map(|i| y[i + c * n] * s[i]).sum();
-        }
+        let mut tq = at.regressor_products(&v, &a, th, &s, y, ys);
         self.k_s.sub_from(&s[..n], &mut tq[..n]);
         let mut tau = [0.0; N];
         for i in 0..n {
