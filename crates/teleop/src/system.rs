@@ -134,11 +134,12 @@ pub(crate) fn zero_on_expiry(nt: usize) -> Vec<bool> {
     (0..2 * nt + 3).map(|k| (nt..2 * nt).contains(&k)).collect()
 }
 
-/// A constant gain matrix (`K_i`, `Γ_i`, `Γ_i⁻¹`, `K_J`): its diagonal when every off-diagonal
-/// entry is zero, else all of it (column-major). The diagonal's products and sums are the
-/// dense ones without their exact-zero terms, so both give the same values.
+/// A constant gain matrix (`K_i`, `Γ_i`, `Γ_i⁻¹`, `K_J`): one number `k` for `k I`, its diagonal
+/// when every off-diagonal entry is zero, else all of it (column-major). The diagonal's products
+/// and sums are the dense ones without their exact-zero terms, so all three give the same values.
 #[derive(Debug, Clone)]
 pub(crate) enum Gain {
+    Scalar(f64),
     Diagonal(Vec<f64>),
     Dense { n: usize, a: Vec<f64> },
 }
@@ -146,7 +147,10 @@ pub(crate) enum Gain {
 impl Gain {
     pub(crate) fn new(g: &DMatrix<f64>) -> Self {
         let n = g.nrows();
-        if (0..n).all(|i| (0..n).all(|j| i == j || g[(i, j)] == 0.0)) {
+        let diagonal = (0..n).all(|i| (0..n).all(|j| i == j || g[(i, j)] == 0.0));
+        if diagonal && n > 0 && (0..n).all(|i| g[(i, i)] == g[(0, 0)]) {
+            Self::Scalar(g[(0, 0)])
+        } else if diagonal {
             Self::Diagonal((0..n).map(|i| g[(i, i)]).collect())
         } else {
             Self::Dense {
@@ -160,6 +164,11 @@ impl Gain {
     #[inline(always)]
     fn mul_into(&self, x: &[f64], out: &mut [f64]) {
         match self {
+            Self::Scalar(k) => {
+                for (o, x) in out.iter_mut().zip(x) {
+                    *o = k * x;
+                }
+            }
             Self::Diagonal(d) => {
                 let len = out.len();
                 let (d, x) = (&d[..len], &x[..len]);
@@ -179,6 +188,11 @@ impl Gain {
     #[inline(always)]
     fn sub_from(&self, x: &[f64], t: &mut [f64]) {
         match self {
+            Self::Scalar(k) => {
+                for (t, x) in t.iter_mut().zip(x) {
+                    *t -= k * x;
+                }
+            }
             Self::Diagonal(d) => {
                 let len = t.len();
                 let (d, x) = (&d[..len], &x[..len]);
@@ -201,6 +215,11 @@ impl Gain {
     fn quad(&self, x: &[f64]) -> f64 {
         let mut s = 0.0;
         match self {
+            Self::Scalar(g) => {
+                for x in x {
+                    s += x * g * x;
+                }
+            }
             Self::Diagonal(d) => {
                 let d = &d[..x.len()];
                 for k in 0..x.len() {
@@ -745,7 +764,12 @@ impl Arm {
         self.s[..n].copy_from_slice(&s[..n]);
         self.tau[..n].copy_from_slice(&tau[..n]);
         // The tip force, then (4.1): M q̈ + C q̇ + g = τ + Jᵀ f.
-        let f = force.at(t, self);
+        let tip = Tip {
+            x: &x_tip[..m],
+            xd: &xd[..m],
+            r: &r[..m],
+        };
+        let f = force.at(t, tip);
         let f_tip = &f[..m];
         let mut tau_tot = [0.0; N];
         for i in 0..n {
@@ -760,6 +784,11 @@ impl Arm {
         match (&self.held, &self.gamma) {
             // Sampled: the rate of the last tick, held (forward Euler, `crate::sampled`).
             (Some(h), _) => th_d.copy_from_slice(&h.theta_rate[..p]),
+            (None, Some(Gain::Scalar(g))) => {
+                for c in 0..p {
+                    th_d[c] = -(g * ys[c]);
+                }
+            }
             (None, Some(Gain::Diagonal(d))) => {
                 let d = &d[..p];
                 for c in 0..p {
@@ -864,21 +893,31 @@ pub(crate) enum TipForce<'a> {
     Environment(&'a Environment),
 }
 
+/// What a tip force reads of its arm's evaluation (task space, one entry per task dimension):
+/// the tip `X`, its velocity `Ẋ` and `r` of (4.8).
+#[derive(Debug, Clone, Copy)]
+struct Tip<'a> {
+    x: &'a [f64],
+    xd: &'a [f64],
+    r: &'a [f64],
+}
+
 impl TipForce<'_> {
-    /// The force entering (4.1) as `J_iᵀ f` at time `t` for the values of `arm`'s evaluation.
+    /// The force entering (4.1) as `J_iᵀ f` at time `t` for the values of an arm's evaluation
+    /// (compiled into the evaluation, for its task dimension).
     #[inline(always)]
-    fn at(self, t: f64, arm: &Arm) -> [f64; MAX_TASK] {
+    fn at(self, t: f64, tip: Tip<'_>) -> [f64; MAX_TASK] {
         match self {
-            Self::Human(h) => human_force(h, t, arm),
-            Self::Environment(e) => environment_force(e, arm).map(|f| -f),
+            Self::Human(h) => human_force(h, t, tip),
+            Self::Environment(e) => environment_force(e, tip).map(|f| -f),
         }
     }
 }
 
-/// `F1` of (4.1): the human's force on the master `m` at time `t`.
-#[inline]
-fn human_force(human: &HumanModel, t: f64, m: &Arm) -> [f64; MAX_TASK] {
-    let nt = m.nt;
+/// `F1` of (4.1): the human's force on the master's tip `m` at time `t`.
+#[inline(always)]
+fn human_force(human: &HumanModel, t: f64, m: Tip<'_>) -> [f64; MAX_TASK] {
+    let nt = m.x.len();
     let mut out = [0.0; MAX_TASK];
     match human {
         HumanModel::None => {}
@@ -897,8 +936,8 @@ fn human_force(human: &HumanModel, t: f64, m: &Arm) -> [f64; MAX_TASK] {
                 .find(|s| s.start_secs <= t && t < s.end_secs)
             {
                 for k in 0..nt {
-                    out[k] = stiffness_n_per_m * (sp.target_m[k] - m.x_tip[k])
-                        - damping_ns_per_m * m.xd[k];
+                    out[k] =
+                        stiffness_n_per_m * (sp.target_m[k] - m.x[k]) - damping_ns_per_m * m.xd[k];
                 }
             }
         }
@@ -912,10 +951,10 @@ fn human_force(human: &HumanModel, t: f64, m: &Arm) -> [f64; MAX_TASK] {
     out
 }
 
-/// `F2` of (4.1): the force the slave `s` exerts on the environment.
-#[inline]
-fn environment_force(environment: &Environment, s: &Arm) -> [f64; MAX_TASK] {
-    let nt = s.nt;
+/// `F2` of (4.1): the force the slave's tip `s` exerts on the environment.
+#[inline(always)]
+fn environment_force(environment: &Environment, s: Tip<'_>) -> [f64; MAX_TASK] {
+    let nt = s.x.len();
     let mut out = [0.0; MAX_TASK];
     match environment {
         Environment::FreeSpace => {}
@@ -929,7 +968,7 @@ fn environment_force(environment: &Environment, s: &Arm) -> [f64; MAX_TASK] {
                 let mut pen = 0.0;
                 let mut vn = 0.0;
                 for k in 0..nt {
-                    pen -= (s.x_tip[k] - w.point_m[k]) * w.normal[k];
+                    pen -= (s.x[k] - w.point_m[k]) * w.normal[k];
                     vn += s.xd[k] * w.normal[k];
                 }
                 if pen > 0.0 {
