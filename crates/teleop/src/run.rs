@@ -602,7 +602,7 @@ impl TeleopSim {
                     a.manip
                 ));
             }
-            if !a.manip.is_finite() || a.tau.iter().any(|x| !x.is_finite()) {
+            if !a.manip.is_finite() || a.tau[..a.n].iter().any(|x| !x.is_finite()) {
                 return stop(NON_FINITE.into());
             }
         }
@@ -648,18 +648,18 @@ impl TeleopSim {
         r.theta_hat2
             .data
             .extend_from_slice(&x[s.off + 2 * s.n..s.off + 2 * s.n + s.p]);
-        r.x1.data.extend_from_slice(&m.x_tip);
-        r.x2.data.extend_from_slice(&s.x_tip);
-        r.xd1.data.extend_from_slice(&m.xd);
-        r.xd2.data.extend_from_slice(&s.xd);
-        r.tau1.data.extend_from_slice(&m.tau);
-        r.tau2.data.extend_from_slice(&s.tau);
-        r.s1.data.extend_from_slice(&m.s);
-        r.s2.data.extend_from_slice(&s.s);
-        r.e1.data.extend_from_slice(&m.e);
-        r.e2.data.extend_from_slice(&s.e);
-        r.ed1.data.extend_from_slice(&m.ed);
-        r.ed2.data.extend_from_slice(&s.ed);
+        r.x1.data.extend_from_slice(&m.x_tip[..nt]);
+        r.x2.data.extend_from_slice(&s.x_tip[..nt]);
+        r.xd1.data.extend_from_slice(&m.xd[..nt]);
+        r.xd2.data.extend_from_slice(&s.xd[..nt]);
+        r.tau1.data.extend_from_slice(&m.tau[..m.n]);
+        r.tau2.data.extend_from_slice(&s.tau[..s.n]);
+        r.s1.data.extend_from_slice(&m.s[..m.n]);
+        r.s2.data.extend_from_slice(&s.s[..s.n]);
+        r.e1.data.extend_from_slice(&m.e[..nt]);
+        r.e2.data.extend_from_slice(&s.e[..nt]);
+        r.ed1.data.extend_from_slice(&m.ed[..nt]);
+        r.ed2.data.extend_from_slice(&s.ed[..nt]);
         r.f1.data.extend_from_slice(&self.sys.diag.f1[..nt]);
         r.f2.data.extend_from_slice(&self.sys.diag.f2[..nt]);
         r.manipulability_master.push(m.manip);

@@ -277,7 +277,7 @@ impl TeleopSystem {
                     force,
                     dxdt,
                 );
-                held.tau.copy_from_slice(&arm.tau);
+                held.tau.copy_from_slice(&arm.tau[..arm.n]);
                 let th = arm.off + 2 * arm.n;
                 held.theta_rate.copy_from_slice(&dxdt[th..th + arm.p]);
                 ControlFlow::Continue(())

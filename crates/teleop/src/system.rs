@@ -425,16 +425,17 @@ pub(crate) struct Arm {
     pub off: usize,
     /// `Ẋ(0)` (the channel's history before 0).
     pub xd0: Vec<f64>,
-    // the values of the last evaluation (recorded, and read by the forces and the storage)
-    pub x_tip: Vec<f64>,
-    pub xd: Vec<f64>,
-    pub e: Vec<f64>,
-    pub ed: Vec<f64>,
-    pub r: Vec<f64>,
+    // the values of the last evaluation (recorded, and read by the storage), in arrays whose
+    // first `nt` (task space) or `n` (joints) entries are used: no heap reads in the step
+    pub x_tip: [f64; MAX_TASK],
+    pub xd: [f64; MAX_TASK],
+    pub e: [f64; MAX_TASK],
+    pub ed: [f64; MAX_TASK],
+    pub r: [f64; MAX_TASK],
     psi: Vec<f64>,
     psid: Vec<f64>,
-    pub s: Vec<f64>,
-    pub tau: Vec<f64>,
+    pub s: [f64; MAX_DOF],
+    pub tau: [f64; MAX_DOF],
     /// `Y` (n × p, column-major).
     y: Vec<f64>,
     tmp_p: Vec<f64>,
@@ -471,15 +472,15 @@ impl Arm {
             subtasks,
             off,
             xd0: vec![0.0; nt],
-            x_tip: vec![0.0; nt],
-            xd: vec![0.0; nt],
-            e: vec![0.0; nt],
-            ed: vec![0.0; nt],
-            r: vec![0.0; nt],
+            x_tip: [0.0; MAX_TASK],
+            xd: [0.0; MAX_TASK],
+            e: [0.0; MAX_TASK],
+            ed: [0.0; MAX_TASK],
+            r: [0.0; MAX_TASK],
             psi: vec![0.0; n],
             psid: vec![0.0; n],
-            s: vec![0.0; n],
-            tau: vec![0.0; n],
+            s: [0.0; MAX_DOF],
+            tau: [0.0; MAX_DOF],
             y: vec![0.0; n * p],
             tmp_p: vec![0.0; p],
             mm: vec![0.0; n * n],
@@ -534,8 +535,8 @@ impl Arm {
     /// tip and tip velocity, the values [`Arm::publish`] computes there.
     pub(crate) fn publish_last(&self, x: &[f64], out: &mut [f64]) {
         let nt = self.nt;
-        out[..nt].copy_from_slice(&self.x_tip);
-        out[nt..2 * nt].copy_from_slice(&self.xd);
+        out[..nt].copy_from_slice(&self.x_tip[..nt]);
+        out[nt..2 * nt].copy_from_slice(&self.xd[..nt]);
         let qo = self.quad_off();
         out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
     }
@@ -1009,7 +1010,7 @@ impl TeleopSystem {
             let (w, pp, qq) = (x[qo], x[qo + 1], x[qo + 2]);
             let rem = &self.remote[other];
             let (wd, pd, qdl) = (rem[2 * nt], rem[2 * nt + 1], rem[2 * nt + 2]);
-            let eke = k_j.quad(&a.e);
+            let eke = k_j.quad(&a.e[..nt]);
             let x0k = k_j.quad(&a.xd0);
             let mut x0p = 0.0;
             for k in 0..nt {
