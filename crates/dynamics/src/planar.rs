@@ -361,6 +361,26 @@ fn cumsum<const N: usize>(x: &[f64], n: usize) -> [f64; N] {
     out
 }
 
+/// The two parts of the regressor's column `P_ab` (a < b) for `ν = T v`, `α = T a`: `on_a`
+/// (the generalized force on absolute angle a per unit `P_ab`, entering the rows ≤ a) and
+/// `on_b` (on angle b, entering the rows ≤ b): `cos(φ_a − φ_b) α_b + sin(φ_a − φ_b) φ̇_b ν_b` and
+/// `cos(φ_a − φ_b) α_a − sin(φ_a − φ_b) φ̇_a ν_a`.
+#[inline(always)]
+fn pair_terms<const N: usize>(
+    k: &Angles<N>,
+    nu: &[f64; N],
+    alpha: &[f64; N],
+    ia: usize,
+    ib: usize,
+) -> (f64, f64) {
+    let (c, s, phid) = (&k.c, &k.s, &k.phid);
+    let cab = c[ia] * c[ib] + s[ia] * s[ib]; // cos(φ_a − φ_b)
+    let sab = s[ia] * c[ib] - c[ia] * s[ib]; // sin(φ_a − φ_b)
+    let on_a = cab * alpha[ib] + sab * phid[ib] * nu[ib];
+    let on_b = cab * alpha[ia] - sab * phid[ia] * nu[ia];
+    (on_a, on_b)
+}
+
 /// Where a kernel writes a matrix: a caller's view, or a column-major slice (the `*_at`
 /// methods), without nalgebra's general-stride indexing in the hot loop.
 trait Sink {
@@ -573,7 +593,7 @@ impl PlanarArm {
         a: &[f64],
         out: &mut impl Sink,
     ) {
-        let (c, s, phid) = (&k.c, &k.s, &k.phid);
+        let (c, s) = (&k.c, &k.s);
         let nu = cumsum::<N>(v, n);
         let alpha = cumsum::<N>(a, n);
         let g0 = n * (n + 1) / 2;
@@ -591,10 +611,7 @@ impl PlanarArm {
         }
         for ia in 0..n {
             for ib in ia + 1..n {
-                let cab = c[ia] * c[ib] + s[ia] * s[ib]; // cos(φ_a − φ_b)
-                let sab = s[ia] * c[ib] - c[ia] * s[ib]; // sin(φ_a − φ_b)
-                let on_a = cab * alpha[ib] + sab * phid[ib] * nu[ib];
-                let on_b = cab * alpha[ia] - sab * phid[ia] * nu[ia];
+                let (on_a, on_b) = pair_terms(k, &nu, &alpha, ia, ib);
                 let col = tri(n, ia, ib);
                 for i in 0..ib + 1 {
                     out.set(i, col, if i <= ia { on_a + on_b } else { on_b });
@@ -897,7 +914,7 @@ impl PlanarArm {
         ys: &mut [f64],
     ) -> [f64; N] {
         let k = &at.0;
-        let (c, sn, phid) = (&k.c, &k.s, &k.phid);
+        let (c, sn) = (&k.c, &k.s);
         let (nu, alpha) = (cumsum::<N>(v, N), cumsum::<N>(a, N));
         let g0 = N * (N + 1) / 2;
         let (theta, ys) = (&theta[..g0 + N], &mut ys[..g0 + N]);
@@ -906,10 +923,7 @@ impl PlanarArm {
         let (mut both, mut on_b) = ([[0.0; N]; N], [[0.0; N]; N]);
         for ia in 0..N {
             for ib in ia + 1..N {
-                let cab = c[ia] * c[ib] + sn[ia] * sn[ib]; // cos(φ_a − φ_b)
-                let sab = sn[ia] * c[ib] - c[ia] * sn[ib]; // sin(φ_a − φ_b)
-                let oa = cab * alpha[ib] + sab * phid[ib] * nu[ib];
-                let ob = cab * alpha[ia] - sab * phid[ia] * nu[ia];
+                let (oa, ob) = pair_terms(k, &nu, &alpha, ia, ib);
                 both[ia][ib] = oa + ob;
                 on_b[ia][ib] = ob;
             }
