@@ -900,9 +900,9 @@ impl PlanarArm {
     /// `Y Θ` (returned) and `Yᵀ s` (into `ys`, p entries) for `Y = Y(q, q̇, v, a)` at `at`
     /// ([`PlanarArm::regressor_of`]) without forming `Y`: the products over its structurally
     /// non-zero entries alone (row i of `Y` is zero in the columns `D_c`, `G_c` with c < i and
-    /// `P_ab` with b < i), each sum in the dense products' order (over Θ's columns for `(YΘ)_i`,
-    /// over the rows for `(Yᵀs)_c`, from −0). The dropped terms are exact zeros, so for finite
-    /// Θ and `s` the values are the dense products' (a zero's sign aside).
+    /// `P_ab` with b < i), each sum in the dense products' order (`(YΘ)_i` over Θ's columns from
+    /// +0, `(Yᵀs)_c` over the rows from −0). The dropped terms are exact zeros, so for finite Θ
+    /// and `s` the values are the dense products' (a zero's sign aside).
     #[inline(always)]
     pub fn regressor_products_of<const N: usize>(
         &self,
@@ -940,7 +940,7 @@ impl PlanarArm {
         };
         let mut yt = [0.0; N];
         for (i, yt) in yt.iter_mut().enumerate() {
-            let mut acc = -0.0;
+            let mut acc = 0.0;
             for ia in 0..N {
                 for ib in ia.max(i)..N {
                     acc += entry(i, ia, ib) * theta[tri(N, ia, ib)];

@@ -45,7 +45,7 @@ fn check<const N: usize>(rng: &mut StdRng) {
         arm.regressor_of(&at, &v, &a, &mut y_of);
         assert_eq!(y_of, y.as_slice());
         // Y Θ and Yᵀ s without forming Y: the dense products' values, bit for bit (Θ, s
-        // random, so no sum is zero and no exact zero hides a difference in their order).
+        // random, so no exact zero hides a difference in the order of the sums).
         let (th, s) = (vec_of::<14>(rng, 4.0), vec_of::<N>(rng, 2.0));
         let mut ys = vec![0.0; p];
         let yt = arm.regressor_products_of(&at, &v, &a, &th[..p], &s, &mut ys);

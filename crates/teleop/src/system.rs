@@ -598,8 +598,6 @@ impl Arm {
         let block = &x[off..off + 2 * n + p];
         let (q, qd, th) = (&block[..n], &block[n..2 * n], &block[2 * n..]);
         let (remote, base) = (&remote[..2 * m], &self.base[..m]);
-        // Sums start from −0 (as `Iterator::sum` does): `−0 + x` is `x` for every x, so the
-        // compiler drops the first addition; from +0 only a zero sum's sign would differ.
         // J and J̇ as columns: j[i] is column i. The vectors live in local arrays (registers,
         // once unrolled); what the recording, the forces and the storage read is written to
         // the fields at the end of the control.
@@ -683,7 +681,7 @@ impl Arm {
         let mut jpd = [[0.0; M]; N];
         for i in 0..n {
             for k in 0..m {
-                let mut s = -0.0;
+                let mut s = 0.0;
                 for l in 0..m {
                     s += jd[i][l] * ainv[l][k] - j[i][l] * asa[l][k];
                 }
@@ -706,8 +704,8 @@ impl Arm {
         // (4.7).
         let (mut v, mut a) = ([0.0; N], [0.0; N]);
         for i in 0..n {
-            let mut vi = -0.0;
-            let mut ai = -0.0;
+            let mut vi = 0.0;
+            let mut ai = 0.0;
             for k in 0..m {
                 vi += jp[i][k] * lambda * e[k];
                 ai += jpd[i][k] * lambda * e[k] + jp[i][k] * lambda * ed[k];
@@ -807,7 +805,7 @@ impl Arm {
             (None, None) => th_d.fill(0.0),
         }
         // The quadratures W, P, Q.
-        let mut pk = -0.0;
+        let mut pk = 0.0;
         for k in 0..m {
             pk += xd[k] * xd[k];
         }
