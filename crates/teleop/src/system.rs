@@ -44,15 +44,18 @@
 //! dynamics, adaptation and quadratures in one body) at one evaluation point: a planar arm of
 //! 1–4 joints through `PlanarArm`'s `*_of` kernels, compiled for its joint count, from one
 //! `PlanarPoint` (its angles' sines, cosines and rates, in stack arrays: no workspace, no
-//! dispatch per quantity); any other model through [`Robot::prepare`] and the `*_at` methods
-//! ([`Kernel`]; the same numbers either way). The channel values at a new node are the ones
-//! that right-hand side computed ([`System::rhs_and_outputs`]); the inner samples of a step
-//! evaluate the tip kinematics alone. The arm kernels are compiled for the shapes that run
-//! (n = 1–4 joints with a planar task, the Omni's 3 × 3), loops unrolled, with a run-time-size
-//! fallback. Constant gains whose off-diagonal entries are zero (`K I`, `Γ I`) are applied as
-//! diagonals: the dropped terms are exact zeros, so the sums keep their bits. The storage
-//! functionals are not part of the right-hand side: [`TeleopSystem::storage`] evaluates them at
-//! the last evaluation point (the step's new node), at the steps that are recorded.
+//! dispatch per quantity; the regressor enters only as `YΘ` and `Yᵀs`, summed over its
+//! non-zero entries without forming `Y`, `PlanarArm::regressor_products_of`); any other model
+//! through [`Robot::prepare`] and the `*_at` methods ([`Kernel`]; the same numbers either way).
+//! The channel values at a new node are the ones that right-hand side computed
+//! ([`System::rhs_and_outputs`]); the inner samples of a step evaluate the tip kinematics alone.
+//! The arm kernels are compiled for the shapes that run (n = 1–4 joints with a planar task, the
+//! Omni's 3 × 3), loops unrolled, with a run-time-size fallback; the tip forces are compiled into
+//! them, and an arm's per-evaluation values live in arrays. Constant gains whose off-diagonal
+//! entries are zero are applied as diagonals (`K I`, `Γ I` as one number): the dropped terms are
+//! exact zeros, so the sums keep their bits. The storage functionals are not part of the
+//! right-hand side: [`TeleopSystem::storage`] evaluates them at the last evaluation point (the
+//! step's new node), at the steps that are recorded.
 
 use std::sync::Arc;
 
