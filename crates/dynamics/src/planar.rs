@@ -361,6 +361,26 @@ fn cumsum<const N: usize>(x: &[f64], n: usize) -> [f64; N] {
     out
 }
 
+/// The two parts of the regressor's column `P_ab` (a < b) for `ν = T v`, `α = T a`: `on_a`
+/// (the generalized force on absolute angle a per unit `P_ab`, entering the rows ≤ a) and
+/// `on_b` (on angle b, entering the rows ≤ b): `cos(φ_a − φ_b) α_b + sin(φ_a − φ_b) φ̇_b ν_b` and
+/// `cos(φ_a − φ_b) α_a − sin(φ_a − φ_b) φ̇_a ν_a`.
+#[inline(always)]
+fn pair_terms<const N: usize>(
+    k: &Angles<N>,
+    nu: &[f64; N],
+    alpha: &[f64; N],
+    ia: usize,
+    ib: usize,
+) -> (f64, f64) {
+    let (c, s, phid) = (&k.c, &k.s, &k.phid);
+    let cab = c[ia] * c[ib] + s[ia] * s[ib]; // cos(φ_a − φ_b)
+    let sab = s[ia] * c[ib] - c[ia] * s[ib]; // sin(φ_a − φ_b)
+    let on_a = cab * alpha[ib] + sab * phid[ib] * nu[ib];
+    let on_b = cab * alpha[ia] - sab * phid[ia] * nu[ia];
+    (on_a, on_b)
+}
+
 /// Where a kernel writes a matrix: a caller's view, or a column-major slice (the `*_at`
 /// methods), without nalgebra's general-stride indexing in the hot loop.
 trait Sink {
@@ -573,7 +593,7 @@ impl PlanarArm {
         a: &[f64],
         out: &mut impl Sink,
     ) {
-        let (c, s, phid) = (&k.c, &k.s, &k.phid);
+        let (c, s) = (&k.c, &k.s);
         let nu = cumsum::<N>(v, n);
         let alpha = cumsum::<N>(a, n);
         let g0 = n * (n + 1) / 2;
@@ -591,10 +611,7 @@ impl PlanarArm {
         }
         for ia in 0..n {
             for ib in ia + 1..n {
-                let cab = c[ia] * c[ib] + s[ia] * s[ib]; // cos(φ_a − φ_b)
-                let sab = s[ia] * c[ib] - c[ia] * s[ib]; // sin(φ_a − φ_b)
-                let on_a = cab * alpha[ib] + sab * phid[ib] * nu[ib];
-                let on_b = cab * alpha[ia] - sab * phid[ia] * nu[ia];
+                let (on_a, on_b) = pair_terms(k, &nu, &alpha, ia, ib);
                 let col = tri(n, ia, ib);
                 for i in 0..ib + 1 {
                     out.set(i, col, if i <= ia { on_a + on_b } else { on_b });
@@ -878,6 +895,71 @@ impl PlanarArm {
     ) {
         let out = &mut ColMajor::new(out, N, Self::param_count(N));
         self.regressor_k(N, &at.0, v, a, out)
+    }
+
+    /// `Y Θ` (returned) and `Yᵀ s` (into `ys`, p entries) for `Y = Y(q, q̇, v, a)` at `at`
+    /// ([`PlanarArm::regressor_of`]) without forming `Y`: the products over its structurally
+    /// non-zero entries alone (row i of `Y` is zero in the columns `D_c`, `G_c` with c < i and
+    /// `P_ab` with b < i), each sum in the dense products' order (`(YΘ)_i` over Θ's columns from
+    /// +0, `(Yᵀs)_c` over the rows from −0). The dropped terms are exact zeros, so for finite Θ
+    /// and `s` the values are the dense products' (a zero's sign aside).
+    #[inline(always)]
+    pub fn regressor_products_of<const N: usize>(
+        &self,
+        at: &PlanarPoint<N>,
+        v: &[f64; N],
+        a: &[f64; N],
+        theta: &[f64],
+        s: &[f64; N],
+        ys: &mut [f64],
+    ) -> [f64; N] {
+        let k = &at.0;
+        let (c, sn) = (&k.c, &k.s);
+        let (nu, alpha) = (cumsum::<N>(v, N), cumsum::<N>(a, N));
+        let g0 = N * (N + 1) / 2;
+        let (theta, ys) = (&theta[..g0 + N], &mut ys[..g0 + N]);
+        // The entries of `regressor_k`: column P_ab is `on_a + on_b` in rows ≤ a, `on_b` in
+        // rows a < i ≤ b; D_c is α_c in row c and a_c above it; G_c is g's column in rows ≤ c.
+        let (mut both, mut on_b) = ([[0.0; N]; N], [[0.0; N]; N]);
+        for ia in 0..N {
+            for ib in ia + 1..N {
+                let (oa, ob) = pair_terms(k, &nu, &alpha, ia, ib);
+                both[ia][ib] = oa + ob;
+                on_b[ia][ib] = ob;
+            }
+        }
+        let gc: [f64; N] = std::array::from_fn(|ka| self.gravity_column(c[ka], sn[ka]));
+        let entry = |i: usize, ia: usize, ib: usize| {
+            if ia == ib {
+                if ia == i { alpha[i] } else { a[ia] }
+            } else if i <= ia {
+                both[ia][ib]
+            } else {
+                on_b[ia][ib]
+            }
+        };
+        let mut yt = [0.0; N];
+        for (i, yt) in yt.iter_mut().enumerate() {
+            let mut acc = 0.0;
+            for ia in 0..N {
+                for ib in ia.max(i)..N {
+                    acc += entry(i, ia, ib) * theta[tri(N, ia, ib)];
+                }
+            }
+            for ka in i..N {
+                acc += gc[ka] * theta[g0 + ka];
+            }
+            *yt = acc;
+        }
+        for ia in 0..N {
+            for ib in ia..N {
+                ys[tri(N, ia, ib)] = crate::linalg::sum(ib + 1, |i| entry(i, ia, ib) * s[i]);
+            }
+        }
+        for ka in 0..N {
+            ys[g0 + ka] = crate::linalg::sum(ka + 1, |i| gc[ka] * s[i]);
+        }
+        yt
     }
 
     /// `q̈` of (A.1) under `tau` at `at` ([`Robot::forward_dynamics`]; NaN where `M` is not

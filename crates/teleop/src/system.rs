@@ -44,15 +44,18 @@
 //! dynamics, adaptation and quadratures in one body) at one evaluation point: a planar arm of
 //! 1–4 joints through `PlanarArm`'s `*_of` kernels, compiled for its joint count, from one
 //! `PlanarPoint` (its angles' sines, cosines and rates, in stack arrays: no workspace, no
-//! dispatch per quantity); any other model through [`Robot::prepare`] and the `*_at` methods
-//! ([`Kernel`]; the same numbers either way). The channel values at a new node are the ones
-//! that right-hand side computed ([`System::rhs_and_outputs`]); the inner samples of a step
-//! evaluate the tip kinematics alone. The arm kernels are compiled for the shapes that run
-//! (n = 1–4 joints with a planar task, the Omni's 3 × 3), loops unrolled, with a run-time-size
-//! fallback. Constant gains whose off-diagonal entries are zero (`K I`, `Γ I`) are applied as
-//! diagonals: the dropped terms are exact zeros, so the sums keep their bits. The storage
-//! functionals are not part of the right-hand side: [`TeleopSystem::storage`] evaluates them at
-//! the last evaluation point (the step's new node), at the steps that are recorded.
+//! dispatch per quantity; the regressor enters only as `YΘ` and `Yᵀs`, summed over its
+//! non-zero entries without forming `Y`, `PlanarArm::regressor_products_of`); any other model
+//! through [`Robot::prepare`] and the `*_at` methods ([`Kernel`]; the same numbers either way).
+//! The channel values at a new node are the ones that right-hand side computed
+//! ([`System::rhs_and_outputs`]); the inner samples of a step evaluate the tip kinematics alone.
+//! The arm kernels are compiled for the shapes that run (n = 1–4 joints with a planar task, the
+//! Omni's 3 × 3), loops unrolled, with a run-time-size fallback; the tip forces are compiled into
+//! them, and an arm's per-evaluation values live in arrays. Constant gains whose off-diagonal
+//! entries are zero are applied as diagonals (`K I`, `Γ I` as one number): the dropped terms are
+//! exact zeros, so the sums keep their bits. The storage functionals are not part of the
+//! right-hand side: [`TeleopSystem::storage`] evaluates them at the last evaluation point (the
+//! step's new node), at the steps that are recorded.
 
 use std::sync::Arc;
 
@@ -134,11 +137,12 @@ pub(crate) fn zero_on_expiry(nt: usize) -> Vec<bool> {
     (0..2 * nt + 3).map(|k| (nt..2 * nt).contains(&k)).collect()
 }
 
-/// A constant gain matrix (`K_i`, `Γ_i`, `Γ_i⁻¹`, `K_J`): its diagonal when every off-diagonal
-/// entry is zero, else all of it (column-major). The diagonal's products and sums are the
-/// dense ones without their exact-zero terms, so both give the same values.
+/// A constant gain matrix (`K_i`, `Γ_i`, `Γ_i⁻¹`, `K_J`): one number `k` for `k I`, its diagonal
+/// when every off-diagonal entry is zero, else all of it (column-major). The diagonal's products
+/// and sums are the dense ones without their exact-zero terms, so all three give the same values.
 #[derive(Debug, Clone)]
 pub(crate) enum Gain {
+    Scalar(f64),
     Diagonal(Vec<f64>),
     Dense { n: usize, a: Vec<f64> },
 }
@@ -146,7 +150,10 @@ pub(crate) enum Gain {
 impl Gain {
     pub(crate) fn new(g: &DMatrix<f64>) -> Self {
         let n = g.nrows();
-        if (0..n).all(|i| (0..n).all(|j| i == j || g[(i, j)] == 0.0)) {
+        let diagonal = (0..n).all(|i| (0..n).all(|j| i == j || g[(i, j)] == 0.0));
+        if diagonal && n > 0 && (0..n).all(|i| g[(i, i)] == g[(0, 0)]) {
+            Self::Scalar(g[(0, 0)])
+        } else if diagonal {
             Self::Diagonal((0..n).map(|i| g[(i, i)]).collect())
         } else {
             Self::Dense {
@@ -160,6 +167,11 @@ impl Gain {
     #[inline(always)]
     fn mul_into(&self, x: &[f64], out: &mut [f64]) {
         match self {
+            Self::Scalar(k) => {
+                for (o, x) in out.iter_mut().zip(x) {
+                    *o = k * x;
+                }
+            }
             Self::Diagonal(d) => {
                 let len = out.len();
                 let (d, x) = (&d[..len], &x[..len]);
@@ -179,6 +191,11 @@ impl Gain {
     #[inline(always)]
     fn sub_from(&self, x: &[f64], t: &mut [f64]) {
         match self {
+            Self::Scalar(k) => {
+                for (t, x) in t.iter_mut().zip(x) {
+                    *t -= k * x;
+                }
+            }
             Self::Diagonal(d) => {
                 let len = t.len();
                 let (d, x) = (&d[..len], &x[..len]);
@@ -201,6 +218,11 @@ impl Gain {
     fn quad(&self, x: &[f64]) -> f64 {
         let mut s = 0.0;
         match self {
+            Self::Scalar(g) => {
+                for x in x {
+                    s += x * g * x;
+                }
+            }
             Self::Diagonal(d) => {
                 let d = &d[..x.len()];
                 for k in 0..x.len() {
@@ -283,8 +305,17 @@ impl Kernel {
 trait AtPoint<const N: usize, const M: usize> {
     /// The tip (base excluded), `J` and `J̇`, column `i` of each in entry `i`.
     fn tip_kinematics(&self, tip: &mut [f64; M], j: &mut [[f64; M]; N], jd: &mut [[f64; M]; N]);
-    /// `Y(q, q̇, v, a)` into `y` (n × p, column-major).
-    fn regressor(&self, v: &[f64; N], a: &[f64; N], y: &mut [f64]);
+    /// `Y Θ` (returned) and `Yᵀ s` (into `ys`, p entries) for `Y = Y(q, q̇, v, a)` (`y`:
+    /// scratch for it, n × p, where the model forms it).
+    fn regressor_products(
+        &self,
+        v: &[f64; N],
+        a: &[f64; N],
+        theta: &[f64],
+        s: &[f64; N],
+        y: &mut [f64],
+        ys: &mut [f64],
+    ) -> [f64; N];
     /// `q̈` of (4.1) under the joint torques `tau` into `qdd` (n entries).
     fn forward_dynamics(&mut self, tau: &[f64; N], qdd: &mut [f64]);
 }
@@ -302,9 +333,18 @@ impl<const N: usize> AtPoint<N, 2> for PlanarAt<'_, N> {
         *j = self.arm.jacobian_of(&self.at);
         *jd = self.arm.jacobian_dot_of(&self.at);
     }
+    /// Without forming `Y` ([`PlanarArm::regressor_products_of`]).
     #[inline(always)]
-    fn regressor(&self, v: &[f64; N], a: &[f64; N], y: &mut [f64]) {
-        self.arm.regressor_of(&self.at, v, a, y);
+    fn regressor_products(
+        &self,
+        v: &[f64; N],
+        a: &[f64; N],
+        theta: &[f64],
+        s: &[f64; N],
+        _y: &mut [f64],
+        ys: &mut [f64],
+    ) -> [f64; N] {
+        self.arm.regressor_products_of(&self.at, v, a, theta, s, ys)
     }
     #[inline(always)]
     fn forward_dynamics(&mut self, tau: &[f64; N], qdd: &mut [f64]) {
@@ -331,10 +371,29 @@ impl<const N: usize, const M: usize> AtPoint<N, M> for GeneralAt<'_> {
             Some(&mut jd.as_flattened_mut()[..m * n]),
         );
     }
+    /// `Y` formed, then the dense products.
     #[inline(always)]
-    fn regressor(&self, v: &[f64; N], a: &[f64; N], y: &mut [f64]) {
+    fn regressor_products(
+        &self,
+        v: &[f64; N],
+        a: &[f64; N],
+        theta: &[f64],
+        s: &[f64; N],
+        y: &mut [f64],
+        ys: &mut [f64],
+    ) -> [f64; N] {
         let n = self.n;
         self.robot.regressor_at(&*self.ws, &v[..n], &a[..n], y);
+        let mut yt = [0.0; N];
+        for (col, th_c) in y.chunks_exact(n).zip(theta) {
+            for i in 0..n {
+                yt[i] += col[i] * th_c;
+            }
+        }
+        for (c, ys) in ys.iter_mut().enumerate() {
+            *ys = (0..n).map(|i| y[i + c * n] * s[i]).sum();
+        }
+        yt
     }
     #[inline(always)]
     fn forward_dynamics(&mut self, tau: &[f64; N], qdd: &mut [f64]) {
@@ -369,16 +428,17 @@ pub(crate) struct Arm {
     pub off: usize,
     /// `Ẋ(0)` (the channel's history before 0).
     pub xd0: Vec<f64>,
-    // the values of the last evaluation (recorded, and read by the forces and the storage)
-    pub x_tip: Vec<f64>,
-    pub xd: Vec<f64>,
-    pub e: Vec<f64>,
-    pub ed: Vec<f64>,
-    pub r: Vec<f64>,
+    // the values of the last evaluation (recorded, and read by the storage), in arrays whose
+    // first `nt` (task space) or `n` (joints) entries are used: no heap reads in the step
+    pub x_tip: [f64; MAX_TASK],
+    pub xd: [f64; MAX_TASK],
+    pub e: [f64; MAX_TASK],
+    pub ed: [f64; MAX_TASK],
+    pub r: [f64; MAX_TASK],
     psi: Vec<f64>,
     psid: Vec<f64>,
-    pub s: Vec<f64>,
-    pub tau: Vec<f64>,
+    pub s: [f64; MAX_DOF],
+    pub tau: [f64; MAX_DOF],
     /// `Y` (n × p, column-major).
     y: Vec<f64>,
     tmp_p: Vec<f64>,
@@ -415,15 +475,15 @@ impl Arm {
             subtasks,
             off,
             xd0: vec![0.0; nt],
-            x_tip: vec![0.0; nt],
-            xd: vec![0.0; nt],
-            e: vec![0.0; nt],
-            ed: vec![0.0; nt],
-            r: vec![0.0; nt],
+            x_tip: [0.0; MAX_TASK],
+            xd: [0.0; MAX_TASK],
+            e: [0.0; MAX_TASK],
+            ed: [0.0; MAX_TASK],
+            r: [0.0; MAX_TASK],
             psi: vec![0.0; n],
             psid: vec![0.0; n],
-            s: vec![0.0; n],
-            tau: vec![0.0; n],
+            s: [0.0; MAX_DOF],
+            tau: [0.0; MAX_DOF],
             y: vec![0.0; n * p],
             tmp_p: vec![0.0; p],
             mm: vec![0.0; n * n],
@@ -478,8 +538,8 @@ impl Arm {
     /// tip and tip velocity, the values [`Arm::publish`] computes there.
     pub(crate) fn publish_last(&self, x: &[f64], out: &mut [f64]) {
         let nt = self.nt;
-        out[..nt].copy_from_slice(&self.x_tip);
-        out[nt..2 * nt].copy_from_slice(&self.xd);
+        out[..nt].copy_from_slice(&self.x_tip[..nt]);
+        out[nt..2 * nt].copy_from_slice(&self.xd[..nt]);
         let qo = self.quad_off();
         out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
     }
@@ -686,16 +746,7 @@ impl Arm {
         }
         // (4.5), and Yᵀ s of (4.11).
         let (y, ys) = (&mut self.y[..n * p], &mut self.tmp_p[..p]);
-        at.regressor(&v, &a, y);
-        let mut tq = [0.0; N];
-        for (col, th_c) in y.chunks_exact(n).zip(th) {
-            for i in 0..n {
-                tq[i] += col[i] * th_c;
-            }
-        }
-        for (c, ys) in ys.iter_mut().enumerate() {
-            *ys = (0..n).map(|i| y[i + c * n] * s[i]).sum();
-        }
+        let mut tq = at.regressor_products(&v, &a, th, &s, y, ys);
         self.k_s.sub_from(&s[..n], &mut tq[..n]);
         let mut tau = [0.0; N];
         for i in 0..n {
@@ -717,7 +768,12 @@ impl Arm {
         self.s[..n].copy_from_slice(&s[..n]);
         self.tau[..n].copy_from_slice(&tau[..n]);
         // The tip force, then (4.1): M q̈ + C q̇ + g = τ + Jᵀ f.
-        let f = force.at(t, self);
+        let tip = Tip {
+            x: &x_tip[..m],
+            xd: &xd[..m],
+            r: &r[..m],
+        };
+        let f = force.at(t, tip);
         let f_tip = &f[..m];
         let mut tau_tot = [0.0; N];
         for i in 0..n {
@@ -732,6 +788,11 @@ impl Arm {
         match (&self.held, &self.gamma) {
             // Sampled: the rate of the last tick, held (forward Euler, `crate::sampled`).
             (Some(h), _) => th_d.copy_from_slice(&h.theta_rate[..p]),
+            (None, Some(Gain::Scalar(g))) => {
+                for c in 0..p {
+                    th_d[c] = -(g * ys[c]);
+                }
+            }
             (None, Some(Gain::Diagonal(d))) => {
                 let d = &d[..p];
                 for c in 0..p {
@@ -836,21 +897,31 @@ pub(crate) enum TipForce<'a> {
     Environment(&'a Environment),
 }
 
+/// What a tip force reads of its arm's evaluation (task space, one entry per task dimension):
+/// the tip `X`, its velocity `Ẋ` and `r` of (4.8).
+#[derive(Debug, Clone, Copy)]
+struct Tip<'a> {
+    x: &'a [f64],
+    xd: &'a [f64],
+    r: &'a [f64],
+}
+
 impl TipForce<'_> {
-    /// The force entering (4.1) as `J_iᵀ f` at time `t` for the values of `arm`'s evaluation.
+    /// The force entering (4.1) as `J_iᵀ f` at time `t` for the values of an arm's evaluation
+    /// (compiled into the evaluation, for its task dimension).
     #[inline(always)]
-    fn at(self, t: f64, arm: &Arm) -> [f64; MAX_TASK] {
+    fn at(self, t: f64, tip: Tip<'_>) -> [f64; MAX_TASK] {
         match self {
-            Self::Human(h) => human_force(h, t, arm),
-            Self::Environment(e) => environment_force(e, arm).map(|f| -f),
+            Self::Human(h) => human_force(h, t, tip),
+            Self::Environment(e) => environment_force(e, tip).map(|f| -f),
         }
     }
 }
 
-/// `F1` of (4.1): the human's force on the master `m` at time `t`.
-#[inline]
-fn human_force(human: &HumanModel, t: f64, m: &Arm) -> [f64; MAX_TASK] {
-    let nt = m.nt;
+/// `F1` of (4.1): the human's force on the master's tip `m` at time `t`.
+#[inline(always)]
+fn human_force(human: &HumanModel, t: f64, m: Tip<'_>) -> [f64; MAX_TASK] {
+    let nt = m.x.len();
     let mut out = [0.0; MAX_TASK];
     match human {
         HumanModel::None => {}
@@ -869,8 +940,8 @@ fn human_force(human: &HumanModel, t: f64, m: &Arm) -> [f64; MAX_TASK] {
                 .find(|s| s.start_secs <= t && t < s.end_secs)
             {
                 for k in 0..nt {
-                    out[k] = stiffness_n_per_m * (sp.target_m[k] - m.x_tip[k])
-                        - damping_ns_per_m * m.xd[k];
+                    out[k] =
+                        stiffness_n_per_m * (sp.target_m[k] - m.x[k]) - damping_ns_per_m * m.xd[k];
                 }
             }
         }
@@ -884,10 +955,10 @@ fn human_force(human: &HumanModel, t: f64, m: &Arm) -> [f64; MAX_TASK] {
     out
 }
 
-/// `F2` of (4.1): the force the slave `s` exerts on the environment.
-#[inline]
-fn environment_force(environment: &Environment, s: &Arm) -> [f64; MAX_TASK] {
-    let nt = s.nt;
+/// `F2` of (4.1): the force the slave's tip `s` exerts on the environment.
+#[inline(always)]
+fn environment_force(environment: &Environment, s: Tip<'_>) -> [f64; MAX_TASK] {
+    let nt = s.x.len();
     let mut out = [0.0; MAX_TASK];
     match environment {
         Environment::FreeSpace => {}
@@ -901,7 +972,7 @@ fn environment_force(environment: &Environment, s: &Arm) -> [f64; MAX_TASK] {
                 let mut pen = 0.0;
                 let mut vn = 0.0;
                 for k in 0..nt {
-                    pen -= (s.x_tip[k] - w.point_m[k]) * w.normal[k];
+                    pen -= (s.x[k] - w.point_m[k]) * w.normal[k];
                     vn += s.xd[k] * w.normal[k];
                 }
                 if pen > 0.0 {
@@ -942,7 +1013,7 @@ impl TeleopSystem {
             let (w, pp, qq) = (x[qo], x[qo + 1], x[qo + 2]);
             let rem = &self.remote[other];
             let (wd, pd, qdl) = (rem[2 * nt], rem[2 * nt + 1], rem[2 * nt + 2]);
-            let eke = k_j.quad(&a.e);
+            let eke = k_j.quad(&a.e[..nt]);
             let x0k = k_j.quad(&a.xd0);
             let mut x0p = 0.0;
             for k in 0..nt {
