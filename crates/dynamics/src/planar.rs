@@ -902,6 +902,18 @@ impl PlanarArm {
         self.fill_mass(N, &at.0, &mut ColMajor::new(m.as_flattened_mut(), N, N));
         m
     }
+
+    /// `∇ det(J Jᵀ)` of the tip at `at` into `grad` (N entries) and, when `rate` is given, its
+    /// exact time derivative into it; returns `det(J Jᵀ)` ([`Robot::det_jjt_gradient_at`]).
+    #[inline(always)]
+    pub fn det_jjt_gradient_of<const N: usize>(
+        &self,
+        at: &PlanarPoint<N>,
+        grad: &mut [f64],
+        rate: Option<&mut [f64]>,
+    ) -> f64 {
+        self.det_jjt_terms_k(N, &at.0, grad, rate)
+    }
 }
 
 impl Robot for PlanarArm {

@@ -109,7 +109,9 @@ macro_rules! by_shape {
     }};
 }
 
+mod fused;
 mod sampled;
+use fused::Fused;
 use sampled::{Held, add_clocks};
 pub(crate) use sampled::{check_controller, python_paths};
 
@@ -416,6 +418,8 @@ pub(crate) struct Agent {
     pub(crate) lead: Option<Box<crate::leader::Lead>>,
     /// A sampled controller's hold (`sample_period`, [`sampled`]); `None`: the continuous law.
     held: Option<Box<Held>>,
+    /// Its fused stage ([`fused`]), or `Fused::None`: the general path.
+    fused: Fused,
 }
 
 impl Agent {
@@ -1181,10 +1185,11 @@ impl Network {
                 let sc = layout.add_channel(&name, k, ChannelKind::State, history)?;
                 channel_names.push(name);
                 channel_names.push(format!("I{}", i + 1));
-                let ic = layout.add_channel(
+                // The running integral is a state: the integrator copies it into its channel.
+                let ic = layout.add_state_channel(
                     &format!("I{}", i + 1),
+                    off_int.expect("a delayed sender integrates its output"),
                     1,
-                    ChannelKind::State,
                     History::InitialState,
                 )?;
                 (Some(sc), Some(ic))
@@ -1193,7 +1198,7 @@ impl Network {
             };
             let q_ch = if delayed_sender[i] && storage == StorageKind::S2_30 {
                 let name = format!("q{}", i + 1);
-                let c = layout.add_channel(&name, n, ChannelKind::State, History::InitialState)?;
+                let c = layout.add_state_channel(&name, q_off, n, History::InitialState)?;
                 channel_names.push(name);
                 Some(c)
             } else {
@@ -1270,6 +1275,7 @@ impl Network {
                 min_cond: (1.0, 0.0),
                 lead: None,
                 held: None,
+                fused: Fused::None,
             });
         }
         if let Some(lp) = &plan.leader {
@@ -1382,6 +1388,14 @@ impl Network {
                 agent.held = Some(Held::new(agent, recv));
             }
         }
+        let parallel = nr >= PARALLEL_FROM && rayon::current_num_threads() > 1;
+        // The fused stage on one thread between no ticks (a tick's first phase runs every
+        // agent's general kinematics: `sampled`).
+        if !parallel && clocks.is_empty() {
+            for agent in &mut agents {
+                agent.fused = Fused::of(agent);
+            }
+        }
         let mut x0 = vec![0.0; off];
         for (a, r) in agents.iter().zip(&plan.robots) {
             x0[a.off..a.off + a.n].copy_from_slice(&r.q0);
@@ -1401,7 +1415,7 @@ impl Network {
             storage,
             history: plan.history,
             x0: x0.clone(),
-            parallel: nr >= PARALLEL_FROM && rayon::current_num_threads() > 1,
+            parallel,
             leads: plan.leader.is_some(),
             channel_names,
             clocks,
@@ -1418,7 +1432,7 @@ impl Network {
             let o = net.sig_off[i];
             let k = net.agents[i].k;
             let (agent, sig) = (&mut net.agents[i], &mut net.sigs[o..o + k]);
-            agent.kinematics(0.0, &x0, &net.tb, Need::Full, sig);
+            agent.first_phase(0.0, &x0, &net.tb, Need::Full, sig);
             agent.y0_sq = sig.iter().map(|v| v * v).sum();
             agent.min_cond = (1.0, 0.0);
         }
@@ -1445,7 +1459,7 @@ impl Network {
     /// the reference of its last evaluation (a run records its `s` from [`Network::signal_channel`]).
     pub fn signal_at(&mut self, i: usize, t: f64, x: &[f64], out: &mut [f64]) {
         self.tb.at(&self.traj, t);
-        self.agents[i].kinematics(t, x, &self.tb, Need::Full, out);
+        self.agents[i].first_phase(t, x, &self.tb, Need::Full, out);
     }
 
     /// The robot whose `J Jᵀ` came closest to singular, with its worst conditioning
@@ -1475,7 +1489,7 @@ impl Network {
         if !self.parallel {
             for (i, agent) in self.agents.iter_mut().enumerate() {
                 let o = self.sig_off[i];
-                agent.kinematics(t, x, &self.tb, need, &mut self.sigs[o..o + agent.k]);
+                agent.first_phase(t, x, &self.tb, need, &mut self.sigs[o..o + agent.k]);
             }
             return;
         }
@@ -1515,6 +1529,10 @@ impl System for Network {
         if !self.parallel {
             for (i, agent) in self.agents.iter_mut().enumerate() {
                 let (own, (from, to)) = (sig_off[i], agent.block());
+                let reads = (delayed, sigs, sig_off);
+                if agent.fused_plant(reads, x, &sigs[own..], &mut dxdt[from..to]) {
+                    continue;
+                }
                 by_shape!(agent, n, k => {
                     if agent.held.is_none() {
                         agent.couple(k, delayed, sigs, own, sig_off);
@@ -1589,13 +1607,6 @@ impl Network {
             let k = self.agents[i].k;
             if let Some(c) = self.agents[i].sig_ch {
                 out.set(c, &self.sigs[own..own + k]);
-            }
-            if let (Some(c), Some(o)) = (self.agents[i].int_ch, self.agents[i].off_int) {
-                out.set_scalar(c, x[o]);
-            }
-            if let Some(c) = self.agents[i].q_ch {
-                let o = self.agents[i].off;
-                out.set(c, &x[o..o + self.agents[i].n]);
             }
             if !want_storage {
                 continue;
