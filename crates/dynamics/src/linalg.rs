@@ -42,6 +42,7 @@ pub fn jjt_of(j: &[f64], m: usize) -> [[f64; MAX_TASK]; MAX_TASK] {
 }
 
 /// Determinant of the leading `m × m` block (`m ≤ 3`).
+#[inline]
 pub fn det_small(a: &[[f64; MAX_TASK]; MAX_TASK], m: usize) -> f64 {
     match m {
         1 => a[0][0],
@@ -56,6 +57,7 @@ pub fn det_small(a: &[[f64; MAX_TASK]; MAX_TASK], m: usize) -> f64 {
 }
 
 /// Adjugate of the leading `m × m` block (`m ≤ 3`): `adj(A) A = det(A) I`.
+#[inline]
 pub fn adjugate_small(a: &[[f64; MAX_TASK]; MAX_TASK], m: usize) -> [[f64; MAX_TASK]; MAX_TASK] {
     let mut adj = [[0.0; MAX_TASK]; MAX_TASK];
     match m {

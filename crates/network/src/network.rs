@@ -1600,17 +1600,22 @@ impl Network {
     /// The channels (and, where recorded, the storage function) from the agents' last first
     /// phase at `(t, x)`.
     fn write_outputs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, out: &mut Outputs<'_>) {
-        let want_storage = out.wants(self.storage_ch);
+        // The running integrals and (2.30)'s q are state channels: the integrator copies them.
+        for (agent, &own) in self.agents.iter().zip(&self.sig_off) {
+            if let Some(c) = agent.sig_ch {
+                out.set(c, &self.sigs[own..own + agent.k]);
+            }
+        }
+        if out.wants(self.storage_ch) {
+            let total = self.storage_value(t, x, delayed);
+            out.set_scalar(self.storage_ch, total);
+        }
+    }
+
+    /// The storage function at `(t, x)`, after the agents' first phase there.
+    fn storage_value(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>) -> f64 {
         let mut total = 0.0;
         for i in 0..self.agents.len() {
-            let own = self.sig_off[i];
-            let k = self.agents[i].k;
-            if let Some(c) = self.agents[i].sig_ch {
-                out.set(c, &self.sigs[own..own + k]);
-            }
-            if !want_storage {
-                continue;
-            }
             let vi = self.agents[i].own_storage(x, &self.tb);
             total += self.agents[i].v_coef * vi;
             let agent = &mut self.agents[i];
@@ -1664,8 +1669,6 @@ impl Network {
             }
             self.agents[i].q_lag = q_lag;
         }
-        if want_storage {
-            out.set_scalar(self.storage_ch, total);
-        }
+        total
     }
 }

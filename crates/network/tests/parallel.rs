@@ -2,38 +2,70 @@
 //! the run must be the same bits as on one thread (each robot's kinematics and plant read only
 //! its own state, the delayed reads stay in order). Checked on a random graph (unequal in-degrees,
 //! task-space and joint-space sizes mixed would need a template per robot: one shape here) with
-//! delays and adaptation, under thread pools of 1, 2 and 3 threads.
+//! delays and adaptation, under thread pools of 1, 2 and 3 threads. On one thread the robots run
+//! through the fused stages of `network/fused.rs`, on several through the general path: the
+//! same bits also check the one against the other (a joint-space network, and a task-space one
+//! with the det(JJᵀ) sub-task).
 
 use netrobots_experiment::{Control, Experiment};
 use netrobots_network::network::PARALLEL_FROM;
 use netrobots_network::validate_value;
 use serde_json::json;
 
+/// A joint-space network (2.20) of two-link arms.
+fn joint_space() -> serde_json::Value {
+    json!({
+        "coupling": {"law": "2.20", "allow_unbalanced": true},
+        "trajectory": {"space": "joint", "offset": [0.0, 0.3],
+                       "terms": [{"amplitude": [0.25, 0.15], "omega": [0.5, 0.8]}]},
+        "robot": {"q0": [0.0, 0.3],
+                  "model": {"kind": "planar", "lengths": [1.2, 0.9], "masses": [1.1, 0.7],
+                            "inertias": [0.01, 0.02]},
+                  "controller": {"kind": "joint", "Lambda": 2.0, "K_t": 3.0, "K_s": 1.0,
+                                 "adapt": true, "Gamma_inv": 0.05}},
+    })
+}
+
 #[test]
 fn a_large_network_gives_the_same_bits_on_any_thread_count() {
-    same_bits_on_any_thread_count(None);
+    same_bits_on_any_thread_count(joint_space(), None);
 }
 
 /// With error control the steps themselves must not depend on the thread count either.
 #[test]
 fn error_control_gives_the_same_steps_on_any_thread_count() {
-    same_bits_on_any_thread_count(Some(json!({"rtol": 1e-4})));
+    same_bits_on_any_thread_count(joint_space(), Some(json!({"rtol": 1e-4})));
 }
 
-fn same_bits_on_any_thread_count(integrator: Option<serde_json::Value>) {
+/// Task space (3.15) on redundant three-link arms with the det(JJᵀ) sub-task (its exact ψ̇).
+#[test]
+fn a_large_task_space_network_gives_the_same_bits_on_any_thread_count() {
+    let shape = json!({
+        "coupling": {"law": "3.15", "allow_unbalanced": true},
+        "trajectory": {"space": "task", "offset": [1.2, 1.0],
+                       "terms": [{"amplitude": [0.5, 0.3], "omega": [1.0, 1.0],
+                                  "phase": [0.0, 1.5707963267948966]}]},
+        "robot": {"q0": [0.8, 1.2, 0.4],
+                  "model": {"kind": "planar", "lengths": [1.2, 0.9, 0.8],
+                            "masses": [1.1, 0.8, 0.5], "inertias": [0.012, 0.135, 0.025]},
+                  "controller": {"kind": "task", "Lambda": [10.0, 10.0], "K_t": 5.0,
+                                 "K_J": [2.0, 2.0], "K_s": 10.0, "adapt": true,
+                                 "Gamma_inv": 0.05,
+                                 "subtask": {"kind": "det_jjt", "gain": 1.0}}},
+    });
+    same_bits_on_any_thread_count(shape, None);
+}
+
+/// `shape`: the coupling, the trajectory and the robot template of the network.
+fn same_bits_on_any_thread_count(shape: serde_json::Value, integrator: Option<serde_json::Value>) {
     let n = PARALLEL_FROM + 44; // not a multiple of the chunk size
     let mut doc = json!({
         "name": "parallel", "t_final": 0.06, "dt": 1e-3, "record_every": 5,
-        "coupling": {"law": "2.20", "allow_unbalanced": true},
-        "trajectory": {"space": "joint", "offset": [0.0, 0.3],
-                       "terms": [{"amplitude": [0.25, 0.15], "omega": [0.5, 0.8]}]},
+        "coupling": shape["coupling"],
+        "trajectory": shape["trajectory"],
         "network": {
             "topology": "random", "n": n, "degree": 3.0, "seed": 11, "q0_spread": 0.4,
-            "robot": {"q0": [0.0, 0.3],
-                      "model": {"kind": "planar", "lengths": [1.2, 0.9], "masses": [1.1, 0.7],
-                                "inertias": [0.01, 0.02]},
-                      "controller": {"kind": "joint", "Lambda": 2.0, "K_t": 3.0, "K_s": 1.0,
-                                     "adapt": true, "Gamma_inv": 0.05}},
+            "robot": shape["robot"],
             "edge": {"delay": {"kind": "constant", "value": 0.02}},
         },
     });
