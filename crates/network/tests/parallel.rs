@@ -44,7 +44,7 @@ fn a_large_task_space_network_gives_the_same_bits_on_any_thread_count() {
         "coupling": {"law": "3.15", "allow_unbalanced": true},
         "trajectory": {"space": "task", "offset": [1.2, 1.0],
                        "terms": [{"amplitude": [0.5, 0.3], "omega": [1.0, 1.0],
-                                  "phase": [0.0, 1.5707963267948966]}]},
+                                  "phase": [0.0, std::f64::consts::FRAC_PI_2]}]},
         "robot": {"q0": [0.8, 1.2, 0.4],
                   "model": {"kind": "planar", "lengths": [1.2, 0.9, 0.8],
                             "masses": [1.1, 0.8, 0.5], "inertias": [0.012, 0.135, 0.025]},
