@@ -203,6 +203,9 @@ pub struct Layout {
     pub(crate) clocks: Vec<ClockSpec>,
     /// The channels' names, for the duplicate check (a network of N robots has ~2N channels).
     names: std::collections::HashSet<String>,
+    /// The state entries [`crate::System::outputs`] reads at a step's inner samples
+    /// ([`Layout::set_outputs_state`]; `None`: all of them).
+    pub(crate) outputs_state: Option<std::ops::Range<usize>>,
 }
 
 impl Layout {
@@ -285,6 +288,23 @@ impl Layout {
     pub fn channel_state_slice(&self, c: ChannelId) -> Option<std::ops::Range<usize>> {
         let ch = self.channels.get(c.0)?;
         ch.state_slice.map(|s| s..s + ch.dim)
+    }
+
+    /// Declares that [`crate::System::outputs`] reads only the entries `range` of the state
+    /// when it is asked for the read channels alone ([`crate::Outputs::wants`] false for the
+    /// others): at a step's two inner samples, whose state the integrator interpolates. It then
+    /// interpolates only these entries (and the slices of the state channels); the other
+    /// entries of the `x` given to `outputs` there are unspecified (NaN in debug builds). Every
+    /// other call of `outputs` gets the whole state. Checked against the state dimension when
+    /// a run starts; undeclared, the whole state is interpolated.
+    ///
+    /// ```
+    /// use netrobots_dde::Layout;
+    /// let mut layout = Layout::new();
+    /// layout.set_outputs_state(0..6); // the outputs are functions of x[0..6] (and delayed reads)
+    /// ```
+    pub fn set_outputs_state(&mut self, range: std::ops::Range<usize>) {
+        self.outputs_state = Some(range);
     }
 
     /// Adds a reader of `channel` through `delay`.

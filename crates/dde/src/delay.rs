@@ -269,13 +269,14 @@ impl Delay {
 /// delays share a frequency and a phase (one delay read by several readers, the forward and
 /// backward delays of (5.40)) share one `sin_cos` per evaluation time.
 ///
-/// Inside a regular step the integrator also avoids the `sin_cos` at the step's inner times
-/// `t_a + δ` (`δ = h/3, h/2, 2h/3`): from the values at the node `t_a` (computed directly, never
-/// carried from step to step) by the angle-addition identities
-/// `sin(α + ωδ) = sin α cos ωδ + cos α sin ωδ`, `cos(α + ωδ) = cos α cos ωδ − sin α sin ωδ`,
-/// with `sin ωδ, cos ωδ` computed once per step length ([`SineArgs::rotations`]). The result
-/// differs from the direct formula by a few ulps of the argument `ω t + φ` (the rounding of
-/// the direct formula's own argument), and the error does not grow along the run.
+/// Inside a regular step the integrator also avoids the `sin_cos` at the step's times
+/// `t_a + δ` (`δ = h/3, h/2, 2h/3, h`): from the values at the node `t_a` by the angle-addition
+/// identities `sin(α + ωδ) = sin α cos ωδ + cos α sin ωδ`, `cos(α + ωδ) = cos α cos ωδ − sin α
+/// sin ωδ`, with `sin ωδ, cos ωδ` computed once per step length ([`SineArgs::rotations`]). The
+/// result differs from the direct formula by a few ulps of the argument `ω t + φ` (the rounding
+/// of the direct formula's own argument). The values at the end `t_b` are the next node's, so
+/// rotations chain from node to node; the integrator computes a node's values directly at least
+/// every 32 nodes, so the error does not grow along the run.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct SineArgs {
     /// `(ω, φ)` of each distinct argument, rad/s and rad.

@@ -58,6 +58,15 @@ macro_rules! delayed {
     };
 }
 
+/// The offsets of a step the sines of the delays are rotated by: `h/3, h/2, 2h/3, h` (the
+/// inner samples, the midpoint, the end), in [`SineArgs::rotations`]' layout.
+const ROTATIONS: usize = 4;
+
+/// The sines at a node are computed directly at least every this many nodes (else rotated from
+/// the previous node's, [`Integrator::step_sines`]): 32 rotations in a row move them by at most
+/// about 64 ulps.
+const SINES_DIRECT_EVERY: u32 = 32;
+
 /// Integration parameters.
 ///
 /// ```
@@ -409,10 +418,14 @@ pub struct Integrator {
     reader_state: Vec<ReaderState>,
     /// The distinct arguments of the sinusoidal delays.
     sine_args: SineArgs,
-    /// Their `(sin, cos)` at the current node `t_a` (computed there directly).
+    /// Their `(sin, cos)` at the current node `t_a`.
     sines_a: Vec<Cell<(f64, f64)>>,
+    /// How many rotations `sines_a` are away from a direct evaluation, and the same for the
+    /// step's end `t_b` (see [`Integrator::step_sines`]).
+    sines_age: u32,
+    sines_end_age: u32,
     /// The step length the rotations are for, and `(sin ωδ, cos ωδ)` per argument for
-    /// `δ = h/3, h/2, 2h/3` (see [`SineArgs`]).
+    /// `δ = h/3, h/2, 2h/3, h` (see [`SineArgs`]).
     rot_h: f64,
     rotations: Vec<(f64, f64)>,
     /// The channels the history stores (those some reader reads), as runs of the flat vector.
@@ -424,6 +437,10 @@ pub struct Integrator {
     g_aux: Gather,
     /// Channels that are state slices: `(state start, channel offset, dim)`.
     state_slices: Vec<(usize, usize, usize)>,
+    /// The state entries the inner samples need, as sorted disjoint runs `(start, end)`: those
+    /// the outputs read ([`Layout::set_outputs_state`]) and the state channels' slices (set at
+    /// reset).
+    sampled_state: Vec<(usize, usize)>,
     /// Whether some channel is not a state slice (then `System::outputs` is called).
     call_outputs: bool,
     /// `Some(start)` when the channels, in order, are exactly `x[start..start + total_dim]`:
@@ -566,11 +583,14 @@ impl Integrator {
             g_aux: Gather::new(&reader_state, &sine_args),
             reader_state,
             sines_a: vec![Cell::new((0.0, 0.0)); sine_args.len()],
+            sines_age: 0,
+            sines_end_age: 0,
             rot_h: f64::NAN,
-            rotations: vec![(0.0, 0.0); 3 * sine_args.len()],
+            rotations: vec![(0.0, 0.0); ROTATIONS * sine_args.len()],
             sine_args,
             segments,
             state_slices,
+            sampled_state: Vec::new(),
             call_outputs,
             whole_slice,
             layout,
@@ -777,6 +797,28 @@ impl Integrator {
         }
     }
 
+    /// The state entries the inner samples need (see `sampled_state`) for a state of `n`
+    /// entries: with every channel a state slice, the channels' slice alone; else the outputs'
+    /// entries and the state channels' slices, merged into sorted disjoint runs.
+    fn sampled_runs(&self, n: usize) -> Vec<(usize, usize)> {
+        let mut runs: Vec<(usize, usize)> = match (self.whole_slice, &self.layout.outputs_state) {
+            (Some(s0), _) => vec![(s0, s0 + self.layout.total_dim)],
+            (None, Some(r)) => std::iter::once((r.start, r.end.max(r.start)))
+                .chain(self.state_slices.iter().map(|&(s, _, d)| (s, s + d)))
+                .collect(),
+            (None, None) => vec![(0, n)],
+        };
+        runs.sort_unstable();
+        let mut merged: Vec<(usize, usize)> = Vec::with_capacity(runs.len());
+        for (a, b) in runs.into_iter().filter(|&(a, b)| a < b) {
+            match merged.last_mut() {
+                Some((_, end)) if a <= *end => *end = (*end).max(b),
+                _ => merged.push((a, b)),
+            }
+        }
+        merged
+    }
+
     /// Marks a gather stale: the next read through it gathers the new point.
     #[inline]
     fn stale(g: &Gather) {
@@ -851,6 +893,19 @@ impl Integrator {
                 });
             }
         }
+        if let Some(r) = &self.layout.outputs_state
+            && r.end > n
+        {
+            return Err(DdeError::DimensionMismatch {
+                what: format!(
+                    "state entries {}..{} read by the outputs (the state's dimension)",
+                    r.start, r.end
+                ),
+                expected: n,
+                got: r.end,
+            });
+        }
+        self.sampled_state = self.sampled_runs(n);
         self.n = n;
         self.t_end = t_end_secs;
         let grid = dt * self.node_stride as f64;
@@ -898,6 +953,7 @@ impl Integrator {
             g.reset_slots();
         }
         self.sine_args.eval(0.0, &self.sines_a);
+        self.sines_age = 0;
         self.fault.set(None);
         for v in [
             &mut self.x,
@@ -1145,6 +1201,18 @@ impl Integrator {
         }
     }
 
+    /// Debug builds: NaN in the inner samples' state entries that are not interpolated, so a
+    /// system whose outputs read one (against [`Layout::set_outputs_state`]) shows NaN.
+    #[cfg(debug_assertions)]
+    fn poison_unsampled(&mut self) {
+        let mut from = 0;
+        for &(i, j) in self.sampled_state.iter().chain([&(self.n, self.n)]) {
+            self.k2[from..i].fill(f64::NAN);
+            self.k3[from..i].fill(f64::NAN);
+            from = j;
+        }
+    }
+
     /// `f(t, x)` and the channels at a node, one evaluation point: the new node `(t_b, x_b)`
     /// into `f_new`, `y_left` or the current one into `f_right`, `y_right`; every channel
     /// when the values are recorded (`recorded`), else the read ones (see [`Outputs::wants`]).
@@ -1182,14 +1250,25 @@ impl Integrator {
         }
     }
 
-    /// The sines at the step's end `t_b` and midpoint `t_m` into their gathers: directly at
-    /// `t_b`, by angle addition from `t_a` at `t_m` when the rotations hold (returned).
+    /// The sines at the step's end `t_b` and midpoint `t_m` into their gathers, by angle
+    /// addition from `t_a` when the rotations hold (returned), else directly. The end's sines
+    /// become the next node's, so rotations follow each other from node to node: after
+    /// [`SINES_DIRECT_EVERY`]` − 1` of them in a row the end's sines are computed directly
+    /// again, which bounds what the rotations' rounding (an ulp or two each) can accumulate.
     #[inline(never)]
     fn step_sines(&mut self, h: f64, tm: f64, tb: f64) -> bool {
         let rotate = self.rotations_for(h, tb);
-        self.sine_args.eval(tb, self.g_end.sines());
+        if rotate && self.sines_age + 1 < SINES_DIRECT_EVERY {
+            let (at, rot) = (&self.sines_a, &self.rotations);
+            SineArgs::rotate(at, rot, ROTATIONS, 3, self.g_end.sines());
+            self.sines_end_age = self.sines_age + 1;
+        } else {
+            self.sine_args.eval(tb, self.g_end.sines());
+            self.sines_end_age = 0;
+        }
         if rotate {
-            SineArgs::rotate(&self.sines_a, &self.rotations, 3, 1, self.g_mid.sines());
+            let (at, rot) = (&self.sines_a, &self.rotations);
+            SineArgs::rotate(at, rot, ROTATIONS, 1, self.g_mid.sines());
         } else {
             self.sine_args.eval(tm, self.g_mid.sines());
         }
@@ -1212,7 +1291,7 @@ impl Integrator {
         }
         self.rot_h = h;
         self.sine_args
-            .rotations(&[h / 3.0, 0.5 * h, 2.0 * h / 3.0], &mut self.rotations);
+            .rotations(&[h / 3.0, 0.5 * h, 2.0 * h / 3.0, h], &mut self.rotations);
         true
     }
 
@@ -1901,19 +1980,24 @@ impl Integrator {
                     &self.k4,
                 );
             } else {
-                combine6_pair(
-                    &mut self.k2,
-                    &mut self.k3,
-                    w13,
-                    w23,
-                    h,
-                    &self.x_prev,
-                    &self.f_prev,
-                    &self.x,
-                    &self.f_right,
-                    &self.x_new,
-                    &self.f_new,
-                );
+                // Only the entries the samples use (`sampled_state`).
+                for &(i, j) in &self.sampled_state {
+                    combine6_pair(
+                        &mut self.k2[i..j],
+                        &mut self.k3[i..j],
+                        w13,
+                        w23,
+                        h,
+                        &self.x_prev[i..j],
+                        &self.f_prev[i..j],
+                        &self.x[i..j],
+                        &self.f_right[i..j],
+                        &self.x_new[i..j],
+                        &self.f_new[i..j],
+                    );
+                }
+                #[cfg(debug_assertions)]
+                self.poison_unsampled();
             }
             if let Some(s0) = self.whole_slice {
                 // The channels are x[s0..]: their samples are the state's.
@@ -1929,7 +2013,7 @@ impl Integrator {
                     Self::stale(&self.g_aux);
                     if rotate {
                         let (rot, out) = (&self.rotations, self.g_aux.sines());
-                        SineArgs::rotate(&self.sines_a, rot, 3, j, out);
+                        SineArgs::rotate(&self.sines_a, rot, ROTATIONS, j, out);
                         self.g_aux.sines_set();
                     }
                     self.outputs_at(sys, ta + th * h, sel, dest);
@@ -1952,6 +2036,7 @@ impl Integrator {
             for (a, b) in self.sines_a.iter().zip(self.g_end.sines()) {
                 a.set(b.get());
             }
+            self.sines_age = self.sines_end_age;
         }
         if is_break {
             Self::stale(&self.g_aux);

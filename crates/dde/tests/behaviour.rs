@@ -461,6 +461,75 @@ fn state_slice_channels_need_no_outputs() {
     assert!(err.to_string().contains("'tail'"), "{err}");
 }
 
+/// `Layout::set_outputs_state`: outputs that read only `x[0]` of `[x, v, e]` (x' = v,
+/// v' = −x(t − 1), e' = v², the channel `x` written by `outputs`) give the same bits with the
+/// declaration as without (the inner samples interpolate each entry on its own); `x(2)` is the
+/// exact −0.5 of the lag equation from a unit rest; a declaration past the state's end is
+/// refused; and (debug builds) an entry read against the declaration is NaN at the samples.
+#[test]
+fn outputs_state_interpolates_only_the_declared_entries() {
+    struct Lag {
+        r: ReaderId,
+        ch: netrobots_dde::ChannelId,
+        /// Read `x[2]` in `outputs` (against a `0..1` declaration).
+        cheat: bool,
+    }
+    impl System for Lag {
+        fn state_dim(&self) -> usize {
+            3
+        }
+        fn rhs(&mut self, _t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+            dx[0] = 0.0;
+            dx[1] = -d.read(self.r);
+            dx[2] = x[1] * x[1];
+        }
+        fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+            let v = if self.cheat { x[1] + 0.0 * x[2] } else { x[1] };
+            out.set(self.ch, &[v]);
+        }
+    }
+    let run = |declared: Option<std::ops::Range<usize>>, cheat: bool| {
+        let mut layout = Layout::new();
+        let ch = layout
+            .add_channel("x", 1, ChannelKind::State, History::InitialState)
+            .unwrap();
+        let r = layout
+            .add_reader(ch, Delay::constant(1.0).unwrap())
+            .unwrap();
+        if let Some(range) = declared {
+            layout.set_outputs_state(range);
+        }
+        let params = Params {
+            dt_secs: 0.01,
+            ..Params::default()
+        };
+        let mut integ = Integrator::new(layout, params).unwrap();
+        let st = integ.run(&mut Lag { r, ch, cheat }, &[7.0, 1.0, 0.0], 2.0);
+        st.map(|st| {
+            (
+                st,
+                integ.state().to_vec(),
+                integ.recording().channels().to_vec(),
+            )
+        })
+    };
+    let (st, x_all, y_all) = run(None, false).unwrap();
+    assert_eq!(st, Status::Finished);
+    assert!((x_all[1] + 0.5).abs() < 1e-10, "x(2) = {}", x_all[1]);
+    let (_, x_decl, y_decl) = run(Some(1..2), false).unwrap();
+    assert_eq!(x_decl, x_all);
+    assert_eq!(y_decl, y_all);
+    let err = run(Some(1..4), false).unwrap_err();
+    assert!(err.to_string().contains("read by the outputs"), "{err}");
+    if cfg!(debug_assertions) {
+        let (st, _, _) = run(Some(1..2), true).unwrap();
+        assert!(
+            matches!(st, Status::Diverged { .. }),
+            "x[2] read unnoticed: {st:?}"
+        );
+    }
+}
+
 /// `read_rate_into` on x = sin t (x' = cos t, x = 0 before 0): the delayed rate is
 /// cos(t − T) once t > T, zero in the history, and a wrong length is an error.
 #[test]

@@ -252,6 +252,11 @@ impl<J: Joints> WaveSystem<J> {
             ChannelKind::Algebraic,
             History::Zero,
         )?;
+        // The channels are functions of q̇ and x_c (q for position feedback) besides the reads;
+        // the monitor's storage reads the rest only where it is recorded (never at the inner
+        // samples).
+        let pf = s.architecture == Architecture::PositionFeedback;
+        layout.set_outputs_state(0..if pf { 2 * n } else { 3 * n });
         let r_up = layout.add_reader(up, s.t1.clone())?;
         let r_down = layout.add_reader(down, s.t2.clone())?;
         // What each read enters directly (the breaking-point schedule follows these).
@@ -304,7 +309,7 @@ impl<J: Joints> WaveSystem<J> {
             plant,
             n,
             waves,
-            pf: s.architecture == Architecture::PositionFeedback,
+            pf,
             k1: J::of(&s.k1),
             k1_b: J::of(&s.k1.iter().map(|k| k + s.b).collect::<Vec<_>>()),
             k2: J::of(&s.k2),
