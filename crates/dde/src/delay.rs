@@ -46,6 +46,29 @@ pub trait DelayModel: std::fmt::Debug + Send + Sync {
     }
 }
 
+/// Root of `t - T(t) = xi` on `[xi + lo, xi + hi]` by Newton's method from `xi + T(xi)`, with
+/// `delay(t) = (T(t), Ṫ(t))`: `g(t) = t − T(t) − xi` has `g' = 1 − Ṫ ≥ 1 − max|Ṫ| > 0`, so
+/// the iteration converges quadratically (4–5 evaluations for the delays of Chapter 5,
+/// against about 55 for [`bisect_arrival`]) and stops when a step no longer moves `t` by more
+/// than an ulp or two. `None` when an iterate leaves the bracket or 16 steps do not settle (the
+/// caller bisects then).
+fn newton_arrival(delay: impl Fn(f64) -> (f64, f64), xi: f64, lo: f64, hi: f64) -> Option<f64> {
+    let (a, b) = (xi + lo, xi + hi);
+    let mut t = xi + delay(xi).0;
+    for _ in 0..16 {
+        let (d, rate) = delay(t);
+        let next = t - (t - d - xi) / (1.0 - rate);
+        if !(a..=b).contains(&next) {
+            return None;
+        }
+        if (next - t).abs() <= 2.0 * f64::EPSILON * t.abs().max(f64::MIN_POSITIVE) {
+            return Some(next);
+        }
+        t = next;
+    }
+    None
+}
+
 /// Root of `t - T(t) = xi` on `[xi + lo, xi + hi]` by bisection (the function is increasing).
 fn bisect_arrival(delay: impl Fn(f64) -> f64, xi: f64, lo: f64, hi: f64) -> f64 {
     let g = |t: f64| t - delay(t) - xi;
@@ -401,9 +424,34 @@ impl DelayModel for Delay {
     }
 
     fn arrival_secs(&self, xi: f64) -> f64 {
-        match self {
+        match *self {
             Self::Constant { delay_secs } => xi + delay_secs,
-            Self::Custom(m) => m.arrival_secs(xi),
+            Self::Sinusoid {
+                offset_secs,
+                amplitude_secs,
+                omega_rad_per_s,
+                phase_rad,
+            } => newton_arrival(
+                |t| {
+                    let (s, c) = (omega_rad_per_s * t + phase_rad).sin_cos();
+                    (
+                        offset_secs + amplitude_secs * s,
+                        amplitude_secs * omega_rad_per_s * c,
+                    )
+                },
+                xi,
+                self.min_delay_secs(),
+                self.max_delay_secs(),
+            )
+            .unwrap_or_else(|| {
+                bisect_arrival(
+                    |t| self.delay_secs(t),
+                    xi,
+                    self.min_delay_secs(),
+                    self.max_delay_secs(),
+                )
+            }),
+            Self::Custom(ref m) => m.arrival_secs(xi),
             _ => bisect_arrival(
                 |t| self.delay_secs(t),
                 xi,
@@ -424,6 +472,25 @@ mod tests {
         for xi in [0.0, 0.37, 2.5] {
             let t = d.arrival_secs(xi);
             assert!((t - d.delay_secs(t) - xi).abs() < 1e-14, "xi={xi}");
+        }
+        // Newton's root (sinusoids) solves the equation as well as bisection's and is within a
+        // few ulps of it (`t − T(t) − ξ` is itself rounded to a few ulps of `t`, the rounding
+        // of the sum and of the sine's argument `ω t + φ`), over many arrivals of the delays
+        // (5.40) and of a fast one near the rate bound (|Ṫ| = 0.9).
+        for d in [
+            Delay::sinusoid(0.15, 0.10, 2.0943951023931953, 0.0).unwrap(),
+            Delay::sinusoid(0.15, -0.10, 2.0943951023931953, 0.0).unwrap(),
+            Delay::sinusoid(0.5, 0.09, 10.0, 1.0).unwrap(),
+        ] {
+            let (lo, hi) = (d.min_delay_secs(), d.max_delay_secs());
+            for k in 0..2000 {
+                let xi = 0.0137 * k as f64;
+                let t = d.arrival_secs(xi);
+                let b = bisect_arrival(|t| d.delay_secs(t), xi, lo, hi);
+                let ulp = f64::EPSILON * b;
+                assert!((t - b).abs() <= 16.0 * ulp, "xi = {xi}: {t} vs {b}");
+                assert!((t - d.delay_secs(t) - xi).abs() <= 8.0 * ulp, "xi = {xi}");
+            }
         }
         let p = Delay::piecewise_linear(vec![0.0, 1.0, 2.0], vec![0.5, 1.0, 0.6]).unwrap();
         assert_eq!(p.max_rate(), 0.5);

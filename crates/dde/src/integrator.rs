@@ -441,6 +441,8 @@ pub struct Integrator {
     /// the outputs read ([`Layout::set_outputs_state`]) and the state channels' slices (set at
     /// reset).
     sampled_state: Vec<(usize, usize)>,
+    /// Whether `sampled_state` is the whole state.
+    sample_all: bool,
     /// Whether some channel is not a state slice (then `System::outputs` is called).
     call_outputs: bool,
     /// `Some(start)` when the channels, in order, are exactly `x[start..start + total_dim]`:
@@ -591,6 +593,7 @@ impl Integrator {
             segments,
             state_slices,
             sampled_state: Vec::new(),
+            sample_all: true,
             call_outputs,
             whole_slice,
             layout,
@@ -906,6 +909,7 @@ impl Integrator {
             });
         }
         self.sampled_state = self.sampled_runs(n);
+        self.sample_all = self.sampled_state[..] == [(0, n)];
         self.n = n;
         self.t_end = t_end_secs;
         let grid = dt * self.node_stride as f64;
@@ -1198,6 +1202,18 @@ impl Integrator {
                 &mut self.y_left[offset..offset + dim],
                 &self.x_new[start..start + dim],
             );
+        }
+    }
+
+    /// [`combine6_pair`] on the runs of `sampled_state` alone (out of line: in the step, the
+    /// slicing made a problem-B step, whose runs are the whole state, 1 % longer).
+    #[inline(never)]
+    fn combine_sampled(&mut self, w13: &[f64; 6], w23: &[f64; 6], h: f64) {
+        for &(i, j) in &self.sampled_state {
+            let (k2, k3) = (&mut self.k2[i..j], &mut self.k3[i..j]);
+            let (a, b, c) = (&self.x_prev[i..j], &self.f_prev[i..j], &self.x[i..j]);
+            let (d, e, f) = (&self.f_right[i..j], &self.x_new[i..j], &self.f_new[i..j]);
+            combine6_pair(k2, k3, w13, w23, h, a, b, c, d, e, f);
         }
     }
 
@@ -1980,21 +1996,14 @@ impl Integrator {
                     &self.k4,
                 );
             } else {
-                // Only the entries the samples use (`sampled_state`).
-                for &(i, j) in &self.sampled_state {
-                    combine6_pair(
-                        &mut self.k2[i..j],
-                        &mut self.k3[i..j],
-                        w13,
-                        w23,
-                        h,
-                        &self.x_prev[i..j],
-                        &self.f_prev[i..j],
-                        &self.x[i..j],
-                        &self.f_right[i..j],
-                        &self.x_new[i..j],
-                        &self.f_new[i..j],
-                    );
+                if self.sample_all {
+                    let (k2, k3) = (&mut self.k2, &mut self.k3);
+                    let (a, b, c) = (&self.x_prev, &self.f_prev, &self.x);
+                    let (d, e, f) = (&self.f_right, &self.x_new, &self.f_new);
+                    combine6_pair(k2, k3, w13, w23, h, a, b, c, d, e, f);
+                } else {
+                    let (w13, w23) = (*w13, *w23);
+                    self.combine_sampled(&w13, &w23, h);
                 }
                 #[cfg(debug_assertions)]
                 self.poison_unsampled();
@@ -2240,7 +2249,7 @@ fn rk4_dense_pair(k2: &mut [f64], k3: &mut [f64], h: f64, x: &[f64], k1: &[f64],
 }
 
 /// `o1 = Σ_j p_j v_j`, `o2 = Σ_j q_j v_j` over the six vectors `[x_p, f_p, x_a, f_a, x_b, f_b]`
-/// with the derivatives' weights times `h` (the Hermite interpolant at two points). Not
+/// (`a` to `f`) with the derivatives' weights times `h` (the Hermite interpolant at two points). Not
 /// inlined: as a function of separate slice arguments the compiler knows they do not overlap
 /// (inlined, the vector loop checks every pair of them at run time).
 #[inline(never)]

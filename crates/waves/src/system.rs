@@ -84,6 +84,11 @@ pub(crate) const ST_WR: usize = 5;
 /// Number of scalar state entries after `[q, q̇, x_c]`.
 pub(crate) const ST_SCALARS: usize = 6;
 
+/// The Omni's pose at a node is computed directly at least every this many nodes (in between
+/// by angle addition from the previous node's: an ulp or two each, so at most about 64 ulps of
+/// the joint sines and cosines).
+const POSE_DIRECT_EVERY: u32 = 32;
+
 /// Monitor layout: five `n`-blocks then four scalars.
 pub(crate) const MON_BLOCKS: usize = 5;
 pub(crate) const MON_SCALARS: usize = 4;
@@ -104,10 +109,12 @@ pub(crate) struct Ids {
 enum Plant {
     /// The Omni in fixed sizes, the compensation in closed form; `node` is the pose of the
     /// last node (of `q0` before the first), from which a stage's pose is taken by angle
-    /// addition ([`OmniDynamics::pose_near`]).
+    /// addition ([`OmniDynamics::pose_near`]), and so is the next node's, except every
+    /// [`POSE_DIRECT_EVERY`]-th node, computed directly (`age`: the nodes since the last).
     Omni {
         dynamics: OmniDynamics,
         node: OmniPose,
+        age: u32,
     },
     /// Any other model through [`Robot`]: `g(q)` added to the torque, removed by its forward
     /// dynamics.
@@ -297,6 +304,7 @@ impl<J: Joints> WaveSystem<J> {
         let plant = match OmniDynamics::of(s.robot.as_ref()) {
             Some(dynamics) => Plant::Omni {
                 node: dynamics.pose(joints(&s.q0)),
+                age: 0,
                 dynamics,
             },
             None => Plant::Model {
@@ -420,8 +428,8 @@ impl<J: Joints> WaveSystem<J> {
         }
     }
 
-    /// `dx/dt` from the sides in `self.w`; at a node (`at_node`) the Omni's pose is computed
-    /// directly and kept, and with `energy` `½ q̇ᵀ M q̇` is returned too (from the same
+    /// `dx/dt` from the sides in `self.w`; at a node (`at_node`) the Omni's pose is kept (see
+    /// [`Plant::Omni`]), and with `energy` `½ q̇ᵀ M q̇` is returned too (from the same
     /// trigonometry for the Omni).
     #[inline(always)]
     fn derivative(
@@ -450,11 +458,23 @@ impl<J: Joints> WaveSystem<J> {
         }
         let qdd = &mut dx[n..2 * n];
         let energy = match &mut self.plant {
-            Plant::Omni { dynamics, node } => {
+            Plant::Omni {
+                dynamics,
+                node,
+                age,
+            } => {
                 let (q, qd) = (joints(q), joints(qd));
                 let near;
                 let pose = if at_node {
-                    *node = dynamics.pose(q);
+                    // Angle addition chains from node to node; the direct pose every
+                    // POSE_DIRECT_EVERY nodes bounds the rounding it accumulates.
+                    *age += 1;
+                    *node = if *age < POSE_DIRECT_EVERY {
+                        dynamics.pose_near(q, node)
+                    } else {
+                        *age = 0;
+                        dynamics.pose(q)
+                    };
                     &*node
                 } else {
                     near = dynamics.pose_near(q, node);
