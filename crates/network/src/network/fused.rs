@@ -196,16 +196,16 @@ impl<const N: usize, const P: usize> Arm<N, P> {
         dxdt: &mut [f64],
     ) {
         let s = &self.s;
-        let mut y = [[0.0; N]; P];
-        arm.regressor_of::<N>(&self.point, &self.v, &self.a, y.as_flattened_mut());
         let theta = match off_th {
             Some(o) => first::<P>(&x[o..]),
             None => &self.theta_fixed,
         };
+        // `Y Θ̂` and `Yᵀ s` over the regressor's non-zero entries (`Y` is not formed).
+        let mut ys = [0.0; P];
+        let yt = arm.regressor_products_of::<N>(&self.point, &self.v, &self.a, theta, s, &mut ys);
         let mut u = [0.0; N];
         for r in 0..N {
-            let yt = sum(P, |c| y[c][r] * theta[c]);
-            u[r] = yt - self.k_t[r] * s[r];
+            u[r] = yt[r] - self.k_t[r] * s[r];
         }
         for r in 0..N {
             u[r] += extra[r];
@@ -217,7 +217,7 @@ impl<const N: usize, const P: usize> Arm<N, P> {
         if let Some(o) = off_th {
             let rate = &mut dxdt[o - off..o - off + P];
             for (c, d) in rate.iter_mut().enumerate() {
-                *d = -self.gamma_inv[c] * sum(N, |r| y[c][r] * s[r]);
+                *d = -self.gamma_inv[c] * ys[c];
             }
         }
         if let Some(o) = off_int {
