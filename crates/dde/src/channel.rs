@@ -205,7 +205,7 @@ pub struct Layout {
     names: std::collections::HashSet<String>,
     /// The state entries [`crate::System::outputs`] reads at a step's inner samples
     /// ([`Layout::set_outputs_state`]; `None`: all of them).
-    pub(crate) outputs_state: Option<Vec<std::ops::Range<usize>>>,
+    pub(crate) outputs_state: Option<std::ops::Range<usize>>,
 }
 
 impl Layout {
@@ -290,7 +290,7 @@ impl Layout {
         ch.state_slice.map(|s| s..s + ch.dim)
     }
 
-    /// Declares that [`crate::System::outputs`] reads only the entries `ranges` of the state
+    /// Declares that [`crate::System::outputs`] reads only the entries `range` of the state
     /// when it is asked for the read channels alone ([`crate::Outputs::wants`] false for the
     /// others): at a step's two inner samples, whose state the integrator interpolates. It then
     /// interpolates only these entries (and the slices of the state channels); the other
@@ -301,11 +301,10 @@ impl Layout {
     /// ```
     /// use netrobots_dde::Layout;
     /// let mut layout = Layout::new();
-    /// // the outputs are functions of x[0..4] and x[9..12] (and delayed reads)
-    /// layout.set_outputs_state([0..4, 9..12]);
+    /// layout.set_outputs_state(0..6); // the outputs are functions of x[0..6] (and delayed reads)
     /// ```
-    pub fn set_outputs_state(&mut self, ranges: impl IntoIterator<Item = std::ops::Range<usize>>) {
-        self.outputs_state = Some(ranges.into_iter().collect());
+    pub fn set_outputs_state(&mut self, range: std::ops::Range<usize>) {
+        self.outputs_state = Some(range);
     }
 
     /// Adds a reader of `channel` through `delay`.

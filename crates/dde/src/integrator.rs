@@ -810,9 +810,7 @@ impl Integrator {
     fn sampled_runs(&self, n: usize) -> Vec<(usize, usize)> {
         let mut runs: Vec<(usize, usize)> = match (self.whole_slice, &self.layout.outputs_state) {
             (Some(s0), _) => vec![(s0, s0 + self.layout.total_dim)],
-            (None, Some(rs)) => rs
-                .iter()
-                .map(|r| (r.start, r.end.max(r.start)))
+            (None, Some(r)) => std::iter::once((r.start, r.end.max(r.start)))
                 .chain(self.state_slices.iter().map(|&(s, _, d)| (s, s + d)))
                 .collect(),
             (None, None) => vec![(0, n)],
@@ -902,12 +900,8 @@ impl Integrator {
                 });
             }
         }
-        if let Some(r) = self
-            .layout
-            .outputs_state
-            .iter()
-            .flatten()
-            .find(|r| r.end > n)
+        if let Some(r) = &self.layout.outputs_state
+            && r.end > n
         {
             return Err(DdeError::DimensionMismatch {
                 what: format!(

@@ -497,7 +497,7 @@ fn outputs_state_interpolates_only_the_declared_entries() {
             .add_reader(ch, Delay::constant(1.0).unwrap())
             .unwrap();
         if let Some(range) = declared {
-            layout.set_outputs_state(std::iter::once(range));
+            layout.set_outputs_state(range);
         }
         let params = Params {
             dt_secs: 0.01,

@@ -1291,9 +1291,6 @@ impl Network {
         }
         let storage_ch = layout.add_channel("V", 1, ChannelKind::State, History::InitialState)?;
         channel_names.push("V".to_owned());
-        // Unrecorded, the outputs (`s_i` or `r_i`) read each robot's q, q̇ alone (the storage,
-        // which reads Θ̂ too, only where recorded): the inner samples interpolate only those.
-        layout.set_outputs_state(agents.iter().map(|a| a.off..a.off + 2 * a.n));
         // Inputs (edges into each agent).
         let mut linked = Vec::new();
         for e in &plan.edges {

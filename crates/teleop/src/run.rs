@@ -416,10 +416,6 @@ impl TeleopSim {
                 )?;
             }
         }
-        // The inner channel samples interpolate only what the arms publish.
-        let [m_q, m_quad] = m.published_state();
-        let [s_q, s_quad] = s.published_state();
-        layout.set_outputs_state([m_q, m_quad, s_q, s_quad]);
         let state_dim = x0.len();
         let dims = [(m.n, m.p), (s.n, s.p)];
         let (sampler, [held_m, held_s]) = Sampler::new(&mut layout, controllers, dims, state_dim)?;

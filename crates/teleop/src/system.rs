@@ -504,8 +504,7 @@ impl Arm {
         self.off + 2 * self.n + self.p
     }
 
-    /// Writes the published channel `[X, Ẋ, W, P, Q]` for state `x` (tip kinematics alone),
-    /// reading only the entries [`Arm::published_state`] of `x`.
+    /// Writes the published channel `[X, Ẋ, W, P, Q]` for state `x` (tip kinematics alone).
     pub(crate) fn publish(&self, kernel: &mut Kernel, x: &[f64], out: &mut [f64]) {
         let (n, nt) = (self.n, self.nt);
         let q = &x[self.off..self.off + n];
@@ -533,13 +532,6 @@ impl Arm {
         }
         let qo = self.quad_off();
         out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
-    }
-
-    /// The state entries [`Arm::publish`] reads: `q, q̇` and the quadratures `W, P, Q` (not
-    /// `Θ̂`), for [`netrobots_dde::Layout::set_outputs_state`].
-    pub(crate) fn published_state(&self) -> [std::ops::Range<usize>; 2] {
-        let qo = self.quad_off();
-        [self.off..self.off + 2 * self.n, qo..qo + 3]
     }
 
     /// The published channel at the point of the last [`Arm::evaluate`] (state `x`): its own

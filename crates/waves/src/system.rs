@@ -263,7 +263,7 @@ impl<J: Joints> WaveSystem<J> {
         // the monitor's storage reads the rest only where it is recorded (never at the inner
         // samples).
         let pf = s.architecture == Architecture::PositionFeedback;
-        layout.set_outputs_state(std::iter::once(0..if pf { 2 * n } else { 3 * n }));
+        layout.set_outputs_state(0..if pf { 2 * n } else { 3 * n });
         let r_up = layout.add_reader(up, s.t1.clone())?;
         let r_down = layout.add_reader(down, s.t2.clone())?;
         // What each read enters directly (the breaking-point schedule follows these).
