@@ -108,6 +108,10 @@ pub struct PlanarArm {
     p: Vec<f64>,
     /// First moments G_a.
     first_moment: Vec<f64>,
+    /// `p` and `first_moment` again in fixed arrays when n ≤ 4 (zeros otherwise): the kernels
+    /// compiled for those joint counts index them with constants, without bounds checks.
+    p_small: [f64; 10],
+    first_moment_small: [f64; 4],
 }
 
 fn check_finite_vec(field: &str, v: &[f64], n: usize) -> Result<(), ModelError> {
@@ -198,13 +202,20 @@ impl PlanarArm {
                 p.push(l[a] * (m[b] * com[b] + l[b] * beyond(b)));
             }
         }
-        let first_moment = (0..n).map(|a| m[a] * com[a] + l[a] * beyond(a)).collect();
+        let first_moment: Vec<f64> = (0..n).map(|a| m[a] * com[a] + l[a] * beyond(a)).collect();
+        let (mut p_small, mut first_moment_small) = ([0.0; 10], [0.0; 4]);
+        if n <= 4 {
+            p_small[..p.len()].copy_from_slice(&p);
+            first_moment_small[..n].copy_from_slice(&first_moment);
+        }
         Ok(Self {
             com,
             g,
             dir: [dx / norm, dy / norm],
             p,
             first_moment,
+            p_small,
+            first_moment_small,
             params,
         })
     }
@@ -488,7 +499,21 @@ macro_rules! by_size {
 impl PlanarArm {
     #[inline(always)]
     fn pij(&self, n: usize, a: usize, b: usize) -> f64 {
-        self.p[tri(n, a, b)]
+        if n <= 4 {
+            self.p_small[tri(n, a, b)]
+        } else {
+            self.p[tri(n, a, b)]
+        }
+    }
+
+    /// `G_a` (see `pij`).
+    #[inline(always)]
+    fn first_moment_of(&self, n: usize, a: usize) -> f64 {
+        if n <= 4 {
+            self.first_moment_small[a]
+        } else {
+            self.first_moment[a]
+        }
     }
 
     /// `M = Tᵀ (P ∘ cos(φ_a − φ_b)) T`.
@@ -523,7 +548,7 @@ impl PlanarArm {
         self.fill_mass(n, k, &mut ColMajor::new(m, n, n));
         let mut acc = 0.0;
         for a in (0..n).rev() {
-            let mut w = self.first_moment[a] * self.gravity_column(c[a], s[a]);
+            let mut w = self.first_moment_of(n, a) * self.gravity_column(c[a], s[a]);
             for b in 0..n {
                 if b != a {
                     let sab = s[a] * c[b] - c[a] * s[b];
@@ -557,7 +582,7 @@ impl PlanarArm {
     fn gravity_k<const N: usize>(&self, n: usize, k: &Angles<N>, out: &mut [f64]) {
         let mut acc = 0.0;
         for a in (0..n).rev() {
-            acc += self.first_moment[a] * self.gravity_column(k.c[a], k.s[a]);
+            acc += self.first_moment_of(n, a) * self.gravity_column(k.c[a], k.s[a]);
             out[a] = acc;
         }
     }
@@ -566,7 +591,7 @@ impl PlanarArm {
     fn potential_energy_k<const N: usize>(&self, n: usize, k: &Angles<N>) -> f64 {
         -self.g
             * (0..n)
-                .map(|a| self.first_moment[a] * (self.dir[0] * k.c[a] + self.dir[1] * k.s[a]))
+                .map(|a| self.first_moment_of(n, a) * (self.dir[0] * k.c[a] + self.dir[1] * k.s[a]))
                 .sum::<f64>()
     }
 
