@@ -87,6 +87,31 @@ pub(crate) struct HistoryStore {
     /// The values in use of the readers behind packet links (written by the integrator at
     /// events, copied by every gather).
     pub(crate) latches: Vec<Latch>,
+    /// The last identifier given to a gathered point ([`crate::Delayed::point_id`]): counted
+    /// from a block of its own for each integrator, never reset.
+    pub(crate) points: Cell<u64>,
+}
+
+/// The start of the next integrator's block of point identifiers (`2⁴⁰` points each).
+static POINT_BLOCKS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
+impl HistoryStore {
+    /// A store whose point identifiers no other store gives.
+    pub(crate) fn new() -> Self {
+        let block = POINT_BLOCKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Self {
+            points: Cell::new(block << 40),
+            ..Self::default()
+        }
+    }
+
+    /// A new point identifier.
+    #[inline(always)]
+    pub(crate) fn next_point(&self) -> u64 {
+        let id = self.points.get() + 1;
+        self.points.set(id);
+        id
+    }
 }
 
 /// A link reader's value in use.
@@ -251,16 +276,40 @@ impl HistoryStore {
 
     /// The fast path of a read: when `s` lies in the cached slot or the next one, that slot
     /// and `s`'s position θ in it; else `None` and nothing changes (the caller then walks,
-    /// [`HistoryStore::locate_walk`]).
+    /// [`HistoryStore::locate_walk`]). With `AHEAD` the next slot is tried first: a point that
+    /// moves on by one step per step (RK4's midpoint and end, whose delayed times move on by
+    /// about one interval) is found there by one test instead of two.
     #[inline(always)]
-    pub(crate) fn cached_at(
+    pub(crate) fn cached_at<const AHEAD: bool>(
         &self,
         s: f64,
         side: Side,
         cache: &Cell<usize>,
     ) -> Option<(usize, f64)> {
-        let (slot, span) = self.cached_span(s, side, cache)?;
+        let (slot, span) = if AHEAD {
+            self.next_span(s, side, cache)?
+        } else {
+            self.cached_span(s, side, cache)?
+        };
         Some((slot, ((s - span.a) * span.inv_h).clamp(0.0, 1.0)))
+    }
+
+    /// [`HistoryStore::cached_span`] trying the slot after the cached one first.
+    #[inline(always)]
+    fn next_span(&self, s: f64, side: Side, cache: &Cell<usize>) -> Option<(usize, &Span)> {
+        let slot = cache.get();
+        let next = if slot + 1 >= self.cap { 0 } else { slot + 1 };
+        match self.spans.get(next) {
+            Some(sp) if Self::inside(sp, s, side, self.snap) => {
+                cache.set(next);
+                Some((next, sp))
+            }
+            _ => self
+                .spans
+                .get(slot)
+                .filter(|sp| Self::inside(sp, s, side, self.snap))
+                .map(|sp| (slot, sp)),
+        }
     }
 
     /// The reader's cached slot or the next one, whichever holds `s` (the cache follows);

@@ -619,7 +619,7 @@ impl Integrator {
             y13: Vec::new(),
             y23: Vec::new(),
             y_left: Vec::new(),
-            store: HistoryStore::default(),
+            store: HistoryStore::new(),
             dense_cache: (f64::NAN, [0.0; 6]),
             quintic_cache: (
                 -1.0,
@@ -1886,8 +1886,9 @@ impl Integrator {
             // Every read of the step's stages falls in stored intervals (each delay is at least
             // one step): gather both points now.
             let (store, specs, state) = (&self.store, &self.layout.readers, &self.reader_state[..]);
-            self.g_mid.fill(tm, Side::Right, store, specs, state);
-            self.g_end.fill(tb, Side::Left, store, specs, state);
+            self.g_mid
+                .fill::<true>(tm, Side::Right, store, specs, state);
+            self.g_end.fill::<true>(tb, Side::Left, store, specs, state);
 
             // RK4 stages (k1 = f_right); one read view per evaluation point.
             {

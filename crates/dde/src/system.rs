@@ -229,6 +229,8 @@ impl ReaderState {
 pub(crate) struct Gather {
     /// Whether `values` hold the current point's reads.
     pub(crate) ready: Cell<bool>,
+    /// The identifier of the point gathered last ([`Delayed::point_id`]; 0 until asked for).
+    id: Cell<u64>,
     /// Whether some reader's delayed time fell outside the stored window (its values are NaN;
     /// reading it is a fault).
     any_out: Cell<bool>,
@@ -250,6 +252,7 @@ impl Gather {
         let len = state.last().map_or(0, |st| st.at + st.dim);
         Self {
             ready: Cell::new(false),
+            id: Cell::new(0),
             any_out: Cell::new(false),
             values: vec![Cell::new(0.0); len],
             delays: vec![Cell::new((0.0, 0.0)); state.len()],
@@ -289,8 +292,9 @@ impl Gather {
 
     /// Locates and interpolates every reader at time `t` (as `side` sees a node), with the
     /// point's sines already in place.
+    /// `AHEAD` for RK4's midpoint and end (see [`HistoryStore::cached_at`]).
     #[inline(always)]
-    pub(crate) fn fill(
+    pub(crate) fn fill<const AHEAD: bool>(
         &self,
         t: f64,
         side: Side,
@@ -309,12 +313,13 @@ impl Gather {
             if linked && st.latch.is_some_and(|k| store.latches[k].latched.get()) {
                 continue;
             }
-            any_out |= self.fill_one(st, t - d, side, store, slot);
+            any_out |= self.fill_one::<AHEAD>(st, t - d, side, store, slot);
         }
         if !store.latches.is_empty() {
             self.fill_links(t, store, state);
         }
         self.any_out.set(any_out);
+        self.id.set(0); // given on request (`Delayed::point_id`)
         self.ready.set(true);
     }
 
@@ -339,7 +344,7 @@ impl Gather {
     /// Writes a reader's values at its delayed time `s` (its lookup starting at `slot`); true
     /// when `s` is outside the window.
     #[inline(always)]
-    fn fill_one(
+    fn fill_one<const AHEAD: bool>(
         &self,
         st: &ReaderState,
         s: f64,
@@ -348,7 +353,7 @@ impl Gather {
         slot: &Cell<usize>,
     ) -> bool {
         let out = &self.values[st.at..st.at + st.dim];
-        if let Some((at, theta)) = store.cached_at(s, side, slot) {
+        if let Some((at, theta)) = store.cached_at::<AHEAD>(s, side, slot) {
             store.values_into(at, st.hist_offset, theta, out);
             return false;
         }
@@ -396,6 +401,23 @@ impl Delayed<'_> {
     /// The evaluation time `t`, seconds.
     pub fn time_secs(&self) -> f64 {
         self.t
+    }
+
+    /// An identifier of the reads at this point: views with the same identifier read the same
+    /// values through every reader (the same time, side and stored history, and the same
+    /// packets in use), so a system may keep what it computed from them. RK4's stages 2 and 3
+    /// share one, and so do stage 4 and the new node. Identifiers are not reused, across runs
+    /// and integrators either.
+    #[inline(always)]
+    pub fn point_id(&self) -> u64 {
+        let g = self.gather;
+        if !g.ready.get() {
+            self.fill();
+        }
+        if g.id.get() == 0 {
+            g.id.set(self.store.next_point());
+        }
+        g.id.get()
     }
 
     /// The reader's delay `T(t)` at the evaluation time, seconds.
@@ -490,8 +512,8 @@ impl Delayed<'_> {
         }
         let (store, specs, state) = (self.store, self.readers, self.state);
         match self.side {
-            Side::Left => g.fill(t, Side::Left, store, specs, state),
-            Side::Right => g.fill(t, Side::Right, store, specs, state),
+            Side::Left => g.fill::<false>(t, Side::Left, store, specs, state),
+            Side::Right => g.fill::<false>(t, Side::Right, store, specs, state),
         }
     }
 
@@ -531,6 +553,39 @@ impl Delayed<'_> {
             Some((_, v)) if out.len() == v.len() => copy_cells(out, v),
             Some((st, _)) => self.wrong_length(st.channel, out),
             None => out.fill(f64::NAN),
+        }
+    }
+
+    /// [`Delayed::read_into`] and [`Delayed::delay_rate`] of one reader at once: writes
+    /// `y(t - T(t))` into `out` and returns `dT/dt` (the reader checked once, not twice).
+    #[inline(always)]
+    pub fn read_into_with_rate(&self, r: ReaderId, out: &mut [f64]) -> f64 {
+        let Some(st) = self.reader(r) else {
+            out.fill(f64::NAN);
+            return f64::NAN;
+        };
+        let g = self.gather;
+        if !g.ready.get() {
+            self.fill();
+        }
+        let (latched, rate) = match st.latch {
+            Some(k) => (self.latched_values(k), self.link_delay(r, k).1),
+            None => (None, g.delays[r.0].get().1),
+        };
+        let values = match latched {
+            Some(v) => Some(v),
+            None if g.any_out.get() && self.out_of_range(r, st) => None,
+            None => Some(&g.values[st.at..st.at + st.dim]),
+        };
+        match values {
+            Some(v) if out.len() == v.len() => copy_cells(out, v),
+            Some(_) => self.wrong_length(st.channel, out),
+            None => out.fill(f64::NAN),
+        }
+        if rate.is_nan() {
+            self.readers[r.0].delay.rate(self.t)
+        } else {
+            rate
         }
     }
 

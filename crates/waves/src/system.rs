@@ -58,7 +58,7 @@
 //! asks for the right-hand side and the outputs of a node together
 //! ([`System::rhs_and_outputs`]), which also share the Omni's trigonometry with the recorded
 //! kinetic energy. The delay rates `Ṫ1`, `Ṫ2` of the channel energies come with the reads
-//! ([`Delayed::delay_rate`]).
+//! ([`Delayed::read_into_with_rate`]).
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
@@ -187,6 +187,8 @@ struct Signals<J: Joints> {
     tau_ext: J,
     /// `q̇_d(t)` (zero, never written, for a set point).
     qd_rate: J,
+    /// `Ṫ1(t)`, `Ṫ2(t)` of the up and down readers (read with their values).
+    delay_rates: [f64; 2],
 }
 
 /// The delay system of one scenario, its per-joint values in `J`.
@@ -218,6 +220,8 @@ pub(crate) struct WaveSystem<J: Joints> {
     /// minus delivered, module docs).
     linked: [bool; 2],
     w: Signals<J>,
+    /// The point whose reads `w` holds ([`Delayed::point_id`]; 0 before the first).
+    point: u64,
     /// The sampled controller (`None`: the continuous one).
     pub(crate) sampled: Option<Box<Sampler>>,
 }
@@ -350,7 +354,9 @@ impl<J: Joints> WaveSystem<J> {
                 tau: z(),
                 tau_ext: z(),
                 qd_rate: z(),
+                delay_rates: [0.0; 2],
             },
+            point: 0,
             sampled,
         };
         Ok((sys, layout))
@@ -369,12 +375,21 @@ impl<J: Joints> WaveSystem<J> {
         let (qd, xc) = (&x[n..2 * n], &x[2 * n..3 * n]);
         let (k1, k2, q_d) = (self.k1.as_ref(), self.k2.as_ref(), self.q_d.as_ref());
         let k1_b = self.k1_b.as_ref();
+        // The reads, and for position feedback the controller's side (a function of them
+        // alone), are kept for the point's other evaluation (RK4's stages 2 and 3, stage 4
+        // and the new node: `Delayed::point_id`).
+        let point = d.point_id();
+        let fresh = point != self.point;
+        self.point = point;
         let w = self.w.slices();
-        d.read_into(self.ids.r_down, w.r_down);
-        if self.pf {
-            d.read_into(self.ids.r_up, &mut w.r_up[..2 * n]); // [v1, q](t − T1)
-        } else {
-            d.read_into(self.ids.r_up, &mut w.r_up[..n]);
+        if fresh {
+            let rate_down = d.read_into_with_rate(self.ids.r_down, w.r_down);
+            let rate_up = if self.pf {
+                d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..2 * n]) // [v1, q](t − T1)
+            } else {
+                d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..n])
+            };
+            *w.delay_rates = [rate_up, rate_down];
         }
         let (r_up, r_q) = w.r_up.split_at(n);
         let (b, s2b) = (self.b, self.sqrt2b);
@@ -407,17 +422,37 @@ impl<J: Joints> WaveSystem<J> {
             }
             return;
         }
-        // The position the controller's spring acts on: x_c (5.2), or q(t − T1(t)) received (5.28).
-        let pos = if self.pf { r_q } else { xc };
+        if self.pf {
+            if fresh {
+                for i in 0..n {
+                    // Controller side: v2 from (5.29); (5.4) with (5.28), the spring on the
+                    // received q(t − T1(t)), gives (K1 + b) u_c + p = √(2b) v2 ((5.11)).
+                    let z1 = self.s_down * w.r_down[i]; // (5.29)
+                    let v2 = self.s_up * r_up[i];
+                    let p = k2[i] * (r_q[i] - q_d[i]); // (5.28)
+                    let u_c = (s2b * v2 - p) / k1_b[i];
+                    let y_c = k1[i] * u_c + p;
+                    (w.z1[i], w.v2[i], w.y_c[i], w.u_c[i]) = (z1, v2, y_c, u_c);
+                    w.z2[i] = (y_c - b * u_c) / s2b;
+                }
+            }
+            for i in 0..n {
+                // Robot side: (5.4) solved for τ_s ((5.31)) and v1.
+                let z1 = w.z1[i];
+                w.tau_s[i] = s2b * z1 + b * qd[i];
+                w.v1[i] = z1 + s2b * qd[i];
+            }
+            return;
+        }
         for i in 0..n {
-            // Robot side: (5.5)/(5.25)/(5.29) then (5.4) solved for τ_s ((5.31)) and v1.
+            // Robot side: (5.5)/(5.25) then (5.4) solved for τ_s and v1.
             let z1 = self.s_down * w.r_down[i];
             w.tau_s[i] = s2b * z1 + b * qd[i];
             w.v1[i] = z1 + s2b * qd[i];
-            // Controller side: v2 from (5.5)/(5.25)/(5.29); (5.4) with (5.2) or (5.28) gives
+            // Controller side: v2 from (5.5)/(5.25); (5.4) with (5.2) gives
             // (K1 + b) u_c + p = √(2b) v2 ((5.11)).
             let v2 = self.s_up * r_up[i];
-            let p = k2[i] * (pos[i] - q_d[i]); // (5.2) / (5.28)
+            let p = k2[i] * (xc[i] - q_d[i]); // (5.2)
             let u_c = (s2b * v2 - p) / k1_b[i];
             let y_c = k1[i] * u_c + p;
             w.u_c[i] = u_c;
@@ -436,7 +471,6 @@ impl<J: Joints> WaveSystem<J> {
         &mut self,
         t: f64,
         x: &[f64],
-        d: &Delayed<'_>,
         dx: &mut [f64],
         at_node: bool,
         energy: bool,
@@ -502,16 +536,9 @@ impl<J: Joints> WaveSystem<J> {
         let s = &mut dx[3 * n..];
         if self.waves {
             // Over a packet link the delivered power is the packet's, unweighted (module docs).
-            let r1 = if self.linked[0] {
-                1.0
-            } else {
-                1.0 - d.delay_rate(self.ids.r_up)
-            };
-            let r2 = if self.linked[1] {
-                1.0
-            } else {
-                1.0 - d.delay_rate(self.ids.r_down)
-            };
+            let [rate_up, rate_down] = *w.delay_rates;
+            let r1 = if self.linked[0] { 1.0 } else { 1.0 - rate_up };
+            let r2 = if self.linked[1] { 1.0 } else { 1.0 - rate_down };
             let sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
             // d/dt ½∫_{t−T(t)}^t |w|² = ½|w(t)|² − ½|w(t − T)|² (1 − Ṫ) (proof of Thm 5.2).
             s[ST_E1] = 0.5 * (sq(w.v1) - sq(&w.r_up[..n]) * r1);
@@ -616,6 +643,7 @@ struct SignalSlices<'a> {
     tau: &'a mut [f64],
     tau_ext: &'a mut [f64],
     qd_rate: &'a mut [f64],
+    delay_rates: &'a mut [f64; 2],
 }
 
 impl<J: Joints> Signals<J> {
@@ -634,6 +662,7 @@ impl<J: Joints> Signals<J> {
             tau: self.tau.as_mut(),
             tau_ext: self.tau_ext.as_mut(),
             qd_rate: self.qd_rate.as_mut(),
+            delay_rates: &mut self.delay_rates,
         }
     }
 }
@@ -670,7 +699,7 @@ impl<J: Joints> System for WaveSystem<J> {
     #[inline(always)]
     fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
         self.sides::<false>(t, x, d);
-        self.derivative(t, x, d, dx, false, false);
+        self.derivative(t, x, dx, false, false);
     }
 
     #[inline(always)]
@@ -698,7 +727,7 @@ impl<J: Joints> System for WaveSystem<J> {
         } else {
             self.sides::<false>(t, x, d);
         }
-        let kinetic = self.derivative(t, x, d, dx, true, recorded);
+        let kinetic = self.derivative(t, x, dx, true, recorded);
         self.write_outputs(x, out, kinetic);
     }
 }
