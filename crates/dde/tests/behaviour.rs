@@ -596,3 +596,65 @@ fn delayed_rates_follow_the_channel_derivative() {
         "{err}"
     );
 }
+
+/// Records every right-hand side's point identifier with its time and read.
+struct PointLog {
+    r: ReaderId,
+    c: netrobots_dde::ChannelId,
+    seen: Vec<(u64, f64, f64)>,
+}
+
+impl System for PointLog {
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn rhs(&mut self, t: f64, _x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+        let y = d.read(self.r);
+        self.seen.push((d.point_id(), t, y));
+        dx[0] = -y;
+    }
+    fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+        out.set(self.c, x);
+    }
+}
+
+#[test]
+fn a_point_identifier_names_one_set_of_reads() {
+    let run = || {
+        let mut layout = Layout::new();
+        let c = layout
+            .add_channel("x", 1, ChannelKind::State, History::InitialState)
+            .unwrap();
+        let r = layout
+            .add_reader(c, Delay::sinusoid(0.3, 0.1, 2.0, 0.0).unwrap())
+            .unwrap();
+        let mut sys = PointLog {
+            r,
+            c,
+            seen: Vec::new(),
+        };
+        let params = Params {
+            dt_secs: 0.01,
+            ..Params::default()
+        };
+        let mut integ = Integrator::new(layout, params).unwrap();
+        assert_eq!(integ.run(&mut sys, &[1.0], 3.0).unwrap(), Status::Finished);
+        sys.seen
+    };
+    let (a, b) = (run(), run());
+    let mut by_id = std::collections::HashMap::new();
+    for &(id, t, y) in &a {
+        // The same identifier: the same time and the same read, to the bit.
+        let (t0, y0) = *by_id.entry(id).or_insert((t, y));
+        assert_eq!((t0.to_bits(), y0.to_bits()), (t.to_bits(), y.to_bits()));
+    }
+    // RK4's stages 2 and 3, and stage 4 and the new node, share their points: about two
+    // evaluations per identifier.
+    let shared = a.len() as f64 / by_id.len() as f64;
+    assert!(
+        shared > 1.9 && shared <= 2.0,
+        "{shared} evaluations per point"
+    );
+    // Another integrator's identifiers are its own.
+    assert!(b.iter().all(|(id, _, _)| !by_id.contains_key(id)));
+}
