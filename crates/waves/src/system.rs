@@ -58,7 +58,10 @@
 //! asks for the right-hand side and the outputs of a node together
 //! ([`System::rhs_and_outputs`]), which also share the Omni's trigonometry with the recorded
 //! kinetic energy. The delay rates `Ṫ1`, `Ṫ2` of the channel energies come with the reads
-//! ([`Delayed::read_into_with_rate`]).
+//! ([`Delayed::read_into_with_rate`]). RK4 evaluates the right-hand side twice at each of
+//! its points (stages 2 and 3, stage 4 and the new node): the reads, and for position feedback
+//! the controller's side, which depends on them alone, are kept from the first
+//! ([`Delayed::point_id`]), the same numbers.
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
@@ -220,7 +223,8 @@ pub(crate) struct WaveSystem<J: Joints> {
     /// minus delivered, module docs).
     linked: [bool; 2],
     w: Signals<J>,
-    /// The point whose reads `w` holds ([`Delayed::point_id`]; 0 before the first).
+    /// The point whose reads `w` holds ([`Delayed::point_id`]; 0 for none: before the first,
+    /// and after outputs computed afresh).
     point: u64,
     /// The sampled controller (`None`: the continuous one).
     pub(crate) sampled: Option<Box<Sampler>>,
@@ -365,8 +369,11 @@ impl<J: Joints> WaveSystem<J> {
     /// Both sides of the network at the evaluation point from the state and the received
     /// signals, into `self.w`: what the right-hand side and the read channels need, and with
     /// `MONITOR` also the signals only the monitor records (`z1`, `v2`, `y_c` of the waves).
+    /// With `KEEP` what comes from the reads alone is kept for the point's other evaluation
+    /// (the right-hand sides: RK4's stages come in pairs); without it (the outputs alone, at
+    /// the inner samples, which are single points) it is computed afresh.
     #[inline(always)]
-    fn sides<const MONITOR: bool>(&mut self, t: f64, x: &[f64], d: &Delayed<'_>) {
+    fn sides<const MONITOR: bool, const KEEP: bool>(&mut self, t: f64, x: &[f64], d: &Delayed<'_>) {
         let n = J::FIXED.unwrap_or(self.n);
         if let Some(r) = &self.moving {
             r.eval(t, self.q_d.as_mut()); // q_d(t) at the controller's clock
@@ -378,8 +385,8 @@ impl<J: Joints> WaveSystem<J> {
         // The reads, and for position feedback the controller's side (a function of them
         // alone), are kept for the point's other evaluation (RK4's stages 2 and 3, stage 4
         // and the new node: `Delayed::point_id`).
-        let point = d.point_id();
-        let fresh = point != self.point;
+        let point = if KEEP { d.point_id() } else { 0 };
+        let fresh = !KEEP || point != self.point;
         self.point = point;
         let w = self.w.slices();
         if fresh {
@@ -698,16 +705,16 @@ impl<J: Joints> System for WaveSystem<J> {
 
     #[inline(always)]
     fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
-        self.sides::<false>(t, x, d);
+        self.sides::<false, true>(t, x, d);
         self.derivative(t, x, dx, false, false);
     }
 
     #[inline(always)]
     fn outputs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, out: &mut Outputs<'_>) {
         if out.wants(self.ids.monitor) {
-            self.sides::<true>(t, x, d);
+            self.sides::<true, false>(t, x, d);
         } else {
-            self.sides::<false>(t, x, d);
+            self.sides::<false, false>(t, x, d);
         }
         self.write_outputs(x, out, None);
     }
@@ -723,9 +730,9 @@ impl<J: Joints> System for WaveSystem<J> {
     ) {
         let recorded = out.wants(self.ids.monitor);
         if recorded {
-            self.sides::<true>(t, x, d);
+            self.sides::<true, true>(t, x, d);
         } else {
-            self.sides::<false>(t, x, d);
+            self.sides::<false, true>(t, x, d);
         }
         let kinetic = self.derivative(t, x, dx, true, recorded);
         self.write_outputs(x, out, kinetic);
