@@ -343,6 +343,79 @@ fn first<const N: usize>(v: &[f64]) -> &[f64; N] {
     v[..N].try_into().expect("at least N entries")
 }
 
+/// The reference velocity and acceleration of (3.4) with the null-space term of (3.17), as
+/// vectors (no `n × m` or `n × n` matrix formed). With `A = (J Jᵀ)⁻¹`, `J⁺ = Jᵀ A`,
+/// `N = I − J⁺ J`, `Ṅ = −((d/dt J⁺) J + J⁺ J̇)`, `d/dt J⁺ = J̇ᵀ A − J⁺ B A`,
+/// `B = J̇ Jᵀ + J J̇ᵀ` (ERRATA 12) and `w = A (e − J ψ)`:
+///
+/// ```text
+/// v = J⁺ e + N ψ                         = Jᵀ w + ψ
+/// a = J⁺ ė + (d/dt J⁺) e + Ṅ ψ + N ψ̇    = Jᵀ A (ė − J̇ ψ − J ψ̇ − B w) + J̇ᵀ w + ψ̇,
+///                                          B w = J̇ (Jᵀ w) + J (J̇ᵀ w).
+/// ```
+///
+/// `j`, `jd`: `m × n`, column `k` from `k m`; `jd` (and `a`'s terms) only when the
+/// acceleration is wanted; `psi`: `(ψ, ψ̇)` of a sub-task.
+#[inline(always)]
+fn reference_rates(
+    (n, m): (usize, usize),
+    (j, jd): (&[f64], Option<&[f64]>),
+    a_inv: &[[f64; 3]; 3],
+    (e, ed): (&[f64], &[f64]),
+    psi: Option<(&[f64], &[f64])>,
+    (v, a): (&mut [f64], &mut [f64]),
+) {
+    let (j, e, ed) = (&j[..m * n], &e[..m], &ed[..m]);
+    let col = |mat: &[f64], r: usize, z: &[f64; 3]| sum(m, |k| mat[k + r * m] * z[k]);
+    // e − J ψ, and ė − J̇ ψ − J ψ̇ less B w (below).
+    let (mut ep, mut z) = ([0.0; 3], [0.0; 3]);
+    for k in 0..m {
+        ep[k] = e[k];
+        z[k] = ed[k];
+    }
+    if let Some((psi, psid)) = psi {
+        for k in 0..m {
+            ep[k] -= sum(n, |r| j[k + r * m] * psi[r]);
+            if let Some(jd) = jd {
+                z[k] -= sum(n, |r| jd[k + r * m] * psi[r] + j[k + r * m] * psid[r]);
+            }
+        }
+    }
+    let mut w = [0.0; 3];
+    for k in 0..m {
+        w[k] = sum(m, |c| a_inv[k][c] * ep[c]);
+    }
+    for r in 0..n {
+        let v0 = col(j, r, &w);
+        v[r] = v0;
+        if let Some(jd) = jd {
+            // a ← J̇ᵀ w, z ← z − B w.
+            let g = col(jd, r, &w);
+            a[r] = g;
+            for k in 0..m {
+                z[k] -= jd[k + r * m] * v0 + j[k + r * m] * g;
+            }
+        }
+    }
+    if let Some((psi, psid)) = psi {
+        for r in 0..n {
+            v[r] += psi[r];
+            if jd.is_some() {
+                a[r] += psid[r];
+            }
+        }
+    }
+    if jd.is_some() {
+        let mut y = [0.0; 3];
+        for k in 0..m {
+            y[k] = sum(m, |c| a_inv[k][c] * z[c]);
+        }
+        for r in 0..n {
+            a[r] += col(j, r, &y);
+        }
+    }
+}
+
 /// One robot with its controller and scratch space.
 #[derive(Debug)]
 pub(crate) struct Agent {
@@ -391,10 +464,6 @@ pub(crate) struct Agent {
     y: Vec<f64>,
     j: Vec<f64>,
     jd: Vec<f64>,
-    jp: Vec<f64>,
-    jpd: Vec<f64>,
-    nm: Vec<f64>,
-    ndm: Vec<f64>,
     xt: Vec<f64>,
     xtil: Vec<f64>,
     e: Vec<f64>,
@@ -579,7 +648,7 @@ impl Agent {
                 *v *= c;
             }
         }
-        let (j, jd) = (&*j, &*jd);
+        let j = &*j;
         let (xdot, xtil) = (&mut self.xdot[..m], &mut self.xtil[..m]);
         let (e, ed, lambda) = (&mut self.e[..m], &mut self.ed[..m], &self.lambda[..m]);
         let (y, yd, ydd) = (&traj.y[..m], &traj.yd[..m], &traj.ydd[..m]);
@@ -605,77 +674,21 @@ impl Agent {
                 a_inv[r][s] = adj[r][s] / det;
             }
         }
-        // J⁺ = Jᵀ A (n × m).
-        let (jp, v) = (&mut self.jp[..n * m], &mut self.v[..n]);
-        for r in 0..n {
-            for s in 0..m {
-                jp[r + s * n] = sum(m, |k| j[k + r * m] * a_inv[k][s]);
-            }
-        }
-        for r in 0..n {
-            v[r] = sum(m, |s| jp[r + s * n] * e[s]);
-        }
-        if acc {
-            // B = J̇ Jᵀ + J J̇ᵀ; d/dt J⁺ = J̇ᵀ A − J⁺ B A (ERRATA 12).
-            let mut b = [[0.0; 3]; 3];
-            for r in 0..m {
-                for s in 0..m {
-                    b[r][s] = sum(n, |k| {
-                        jd[r + k * m] * j[s + k * m] + j[r + k * m] * jd[s + k * m]
-                    });
-                }
-            }
-            let mut ba = [[0.0; 3]; 3];
-            for r in 0..m {
-                for s in 0..m {
-                    ba[r][s] = sum(m, |k| b[r][k] * a_inv[k][s]);
-                }
-            }
-            let (jpd, a) = (&mut self.jpd[..n * m], &mut self.a[..n]);
-            for r in 0..n {
-                for s in 0..m {
-                    let first: f64 = sum(m, |k| jd[k + r * m] * a_inv[k][s]);
-                    let second: f64 = sum(m, |k| jp[r + k * n] * ba[k][s]);
-                    jpd[r + s * n] = first - second;
-                }
-            }
-            for r in 0..n {
-                a[r] = sum(m, |s| jp[r + s * n] * ed[s] + jpd[r + s * n] * e[s]);
-            }
-        }
         // Taken out and put back (no clone: a step must not allocate).
-        if let Some(st) = self.subtask.take() {
-            self.subtask_terms(&st, q, qd, acc);
-            self.subtask = Some(st);
-            let (j, jd, jp, jpd) = (
-                &self.j[..m * n],
-                &self.jd[..m * n],
-                &self.jp[..n * m],
-                &self.jpd[..n * m],
-            );
-            let (nm, ndm) = (&mut self.nm[..n * n], &mut self.ndm[..n * n]);
-            // N = I − J⁺J, Ṅ = −((d/dt J⁺) J + J⁺ J̇).
-            for r in 0..n {
-                for s in 0..n {
-                    let jpj: f64 = sum(m, |k| jp[r + k * n] * j[k + s * m]);
-                    nm[r + s * n] = if r == s { 1.0 } else { 0.0 } - jpj;
-                    if acc {
-                        let d: f64 = sum(m, |k| {
-                            jpd[r + k * n] * j[k + s * m] + jp[r + k * n] * jd[k + s * m]
-                        });
-                        ndm[r + s * n] = -d;
-                    }
-                }
-            }
-            let (v, a) = (&mut self.v[..n], &mut self.a[..n]);
-            let (psi, psid) = (&self.psi[..n], &self.psid[..n]);
-            for r in 0..n {
-                v[r] += sum(n, |s| nm[r + s * n] * psi[s]);
-                if acc {
-                    a[r] += sum(n, |s| ndm[r + s * n] * psi[s] + nm[r + s * n] * psid[s]);
-                }
-            }
+        let sub = self.subtask.take();
+        if let Some(st) = &sub {
+            self.subtask_terms(st, q, qd, acc);
         }
+        let psi = sub.is_some().then_some((&self.psi[..n], &self.psid[..n]));
+        self.subtask = sub;
+        reference_rates(
+            (n, m),
+            (&self.j[..m * n], acc.then_some(&self.jd[..m * n])),
+            &a_inv,
+            (&self.e[..m], &self.ed[..m]),
+            psi,
+            (&mut self.v[..n], &mut self.a[..n]),
+        );
         let (j, v, s) = (&self.j[..m * n], &self.v[..n], &mut self.s[..n]);
         for r in 0..n {
             s[r] = qd[r] - v[r];
@@ -1252,10 +1265,6 @@ impl Network {
                 y: vec![0.0; n * p],
                 j: vec![0.0; m * n],
                 jd: vec![0.0; m * n],
-                jp: vec![0.0; n * m],
-                jpd: vec![0.0; n * m],
-                nm: vec![0.0; n * n],
-                ndm: vec![0.0; n * n],
                 xt: vec![0.0; m],
                 xtil: vec![0.0; m],
                 e: vec![0.0; m],

@@ -18,7 +18,7 @@ use netrobots_dynamics::linalg::{adjugate_small, det_small, jjt_of, sum};
 use netrobots_dynamics::planar::PlanarPoint;
 use netrobots_dynamics::trig::NearAngle;
 
-use super::{Agent, Input, Need, TrajBuf, first};
+use super::{Agent, Input, Need, TrajBuf, first, reference_rates};
 use crate::scenario::ControllerKind;
 use crate::validate::SubtaskPlan;
 
@@ -339,69 +339,24 @@ impl<const N: usize> Task<N> {
             *min_cond = (if cond.is_nan() { 0.0 } else { cond }, t);
         }
         let adj = adjugate_small(&jj, 2);
-        let mut a_inv = [[0.0; 2]; 2];
+        let mut a_inv = [[0.0; 3]; 3];
         for r in 0..2 {
             for s in 0..2 {
                 a_inv[r][s] = adj[r][s] / det;
             }
         }
-        // J⁺ = Jᵀ A (column s in entry s).
-        let mut jp = [[0.0; N]; 2];
-        for r in 0..N {
-            for s in 0..2 {
-                jp[s][r] = sum(2, |k| j[r][k] * a_inv[k][s]);
-            }
-        }
-        for r in 0..N {
-            st.v[r] = sum(2, |s| jp[s][r] * e[s]);
-        }
-        let mut jpd = [[0.0; N]; 2];
-        if acc {
-            // B = J̇ Jᵀ + J J̇ᵀ; d/dt J⁺ = J̇ᵀ A − J⁺ B A (ERRATA 12).
-            let mut b = [[0.0; 2]; 2];
-            for r in 0..2 {
-                for s in 0..2 {
-                    b[r][s] = sum(N, |k| jd[k][r] * j[k][s] + j[k][r] * jd[k][s]);
-                }
-            }
-            let mut ba = [[0.0; 2]; 2];
-            for r in 0..2 {
-                for s in 0..2 {
-                    ba[r][s] = sum(2, |k| b[r][k] * a_inv[k][s]);
-                }
-            }
-            for r in 0..N {
-                for s in 0..2 {
-                    let first: f64 = sum(2, |k| jd[r][k] * a_inv[k][s]);
-                    let second: f64 = sum(2, |k| jp[k][r] * ba[k][s]);
-                    jpd[s][r] = first - second;
-                }
-            }
-            for r in 0..N {
-                st.a[r] = sum(2, |s| jp[s][r] * ed[s] + jpd[s][r] * e[s]);
-            }
-        }
-        if let Some(sub) = &self.subtask {
-            let (psi, psid) = subtask_terms(sub, arm, &st.point, (q, qd), acc);
-            // N = I − J⁺J, Ṅ = −((d/dt J⁺) J + J⁺ J̇) (column s in entry s).
-            let (mut nm, mut ndm) = ([[0.0; N]; N], [[0.0; N]; N]);
-            for r in 0..N {
-                for s in 0..N {
-                    let jpj: f64 = sum(2, |k| jp[k][r] * j[s][k]);
-                    nm[s][r] = if r == s { 1.0 } else { 0.0 } - jpj;
-                    if acc {
-                        let d: f64 = sum(2, |k| jpd[k][r] * j[s][k] + jp[k][r] * jd[s][k]);
-                        ndm[s][r] = -d;
-                    }
-                }
-            }
-            for r in 0..N {
-                st.v[r] += sum(N, |s| nm[s][r] * psi[s]);
-                if acc {
-                    st.a[r] += sum(N, |s| ndm[s][r] * psi[s] + nm[s][r] * psid[s]);
-                }
-            }
-        }
+        let psi = self
+            .subtask
+            .as_ref()
+            .map(|sub| subtask_terms(sub, arm, &st.point, (q, qd), acc));
+        reference_rates(
+            (N, 2),
+            (j.as_flattened(), acc.then_some(jd.as_flattened())),
+            &a_inv,
+            (&e, &ed),
+            psi.as_ref().map(|(p, pd)| (&p[..], &pd[..])),
+            (&mut st.v, &mut st.a),
+        );
         for r in 0..N {
             st.s[r] = qd[r] - st.v[r];
         }
