@@ -369,10 +369,8 @@ fn reference_rates(
     let col = |mat: &[f64], r: usize, z: &[f64; 3]| sum(m, |k| mat[k + r * m] * z[k]);
     // e − J ψ, and ė − J̇ ψ − J ψ̇ less B w (below).
     let (mut ep, mut z) = ([0.0; 3], [0.0; 3]);
-    for k in 0..m {
-        ep[k] = e[k];
-        z[k] = ed[k];
-    }
+    ep[..m].copy_from_slice(e);
+    z[..m].copy_from_slice(ed);
     if let Some((psi, psid)) = psi {
         for k in 0..m {
             ep[k] -= sum(n, |r| j[k + r * m] * psi[r]);
@@ -1000,11 +998,13 @@ enum Need {
 
 /// The shared desired trajectory at the current evaluation time.
 ///
-/// A step evaluates it at five times for seven evaluation points: `t_b` directly (each node
-/// afresh, so nothing is carried along the run), the step's inner times `t_a + h/3`,
-/// `t_a + h/2`, `t_a + 2h/3` by angle addition from `t_a`'s sines ([`Sinusoids::rotations`],
-/// computed once per step length): a few ulps of the argument `ω t + φ` from the direct
-/// formula.
+/// A step evaluates it at five times for seven evaluation points: the step's inner times
+/// `t_a + h/3`, `t_a + h/2`, `t_a + 2h/3` and its end `t_b = t_a + h` by angle addition from
+/// `t_a`'s sines ([`Sinusoids::rotations`], computed once per step length): a few ulps of the
+/// argument `ω t + φ` from the direct formula. The end's sines become the next step's `t_a`'s,
+/// so the rotations follow each other from node to node: after [`TRAJ_DIRECT_EVERY`]` − 1` of
+/// them in a row the end's sines are computed directly again, which bounds what their rounding
+/// (an ulp or two each) can accumulate.
 #[derive(Debug, Clone)]
 struct TrajBuf {
     /// The time they were evaluated at (NaN: none yet).
@@ -1014,22 +1014,37 @@ struct TrajBuf {
     ydd: Vec<f64>,
     /// `(sin, cos)` of the active components at `t`.
     sc: Vec<(f64, f64)>,
-    /// The last time evaluated directly, and its sines.
-    direct_t: f64,
-    direct_sc: Vec<(f64, f64)>,
-    /// The current step's start `t_a` and its sines, and its inner times
-    /// (`t_a + θ h`, θ = 1/3, 1/2, 2/3, as the integrator computes them).
+    /// The last node (a direct evaluation or a step's end), its sines and how many rotations
+    /// in a row made them (0: direct).
+    node_t: f64,
+    node_sc: Vec<(f64, f64)>,
+    node_age: u32,
+    /// The current step's start `t_a`, its sines and their age, and the step's rotated times
+    /// (`t_a + θ h`, θ = 1/3, 1/2, 2/3, 1, as the integrator computes them).
     base_sc: Vec<(f64, f64)>,
-    inner: [f64; 3],
-    /// Whether the inner times are rotated from `t_a` in this step.
+    base_age: u32,
+    rotated: [f64; 4],
+    /// Whether the step's times are rotated from `t_a` in this step.
     rotate: bool,
-    /// The step length the rotations are for, and the rotations (three per component).
+    /// The step length the rotations are for, and the rotations (four per component).
     rot_h: f64,
     rots: Vec<(f64, f64)>,
+    /// `h − rot_h` of this step (exact: the step lengths differ by a few ulps of the node
+    /// times) the end is turned by `ω (h − rot_h)` more, so
+    /// that the rotated arguments follow the node times instead of drifting from them.
+    end_shift: f64,
     /// The constant part and the active components ([`Sinusoids::active`]).
     offset: Vec<f64>,
-    comps: Vec<(usize, f64, f64, f64)>,
+    comps: Vec<(usize, f64, f64, f64, f64)>,
 }
+
+/// The trajectory's sines at a step's end are computed directly at least every this many nodes
+/// (else rotated from the step's start, [`TrajBuf`]): 32 rotations in a row move them by at
+/// most about 64 ulps.
+const TRAJ_DIRECT_EVERY: u32 = 32;
+
+/// The fractions `θ` of a step at whose times `t_a + θ h` the trajectory is rotated.
+const TRAJ_ROTATED: [f64; 4] = [1.0 / 3.0, 0.5, 2.0 / 3.0, 1.0];
 
 impl TrajBuf {
     fn new(traj: &Sinusoids) -> Self {
@@ -1040,13 +1055,16 @@ impl TrajBuf {
             yd: vec![0.0; n],
             ydd: vec![0.0; n],
             sc: vec![(0.0, 1.0); k],
-            direct_t: f64::NAN,
-            direct_sc: vec![(0.0, 1.0); k],
+            node_t: f64::NAN,
+            node_sc: vec![(0.0, 1.0); k],
+            node_age: 0,
             base_sc: vec![(0.0, 1.0); k],
-            inner: [f64::NAN; 3],
+            base_age: 0,
+            rotated: [f64::NAN; 4],
             rotate: false,
             rot_h: f64::NAN,
-            rots: vec![(0.0, 1.0); 3 * k],
+            rots: vec![(0.0, 1.0); TRAJ_ROTATED.len() * k],
+            end_shift: 0.0,
             offset: traj.offset.clone(),
             comps: traj.active(),
         }
@@ -1058,19 +1076,24 @@ impl TrajBuf {
         if !self.rotate {
             return;
         }
-        if ta == self.direct_t {
-            self.base_sc.copy_from_slice(&self.direct_sc);
+        if ta == self.node_t {
+            self.base_sc.copy_from_slice(&self.node_sc);
+            self.base_age = self.node_age;
         } else {
             traj.sin_cos_at(ta, &mut self.base_sc);
+            self.base_age = 0;
         }
-        self.inner = [ta + (1.0 / 3.0) * h, ta + 0.5 * h, ta + (2.0 / 3.0) * h];
+        // As the integrator computes them (its t_b may differ from t_a + h by a rounding: then
+        // the end is evaluated directly).
+        self.rotated = TRAJ_ROTATED.map(|th| ta + th * h);
         // Rotations are reused while h is theirs up to the rounding of the node times (none
         // yet: rot_h is NaN and the difference is too).
         let same = (h - self.rot_h).abs() <= 4.0 * f64::EPSILON * (ta + h).abs().max(1.0);
         if !same {
-            traj.rotations(&[h / 3.0, 0.5 * h, 2.0 * h / 3.0], &mut self.rots);
+            traj.rotations(&TRAJ_ROTATED.map(|th| th * h), &mut self.rots);
             self.rot_h = h;
         }
+        self.end_shift = h - self.rot_h;
     }
 
     /// `y_d`, `ẏ_d`, `ÿ_d` at `t` (evaluated again only at a new time).
@@ -1079,22 +1102,38 @@ impl TrajBuf {
             return;
         }
         self.t = t;
-        let inner = if self.rotate {
-            self.inner.iter().position(|&ti| ti == t)
-        } else {
-            None
-        };
-        match inner {
+        let last = TRAJ_ROTATED.len() - 1;
+        let rotated = match self.rotate {
+            true => self.rotated.iter().position(|&ti| ti == t),
+            false => None,
+        }
+        .filter(|&j| j < last || self.base_age + 1 < TRAJ_DIRECT_EVERY);
+        match rotated {
             Some(j) => {
-                for (k, (o, &(s, c))) in self.sc.iter_mut().zip(&self.base_sc).enumerate() {
-                    let (sd, cd) = self.rots[3 * k + j];
+                let rots = self.rots.chunks_exact(TRAJ_ROTATED.len());
+                for ((o, &(s, c)), rot) in self.sc.iter_mut().zip(&self.base_sc).zip(rots) {
+                    let (sd, cd) = rot[j];
                     *o = (s * cd + c * sd, c * cd - s * sd);
+                }
+                if j == last {
+                    if self.end_shift != 0.0 {
+                        // sin(α + δ) = s + c δ, cos(α + δ) = c − s δ to rounding (|δ| is a few
+                        // ulps of ω t: δ²/2 is far below an ulp).
+                        for (o, comp) in self.sc.iter_mut().zip(&self.comps) {
+                            let (s, c, d) = (o.0, o.1, comp.4 * self.end_shift);
+                            *o = (s + c * d, c - s * d);
+                        }
+                    }
+                    self.node_t = t;
+                    self.node_sc.copy_from_slice(&self.sc);
+                    self.node_age = self.base_age + 1;
                 }
             }
             None => {
                 traj.sin_cos_at(t, &mut self.sc);
-                self.direct_t = t;
-                self.direct_sc.copy_from_slice(&self.sc);
+                self.node_t = t;
+                self.node_sc.copy_from_slice(&self.sc);
+                self.node_age = 0;
             }
         }
         // The arithmetic of `Sinusoids::eval`, in its order: the same bits for the same sines.
@@ -1102,7 +1141,7 @@ impl TrajBuf {
         for (i, &o) in self.offset.iter().enumerate() {
             (y[i], yd[i], ydd[i]) = (o, 0.0, 0.0);
         }
-        for (&(i, a, aw, aww), &(s, c)) in self.comps.iter().zip(&self.sc) {
+        for (&(i, a, aw, aww, _), &(s, c)) in self.comps.iter().zip(&self.sc) {
             y[i] += a * s;
             yd[i] += aw * c;
             ydd[i] -= aww * s;
@@ -1686,5 +1725,64 @@ impl Network {
             self.agents[i].q_lag = q_lag;
         }
         total
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Sinusoids, TrajBuf};
+
+    /// The trajectory along many steps as the integrator times them (node times `k dt`, each
+    /// step's inner times from its start; the first node 6 ulps off the grid, so that the
+    /// rotations are for a step length 6 ulps of `t` from the later ones, which they are reused
+    /// for), against `Sinusoids::eval` at each time: within a few ulps of the argument (the
+    /// end's rotations follow the node times, their rounding bounded by the direct evaluations
+    /// every `TRAJ_DIRECT_EVERY` nodes).
+    #[test]
+    fn rotated_trajectory_follows_the_direct_one() {
+        let traj = Sinusoids {
+            offset: vec![0.1, -0.2],
+            terms: vec![
+                (vec![0.25, 0.15], vec![0.5, 0.8], vec![0.0, 0.3]),
+                (vec![0.1, 0.0], vec![1.7, 0.0], vec![-1.0, 0.0]),
+            ],
+        };
+        let (dt, first) = (5e-4, 2_000_000_usize);
+        let mut tb = TrajBuf::new(&traj);
+        let (mut y, mut yd, mut ydd) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let mut worst = 0.0f64;
+        // An ulp of t ≈ 1000 s.
+        let ulp = 512.0 * f64::EPSILON;
+        let mut ta = first as f64 * dt;
+        tb.at(&traj, ta);
+        for k in first..first + 5_000 {
+            let off = if k == first { 6.0 * ulp } else { 0.0 };
+            let t_end = (k + 1) as f64 * dt + off;
+            let h = t_end - ta;
+            tb.begin_step(&traj, ta, h);
+            for t in [
+                ta + 0.5 * h,
+                ta + (1.0 / 3.0) * h,
+                t_end,
+                ta + (2.0 / 3.0) * h,
+            ] {
+                tb.at(&traj, t);
+                traj.eval(t, &mut y, &mut yd, &mut ydd);
+                for i in 0..2 {
+                    worst = worst
+                        .max((tb.y[i] - y[i]).abs())
+                        .max((tb.yd[i] - yd[i]).abs())
+                        .max((tb.ydd[i] - ydd[i]).abs());
+                }
+            }
+            tb.at(&traj, t_end);
+            ta = t_end;
+        }
+        // At t ≈ 1000 s the direct formula's own argument ω t + φ is rounded to an ulp of
+        // 1 700 (2.3e-13): allow four of them, times the largest coefficient (a ω² = 0.289).
+        // Rotations for a step 6 ulps of t off, uncorrected, would drift by 6 ω ulps per step
+        // (1.2e-12 for ω = 1.7), 31 of them between direct evaluations.
+        let bound = 4.0 * f64::EPSILON * 2048.0 * 0.289;
+        assert!(worst < bound, "worst {worst:e} against {bound:e}");
     }
 }

@@ -77,14 +77,14 @@ impl Sinusoids {
         }
     }
 
-    /// The active components as `(dimension, a, a ω, a ω²)` in the order of
+    /// The active components as `(dimension, a, a ω, a ω², ω)` in the order of
     /// [`Sinusoids::active_len`] (the products as [`Sinusoids::eval`] rounds them).
-    pub fn active(&self) -> Vec<(usize, f64, f64, f64)> {
+    pub fn active(&self) -> Vec<(usize, f64, f64, f64, f64)> {
         let mut out = Vec::with_capacity(self.active_len());
         for (a, w, _) in &self.terms {
             for i in 0..self.dim() {
                 if a[i] != 0.0 {
-                    out.push((i, a[i], a[i] * w[i], a[i] * w[i] * w[i]));
+                    out.push((i, a[i], a[i] * w[i], a[i] * w[i] * w[i], w[i]));
                 }
             }
         }
