@@ -121,9 +121,11 @@ impl NearAngle {
     pub fn sin_cos(&mut self, phi: f64) -> (f64, f64) {
         let d = phi - self.phi;
         if d.abs() <= NEAR {
+            // The series in Horner form, each term added to the one before (no `1 − x`,
+            // which costs a copy of the constant per term).
             let d2 = d * d;
-            let sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-            let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+            let sd = d + (d * d2) * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0)));
+            let cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0)));
             return (self.s * cd + self.c * sd, self.c * cd - self.s * sd);
         }
         let (s, c) = sin_cos(phi);
@@ -155,6 +157,16 @@ fn kernel_cos(x: f64, y: f64) -> f64 {
 mod tests {
     use super::sin_cos;
 
+    /// Uniform numbers in [0, 1) from xorshift64 seeded with `s`.
+    fn uniform(mut s: u64) -> impl FnMut() -> f64 {
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     fn ulps(a: f64, b: f64) -> u64 {
         (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
     }
@@ -163,13 +175,7 @@ mod tests {
     /// ulp everywhere sampled, and the same bits on most arguments.
     #[test]
     fn within_one_ulp_of_the_standard_library() {
-        let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
-        let mut next = || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(0x9E37_79B9_7F4A_7C15);
         let (mut same, mut n) = (0, 0);
         for scale in [1e-6, 1.0, 10.0, 1e3, 1e5, 8e5] {
             for _ in 0..100_000 {
@@ -202,5 +208,25 @@ mod tests {
             assert_eq!(sin_cos(x), x.sin_cos());
         }
         assert!(sin_cos(f64::INFINITY).0.is_nan() && sin_cos(f64::NAN).1.is_nan());
+    }
+
+    /// Angle addition against the standard library, from random bases by random turns up to
+    /// `NEAR` (and, beyond it, the direct value): within two ulps of the result's magnitude
+    /// (a unit), everywhere sampled, small angles included.
+    #[test]
+    fn near_angle_within_two_ulps_of_the_standard_library() {
+        let mut next = uniform(0x2545_F491_4F6C_DD1D);
+        let mut worst = 0.0f64;
+        for scale in [1e-3, 1.0, 4.0] {
+            for _ in 0..20_000 {
+                let mut near = super::NearAngle::new();
+                let base = (2.0 * next() - 1.0) * scale;
+                near.sin_cos(base);
+                let phi = base + (2.0 * next() - 1.0) * 1.2 * super::NEAR;
+                let ((s1, c1), (s2, c2)) = (near.sin_cos(phi), phi.sin_cos());
+                worst = worst.max((s1 - s2).abs()).max((c1 - c2).abs());
+            }
+        }
+        assert!(worst <= 2.0 * f64::EPSILON, "worst {worst:e}");
     }
 }

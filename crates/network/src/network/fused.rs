@@ -150,8 +150,8 @@ impl<const N: usize, const P: usize> Arm<N, P> {
         }
     }
 
-    /// (2.4): `v`, `a`, `s` into the stage, `s` into `sig`; the point of the dynamics when
-    /// `prepare` (a right-hand side).
+    /// (2.4): `v`, `s` into the stage, `s` into `sig`; with `prepare` (a right-hand side) also
+    /// `a` and the point of the dynamics.
     #[inline(always)]
     fn joint_kinematics(
         &mut self,
@@ -173,8 +173,13 @@ impl<const N: usize, const P: usize> Arm<N, P> {
         for i in 0..N {
             let qt = q[i] - y[i];
             self.v[i] = yd[i] - self.lambda[i] * qt;
-            self.a[i] = ydd[i] - self.lambda[i] * (qd[i] - yd[i]);
             self.s[i] = qd[i] - self.v[i];
+        }
+        // `a` is the right-hand side's alone (the outputs need `s`).
+        if prepare {
+            for i in 0..N {
+                self.a[i] = ydd[i] - self.lambda[i] * (qd[i] - yd[i]);
+            }
         }
         sig[..N].copy_from_slice(&self.s);
     }
