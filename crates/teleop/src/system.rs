@@ -643,20 +643,15 @@ impl Arm {
         } else {
             linalg::adjugate_small(&aa, m)
         };
-        let mut ainv = [[0.0; M]; M];
-        for k in 0..m {
-            for l in 0..m {
-                ainv[k][l] = adj[k][l] / det2;
-            }
-        }
-        // J⁺ = Jᵀ A (row i of J⁺ in jp[i]).
-        let mut jp = [[0.0; M]; N];
-        for i in 0..n {
+        // A applied to a vector: `A y = adj y / det` (A itself, J⁺ and d/dt J⁺ are never formed).
+        let inv = |y: &[f64; M]| -> [f64; M] {
+            let mut o = [0.0; M];
             for k in 0..m {
-                jp[i][k] = (0..m).map(|l| j[i][l] * ainv[l][k]).sum();
+                o[k] = (0..m).map(|l| adj[k][l] * y[l]).sum::<f64>() / det2;
             }
-        }
-        // d/dt J⁺ = J̇ᵀA − JᵀA (J̇Jᵀ + JJ̇ᵀ) A (ERRATA 12).
+            o
+        };
+        // S = J̇Jᵀ + JJ̇ᵀ, the middle of d/dt J⁺ = J̇ᵀA − JᵀA S A (ERRATA 12).
         let mut b = [[0.0; M]; M];
         for k in 0..m {
             for l in 0..m {
@@ -665,30 +660,9 @@ impl Arm {
         }
         let mut sm = [[0.0; M]; M];
         for k in 0..m {
-            for l in 0..m {
+            for l in k..m {
                 sm[k][l] = b[k][l] + b[l][k];
-            }
-        }
-        let mut tmp = [[0.0; M]; M];
-        for k in 0..m {
-            for l in 0..m {
-                tmp[k][l] = (0..m).map(|o| sm[k][o] * ainv[o][l]).sum();
-            }
-        }
-        let mut asa = [[0.0; M]; M];
-        for k in 0..m {
-            for l in 0..m {
-                asa[k][l] = (0..m).map(|o| ainv[k][o] * tmp[o][l]).sum();
-            }
-        }
-        let mut jpd = [[0.0; M]; N];
-        for i in 0..n {
-            for k in 0..m {
-                let mut s = 0.0;
-                for l in 0..m {
-                    s += jd[i][l] * ainv[l][k] - j[i][l] * asa[l][k];
-                }
-                jpd[i][k] = s;
+                sm[l][k] = sm[k][l];
             }
         }
         // (4.3), (4.8), (4.10).
@@ -704,40 +678,41 @@ impl Arm {
         for k in 0..m {
             taubar[k] = k_r * r[k] - kjed[k];
         }
-        // (4.7).
-        let (mut v, mut a) = ([0.0; N], [0.0; N]);
-        for i in 0..n {
-            let mut vi = 0.0;
-            let mut ai = 0.0;
-            for k in 0..m {
-                vi += jp[i][k] * lambda * e[k];
-                ai += jpd[i][k] * lambda * e[k] + jp[i][k] * lambda * ed[k];
-            }
-            v[i] = vi;
-            a[i] = ai;
+        // (4.7) by products with vectors: J⁺ y = Jᵀ (A y), (d/dt J⁺) y = J̇ᵀ (A y) − Jᵀ A S (A y),
+        // and with the sub-task's N ψ = ψ − J⁺ J ψ, d/dt(N ψ) = ψ̇ − (d/dt J⁺) J ψ − J⁺ (J̇ ψ + J ψ̇):
+        //   v = ψ + Jᵀ u,          u = A (λ e − J ψ),
+        //   a = ψ̇ + J̇ᵀ u + Jᵀ w,   w = A (λ ė − J̇ ψ − J ψ̇ − S u).
+        let (mut yv, mut ya) = ([0.0; M], [0.0; M]);
+        for k in 0..m {
+            yv[k] = lambda * e[k];
+            ya[k] = lambda * ed[k];
         }
-        if !self.subtasks.is_empty() {
+        let subtasks = !self.subtasks.is_empty();
+        if subtasks {
             let (psi, psid) = (&mut self.psi[..n], &mut self.psid[..n]);
             self.subtasks.psi_and_rate(&*self.robot, q, qd, psi, psid);
-            let mut jpsi = [0.0; M];
-            let mut jdpsi = [0.0; M];
-            let mut jpsid = [0.0; M];
             for k in 0..m {
                 for i in 0..n {
-                    jpsi[k] += j[i][k] * psi[i];
-                    jdpsi[k] += jd[i][k] * psi[i];
-                    jpsid[k] += j[i][k] * psid[i];
+                    yv[k] -= j[i][k] * psi[i];
+                    ya[k] -= jd[i][k] * psi[i] + j[i][k] * psid[i];
                 }
             }
+        }
+        let u = inv(&yv);
+        for k in 0..m {
+            ya[k] -= (0..m).map(|l| sm[k][l] * u[l]).sum::<f64>();
+        }
+        let w = inv(&ya);
+        let (mut v, mut a) = ([0.0; N], [0.0; N]);
+        for i in 0..n {
+            v[i] = (0..m).map(|k| j[i][k] * u[k]).sum();
+            a[i] = (0..m).map(|k| jd[i][k] * u[k] + j[i][k] * w[k]).sum();
+        }
+        if subtasks {
+            let (psi, psid) = (&self.psi[..n], &self.psid[..n]);
             for i in 0..n {
-                let mut npsi = psi[i];
-                let mut dnpsi = psid[i];
-                for k in 0..m {
-                    npsi -= jp[i][k] * jpsi[k];
-                    dnpsi -= jpd[i][k] * jpsi[k] + jp[i][k] * jdpsi[k] + jp[i][k] * jpsid[k];
-                }
-                v[i] += npsi;
-                a[i] += dnpsi;
+                v[i] += psi[i];
+                a[i] += psid[i];
             }
         }
         let mut s = [0.0; N];
