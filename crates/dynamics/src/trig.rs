@@ -78,8 +78,9 @@ pub const NEAR: f64 = 1.0 / 128.0;
 /// `sin φ`, `cos φ` of an angle that moves little between evaluations (a joint angle across
 /// the stages of a step): from a base angle's values, computed by [`sin_cos`], by angle addition,
 /// `sin(φ_b + δ) = sin φ_b cos δ + cos φ_b sin δ`, `cos(φ_b + δ) = cos φ_b cos δ − sin φ_b sin δ`,
-/// with `sin δ`, `cos δ` from their Taylor series to `δ⁷`, `δ⁶` (for `|δ| ≤ 1/128` the first
-/// omitted terms are below `3e-19 |δ|` and `4e-22`: under a tenth of an ulp). A step beyond
+/// with `sin δ`, `cos δ` from their Taylor series to `δ⁷`, `δ⁶`, by Horner's rule in `δ²` (for
+/// `|δ| ≤ 1/128` the first omitted terms are below `3e-19 |δ|` and `4e-22`: under a tenth of an
+/// ulp; the coefficients' rounding is below `1e-21`). A step beyond
 /// [`NEAR`] (or the first call) computes directly and makes that the new base, so rounding
 /// never accumulates: each value is at most two angle-addition roundings (≈ 2 ulp) from the
 /// direct one.
@@ -122,8 +123,9 @@ impl NearAngle {
         let d = phi - self.phi;
         if d.abs() <= NEAR {
             let d2 = d * d;
-            let sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-            let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+            // Horner in δ² with the series' coefficients (−1/3!, 1/5!, −1/7!; −1/2!, 1/4!, −1/6!)
+            let sd = d + d * d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0)));
+            let cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)));
             return (self.s * cd + self.c * sd, self.c * cd - self.s * sd);
         }
         let (s, c) = sin_cos(phi);

@@ -750,9 +750,11 @@ impl Arm {
         };
         let f = force.at(t, tip);
         let f_tip = &f[..m];
-        let mut tau_tot = [0.0; N];
-        for i in 0..n {
-            tau_tot[i] = tau[i] + (0..m).map(|k| j[i][k] * f_tip[k]).sum::<f64>();
+        let mut tau_tot = tau;
+        if !force.is_none() {
+            for i in 0..n {
+                tau_tot[i] += (0..m).map(|k| j[i][k] * f_tip[k]).sum::<f64>();
+            }
         }
         let out = &mut dxdt[off..off + 2 * n + p + 3];
         out[..n].copy_from_slice(qd);
@@ -882,6 +884,16 @@ struct Tip<'a> {
 }
 
 impl TipForce<'_> {
+    /// Whether the model exerts no force at all (`HumanModel::None`, free space): then `J_iᵀ f`
+    /// is not formed (it would add zeros to `τ_i`).
+    #[inline(always)]
+    fn is_none(self) -> bool {
+        matches!(
+            self,
+            Self::Human(HumanModel::None) | Self::Environment(Environment::FreeSpace)
+        )
+    }
+
     /// The force entering (4.1) as `J_iᵀ f` at time `t` for the values of an arm's evaluation
     /// (compiled into the evaluation, for its task dimension).
     #[inline(always)]
