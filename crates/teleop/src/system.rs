@@ -507,19 +507,25 @@ impl Arm {
     /// Writes the published channel `[X, Ẋ, W, P, Q]` for state `x` (tip kinematics alone).
     pub(crate) fn publish(&self, kernel: &mut Kernel, x: &[f64], out: &mut [f64]) {
         let (n, nt) = (self.n, self.nt);
-        let q = &x[self.off..self.off + n];
-        let qd = &x[self.off + n..self.off + 2 * n];
         match kernel {
             Kernel::Planar { arm, near } => by_joints!(n, N => {
+                // The arm's block in one slice: q, q̇ and W, P, Q at constant offsets.
+                let p = PlanarArm::param_count(N);
+                debug_assert_eq!(p, self.p);
+                let block = &x[self.off..self.off + 2 * N + p + 3];
+                let (q, qd) = (&block[..N], &block[N..2 * N]);
                 let at = arm.point_near::<N>(q, qd, near);
                 let (tip, jac) = (arm.tip_of(&at), arm.jacobian_of(&at));
-                let (qd, base, out) = (&qd[..N], &self.base[..2], &mut out[..4]);
+                let (base, out) = (&self.base[..2], &mut out[..7]);
                 for k in 0..2 {
                     out[k] = base[k] + tip[k];
                     out[2 + k] = (0..N).map(|i| jac[i][k] * qd[i]).sum();
                 }
+                out[4..].copy_from_slice(&block[2 * N + p..]);
             }),
             Kernel::General { robot, ws } => {
+                let q = &x[self.off..self.off + n];
+                let qd = &x[self.off + n..self.off + 2 * n];
                 let mut tip = [0.0; MAX_TASK];
                 let mut jac = [0.0; MAX_TASK * MAX_DOF];
                 robot.prepare(q, qd, ws);
@@ -528,10 +534,10 @@ impl Arm {
                     out[k] = self.base[k] + tip[k];
                     out[nt + k] = (0..n).map(|i| jac[k + i * nt] * qd[i]).sum();
                 }
+                let qo = self.quad_off();
+                out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
             }
         }
-        let qo = self.quad_off();
-        out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
     }
 
     /// The published channel at the point of the last [`Arm::evaluate`] (state `x`): its own
@@ -561,15 +567,16 @@ impl Arm {
         dxdt: &mut [f64],
     ) -> [f64; MAX_TASK] {
         let (n, off) = (self.n, self.off);
-        let (q, qd) = (&x[off..off + n], &x[off + n..off + 2 * n]);
         match kernel {
             Kernel::Planar { arm, near } => by_joints!(n, N => {
-                let mut at = PlanarAt { arm, at: arm.point_near::<N>(q, qd, near) };
+                let qqd = &x[off..off + 2 * N];
+                let at = arm.point_near::<N>(&qqd[..N], &qqd[N..], near);
+                let mut at = PlanarAt { arm, at };
                 let p = PlanarArm::param_count(N);
                 self.evaluate_k::<N, 2, _>(&mut at, N, 2, p, t, x, remote, c, force, dxdt)
             }),
             Kernel::General { robot, ws } => {
-                robot.prepare(q, qd, ws);
+                robot.prepare(&x[off..off + n], &x[off + n..off + 2 * n], ws);
                 let (m, robot) = (self.nt, &**robot);
                 let mut at = GeneralAt { robot, ws, n, m };
                 by_shape!(n, m, self.p, N, M, n, m, p => {
@@ -720,7 +727,8 @@ impl Arm {
             s[i] = qd[i] - v[i];
         }
         // (4.5), and Yᵀ s of (4.11).
-        let (y, ys) = (&mut self.y[..n * p], &mut self.tmp_p[..p]);
+        // (`y` has n p entries, `tmp_p` p: no slicing)
+        let (y, ys) = (&mut self.y[..], &mut self.tmp_p[..]);
         let mut tq = at.regressor_products(&v, &a, th, &s, y, ys);
         self.k_s.sub_from(&s[..n], &mut tq[..n]);
         let mut tau = [0.0; N];
