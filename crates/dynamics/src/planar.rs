@@ -516,9 +516,17 @@ impl PlanarArm {
         }
     }
 
-    /// `M = Tᵀ (P ∘ cos(φ_a − φ_b)) T`.
+    /// `M = Tᵀ P̃ T` ([`PlanarArm::fill_p_cos`], then the suffix sums of `Tᵀ · T`).
     #[inline(always)]
     fn fill_mass<const N: usize>(&self, n: usize, k: &Angles<N>, out: &mut impl Sink) {
+        self.fill_p_cos(n, k, out);
+        suffix_sum_both(out, n);
+    }
+
+    /// `P̃ = P ∘ cos(φ_a − φ_b)`, the inertia in the absolute angles: `M = Tᵀ P̃ T` for `φ = T q`
+    /// (T lower-triangular ones).
+    #[inline(always)]
+    fn fill_p_cos<const N: usize>(&self, n: usize, k: &Angles<N>, out: &mut impl Sink) {
         let (c, s) = (&k.c, &k.s);
         for a in 0..n {
             out.set(a, a, self.pij(n, a, a));
@@ -529,12 +537,13 @@ impl PlanarArm {
                 out.set(b, a, v);
             }
         }
-        suffix_sum_both(out, n);
     }
 
-    /// Forward dynamics: `M` into `m` (n × n scratch, then its Cholesky factor), the bias
-    /// `C q̇ + g = Tᵀ w` with `w_a = Σ_b P_ab sin(φ_a − φ_b) φ̇_b² + |g| G_a (u_x sin φ_a −
-    /// u_y cos φ_a)` as a vector (no C matrix), then the Cholesky solve.
+    /// Forward dynamics in the absolute angles `φ = T q`: with `M = Tᵀ P̃ T` and the bias
+    /// `C q̇ + g = Tᵀ w`, `w_a = Σ_b P_ab sin(φ_a − φ_b) φ̇_b² + |g| G_a (u_x sin φ_a − u_y cos φ_a)`
+    /// (a vector, no C matrix), (A.1) is `P̃ φ̈ = T⁻ᵀ τ − w` with `(T⁻ᵀ τ)_a = τ_a − τ_{a+1}`:
+    /// `P̃` into `m` (n × n scratch, then its Cholesky factor), the Cholesky solve for `φ̈`, then
+    /// `q̈_a = φ̈_a − φ̈_{a−1}`. (The suffix sums that form `M` and `Tᵀ w` are not needed.)
     #[inline(always)]
     fn forward_dynamics_k<const N: usize>(
         &self,
@@ -545,9 +554,8 @@ impl PlanarArm {
         qdd: &mut [f64],
     ) {
         let (c, s, phid) = (&k.c, &k.s, &k.phid);
-        self.fill_mass(n, k, &mut ColMajor::new(m, n, n));
-        let mut acc = 0.0;
-        for a in (0..n).rev() {
+        self.fill_p_cos(n, k, &mut ColMajor::new(m, n, n));
+        for a in 0..n {
             let mut w = self.first_moment_of(n, a) * self.gravity_column(c[a], s[a]);
             for b in 0..n {
                 if b != a {
@@ -555,11 +563,15 @@ impl PlanarArm {
                     w += self.pij(n, a, b) * sab * phid[b] * phid[b];
                 }
             }
-            acc += w;
-            qdd[a] = tau[a] - acc;
+            let next = if a + 1 < n { tau[a + 1] } else { 0.0 };
+            qdd[a] = (tau[a] - next) - w;
         }
         if !crate::linalg::cholesky_solve_in_place(m, n, &mut qdd[..n]) {
             qdd[..n].fill(f64::NAN);
+            return;
+        }
+        for a in (1..n).rev() {
+            qdd[a] -= qdd[a - 1];
         }
     }
 

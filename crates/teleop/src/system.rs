@@ -29,6 +29,11 @@
 //! Θ̂'_i = −Γ_i Y_iᵀ s_i                                                  (4.11), ERRATA 6
 //! M q̈ + C q̇ + g = τ_i + J_iᵀ F1 (master) or τ_i − J_iᵀ F2 (slave)        (4.1)
 //! ```
+//! `A`, `J⁺` and `d/dt J⁺` are not formed: (4.7) is evaluated as products with two vectors,
+//! `v = ψ + Jᵀ u`, `a = ψ̇ + J̇ᵀ u + Jᵀ w` with `u = A (λ e − J ψ)`,
+//! `w = A (λ ė − J̇ ψ − J ψ̇ − S u)`, `S = J̇ Jᵀ + J J̇ᵀ` and `A y = adj(J Jᵀ) y / det(J Jᵀ)`
+//! (the same `v`, `a` as the matrix forms above, to rounding).
+//!
 //! A sampled arm ([`crate::sampled`]) evaluates the same body, with `τ_i` and `Θ̂'_i` replaced
 //! by the values held since its last tick ([`System::sample`]).
 //!
