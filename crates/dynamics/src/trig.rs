@@ -80,7 +80,7 @@ pub const NEAR: f64 = 1.0 / 128.0;
 /// `sin(φ_b + δ) = sin φ_b cos δ + cos φ_b sin δ`, `cos(φ_b + δ) = cos φ_b cos δ − sin φ_b sin δ`,
 /// with `sin δ`, `cos δ` from their Taylor series to `δ⁷`, `δ⁶`, by Horner's rule in `δ²` (for
 /// `|δ| ≤ 1/128` the first omitted terms are below `3e-19 |δ|` and `4e-22`: under a tenth of an
-/// ulp; the coefficients' rounding is below `1e-21`). A step beyond
+/// ulp; the coefficients' rounding adds below `1e-21 |δ|`). A step beyond
 /// [`NEAR`] (or the first call) computes directly and makes that the new base, so rounding
 /// never accumulates: each value is at most two angle-addition roundings (≈ 2 ulp) from the
 /// direct one.
