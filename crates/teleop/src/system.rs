@@ -29,6 +29,11 @@
 //! Θ̂'_i = −Γ_i Y_iᵀ s_i                                                  (4.11), ERRATA 6
 //! M q̈ + C q̇ + g = τ_i + J_iᵀ F1 (master) or τ_i − J_iᵀ F2 (slave)        (4.1)
 //! ```
+//! `A`, `J⁺` and `d/dt J⁺` are not formed: (4.7) is evaluated as products with two vectors,
+//! `v = ψ + Jᵀ u`, `a = ψ̇ + J̇ᵀ u + Jᵀ w` with `u = A (λ e − J ψ)`,
+//! `w = A (λ ė − J̇ ψ − J ψ̇ − S u)`, `S = J̇ Jᵀ + J J̇ᵀ` and `A y = adj(J Jᵀ) y / det(J Jᵀ)`
+//! (the same `v`, `a` as the matrix forms above, to rounding).
+//!
 //! A sampled arm ([`crate::sampled`]) evaluates the same body, with `τ_i` and `Θ̂'_i` replaced
 //! by the values held since its last tick ([`System::sample`]).
 //!
@@ -507,19 +512,25 @@ impl Arm {
     /// Writes the published channel `[X, Ẋ, W, P, Q]` for state `x` (tip kinematics alone).
     pub(crate) fn publish(&self, kernel: &mut Kernel, x: &[f64], out: &mut [f64]) {
         let (n, nt) = (self.n, self.nt);
-        let q = &x[self.off..self.off + n];
-        let qd = &x[self.off + n..self.off + 2 * n];
         match kernel {
             Kernel::Planar { arm, near } => by_joints!(n, N => {
+                // The arm's block in one slice: q, q̇ and W, P, Q at constant offsets.
+                let p = PlanarArm::param_count(N);
+                debug_assert_eq!(p, self.p);
+                let block = &x[self.off..self.off + 2 * N + p + 3];
+                let (q, qd) = (&block[..N], &block[N..2 * N]);
                 let at = arm.point_near::<N>(q, qd, near);
                 let (tip, jac) = (arm.tip_of(&at), arm.jacobian_of(&at));
-                let (qd, base, out) = (&qd[..N], &self.base[..2], &mut out[..4]);
+                let (base, out) = (&self.base[..2], &mut out[..7]);
                 for k in 0..2 {
                     out[k] = base[k] + tip[k];
                     out[2 + k] = (0..N).map(|i| jac[i][k] * qd[i]).sum();
                 }
+                out[4..].copy_from_slice(&block[2 * N + p..]);
             }),
             Kernel::General { robot, ws } => {
+                let q = &x[self.off..self.off + n];
+                let qd = &x[self.off + n..self.off + 2 * n];
                 let mut tip = [0.0; MAX_TASK];
                 let mut jac = [0.0; MAX_TASK * MAX_DOF];
                 robot.prepare(q, qd, ws);
@@ -528,10 +539,10 @@ impl Arm {
                     out[k] = self.base[k] + tip[k];
                     out[nt + k] = (0..n).map(|i| jac[k + i * nt] * qd[i]).sum();
                 }
+                let qo = self.quad_off();
+                out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
             }
         }
-        let qo = self.quad_off();
-        out[2 * nt..2 * nt + 3].copy_from_slice(&x[qo..qo + 3]);
     }
 
     /// The published channel at the point of the last [`Arm::evaluate`] (state `x`): its own
@@ -561,15 +572,16 @@ impl Arm {
         dxdt: &mut [f64],
     ) -> [f64; MAX_TASK] {
         let (n, off) = (self.n, self.off);
-        let (q, qd) = (&x[off..off + n], &x[off + n..off + 2 * n]);
         match kernel {
             Kernel::Planar { arm, near } => by_joints!(n, N => {
-                let mut at = PlanarAt { arm, at: arm.point_near::<N>(q, qd, near) };
+                let qqd = &x[off..off + 2 * N];
+                let at = arm.point_near::<N>(&qqd[..N], &qqd[N..], near);
+                let mut at = PlanarAt { arm, at };
                 let p = PlanarArm::param_count(N);
                 self.evaluate_k::<N, 2, _>(&mut at, N, 2, p, t, x, remote, c, force, dxdt)
             }),
             Kernel::General { robot, ws } => {
-                robot.prepare(q, qd, ws);
+                robot.prepare(&x[off..off + n], &x[off + n..off + 2 * n], ws);
                 let (m, robot) = (self.nt, &**robot);
                 let mut at = GeneralAt { robot, ws, n, m };
                 by_shape!(n, m, self.p, N, M, n, m, p => {
@@ -643,20 +655,15 @@ impl Arm {
         } else {
             linalg::adjugate_small(&aa, m)
         };
-        let mut ainv = [[0.0; M]; M];
-        for k in 0..m {
-            for l in 0..m {
-                ainv[k][l] = adj[k][l] / det2;
-            }
-        }
-        // J⁺ = Jᵀ A (row i of J⁺ in jp[i]).
-        let mut jp = [[0.0; M]; N];
-        for i in 0..n {
+        // A applied to a vector: `A y = adj y / det` (A itself, J⁺ and d/dt J⁺ are never formed).
+        let inv = |y: &[f64; M]| -> [f64; M] {
+            let mut o = [0.0; M];
             for k in 0..m {
-                jp[i][k] = (0..m).map(|l| j[i][l] * ainv[l][k]).sum();
+                o[k] = (0..m).map(|l| adj[k][l] * y[l]).sum::<f64>() / det2;
             }
-        }
-        // d/dt J⁺ = J̇ᵀA − JᵀA (J̇Jᵀ + JJ̇ᵀ) A (ERRATA 12).
+            o
+        };
+        // S = J̇Jᵀ + JJ̇ᵀ, the middle of d/dt J⁺ = J̇ᵀA − JᵀA S A (ERRATA 12).
         let mut b = [[0.0; M]; M];
         for k in 0..m {
             for l in 0..m {
@@ -665,30 +672,9 @@ impl Arm {
         }
         let mut sm = [[0.0; M]; M];
         for k in 0..m {
-            for l in 0..m {
+            for l in k..m {
                 sm[k][l] = b[k][l] + b[l][k];
-            }
-        }
-        let mut tmp = [[0.0; M]; M];
-        for k in 0..m {
-            for l in 0..m {
-                tmp[k][l] = (0..m).map(|o| sm[k][o] * ainv[o][l]).sum();
-            }
-        }
-        let mut asa = [[0.0; M]; M];
-        for k in 0..m {
-            for l in 0..m {
-                asa[k][l] = (0..m).map(|o| ainv[k][o] * tmp[o][l]).sum();
-            }
-        }
-        let mut jpd = [[0.0; M]; N];
-        for i in 0..n {
-            for k in 0..m {
-                let mut s = 0.0;
-                for l in 0..m {
-                    s += jd[i][l] * ainv[l][k] - j[i][l] * asa[l][k];
-                }
-                jpd[i][k] = s;
+                sm[l][k] = sm[k][l];
             }
         }
         // (4.3), (4.8), (4.10).
@@ -704,40 +690,41 @@ impl Arm {
         for k in 0..m {
             taubar[k] = k_r * r[k] - kjed[k];
         }
-        // (4.7).
-        let (mut v, mut a) = ([0.0; N], [0.0; N]);
-        for i in 0..n {
-            let mut vi = 0.0;
-            let mut ai = 0.0;
-            for k in 0..m {
-                vi += jp[i][k] * lambda * e[k];
-                ai += jpd[i][k] * lambda * e[k] + jp[i][k] * lambda * ed[k];
-            }
-            v[i] = vi;
-            a[i] = ai;
+        // (4.7) by products with vectors: J⁺ y = Jᵀ (A y), (d/dt J⁺) y = J̇ᵀ (A y) − Jᵀ A S (A y),
+        // and with the sub-task's N ψ = ψ − J⁺ J ψ, d/dt(N ψ) = ψ̇ − (d/dt J⁺) J ψ − J⁺ (J̇ ψ + J ψ̇):
+        //   v = ψ + Jᵀ u,          u = A (λ e − J ψ),
+        //   a = ψ̇ + J̇ᵀ u + Jᵀ w,   w = A (λ ė − J̇ ψ − J ψ̇ − S u).
+        let (mut yv, mut ya) = ([0.0; M], [0.0; M]);
+        for k in 0..m {
+            yv[k] = lambda * e[k];
+            ya[k] = lambda * ed[k];
         }
-        if !self.subtasks.is_empty() {
+        let subtasks = !self.subtasks.is_empty();
+        if subtasks {
             let (psi, psid) = (&mut self.psi[..n], &mut self.psid[..n]);
             self.subtasks.psi_and_rate(&*self.robot, q, qd, psi, psid);
-            let mut jpsi = [0.0; M];
-            let mut jdpsi = [0.0; M];
-            let mut jpsid = [0.0; M];
             for k in 0..m {
                 for i in 0..n {
-                    jpsi[k] += j[i][k] * psi[i];
-                    jdpsi[k] += jd[i][k] * psi[i];
-                    jpsid[k] += j[i][k] * psid[i];
+                    yv[k] -= j[i][k] * psi[i];
+                    ya[k] -= jd[i][k] * psi[i] + j[i][k] * psid[i];
                 }
             }
+        }
+        let u = inv(&yv);
+        for k in 0..m {
+            ya[k] -= (0..m).map(|l| sm[k][l] * u[l]).sum::<f64>();
+        }
+        let w = inv(&ya);
+        let (mut v, mut a) = ([0.0; N], [0.0; N]);
+        for i in 0..n {
+            v[i] = (0..m).map(|k| j[i][k] * u[k]).sum();
+            a[i] = (0..m).map(|k| jd[i][k] * u[k] + j[i][k] * w[k]).sum();
+        }
+        if subtasks {
+            let (psi, psid) = (&self.psi[..n], &self.psid[..n]);
             for i in 0..n {
-                let mut npsi = psi[i];
-                let mut dnpsi = psid[i];
-                for k in 0..m {
-                    npsi -= jp[i][k] * jpsi[k];
-                    dnpsi -= jpd[i][k] * jpsi[k] + jp[i][k] * jdpsi[k] + jp[i][k] * jpsid[k];
-                }
-                v[i] += npsi;
-                a[i] += dnpsi;
+                v[i] += psi[i];
+                a[i] += psid[i];
             }
         }
         let mut s = [0.0; N];
@@ -745,7 +732,8 @@ impl Arm {
             s[i] = qd[i] - v[i];
         }
         // (4.5), and Yᵀ s of (4.11).
-        let (y, ys) = (&mut self.y[..n * p], &mut self.tmp_p[..p]);
+        // (`y` has n p entries, `tmp_p` p: no slicing)
+        let (y, ys) = (&mut self.y[..], &mut self.tmp_p[..]);
         let mut tq = at.regressor_products(&v, &a, th, &s, y, ys);
         self.k_s.sub_from(&s[..n], &mut tq[..n]);
         let mut tau = [0.0; N];
@@ -775,9 +763,11 @@ impl Arm {
         };
         let f = force.at(t, tip);
         let f_tip = &f[..m];
-        let mut tau_tot = [0.0; N];
-        for i in 0..n {
-            tau_tot[i] = tau[i] + (0..m).map(|k| j[i][k] * f_tip[k]).sum::<f64>();
+        let mut tau_tot = tau;
+        if !force.is_none() {
+            for i in 0..n {
+                tau_tot[i] += (0..m).map(|k| j[i][k] * f_tip[k]).sum::<f64>();
+            }
         }
         let out = &mut dxdt[off..off + 2 * n + p + 3];
         out[..n].copy_from_slice(qd);
@@ -907,6 +897,16 @@ struct Tip<'a> {
 }
 
 impl TipForce<'_> {
+    /// Whether the model exerts no force at all (`HumanModel::None`, free space): then `J_iᵀ f`
+    /// is not formed (it would add zeros to `τ_i`).
+    #[inline(always)]
+    fn is_none(self) -> bool {
+        matches!(
+            self,
+            Self::Human(HumanModel::None) | Self::Environment(Environment::FreeSpace)
+        )
+    }
+
     /// The force entering (4.1) as `J_iᵀ f` at time `t` for the values of an arm's evaluation
     /// (compiled into the evaluation, for its task dimension).
     #[inline(always)]
