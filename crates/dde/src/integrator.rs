@@ -1572,23 +1572,113 @@ impl Integrator {
     }
 
     fn record(&mut self) {
+        self.record_row(self.t, false);
+    }
+
+    /// Records the node `(t, x, y_right)`, or with `passed` the interpolated point
+    /// `(t, xs, y13)` of [`Integrator::record_passed`].
+    fn record_row(&mut self, t: f64, passed: bool) {
+        let (x, y) = if passed {
+            (&self.xs, &self.y13)
+        } else {
+            (&self.x, &self.y_right)
+        };
         let rec = &mut self.recording;
         if rec.times_secs.len() == rec.times_secs.capacity() {
             return; // cannot happen: sized in reset; never reallocate inside a step
         }
-        rec.times_secs.push(self.t);
-        rec.states.extend_from_slice(&self.x);
+        rec.times_secs.push(t);
+        rec.states.extend_from_slice(x);
         if self.params.record_channels {
-            rec.channels.extend_from_slice(&self.y_right);
+            rec.channels.extend_from_slice(y);
         }
         for k in 0..self.store.latches.len() {
             rec.links.extend(Self::link_row(
                 &self.store.latches[k],
                 &self.reader_state,
-                &self.y_right,
-                self.t,
+                y,
+                t,
             ));
         }
+    }
+
+    /// With error control, the grid time `t_g` a step `[t_a, t_a + h]` passed (see
+    /// [`Integrator::adaptive_end`]), called after the step: the state there from the Hermite
+    /// interpolant of the step (`quintic`: the quintic through the previous node, with
+    /// `a = −h_prev/h`, as the step's channel samples; else the cubic on the step), then the
+    /// right-hand side and every channel at `(t_g, x(t_g))`, one evaluation point as a
+    /// recorded node's, and the row recorded. Within the step nothing is landed, so the
+    /// interpolant is smooth there; its error (`O(h⁶)` for the quintic) is far below the
+    /// step's.
+    fn record_passed<S: System + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        h: f64,
+        t_g: f64,
+        quintic: Option<f64>,
+    ) -> Result<(), DdeError> {
+        let th = (t_g - ta) / h;
+        // After the step: [x_p, f_p] in x_new, f_new; [x_a, f(t_a+)] in x_prev, f_prev;
+        // [x_b, f(t_b)] in x, f_right.
+        let n = self.x.len();
+        let (xa, fa, xb, fb) = (
+            &self.x_prev[..n],
+            &self.f_prev[..n],
+            &self.x[..n],
+            &self.f_right[..n],
+        );
+        let xs = &mut self.xs[..n];
+        match quintic {
+            Some(a) => {
+                let w = quintic_hermite_weights(a, th);
+                let (xp, fp) = (&self.x_new[..n], &self.f_new[..n]);
+                let (w1, w3, w5) = (w[1] * h, w[3] * h, w[5] * h);
+                for i in 0..n {
+                    xs[i] = w[0] * xp[i] + w1 * fp[i] + w[2] * xa[i] + w3 * fa[i] + w[4] * xb[i]
+                        + w5 * fb[i];
+                }
+            }
+            None => {
+                let w = cubic_hermite_weights(th);
+                let (w1, w3) = (w[1] * h, w[3] * h);
+                for i in 0..n {
+                    xs[i] = w[0] * xa[i] + w1 * fa[i] + w[2] * xb[i] + w3 * fb[i];
+                }
+            }
+        }
+        match self.whole_slice {
+            Some(s0) => {
+                let m = self.y13.len();
+                copy_short(&mut self.y13, &self.xs[s0..s0 + m]);
+            }
+            None => {
+                Self::stale(&self.g_aux);
+                let d = delayed!(self, t_g, Side::Right, &self.g_aux);
+                if self.call_outputs {
+                    let mut out = Outputs {
+                        values: &mut self.y13,
+                        channels: &self.layout.channels,
+                        fault: &self.fault,
+                        all: true,
+                    };
+                    sys.rhs_and_outputs(t_g, &self.xs, &d, &mut self.k2, &mut out);
+                } else {
+                    sys.rhs(t_g, &self.xs, &d, &mut self.k2);
+                }
+                for &(start, offset, dim) in &self.state_slices {
+                    copy_short(
+                        &mut self.y13[offset..offset + dim],
+                        &self.xs[start..start + dim],
+                    );
+                }
+                Self::stale(&self.g_aux);
+                self.take_fault()?;
+            }
+        }
+        self.node += 1;
+        self.record_row(t_g, true);
+        Ok(())
     }
 
     /// A link reader's `[sent (dim), received (dim), age]` now (see [`LinkSample`]).
@@ -1676,19 +1766,33 @@ impl Integrator {
         }
     }
 
-    /// Where an error-controlled step of proposed length `h` from `t_a` ends: on the next
-    /// landing time (grid node, breaking point, event) when it is within reach, half-way to it
-    /// when it is less than two steps away (no sliver of a step before it), else `t_a + h`.
+    /// Where an error-controlled step of proposed length `h` from `t_a` ends, and whether it
+    /// passes the grid time `t_reg` (recorded by interpolation, [`Integrator::record_passed`]):
+    /// - toward the next landing (breaking point, event, `t_end`): on it when it is within
+    ///   reach, half-way to it when it is less than two steps away (no sliver of a step
+    ///   before it), else `t_a + h`;
+    /// - such a step that does not end on a landing passes one grid time strictly inside it;
+    /// - otherwise (the step would end on a landing or pass two grid times) it ends on the
+    ///   grid time as on a landing.
     #[inline]
-    fn adaptive_end(&self, ta: f64, t_reg: f64, b: f64, h: f64) -> (f64, bool, bool) {
+    fn adaptive_end(&self, ta: f64, t_reg: f64, b: f64, h: f64) -> (f64, bool, bool, bool) {
+        let hard = b.min(self.t_end);
+        let room = hard - ta;
+        if room > h + self.snap {
+            let tb = if room < 2.0 * h { ta + 0.5 * room } else { ta + h };
+            if t_reg < tb - self.snap && self.node_time(self.node + 2) > tb + self.snap {
+                return (tb, false, false, true);
+            }
+        }
         let room = b.min(t_reg) - ta;
-        if room <= h + self.snap {
+        let (tb, regular, is_break) = if room <= h + self.snap {
             self.landing(t_reg, b)
         } else if room < 2.0 * h {
             (ta + 0.5 * room, false, false)
         } else {
             (ta + h, false, false)
-        }
+        };
+        (tb, regular, is_break, false)
     }
 
     /// With error control: refuses to overwrite a stored interval a later read may still need
@@ -1868,9 +1972,12 @@ impl Integrator {
         // With error control a rejected step is tried again, shorter, from the same node:
         // nothing of the node (state, history, events) changes before a step is accepted.
         let mut retried = false;
-        let (tb, h, regular, is_break, finished, recorded, rotate, dense_rk4, late_push) = loop {
-            let (tb, regular, is_break) = match &self.adapt {
-                None => self.landing(t_reg, b),
+        let (tb, h, regular, is_break, finished, recorded, rotate, dense_rk4, late_push, passed) = loop {
+            let (tb, regular, is_break, passed) = match &self.adapt {
+                None => {
+                    let (tb, regular, is_break) = self.landing(t_reg, b);
+                    (tb, regular, is_break, false)
+                }
                 Some(a) => self.adaptive_end(ta, t_reg, b, a.h),
             };
             let h = tb - ta;
@@ -1954,7 +2061,7 @@ impl Integrator {
                 }
             }
             break (
-                tb, h, regular, is_break, finished, recorded, rotate, dense_rk4, late_push,
+                tb, h, regular, is_break, finished, recorded, rotate, dense_rk4, late_push, passed,
             );
         };
         if self.adapt.is_some() {
@@ -2053,6 +2160,9 @@ impl Integrator {
         }
         self.take_fault()?;
 
+        // The interpolant a passed grid time is read from: the quintic through the previous
+        // node when the samples used it, else the cubic on the step.
+        let passed_quintic = (self.prev_valid && self.h_prev >= 0.5 * h).then(|| -self.h_prev / h);
         // x_prev <- x_a, x <- x_b; f_prev <- f(t_a+), f_right <- f(t_b) (next k1).
         std::mem::swap(&mut self.x_prev, &mut self.x);
         std::mem::swap(&mut self.x, &mut self.x_new);
@@ -2116,6 +2226,9 @@ impl Integrator {
             }
         }
         self.steps += 1;
+        if passed {
+            self.record_passed(sys, ta, h, t_reg, passed_quintic)?;
+        }
         if regular {
             self.node += 1;
             // A countdown instead of `node % record_every` (an integer division per step).

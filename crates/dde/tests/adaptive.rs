@@ -1,7 +1,8 @@
 //! Error control (`Params::tolerance`, issue 15) against exact solutions: the global error
 //! follows the tolerance, a fast transient then slow motion takes fewer steps than the fixed
 //! step at equal error, breaking points and clock ticks are still landed on, rejections are
-//! counted, the recording keeps the fixed-step grid, bad tolerances are refused.
+//! counted, the recording keeps the fixed-step grid (grid times passed by a step recorded by
+//! interpolation), bad tolerances are refused.
 
 use netrobots_dde::test_problems::{Manufactured, SampledScalar, ScalarLag};
 use netrobots_dde::{
@@ -227,15 +228,21 @@ fn breaking_points_grid_nodes_and_ticks_are_landed() {
             "break {b} not landed: {nodes:?}"
         );
     }
-    // Recorded on the grid record_every × dt = 0.5 s, every grid time landed.
+    // Recorded on the grid record_every × dt = 0.5 s; the steps pass grid times instead of
+    // landing on them (the breaking points and t_end are landed), and the rows they record by
+    // interpolation are as accurate as the nodes' (the method of steps' exact solution).
     let rec = integ.recording().times_secs();
     assert_eq!(rec.len(), 13);
     for (j, t) in rec.iter().enumerate() {
         assert_eq!(*t, (2 * j) as f64 * 0.25);
-        assert!(nodes.contains(t));
     }
-    // More nodes than the grid: the controller chose its own steps in between.
-    assert!(nodes.len() > rec.len() + 3);
+    let passed = rec.iter().filter(|t| !nodes.contains(t)).count();
+    assert!(passed >= 5, "{passed} grid times passed: {nodes:?}");
+    assert!(nodes.contains(&6.0));
+    let err = max_error(&integ, |t| vec![p.exact(t)]);
+    assert!(err < 1e-5, "recorded error {err:e}");
+    // More nodes than the landings: the controller chose its own steps in between.
+    assert!(nodes.len() > 3 + 3);
 
     // A sampled loop: every tick is landed on, so the held input is exact between ticks and
     // the solution matches the exact discretisation to the tolerance.
