@@ -97,7 +97,9 @@ pub struct Params {
     /// Error control: `None` (the default) integrates with the fixed step `dt_secs`; `Some`
     /// chooses each step from a local error estimate (see [`Tolerance`]). Then `dt_secs` no
     /// longer is the step: the recording grid is `record_every × dt_secs` (the same times as the
-    /// fixed-step run records), every grid time is landed on, and the history is sized as for
+    /// fixed-step run records), a grid time inside a step is recorded from the step's Hermite
+    /// interpolant (a step that would end on a breaking point, or pass two grid times, lands
+    /// on the grid time instead), and the history is sized as for
     /// the fixed step `dt_secs` (`T_M / dt_secs` steps within the longest delay `T_M`, plus the
     /// landings; more ends the run with [`DdeError::HistoryFull`]).
     pub tolerance: Option<Tolerance>,
@@ -111,7 +113,9 @@ pub struct Params {
 /// the nodes `c = (0, 1/2, 1/2, 1, 1)`): `e_i = h/6 |k4_i − f_i(t_b, x_b)|`, measured in the max
 /// norm of `e_i / (atol + rtol max(|x_a,i|, |x_b,i|))`. A step passes when that is ≤ 1; RK4's
 /// fourth-order solution is kept (local extrapolation). The next step is
-/// `h · min(5, max(0.2, 0.9 err^(-1/4)))` (no growth right after a rejection), capped at the
+/// `h · (ρ/err)^0.075 (err_prev/err)^0.1` after an accepted step (PI control, `err_prev` the last
+/// accepted step's error, `ρ = 0.9⁴`), `h · 0.9 err^(-1/4)` after a rejection (no growth then),
+/// each within `[0.2 h, 5 h]`, capped at the
 /// largest step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tolerance {
@@ -498,6 +502,8 @@ struct Adapt {
     /// The next step the controller proposes (landings may shorten it).
     h: f64,
     rejected: usize,
+    /// The scaled error of the last accepted step (≥ 1e-4), the PI controller's memory.
+    err_prev: f64,
 }
 
 impl Integrator {
@@ -713,6 +719,7 @@ impl Integrator {
             h_min,
             h: h_max,
             rejected: 0,
+            err_prev: 1.0,
         })
     }
 
@@ -1089,6 +1096,7 @@ impl Integrator {
         self.record();
         if let Some(a) = &mut self.adapt {
             a.rejected = 0;
+            a.err_prev = 1.0;
             a.h = initial_step(a, &self.x, &self.f_right);
         }
         self.phase = Phase::Running;
@@ -1635,7 +1643,11 @@ impl Integrator {
                 let (xp, fp) = (&self.x_new[..n], &self.f_new[..n]);
                 let (w1, w3, w5) = (w[1] * h, w[3] * h, w[5] * h);
                 for i in 0..n {
-                    xs[i] = w[0] * xp[i] + w1 * fp[i] + w[2] * xa[i] + w3 * fa[i] + w[4] * xb[i]
+                    xs[i] = w[0] * xp[i]
+                        + w1 * fp[i]
+                        + w[2] * xa[i]
+                        + w3 * fa[i]
+                        + w[4] * xb[i]
                         + w5 * fb[i];
                 }
             }
@@ -1779,7 +1791,11 @@ impl Integrator {
         let hard = b.min(self.t_end);
         let room = hard - ta;
         if room > h + self.snap {
-            let tb = if room < 2.0 * h { ta + 0.5 * room } else { ta + h };
+            let tb = if room < 2.0 * h {
+                ta + 0.5 * room
+            } else {
+                ta + h
+            };
             if t_reg < tb - self.snap && self.node_time(self.node + 2) > tb + self.snap {
                 return (tb, false, false, true);
             }
@@ -1836,25 +1852,38 @@ impl Integrator {
         let (fa, k3) = (&self.f_right[..n], &self.k3[..n]);
         let (xp, fp, k3p) = (&self.x_prev[..n], &self.f_prev[..n], &self.k3_prev[..n]);
         let (h6, h120) = (h / 6.0, h / 120.0);
-        let mut worst = 0.0f64;
-        for i in 0..n {
-            let scale = a.atol + a.rtol * xa[i].abs().max(xn[i].abs());
-            let mut e = h6 * (k4[i] - fb[i]).abs();
-            if let Some((q, w)) = &checks {
-                let d = q[0] * fa[i] + q[1] * k3[i] + q[2] * fb[i] + q[3] * fp[i] + q[4] * k3p[i];
-                let c = w[0] * xp[i]
-                    + w[1] * fp[i]
-                    + w[2] * xa[i]
-                    + w[3] * fa[i]
-                    + w[4] * xn[i]
-                    + w[5] * fb[i];
-                e = e.max(h120 * d.abs()).max(c.abs());
+        // `larger` drops a NaN (as `f64::max`, in one instruction); the sum of the estimates
+        // keeps it, so a non-finite step is seen.
+        let larger = |a: f64, b: f64| if a > b { a } else { b };
+        let (mut worst, mut sum) = (0.0f64, 0.0f64);
+        match &checks {
+            None => {
+                for i in 0..n {
+                    let scale = a.atol + a.rtol * larger(xa[i].abs(), xn[i].abs());
+                    let e = h6 * (k4[i] - fb[i]).abs() / scale;
+                    worst = larger(e, worst);
+                    sum += e;
+                }
             }
-            let e = e / scale;
-            // `max` would drop a NaN: keep it, so a non-finite step is seen.
-            worst = if e > worst || e.is_nan() { e } else { worst };
+            Some((q, w)) => {
+                for i in 0..n {
+                    let scale = a.atol + a.rtol * larger(xa[i].abs(), xn[i].abs());
+                    let e = h6 * (k4[i] - fb[i]).abs();
+                    let d =
+                        q[0] * fa[i] + q[1] * k3[i] + q[2] * fb[i] + q[3] * fp[i] + q[4] * k3p[i];
+                    let c = w[0] * xp[i]
+                        + w[1] * fp[i]
+                        + w[2] * xa[i]
+                        + w[3] * fa[i]
+                        + w[4] * xn[i]
+                        + w[5] * fb[i];
+                    let e = larger(larger(e, h120 * d.abs()), c.abs()) / scale;
+                    worst = larger(e, worst);
+                    sum += e;
+                }
+            }
         }
-        worst
+        if sum.is_nan() { f64::NAN } else { worst }
     }
 
     /// The history check's weights on `[x_p, f_p, x_a, f_a, x_b, f_b]`: the quintic Hermite
@@ -1911,10 +1940,17 @@ impl Integrator {
         };
         let fac = if err == 0.0 {
             MAX_GROWTH
+        } else if err <= 1.0 && !retried {
+            // PI control (HNW II, §IV.2; Gustafsson 1991): the last accepted step's error damps
+            // the growth that, near RK4's stability limit, is rejected at the next step.
+            let pi = (PI_TARGET / err).powf(PI_I) * (a.err_prev / err).powf(PI_P);
+            pi.clamp(MAX_SHRINK, MAX_GROWTH)
         } else {
+            // After a rejection, or to reject: the error's own exponent (no memory).
             (SAFETY / err.sqrt().sqrt()).clamp(MAX_SHRINK, MAX_GROWTH)
         };
         if err <= 1.0 || !err.is_finite() {
+            a.err_prev = err.max(1e-4);
             let mut next = h * if retried { fac.min(1.0) } else { fac };
             // A step shortened to land that passed with room to spare says nothing against
             // the proposal it was shortened from.
@@ -1928,7 +1964,7 @@ impl Integrator {
             }
             // A small rise keeps the proposal as it is: a step length that stays the same
             // keeps the angle-addition rotations and the Hermite weights of the last steps.
-            if next >= a.h && next < HOLD * a.h {
+            if HOLD > 1.0 && next >= a.h && next < HOLD * a.h {
                 next = a.h;
             }
             a.h = next.clamp(a.h_min, a.h_max);
@@ -2289,7 +2325,14 @@ const SAFETY: f64 = 0.9;
 const MAX_GROWTH: f64 = 5.0;
 const MAX_SHRINK: f64 = 0.2;
 /// Proposals less than this factor above the current one are not taken (hysteresis).
-const HOLD: f64 = 1.2;
+const HOLD: f64 = 1.0;
+/// The PI controller after an accepted step (Gustafsson, *ACM TOMS* 17, 1991; HNW II, §IV.2):
+/// `h_new = h (ρ/err)^(k_I) (err_prev/err)^(k_P)` with `k_I = 0.3/k`, `k_P = 0.4/k` for an
+/// estimate of order `k − 1 = 3`, and the steady error `ρ = SAFETY⁴`, the one the plain
+/// controller `h · SAFETY · err^(−1/k)` settles to.
+const PI_I: f64 = 0.3 / 4.0;
+const PI_P: f64 = 0.4 / 4.0;
+const PI_TARGET: f64 = SAFETY * SAFETY * SAFETY * SAFETY;
 
 /// Weights of the fourth divided difference of the derivative samples at
 /// `τ = 0, 1/2, 1, −r, −r/2` (in units of the step, from `t_a`; `r = h_prev / h`): `k1`, `k3`,
@@ -2445,38 +2488,30 @@ const fn cubic_hermite_weights(th: f64) -> [f64; 4] {
 }
 
 /// Weights of `[x_p, h f_p, x_a, h f_a, x_b, h f_b]` in the quintic Hermite interpolant through
-/// the nodes `θ = a (< 0), 0, 1` with values and scaled derivatives, evaluated at `θ`
-/// (Newton divided differences with repeated nodes; HNW I, §II.6, exercise on Hermite
-/// interpolation). Applied to the six unit data vectors, since the interpolant is linear.
+/// the nodes `θ = a (< 0), 0, 1` with values and scaled derivatives, evaluated at `θ`, in the
+/// Lagrange form of Hermite interpolation (Stoer & Bulirsch, *Introduction to Numerical
+/// Analysis*, §2.1.5): with `ℓ_j` the quadratic Lagrange basis on the three nodes `z_j`, the
+/// value weight of node `j` is `(1 − 2 ℓ_j'(z_j)(θ − z_j)) ℓ_j(θ)²` and its derivative weight
+/// `(θ − z_j) ℓ_j(θ)²`. A few dozen operations: error control calls it at every new step ratio.
 fn quintic_hermite_weights(a: f64, th: f64) -> [f64; 6] {
-    let z = [a, a, 0.0, 0.0, 1.0, 1.0];
-    let mut w = [0.0; 6];
-    for (k, wk) in w.iter_mut().enumerate() {
-        let mut data = [0.0; 6];
-        data[k] = 1.0;
-        let [ya, da, yb, db, yc, dc] = data;
-        // first column: values at the repeated nodes; then divided differences in place
-        let mut c = [ya, ya, yb, yb, yc, yc];
-        let first = [da, (yb - ya) / (0.0 - a), db, yc - yb, dc];
-        let mut col = [0.0; 6];
-        col[..5].copy_from_slice(&first);
-        let mut coef = [0.0; 6];
-        coef[0] = c[0];
-        coef[1] = col[0];
-        for level in 2..6 {
-            for i in 0..6 - level {
-                c[i] = (col[i + 1] - col[i]) / (z[i + level] - z[i]);
-            }
-            col[..6 - level].copy_from_slice(&c[..6 - level]);
-            coef[level] = col[0];
-        }
-        let mut p = coef[5];
-        for j in (0..5).rev() {
-            p = coef[j] + (th - z[j]) * p;
-        }
-        *wk = p;
-    }
-    w
+    let (tm, ta) = (th - 1.0, th - a);
+    // ℓ_p = θ(θ − 1)/(a(a − 1)), ℓ_a = (θ − a)(θ − 1)/a, ℓ_b = θ(θ − a)/(1 − a).
+    let lp = th * tm / (a * (a - 1.0));
+    let la = ta * tm / a;
+    let lb = th * ta / (1.0 - a);
+    // ℓ_j'(z_j): (2a − 1)/(a(a − 1)), −(a + 1)/a, (2 − a)/(1 − a).
+    let dp = (2.0 * a - 1.0) / (a * (a - 1.0));
+    let da = -(a + 1.0) / a;
+    let db = (2.0 - a) / (1.0 - a);
+    let (lp2, la2, lb2) = (lp * lp, la * la, lb * lb);
+    [
+        (1.0 - 2.0 * dp * ta) * lp2,
+        ta * lp2,
+        (1.0 - 2.0 * da * th) * la2,
+        th * la2,
+        (1.0 - 2.0 * db * tm) * lb2,
+        tm * lb2,
+    ]
 }
 
 #[cfg(test)]
@@ -2488,16 +2523,34 @@ mod tests {
         // p(θ) = θ^5 - 2θ^3 + θ on nodes -0.8, 0, 1
         let p = |t: f64| t.powi(5) - 2.0 * t.powi(3) + t;
         let dp = |t: f64| 5.0 * t.powi(4) - 6.0 * t * t + 1.0;
-        let a = -0.8;
-        for th in [1.0 / 3.0, 2.0 / 3.0, 0.1] {
+        for a in [-0.5, -0.8, -1.0, -1.7, -3.0] {
+            for th in [1.0 / 3.0, 2.0 / 3.0, 0.1, 0.5, 0.97] {
+                let w = quintic_hermite_weights(a, th);
+                let v = w[0] * p(a)
+                    + w[1] * dp(a)
+                    + w[2] * p(0.0)
+                    + w[3] * dp(0.0)
+                    + w[4] * p(1.0)
+                    + w[5] * dp(1.0);
+                assert!((v - p(th)).abs() < 1e-12, "a {a} θ {th}: {v} vs {}", p(th));
+            }
+        }
+        // Every monomial up to θ⁵ (values and derivatives at the nodes as data), so no
+        // quintic escapes: the weights are the interpolant's.
+        for k in 0..6 {
+            let m = |t: f64| t.powi(k);
+            let dm = |t: f64| {
+                if k == 0 {
+                    0.0
+                } else {
+                    k as f64 * t.powi(k - 1)
+                }
+            };
+            let (a, th) = (-1.3, 0.41);
             let w = quintic_hermite_weights(a, th);
-            let v = w[0] * p(a)
-                + w[1] * dp(a)
-                + w[2] * p(0.0)
-                + w[3] * dp(0.0)
-                + w[4] * p(1.0)
-                + w[5] * dp(1.0);
-            assert!((v - p(th)).abs() < 1e-13, "{v} vs {}", p(th));
+            let data = [m(a), dm(a), m(0.0), dm(0.0), m(1.0), dm(1.0)];
+            let v: f64 = w.iter().zip(data).map(|(w, d)| w * d).sum();
+            assert!((v - m(th)).abs() < 1e-13, "θ^{k}: {v} vs {}", m(th));
         }
         let w = cubic_hermite_weights(1.0 / 3.0);
         let want = [20.0 / 27.0, 4.0 / 27.0, 7.0 / 27.0, -2.0 / 27.0];
