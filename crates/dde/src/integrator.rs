@@ -2199,7 +2199,11 @@ impl Integrator {
 
         // The interpolant a passed grid time is read from: the quintic through the previous
         // node when the samples used it, else the cubic on the step.
-        let passed_quintic = (self.prev_valid && self.h_prev >= 0.5 * h).then(|| -self.h_prev / h);
+        let passed_quintic = if passed && self.prev_valid && self.h_prev >= 0.5 * h {
+            Some(-self.h_prev / h)
+        } else {
+            None
+        };
         // x_prev <- x_a, x <- x_b; f_prev <- f(t_a+), f_right <- f(t_b) (next k1).
         std::mem::swap(&mut self.x_prev, &mut self.x);
         std::mem::swap(&mut self.x, &mut self.x_new);
