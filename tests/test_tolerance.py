@@ -40,6 +40,25 @@ def test_error_control_follows_rtol_on_the_fixed_steps_grid() -> None:
     assert "steps_rejected" not in fixed.info
 
 
+def test_recording_times_a_step_passes_hold_that_times_state_torque_and_channels() -> None:
+    # The steps pass the 0.01 s recording times (docs/scenario.md "Recording"): each row is the
+    # step's interpolant and an evaluation there. Against a fine fixed-step reference the
+    # torques and the storage (a channel) agree as well as q does; taken from the step's end
+    # instead, they would be off by |dτ/dt| (1e3–7e3 N·m/s after the first second: the
+    # coupling is stiff) times up to a step: about 1 N·m, a thousand times the bound.
+    sc = short()
+    ref = netrobots.simulate(sc.set("dt", 1.25e-4).set("record_every", 80))
+    res = netrobots.simulate(sc.set("integrator", {"rtol": 1e-6}))
+    np.testing.assert_array_equal(res.t, ref.t)
+    assert res.steps < ref.steps / 4
+    late = res.t > 1.0
+    for i in range(res.n_robots):
+        np.testing.assert_allclose(res.signal("q", robot=i)[late], ref.signal("q", robot=i)[late], rtol=0, atol=1e-6)
+        tau, tau_ref = res.signal("tau", robot=i)[late], ref.signal("tau", robot=i)[late]
+        assert np.max(np.abs(tau - tau_ref)) < 1e-5 * max(1.0, np.max(np.abs(tau_ref)))
+    np.testing.assert_allclose(res.storage[late], ref.storage[late], rtol=0, atol=1e-6 * np.max(np.abs(ref.storage)))
+
+
 @pytest.mark.parametrize(
     ("table", "path"),
     [
