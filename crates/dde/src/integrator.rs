@@ -1244,7 +1244,8 @@ impl Integrator {
     }
 
     /// `f(t, x)` and the channels at a node, one evaluation point: the new node `(t_b, x_b)`
-    /// into `f_new`, `y_left` or the current one into `f_right`, `y_right`; every channel
+    /// into `f_new`, `y_left`, the current one into `f_right`, `y_right`, or a passed
+    /// recording time's `xs` into `k2`, `y13`; every channel
     /// when the values are recorded (`recorded`), else the read ones (see [`Outputs::wants`]).
     fn node_eval<S: System + ?Sized>(
         &mut self,
@@ -1258,6 +1259,7 @@ impl Integrator {
         let (x, dxdt, values) = match node {
             Node::New => (&self.x_new, &mut self.f_new, &mut self.y_left),
             Node::Current => (&self.x, &mut self.f_right, &mut self.y_right),
+            Node::Passed => (&self.xs, &mut self.k2, &mut self.y13),
         };
         let gather = match gather {
             G::End => &self.g_end,
@@ -1666,24 +1668,7 @@ impl Integrator {
             }
             None => {
                 Self::stale(&self.g_aux);
-                let d = delayed!(self, t_g, Side::Right, &self.g_aux);
-                if self.call_outputs {
-                    let mut out = Outputs {
-                        values: &mut self.y13,
-                        channels: &self.layout.channels,
-                        fault: &self.fault,
-                        all: true,
-                    };
-                    sys.rhs_and_outputs(t_g, &self.xs, &d, &mut self.k2, &mut out);
-                } else {
-                    sys.rhs(t_g, &self.xs, &d, &mut self.k2);
-                }
-                for &(start, offset, dim) in &self.state_slices {
-                    copy_short(
-                        &mut self.y13[offset..offset + dim],
-                        &self.xs[start..start + dim],
-                    );
-                }
+                self.node_eval(sys, t_g, Side::Right, Node::Passed, G::Aux, true);
                 Self::stale(&self.g_aux);
                 self.take_fault()?;
             }
@@ -2578,11 +2563,13 @@ enum Dest {
     Y23,
 }
 
-/// Which node a node evaluation is at: the step's new node or the current one.
+/// Which node a node evaluation is at: the step's new node, the current one, or a recording
+/// time a step passed (its interpolated state in `xs`, see [`Integrator::record_passed`]).
 #[derive(Clone, Copy)]
 enum Node {
     New,
     Current,
+    Passed,
 }
 
 /// Which gather a node evaluation reads through: the step's end (same point as stage 4) or
