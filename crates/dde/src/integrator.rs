@@ -393,6 +393,8 @@ enum Phase {
 pub struct Integrator {
     layout: Layout,
     params: Params,
+    /// `max_abs_state²` for the divergence check (`None`: no bound).
+    max_abs_sq: Option<f64>,
     n: usize,
     // node state
     t: f64,
@@ -662,6 +664,8 @@ impl Integrator {
             adapt,
             reach: 0.0,
             shortest_delay: f64::INFINITY,
+            max_abs_sq: (params.max_abs_state < f64::INFINITY)
+                .then(|| params.max_abs_state.powi(2)),
             params,
         })
     }
@@ -1717,12 +1721,17 @@ impl Integrator {
     #[inline]
     fn check_divergence(&self) -> Option<Divergence> {
         // Fast path: a finite sum means every term is finite (an overflowing sum of finite
-        // values falls through to the search, which then finds nothing).
-        let sum = self.x.iter().sum::<f64>() + self.y_right.iter().sum::<f64>();
-        if sum.is_finite()
-            && (self.params.max_abs_state == f64::INFINITY
-                || self.x.iter().all(|v| v.abs() <= self.params.max_abs_state))
-        {
+        // values falls through to the search, which then finds nothing). Under a bound `B`,
+        // `Σ x² ≤ B²` (finite) means every `|x_i| ≤ B` (a larger sum falls through likewise).
+        let channels = self.y_right.iter().sum::<f64>();
+        let state = match self.max_abs_sq {
+            None => self.x.iter().sum::<f64>(),
+            Some(b2) => {
+                let sq = self.x.iter().map(|v| v * v).sum::<f64>();
+                if sq <= b2 { sq } else { f64::NAN }
+            }
+        };
+        if (state + channels).is_finite() {
             return None;
         }
         self.find_divergence()
@@ -2370,9 +2379,10 @@ fn initial_step(a: &Adapt, x: &[f64], f: &[f64]) -> f64 {
 }
 
 /// `dst.copy_from_slice(src)` without a `memcpy` call for the short slices channels are
-/// (a call per channel and evaluation point costs more than the copy).
-#[inline]
+/// (a call per channel and evaluation point costs more than the copy: always inlined).
+#[inline(always)]
 pub(crate) fn copy_short(dst: &mut [f64], src: &[f64]) {
+    #[inline(always)]
     fn fixed<const N: usize>(dst: &mut [f64], src: &[f64]) {
         let s: &[f64; N] = src.try_into().expect("same length");
         let d: &mut [f64; N] = dst.try_into().expect("same length");

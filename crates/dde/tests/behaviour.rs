@@ -658,3 +658,41 @@ fn a_point_identifier_names_one_set_of_reads() {
     // Another integrator's identifiers are its own.
     assert!(b.iter().all(|(id, _, _)| !by_id.contains_key(id)));
 }
+
+/// The divergence bound holds entry by entry: a state whose entries are all within
+/// `max_abs_state` runs on however large their sum of squares, and the first entry past it stops
+/// the run at the first node after it crosses (`x_2 = 900 + 100 t` crosses 1e3 at t = 1).
+#[test]
+fn the_state_bound_is_checked_per_entry() {
+    struct Drift;
+    impl System for Drift {
+        fn state_dim(&self) -> usize {
+            3
+        }
+        fn rhs(&mut self, _t: f64, _x: &[f64], _d: &Delayed<'_>, dx: &mut [f64]) {
+            dx.copy_from_slice(&[0.0, 0.0, 100.0]);
+        }
+    }
+    let params = Params {
+        dt_secs: 0.01,
+        max_abs_state: 1e3,
+        ..Params::default()
+    };
+    let mut integ = Integrator::new(Layout::new(), params.clone()).unwrap();
+    // Σ x² = 2.43e6 > 1e6 from the start, each entry below 1e3 until t = 1.
+    match integ.run(&mut Drift, &[-900.0, 900.0, 900.0], 2.0).unwrap() {
+        Status::Diverged {
+            t_secs,
+            reason: Divergence::BoundExceeded { index: 2, value },
+        } => {
+            assert!(t_secs > 1.0 && t_secs <= 1.01 + 1e-12, "t = {t_secs}");
+            assert!((value - (900.0 + 100.0 * t_secs)).abs() < 1e-9, "{value}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let mut integ = Integrator::new(Layout::new(), params).unwrap();
+    assert_eq!(
+        integ.run(&mut Drift, &[-900.0, 900.0, 900.0], 0.99).unwrap(),
+        Status::Finished
+    );
+}
