@@ -696,3 +696,52 @@ fn the_state_bound_is_checked_per_entry() {
         Status::Finished
     );
 }
+
+/// Readers through one delay share a lookup per point; each still reads its own channel, and a
+/// reader through another delay its own time: with `x = t` (history included), channel `a = x`
+/// and `b = 2x`, the reads through `T(t) = 0.3 + 0.1 sin 2t` are `t − T` and `2(t − T)`, and
+/// through the constant 0.25 `2(t − 0.25)` (a cubic reproduces these lines to rounding).
+#[test]
+fn readers_through_one_delay_read_their_own_channels() {
+    struct Clock {
+        r: [ReaderId; 3],
+        b: netrobots_dde::ChannelId,
+        worst: f64,
+    }
+    impl System for Clock {
+        fn state_dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, t: f64, _x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+            let s = t - (0.3 + 0.1 * (2.0 * t).sin());
+            let want = [s, 2.0 * s, 2.0 * (t - 0.25)];
+            for (r, w) in self.r.iter().zip(want) {
+                self.worst = self.worst.max((d.read(*r) - w).abs());
+            }
+            dx[0] = 1.0;
+        }
+        fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+            out.set(self.b, &[2.0 * x[0]]);
+        }
+    }
+    let line = |k: f64| History::Function(netrobots_dde::PastFn::new(move |s, o| o[0] = k * s));
+    let mut layout = Layout::new();
+    let a = layout.add_state_channel("a", 0, 1, line(1.0)).unwrap();
+    let b = layout
+        .add_channel("b", 1, ChannelKind::State, line(2.0))
+        .unwrap();
+    let sine = Delay::sinusoid(0.3, 0.1, 2.0, 0.0).unwrap();
+    let r = [
+        layout.add_reader(a, sine.clone()).unwrap(),
+        layout.add_reader(b, sine).unwrap(),
+        layout.add_reader(b, Delay::constant(0.25).unwrap()).unwrap(),
+    ];
+    let params = Params {
+        dt_secs: 0.01,
+        ..Params::default()
+    };
+    let mut integ = Integrator::new(layout, params).unwrap();
+    let mut sys = Clock { r, b, worst: 0.0 };
+    assert_eq!(integ.run(&mut sys, &[0.0], 3.0).unwrap(), Status::Finished);
+    assert!(sys.worst < 1e-12, "largest read error {:e}", sys.worst);
+}
