@@ -61,7 +61,10 @@
 //! ([`Delayed::read_into_with_rate`]). RK4 evaluates the right-hand side twice at each of
 //! its points (stages 2 and 3, stage 4 and the new node): the reads, and for position feedback
 //! the controller's side, which depends on them alone, are kept from the first
-//! ([`Delayed::point_id`]), the same numbers.
+//! ([`Delayed::point_id`]), the same numbers, and so are the channel energies' terms that
+//! depend on them alone (the received powers; for position feedback also the sent `|z2|²` and
+//! the dissipation `Σ K1 u_c²`). The outputs alone (a step's inner channel samples) compute
+//! only what the read channels carry: no torque, no delay rates.
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
@@ -190,8 +193,13 @@ struct Signals<J: Joints> {
     tau_ext: J,
     /// `q̇_d(t)` (zero, never written, for a set point).
     qd_rate: J,
-    /// `Ṫ1(t)`, `Ṫ2(t)` of the up and down readers (read with their values).
-    delay_rates: [f64; 2],
+    /// The received powers of the channel energies at the point (functions of the reads alone,
+    /// kept with them): `|v1(t − T1)|² (1 − Ṫ1)`, `|z2(t − T2)|² (1 − Ṫ2)` (module docs; over a
+    /// packet link without the `1 − Ṫ`), from the delay rates read with the values.
+    received: [f64; 2],
+    /// Position feedback's continuous controller side, a function of the reads alone: the sent
+    /// power `|z2|²` and the dissipation `Σ K1_i u_ci²`, kept with them.
+    controller_powers: [f64; 2],
 }
 
 /// The delay system of one scenario, its per-joint values in `J`.
@@ -358,7 +366,8 @@ impl<J: Joints> WaveSystem<J> {
                 tau: z(),
                 tau_ext: z(),
                 qd_rate: z(),
-                delay_rates: [0.0; 2],
+                received: [0.0; 2],
+                controller_powers: [0.0; 2],
             },
             point: 0,
             sampled,
@@ -367,13 +376,14 @@ impl<J: Joints> WaveSystem<J> {
     }
 
     /// Both sides of the network at the evaluation point from the state and the received
-    /// signals, into `self.w`: what the right-hand side and the read channels need, and with
-    /// `MONITOR` also the signals only the monitor records (`z1`, `v2`, `y_c` of the waves).
-    /// With `KEEP` what comes from the reads alone is kept for the point's other evaluation
-    /// (the right-hand sides: RK4's stages come in pairs); without it (the outputs alone, at
-    /// the inner samples, which are single points) it is computed afresh.
+    /// signals, into `self.w`. With `RHS` (a right-hand side) what the derivative and the read
+    /// channels need, and what comes from the reads alone is kept for the point's other
+    /// right-hand side (RK4's stages come in pairs); without it (the outputs alone, at the
+    /// inner samples, which are single points) only what the channels need, afresh. With
+    /// `MONITOR` also the signals only the monitor records (`τ_s` there, `z1`, `v2`, `y_c` of
+    /// the waves).
     #[inline(always)]
-    fn sides<const MONITOR: bool, const KEEP: bool>(&mut self, t: f64, x: &[f64], d: &Delayed<'_>) {
+    fn sides<const MONITOR: bool, const RHS: bool>(&mut self, t: f64, x: &[f64], d: &Delayed<'_>) {
         let n = J::FIXED.unwrap_or(self.n);
         if let Some(r) = &self.moving {
             r.eval(t, self.q_d.as_mut()); // q_d(t) at the controller's clock
@@ -382,21 +392,29 @@ impl<J: Joints> WaveSystem<J> {
         let (qd, xc) = (&x[n..2 * n], &x[2 * n..3 * n]);
         let (k1, k2, q_d) = (self.k1.as_ref(), self.k2.as_ref(), self.q_d.as_ref());
         let k1_b = self.k1_b.as_ref();
-        // The reads, and for position feedback the controller's side (a function of them
-        // alone), are kept for the point's other evaluation (RK4's stages 2 and 3, stage 4
-        // and the new node: `Delayed::point_id`).
-        let point = if KEEP { d.point_id() } else { 0 };
-        let fresh = !KEEP || point != self.point;
+        // The reads, the received powers and for position feedback the controller's side (a
+        // function of the reads alone) are kept for the point's other evaluation (RK4's stages
+        // 2 and 3, stage 4 and the new node: `Delayed::point_id`).
+        let point = if RHS { d.point_id() } else { 0 };
+        let fresh = !RHS || point != self.point;
         self.point = point;
+        // The plant's torque: for the derivative and the monitor.
+        let torque = RHS || MONITOR;
         let w = self.w.slices();
-        if fresh {
+        let up = if self.pf { 2 * n } else { n }; // [v1, q](t − T1) or v1 (q̇)(t − T1)
+        if fresh && RHS {
             let rate_down = d.read_into_with_rate(self.ids.r_down, w.r_down);
-            let rate_up = if self.pf {
-                d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..2 * n]) // [v1, q](t − T1)
-            } else {
-                d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..n])
-            };
-            *w.delay_rates = [rate_up, rate_down];
+            let rate_up = d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..up]);
+            if self.waves {
+                // Over a packet link the delivered power is the packet's, unweighted (module
+                // docs).
+                let r1 = if self.linked[0] { 1.0 } else { 1.0 - rate_up };
+                let r2 = if self.linked[1] { 1.0 } else { 1.0 - rate_down };
+                *w.received = [sq(&w.r_up[..n]) * r1, sq(w.r_down) * r2];
+            }
+        } else if fresh {
+            d.read_into(self.ids.r_down, w.r_down);
+            d.read_into(self.ids.r_up, &mut w.r_up[..up]);
         }
         let (r_up, r_q) = w.r_up.split_at(n);
         let (b, s2b) = (self.b, self.sqrt2b);
@@ -442,11 +460,16 @@ impl<J: Joints> WaveSystem<J> {
                     (w.z1[i], w.v2[i], w.y_c[i], w.u_c[i]) = (z1, v2, y_c, u_c);
                     w.z2[i] = (y_c - b * u_c) / s2b;
                 }
+                if RHS {
+                    *w.controller_powers = [sq(w.z2), dissipation(k1, w.u_c)];
+                }
             }
             for i in 0..n {
                 // Robot side: (5.4) solved for τ_s ((5.31)) and v1.
                 let z1 = w.z1[i];
-                w.tau_s[i] = s2b * z1 + b * qd[i];
+                if torque {
+                    w.tau_s[i] = s2b * z1 + b * qd[i];
+                }
                 w.v1[i] = z1 + s2b * qd[i];
             }
             return;
@@ -454,7 +477,9 @@ impl<J: Joints> WaveSystem<J> {
         for i in 0..n {
             // Robot side: (5.5)/(5.25) then (5.4) solved for τ_s and v1.
             let z1 = self.s_down * w.r_down[i];
-            w.tau_s[i] = s2b * z1 + b * qd[i];
+            if torque {
+                w.tau_s[i] = s2b * z1 + b * qd[i];
+            }
             w.v1[i] = z1 + s2b * qd[i];
             // Controller side: v2 from (5.5)/(5.25); (5.4) with (5.2) gives
             // (K1 + b) u_c + p = √(2b) v2 ((5.11)).
@@ -541,26 +566,23 @@ impl<J: Joints> WaveSystem<J> {
         dx[..n].copy_from_slice(qd);
         dx[2 * n..3 * n].copy_from_slice(w.u_c); // ẋ_c = u_c (5.2); sampled: u_c,k held
         let s = &mut dx[3 * n..];
+        // Position feedback's continuous controller side came with the reads (see `sides`).
+        let [z2_power, dc] = if self.pf && self.sampled.is_none() {
+            *w.controller_powers
+        } else {
+            [sq(w.z2), dissipation(k1, w.u_c)]
+        };
         if self.waves {
-            // Over a packet link the delivered power is the packet's, unweighted (module docs).
-            let [rate_up, rate_down] = *w.delay_rates;
-            let r1 = if self.linked[0] { 1.0 } else { 1.0 - rate_up };
-            let r2 = if self.linked[1] { 1.0 } else { 1.0 - rate_down };
-            let sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
             // d/dt ½∫_{t−T(t)}^t |w|² = ½|w(t)|² − ½|w(t − T)|² (1 − Ṫ) (proof of Thm 5.2).
-            s[ST_E1] = 0.5 * (sq(w.v1) - sq(&w.r_up[..n]) * r1);
-            s[ST_E2] = 0.5 * (sq(w.z2) - sq(w.r_down) * r2);
+            let [up, down] = *w.received;
+            s[ST_E1] = 0.5 * (sq(w.v1) - up);
+            s[ST_E2] = 0.5 * (z2_power - down);
         } else {
             s[ST_E1] = 0.0;
             s[ST_E2] = 0.0;
         }
-        let (mut dc, mut dn) = (0.0, 0.0);
-        for i in 0..n {
-            dc += k1[i] * w.u_c[i] * w.u_c[i];
-            dn += b_n[i] * qd[i] * qd[i];
-        }
         s[ST_DC] = dc;
-        s[ST_DN] = dn;
+        s[ST_DN] = dissipation(b_n, qd);
         s[ST_WE] = match self.tau_e {
             Some(_) => (0..n).map(|i| w.tau_ext[i] * qd[i]).sum(),
             None => 0.0, // τ_e = 0
@@ -650,7 +672,8 @@ struct SignalSlices<'a> {
     tau: &'a mut [f64],
     tau_ext: &'a mut [f64],
     qd_rate: &'a mut [f64],
-    delay_rates: &'a mut [f64; 2],
+    received: &'a mut [f64; 2],
+    controller_powers: &'a mut [f64; 2],
 }
 
 impl<J: Joints> Signals<J> {
@@ -669,9 +692,26 @@ impl<J: Joints> Signals<J> {
             tau: self.tau.as_mut(),
             tau_ext: self.tau_ext.as_mut(),
             qd_rate: self.qd_rate.as_mut(),
-            delay_rates: &mut self.delay_rates,
+            received: &mut self.received,
+            controller_powers: &mut self.controller_powers,
         }
     }
+}
+
+/// `|v|²`.
+#[inline(always)]
+fn sq(v: &[f64]) -> f64 {
+    v.iter().map(|a| a * a).sum::<f64>()
+}
+
+/// `Σ k_i v_i²` (the integrands of `D_c` and `D_n`).
+#[inline(always)]
+fn dissipation(k: &[f64], v: &[f64]) -> f64 {
+    let mut sum = 0.0;
+    for (k, v) in k.iter().zip(v) {
+        sum += k * v * v;
+    }
+    sum
 }
 
 /// The Omni's three joints of a per-joint slice (the plant has exactly three).
