@@ -703,6 +703,8 @@ fn kinetic(m: &[[f64; 3]; 3], qd: &[f64]) -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OmniDynamics {
     theta: [f64; 8],
+    /// `[Θ1 + Θ2 + Θ4, 2 Θ1, 2 Θ2, 2 Θ3]`: the constants of [`OmniDynamics::pose`]'s entries.
+    doubled: [f64; 4],
 }
 
 /// One configuration of the Omni with what its dynamics need there (see [`OmniDynamics`]).
@@ -727,7 +729,13 @@ impl OmniDynamics {
         }
         let mut theta = [0.0; 8];
         robot.params(&mut theta);
-        Some(Self { theta })
+        let doubled = [
+            theta[0] + theta[1] + theta[3],
+            2.0 * theta[0],
+            2.0 * theta[1],
+            2.0 * theta[2],
+        ];
+        Some(Self { theta, doubled })
     }
 
     /// The pose at `q` (rad), its two angles' `sin_cos` computed directly (θ1 does not enter).
@@ -755,20 +763,35 @@ impl OmniDynamics {
         self.pose_from([q2, q3], sc2, sc3)
     }
 
-    /// `M` and the coefficients of `C q̇` from the sines and cosines of θ2 and θ3.
+    /// `M` and the coefficients of `C q̇` from the sines and cosines of θ2 and θ3: (B.19)'s
+    /// entries (the generated `mass_entries`) in the sines and cosines of θ2 and θ2 + θ3 alone,
+    /// by the double-angle and sum-to-product identities `cos 2α = 1 − 2 sin²α`,
+    /// `sin 2α = 2 sin α cos α`, `sin(2θ2 + θ3) + sin θ3 = 2 s23 c2`,
+    /// `cos(2θ2 + θ3) = c2 c23 − s2 s23`, `cos(2θ2 + θ3) + cos θ3 = 2 c2 c23` (the test
+    /// `pose_entries_are_the_generated_ones` holds them to the generated entries).
     #[inline(always)]
     fn pose_from(&self, q23: [f64; 2], sc2: (f64, f64), sc3: (f64, f64)) -> OmniPose {
-        let (th, t) = (&self.theta, Trig::from_joint_sines(sc2, sc3));
-        let m = mass_entries(th, &t);
+        let (th, [m11_home, two_th1, two_th2, two_th3]) = (&self.theta, self.doubled);
+        let ((s2, c2), (s3, c3)) = (sc2, sc3);
+        let (s23, c23) = (s2 * c3 + c2 * s3, c2 * c3 - s2 * s3);
+        let (c2_c23, s23_c23) = (c2 * c23, s23 * c23);
         OmniPose {
             q23,
             sc2,
             sc3,
-            m: [m[0][0], m[1][1], m[1][2], m[2][2]],
+            m: [
+                // Θ4 + Θ1 c22 + Θ2 c22,23 + Θ3 (s22,3 + s3)
+                m11_home - (two_th1 * (s2 * s2) + two_th2 * (s23 * s23)) + two_th3 * (s23 * c2),
+                two_th3 * s3 + th[4], // M22 = Θ5 + 2 Θ3 s3
+                th[2] * s3 + th[5],   // M23 = Θ6 + Θ3 s3
+                th[5],                // M33 = Θ6
+            ],
             coriolis: [
-                -t.s22 * th[0] - t.s22_23 * th[1] + t.c22_3 * th[2], // a2 = ½ ∂M11/∂θ2
-                -t.s22_23 * th[1] + 0.5 * (t.c22_3 + t.c3) * th[2],  // a3 = ½ ∂M11/∂θ3
-                t.c3 * th[2],                                        // e = ∂M23/∂θ3
+                // a2 = ½ ∂M11/∂θ2 = −Θ1 s22 − Θ2 s22,23 + Θ3 c22,3
+                th[2] * (c2_c23 - s2 * s23) - (two_th1 * (s2 * c2) + two_th2 * s23_c23),
+                // a3 = ½ ∂M11/∂θ3 = −Θ2 s22,23 + ½ Θ3 (c22,3 + c3)
+                th[2] * c2_c23 - two_th2 * s23_c23,
+                th[2] * c3, // e = ∂M23/∂θ3
             ],
         }
     }
@@ -808,48 +831,31 @@ impl OmniPose {
     }
 }
 
-/// `(sin δ, cos δ)` for `|δ| ≤ 1/8` by their Taylor series (Horner form): to `δ⁵`, `δ⁶` for
-/// `|δ| ≤ 1/128` (a stage's step at 1 ms below 7.8 rad/s; the first terms left out are below
-/// `4 · 10⁻¹⁹`), to `δ⁹`, `δ¹⁰` above (below `2 · 10⁻¹⁷`).
+/// `(sin δ, cos δ)` for `|δ| ≤ 1/8` by their Taylor series (Horner form in `δ²`, the
+/// coefficients `±1/k!` rounded once, no division): to `δ⁵`, `δ⁶` for `|δ| ≤ 1/128` (a stage's
+/// step at 1 ms below 7.8 rad/s; the first terms left out are below `4 · 10⁻¹⁹`), to `δ⁹`,
+/// `δ¹⁰` above (below `2 · 10⁻¹⁷`).
 #[inline(always)]
 fn small_sin_cos(d: f64) -> (f64, f64) {
+    /// `(−1)^k / (2k + 1)!` and `(−1)^k / (2k)!`, k = 1…5.
+    const SIN: [f64; 4] = [-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0];
+    const COS: [f64; 5] = [
+        -0.5,
+        1.0 / 24.0,
+        -1.0 / 720.0,
+        1.0 / 40_320.0,
+        -1.0 / 3_628_800.0,
+    ];
     let d2 = d * d;
+    let d3 = d * d2;
     if d2 <= 1.0 / 16384.0 {
-        let s = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0));
-        let c = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+        let s = d + d3 * (SIN[0] + d2 * SIN[1]);
+        let c = 1.0 + d2 * (COS[0] + d2 * (COS[1] + d2 * COS[2]));
         return (s, c);
     }
-    let s = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
-    let c = 1.0
-        - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+    let s = d + d3 * (SIN[0] + d2 * (SIN[1] + d2 * (SIN[2] + d2 * SIN[3])));
+    let c = 1.0 + d2 * (COS[0] + d2 * (COS[1] + d2 * (COS[2] + d2 * (COS[3] + d2 * COS[4]))));
     (s, c)
-}
-
-impl Trig {
-    /// The shorthand from `sin, cos` of θ2 and θ3, by the identities of `Trig::new` (which
-    /// computes those four with `sin_cos`; the test `trig_from_joint_sines_is_trig_new` holds
-    /// the two together).
-    #[inline(always)]
-    fn from_joint_sines((s2, c2): (f64, f64), (s3, c3): (f64, f64)) -> Self {
-        let (s23, c23) = (s2 * c3 + c2 * s3, c2 * c3 - s2 * s3);
-        let (s22, c22) = (2.0 * s2 * c2, c2 * c2 - s2 * s2);
-        let (s22_3, c22_3) = (s22 * c3 + c22 * s3, c22 * c3 - s22 * s3);
-        let (s22_23, c22_23) = (2.0 * s23 * c23, c23 * c23 - s23 * s23);
-        Self {
-            c2,
-            c22,
-            c22_23,
-            c22_3,
-            c23,
-            c3,
-            s2,
-            s22,
-            s22_23,
-            s22_3,
-            s23,
-            s3,
-        }
-    }
 }
 
 // BEGIN GENERATED by tools/derive_omni.py -- do not edit by hand; re-run the script.
@@ -1630,16 +1636,36 @@ mod tests {
         }
     }
 
+    /// A pose's entries, by the identities of `pose_from`, against the generated `M` (B.19)
+    /// and the coefficients of `C q̇` in (B.12)'s shorthand (`Trig::new`): a few ulps of the
+    /// inertial scale.
     #[test]
-    fn trig_from_joint_sines_is_trig_new() {
+    fn pose_entries_are_the_generated_ones() {
         let mut rng = StdRng::seed_from_u64(52);
-        for _ in 0..100 {
-            let q = vec3(&mut rng, 2.0 * PI);
-            let (a, b) = (
-                Trig::new(&q),
-                Trig::from_joint_sines(q[1].sin_cos(), q[2].sin_cos()),
-            );
-            assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        for omni in models(&mut rng) {
+            let dynamics = OmniDynamics::of(&omni).expect("an Omni");
+            let (th, scale) = (&omni.theta, inertial_scale(&dynamics));
+            for _ in 0..200 {
+                let q = vec3(&mut rng, 2.0 * PI);
+                let (pose, t) = (dynamics.pose(&q), Trig::new(&q));
+                let m = mass_entries(th, &t);
+                let want = [
+                    m[0][0],
+                    m[1][1],
+                    m[1][2],
+                    m[2][2],
+                    -t.s22 * th[0] - t.s22_23 * th[1] + t.c22_3 * th[2],
+                    -t.s22_23 * th[1] + 0.5 * (t.c22_3 + t.c3) * th[2],
+                    t.c3 * th[2],
+                ];
+                for (got, want) in pose.m.iter().chain(&pose.coriolis).zip(want) {
+                    assert!(
+                        (got - want).abs() <= 8.0 * f64::EPSILON * scale,
+                        "{got} vs {want}"
+                    );
+                }
+                assert_eq!([m[0][1], m[0][2]], [0.0, 0.0]); // the block structure solved for
+            }
         }
     }
 
