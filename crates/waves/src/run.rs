@@ -300,25 +300,27 @@ impl WaveRun<'_> {
         let outcome = self.sys.step(&mut self.integ)?;
         let x = self.integ.state();
         let limit = self.scenario.divergence_limit;
-        let over = x[..2 * n]
-            .iter()
-            .position(|v| v.is_nan() || v.abs() > limit);
-        if let Some(k) = over {
-            if x[k].is_finite() {
-                let (what, unit) = if k < n {
-                    ("q", "rad")
-                } else {
-                    ("qdot", "rad/s")
-                };
-                return Ok(Some(Status::Diverged {
-                    t_secs: self.integ.time_secs(),
-                    reason: format!(
-                        "|{what}_{}| = {:.4e} {unit} exceeded divergence_limit",
-                        k % n,
-                        x[k].abs()
-                    ),
-                }));
-            }
+        // One test per step for all of q, q̇ (`!(|v| ≤ limit)` holds for NaN too); the entry
+        // is looked for only when one is over.
+        let within = |v: &f64| v.abs() <= limit;
+        let all_within = x[..2 * n].iter().fold(true, |all, v| all & within(v));
+        if !all_within
+            && let Some(k) = x[..2 * n].iter().position(|v| !within(v))
+            && x[k].is_finite()
+        {
+            let (what, unit) = if k < n {
+                ("q", "rad")
+            } else {
+                ("qdot", "rad/s")
+            };
+            return Ok(Some(Status::Diverged {
+                t_secs: self.integ.time_secs(),
+                reason: format!(
+                    "|{what}_{}| = {:.4e} {unit} exceeded divergence_limit",
+                    k % n,
+                    x[k].abs()
+                ),
+            }));
         }
         Ok(match outcome {
             StepOutcome::Continue => None,

@@ -47,6 +47,7 @@ use netrobots_dde::{Delayed, ReaderId};
 use netrobots_experiment::law::{Law, LawInfo, Sample};
 
 use crate::scenario::{Architecture, Reference, SetpointScenario};
+use crate::system::Line;
 
 /// A controller written outside the engine, with what it is told at `reset`.
 pub(crate) struct External {
@@ -68,10 +69,10 @@ pub(crate) struct Sampler {
     n: usize,
     arch: Architecture,
     k1: Vec<f64>,
-    k1_b: Vec<f64>,
+    /// `1/(K1 + b)`.
+    inv_k1_b: Vec<f64>,
     k2: Vec<f64>,
-    b: f64,
-    sqrt2b: f64,
+    line: Line,
     /// `d1` for (5.25), 1 otherwise.
     s_up: f64,
     reference: Reference,
@@ -105,10 +106,9 @@ impl Sampler {
             n,
             arch: s.architecture,
             k1: s.k1.clone(),
-            k1_b: s.k1.iter().map(|k| k + s.b).collect(),
+            inv_k1_b: s.k1.iter().map(|k| 1.0 / (k + s.b)).collect(),
             k2: s.k2.clone(),
-            b: s.b,
-            sqrt2b: (2.0 * s.b).sqrt(),
+            line: Line::new(s.b),
             s_up: if s.architecture == Architecture::RateScaled {
                 s.d1
             } else {
@@ -152,7 +152,7 @@ impl Sampler {
         }
         self.reference.eval(t, &mut self.q_d);
         let waves = self.arch.uses_waves();
-        let (b, s2b) = (self.b, self.sqrt2b);
+        let line = self.line;
         match &mut self.external {
             None => {
                 let pos = if self.arch == Architecture::PositionFeedback {
@@ -164,10 +164,8 @@ impl Sampler {
                     let p = self.k2[i] * (pos[i] - self.q_d[i]); // (5.2) / (5.28)
                     if waves {
                         let v2 = self.received[i];
-                        let u_c = (s2b * v2 - p) / self.k1_b[i]; // (5.11)
-                        let y_c = self.k1[i] * u_c + p; // (5.2) / (5.28)
-                        (self.v2[i], self.u_c[i], self.y_c[i]) = (v2, u_c, y_c);
-                        self.z2[i] = (y_c - b * u_c) / s2b; // (5.4)
+                        let (u_c, y_c, z2) = line.controller(self.k1[i], self.inv_k1_b[i], v2, p);
+                        (self.v2[i], self.u_c[i], self.y_c[i], self.z2[i]) = (v2, u_c, y_c, z2);
                     } else {
                         self.u_c[i] = self.received[i]; // u_c = q̇(t − T1), Fig 5.3
                         self.y_c[i] = self.k1[i] * self.u_c[i] + p; // (5.2)
@@ -197,9 +195,8 @@ impl Sampler {
                 for i in 0..n {
                     if waves {
                         let (v2, z2) = (self.received[i], self.out[i]);
-                        let u_c = (v2 - z2) / s2b; // (5.4): v2 − z2 = √(2b) u_c
-                        (self.v2[i], self.z2[i], self.u_c[i]) = (v2, z2, u_c);
-                        self.y_c[i] = b * u_c + s2b * z2; // (5.4): y_c = b u_c + √(2b) z2
+                        let (u_c, y_c) = line.controller_of_z2(v2, z2); // (5.4)
+                        (self.v2[i], self.z2[i], self.u_c[i], self.y_c[i]) = (v2, z2, u_c, y_c);
                     } else {
                         self.u_c[i] = self.received[i];
                         self.y_c[i] = self.out[i];

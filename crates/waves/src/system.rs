@@ -130,6 +130,54 @@ enum Plant {
     },
 }
 
+/// The transmission line's impedance `b` of (5.4) with `√(2b)` and `1/√(2b)`: the two ends'
+/// scattering equations, the divisions of (5.11) and (5.4) as products with reciprocals stored
+/// once.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Line {
+    b: f64,
+    sqrt2b: f64,
+    inv_sqrt2b: f64,
+}
+
+impl Line {
+    pub(crate) fn new(b: f64) -> Self {
+        let sqrt2b = (2.0 * b).sqrt();
+        Self {
+            b,
+            sqrt2b,
+            inv_sqrt2b: 1.0 / sqrt2b,
+        }
+    }
+
+    /// The robot's end at one joint: (5.4) solved for the torque and the sent wave from the
+    /// received `z1` and `q̇`, `(τ_s, v1) = (√(2b) z1 + b q̇, z1 + √(2b) q̇)` ((5.31) for
+    /// Fig 5.6).
+    #[inline(always)]
+    pub(crate) fn robot(&self, z1: f64, qd: f64) -> (f64, f64) {
+        (self.sqrt2b * z1 + self.b * qd, z1 + self.sqrt2b * qd)
+    }
+
+    /// The controller's end at one joint from the received `v2` and the spring's force `p`
+    /// ((5.2), or (5.28) for position feedback): (5.4) with `y_c = K1 u_c + p` gives
+    /// `(K1 + b) u_c + p = √(2b) v2` ((5.11)), and `z2 = (y_c − b u_c)/√(2b)`; `inv_k1_b` is
+    /// `1/(K1 + b)`. Returns `(u_c, y_c, z2)`.
+    #[inline(always)]
+    pub(crate) fn controller(&self, k1: f64, inv_k1_b: f64, v2: f64, p: f64) -> (f64, f64, f64) {
+        let u_c = (self.sqrt2b * v2 - p) * inv_k1_b; // (5.11)
+        let y_c = k1 * u_c + p;
+        (u_c, y_c, (y_c - self.b * u_c) * self.inv_sqrt2b) // (5.4)
+    }
+
+    /// The controller's end when a law gives `z2` from `v2`: (5.4) solved for
+    /// `u_c = (v2 − z2)/√(2b)` and `y_c = b u_c + √(2b) z2`. Returns `(u_c, y_c)`.
+    #[inline(always)]
+    pub(crate) fn controller_of_z2(&self, v2: f64, z2: f64) -> (f64, f64) {
+        let u_c = (v2 - z2) * self.inv_sqrt2b;
+        (u_c, self.b * u_c + self.sqrt2b * z2)
+    }
+}
+
 /// Per-joint storage: a fixed array for three-joint robots (the Omni), so that the per-joint
 /// loops have a constant length and unroll; a vector of `n` for any other robot.
 pub(crate) trait Joints: std::fmt::Debug + AsRef<[f64]> + AsMut<[f64]> {
@@ -212,11 +260,10 @@ pub(crate) struct WaveSystem<J: Joints> {
     /// [`Architecture::PositionFeedback`]: the controller's spring acts on `q(t − T1)` (5.28).
     pf: bool,
     k1: J,
-    /// `K1 + b`, per joint (the coefficient of `u_c` in (5.11)).
-    k1_b: J,
+    /// `1/(K1 + b)`, per joint (`K1 + b` is the coefficient of `u_c` in (5.11)).
+    inv_k1_b: J,
     k2: J,
-    b: f64,
-    sqrt2b: f64,
+    line: Line,
     /// Scaling of the received waves: `d1`, `d2` for (5.25), 1 otherwise.
     s_up: f64,
     s_down: f64,
@@ -335,10 +382,9 @@ impl<J: Joints> WaveSystem<J> {
             waves,
             pf,
             k1: J::of(&s.k1),
-            k1_b: J::of(&s.k1.iter().map(|k| k + s.b).collect::<Vec<_>>()),
+            inv_k1_b: J::of(&s.k1.iter().map(|k| 1.0 / (k + s.b)).collect::<Vec<_>>()),
             k2: J::of(&s.k2),
-            b: s.b,
-            sqrt2b: (2.0 * s.b).sqrt(),
+            line: Line::new(s.b),
             s_up,
             s_down,
             b_n: J::of(&s.b_n),
@@ -391,7 +437,7 @@ impl<J: Joints> WaveSystem<J> {
         let x = &x[..3 * n + ST_SCALARS]; // one length check for the fixed sizes
         let (qd, xc) = (&x[n..2 * n], &x[2 * n..3 * n]);
         let (k1, k2, q_d) = (self.k1.as_ref(), self.k2.as_ref(), self.q_d.as_ref());
-        let k1_b = self.k1_b.as_ref();
+        let inv_k1_b = self.inv_k1_b.as_ref();
         // The reads, the received powers and for position feedback the controller's side (a
         // function of the reads alone) are kept for the point's other evaluation (RK4's stages
         // 2 and 3, stage 4 and the new node: `Delayed::point_id`).
@@ -417,15 +463,14 @@ impl<J: Joints> WaveSystem<J> {
             d.read_into(self.ids.r_up, &mut w.r_up[..up]);
         }
         let (r_up, r_q) = w.r_up.split_at(n);
-        let (b, s2b) = (self.b, self.sqrt2b);
+        let line = self.line;
         if let Some(h) = &self.sampled {
             // The controller's side is what it holds since its last tick (module `sampled`).
             for i in 0..n {
                 if self.waves {
                     // Robot side as below: (5.5)/(5.25)/(5.29), (5.4)/(5.31).
                     let z1 = self.s_down * w.r_down[i];
-                    w.tau_s[i] = s2b * z1 + b * qd[i];
-                    w.v1[i] = z1 + s2b * qd[i];
+                    (w.tau_s[i], w.v1[i]) = line.robot(z1, qd[i]);
                     w.z2[i] = h.z2[i];
                     if MONITOR {
                         (w.z1[i], w.v2[i]) = (z1, h.v2[i]);
@@ -455,10 +500,8 @@ impl<J: Joints> WaveSystem<J> {
                     let z1 = self.s_down * w.r_down[i]; // (5.29)
                     let v2 = self.s_up * r_up[i];
                     let p = k2[i] * (r_q[i] - q_d[i]); // (5.28)
-                    let u_c = (s2b * v2 - p) / k1_b[i];
-                    let y_c = k1[i] * u_c + p;
-                    (w.z1[i], w.v2[i], w.y_c[i], w.u_c[i]) = (z1, v2, y_c, u_c);
-                    w.z2[i] = (y_c - b * u_c) / s2b;
+                    let (u_c, y_c, z2) = line.controller(k1[i], inv_k1_b[i], v2, p);
+                    (w.z1[i], w.v2[i], w.y_c[i], w.u_c[i], w.z2[i]) = (z1, v2, y_c, u_c, z2);
                 }
                 if RHS {
                     *w.controller_powers = [sq(w.z2), dissipation(k1, w.u_c)];
@@ -466,29 +509,28 @@ impl<J: Joints> WaveSystem<J> {
             }
             for i in 0..n {
                 // Robot side: (5.4) solved for τ_s ((5.31)) and v1.
-                let z1 = w.z1[i];
+                let (tau_s, v1) = line.robot(w.z1[i], qd[i]);
                 if torque {
-                    w.tau_s[i] = s2b * z1 + b * qd[i];
+                    w.tau_s[i] = tau_s;
                 }
-                w.v1[i] = z1 + s2b * qd[i];
+                w.v1[i] = v1;
             }
             return;
         }
         for i in 0..n {
             // Robot side: (5.5)/(5.25) then (5.4) solved for τ_s and v1.
             let z1 = self.s_down * w.r_down[i];
+            let (tau_s, v1) = line.robot(z1, qd[i]);
             if torque {
-                w.tau_s[i] = s2b * z1 + b * qd[i];
+                w.tau_s[i] = tau_s;
             }
-            w.v1[i] = z1 + s2b * qd[i];
+            w.v1[i] = v1;
             // Controller side: v2 from (5.5)/(5.25); (5.4) with (5.2) gives
             // (K1 + b) u_c + p = √(2b) v2 ((5.11)).
             let v2 = self.s_up * r_up[i];
             let p = k2[i] * (xc[i] - q_d[i]); // (5.2)
-            let u_c = (s2b * v2 - p) / k1_b[i];
-            let y_c = k1[i] * u_c + p;
-            w.u_c[i] = u_c;
-            w.z2[i] = (y_c - b * u_c) / s2b;
+            let (u_c, y_c, z2) = line.controller(k1[i], inv_k1_b[i], v2, p);
+            (w.u_c[i], w.z2[i]) = (u_c, z2);
             if MONITOR {
                 (w.z1[i], w.v2[i], w.y_c[i]) = (z1, v2, y_c);
             }
