@@ -60,6 +60,23 @@ pub struct StorageTrace {
 }
 
 impl StorageTrace {
+    /// Empty traces with room for `len` samples.
+    fn with_capacity(len: usize) -> Self {
+        let v = || Vec::with_capacity(len);
+        Self {
+            kinetic: v(),
+            potential: v(),
+            channel: v(),
+            channel_forward: v(),
+            channel_backward: v(),
+            total: v(),
+            dissipated_control: v(),
+            dissipated_natural: v(),
+            external_work: v(),
+            reference_work: v(),
+        }
+    }
+
     /// The passivity balance `S(t) − S(0) + D_c + D_n − W_e − W_r` at sample `i`: zero for
     /// Theorem 5.1 ((5.8) integrated), `≤ 0` for Theorem 5.2 ((5.27)); with a moving reference
     /// the same identity with its work `W_r` as a second supply (for the scattering
@@ -363,7 +380,7 @@ impl WaveRun<'_> {
             z1: Vec::with_capacity(len * n),
             z2: Vec::with_capacity(len * n),
             v2: Vec::with_capacity(len * n),
-            storage: StorageTrace::default(),
+            storage: StorageTrace::with_capacity(len),
             status,
             bounds: self.bounds,
             breaking_points: integ.breaking_points().len(),
@@ -399,11 +416,13 @@ impl WaveRun<'_> {
             r.link_logs = link_logs(&integ, &links);
         }
         let waves = self.scenario.architecture.uses_waves();
+        let mut q_d = vec![0.0; self.scenario.q_d.dim()];
         for i in 0..len {
             let x = rec.state(i);
             let c = rec.channel_values(i);
             r.q.extend_from_slice(&x[..n]);
-            r.q_d.extend(self.scenario.q_d.at(rec.times_secs()[i]));
+            self.scenario.q_d.eval(rec.times_secs()[i], &mut q_d);
+            r.q_d.extend_from_slice(&q_d);
             r.qdot.extend_from_slice(&x[n..2 * n]);
             r.x_c.extend_from_slice(&x[2 * n..3 * n]);
             let m = &c[mon_off..];
