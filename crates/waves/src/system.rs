@@ -644,10 +644,17 @@ impl<J: Joints> WaveSystem<J> {
         energy
     }
 
-    /// The channels from the sides in `self.w`; `kinetic` is `½ q̇ᵀ M q̇` when the caller has
-    /// it (else computed here if the monitor is wanted).
+    /// The channels from the sides in `self.w`, with the monitor when it is wanted
+    /// (`monitor`: [`Outputs::wants`], asked once by the caller); `kinetic` is `½ q̇ᵀ M q̇`
+    /// when the caller has it (else computed here for the monitor).
     #[inline(always)]
-    fn write_outputs(&mut self, x: &[f64], out: &mut Outputs<'_>, kinetic: Option<f64>) {
+    fn write_outputs(
+        &mut self,
+        x: &[f64],
+        out: &mut Outputs<'_>,
+        monitor: bool,
+        kinetic: Option<f64>,
+    ) {
         let n = J::FIXED.unwrap_or(self.n);
         let x = &x[..3 * n + ST_SCALARS];
         let (q, qd, xc) = (&x[..n], &x[n..2 * n], &x[2 * n..3 * n]);
@@ -666,7 +673,7 @@ impl<J: Joints> WaveSystem<J> {
             out.set(self.ids.up, qd);
             out.set(self.ids.down, w.y_c.as_ref());
         }
-        if !out.wants(self.ids.monitor) {
+        if !monitor {
             return; // the monitor (torques, energies) is recorded, never read
         }
         let kinetic = kinetic.unwrap_or_else(|| self.plant.kinetic_energy(q, qd));
@@ -793,12 +800,13 @@ impl<J: Joints> System for WaveSystem<J> {
 
     #[inline(always)]
     fn outputs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, out: &mut Outputs<'_>) {
-        if out.wants(self.ids.monitor) {
+        let monitor = out.wants(self.ids.monitor);
+        if monitor {
             self.sides::<true, false>(t, x, d);
         } else {
             self.sides::<false, false>(t, x, d);
         }
-        self.write_outputs(x, out, None);
+        self.write_outputs(x, out, monitor, None);
     }
 
     #[inline(always)]
@@ -817,7 +825,7 @@ impl<J: Joints> System for WaveSystem<J> {
             self.sides::<false, true>(t, x, d);
         }
         let kinetic = self.derivative(t, x, dx, true, recorded);
-        self.write_outputs(x, out, kinetic);
+        self.write_outputs(x, out, recorded, kinetic);
     }
 }
 
