@@ -250,9 +250,12 @@ struct Signals<J: Joints> {
     controller_powers: [f64; 2],
 }
 
-/// The delay system of one scenario, its per-joint values in `J`.
+/// The delay system of one scenario, its per-joint values in `J`. With `PF` it is the
+/// continuous position-feedback loop ([`Architecture::PositionFeedback`] without a sampled
+/// controller, Chapter 5's experiments), known when compiled: its evaluations test no
+/// architecture flags.
 #[derive(Debug)]
-pub(crate) struct WaveSystem<J: Joints> {
+pub(crate) struct WaveSystem<J: Joints, const PF: bool> {
     plant: Plant,
     pub(crate) n: usize,
     /// Wave transmission: every architecture but [`Architecture::Direct`].
@@ -285,7 +288,7 @@ pub(crate) struct WaveSystem<J: Joints> {
     pub(crate) sampled: Option<Box<Sampler>>,
 }
 
-impl<J: Joints> WaveSystem<J> {
+impl<J: Joints, const PF: bool> WaveSystem<J, PF> {
     /// Builds the system and its layout from a validated scenario (`external`: the law of a
     /// sampled controller run outside the engine).
     pub(crate) fn new(
@@ -418,6 +421,10 @@ impl<J: Joints> WaveSystem<J> {
             point: 0,
             sampled,
         };
+        assert!(
+            !PF || (sys.pf && sys.sampled.is_none()),
+            "PF: the continuous loop only"
+        );
         Ok((sys, layout))
     }
 
@@ -431,6 +438,9 @@ impl<J: Joints> WaveSystem<J> {
     #[inline(always)]
     fn sides<const MONITOR: bool, const RHS: bool>(&mut self, t: f64, x: &[f64], d: &Delayed<'_>) {
         let n = J::FIXED.unwrap_or(self.n);
+        // The architecture (fixed with `PF`).
+        let (pf, waves) = (PF || self.pf, PF || self.waves);
+        let sampled = if PF { None } else { self.sampled.as_deref() };
         if let Some(r) = &self.moving {
             r.eval(t, self.q_d.as_mut()); // q_d(t) at the controller's clock
         }
@@ -447,11 +457,11 @@ impl<J: Joints> WaveSystem<J> {
         // The plant's torque: for the derivative and the monitor.
         let torque = RHS || MONITOR;
         let w = self.w.slices();
-        let up = if self.pf { 2 * n } else { n }; // [v1, q](t − T1) or v1 (q̇)(t − T1)
+        let up = if pf { 2 * n } else { n }; // [v1, q](t − T1) or v1 (q̇)(t − T1)
         if fresh && RHS {
             let rate_down = d.read_into_with_rate(self.ids.r_down, w.r_down);
             let rate_up = d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..up]);
-            if self.waves {
+            if waves {
                 // Over a packet link the delivered power is the packet's, unweighted (module
                 // docs).
                 let r1 = if self.linked[0] { 1.0 } else { 1.0 - rate_up };
@@ -464,10 +474,10 @@ impl<J: Joints> WaveSystem<J> {
         }
         let (r_up, r_q) = w.r_up.split_at(n);
         let line = self.line;
-        if let Some(h) = &self.sampled {
+        if let Some(h) = sampled {
             // The controller's side is what it holds since its last tick (module `sampled`).
             for i in 0..n {
-                if self.waves {
+                if waves {
                     // Robot side as below: (5.5)/(5.25)/(5.29), (5.4)/(5.31).
                     let z1 = self.s_down * w.r_down[i];
                     (w.tau_s[i], w.v1[i]) = line.robot(z1, qd[i]);
@@ -483,7 +493,7 @@ impl<J: Joints> WaveSystem<J> {
             }
             return;
         }
-        if !self.waves {
+        if !waves {
             for i in 0..n {
                 // Fig 5.3: τ_s(t) = y_c(t − T2), u_c(t) = q̇(t − T1), (5.2).
                 w.tau_s[i] = w.r_down[i];
@@ -492,7 +502,7 @@ impl<J: Joints> WaveSystem<J> {
             }
             return;
         }
-        if self.pf {
+        if pf {
             if fresh {
                 for i in 0..n {
                     // Controller side: v2 from (5.29); (5.4) with (5.28), the spring on the
@@ -550,6 +560,9 @@ impl<J: Joints> WaveSystem<J> {
         energy: bool,
     ) -> Option<f64> {
         let n = J::FIXED.unwrap_or(self.n);
+        // The architecture (fixed with `PF`).
+        let (pf, waves) = (PF || self.pf, PF || self.waves);
+        let sampled = if PF { None } else { self.sampled.as_deref() };
         let (x, dx) = (&x[..3 * n + ST_SCALARS], &mut dx[..3 * n + ST_SCALARS]);
         let (q, qd) = (&x[..n], &x[n..2 * n]);
         let (k1, b_n) = (self.k1.as_ref(), self.b_n.as_ref());
@@ -609,12 +622,12 @@ impl<J: Joints> WaveSystem<J> {
         dx[2 * n..3 * n].copy_from_slice(w.u_c); // ẋ_c = u_c (5.2); sampled: u_c,k held
         let s = &mut dx[3 * n..];
         // Position feedback's continuous controller side came with the reads (see `sides`).
-        let [z2_power, dc] = if self.pf && self.sampled.is_none() {
+        let [z2_power, dc] = if pf && sampled.is_none() {
             *w.controller_powers
         } else {
             [sq(w.z2), dissipation(k1, w.u_c)]
         };
-        if self.waves {
+        if waves {
             // d/dt ½∫_{t−T(t)}^t |w|² = ½|w(t)|² − ½|w(t − T)|² (1 − Ṫ) (proof of Thm 5.2).
             let [up, down] = *w.received;
             s[ST_E1] = 0.5 * (sq(w.v1) - up);
@@ -634,7 +647,7 @@ impl<J: Joints> WaveSystem<J> {
                 // −K2 (s − q_d)ᵀ q̇_d, s the storage spring's position (module docs).
                 r.rate(t, w.qd_rate);
                 let (k2, q_d) = (self.k2.as_ref(), self.q_d.as_ref());
-                let pos = if self.pf { q } else { &x[2 * n..3 * n] };
+                let pos = if pf { q } else { &x[2 * n..3 * n] };
                 -(0..n)
                     .map(|i| k2[i] * (pos[i] - q_d[i]) * w.qd_rate[i])
                     .sum::<f64>()
@@ -656,17 +669,19 @@ impl<J: Joints> WaveSystem<J> {
         kinetic: Option<f64>,
     ) {
         let n = J::FIXED.unwrap_or(self.n);
+        // The architecture (fixed with `PF`).
+        let (pf, waves) = (PF || self.pf, PF || self.waves);
         let x = &x[..3 * n + ST_SCALARS];
         let (q, qd, xc) = (&x[..n], &x[n..2 * n], &x[2 * n..3 * n]);
         let w = &self.w;
-        if self.pf {
+        if pf {
             let up = out.channel_mut(self.ids.up);
             if up.len() == 2 * n {
                 up[..n].copy_from_slice(w.v1.as_ref());
                 up[n..].copy_from_slice(q);
             }
             out.set(self.ids.down, w.z2.as_ref());
-        } else if self.waves {
+        } else if waves {
             out.set(self.ids.up, w.v1.as_ref());
             out.set(self.ids.down, w.z2.as_ref());
         } else {
@@ -679,7 +694,7 @@ impl<J: Joints> WaveSystem<J> {
         let kinetic = kinetic.unwrap_or_else(|| self.plant.kinetic_energy(q, qd));
         let w = &self.w;
         let (k2, q_d) = (self.k2.as_ref(), self.q_d.as_ref());
-        let pos = if self.pf { q } else { xc };
+        let pos = if pf { q } else { xc };
         let mut potential = 0.0;
         for i in 0..n {
             // ½ K2 |x_c − q_d|² of (5.6), or ½ K2 |q − q_d|² of Theorem 5.3.
@@ -688,7 +703,7 @@ impl<J: Joints> WaveSystem<J> {
         }
         let s = &x[3 * n..];
         let channel = s[ST_E1] + s[ST_E2];
-        let storage = kinetic + potential + if self.pf { 0.0 } else { channel };
+        let storage = kinetic + potential + if pf { 0.0 } else { channel };
         let m = out.channel_mut(self.ids.monitor);
         if m.len() != MON_BLOCKS * n + MON_SCALARS {
             return; // unknown id: the integrator reports the misuse
@@ -779,7 +794,7 @@ impl Plant {
     }
 }
 
-impl<J: Joints> System for WaveSystem<J> {
+impl<J: Joints, const PF: bool> System for WaveSystem<J, PF> {
     fn state_dim(&self) -> usize {
         3 * self.n + ST_SCALARS
     }
@@ -832,8 +847,10 @@ impl<J: Joints> System for WaveSystem<J> {
 /// The system with the per-joint storage its robot's size calls for (see [`Joints`]).
 #[derive(Debug)]
 pub(crate) enum AnyWaveSystem {
-    Three(WaveSystem<[f64; 3]>),
-    Any(WaveSystem<Vec<f64>>),
+    /// The continuous position-feedback loop of a three-joint robot (the Omni).
+    ThreePf(WaveSystem<[f64; 3], true>),
+    Three(WaveSystem<[f64; 3], false>),
+    Any(WaveSystem<Vec<f64>, false>),
 }
 
 impl AnyWaveSystem {
@@ -842,7 +859,11 @@ impl AnyWaveSystem {
         s: &SetpointScenario,
         external: Option<External>,
     ) -> Result<(Self, Layout), WavesError> {
-        Ok(if s.robot.dof() == 3 {
+        let pf = s.architecture == Architecture::PositionFeedback && s.sample_period_secs.is_none();
+        Ok(if s.robot.dof() == 3 && pf {
+            let (sys, layout) = WaveSystem::new(s, external)?;
+            (Self::ThreePf(sys), layout)
+        } else if s.robot.dof() == 3 {
             let (sys, layout) = WaveSystem::new(s, external)?;
             (Self::Three(sys), layout)
         } else {
@@ -854,6 +875,7 @@ impl AnyWaveSystem {
     /// The sampled controller, if any.
     pub(crate) fn sampler(&self) -> Option<&Sampler> {
         match self {
+            Self::ThreePf(s) => s.sampled.as_deref(),
             Self::Three(s) => s.sampled.as_deref(),
             Self::Any(s) => s.sampled.as_deref(),
         }
@@ -862,6 +884,7 @@ impl AnyWaveSystem {
     /// Number of joints.
     pub(crate) fn n(&self) -> usize {
         match self {
+            Self::ThreePf(s) => s.n,
             Self::Three(s) => s.n,
             Self::Any(s) => s.n,
         }
@@ -870,6 +893,7 @@ impl AnyWaveSystem {
     /// Channel and reader handles.
     pub(crate) fn ids(&self) -> Ids {
         match self {
+            Self::ThreePf(s) => s.ids,
             Self::Three(s) => s.ids,
             Self::Any(s) => s.ids,
         }
@@ -883,6 +907,7 @@ impl AnyWaveSystem {
         t_end_secs: f64,
     ) -> Result<(), DdeError> {
         match self {
+            Self::ThreePf(s) => integ.reset(s, x0, t_end_secs),
             Self::Three(s) => integ.reset(s, x0, t_end_secs),
             Self::Any(s) => integ.reset(s, x0, t_end_secs),
         }
@@ -892,6 +917,7 @@ impl AnyWaveSystem {
     #[inline]
     pub(crate) fn step(&mut self, integ: &mut Integrator) -> Result<StepOutcome, DdeError> {
         match self {
+            Self::ThreePf(s) => integ.step(s),
             Self::Three(s) => integ.step(s),
             Self::Any(s) => integ.step(s),
         }
