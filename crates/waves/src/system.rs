@@ -250,12 +250,12 @@ struct Signals<J: Joints> {
     controller_powers: [f64; 2],
 }
 
-/// The delay system of one scenario, its per-joint values in `J`. With `PF` it is the
-/// continuous position-feedback loop ([`Architecture::PositionFeedback`] without a sampled
-/// controller, Chapter 5's experiments), known when compiled: its evaluations test no
-/// architecture flags.
+/// The delay system of one scenario, its per-joint values in `J`. With `PLAIN` it is the
+/// continuous position-feedback loop to a set point ([`Architecture::PositionFeedback`] without
+/// a sampled controller, a moving reference, an external torque or packet links: Chapter 5's
+/// experiments), known when compiled, so that its evaluations test none of those options.
 #[derive(Debug)]
-pub(crate) struct WaveSystem<J: Joints, const PF: bool> {
+pub(crate) struct WaveSystem<J: Joints, const PLAIN: bool> {
     plant: Plant,
     pub(crate) n: usize,
     /// Wave transmission: every architecture but [`Architecture::Direct`].
@@ -288,7 +288,7 @@ pub(crate) struct WaveSystem<J: Joints, const PF: bool> {
     pub(crate) sampled: Option<Box<Sampler>>,
 }
 
-impl<J: Joints, const PF: bool> WaveSystem<J, PF> {
+impl<J: Joints, const PLAIN: bool> WaveSystem<J, PLAIN> {
     /// Builds the system and its layout from a validated scenario (`external`: the law of a
     /// sampled controller run outside the engine).
     pub(crate) fn new(
@@ -422,8 +422,13 @@ impl<J: Joints, const PF: bool> WaveSystem<J, PF> {
             sampled,
         };
         assert!(
-            !PF || (sys.pf && sys.sampled.is_none()),
-            "PF: the continuous loop only"
+            !PLAIN
+                || (sys.pf
+                    && sys.sampled.is_none()
+                    && sys.moving.is_none()
+                    && sys.tau_e.is_none()
+                    && sys.linked == [false; 2]),
+            "PLAIN: the continuous loop to a set point only"
         );
         Ok((sys, layout))
     }
@@ -438,10 +443,12 @@ impl<J: Joints, const PF: bool> WaveSystem<J, PF> {
     #[inline(always)]
     fn sides<const MONITOR: bool, const RHS: bool>(&mut self, t: f64, x: &[f64], d: &Delayed<'_>) {
         let n = J::FIXED.unwrap_or(self.n);
-        // The architecture (fixed with `PF`).
-        let (pf, waves) = (PF || self.pf, PF || self.waves);
-        let sampled = if PF { None } else { self.sampled.as_deref() };
-        if let Some(r) = &self.moving {
+        // The architecture (fixed with `PLAIN`).
+        let (pf, waves) = (PLAIN || self.pf, PLAIN || self.waves);
+        let sampled = if PLAIN { None } else { self.sampled.as_deref() };
+        let moving = if PLAIN { None } else { self.moving.as_ref() };
+        let linked = if PLAIN { [false; 2] } else { self.linked };
+        if let Some(r) = moving {
             r.eval(t, self.q_d.as_mut()); // q_d(t) at the controller's clock
         }
         let x = &x[..3 * n + ST_SCALARS]; // one length check for the fixed sizes
@@ -464,8 +471,8 @@ impl<J: Joints, const PF: bool> WaveSystem<J, PF> {
             if waves {
                 // Over a packet link the delivered power is the packet's, unweighted (module
                 // docs).
-                let r1 = if self.linked[0] { 1.0 } else { 1.0 - rate_up };
-                let r2 = if self.linked[1] { 1.0 } else { 1.0 - rate_down };
+                let r1 = if linked[0] { 1.0 } else { 1.0 - rate_up };
+                let r2 = if linked[1] { 1.0 } else { 1.0 - rate_down };
                 *w.received = [sq(&w.r_up[..n]) * r1, sq(w.r_down) * r2];
             }
         } else if fresh {
@@ -560,14 +567,19 @@ impl<J: Joints, const PF: bool> WaveSystem<J, PF> {
         energy: bool,
     ) -> Option<f64> {
         let n = J::FIXED.unwrap_or(self.n);
-        // The architecture (fixed with `PF`).
-        let (pf, waves) = (PF || self.pf, PF || self.waves);
-        let sampled = if PF { None } else { self.sampled.as_deref() };
+        // The architecture (fixed with `PLAIN`).
+        let (pf, waves) = (PLAIN || self.pf, PLAIN || self.waves);
+        let sampled = if PLAIN { None } else { self.sampled.as_deref() };
+        let (tau_e, moving) = if PLAIN {
+            (None, None)
+        } else {
+            (self.tau_e.as_ref(), self.moving.as_ref())
+        };
         let (x, dx) = (&x[..3 * n + ST_SCALARS], &mut dx[..3 * n + ST_SCALARS]);
         let (q, qd) = (&x[..n], &x[n..2 * n]);
         let (k1, b_n) = (self.k1.as_ref(), self.b_n.as_ref());
         let w = self.w.slices();
-        if let Some(te) = &self.tau_e {
+        if let Some(te) = tau_e {
             te.eval(t, w.tau_ext);
             for i in 0..n {
                 w.tau[i] = -w.tau_s[i] + w.tau_ext[i] - b_n[i] * qd[i]; // (5.37)
@@ -638,11 +650,11 @@ impl<J: Joints, const PF: bool> WaveSystem<J, PF> {
         }
         s[ST_DC] = dc;
         s[ST_DN] = dissipation(b_n, qd);
-        s[ST_WE] = match self.tau_e {
+        s[ST_WE] = match tau_e {
             Some(_) => (0..n).map(|i| w.tau_ext[i] * qd[i]).sum(),
             None => 0.0, // τ_e = 0
         };
-        s[ST_WR] = match &self.moving {
+        s[ST_WR] = match moving {
             Some(r) => {
                 // −K2 (s − q_d)ᵀ q̇_d, s the storage spring's position (module docs).
                 r.rate(t, w.qd_rate);
@@ -669,8 +681,8 @@ impl<J: Joints, const PF: bool> WaveSystem<J, PF> {
         kinetic: Option<f64>,
     ) {
         let n = J::FIXED.unwrap_or(self.n);
-        // The architecture (fixed with `PF`).
-        let (pf, waves) = (PF || self.pf, PF || self.waves);
+        // The architecture (fixed with `PLAIN`).
+        let (pf, waves) = (PLAIN || self.pf, PLAIN || self.waves);
         let x = &x[..3 * n + ST_SCALARS];
         let (q, qd, xc) = (&x[..n], &x[n..2 * n], &x[2 * n..3 * n]);
         let w = &self.w;
@@ -794,7 +806,7 @@ impl Plant {
     }
 }
 
-impl<J: Joints, const PF: bool> System for WaveSystem<J, PF> {
+impl<J: Joints, const PLAIN: bool> System for WaveSystem<J, PLAIN> {
     fn state_dim(&self) -> usize {
         3 * self.n + ST_SCALARS
     }
@@ -847,8 +859,9 @@ impl<J: Joints, const PF: bool> System for WaveSystem<J, PF> {
 /// The system with the per-joint storage its robot's size calls for (see [`Joints`]).
 #[derive(Debug)]
 pub(crate) enum AnyWaveSystem {
-    /// The continuous position-feedback loop of a three-joint robot (the Omni).
-    ThreePf(WaveSystem<[f64; 3], true>),
+    /// The continuous position-feedback loop of a three-joint robot (the Omni) to a set
+    /// point, without external torque or packet links (see [`WaveSystem`]).
+    ThreePlain(WaveSystem<[f64; 3], true>),
     Three(WaveSystem<[f64; 3], false>),
     Any(WaveSystem<Vec<f64>, false>),
 }
@@ -859,10 +872,15 @@ impl AnyWaveSystem {
         s: &SetpointScenario,
         external: Option<External>,
     ) -> Result<(Self, Layout), WavesError> {
-        let pf = s.architecture == Architecture::PositionFeedback && s.sample_period_secs.is_none();
-        Ok(if s.robot.dof() == 3 && pf {
+        let plain = s.architecture == Architecture::PositionFeedback
+            && s.sample_period_secs.is_none()
+            && !s.q_d.is_moving()
+            && s.external_torque.is_none()
+            && s.link_forward.is_none()
+            && s.link_backward.is_none();
+        Ok(if s.robot.dof() == 3 && plain {
             let (sys, layout) = WaveSystem::new(s, external)?;
-            (Self::ThreePf(sys), layout)
+            (Self::ThreePlain(sys), layout)
         } else if s.robot.dof() == 3 {
             let (sys, layout) = WaveSystem::new(s, external)?;
             (Self::Three(sys), layout)
@@ -875,7 +893,7 @@ impl AnyWaveSystem {
     /// The sampled controller, if any.
     pub(crate) fn sampler(&self) -> Option<&Sampler> {
         match self {
-            Self::ThreePf(s) => s.sampled.as_deref(),
+            Self::ThreePlain(s) => s.sampled.as_deref(),
             Self::Three(s) => s.sampled.as_deref(),
             Self::Any(s) => s.sampled.as_deref(),
         }
@@ -884,7 +902,7 @@ impl AnyWaveSystem {
     /// Number of joints.
     pub(crate) fn n(&self) -> usize {
         match self {
-            Self::ThreePf(s) => s.n,
+            Self::ThreePlain(s) => s.n,
             Self::Three(s) => s.n,
             Self::Any(s) => s.n,
         }
@@ -893,7 +911,7 @@ impl AnyWaveSystem {
     /// Channel and reader handles.
     pub(crate) fn ids(&self) -> Ids {
         match self {
-            Self::ThreePf(s) => s.ids,
+            Self::ThreePlain(s) => s.ids,
             Self::Three(s) => s.ids,
             Self::Any(s) => s.ids,
         }
@@ -907,7 +925,7 @@ impl AnyWaveSystem {
         t_end_secs: f64,
     ) -> Result<(), DdeError> {
         match self {
-            Self::ThreePf(s) => integ.reset(s, x0, t_end_secs),
+            Self::ThreePlain(s) => integ.reset(s, x0, t_end_secs),
             Self::Three(s) => integ.reset(s, x0, t_end_secs),
             Self::Any(s) => integ.reset(s, x0, t_end_secs),
         }
@@ -917,7 +935,7 @@ impl AnyWaveSystem {
     #[inline]
     pub(crate) fn step(&mut self, integ: &mut Integrator) -> Result<StepOutcome, DdeError> {
         match self {
-            Self::ThreePf(s) => integ.step(s),
+            Self::ThreePlain(s) => integ.step(s),
             Self::Three(s) => integ.step(s),
             Self::Any(s) => integ.step(s),
         }

@@ -233,3 +233,38 @@ fn architectures_are_named() {
     let s: SetpointScenario = preset("ch5.direct");
     assert_eq!(s.architecture, Architecture::Direct);
 }
+
+/// The continuous position-feedback loop to a set point runs as its own compiled system
+/// (`WaveSystem<_, PLAIN>`, no option tested per evaluation); a zero external torque sends the
+/// same scenario through the general one (`τ_e = 0` adds zeros). Both give the same numbers.
+#[test]
+fn the_plain_position_feedback_loop_equals_the_general_one() {
+    let mut plain = preset("ch5.position_feedback");
+    plain.t_final_secs = 3.0;
+    plain.record_every = 1;
+    let mut general = plain.clone();
+    let zero = netrobots_waves::ExternalTorque::new(vec![0.0], vec![vec![0.0; 3]]).unwrap();
+    general.external_torque = Some(zero);
+    let (a, b) = (plain.run().unwrap(), general.run().unwrap());
+    assert_eq!(a.status, Status::Finished);
+    assert_eq!((a.status.clone(), a.steps), (b.status.clone(), b.steps));
+    assert!(a.t_secs.len() > 2000);
+    for (name, x, y) in [
+        ("q", &a.q, &b.q),
+        ("qdot", &a.qdot, &b.qdot),
+        ("tau_s", &a.tau_s, &b.tau_s),
+        ("u_c", &a.u_c, &b.u_c),
+        ("y_c", &a.y_c, &b.y_c),
+        ("v1", &a.v1, &b.v1),
+        ("z2", &a.z2, &b.z2),
+        ("storage", &a.storage.total, &b.storage.total),
+        ("channel", &a.storage.channel, &b.storage.channel),
+        (
+            "dissipated",
+            &a.storage.dissipated_control,
+            &b.storage.dissipated_control,
+        ),
+    ] {
+        assert!(x == y, "{name} differs");
+    }
+}
