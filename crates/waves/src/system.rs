@@ -448,6 +448,12 @@ impl<J: Joints, const PLAIN: bool> WaveSystem<J, PLAIN> {
         let sampled = if PLAIN { None } else { self.sampled.as_deref() };
         let moving = if PLAIN { None } else { self.moving.as_ref() };
         let linked = if PLAIN { [false; 2] } else { self.linked };
+        // The waves' scaling: 1 but for (5.25).
+        let (s_up, s_down) = if PLAIN {
+            (1.0, 1.0)
+        } else {
+            (self.s_up, self.s_down)
+        };
         if let Some(r) = moving {
             r.eval(t, self.q_d.as_mut()); // q_d(t) at the controller's clock
         }
@@ -486,7 +492,7 @@ impl<J: Joints, const PLAIN: bool> WaveSystem<J, PLAIN> {
             for i in 0..n {
                 if waves {
                     // Robot side as below: (5.5)/(5.25)/(5.29), (5.4)/(5.31).
-                    let z1 = self.s_down * w.r_down[i];
+                    let z1 = s_down * w.r_down[i];
                     (w.tau_s[i], w.v1[i]) = line.robot(z1, qd[i]);
                     w.z2[i] = h.z2[i];
                     if MONITOR {
@@ -514,8 +520,8 @@ impl<J: Joints, const PLAIN: bool> WaveSystem<J, PLAIN> {
                 for i in 0..n {
                     // Controller side: v2 from (5.29); (5.4) with (5.28), the spring on the
                     // received q(t − T1(t)), gives (K1 + b) u_c + p = √(2b) v2 ((5.11)).
-                    let z1 = self.s_down * w.r_down[i]; // (5.29)
-                    let v2 = self.s_up * r_up[i];
+                    let z1 = s_down * w.r_down[i]; // (5.29)
+                    let v2 = s_up * r_up[i];
                     let p = k2[i] * (r_q[i] - q_d[i]); // (5.28)
                     let (u_c, y_c, z2) = line.controller(k1[i], inv_k1_b[i], v2, p);
                     (w.z1[i], w.v2[i], w.y_c[i], w.u_c[i], w.z2[i]) = (z1, v2, y_c, u_c, z2);
@@ -536,7 +542,7 @@ impl<J: Joints, const PLAIN: bool> WaveSystem<J, PLAIN> {
         }
         for i in 0..n {
             // Robot side: (5.5)/(5.25) then (5.4) solved for τ_s and v1.
-            let z1 = self.s_down * w.r_down[i];
+            let z1 = s_down * w.r_down[i];
             let (tau_s, v1) = line.robot(z1, qd[i]);
             if torque {
                 w.tau_s[i] = tau_s;
@@ -544,7 +550,7 @@ impl<J: Joints, const PLAIN: bool> WaveSystem<J, PLAIN> {
             w.v1[i] = v1;
             // Controller side: v2 from (5.5)/(5.25); (5.4) with (5.2) gives
             // (K1 + b) u_c + p = √(2b) v2 ((5.11)).
-            let v2 = self.s_up * r_up[i];
+            let v2 = s_up * r_up[i];
             let p = k2[i] * (xc[i] - q_d[i]); // (5.2)
             let (u_c, y_c, z2) = line.controller(k1[i], inv_k1_b[i], v2, p);
             (w.u_c[i], w.z2[i]) = (u_c, z2);
