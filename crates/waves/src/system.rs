@@ -61,7 +61,10 @@
 //! ([`Delayed::read_into_with_rate`]). RK4 evaluates the right-hand side twice at each of
 //! its points (stages 2 and 3, stage 4 and the new node): the reads, and for position feedback
 //! the controller's side, which depends on them alone, are kept from the first
-//! ([`Delayed::point_id`]), the same numbers.
+//! ([`Delayed::point_id`]), the same numbers, and so are the channel energies' terms that
+//! depend on them alone (the received powers; for position feedback also the sent `|z2|²` and
+//! the dissipation `Σ K1 u_c²`). The outputs alone (a step's inner channel samples) compute
+//! only what the read channels carry: no torque, no delay rates.
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
@@ -127,6 +130,54 @@ enum Plant {
     },
 }
 
+/// The transmission line's impedance `b` of (5.4) with `√(2b)` and `1/√(2b)`: the two ends'
+/// scattering equations, the divisions of (5.11) and (5.4) as products with reciprocals stored
+/// once.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Line {
+    b: f64,
+    sqrt2b: f64,
+    inv_sqrt2b: f64,
+}
+
+impl Line {
+    pub(crate) fn new(b: f64) -> Self {
+        let sqrt2b = (2.0 * b).sqrt();
+        Self {
+            b,
+            sqrt2b,
+            inv_sqrt2b: 1.0 / sqrt2b,
+        }
+    }
+
+    /// The robot's end at one joint: (5.4) solved for the torque and the sent wave from the
+    /// received `z1` and `q̇`, `(τ_s, v1) = (√(2b) z1 + b q̇, z1 + √(2b) q̇)` ((5.31) for
+    /// Fig 5.6).
+    #[inline(always)]
+    pub(crate) fn robot(&self, z1: f64, qd: f64) -> (f64, f64) {
+        (self.sqrt2b * z1 + self.b * qd, z1 + self.sqrt2b * qd)
+    }
+
+    /// The controller's end at one joint from the received `v2` and the spring's force `p`
+    /// ((5.2), or (5.28) for position feedback): (5.4) with `y_c = K1 u_c + p` gives
+    /// `(K1 + b) u_c + p = √(2b) v2` ((5.11)), and `z2 = (y_c − b u_c)/√(2b)`; `inv_k1_b` is
+    /// `1/(K1 + b)`. Returns `(u_c, y_c, z2)`.
+    #[inline(always)]
+    pub(crate) fn controller(&self, k1: f64, inv_k1_b: f64, v2: f64, p: f64) -> (f64, f64, f64) {
+        let u_c = (self.sqrt2b * v2 - p) * inv_k1_b; // (5.11)
+        let y_c = k1 * u_c + p;
+        (u_c, y_c, (y_c - self.b * u_c) * self.inv_sqrt2b) // (5.4)
+    }
+
+    /// The controller's end when a law gives `z2` from `v2`: (5.4) solved for
+    /// `u_c = (v2 − z2)/√(2b)` and `y_c = b u_c + √(2b) z2`. Returns `(u_c, y_c)`.
+    #[inline(always)]
+    pub(crate) fn controller_of_z2(&self, v2: f64, z2: f64) -> (f64, f64) {
+        let u_c = (v2 - z2) * self.inv_sqrt2b;
+        (u_c, self.b * u_c + self.sqrt2b * z2)
+    }
+}
+
 /// Per-joint storage: a fixed array for three-joint robots (the Omni), so that the per-joint
 /// loops have a constant length and unroll; a vector of `n` for any other robot.
 pub(crate) trait Joints: std::fmt::Debug + AsRef<[f64]> + AsMut<[f64]> {
@@ -190,13 +241,21 @@ struct Signals<J: Joints> {
     tau_ext: J,
     /// `q̇_d(t)` (zero, never written, for a set point).
     qd_rate: J,
-    /// `Ṫ1(t)`, `Ṫ2(t)` of the up and down readers (read with their values).
-    delay_rates: [f64; 2],
+    /// The received powers of the channel energies at the point (functions of the reads alone,
+    /// kept with them): `|v1(t − T1)|² (1 − Ṫ1)`, `|z2(t − T2)|² (1 − Ṫ2)` (module docs; over a
+    /// packet link without the `1 − Ṫ`), from the delay rates read with the values.
+    received: [f64; 2],
+    /// Position feedback's continuous controller side, a function of the reads alone: the sent
+    /// power `|z2|²` and the dissipation `Σ K1_i u_ci²`, kept with them.
+    controller_powers: [f64; 2],
 }
 
-/// The delay system of one scenario, its per-joint values in `J`.
+/// The delay system of one scenario, its per-joint values in `J`. With `PLAIN` it is the
+/// continuous position-feedback loop to a set point ([`Architecture::PositionFeedback`] without
+/// a sampled controller, a moving reference, an external torque or packet links: Chapter 5's
+/// experiments), known when compiled, so that its evaluations test none of those options.
 #[derive(Debug)]
-pub(crate) struct WaveSystem<J: Joints> {
+pub(crate) struct WaveSystem<J: Joints, const PLAIN: bool> {
     plant: Plant,
     pub(crate) n: usize,
     /// Wave transmission: every architecture but [`Architecture::Direct`].
@@ -204,11 +263,10 @@ pub(crate) struct WaveSystem<J: Joints> {
     /// [`Architecture::PositionFeedback`]: the controller's spring acts on `q(t − T1)` (5.28).
     pf: bool,
     k1: J,
-    /// `K1 + b`, per joint (the coefficient of `u_c` in (5.11)).
-    k1_b: J,
+    /// `1/(K1 + b)`, per joint (`K1 + b` is the coefficient of `u_c` in (5.11)).
+    inv_k1_b: J,
     k2: J,
-    b: f64,
-    sqrt2b: f64,
+    line: Line,
     /// Scaling of the received waves: `d1`, `d2` for (5.25), 1 otherwise.
     s_up: f64,
     s_down: f64,
@@ -230,7 +288,7 @@ pub(crate) struct WaveSystem<J: Joints> {
     pub(crate) sampled: Option<Box<Sampler>>,
 }
 
-impl<J: Joints> WaveSystem<J> {
+impl<J: Joints, const PLAIN: bool> WaveSystem<J, PLAIN> {
     /// Builds the system and its layout from a validated scenario (`external`: the law of a
     /// sampled controller run outside the engine).
     pub(crate) fn new(
@@ -327,10 +385,9 @@ impl<J: Joints> WaveSystem<J> {
             waves,
             pf,
             k1: J::of(&s.k1),
-            k1_b: J::of(&s.k1.iter().map(|k| k + s.b).collect::<Vec<_>>()),
+            inv_k1_b: J::of(&s.k1.iter().map(|k| 1.0 / (k + s.b)).collect::<Vec<_>>()),
             k2: J::of(&s.k2),
-            b: s.b,
-            sqrt2b: (2.0 * s.b).sqrt(),
+            line: Line::new(s.b),
             s_up,
             s_down,
             b_n: J::of(&s.b_n),
@@ -358,56 +415,85 @@ impl<J: Joints> WaveSystem<J> {
                 tau: z(),
                 tau_ext: z(),
                 qd_rate: z(),
-                delay_rates: [0.0; 2],
+                received: [0.0; 2],
+                controller_powers: [0.0; 2],
             },
             point: 0,
             sampled,
         };
+        assert!(
+            !PLAIN
+                || (sys.pf
+                    && sys.sampled.is_none()
+                    && sys.moving.is_none()
+                    && sys.tau_e.is_none()
+                    && sys.linked == [false; 2]),
+            "PLAIN: the continuous loop to a set point only"
+        );
         Ok((sys, layout))
     }
 
     /// Both sides of the network at the evaluation point from the state and the received
-    /// signals, into `self.w`: what the right-hand side and the read channels need, and with
-    /// `MONITOR` also the signals only the monitor records (`z1`, `v2`, `y_c` of the waves).
-    /// With `KEEP` what comes from the reads alone is kept for the point's other evaluation
-    /// (the right-hand sides: RK4's stages come in pairs); without it (the outputs alone, at
-    /// the inner samples, which are single points) it is computed afresh.
+    /// signals, into `self.w`. With `RHS` (a right-hand side) what the derivative and the read
+    /// channels need, and what comes from the reads alone is kept for the point's other
+    /// right-hand side (RK4's stages come in pairs); without it (the outputs alone, at the
+    /// inner samples, which are single points) only what the channels need, afresh. With
+    /// `MONITOR` also the signals only the monitor records (`τ_s` there, `z1`, `v2`, `y_c` of
+    /// the waves).
     #[inline(always)]
-    fn sides<const MONITOR: bool, const KEEP: bool>(&mut self, t: f64, x: &[f64], d: &Delayed<'_>) {
+    fn sides<const MONITOR: bool, const RHS: bool>(&mut self, t: f64, x: &[f64], d: &Delayed<'_>) {
         let n = J::FIXED.unwrap_or(self.n);
-        if let Some(r) = &self.moving {
+        // The architecture (fixed with `PLAIN`).
+        let (pf, waves) = (PLAIN || self.pf, PLAIN || self.waves);
+        let sampled = if PLAIN { None } else { self.sampled.as_deref() };
+        let moving = if PLAIN { None } else { self.moving.as_ref() };
+        let linked = if PLAIN { [false; 2] } else { self.linked };
+        // The waves' scaling: 1 but for (5.25).
+        let (s_up, s_down) = if PLAIN {
+            (1.0, 1.0)
+        } else {
+            (self.s_up, self.s_down)
+        };
+        if let Some(r) = moving {
             r.eval(t, self.q_d.as_mut()); // q_d(t) at the controller's clock
         }
         let x = &x[..3 * n + ST_SCALARS]; // one length check for the fixed sizes
         let (qd, xc) = (&x[n..2 * n], &x[2 * n..3 * n]);
         let (k1, k2, q_d) = (self.k1.as_ref(), self.k2.as_ref(), self.q_d.as_ref());
-        let k1_b = self.k1_b.as_ref();
-        // The reads, and for position feedback the controller's side (a function of them
-        // alone), are kept for the point's other evaluation (RK4's stages 2 and 3, stage 4
-        // and the new node: `Delayed::point_id`).
-        let point = if KEEP { d.point_id() } else { 0 };
-        let fresh = !KEEP || point != self.point;
+        let inv_k1_b = self.inv_k1_b.as_ref();
+        // The reads, the received powers and for position feedback the controller's side (a
+        // function of the reads alone) are kept for the point's other evaluation (RK4's stages
+        // 2 and 3, stage 4 and the new node: `Delayed::point_id`).
+        let point = if RHS { d.point_id() } else { 0 };
+        let fresh = !RHS || point != self.point;
         self.point = point;
+        // The plant's torque: for the derivative and the monitor.
+        let torque = RHS || MONITOR;
         let w = self.w.slices();
-        if fresh {
+        let up = if pf { 2 * n } else { n }; // [v1, q](t − T1) or v1 (q̇)(t − T1)
+        if fresh && RHS {
             let rate_down = d.read_into_with_rate(self.ids.r_down, w.r_down);
-            let rate_up = if self.pf {
-                d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..2 * n]) // [v1, q](t − T1)
-            } else {
-                d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..n])
-            };
-            *w.delay_rates = [rate_up, rate_down];
+            let rate_up = d.read_into_with_rate(self.ids.r_up, &mut w.r_up[..up]);
+            if waves {
+                // Over a packet link the delivered power is the packet's, unweighted (module
+                // docs).
+                let r1 = if linked[0] { 1.0 } else { 1.0 - rate_up };
+                let r2 = if linked[1] { 1.0 } else { 1.0 - rate_down };
+                *w.received = [sq(&w.r_up[..n]) * r1, sq(w.r_down) * r2];
+            }
+        } else if fresh {
+            d.read_into(self.ids.r_down, w.r_down);
+            d.read_into(self.ids.r_up, &mut w.r_up[..up]);
         }
         let (r_up, r_q) = w.r_up.split_at(n);
-        let (b, s2b) = (self.b, self.sqrt2b);
-        if let Some(h) = &self.sampled {
+        let line = self.line;
+        if let Some(h) = sampled {
             // The controller's side is what it holds since its last tick (module `sampled`).
             for i in 0..n {
-                if self.waves {
+                if waves {
                     // Robot side as below: (5.5)/(5.25)/(5.29), (5.4)/(5.31).
-                    let z1 = self.s_down * w.r_down[i];
-                    w.tau_s[i] = s2b * z1 + b * qd[i];
-                    w.v1[i] = z1 + s2b * qd[i];
+                    let z1 = s_down * w.r_down[i];
+                    (w.tau_s[i], w.v1[i]) = line.robot(z1, qd[i]);
                     w.z2[i] = h.z2[i];
                     if MONITOR {
                         (w.z1[i], w.v2[i]) = (z1, h.v2[i]);
@@ -420,7 +506,7 @@ impl<J: Joints> WaveSystem<J> {
             }
             return;
         }
-        if !self.waves {
+        if !waves {
             for i in 0..n {
                 // Fig 5.3: τ_s(t) = y_c(t − T2), u_c(t) = q̇(t − T1), (5.2).
                 w.tau_s[i] = w.r_down[i];
@@ -429,41 +515,45 @@ impl<J: Joints> WaveSystem<J> {
             }
             return;
         }
-        if self.pf {
+        if pf {
             if fresh {
                 for i in 0..n {
                     // Controller side: v2 from (5.29); (5.4) with (5.28), the spring on the
                     // received q(t − T1(t)), gives (K1 + b) u_c + p = √(2b) v2 ((5.11)).
-                    let z1 = self.s_down * w.r_down[i]; // (5.29)
-                    let v2 = self.s_up * r_up[i];
+                    let z1 = s_down * w.r_down[i]; // (5.29)
+                    let v2 = s_up * r_up[i];
                     let p = k2[i] * (r_q[i] - q_d[i]); // (5.28)
-                    let u_c = (s2b * v2 - p) / k1_b[i];
-                    let y_c = k1[i] * u_c + p;
-                    (w.z1[i], w.v2[i], w.y_c[i], w.u_c[i]) = (z1, v2, y_c, u_c);
-                    w.z2[i] = (y_c - b * u_c) / s2b;
+                    let (u_c, y_c, z2) = line.controller(k1[i], inv_k1_b[i], v2, p);
+                    (w.z1[i], w.v2[i], w.y_c[i], w.u_c[i], w.z2[i]) = (z1, v2, y_c, u_c, z2);
+                }
+                if RHS {
+                    *w.controller_powers = [sq(w.z2), dissipation(k1, w.u_c)];
                 }
             }
             for i in 0..n {
                 // Robot side: (5.4) solved for τ_s ((5.31)) and v1.
-                let z1 = w.z1[i];
-                w.tau_s[i] = s2b * z1 + b * qd[i];
-                w.v1[i] = z1 + s2b * qd[i];
+                let (tau_s, v1) = line.robot(w.z1[i], qd[i]);
+                if torque {
+                    w.tau_s[i] = tau_s;
+                }
+                w.v1[i] = v1;
             }
             return;
         }
         for i in 0..n {
             // Robot side: (5.5)/(5.25) then (5.4) solved for τ_s and v1.
-            let z1 = self.s_down * w.r_down[i];
-            w.tau_s[i] = s2b * z1 + b * qd[i];
-            w.v1[i] = z1 + s2b * qd[i];
+            let z1 = s_down * w.r_down[i];
+            let (tau_s, v1) = line.robot(z1, qd[i]);
+            if torque {
+                w.tau_s[i] = tau_s;
+            }
+            w.v1[i] = v1;
             // Controller side: v2 from (5.5)/(5.25); (5.4) with (5.2) gives
             // (K1 + b) u_c + p = √(2b) v2 ((5.11)).
-            let v2 = self.s_up * r_up[i];
+            let v2 = s_up * r_up[i];
             let p = k2[i] * (xc[i] - q_d[i]); // (5.2)
-            let u_c = (s2b * v2 - p) / k1_b[i];
-            let y_c = k1[i] * u_c + p;
-            w.u_c[i] = u_c;
-            w.z2[i] = (y_c - b * u_c) / s2b;
+            let (u_c, y_c, z2) = line.controller(k1[i], inv_k1_b[i], v2, p);
+            (w.u_c[i], w.z2[i]) = (u_c, z2);
             if MONITOR {
                 (w.z1[i], w.v2[i], w.y_c[i]) = (z1, v2, y_c);
             }
@@ -483,11 +573,19 @@ impl<J: Joints> WaveSystem<J> {
         energy: bool,
     ) -> Option<f64> {
         let n = J::FIXED.unwrap_or(self.n);
+        // The architecture (fixed with `PLAIN`).
+        let (pf, waves) = (PLAIN || self.pf, PLAIN || self.waves);
+        let sampled = if PLAIN { None } else { self.sampled.as_deref() };
+        let (tau_e, moving) = if PLAIN {
+            (None, None)
+        } else {
+            (self.tau_e.as_ref(), self.moving.as_ref())
+        };
         let (x, dx) = (&x[..3 * n + ST_SCALARS], &mut dx[..3 * n + ST_SCALARS]);
         let (q, qd) = (&x[..n], &x[n..2 * n]);
         let (k1, b_n) = (self.k1.as_ref(), self.b_n.as_ref());
         let w = self.w.slices();
-        if let Some(te) = &self.tau_e {
+        if let Some(te) = tau_e {
             te.eval(t, w.tau_ext);
             for i in 0..n {
                 w.tau[i] = -w.tau_s[i] + w.tau_ext[i] - b_n[i] * qd[i]; // (5.37)
@@ -541,36 +639,33 @@ impl<J: Joints> WaveSystem<J> {
         dx[..n].copy_from_slice(qd);
         dx[2 * n..3 * n].copy_from_slice(w.u_c); // ẋ_c = u_c (5.2); sampled: u_c,k held
         let s = &mut dx[3 * n..];
-        if self.waves {
-            // Over a packet link the delivered power is the packet's, unweighted (module docs).
-            let [rate_up, rate_down] = *w.delay_rates;
-            let r1 = if self.linked[0] { 1.0 } else { 1.0 - rate_up };
-            let r2 = if self.linked[1] { 1.0 } else { 1.0 - rate_down };
-            let sq = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>();
+        // Position feedback's continuous controller side came with the reads (see `sides`).
+        let [z2_power, dc] = if pf && sampled.is_none() {
+            *w.controller_powers
+        } else {
+            [sq(w.z2), dissipation(k1, w.u_c)]
+        };
+        if waves {
             // d/dt ½∫_{t−T(t)}^t |w|² = ½|w(t)|² − ½|w(t − T)|² (1 − Ṫ) (proof of Thm 5.2).
-            s[ST_E1] = 0.5 * (sq(w.v1) - sq(&w.r_up[..n]) * r1);
-            s[ST_E2] = 0.5 * (sq(w.z2) - sq(w.r_down) * r2);
+            let [up, down] = *w.received;
+            s[ST_E1] = 0.5 * (sq(w.v1) - up);
+            s[ST_E2] = 0.5 * (z2_power - down);
         } else {
             s[ST_E1] = 0.0;
             s[ST_E2] = 0.0;
         }
-        let (mut dc, mut dn) = (0.0, 0.0);
-        for i in 0..n {
-            dc += k1[i] * w.u_c[i] * w.u_c[i];
-            dn += b_n[i] * qd[i] * qd[i];
-        }
         s[ST_DC] = dc;
-        s[ST_DN] = dn;
-        s[ST_WE] = match self.tau_e {
+        s[ST_DN] = dissipation(b_n, qd);
+        s[ST_WE] = match tau_e {
             Some(_) => (0..n).map(|i| w.tau_ext[i] * qd[i]).sum(),
             None => 0.0, // τ_e = 0
         };
-        s[ST_WR] = match &self.moving {
+        s[ST_WR] = match moving {
             Some(r) => {
                 // −K2 (s − q_d)ᵀ q̇_d, s the storage spring's position (module docs).
                 r.rate(t, w.qd_rate);
                 let (k2, q_d) = (self.k2.as_ref(), self.q_d.as_ref());
-                let pos = if self.pf { q } else { &x[2 * n..3 * n] };
+                let pos = if pf { q } else { &x[2 * n..3 * n] };
                 -(0..n)
                     .map(|i| k2[i] * (pos[i] - q_d[i]) * w.qd_rate[i])
                     .sum::<f64>()
@@ -580,35 +675,44 @@ impl<J: Joints> WaveSystem<J> {
         energy
     }
 
-    /// The channels from the sides in `self.w`; `kinetic` is `½ q̇ᵀ M q̇` when the caller has
-    /// it (else computed here if the monitor is wanted).
+    /// The channels from the sides in `self.w`, with the monitor when it is wanted
+    /// (`monitor`: [`Outputs::wants`], asked once by the caller); `kinetic` is `½ q̇ᵀ M q̇`
+    /// when the caller has it (else computed here for the monitor).
     #[inline(always)]
-    fn write_outputs(&mut self, x: &[f64], out: &mut Outputs<'_>, kinetic: Option<f64>) {
+    fn write_outputs(
+        &mut self,
+        x: &[f64],
+        out: &mut Outputs<'_>,
+        monitor: bool,
+        kinetic: Option<f64>,
+    ) {
         let n = J::FIXED.unwrap_or(self.n);
+        // The architecture (fixed with `PLAIN`).
+        let (pf, waves) = (PLAIN || self.pf, PLAIN || self.waves);
         let x = &x[..3 * n + ST_SCALARS];
         let (q, qd, xc) = (&x[..n], &x[n..2 * n], &x[2 * n..3 * n]);
         let w = &self.w;
-        if self.pf {
+        if pf {
             let up = out.channel_mut(self.ids.up);
             if up.len() == 2 * n {
                 up[..n].copy_from_slice(w.v1.as_ref());
                 up[n..].copy_from_slice(q);
             }
             out.set(self.ids.down, w.z2.as_ref());
-        } else if self.waves {
+        } else if waves {
             out.set(self.ids.up, w.v1.as_ref());
             out.set(self.ids.down, w.z2.as_ref());
         } else {
             out.set(self.ids.up, qd);
             out.set(self.ids.down, w.y_c.as_ref());
         }
-        if !out.wants(self.ids.monitor) {
+        if !monitor {
             return; // the monitor (torques, energies) is recorded, never read
         }
         let kinetic = kinetic.unwrap_or_else(|| self.plant.kinetic_energy(q, qd));
         let w = &self.w;
         let (k2, q_d) = (self.k2.as_ref(), self.q_d.as_ref());
-        let pos = if self.pf { q } else { xc };
+        let pos = if pf { q } else { xc };
         let mut potential = 0.0;
         for i in 0..n {
             // ½ K2 |x_c − q_d|² of (5.6), or ½ K2 |q − q_d|² of Theorem 5.3.
@@ -617,7 +721,7 @@ impl<J: Joints> WaveSystem<J> {
         }
         let s = &x[3 * n..];
         let channel = s[ST_E1] + s[ST_E2];
-        let storage = kinetic + potential + if self.pf { 0.0 } else { channel };
+        let storage = kinetic + potential + if pf { 0.0 } else { channel };
         let m = out.channel_mut(self.ids.monitor);
         if m.len() != MON_BLOCKS * n + MON_SCALARS {
             return; // unknown id: the integrator reports the misuse
@@ -650,7 +754,8 @@ struct SignalSlices<'a> {
     tau: &'a mut [f64],
     tau_ext: &'a mut [f64],
     qd_rate: &'a mut [f64],
-    delay_rates: &'a mut [f64; 2],
+    received: &'a mut [f64; 2],
+    controller_powers: &'a mut [f64; 2],
 }
 
 impl<J: Joints> Signals<J> {
@@ -669,9 +774,26 @@ impl<J: Joints> Signals<J> {
             tau: self.tau.as_mut(),
             tau_ext: self.tau_ext.as_mut(),
             qd_rate: self.qd_rate.as_mut(),
-            delay_rates: &mut self.delay_rates,
+            received: &mut self.received,
+            controller_powers: &mut self.controller_powers,
         }
     }
+}
+
+/// `|v|²`.
+#[inline(always)]
+fn sq(v: &[f64]) -> f64 {
+    v.iter().map(|a| a * a).sum::<f64>()
+}
+
+/// `Σ k_i v_i²` (the integrands of `D_c` and `D_n`).
+#[inline(always)]
+fn dissipation(k: &[f64], v: &[f64]) -> f64 {
+    let mut sum = 0.0;
+    for (k, v) in k.iter().zip(v) {
+        sum += k * v * v;
+    }
+    sum
 }
 
 /// The Omni's three joints of a per-joint slice (the plant has exactly three).
@@ -690,7 +812,7 @@ impl Plant {
     }
 }
 
-impl<J: Joints> System for WaveSystem<J> {
+impl<J: Joints, const PLAIN: bool> System for WaveSystem<J, PLAIN> {
     fn state_dim(&self) -> usize {
         3 * self.n + ST_SCALARS
     }
@@ -711,12 +833,13 @@ impl<J: Joints> System for WaveSystem<J> {
 
     #[inline(always)]
     fn outputs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, out: &mut Outputs<'_>) {
-        if out.wants(self.ids.monitor) {
+        let monitor = out.wants(self.ids.monitor);
+        if monitor {
             self.sides::<true, false>(t, x, d);
         } else {
             self.sides::<false, false>(t, x, d);
         }
-        self.write_outputs(x, out, None);
+        self.write_outputs(x, out, monitor, None);
     }
 
     #[inline(always)]
@@ -735,15 +858,18 @@ impl<J: Joints> System for WaveSystem<J> {
             self.sides::<false, true>(t, x, d);
         }
         let kinetic = self.derivative(t, x, dx, true, recorded);
-        self.write_outputs(x, out, kinetic);
+        self.write_outputs(x, out, recorded, kinetic);
     }
 }
 
 /// The system with the per-joint storage its robot's size calls for (see [`Joints`]).
 #[derive(Debug)]
 pub(crate) enum AnyWaveSystem {
-    Three(WaveSystem<[f64; 3]>),
-    Any(WaveSystem<Vec<f64>>),
+    /// The continuous position-feedback loop of a three-joint robot (the Omni) to a set
+    /// point, without external torque or packet links (see [`WaveSystem`]).
+    ThreePlain(WaveSystem<[f64; 3], true>),
+    Three(WaveSystem<[f64; 3], false>),
+    Any(WaveSystem<Vec<f64>, false>),
 }
 
 impl AnyWaveSystem {
@@ -752,7 +878,16 @@ impl AnyWaveSystem {
         s: &SetpointScenario,
         external: Option<External>,
     ) -> Result<(Self, Layout), WavesError> {
-        Ok(if s.robot.dof() == 3 {
+        let plain = s.architecture == Architecture::PositionFeedback
+            && s.sample_period_secs.is_none()
+            && !s.q_d.is_moving()
+            && s.external_torque.is_none()
+            && s.link_forward.is_none()
+            && s.link_backward.is_none();
+        Ok(if s.robot.dof() == 3 && plain {
+            let (sys, layout) = WaveSystem::new(s, external)?;
+            (Self::ThreePlain(sys), layout)
+        } else if s.robot.dof() == 3 {
             let (sys, layout) = WaveSystem::new(s, external)?;
             (Self::Three(sys), layout)
         } else {
@@ -764,6 +899,7 @@ impl AnyWaveSystem {
     /// The sampled controller, if any.
     pub(crate) fn sampler(&self) -> Option<&Sampler> {
         match self {
+            Self::ThreePlain(s) => s.sampled.as_deref(),
             Self::Three(s) => s.sampled.as_deref(),
             Self::Any(s) => s.sampled.as_deref(),
         }
@@ -772,6 +908,7 @@ impl AnyWaveSystem {
     /// Number of joints.
     pub(crate) fn n(&self) -> usize {
         match self {
+            Self::ThreePlain(s) => s.n,
             Self::Three(s) => s.n,
             Self::Any(s) => s.n,
         }
@@ -780,6 +917,7 @@ impl AnyWaveSystem {
     /// Channel and reader handles.
     pub(crate) fn ids(&self) -> Ids {
         match self {
+            Self::ThreePlain(s) => s.ids,
             Self::Three(s) => s.ids,
             Self::Any(s) => s.ids,
         }
@@ -793,6 +931,7 @@ impl AnyWaveSystem {
         t_end_secs: f64,
     ) -> Result<(), DdeError> {
         match self {
+            Self::ThreePlain(s) => integ.reset(s, x0, t_end_secs),
             Self::Three(s) => integ.reset(s, x0, t_end_secs),
             Self::Any(s) => integ.reset(s, x0, t_end_secs),
         }
@@ -802,6 +941,7 @@ impl AnyWaveSystem {
     #[inline]
     pub(crate) fn step(&mut self, integ: &mut Integrator) -> Result<StepOutcome, DdeError> {
         match self {
+            Self::ThreePlain(s) => integ.step(s),
             Self::Three(s) => integ.step(s),
             Self::Any(s) => integ.step(s),
         }
