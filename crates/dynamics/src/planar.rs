@@ -322,7 +322,8 @@ impl<const N: usize> Angles<N> {
     }
 
     /// [`Angles::of`] with each absolute angle's sine and cosine from `near` (its previous
-    /// evaluation's base, [`crate::trig::NearAngle`]).
+    /// evaluation's base, [`crate::trig::NearAngle`]): when every angle is near its base, all
+    /// of them turned in one branch-free pass (the same values as one at a time).
     #[inline(always)]
     fn near(n: usize, q: &[f64], qd: &[f64], near: &mut [crate::trig::NearAngle]) -> Self {
         let mut out = Self {
@@ -330,10 +331,21 @@ impl<const N: usize> Angles<N> {
             s: [0.0; N],
             phid: cumsum::<N>(qd, n),
         };
-        let mut phi = 0.0;
-        for (a, base) in near[..n].iter_mut().enumerate() {
-            phi += q[a];
-            (out.s[a], out.c[a]) = base.sin_cos(phi);
+        let (near, phi) = (&mut near[..n], cumsum::<N>(q, n));
+        let mut d = [0.0; N];
+        let mut all_near = true;
+        for a in 0..n {
+            d[a] = near[a].step(phi[a]);
+            all_near &= d[a].abs() <= crate::trig::NEAR;
+        }
+        if all_near {
+            for (a, base) in near.iter().enumerate() {
+                (out.s[a], out.c[a]) = base.turned(d[a]);
+            }
+        } else {
+            for (a, base) in near.iter_mut().enumerate() {
+                (out.s[a], out.c[a]) = base.sin_cos(phi[a]);
+            }
         }
         out
     }

@@ -120,15 +120,35 @@ impl NearAngle {
     /// `(sin φ, cos φ)` (see the type's docs).
     #[inline(always)]
     pub fn sin_cos(&mut self, phi: f64) -> (f64, f64) {
-        let d = phi - self.phi;
+        let d = self.step(phi);
         if d.abs() <= NEAR {
-            // The series in Horner form, each term added to the one before (no `1 − x`,
-            // which costs a copy of the constant per term).
-            let d2 = d * d;
-            let sd = d + (d * d2) * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0)));
-            let cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0)));
-            return (self.s * cd + self.c * sd, self.c * cd - self.s * sd);
+            return self.turned(d);
         }
+        self.direct(phi)
+    }
+
+    /// `φ − φ_base`: [`NearAngle::turned`] by it when its magnitude is at most [`NEAR`], else
+    /// [`NearAngle::direct`] (what [`NearAngle::sin_cos`] does; callers that turn several
+    /// angles at once test them all first, then turn them without a branch between).
+    #[inline(always)]
+    pub fn step(&self, phi: f64) -> f64 {
+        phi - self.phi
+    }
+
+    /// `(sin, cos)` of the base turned by `d` (`|d| ≤` [`NEAR`]): the series in Horner form,
+    /// each term added to the one before (no `1 − x`, which costs a copy of the constant per
+    /// term).
+    #[inline(always)]
+    pub fn turned(&self, d: f64) -> (f64, f64) {
+        let d2 = d * d;
+        let sd = d + (d * d2) * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0)));
+        let cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0)));
+        (self.s * cd + self.c * sd, self.c * cd - self.s * sd)
+    }
+
+    /// `(sin φ, cos φ)` computed directly, `φ` the new base.
+    #[inline(always)]
+    pub fn direct(&mut self, phi: f64) -> (f64, f64) {
         let (s, c) = sin_cos(phi);
         *self = Self { phi, s, c };
         (s, c)

@@ -443,6 +443,8 @@ pub(crate) struct Agent {
     pub(crate) off: usize,
     pub(crate) off_th: Option<usize>,
     pub(crate) off_int: Option<usize>,
+    /// The end of its block of the state ([`Agent::block`]).
+    end: usize,
     sig_ch: Option<ChannelId>,
     int_ch: Option<ChannelId>,
     /// Channel of `q` (only for (2.30)).
@@ -752,13 +754,9 @@ impl Agent {
     }
 
     /// The agent's block of the state, `[from, to)`: `q`, `q̇`, then `Θ̂` and `I` when it has them.
+    #[inline(always)]
     fn block(&self) -> (usize, usize) {
-        let to = self
-            .off_int
-            .map(|o| o + 1)
-            .or(self.off_th.map(|o| o + self.p))
-            .unwrap_or(self.off + 2 * self.n);
-        (self.off, to)
+        (self.off, self.end)
     }
 
     /// Phase 2 of the right-hand side for this agent: the coupling τ_s from the received
@@ -1004,7 +1002,8 @@ enum Need {
 /// argument `ω t + φ` from the direct formula. The end's sines become the next step's `t_a`'s,
 /// so the rotations follow each other from node to node: after [`TRAJ_DIRECT_EVERY`]` − 1` of
 /// them in a row the end's sines are computed directly again, which bounds what their rounding
-/// (an ulp or two each) can accumulate.
+/// (an ulp or two each) can accumulate. The rotated times' values are computed together when
+/// the step begins ([`TrajBuf::begin_step`]); an evaluation at one of them copies its values.
 #[derive(Debug, Clone)]
 struct TrajBuf {
     /// The time they were evaluated at (NaN: none yet).
@@ -1012,7 +1011,7 @@ struct TrajBuf {
     y: Vec<f64>,
     yd: Vec<f64>,
     ydd: Vec<f64>,
-    /// `(sin, cos)` of the active components at `t`.
+    /// `(sin, cos)` of the active components at the last direct evaluation.
     sc: Vec<(f64, f64)>,
     /// The last node (a direct evaluation or a step's end), its sines and how many rotations
     /// in a row made them (0: direct).
@@ -1024,15 +1023,17 @@ struct TrajBuf {
     base_sc: Vec<(f64, f64)>,
     base_age: u32,
     rotated: [f64; 4],
-    /// Whether the step's times are rotated from `t_a` in this step.
-    rotate: bool,
+    /// How many of the rotated times (from the first) have their values in `rot_sc` and
+    /// `rot_vals` in this step: 4, 3 when the end is due for a direct evaluation, 0 without
+    /// rotations.
+    ready: usize,
+    /// The rotated times' sines (`rot_sc[j k + c]`, time j, component c) and `y_d`, `ẏ_d`,
+    /// `ÿ_d` (`rot_vals[3 j n ..]`: n entries each).
+    rot_sc: Vec<(f64, f64)>,
+    rot_vals: Vec<f64>,
     /// The step length the rotations are for, and the rotations (four per component).
     rot_h: f64,
     rots: Vec<(f64, f64)>,
-    /// `h − rot_h` of this step (exact: the step lengths differ by a few ulps of the node
-    /// times) the end is turned by `ω (h − rot_h)` more, so
-    /// that the rotated arguments follow the node times instead of drifting from them.
-    end_shift: f64,
     /// The constant part and the active components ([`Sinusoids::active`]).
     offset: Vec<f64>,
     comps: Vec<(usize, f64, f64, f64, f64)>,
@@ -1049,6 +1050,7 @@ const TRAJ_ROTATED: [f64; 4] = [1.0 / 3.0, 0.5, 2.0 / 3.0, 1.0];
 impl TrajBuf {
     fn new(traj: &Sinusoids) -> Self {
         let (n, k) = (traj.dim(), traj.active_len());
+        let times = TRAJ_ROTATED.len();
         Self {
             t: f64::NAN,
             y: vec![0.0; n],
@@ -1061,19 +1063,21 @@ impl TrajBuf {
             base_sc: vec![(0.0, 1.0); k],
             base_age: 0,
             rotated: [f64::NAN; 4],
-            rotate: false,
+            ready: 0,
+            rot_sc: vec![(0.0, 1.0); times * k],
+            rot_vals: vec![0.0; times * 3 * n],
             rot_h: f64::NAN,
-            rots: vec![(0.0, 1.0); TRAJ_ROTATED.len() * k],
-            end_shift: 0.0,
+            rots: vec![(0.0, 1.0); times * k],
             offset: traj.offset.clone(),
             comps: traj.active(),
         }
     }
 
-    /// A step from `t_a` of length `h` starts ([`System::begin_step`]).
+    /// A step from `t_a` of length `h` starts ([`System::begin_step`]): the values at its
+    /// rotated times.
     fn begin_step(&mut self, traj: &Sinusoids, ta: f64, h: f64) {
-        self.rotate = !self.sc.is_empty();
-        if !self.rotate {
+        self.ready = 0;
+        if self.sc.is_empty() {
             return;
         }
         if ta == self.node_t {
@@ -1093,7 +1097,37 @@ impl TrajBuf {
             traj.rotations(&TRAJ_ROTATED.map(|th| th * h), &mut self.rots);
             self.rot_h = h;
         }
-        self.end_shift = h - self.rot_h;
+        // `h − rot_h` (exact: the step lengths differ by a few ulps of the node times): the
+        // end is turned by `ω (h − rot_h)` more, so that the rotated arguments follow the node
+        // times instead of drifting from them.
+        let end_shift = h - self.rot_h;
+        let last = TRAJ_ROTATED.len() - 1;
+        self.ready = if self.base_age + 1 < TRAJ_DIRECT_EVERY {
+            last + 1
+        } else {
+            last
+        };
+        let (k, n) = (self.sc.len(), self.y.len());
+        for j in 0..self.ready {
+            let sc = &mut self.rot_sc[j * k..(j + 1) * k];
+            let rots = self.rots.chunks_exact(TRAJ_ROTATED.len());
+            for ((o, &(s, c)), rot) in sc.iter_mut().zip(&self.base_sc).zip(rots) {
+                let (sd, cd) = rot[j];
+                *o = (s * cd + c * sd, c * cd - s * sd);
+            }
+            if j == last && end_shift != 0.0 {
+                // sin(α + δ) = s + c δ, cos(α + δ) = c − s δ to rounding (|δ| is a few ulps of
+                // ω t: δ²/2 is far below an ulp).
+                for (o, comp) in sc.iter_mut().zip(&self.comps) {
+                    let (s, c, d) = (o.0, o.1, comp.4 * end_shift);
+                    *o = (s + c * d, c - s * d);
+                }
+            }
+            let vals = &mut self.rot_vals[3 * j * n..3 * (j + 1) * n];
+            let (y, rest) = vals.split_at_mut(n);
+            let (yd, ydd) = rest.split_at_mut(n);
+            values(&self.offset, &self.comps, sc, (y, yd, ydd));
+        }
     }
 
     /// `y_d`, `ẏ_d`, `ÿ_d` at `t` (evaluated again only at a new time).
@@ -1102,50 +1136,50 @@ impl TrajBuf {
             return;
         }
         self.t = t;
-        let last = TRAJ_ROTATED.len() - 1;
-        let rotated = match self.rotate {
-            true => self.rotated.iter().position(|&ti| ti == t),
-            false => None,
-        }
-        .filter(|&j| j < last || self.base_age + 1 < TRAJ_DIRECT_EVERY);
-        match rotated {
-            Some(j) => {
-                let rots = self.rots.chunks_exact(TRAJ_ROTATED.len());
-                for ((o, &(s, c)), rot) in self.sc.iter_mut().zip(&self.base_sc).zip(rots) {
-                    let (sd, cd) = rot[j];
-                    *o = (s * cd + c * sd, c * cd - s * sd);
-                }
-                if j == last {
-                    if self.end_shift != 0.0 {
-                        // sin(α + δ) = s + c δ, cos(α + δ) = c − s δ to rounding (|δ| is a few
-                        // ulps of ω t: δ²/2 is far below an ulp).
-                        for (o, comp) in self.sc.iter_mut().zip(&self.comps) {
-                            let (s, c, d) = (o.0, o.1, comp.4 * self.end_shift);
-                            *o = (s + c * d, c - s * d);
-                        }
-                    }
-                    self.node_t = t;
-                    self.node_sc.copy_from_slice(&self.sc);
-                    self.node_age = self.base_age + 1;
-                }
-            }
-            None => {
-                traj.sin_cos_at(t, &mut self.sc);
+        let ready = &self.rotated[..self.ready];
+        if let Some(j) = ready.iter().position(|&ti| ti == t) {
+            let (k, n) = (self.sc.len(), self.y.len());
+            let vals = &self.rot_vals[3 * j * n..3 * (j + 1) * n];
+            self.y.copy_from_slice(&vals[..n]);
+            self.yd.copy_from_slice(&vals[n..2 * n]);
+            self.ydd.copy_from_slice(&vals[2 * n..]);
+            if j == TRAJ_ROTATED.len() - 1 {
                 self.node_t = t;
-                self.node_sc.copy_from_slice(&self.sc);
-                self.node_age = 0;
+                self.node_sc
+                    .copy_from_slice(&self.rot_sc[j * k..(j + 1) * k]);
+                self.node_age = self.base_age + 1;
             }
+            return;
         }
-        // The arithmetic of `Sinusoids::eval`, in its order: the same bits for the same sines.
-        let (y, yd, ydd) = (&mut self.y[..], &mut self.yd[..], &mut self.ydd[..]);
-        for (i, &o) in self.offset.iter().enumerate() {
-            (y[i], yd[i], ydd[i]) = (o, 0.0, 0.0);
-        }
-        for (&(i, a, aw, aww, _), &(s, c)) in self.comps.iter().zip(&self.sc) {
-            y[i] += a * s;
-            yd[i] += aw * c;
-            ydd[i] -= aww * s;
-        }
+        traj.sin_cos_at(t, &mut self.sc);
+        self.node_t = t;
+        self.node_sc.copy_from_slice(&self.sc);
+        self.node_age = 0;
+        values(
+            &self.offset,
+            &self.comps,
+            &self.sc,
+            (&mut self.y, &mut self.yd, &mut self.ydd),
+        );
+    }
+}
+
+/// `y_d`, `ẏ_d`, `ÿ_d` from the active components' sines `sc`: the arithmetic of
+/// `Sinusoids::eval`, in its order (the same bits for the same sines).
+#[inline(always)]
+fn values(
+    offset: &[f64],
+    comps: &[(usize, f64, f64, f64, f64)],
+    sc: &[(f64, f64)],
+    (y, yd, ydd): (&mut [f64], &mut [f64], &mut [f64]),
+) {
+    for (i, &o) in offset.iter().enumerate() {
+        (y[i], yd[i], ydd[i]) = (o, 0.0, 0.0);
+    }
+    for (&(i, a, aw, aww, _), &(s, c)) in comps.iter().zip(sc) {
+        y[i] += a * s;
+        yd[i] += aw * c;
+        ydd[i] -= aww * s;
     }
 }
 
@@ -1286,6 +1320,7 @@ impl Network {
                 off: q_off,
                 off_th,
                 off_int,
+                end: off,
                 sig_ch,
                 int_ch,
                 q_ch,
@@ -1612,6 +1647,18 @@ impl System for Network {
         };
         if self.leads {
             crate::leader::update(&mut self.agents, &self.traj, t, delayed);
+        }
+        if need == Need::Output && !self.parallel {
+            // The exchanged outputs alone (a step's inner samples): each channel's straight into
+            // it; a robot without a channel is not evaluated (its output is read undelayed, at
+            // a right-hand side's own first phase).
+            self.tb.at(&self.traj, t);
+            for agent in &mut self.agents {
+                if let Some(c) = agent.sig_ch {
+                    agent.first_phase(t, x, &self.tb, need, out.channel_mut(c));
+                }
+            }
+            return;
         }
         self.phase1(t, x, need);
         self.write_outputs(t, x, delayed, out);

@@ -28,8 +28,12 @@ use crate::validate::SubtaskPlan;
 pub(super) struct Arm<const N: usize, const P: usize> {
     lambda: [f64; N],
     k_t: [f64; N],
-    gamma_inv: [f64; P],
+    /// `−Γ⁻¹` (the adaptation's rate is `−Γ⁻¹ Yᵀ s`: the negation is exact).
+    neg_gamma_inv: [f64; P],
     theta_fixed: [f64; P],
+    /// Whether the agent's block of the state holds `Θ̂` (after `q`, `q̇`) and `I` (last).
+    adapt: bool,
+    integrates: bool,
     /// The absolute angles' bases of the right-hand sides ([`PlanarArm::point_near`]).
     near: [NearAngle; N],
     point: PlanarPoint<N>,
@@ -140,8 +144,10 @@ impl<const N: usize, const P: usize> Arm<N, P> {
             lambda: padded(&agent.lambda),
             k_t: *first(&agent.k_t),
             // Empty when unused (Γ⁻¹ without adaptation, Θ̂(0) with it).
-            gamma_inv: padded(&agent.gamma_inv),
+            neg_gamma_inv: padded(&agent.gamma_inv).map(|g| -g),
             theta_fixed: padded(&agent.theta_fixed),
+            adapt: agent.off_th.is_some(),
+            integrates: agent.off_int.is_some(),
             near: [NearAngle::new(); N],
             point: arm.point_of::<N>(&[0.0; N], &[0.0; N]),
             v: [0.0; N],
@@ -186,24 +192,24 @@ impl<const N: usize, const P: usize> Arm<N, P> {
 
     /// Phase 3 after the coupling: `u = Y Θ̂ − K_t s + extra` ((2.3): `extra = τ_s`; (3.3):
     /// `Jᵀ (τ_s − K_J X̃)`) into `u_out`, `q̈` of the plant, `Θ̂' = −Γ⁻¹ Yᵀ s` (2.6, ERRATA 6)
-    /// and `İ = sq` into `dxdt`, the agent's block of the derivative (`off`, `off_th`,
-    /// `off_int` its offsets in the state).
+    /// and `İ = sq` into `dxdt`, the agent's block of the derivative; `x` is its block of the
+    /// state (`q`, `q̇`, then `Θ̂` and `I` when it has them).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn plant(
         &self,
         arm: &PlanarArm,
-        extra: &[f64; N],
-        sq: f64,
+        (extra, sq): (&[f64; N], f64),
         x: &[f64],
-        (off, off_th, off_int): (usize, Option<usize>, Option<usize>),
         u_out: &mut [f64],
         dxdt: &mut [f64],
     ) {
         let s = &self.s;
-        let theta = match off_th {
-            Some(o) => first::<P>(&x[o..]),
-            None => &self.theta_fixed,
+        let (_, x) = x.split_at(N);
+        let (qd, x) = split::<N>(x);
+        let theta = if self.adapt {
+            split::<P>(x).0
+        } else {
+            &self.theta_fixed
         };
         // `Y Θ̂` and `Yᵀ s` over the regressor's non-zero entries (`Y` is not formed).
         let mut ys = [0.0; P];
@@ -216,17 +222,21 @@ impl<const N: usize, const P: usize> Arm<N, P> {
             u[r] += extra[r];
         }
         u_out[..N].copy_from_slice(&u);
-        let qdd = arm.forward_dynamics_of::<N>(&self.point, &u);
-        dxdt[..N].copy_from_slice(&x[off + N..off + 2 * N]);
-        dxdt[N..2 * N].copy_from_slice(&qdd);
-        if let Some(o) = off_th {
-            let rate = &mut dxdt[o - off..o - off + P];
-            for (c, d) in rate.iter_mut().enumerate() {
-                *d = -self.gamma_inv[c] * ys[c];
+        let (dq, rest) = split_mut::<N>(dxdt);
+        let (dqd, rest) = split_mut::<N>(rest);
+        *dq = *qd;
+        *dqd = arm.forward_dynamics_of::<N>(&self.point, &u);
+        let rest = if self.adapt {
+            let (rate, rest) = split_mut::<P>(rest);
+            for c in 0..P {
+                rate[c] = self.neg_gamma_inv[c] * ys[c];
             }
-        }
-        if let Some(o) = off_int {
-            dxdt[o - off] = sq;
+            rest
+        } else {
+            rest
+        };
+        if self.integrates {
+            rest[0] = sq;
         }
     }
 }
@@ -488,15 +498,15 @@ impl Agent {
         let Some(arm) = planar.as_deref() else {
             return false;
         };
-        let offsets = (self.off, self.off_th, self.off_int);
+        let x = &x[self.off..];
         by_fused!(fused, st => {
             let own = first(own);
             let tau_s = coupling(inputs, reads, own);
-            st.plant(arm, &tau_s, sum(own.len(), |c| own[c] * own[c]), x, offsets, u, dxdt);
+            st.plant(arm, (&tau_s, sum(own.len(), |c| own[c] * own[c])), x, u, dxdt);
         }, (st, tk) => {
             let own = first::<2>(own);
             let extra = tk.torque_of_coupling(&coupling(inputs, reads, own));
-            st.plant(arm, &extra, sum(2, |c| own[c] * own[c]), x, offsets, u, dxdt);
+            st.plant(arm, (&extra, sum(2, |c| own[c] * own[c])), x, u, dxdt);
         }, None => return false);
         true
     }
@@ -506,6 +516,18 @@ impl Agent {
 #[inline(always)]
 fn state<const N: usize>(x: &[f64], off: usize) -> (&[f64; N], &[f64; N]) {
     (first(&x[off..]), first(&x[off + N..]))
+}
+
+/// The first `K` entries of `v` as an array and the rest (`v` has at least `K`).
+#[inline(always)]
+fn split<const K: usize>(v: &[f64]) -> (&[f64; K], &[f64]) {
+    v.split_first_chunk().expect("at least K entries")
+}
+
+/// [`split`] of a mutable slice.
+#[inline(always)]
+fn split_mut<const K: usize>(v: &mut [f64]) -> (&mut [f64; K], &mut [f64]) {
+    v.split_first_chunk_mut().expect("at least K entries")
 }
 
 /// The first `K` entries of `v`, zeros where it has fewer.
