@@ -759,6 +759,30 @@ impl Agent {
         (self.off, self.end)
     }
 
+    /// Phases 2 and 3 of the right-hand side for this agent on one thread, after its first
+    /// phase (`own`: its output's offset in the current outputs `sigs`): its block of `dxdt`.
+    #[inline(always)]
+    fn rhs_after_first_phase(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        (delayed, sigs, sig_off): (&Delayed<'_>, &[f64], &[usize]),
+        own: usize,
+        dxdt: &mut [f64],
+    ) {
+        let (from, to) = self.block();
+        let reads = (delayed, sigs, sig_off);
+        if self.fused_plant(reads, x, &sigs[own..], &mut dxdt[from..to]) {
+            return;
+        }
+        by_shape!(self, n, k => {
+            if self.held.is_none() {
+                self.couple(k, delayed, sigs, own, sig_off);
+            }
+            self.plant(n, k, t, x, &sigs[own..], &mut dxdt[from..to]);
+        });
+    }
+
     /// Phase 2 of the right-hand side for this agent: the coupling τ_s from the received
     /// outputs (delayed reads, or the senders' current outputs `sigs`). `k` is its output's
     /// dimension.
@@ -1199,6 +1223,9 @@ pub struct Network {
     pub(crate) x0: Vec<f64>,
     /// Whether the robots run on all threads ([`PARALLEL_FROM`]).
     parallel: bool,
+    /// Whether a right-hand side runs each robot's phases in one pass: on one thread, no robot
+    /// reading another's current output (every edge delayed).
+    single_pass: bool,
     /// Whether some robot tracks its own reference ([`crate::leader`]).
     leads: bool,
     /// Channel names in creation order (index = channel index).
@@ -1487,6 +1514,10 @@ impl Network {
                 x0[o..o + a.p].copy_from_slice(&r.theta0);
             }
         }
+        let single_pass = !parallel
+            && agents
+                .iter()
+                .all(|a| a.inputs.iter().all(|inp| inp.sig_reader.is_some()));
         let mut net = Self {
             agents,
             traj: plan.trajectory.clone(),
@@ -1499,6 +1530,7 @@ impl Network {
             history: plan.history,
             x0: x0.clone(),
             parallel,
+            single_pass,
             leads: plan.leader.is_some(),
             channel_names,
             clocks,
@@ -1607,21 +1639,23 @@ impl System for Network {
         if self.leads {
             crate::leader::update(&mut self.agents, &self.traj, t, delayed);
         }
+        if self.single_pass {
+            // No robot reads another's current output: each robot's three phases in one pass.
+            self.tb.at(&self.traj, t);
+            let (sigs, sig_off) = (&mut self.sigs, &self.sig_off[..]);
+            for (i, agent) in self.agents.iter_mut().enumerate() {
+                let own = sig_off[i];
+                let sig = &mut sigs[own..own + agent.k];
+                agent.first_phase(t, x, &self.tb, Need::Rhs, sig);
+                agent.rhs_after_first_phase(t, x, (delayed, &sigs[..], sig_off), own, dxdt);
+            }
+            return;
+        }
         self.phase1(t, x, Need::Rhs);
         let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
         if !self.parallel {
             for (i, agent) in self.agents.iter_mut().enumerate() {
-                let (own, (from, to)) = (sig_off[i], agent.block());
-                let reads = (delayed, sigs, sig_off);
-                if agent.fused_plant(reads, x, &sigs[own..], &mut dxdt[from..to]) {
-                    continue;
-                }
-                by_shape!(agent, n, k => {
-                    if agent.held.is_none() {
-                        agent.couple(k, delayed, sigs, own, sig_off);
-                    }
-                    agent.plant(n, k, t, x, &sigs[own..], &mut dxdt[from..to]);
-                });
+                agent.rhs_after_first_phase(t, x, (delayed, sigs, sig_off), sig_off[i], dxdt);
             }
             return;
         }
