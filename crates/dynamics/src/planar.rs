@@ -322,8 +322,7 @@ impl<const N: usize> Angles<N> {
     }
 
     /// [`Angles::of`] with each absolute angle's sine and cosine from `near` (its previous
-    /// evaluation's base, [`crate::trig::NearAngle`]): when every angle is near its base, all
-    /// of them turned in one branch-free pass (the same values as one at a time).
+    /// evaluation's base, [`crate::trig::NearAngle`]), one angle after the other.
     #[inline(always)]
     fn near(n: usize, q: &[f64], qd: &[f64], near: &mut [crate::trig::NearAngle]) -> Self {
         let mut out = Self {
@@ -331,6 +330,18 @@ impl<const N: usize> Angles<N> {
             s: [0.0; N],
             phid: cumsum::<N>(qd, n),
         };
+        let mut phi = 0.0;
+        for (a, base) in near[..n].iter_mut().enumerate() {
+            phi += q[a];
+            (out.s[a], out.c[a]) = base.sin_cos(phi);
+        }
+        out
+    }
+
+    /// [`Angles::near`] with the angles tested first: when every one is near its base, all of
+    /// them turned in one branch-free pass (the same values).
+    #[inline(always)]
+    fn near_together(n: usize, q: &[f64], qd: &[f64], near: &mut [crate::trig::NearAngle]) -> Self {
         let (near, phi) = (&mut near[..n], cumsum::<N>(q, n));
         let mut d = [0.0; N];
         let mut all_near = true;
@@ -338,14 +349,16 @@ impl<const N: usize> Angles<N> {
             d[a] = near[a].step(phi[a]);
             all_near &= d[a].abs() <= crate::trig::NEAR;
         }
-        if all_near {
-            for (a, base) in near.iter().enumerate() {
-                (out.s[a], out.c[a]) = base.turned(d[a]);
-            }
-        } else {
-            for (a, base) in near.iter_mut().enumerate() {
-                (out.s[a], out.c[a]) = base.sin_cos(phi[a]);
-            }
+        if !all_near {
+            return Self::near(n, q, qd, near);
+        }
+        let mut out = Self {
+            c: [0.0; N],
+            s: [0.0; N],
+            phid: cumsum::<N>(qd, n),
+        };
+        for (a, base) in near.iter().enumerate() {
+            (out.s[a], out.c[a]) = base.turned(d[a]);
         }
         out
     }
@@ -876,14 +889,20 @@ impl PlanarArm {
 pub struct PlanarPoint<const N: usize>(Angles<N>);
 
 impl PlanarArm {
-    /// The point `(q, q̇)` of an arm of `N` joints (panics unless `N == self.dof()`).
+    /// Panics unless the arm has `N` joints (a [`PlanarPoint`]'s size).
     #[inline(always)]
-    pub fn point_of<const N: usize>(&self, q: &[f64], qd: &[f64]) -> PlanarPoint<N> {
+    fn check_size<const N: usize>(&self) {
         assert_eq!(
             self.dof(),
             N,
             "a PlanarPoint's size is the arm's joint count"
         );
+    }
+
+    /// The point `(q, q̇)` of an arm of `N` joints (panics unless `N == self.dof()`).
+    #[inline(always)]
+    pub fn point_of<const N: usize>(&self, q: &[f64], qd: &[f64]) -> PlanarPoint<N> {
+        self.check_size::<N>();
         PlanarPoint(Angles::of(N, q, Some(qd)))
     }
 
@@ -898,12 +917,23 @@ impl PlanarArm {
         qd: &[f64],
         near: &mut [crate::trig::NearAngle],
     ) -> PlanarPoint<N> {
-        assert_eq!(
-            self.dof(),
-            N,
-            "a PlanarPoint's size is the arm's joint count"
-        );
+        self.check_size::<N>();
         PlanarPoint(Angles::near(N, q, qd, near))
+    }
+
+    /// [`PlanarArm::point_near`] with every angle tested against its base first and, when all
+    /// are near, turned in one pass without a branch between them: the same values (fewer
+    /// instructions where the point's consumers are inlined with it, as in a network's fused
+    /// right-hand side; more in Chapter 4's arm evaluation, which keeps `point_near`).
+    #[inline(always)]
+    pub fn point_near_together<const N: usize>(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        near: &mut [crate::trig::NearAngle],
+    ) -> PlanarPoint<N> {
+        self.check_size::<N>();
+        PlanarPoint(Angles::near_together(N, q, qd, near))
     }
 
     /// The tip `X = h(q)` at `at` ([`Robot::tip`]).

@@ -107,3 +107,47 @@ fn a_point_of_the_wrong_size_is_refused() {
     let arm = common::random_planar(3, &mut rng);
     let _ = arm.point_of::<2>(&[0.0; 3], &[0.0; 3]);
 }
+
+/// Along a walk of points whose angles move by less than `trig::NEAR` most of the time and
+/// sometimes beyond it (one joint, or all): the angles turned together give the values of the
+/// angles turned one at a time, bit for bit, and both stay within a few ulps of the direct
+/// evaluation (`point_of`).
+fn near_together_walk<const N: usize>(rng: &mut StdRng) {
+    let arm = common::random_planar(N, rng);
+    let (mut one, mut together) = (
+        [netrobots_dynamics::trig::NearAngle::new(); N],
+        [netrobots_dynamics::trig::NearAngle::new(); N],
+    );
+    let mut q = vec_of::<N>(rng, 3.0);
+    for k in 0..400 {
+        let qd = vec_of::<N>(rng, 2.0);
+        let far = match k % 50 {
+            17 => Some(k % N),
+            41 => None,
+            _ => Some(N),
+        };
+        for (i, qi) in q.iter_mut().enumerate() {
+            let big = far.is_none() || far == Some(i);
+            *qi += rng.random_range(-1.0..1.0) * if big { 0.1 } else { 2e-3 };
+        }
+        let a = arm.point_near::<N>(&q, &qd, &mut one);
+        let b = arm.point_near_together::<N>(&q, &qd, &mut together);
+        let direct = arm.point_of::<N>(&q, &qd);
+        let jac = |p: &PlanarPoint<N>| arm.jacobian_dot_of(p).as_flattened().to_vec();
+        assert_eq!(jac(&a), jac(&b), "step {k}");
+        assert_eq!(arm.tip_of(&a), arm.tip_of(&b), "step {k}");
+        let scale: f64 = 1.0 + arm.physical().lengths_m.iter().sum::<f64>();
+        for (x, y) in jac(&b).iter().zip(jac(&direct)) {
+            assert!((x - y).abs() <= 64.0 * f64::EPSILON * scale * scale, "step {k}");
+        }
+    }
+}
+
+#[test]
+fn angles_turned_together_equal_one_at_a_time() {
+    let mut rng = StdRng::seed_from_u64(16);
+    near_together_walk::<1>(&mut rng);
+    near_together_walk::<2>(&mut rng);
+    near_together_walk::<3>(&mut rng);
+    near_together_walk::<4>(&mut rng);
+}

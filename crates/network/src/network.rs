@@ -537,10 +537,10 @@ impl Agent {
                     // The angles turned from their last direct evaluation (trig::NearAngle).
                     let near = &mut self.near;
                     self.point = match n {
-                        1 => Point::J1(arm.point_near::<1>(q, qd, near)),
-                        2 => Point::J2(arm.point_near::<2>(q, qd, near)),
-                        3 => Point::J3(arm.point_near::<3>(q, qd, near)),
-                        _ => Point::J4(arm.point_near::<4>(q, qd, near)),
+                        1 => Point::J1(arm.point_near_together::<1>(q, qd, near)),
+                        2 => Point::J2(arm.point_near_together::<2>(q, qd, near)),
+                        3 => Point::J3(arm.point_near_together::<3>(q, qd, near)),
+                        _ => Point::J4(arm.point_near_together::<4>(q, qd, near)),
                     }
                 }
                 None => self.model.prepare(q, qd, &mut self.ws),
@@ -587,7 +587,7 @@ impl Agent {
                     xt: &mut [f64],
                     j: &mut [f64],
                 ) {
-                    let pt = arm.point_near::<N>(q, qd, near);
+                    let pt = arm.point_near_together::<N>(q, qd, near);
                     xt.copy_from_slice(&arm.tip_of(&pt));
                     for (col, jk) in j.chunks_exact_mut(2).zip(arm.jacobian_of(&pt)) {
                         col.copy_from_slice(&jk);
@@ -1051,13 +1051,13 @@ struct TrajBuf {
     /// `rot_vals` in this step: 4, 3 when the end is due for a direct evaluation, 0 without
     /// rotations.
     ready: usize,
-    /// The rotated times' sines (`rot_sc[j k + c]`, time j, component c) and `y_d`, `ẏ_d`,
-    /// `ÿ_d` (`rot_vals[3 j n ..]`: n entries each).
-    rot_sc: Vec<(f64, f64)>,
-    rot_vals: Vec<f64>,
+    /// Per active component, its sines at the four rotated times; per entry of `y_d`, `ẏ_d`,
+    /// `ÿ_d` (in that order, n each), its values at them.
+    rot_sc: Vec<[(f64, f64); 4]>,
+    rot_vals: Vec<[f64; 4]>,
     /// The step length the rotations are for, and the rotations (four per component).
     rot_h: f64,
-    rots: Vec<(f64, f64)>,
+    rots: Vec<[(f64, f64); 4]>,
     /// The constant part and the active components ([`Sinusoids::active`]).
     offset: Vec<f64>,
     comps: Vec<(usize, f64, f64, f64, f64)>,
@@ -1074,7 +1074,6 @@ const TRAJ_ROTATED: [f64; 4] = [1.0 / 3.0, 0.5, 2.0 / 3.0, 1.0];
 impl TrajBuf {
     fn new(traj: &Sinusoids) -> Self {
         let (n, k) = (traj.dim(), traj.active_len());
-        let times = TRAJ_ROTATED.len();
         Self {
             t: f64::NAN,
             y: vec![0.0; n],
@@ -1088,10 +1087,10 @@ impl TrajBuf {
             base_age: 0,
             rotated: [f64::NAN; 4],
             ready: 0,
-            rot_sc: vec![(0.0, 1.0); times * k],
-            rot_vals: vec![0.0; times * 3 * n],
+            rot_sc: vec![[(0.0, 1.0); 4]; k],
+            rot_vals: vec![[0.0; 4]; 3 * n],
             rot_h: f64::NAN,
-            rots: vec![(0.0, 1.0); times * k],
+            rots: vec![[(0.0, 1.0); 4]; k],
             offset: traj.offset.clone(),
             comps: traj.active(),
         }
@@ -1118,7 +1117,8 @@ impl TrajBuf {
         // yet: rot_h is NaN and the difference is too).
         let same = (h - self.rot_h).abs() <= 4.0 * f64::EPSILON * (ta + h).abs().max(1.0);
         if !same {
-            traj.rotations(&TRAJ_ROTATED.map(|th| th * h), &mut self.rots);
+            let rots = self.rots.as_flattened_mut();
+            traj.rotations(&TRAJ_ROTATED.map(|th| th * h), rots);
             self.rot_h = h;
         }
         // `h − rot_h` (exact: the step lengths differ by a few ulps of the node times): the
@@ -1131,26 +1131,29 @@ impl TrajBuf {
         } else {
             last
         };
-        let (k, n) = (self.sc.len(), self.y.len());
-        for j in 0..self.ready {
-            let sc = &mut self.rot_sc[j * k..(j + 1) * k];
-            let rots = self.rots.chunks_exact(TRAJ_ROTATED.len());
-            for ((o, &(s, c)), rot) in sc.iter_mut().zip(&self.base_sc).zip(rots) {
-                let (sd, cd) = rot[j];
+        // The arithmetic of `values` at the four times at once (the end's too when it is due
+        // for a direct evaluation: unused then).
+        let n = self.y.len();
+        for (i, &o) in self.offset.iter().enumerate() {
+            (self.rot_vals[i], self.rot_vals[n + i]) = ([o; 4], [0.0; 4]);
+            self.rot_vals[2 * n + i] = [0.0; 4];
+        }
+        let comps = self.comps.iter().zip(&self.base_sc).zip(&self.rots);
+        for (((&(i, a, aw, aww, w), &(s, c)), rot), out) in comps.zip(&mut self.rot_sc) {
+            for (o, &(sd, cd)) in out.iter_mut().zip(rot) {
                 *o = (s * cd + c * sd, c * cd - s * sd);
             }
-            if j == last && end_shift != 0.0 {
+            if end_shift != 0.0 {
                 // sin(α + δ) = s + c δ, cos(α + δ) = c − s δ to rounding (|δ| is a few ulps of
                 // ω t: δ²/2 is far below an ulp).
-                for (o, comp) in sc.iter_mut().zip(&self.comps) {
-                    let (s, c, d) = (o.0, o.1, comp.4 * end_shift);
-                    *o = (s + c * d, c - s * d);
-                }
+                let ((s, c), d) = (out[last], w * end_shift);
+                out[last] = (s + c * d, c - s * d);
             }
-            let vals = &mut self.rot_vals[3 * j * n..3 * (j + 1) * n];
-            let (y, rest) = vals.split_at_mut(n);
-            let (yd, ydd) = rest.split_at_mut(n);
-            values(&self.offset, &self.comps, sc, (y, yd, ydd));
+            for (j, &(s, c)) in out.iter().enumerate() {
+                self.rot_vals[i][j] += a * s;
+                self.rot_vals[n + i][j] += aw * c;
+                self.rot_vals[2 * n + i][j] -= aww * s;
+            }
         }
     }
 
@@ -1162,15 +1165,17 @@ impl TrajBuf {
         self.t = t;
         let ready = &self.rotated[..self.ready];
         if let Some(j) = ready.iter().position(|&ti| ti == t) {
-            let (k, n) = (self.sc.len(), self.y.len());
-            let vals = &self.rot_vals[3 * j * n..3 * (j + 1) * n];
-            self.y.copy_from_slice(&vals[..n]);
-            self.yd.copy_from_slice(&vals[n..2 * n]);
-            self.ydd.copy_from_slice(&vals[2 * n..]);
+            let n = self.y.len();
+            let (y, yd, ydd) = (&mut self.y, &mut self.yd, &mut self.ydd);
+            for (i, v) in self.rot_vals[..n].iter().enumerate() {
+                (y[i], yd[i], ydd[i]) =
+                    (v[j], self.rot_vals[n + i][j], self.rot_vals[2 * n + i][j]);
+            }
             if j == TRAJ_ROTATED.len() - 1 {
                 self.node_t = t;
-                self.node_sc
-                    .copy_from_slice(&self.rot_sc[j * k..(j + 1) * k]);
+                for (o, v) in self.node_sc.iter_mut().zip(&self.rot_sc) {
+                    *o = v[j];
+                }
                 self.node_age = self.base_age + 1;
             }
             return;
@@ -1639,26 +1644,28 @@ impl System for Network {
         if self.leads {
             crate::leader::update(&mut self.agents, &self.traj, t, delayed);
         }
-        if self.single_pass {
-            // No robot reads another's current output: each robot's three phases in one pass.
+        // With no robot reading another's current output, each robot's three phases run in
+        // one pass (one loop: in a debug build every inlined copy of the phases adds to the
+        // frame).
+        let single = self.single_pass;
+        if single {
             self.tb.at(&self.traj, t);
+        } else {
+            self.phase1(t, x, Need::Rhs);
+        }
+        if !self.parallel {
             let (sigs, sig_off) = (&mut self.sigs, &self.sig_off[..]);
             for (i, agent) in self.agents.iter_mut().enumerate() {
                 let own = sig_off[i];
-                let sig = &mut sigs[own..own + agent.k];
-                agent.first_phase(t, x, &self.tb, Need::Rhs, sig);
+                if single {
+                    let sig = &mut sigs[own..own + agent.k];
+                    agent.first_phase(t, x, &self.tb, Need::Rhs, sig);
+                }
                 agent.rhs_after_first_phase(t, x, (delayed, &sigs[..], sig_off), own, dxdt);
             }
             return;
         }
-        self.phase1(t, x, Need::Rhs);
         let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
-        if !self.parallel {
-            for (i, agent) in self.agents.iter_mut().enumerate() {
-                agent.rhs_after_first_phase(t, x, (delayed, sigs, sig_off), sig_off[i], dxdt);
-            }
-            return;
-        }
         // Phase 2 reads the delayed channels (a view of one evaluation point, not shared
         // across threads): in order; then phase 3 in parallel chunks of robots.
         for (i, agent) in self.agents.iter_mut().enumerate() {

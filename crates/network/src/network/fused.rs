@@ -169,7 +169,7 @@ impl<const N: usize, const P: usize> Arm<N, P> {
     ) {
         if prepare {
             // The angles turned from their last direct evaluation (trig::NearAngle).
-            self.point = arm.point_near::<N>(q, qd, &mut self.near);
+            self.point = arm.point_near_together::<N>(q, qd, &mut self.near);
         }
         let (y, yd, ydd) = (
             first::<N>(&traj.y),
@@ -303,7 +303,7 @@ impl<const N: usize> Task<N> {
         sig: &mut [f64],
     ) {
         let c = self.scale;
-        let pt = arm.point_near::<N>(q, qd, &mut self.near_out);
+        let pt = arm.point_near_together::<N>(q, qd, &mut self.near_out);
         let (xt, j) = (arm.tip_of(&pt), arm.jacobian_of(&pt));
         let (y, yd) = (first::<2>(&traj.y), first::<2>(&traj.yd));
         for r in 0..2 {
@@ -328,7 +328,7 @@ impl<const N: usize> Task<N> {
         min_cond: &mut (f64, f64),
         sig: &mut [f64],
     ) {
-        st.point = arm.point_near::<N>(q, qd, &mut st.near);
+        st.point = arm.point_near_together::<N>(q, qd, &mut st.near);
         let (xt, j, jd) = self.tip_kinematics(arm, &st.point, acc);
         let lambda = &self.lambda;
         let (y, yd, ydd) = (
