@@ -138,7 +138,10 @@ fn near_together_walk<const N: usize>(rng: &mut StdRng) {
         assert_eq!(arm.tip_of(&a), arm.tip_of(&b), "step {k}");
         let scale: f64 = 1.0 + arm.physical().lengths_m.iter().sum::<f64>();
         for (x, y) in jac(&b).iter().zip(jac(&direct)) {
-            assert!((x - y).abs() <= 64.0 * f64::EPSILON * scale * scale, "step {k}");
+            assert!(
+                (x - y).abs() <= 64.0 * f64::EPSILON * scale * scale,
+                "step {k}"
+            );
         }
     }
 }
