@@ -443,6 +443,8 @@ pub(crate) struct Agent {
     pub(crate) off: usize,
     pub(crate) off_th: Option<usize>,
     pub(crate) off_int: Option<usize>,
+    /// The end of its block of the state ([`Agent::block`]).
+    end: usize,
     sig_ch: Option<ChannelId>,
     int_ch: Option<ChannelId>,
     /// Channel of `q` (only for (2.30)).
@@ -535,10 +537,10 @@ impl Agent {
                     // The angles turned from their last direct evaluation (trig::NearAngle).
                     let near = &mut self.near;
                     self.point = match n {
-                        1 => Point::J1(arm.point_near::<1>(q, qd, near)),
-                        2 => Point::J2(arm.point_near::<2>(q, qd, near)),
-                        3 => Point::J3(arm.point_near::<3>(q, qd, near)),
-                        _ => Point::J4(arm.point_near::<4>(q, qd, near)),
+                        1 => Point::J1(arm.point_near_together::<1>(q, qd, near)),
+                        2 => Point::J2(arm.point_near_together::<2>(q, qd, near)),
+                        3 => Point::J3(arm.point_near_together::<3>(q, qd, near)),
+                        _ => Point::J4(arm.point_near_together::<4>(q, qd, near)),
                     }
                 }
                 None => self.model.prepare(q, qd, &mut self.ws),
@@ -585,7 +587,7 @@ impl Agent {
                     xt: &mut [f64],
                     j: &mut [f64],
                 ) {
-                    let pt = arm.point_near::<N>(q, qd, near);
+                    let pt = arm.point_near_together::<N>(q, qd, near);
                     xt.copy_from_slice(&arm.tip_of(&pt));
                     for (col, jk) in j.chunks_exact_mut(2).zip(arm.jacobian_of(&pt)) {
                         col.copy_from_slice(&jk);
@@ -752,13 +754,33 @@ impl Agent {
     }
 
     /// The agent's block of the state, `[from, to)`: `q`, `q̇`, then `Θ̂` and `I` when it has them.
+    #[inline(always)]
     fn block(&self) -> (usize, usize) {
-        let to = self
-            .off_int
-            .map(|o| o + 1)
-            .or(self.off_th.map(|o| o + self.p))
-            .unwrap_or(self.off + 2 * self.n);
-        (self.off, to)
+        (self.off, self.end)
+    }
+
+    /// Phases 2 and 3 of the right-hand side for this agent on one thread, after its first
+    /// phase (`own`: its output's offset in the current outputs `sigs`): its block of `dxdt`.
+    #[inline(always)]
+    fn rhs_after_first_phase(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        (delayed, sigs, sig_off): (&Delayed<'_>, &[f64], &[usize]),
+        own: usize,
+        dxdt: &mut [f64],
+    ) {
+        let (from, to) = self.block();
+        let reads = (delayed, sigs, sig_off);
+        if self.fused_plant(reads, x, &sigs[own..], &mut dxdt[from..to]) {
+            return;
+        }
+        by_shape!(self, n, k => {
+            if self.held.is_none() {
+                self.couple(k, delayed, sigs, own, sig_off);
+            }
+            self.plant(n, k, t, x, &sigs[own..], &mut dxdt[from..to]);
+        });
     }
 
     /// Phase 2 of the right-hand side for this agent: the coupling τ_s from the received
@@ -1004,7 +1026,8 @@ enum Need {
 /// argument `ω t + φ` from the direct formula. The end's sines become the next step's `t_a`'s,
 /// so the rotations follow each other from node to node: after [`TRAJ_DIRECT_EVERY`]` − 1` of
 /// them in a row the end's sines are computed directly again, which bounds what their rounding
-/// (an ulp or two each) can accumulate.
+/// (an ulp or two each) can accumulate. The rotated times' values are computed together when
+/// the step begins ([`TrajBuf::begin_step`]); an evaluation at one of them copies its values.
 #[derive(Debug, Clone)]
 struct TrajBuf {
     /// The time they were evaluated at (NaN: none yet).
@@ -1012,7 +1035,7 @@ struct TrajBuf {
     y: Vec<f64>,
     yd: Vec<f64>,
     ydd: Vec<f64>,
-    /// `(sin, cos)` of the active components at `t`.
+    /// `(sin, cos)` of the active components at the last direct evaluation.
     sc: Vec<(f64, f64)>,
     /// The last node (a direct evaluation or a step's end), its sines and how many rotations
     /// in a row made them (0: direct).
@@ -1024,15 +1047,17 @@ struct TrajBuf {
     base_sc: Vec<(f64, f64)>,
     base_age: u32,
     rotated: [f64; 4],
-    /// Whether the step's times are rotated from `t_a` in this step.
-    rotate: bool,
+    /// How many of the rotated times (from the first) have their values in `rot_sc` and
+    /// `rot_vals` in this step: 4, 3 when the end is due for a direct evaluation, 0 without
+    /// rotations.
+    ready: usize,
+    /// Per active component, its sines at the four rotated times; per entry of `y_d`, `ẏ_d`,
+    /// `ÿ_d` (in that order, n each), its values at them.
+    rot_sc: Vec<[(f64, f64); 4]>,
+    rot_vals: Vec<[f64; 4]>,
     /// The step length the rotations are for, and the rotations (four per component).
     rot_h: f64,
-    rots: Vec<(f64, f64)>,
-    /// `h − rot_h` of this step (exact: the step lengths differ by a few ulps of the node
-    /// times) the end is turned by `ω (h − rot_h)` more, so
-    /// that the rotated arguments follow the node times instead of drifting from them.
-    end_shift: f64,
+    rots: Vec<[(f64, f64); 4]>,
     /// The constant part and the active components ([`Sinusoids::active`]).
     offset: Vec<f64>,
     comps: Vec<(usize, f64, f64, f64, f64)>,
@@ -1061,19 +1086,21 @@ impl TrajBuf {
             base_sc: vec![(0.0, 1.0); k],
             base_age: 0,
             rotated: [f64::NAN; 4],
-            rotate: false,
+            ready: 0,
+            rot_sc: vec![[(0.0, 1.0); 4]; k],
+            rot_vals: vec![[0.0; 4]; 3 * n],
             rot_h: f64::NAN,
-            rots: vec![(0.0, 1.0); TRAJ_ROTATED.len() * k],
-            end_shift: 0.0,
+            rots: vec![[(0.0, 1.0); 4]; k],
             offset: traj.offset.clone(),
             comps: traj.active(),
         }
     }
 
-    /// A step from `t_a` of length `h` starts ([`System::begin_step`]).
+    /// A step from `t_a` of length `h` starts ([`System::begin_step`]): the values at its
+    /// rotated times.
     fn begin_step(&mut self, traj: &Sinusoids, ta: f64, h: f64) {
-        self.rotate = !self.sc.is_empty();
-        if !self.rotate {
+        self.ready = 0;
+        if self.sc.is_empty() {
             return;
         }
         if ta == self.node_t {
@@ -1090,10 +1117,44 @@ impl TrajBuf {
         // yet: rot_h is NaN and the difference is too).
         let same = (h - self.rot_h).abs() <= 4.0 * f64::EPSILON * (ta + h).abs().max(1.0);
         if !same {
-            traj.rotations(&TRAJ_ROTATED.map(|th| th * h), &mut self.rots);
+            let rots = self.rots.as_flattened_mut();
+            traj.rotations(&TRAJ_ROTATED.map(|th| th * h), rots);
             self.rot_h = h;
         }
-        self.end_shift = h - self.rot_h;
+        // `h − rot_h` (exact: the step lengths differ by a few ulps of the node times): the
+        // end is turned by `ω (h − rot_h)` more, so that the rotated arguments follow the node
+        // times instead of drifting from them.
+        let end_shift = h - self.rot_h;
+        let last = TRAJ_ROTATED.len() - 1;
+        self.ready = if self.base_age + 1 < TRAJ_DIRECT_EVERY {
+            last + 1
+        } else {
+            last
+        };
+        // The arithmetic of `values` at the four times at once (the end's too when it is due
+        // for a direct evaluation: unused then).
+        let n = self.y.len();
+        for (i, &o) in self.offset.iter().enumerate() {
+            (self.rot_vals[i], self.rot_vals[n + i]) = ([o; 4], [0.0; 4]);
+            self.rot_vals[2 * n + i] = [0.0; 4];
+        }
+        let comps = self.comps.iter().zip(&self.base_sc).zip(&self.rots);
+        for (((&(i, a, aw, aww, w), &(s, c)), rot), out) in comps.zip(&mut self.rot_sc) {
+            for (o, &(sd, cd)) in out.iter_mut().zip(rot) {
+                *o = (s * cd + c * sd, c * cd - s * sd);
+            }
+            if end_shift != 0.0 {
+                // sin(α + δ) = s + c δ, cos(α + δ) = c − s δ to rounding (|δ| is a few ulps of
+                // ω t: δ²/2 is far below an ulp).
+                let ((s, c), d) = (out[last], w * end_shift);
+                out[last] = (s + c * d, c - s * d);
+            }
+            for (j, &(s, c)) in out.iter().enumerate() {
+                self.rot_vals[i][j] += a * s;
+                self.rot_vals[n + i][j] += aw * c;
+                self.rot_vals[2 * n + i][j] -= aww * s;
+            }
+        }
     }
 
     /// `y_d`, `ẏ_d`, `ÿ_d` at `t` (evaluated again only at a new time).
@@ -1102,50 +1163,52 @@ impl TrajBuf {
             return;
         }
         self.t = t;
-        let last = TRAJ_ROTATED.len() - 1;
-        let rotated = match self.rotate {
-            true => self.rotated.iter().position(|&ti| ti == t),
-            false => None,
-        }
-        .filter(|&j| j < last || self.base_age + 1 < TRAJ_DIRECT_EVERY);
-        match rotated {
-            Some(j) => {
-                let rots = self.rots.chunks_exact(TRAJ_ROTATED.len());
-                for ((o, &(s, c)), rot) in self.sc.iter_mut().zip(&self.base_sc).zip(rots) {
-                    let (sd, cd) = rot[j];
-                    *o = (s * cd + c * sd, c * cd - s * sd);
-                }
-                if j == last {
-                    if self.end_shift != 0.0 {
-                        // sin(α + δ) = s + c δ, cos(α + δ) = c − s δ to rounding (|δ| is a few
-                        // ulps of ω t: δ²/2 is far below an ulp).
-                        for (o, comp) in self.sc.iter_mut().zip(&self.comps) {
-                            let (s, c, d) = (o.0, o.1, comp.4 * self.end_shift);
-                            *o = (s + c * d, c - s * d);
-                        }
-                    }
-                    self.node_t = t;
-                    self.node_sc.copy_from_slice(&self.sc);
-                    self.node_age = self.base_age + 1;
-                }
+        let ready = &self.rotated[..self.ready];
+        if let Some(j) = ready.iter().position(|&ti| ti == t) {
+            let n = self.y.len();
+            let (y, yd, ydd) = (&mut self.y, &mut self.yd, &mut self.ydd);
+            for (i, v) in self.rot_vals[..n].iter().enumerate() {
+                (y[i], yd[i], ydd[i]) =
+                    (v[j], self.rot_vals[n + i][j], self.rot_vals[2 * n + i][j]);
             }
-            None => {
-                traj.sin_cos_at(t, &mut self.sc);
+            if j == TRAJ_ROTATED.len() - 1 {
                 self.node_t = t;
-                self.node_sc.copy_from_slice(&self.sc);
-                self.node_age = 0;
+                for (o, v) in self.node_sc.iter_mut().zip(&self.rot_sc) {
+                    *o = v[j];
+                }
+                self.node_age = self.base_age + 1;
             }
+            return;
         }
-        // The arithmetic of `Sinusoids::eval`, in its order: the same bits for the same sines.
-        let (y, yd, ydd) = (&mut self.y[..], &mut self.yd[..], &mut self.ydd[..]);
-        for (i, &o) in self.offset.iter().enumerate() {
-            (y[i], yd[i], ydd[i]) = (o, 0.0, 0.0);
-        }
-        for (&(i, a, aw, aww, _), &(s, c)) in self.comps.iter().zip(&self.sc) {
-            y[i] += a * s;
-            yd[i] += aw * c;
-            ydd[i] -= aww * s;
-        }
+        traj.sin_cos_at(t, &mut self.sc);
+        self.node_t = t;
+        self.node_sc.copy_from_slice(&self.sc);
+        self.node_age = 0;
+        values(
+            &self.offset,
+            &self.comps,
+            &self.sc,
+            (&mut self.y, &mut self.yd, &mut self.ydd),
+        );
+    }
+}
+
+/// `y_d`, `ẏ_d`, `ÿ_d` from the active components' sines `sc`: the arithmetic of
+/// `Sinusoids::eval`, in its order (the same bits for the same sines).
+#[inline(always)]
+fn values(
+    offset: &[f64],
+    comps: &[(usize, f64, f64, f64, f64)],
+    sc: &[(f64, f64)],
+    (y, yd, ydd): (&mut [f64], &mut [f64], &mut [f64]),
+) {
+    for (i, &o) in offset.iter().enumerate() {
+        (y[i], yd[i], ydd[i]) = (o, 0.0, 0.0);
+    }
+    for (&(i, a, aw, aww, _), &(s, c)) in comps.iter().zip(sc) {
+        y[i] += a * s;
+        yd[i] += aw * c;
+        ydd[i] -= aww * s;
     }
 }
 
@@ -1165,6 +1228,9 @@ pub struct Network {
     pub(crate) x0: Vec<f64>,
     /// Whether the robots run on all threads ([`PARALLEL_FROM`]).
     parallel: bool,
+    /// Whether a right-hand side runs each robot's phases in one pass: on one thread, no robot
+    /// reading another's current output (every edge delayed).
+    single_pass: bool,
     /// Whether some robot tracks its own reference ([`crate::leader`]).
     leads: bool,
     /// Channel names in creation order (index = channel index).
@@ -1286,6 +1352,7 @@ impl Network {
                 off: q_off,
                 off_th,
                 off_int,
+                end: off,
                 sig_ch,
                 int_ch,
                 q_ch,
@@ -1452,6 +1519,10 @@ impl Network {
                 x0[o..o + a.p].copy_from_slice(&r.theta0);
             }
         }
+        let single_pass = !parallel
+            && agents
+                .iter()
+                .all(|a| a.inputs.iter().all(|inp| inp.sig_reader.is_some()));
         let mut net = Self {
             agents,
             traj: plan.trajectory.clone(),
@@ -1464,6 +1535,7 @@ impl Network {
             history: plan.history,
             x0: x0.clone(),
             parallel,
+            single_pass,
             leads: plan.leader.is_some(),
             channel_names,
             clocks,
@@ -1572,24 +1644,28 @@ impl System for Network {
         if self.leads {
             crate::leader::update(&mut self.agents, &self.traj, t, delayed);
         }
-        self.phase1(t, x, Need::Rhs);
-        let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
+        // With no robot reading another's current output, each robot's three phases run in
+        // one pass (one loop: in a debug build every inlined copy of the phases adds to the
+        // frame).
+        let single = self.single_pass;
+        if single {
+            self.tb.at(&self.traj, t);
+        } else {
+            self.phase1(t, x, Need::Rhs);
+        }
         if !self.parallel {
+            let (sigs, sig_off) = (&mut self.sigs, &self.sig_off[..]);
             for (i, agent) in self.agents.iter_mut().enumerate() {
-                let (own, (from, to)) = (sig_off[i], agent.block());
-                let reads = (delayed, sigs, sig_off);
-                if agent.fused_plant(reads, x, &sigs[own..], &mut dxdt[from..to]) {
-                    continue;
+                let own = sig_off[i];
+                if single {
+                    let sig = &mut sigs[own..own + agent.k];
+                    agent.first_phase(t, x, &self.tb, Need::Rhs, sig);
                 }
-                by_shape!(agent, n, k => {
-                    if agent.held.is_none() {
-                        agent.couple(k, delayed, sigs, own, sig_off);
-                    }
-                    agent.plant(n, k, t, x, &sigs[own..], &mut dxdt[from..to]);
-                });
+                agent.rhs_after_first_phase(t, x, (delayed, &sigs[..], sig_off), own, dxdt);
             }
             return;
         }
+        let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
         // Phase 2 reads the delayed channels (a view of one evaluation point, not shared
         // across threads): in order; then phase 3 in parallel chunks of robots.
         for (i, agent) in self.agents.iter_mut().enumerate() {
@@ -1612,6 +1688,18 @@ impl System for Network {
         };
         if self.leads {
             crate::leader::update(&mut self.agents, &self.traj, t, delayed);
+        }
+        if need == Need::Output && !self.parallel {
+            // The exchanged outputs alone (a step's inner samples): each channel's straight into
+            // it; a robot without a channel is not evaluated (its output is read undelayed, at
+            // a right-hand side's own first phase).
+            self.tb.at(&self.traj, t);
+            for agent in &mut self.agents {
+                if let Some(c) = agent.sig_ch {
+                    agent.first_phase(t, x, &self.tb, need, out.channel_mut(c));
+                }
+            }
+            return;
         }
         self.phase1(t, x, need);
         self.write_outputs(t, x, delayed, out);
