@@ -153,6 +153,9 @@ pub(crate) struct ReaderSpec {
     pub(crate) feeds: Option<Vec<usize>>,
     /// A packet link between the channel and this reader (see [`Layout::set_reader_link`]).
     pub(crate) link: Option<ReaderLink>,
+    /// Located on its first read at a point, not with the point's other reads
+    /// ([`Layout::set_reader_on_demand`]).
+    pub(crate) on_demand: bool,
 }
 
 /// A packet link on one reader ([`Layout::set_reader_link`]): the checked `link` table, the
@@ -323,8 +326,22 @@ impl Layout {
             delay,
             feeds: None,
             link: None,
+            on_demand: false,
         });
         Ok(id)
+    }
+
+    /// Declares that `r` is read at few evaluation points (a recorded storage function's
+    /// window, say): its delayed value is located and interpolated on its first read at a
+    /// point instead of with the point's other reads, which every RK4 stage gathers. The values
+    /// read are the same. A reader behind a packet link is gathered as before.
+    pub fn set_reader_on_demand(&mut self, r: ReaderId) -> Result<(), DdeError> {
+        let spec = self.readers.get_mut(r.0).ok_or(DdeError::UnknownId {
+            what: "reader",
+            index: r.0,
+        })?;
+        spec.on_demand = true;
+        Ok(())
     }
 
     /// Puts a packet link between reader `r`'s channel and the reader (issue 19): the sender

@@ -573,6 +573,7 @@ impl Integrator {
                 dim: ch.dim,
                 at: at - ch.dim,
                 delay,
+                on_demand: spec.on_demand && latch.is_none(),
                 latch,
             });
         }

@@ -168,6 +168,11 @@ impl DelayTerm {
     }
 }
 
+/// A reader's delayed time outside the stored window at a gathered point.
+const OUT: u8 = 1;
+/// A reader located on demand, not yet read at a gathered point.
+const PENDING: u8 = 2;
+
 /// What a read needs of its reader, gathered at construction so a read chases no indices.
 #[derive(Debug, Clone)]
 pub(crate) struct ReaderState {
@@ -185,6 +190,8 @@ pub(crate) struct ReaderState {
     pub(crate) delay: DelayTerm,
     /// Its packet link's index among the history's latches, if it has one.
     pub(crate) latch: Option<usize>,
+    /// Located on its first read at a point ([`crate::Layout::set_reader_on_demand`]).
+    pub(crate) on_demand: bool,
 }
 
 impl ReaderState {
@@ -231,9 +238,13 @@ pub(crate) struct Gather {
     pub(crate) ready: Cell<bool>,
     /// The identifier of the point gathered last ([`Delayed::point_id`]; 0 until asked for).
     id: Cell<u64>,
-    /// Whether some reader's delayed time fell outside the stored window (its values are NaN;
-    /// reading it is a fault).
+    /// Whether some reader is `OUT` or `PENDING` (see `special`).
     any_out: Cell<bool>,
+    /// Per reader: `OUT` when its delayed time fell outside the stored window (its values are
+    /// NaN; reading it is a fault), `PENDING` when it is located on demand and not yet read
+    /// at this point, else 0 (or an `OUT` left from an earlier point: read only while
+    /// `any_out`, and then located again).
+    special: Vec<Cell<u8>>,
     /// Flat over readers: reader `r` at `state[r].at .. + dim`.
     values: Vec<Cell<f64>>,
     /// Per reader: `T(t)` and `Ṫ(t)` at this point (valid when `ready`; `Ṫ` NaN for a model).
@@ -254,6 +265,7 @@ impl Gather {
             ready: Cell::new(false),
             id: Cell::new(0),
             any_out: Cell::new(false),
+            special: vec![Cell::new(0); state.len()],
             values: vec![Cell::new(0.0); len],
             delays: vec![Cell::new((0.0, 0.0)); state.len()],
             sines: vec![Cell::new((0.0, 0.0)); args.len()],
@@ -304,8 +316,12 @@ impl Gather {
     ) {
         let mut any_out = false;
         let linked = !store.latches.is_empty();
-        let per_reader = state.iter().zip(&self.delays).zip(&self.slots);
-        for (r, ((st, delay), slot)) in per_reader.enumerate() {
+        let per_reader = state
+            .iter()
+            .zip(&self.delays)
+            .zip(&self.slots)
+            .zip(&self.special);
+        for (r, (((st, delay), slot), special)) in per_reader.enumerate() {
             let (d, rate) = st.delay_and_rate(t, &self.sines, specs, r);
             delay.set((d, rate));
             // A link reader with a packet in use reads it (`Delayed::read_into`), not the
@@ -313,7 +329,15 @@ impl Gather {
             if linked && st.latch.is_some_and(|k| store.latches[k].latched.get()) {
                 continue;
             }
-            any_out |= self.fill_one::<AHEAD>(st, t - d, side, store, slot);
+            // Only `OUT` and `PENDING` are written: a flag left from an earlier point is
+            // settled by a read (`Delayed::settle` locates again), at no cost to the others.
+            if st.on_demand {
+                special.set(PENDING);
+                any_out = true;
+            } else if self.fill_one::<AHEAD>(st, t - d, side, store, slot) {
+                special.set(OUT);
+                any_out = true;
+            }
         }
         if !store.latches.is_empty() {
             self.fill_links(t, store, state);
@@ -465,7 +489,7 @@ impl Delayed<'_> {
         {
             return Some((st, v));
         }
-        if g.any_out.get() && self.out_of_range(r, st) {
+        if g.any_out.get() && g.special[r.0].get() != 0 && self.settle(r, st) {
             return None;
         }
         Some((st, &g.values[st.at..st.at + st.dim]))
@@ -517,10 +541,22 @@ impl Delayed<'_> {
         }
     }
 
-    /// Whether reader `r`'s delayed time fell outside the window (noted as a fault).
-    #[cold]
-    fn out_of_range(&self, r: ReaderId, st: &ReaderState) -> bool {
+    /// A reader that is `OUT` or `PENDING` at this point: a pending one is located and
+    /// interpolated now; true (and a fault noted) when its delayed time is outside the window.
+    #[inline(never)]
+    fn settle(&self, r: ReaderId, st: &ReaderState) -> bool {
+        let g = self.gather;
+        if g.special[r.0].get() == PENDING {
+            let (d, _) = g.delays[r.0].get();
+            let (store, slot) = (self.store, &g.slots[r.0]);
+            let out = g.fill_one::<false>(st, self.t - d, self.side, store, slot);
+            g.special[r.0].set(if out { OUT } else { 0 });
+        }
+        if g.special[r.0].get() != OUT {
+            return false;
+        }
         let Loc::Out { from, to } = self.locate(r) else {
+            g.special[r.0].set(0);
             return false;
         };
         self.note_out(r, st, from, to);
@@ -574,7 +610,7 @@ impl Delayed<'_> {
         };
         let values = match latched {
             Some(v) => Some(v),
-            None if g.any_out.get() && self.out_of_range(r, st) => None,
+            None if g.any_out.get() && g.special[r.0].get() != 0 && self.settle(r, st) => None,
             None => Some(&g.values[st.at..st.at + st.dim]),
         };
         match values {

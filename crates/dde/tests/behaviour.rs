@@ -192,27 +192,33 @@ impl System for Reads {
 
 #[test]
 fn reads_outside_the_window_are_errors_not_panics() {
-    let mut layout = Layout::new();
-    let c = layout
-        .add_channel("x", 1, ChannelKind::State, History::InitialState)
+    // Gathered with the point, or located on its first read (`set_reader_on_demand`).
+    for on_demand in [false, true] {
+        let mut layout = Layout::new();
+        let c = layout
+            .add_channel("x", 1, ChannelKind::State, History::InitialState)
+            .unwrap();
+        let r = layout
+            .add_reader(c, Delay::custom(std::sync::Arc::new(Liar)).unwrap())
+            .unwrap();
+        if on_demand {
+            layout.set_reader_on_demand(r).unwrap();
+        }
+        let mut sys = Reads(r, c);
+        let mut integ = Integrator::new(
+            layout,
+            Params {
+                dt_secs: 0.1,
+                ..Params::default()
+            },
+        )
         .unwrap();
-    let r = layout
-        .add_reader(c, Delay::custom(std::sync::Arc::new(Liar)).unwrap())
-        .unwrap();
-    let mut sys = Reads(r, c);
-    let mut integ = Integrator::new(
-        layout,
-        Params {
-            dt_secs: 0.1,
-            ..Params::default()
-        },
-    )
-    .unwrap();
-    let err = integ.run(&mut sys, &[1.0], 10.0).unwrap_err();
-    assert!(
-        matches!(err, DdeError::HistoryOutOfRange { ref channel, .. } if channel == "x"),
-        "{err}"
-    );
+        let err = integ.run(&mut sys, &[1.0], 10.0).unwrap_err();
+        assert!(
+            matches!(err, DdeError::HistoryOutOfRange { ref channel, .. } if channel == "x"),
+            "{err}"
+        );
+    }
 }
 
 /// x' = x (t - 0.5) grows without bound.
@@ -692,7 +698,9 @@ fn the_state_bound_is_checked_per_entry() {
     }
     let mut integ = Integrator::new(Layout::new(), params).unwrap();
     assert_eq!(
-        integ.run(&mut Drift, &[-900.0, 900.0, 900.0], 0.99).unwrap(),
+        integ
+            .run(&mut Drift, &[-900.0, 900.0, 900.0], 0.99)
+            .unwrap(),
         Status::Finished
     );
 }
@@ -734,7 +742,9 @@ fn readers_through_one_delay_read_their_own_channels() {
     let r = [
         layout.add_reader(a, sine.clone()).unwrap(),
         layout.add_reader(b, sine).unwrap(),
-        layout.add_reader(b, Delay::constant(0.25).unwrap()).unwrap(),
+        layout
+            .add_reader(b, Delay::constant(0.25).unwrap())
+            .unwrap(),
     ];
     let params = Params {
         dt_secs: 0.01,
@@ -744,4 +754,69 @@ fn readers_through_one_delay_read_their_own_channels() {
     let mut sys = Clock { r, b, worst: 0.0 };
     assert_eq!(integ.run(&mut sys, &[0.0], 3.0).unwrap(), Status::Finished);
     assert!(sys.worst < 1e-12, "largest read error {:e}", sys.worst);
+}
+
+/// `Layout::set_reader_on_demand`: a reader located on its first read at a point reads what a
+/// gathered one reads (bit for bit, the run's state too), whether it is read at every
+/// evaluation or at a few; outside the window it is still a fault.
+#[test]
+fn on_demand_readers_read_what_gathered_ones_read() {
+    struct Lag {
+        r: ReaderId,
+        /// Read the reader only at evaluations past this time.
+        from: f64,
+        reads: Vec<f64>,
+    }
+    impl System for Lag {
+        fn state_dim(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+            let lagged = if t >= self.from { d.read(self.r) } else { 0.0 };
+            self.reads.push(lagged);
+            dx[0] = x[1];
+            dx[1] = -lagged - 0.1 * x[1];
+        }
+    }
+    let run = |on_demand: bool, from: f64, delay: f64| {
+        let mut layout = Layout::new();
+        let c = layout
+            .add_state_channel("x", 0, 1, History::InitialState)
+            .unwrap();
+        let r = layout
+            .add_reader(c, Delay::constant(delay).unwrap())
+            .unwrap();
+        if on_demand {
+            layout.set_reader_on_demand(r).unwrap();
+        }
+        let params = Params {
+            dt_secs: 0.01,
+            ..Params::default()
+        };
+        let mut integ = Integrator::new(layout, params).unwrap();
+        let mut sys = Lag {
+            r,
+            from,
+            reads: Vec::new(),
+        };
+        let st = integ.run(&mut sys, &[1.0, 0.0], 3.0);
+        (st, integ.state().to_vec(), sys.reads)
+    };
+    for from in [0.0, 1.5] {
+        let (st, x, reads) = run(false, from, 0.7);
+        assert_eq!(st.unwrap(), Status::Finished);
+        let (st_d, x_d, reads_d) = run(true, from, 0.7);
+        assert_eq!(st_d.unwrap(), Status::Finished);
+        assert_eq!((x_d, reads_d), (x, reads), "from {from}");
+    }
+    // An id from another layout.
+    let mut other = Layout::new();
+    let c = other
+        .add_state_channel("x", 0, 1, History::InitialState)
+        .unwrap();
+    let r = other.add_reader(c, Delay::constant(1.0).unwrap()).unwrap();
+    assert!(matches!(
+        Layout::new().set_reader_on_demand(r),
+        Err(DdeError::UnknownId { .. })
+    ));
 }

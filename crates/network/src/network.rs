@@ -1433,10 +1433,14 @@ impl Network {
                     )?;
                     layout.set_reader_feeds(sr, &[])?;
                     layout.set_reader_feeds(ir, &[])?;
+                    // The integral and the position enter the storage function alone, read
+                    // at the recorded nodes: not gathered at every stage.
+                    layout.set_reader_on_demand(ir)?;
                     let qr = match sender.q_ch {
                         Some(c) => {
                             let qr = layout.add_reader(c, d.clone())?;
                             layout.set_reader_feeds(qr, &[])?;
+                            layout.set_reader_on_demand(qr)?;
                             Some(qr)
                         }
                         None => None,
