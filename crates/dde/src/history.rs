@@ -386,6 +386,15 @@ impl HistoryStore {
                 oldest
             }
         };
+        // A reader read again after many steps (on demand, say) starts far from `s`: jump by
+        // the cached interval's length (regular steps land on or next to `s`'s interval),
+        // then walk. The interval found does not depend on where the walk starts.
+        let cached = self.spans[slot];
+        let ahead = ((s - cached.a) / (cached.b - cached.a)).floor();
+        if ahead.abs() >= 2.0 && ahead.is_finite() {
+            let target = (j as f64 + ahead).clamp(oldest as f64, newest as f64) as usize;
+            (j, slot) = (target, target % cap);
+        }
         let mut span;
         loop {
             span = self.spans[slot];
