@@ -1165,11 +1165,13 @@ impl TrajBuf {
         self.t = t;
         let ready = &self.rotated[..self.ready];
         if let Some(j) = ready.iter().position(|&ti| ti == t) {
+            let j = j.min(TRAJ_ROTATED.len() - 1);
             let n = self.y.len();
-            let (y, yd, ydd) = (&mut self.y, &mut self.yd, &mut self.ydd);
-            for (i, v) in self.rot_vals[..n].iter().enumerate() {
-                (y[i], yd[i], ydd[i]) =
-                    (v[j], self.rot_vals[n + i][j], self.rot_vals[2 * n + i][j]);
+            let (vy, rest) = self.rot_vals.split_at(n);
+            let (vyd, vydd) = rest.split_at(n);
+            let outs = self.y.iter_mut().zip(&mut self.yd).zip(&mut self.ydd);
+            for (((y, yd), ydd), ((a, b), c)) in outs.zip(vy.iter().zip(vyd).zip(vydd)) {
+                (*y, *yd, *ydd) = (a[j], b[j], c[j]);
             }
             if j == TRAJ_ROTATED.len() - 1 {
                 self.node_t = t;
