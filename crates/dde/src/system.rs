@@ -239,11 +239,11 @@ pub(crate) struct Gather {
     /// The identifier of the point gathered last ([`Delayed::point_id`]; 0 until asked for).
     id: Cell<u64>,
     /// Whether some reader is `OUT` or `PENDING` (see `special`).
-    any_out: Cell<bool>,
+    any_special: Cell<bool>,
     /// Per reader: `OUT` when its delayed time fell outside the stored window (its values are
     /// NaN; reading it is a fault), `PENDING` when it is located on demand and not yet read
     /// at this point, else 0 (or an `OUT` left from an earlier point: read only while
-    /// `any_out`, and then located again).
+    /// `any_special`, and then located again).
     special: Vec<Cell<u8>>,
     /// Flat over readers: reader `r` at `state[r].at .. + dim`.
     values: Vec<Cell<f64>>,
@@ -264,7 +264,7 @@ impl Gather {
         Self {
             ready: Cell::new(false),
             id: Cell::new(0),
-            any_out: Cell::new(false),
+            any_special: Cell::new(false),
             special: vec![Cell::new(0); state.len()],
             values: vec![Cell::new(0.0); len],
             delays: vec![Cell::new((0.0, 0.0)); state.len()],
@@ -314,7 +314,7 @@ impl Gather {
         specs: &[ReaderSpec],
         state: &[ReaderState],
     ) {
-        let mut any_out = false;
+        let mut any_special = false;
         let linked = !store.latches.is_empty();
         let per_reader = state
             .iter()
@@ -333,16 +333,16 @@ impl Gather {
             // settled by a read (`Delayed::settle` locates again), at no cost to the others.
             if st.on_demand {
                 special.set(PENDING);
-                any_out = true;
+                any_special = true;
             } else if self.fill_one::<AHEAD>(st, t - d, side, store, slot) {
                 special.set(OUT);
-                any_out = true;
+                any_special = true;
             }
         }
         if !store.latches.is_empty() {
             self.fill_links(t, store, state);
         }
-        self.any_out.set(any_out);
+        self.any_special.set(any_special);
         self.id.set(0); // given on request (`Delayed::point_id`)
         self.ready.set(true);
     }
@@ -489,7 +489,7 @@ impl Delayed<'_> {
         {
             return Some((st, v));
         }
-        if g.any_out.get() && g.special[r.0].get() != 0 && self.settle(r, st) {
+        if self.unreadable(r, st) {
             return None;
         }
         Some((st, &g.values[st.at..st.at + st.dim]))
@@ -539,6 +539,15 @@ impl Delayed<'_> {
             Side::Left => g.fill::<false>(t, Side::Left, store, specs, state),
             Side::Right => g.fill::<false>(t, Side::Right, store, specs, state),
         }
+    }
+
+    /// Whether reader `r` has no values at this point (outside the window, a fault noted),
+    /// after locating it if it is pending: one load for the point, one for the reader only
+    /// when some reader at the point is `OUT` or `PENDING`.
+    #[inline(always)]
+    fn unreadable(&self, r: ReaderId, st: &ReaderState) -> bool {
+        let g = self.gather;
+        g.any_special.get() && g.special[r.0].get() != 0 && self.settle(r, st)
     }
 
     /// A reader that is `OUT` or `PENDING` at this point: a pending one is located and
@@ -610,7 +619,7 @@ impl Delayed<'_> {
         };
         let values = match latched {
             Some(v) => Some(v),
-            None if g.any_out.get() && g.special[r.0].get() != 0 && self.settle(r, st) => None,
+            None if self.unreadable(r, st) => None,
             None => Some(&g.values[st.at..st.at + st.dim]),
         };
         match values {

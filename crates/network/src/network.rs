@@ -1165,7 +1165,7 @@ impl TrajBuf {
         self.t = t;
         let ready = &self.rotated[..self.ready];
         if let Some(j) = ready.iter().position(|&ti| ti == t) {
-            let j = j.min(TRAJ_ROTATED.len() - 1);
+            let j = j.min(TRAJ_ROTATED.len() - 1); // (always: tells the indexing below)
             let n = self.y.len();
             let (vy, rest) = self.rot_vals.split_at(n);
             let (vyd, vydd) = rest.split_at(n);
