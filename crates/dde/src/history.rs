@@ -27,6 +27,7 @@
 //! simulated time.
 
 use std::cell::{Cell, RefCell};
+use std::ops::Range;
 
 use crate::channel::PastFn;
 
@@ -90,6 +91,10 @@ pub(crate) struct HistoryStore {
     /// The last identifier given to a gathered point ([`crate::Delayed::point_id`]): counted
     /// from a block of its own for each integrator, never reset.
     pub(crate) points: Cell<u64>,
+    /// Whether some reader has read a rate of the stored history
+    /// ([`crate::Delayed::read_rate_into`]): then every step stores the cubic through its own
+    /// samples at `θ = 1/3, 2/3` (see the integrator's `sample_midpoint`).
+    pub(crate) rates_read: Cell<bool>,
 }
 
 /// The start of the next integrator's block of point identifiers (`2⁴⁰` points each).
@@ -101,6 +106,7 @@ impl HistoryStore {
         let block = POINT_BLOCKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         Self {
             points: Cell::new(block << 40),
+            rates_read: Cell::new(false),
             ..Self::default()
         }
     }
@@ -149,6 +155,7 @@ impl HistoryStore {
         self.hist_values.resize(total_dim, 0.0);
         self.past.clear();
         self.snap = snap;
+        self.rates_read.set(false);
     }
 
     /// Sets the function histories, `past[c]` for channel `c` (allocates; from reset only).
@@ -238,6 +245,39 @@ impl HistoryStore {
         y2: &[f64],
         y3: &[f64],
     ) {
+        self.push_segments(ta, tb, |c, r| {
+            let samples = y0[r.clone()].iter().zip(&y1[r.clone()]).zip(&y2[r.clone()]);
+            for ((out, ((&p0, &v1), &v2)), &v3) in c.chunks_exact_mut(4).zip(samples).zip(&y3[r]) {
+                // Newton forward differences on the nodes s = 3θ = 0, 1, 2, 3, expanded in θ.
+                let d1 = v1 - p0;
+                let d2 = v2 - 2.0 * v1 + p0;
+                let d3 = v3 - 3.0 * v2 + 3.0 * v1 - p0;
+                out.copy_from_slice(&[p0, 3.0 * d1 - 1.5 * d2 + d3, 4.5 * (d2 - d3), 4.5 * d3]);
+            }
+        });
+    }
+
+    /// Stores the interval `[ta, tb]` as the cubic `y_a + Σ_k θᵏ Σ_j m[k−1][j] y[j]` from five
+    /// samples `y = [y_p, y_i, y_a, y_m, y_b]` (flat over all channels; the stored segments
+    /// are taken; the weights are the integrator's `quartic_push_weights`).
+    pub(crate) fn push_weighted(&mut self, ta: f64, tb: f64, y: [&[f64]; 5], m: &[[f64; 5]; 3]) {
+        let row = |w: &[f64; 5], v: [f64; 5]| {
+            w[0] * v[0] + w[1] * v[1] + w[2] * v[2] + w[3] * v[3] + w[4] * v[4]
+        };
+        self.push_segments(ta, tb, |c, r| {
+            let len = r.len();
+            let [p, i, a, s, b] = y.map(|v| &v[r.clone()]);
+            for (k, out) in c.chunks_exact_mut(4).enumerate().take(len) {
+                let v = [p[k], i[k], a[k], s[k], b[k]];
+                out.copy_from_slice(&[v[2], row(&m[0], v), row(&m[1], v), row(&m[2], v)]);
+            }
+        });
+    }
+
+    /// The next slot for `[ta, tb]`: `fill(coefficients, channel range)` per stored segment
+    /// (four coefficients per component), then the slot counts as stored.
+    #[inline(always)]
+    fn push_segments(&mut self, ta: f64, tb: f64, mut fill: impl FnMut(&mut [f64], Range<usize>)) {
         let slot = self.head;
         self.spans[slot] = Span {
             a: ta,
@@ -247,16 +287,7 @@ impl HistoryStore {
         let coef = &mut self.coef[slot * self.stride..(slot + 1) * self.stride];
         let mut at = 0;
         for &(o, len) in &self.segments {
-            let c = &mut coef[4 * at..4 * (at + len)];
-            let r = o..o + len;
-            let samples = y0[r.clone()].iter().zip(&y1[r.clone()]).zip(&y2[r.clone()]);
-            for ((out, ((&p0, &v1), &v2)), &v3) in c.chunks_exact_mut(4).zip(samples).zip(&y3[r]) {
-                // Newton forward differences on the nodes s = 3θ = 0, 1, 2, 3, expanded in θ.
-                let d1 = v1 - p0;
-                let d2 = v2 - 2.0 * v1 + p0;
-                let d3 = v3 - 3.0 * v2 + 3.0 * v1 - p0;
-                out.copy_from_slice(&[p0, 3.0 * d1 - 1.5 * d2 + d3, 4.5 * (d2 - d3), 4.5 * d3]);
-            }
+            fill(&mut coef[4 * at..4 * (at + len)], o..o + len);
             at += len;
         }
         self.count += 1;

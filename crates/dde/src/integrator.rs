@@ -18,8 +18,18 @@
 //! ```
 //!
 //! `f_b` and the channels at `t_b` are one evaluation point ([`System::rhs_and_outputs`]).
-//! Then every channel is sampled at `θ = 1/3, 2/3` on the Hermite interpolant of the state, and
-//! the step's cubic is pushed to the history (see the `history` module). At a breaking point
+//! Then the step's cubic is pushed to the history (see the `history` module): the cubic
+//! through the channels at `θ = 0, 1/3, 2/3, 1`. In a fixed-step run whose previous step lies
+//! in the same smooth segment, the channels are evaluated once inside the step, at the
+//! midpoint on the state's quintic Hermite interpolant and through the stages' own reads
+//! there, and the values at `θ = 1/3, 2/3` are those of the quartic through the previous
+//! node, one inner sample of the previous step, and the step's start, midpoint and end
+//! (`O(h⁵)` from the channel's own values, so the stored cubic keeps its `O(h⁴)`). Otherwise
+//! (after `t = 0` and each breaking point, with error control, for channels that are the
+//! state itself, [`Layout::add_state_channel`] covering it, whose samples cost no evaluation,
+//! or when a system reads the history's rates, [`Delayed::read_rate_into`]: differentiated,
+//! the quartic's stencil across two steps has a growing parasitic mode) the channels are
+//! evaluated at `θ = 1/3, 2/3` themselves. At a breaking point
 //! the right limits `f(t_b+, x_b)` and the outputs are evaluated again. The delays are
 //! evaluated once per point (each sinusoid's argument once, and inside a step by angle
 //! addition from `t_a`, see the `delay` module's `SineArgs`).
@@ -418,6 +428,12 @@ pub struct Integrator {
     y13: Vec<f64>,
     y23: Vec<f64>,
     y_left: Vec<f64>,
+    /// A fixed-step step's channels at its midpoint (see [`Integrator::step`]), the previous
+    /// node's (right limits) and one inner sample of the previous step, at `pi_at` of it.
+    y_mid: Vec<f64>,
+    y_p: Vec<f64>,
+    y_pi: Vec<f64>,
+    pi_at: f64,
     // history
     store: HistoryStore,
     /// Per reader: channel slice, stored offset, how its delay is evaluated.
@@ -456,6 +472,10 @@ pub struct Integrator {
     whole_slice: Option<usize>,
     /// Quintic Hermite weights at θ = 1/3, 2/3 for the last step-length ratio `a`.
     quintic_cache: (f64, [[f64; 6]; 2]),
+    /// The same at θ = 1/2, and the stored cubic's weights on the channels' five samples
+    /// ([`quartic_push_weights`]), for the last `(a, pi_at)`.
+    mid_cache: (f64, [f64; 6]),
+    push_cache: ((f64, f64), [[f64; 5]; 3]),
     /// With error control: the history check's weights (before the factors `h`) for the last
     /// step-length ratio (see [`Integrator::dense_check_weights`]).
     dense_cache: (f64, [f64; 6]),
@@ -628,7 +648,13 @@ impl Integrator {
             y13: Vec::new(),
             y23: Vec::new(),
             y_left: Vec::new(),
+            y_mid: Vec::new(),
+            y_p: Vec::new(),
+            y_pi: Vec::new(),
+            pi_at: 0.5,
             store: HistoryStore::new(),
+            mid_cache: (-1.0, quintic_hermite_weights(-1.0, 0.5)),
+            push_cache: ((-1.0, 0.5), quartic_push_weights(-1.0, 0.5)),
             dense_cache: (f64::NAN, [0.0; 6]),
             quintic_cache: (
                 -1.0,
@@ -1000,6 +1026,9 @@ impl Integrator {
             &mut self.y13,
             &mut self.y23,
             &mut self.y_left,
+            &mut self.y_mid,
+            &mut self.y_p,
+            &mut self.y_pi,
         ] {
             v.clear();
             v.resize(m, 0.0);
@@ -1021,7 +1050,7 @@ impl Integrator {
         for _ in 0..max_pass {
             // Each pass sees different histories: a new evaluation point.
             Self::stale(&self.g_aux);
-            self.outputs_at(sys, 0.0, StateSel::X, Dest::YRight);
+            self.outputs_at(sys, 0.0, StateSel::X, Dest::YRight, G::Aux);
             self.take_fault()?;
             if !any_initial {
                 break;
@@ -1068,7 +1097,7 @@ impl Integrator {
             self.take_fault()?;
             // The held values at t = 0 are the first tick's.
             Self::stale(&self.g_aux);
-            self.outputs_at(sys, 0.0, StateSel::X, Dest::YRight);
+            self.outputs_at(sys, 0.0, StateSel::X, Dest::YRight, G::Aux);
             self.take_fault()?;
         }
         {
@@ -1177,7 +1206,14 @@ impl Integrator {
 
     /// The channels at time `t` on the state `sel` (right limits) into `dest`, reading through
     /// the auxiliary gather: `t = 0` and the inner samples of a step.
-    fn outputs_at<S: System + ?Sized>(&mut self, sys: &mut S, t: f64, sel: StateSel, dest: Dest) {
+    fn outputs_at<S: System + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        sel: StateSel,
+        dest: Dest,
+        gather: G,
+    ) {
         let x: &[f64] = match sel {
             StateSel::X => &self.x,
             StateSel::K2 => &self.k2,
@@ -1187,9 +1223,15 @@ impl Integrator {
             Dest::YRight => &mut self.y_right,
             Dest::Y13 => &mut self.y13,
             Dest::Y23 => &mut self.y23,
+            Dest::YMid => &mut self.y_mid,
+        };
+        let gather = match gather {
+            G::Mid => &self.g_mid,
+            G::End => &self.g_end,
+            G::Aux => &self.g_aux,
         };
         if self.call_outputs {
-            let d = delayed!(self, t, Side::Right, &self.g_aux);
+            let d = delayed!(self, t, Side::Right, gather);
             let mut out = Outputs {
                 values: &mut *values,
                 channels: &self.layout.channels,
@@ -1224,6 +1266,23 @@ impl Integrator {
         }
     }
 
+    /// [`combine6`] into `k2` on the runs of `sampled_state` (all of the state when
+    /// `sample_all`).
+    #[inline(never)]
+    fn combine_sampled_one(&mut self, w: &[f64; 6], h: f64) {
+        if self.sample_all {
+            let (a, b, c) = (&self.x_prev, &self.f_prev, &self.x);
+            let (d, e, f) = (&self.f_right, &self.x_new, &self.f_new);
+            combine6(&mut self.k2, w, h, a, b, c, d, e, f);
+            return;
+        }
+        for &(i, j) in &self.sampled_state {
+            let (a, b, c) = (&self.x_prev[i..j], &self.f_prev[i..j], &self.x[i..j]);
+            let (d, e, f) = (&self.f_right[i..j], &self.x_new[i..j], &self.f_new[i..j]);
+            combine6(&mut self.k2[i..j], w, h, a, b, c, d, e, f);
+        }
+    }
+
     /// [`combine6_pair`] on the runs of `sampled_state` alone (out of line: in the step, the
     /// slicing made a problem-B step, whose runs are the whole state, 1 % longer).
     #[inline(never)]
@@ -1234,6 +1293,49 @@ impl Integrator {
             let (d, e, f) = (&self.f_right[i..j], &self.x_new[i..j], &self.f_new[i..j]);
             combine6_pair(k2, k3, w13, w23, h, a, b, c, d, e, f);
         }
+    }
+
+    /// A fixed step's channels sampled once, at its midpoint `t_m` on the quintic Hermite
+    /// interpolant of the state (through the stages' reads at `t_m`, still in `g_mid`), and
+    /// the step's cubic stored from the quartic through `y_p`, `y_pi`, `y_a`, `y_m`, `y_b`
+    /// ([`quartic_push_weights`]). The previous step lies in the same smooth segment, no
+    /// shorter than half this one and no longer than twice; the channels are not the whole
+    /// state, and no reader reads the history's rates (the module docs). Out of line: inlined,
+    /// the step no longer inlines into `run` for a problem that never takes this path
+    /// (problem B, +1.5 %).
+    #[inline(never)]
+    fn sample_midpoint<S: System + ?Sized>(
+        &mut self,
+        sys: &mut S,
+        ta: f64,
+        tb: f64,
+        h: f64,
+    ) -> Result<(), DdeError> {
+        let a = -self.h_prev / h;
+        if (a - self.mid_cache.0).abs() > 1e-8 * a.abs() {
+            self.mid_cache = (a, quintic_hermite_weights(a, 0.5));
+        }
+        let (a_w, c_w) = self.push_cache.0;
+        if (a - a_w).abs() > 1e-8 * a.abs() || self.pi_at != c_w {
+            self.push_cache = ((a, self.pi_at), quartic_push_weights(a, self.pi_at));
+        }
+        let w = self.mid_cache.1;
+        self.combine_sampled_one(&w, h);
+        #[cfg(debug_assertions)]
+        self.poison_unsampled();
+        self.outputs_at(sys, ta + 0.5 * h, StateSel::K2, Dest::YMid, G::Mid);
+        self.take_fault()?;
+        let y: [&[f64]; 5] = [
+            &self.y_p,
+            &self.y_pi,
+            &self.y_right,
+            &self.y_mid,
+            &self.y_left,
+        ];
+        self.store.push_weighted(ta, tb, y, &self.push_cache.1);
+        std::mem::swap(&mut self.y_pi, &mut self.y_mid);
+        self.pi_at = 0.5;
+        Ok(())
     }
 
     /// Debug builds: NaN in the inner samples' state entries that are not interpolated, so a
@@ -1267,6 +1369,7 @@ impl Integrator {
             Node::Passed => (&self.xs, &mut self.k2, &mut self.y13),
         };
         let gather = match gather {
+            G::Mid => &self.g_mid,
             G::End => &self.g_end,
             G::Aux => &self.g_aux,
         };
@@ -2118,75 +2221,94 @@ impl Integrator {
                 self.check_room(tb)?;
             }
             let quintic = self.prev_valid && self.h_prev >= 0.5 * h;
-            if quintic {
-                let a = -self.h_prev / h;
-                // Regular steps give the same ratio up to round-off in the node times: reuse
-                // the weights then. Node times t_j = j dt carry ulp(t) errors, so h does to ~1e-11
-                // relative at t ~ 1e3 s; moving a node by δ changes the quintic only in its O(h⁶)
-                // remainder, times δ/h, far below the method's own error.
-                if (a - self.quintic_cache.0).abs() > 1e-8 * a.abs() {
-                    self.quintic_cache = (
-                        a,
-                        [
-                            quintic_hermite_weights(a, 1.0 / 3.0),
-                            quintic_hermite_weights(a, 2.0 / 3.0),
-                        ],
-                    );
-                }
-            }
-            // Weights of [x_p, h f_p, x_a, h f_a, x_b, h f_b] (the cubic's with zeros for the
-            // previous node). Both samples in one pass, into the stage buffers k2, k3 (free
-            // once x_b is known).
-            let [w13, w23] = if quintic {
-                &self.quintic_cache.1
+            // A fixed step whose previous step lies in the same smooth segment samples its
+            // channels once, at the midpoint, through the stages' own reads there; the
+            // stored cubic comes from the quartic through that sample, the step's ends and
+            // two samples of the previous step (`quartic_push_weights`).
+            let midpoint = quintic
+                && self.h_prev <= 2.0 * h
+                && self.adapt.is_none()
+                && !dense_rk4
+                && self.whole_slice.is_none()
+                && !self.store.rates_read.get();
+            if midpoint {
+                self.sample_midpoint(sys, ta, tb, h)?;
             } else {
-                &CUBIC_SAMPLE_WEIGHTS
-            };
-            if dense_rk4 {
-                rk4_dense_pair(
-                    &mut self.k2,
-                    &mut self.k3,
-                    h,
-                    &self.x,
-                    &self.f_right,
-                    &self.k4,
-                );
-            } else {
-                if self.sample_all {
-                    let (k2, k3) = (&mut self.k2, &mut self.k3);
-                    let (a, b, c) = (&self.x_prev, &self.f_prev, &self.x);
-                    let (d, e, f) = (&self.f_right, &self.x_new, &self.f_new);
-                    combine6_pair(k2, k3, w13, w23, h, a, b, c, d, e, f);
-                } else {
-                    let (w13, w23) = (*w13, *w23);
-                    self.combine_sampled(&w13, &w23, h);
-                }
-                #[cfg(debug_assertions)]
-                self.poison_unsampled();
-            }
-            if let Some(s0) = self.whole_slice {
-                // The channels are x[s0..]: their samples are the state's.
-                let r = s0..s0 + self.layout.total_dim;
-                let (y0, y1) = (&self.x[r.clone()], &self.k2[r.clone()]);
-                let (y2, y3) = (&self.k3[r.clone()], &self.x_new[r]);
-                self.store.push(ta, tb, y0, y1, y2, y3);
-            } else {
-                for (j, th, sel, dest) in [
-                    (0, 1.0 / 3.0, StateSel::K2, Dest::Y13),
-                    (2, 2.0 / 3.0, StateSel::K3, Dest::Y23),
-                ] {
-                    Self::stale(&self.g_aux);
-                    if rotate {
-                        let (rot, out) = (&self.rotations, self.g_aux.sines());
-                        SineArgs::rotate(&self.sines_a, rot, ROTATIONS, j, out);
-                        self.g_aux.sines_set();
+                if quintic {
+                    let a = -self.h_prev / h;
+                    // Regular steps give the same ratio up to round-off in the node times: reuse
+                    // the weights then. Node times t_j = j dt carry ulp(t) errors, so h does to ~1e-11
+                    // relative at t ~ 1e3 s; moving a node by δ changes the quintic only in its O(h⁶)
+                    // remainder, times δ/h, far below the method's own error.
+                    if (a - self.quintic_cache.0).abs() > 1e-8 * a.abs() {
+                        self.quintic_cache = (
+                            a,
+                            [
+                                quintic_hermite_weights(a, 1.0 / 3.0),
+                                quintic_hermite_weights(a, 2.0 / 3.0),
+                            ],
+                        );
                     }
-                    self.outputs_at(sys, ta + th * h, sel, dest);
                 }
-                self.take_fault()?;
-                if !late_push {
-                    self.store
-                        .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
+                // Weights of [x_p, h f_p, x_a, h f_a, x_b, h f_b] (the cubic's with zeros for the
+                // previous node). Both samples in one pass, into the stage buffers k2, k3 (free
+                // once x_b is known).
+                let [w13, w23] = if quintic {
+                    &self.quintic_cache.1
+                } else {
+                    &CUBIC_SAMPLE_WEIGHTS
+                };
+                if dense_rk4 {
+                    rk4_dense_pair(
+                        &mut self.k2,
+                        &mut self.k3,
+                        h,
+                        &self.x,
+                        &self.f_right,
+                        &self.k4,
+                    );
+                } else {
+                    if self.sample_all {
+                        let (k2, k3) = (&mut self.k2, &mut self.k3);
+                        let (a, b, c) = (&self.x_prev, &self.f_prev, &self.x);
+                        let (d, e, f) = (&self.f_right, &self.x_new, &self.f_new);
+                        combine6_pair(k2, k3, w13, w23, h, a, b, c, d, e, f);
+                    } else {
+                        let (w13, w23) = (*w13, *w23);
+                        self.combine_sampled(&w13, &w23, h);
+                    }
+                    #[cfg(debug_assertions)]
+                    self.poison_unsampled();
+                }
+                if let Some(s0) = self.whole_slice {
+                    // The channels are x[s0..]: their samples are the state's.
+                    let r = s0..s0 + self.layout.total_dim;
+                    let (y0, y1) = (&self.x[r.clone()], &self.k2[r.clone()]);
+                    let (y2, y3) = (&self.k3[r.clone()], &self.x_new[r]);
+                    self.store.push(ta, tb, y0, y1, y2, y3);
+                } else {
+                    for (j, th, sel, dest) in [
+                        (0, 1.0 / 3.0, StateSel::K2, Dest::Y13),
+                        (2, 2.0 / 3.0, StateSel::K3, Dest::Y23),
+                    ] {
+                        Self::stale(&self.g_aux);
+                        if rotate {
+                            let (rot, out) = (&self.rotations, self.g_aux.sines());
+                            SineArgs::rotate(&self.sines_a, rot, ROTATIONS, j, out);
+                            self.g_aux.sines_set();
+                        }
+                        self.outputs_at(sys, ta + th * h, sel, dest, G::Aux);
+                    }
+                    self.take_fault()?;
+                    if !late_push {
+                        self.store
+                            .push(ta, tb, &self.y_right, &self.y13, &self.y23, &self.y_left);
+                    }
+                    if !is_break {
+                        // The next step's quartic may use this one's sample at θ = 2/3.
+                        self.y_pi.copy_from_slice(&self.y23);
+                        self.pi_at = 2.0 / 3.0;
+                    }
                 }
             }
         }
@@ -2258,7 +2380,11 @@ impl Integrator {
                     let m = self.y_right.len();
                     copy_short(&mut self.y_right, &self.x[s0..s0 + m]);
                 }
-                None => std::mem::swap(&mut self.y_right, &mut self.y_left),
+                None => {
+                    // y_p <- the channels at t_a, y_right <- those at t_b.
+                    std::mem::swap(&mut self.y_p, &mut self.y_right);
+                    std::mem::swap(&mut self.y_right, &mut self.y_left);
+                }
             }
         }
         self.steps += 1;
@@ -2469,6 +2595,70 @@ fn combine6_pair(
     }
 }
 
+/// `o = Σ_j w_j v_j` over `[x_p, f_p, x_a, f_a, x_b, f_b]` (`a` to `f`), the derivatives'
+/// weights times `h`: the Hermite interpolant at one point ([`combine6_pair`]'s twin).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn combine6(
+    o: &mut [f64],
+    w: &[f64; 6],
+    h: f64,
+    a: &[f64],
+    b: &[f64],
+    c: &[f64],
+    d: &[f64],
+    e: &[f64],
+    f: &[f64],
+) {
+    let n = o.len();
+    let (a, b, c, d, e, f) = (&a[..n], &b[..n], &c[..n], &d[..n], &e[..n], &f[..n]);
+    let p = [w[0], w[1] * h, w[2], w[3] * h, w[4], w[5] * h];
+    for i in 0..n {
+        o[i] = p[0] * a[i] + p[1] * b[i] + p[2] * c[i] + p[3] * d[i] + p[4] * e[i] + p[5] * f[i];
+    }
+}
+
+/// The stored cubic of a fixed-step step from five channel samples: the weights of
+/// `[y_p, y_i, y_a, y_m, y_b]` (the previous node, one inner sample of the previous step at
+/// the fraction `c` of it, the step's start, midpoint and end, at `θ = a, a(1 − c), 0, 1/2, 1`
+/// with `a = −h_prev/h`) in the cubic's coefficients of `θ, θ², θ³` (that of `θ⁰` is `y_a`).
+///
+/// The quartic `Q` through the five samples (Lagrange) is sampled at `θ = 1/3, 2/3`, and the
+/// cubic through `Q(0), Q(1/3), Q(2/3), Q(1)` is stored, as [`HistoryStore::push`] stores
+/// the cubic through four samples of the step: `c₁ = −11/2 v₀ + 9 v₁ − 9/2 v₂ + v₃`,
+/// `c₂ = 9 v₀ − 45/2 v₁ + 18 v₂ − 9/2 v₃`, `c₃ = −9/2 v₀ + 27/2 v₁ − 27/2 v₂ + 9/2 v₃`.
+/// `Q` is within `O(h⁵)` of the channel, so the stored cubic is within `O(h⁵)` of the one
+/// through the channel's own samples at `θ = 1/3, 2/3`, whose `O(h⁴)` error it shares.
+fn quartic_push_weights(a: f64, c: f64) -> [[f64; 5]; 3] {
+    let z = [a, a * (1.0 - c), 0.0, 0.5, 1.0];
+    let lagrange = |th: f64| {
+        let mut w = [1.0; 5];
+        for (j, wj) in w.iter_mut().enumerate() {
+            for (k, &zk) in z.iter().enumerate() {
+                if k != j {
+                    *wj *= (th - zk) / (z[j] - zk);
+                }
+            }
+        }
+        w
+    };
+    let (l1, l2) = (lagrange(1.0 / 3.0), lagrange(2.0 / 3.0));
+    let rows = [
+        [-5.5, 9.0, -4.5, 1.0],
+        [9.0, -22.5, 18.0, -4.5],
+        [-4.5, 13.5, -13.5, 4.5],
+    ];
+    rows.map(|r| {
+        let mut w = [0.0; 5];
+        for j in 0..5 {
+            w[j] = r[1] * l1[j] + r[2] * l2[j];
+        }
+        w[2] += r[0];
+        w[4] += r[3];
+        w
+    })
+}
+
 /// The cubic Hermite weights at θ = 1/3, 2/3 as weights of `[x_p, h f_p, x_a, h f_a, x_b,
 /// h f_b]` (zero for the previous node), used after a breaking point.
 const CUBIC_SAMPLE_WEIGHTS: [[f64; 6]; 2] = {
@@ -2518,6 +2708,41 @@ fn quintic_hermite_weights(a: f64, th: f64) -> [f64; 6] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn quartic_push_weights_store_the_cubic_through_the_quartics_samples() {
+        // The stored cubic's coefficients of θ, θ², θ³ (with y_a for θ⁰) from samples of `f`
+        // at θ = a, a(1 − c), 0, 1/2, 1.
+        let stored = |a: f64, c: f64, f: &dyn Fn(f64) -> f64| {
+            let m = quartic_push_weights(a, c);
+            let y = [f(a), f(a * (1.0 - c)), f(0.0), f(0.5), f(1.0)];
+            let row = |w: &[f64; 5]| w.iter().zip(y).map(|(w, y)| w * y).sum::<f64>();
+            [y[2], row(&m[0]), row(&m[1]), row(&m[2])]
+        };
+        let eval = |c: [f64; 4], th: f64| c[0] + th * (c[1] + th * (c[2] + th * c[3]));
+        for (a, c) in [
+            (-1.0, 0.5),
+            (-1.0, 2.0 / 3.0),
+            (-0.6, 0.5),
+            (-1.9, 2.0 / 3.0),
+        ] {
+            // A cubic is stored as itself.
+            let cubic = |t: f64| 0.3 - 1.1 * t + 2.5 * t * t - 0.7 * t * t * t;
+            let got = stored(a, c, &cubic);
+            for (g, w) in got.iter().zip([0.3, -1.1, 2.5, -0.7]) {
+                assert!((g - w).abs() < 1e-12, "a {a} c {c}: {got:?}");
+            }
+            // A quartic: the cubic through its values at θ = 0, 1/3, 2/3, 1 (the quartic minus
+            // its leading term's θ(θ − 1/3)(θ − 2/3)(θ − 1)).
+            let quartic = |t: f64| cubic(t) + 1.7 * t.powi(4);
+            let got = stored(a, c, &quartic);
+            for th in [0.0, 0.1, 0.25, 0.5, 0.8, 1.0] {
+                let node = th * (th - 1.0 / 3.0) * (th - 2.0 / 3.0) * (th - 1.0);
+                let want = quartic(th) - 1.7 * node;
+                assert!((eval(got, th) - want).abs() < 1e-12, "a {a} c {c} θ {th}");
+            }
+        }
+    }
 
     #[test]
     fn quintic_weights_reproduce_quintics() {
@@ -2572,6 +2797,7 @@ enum Dest {
     YRight,
     Y13,
     Y23,
+    YMid,
 }
 
 /// Which node a node evaluation is at: the step's new node, the current one, or a recording
@@ -2583,10 +2809,12 @@ enum Node {
     Passed,
 }
 
-/// Which gather a node evaluation reads through: the step's end (same point as stage 4) or
-/// the auxiliary one (a breaking point's right limits).
+/// Which gather an evaluation reads through: the step's midpoint (same point as stages 2
+/// and 3), its end (same point as stage 4) or the auxiliary one (a breaking point's right
+/// limits, the inner samples at θ = 1/3, 2/3).
 #[derive(Clone, Copy)]
 enum G {
+    Mid,
     End,
     Aux,
 }

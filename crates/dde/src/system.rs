@@ -667,6 +667,7 @@ impl Delayed<'_> {
     /// not including the factor `1 - dT/dt`) into `out`. Zero in a constant history; a
     /// central difference in a function history ([`crate::History::Function`]).
     pub fn read_rate_into(&self, r: ReaderId, out: &mut [f64]) {
+        self.store.rates_read.set(true);
         // One lookup for this reader (the point's gather holds values, not rates).
         let Some(st) = self.reader(r) else {
             out.fill(f64::NAN);

@@ -448,9 +448,20 @@ fn state_slice_channels_need_no_outputs() {
     let (x_plain, y_plain) = run(false);
     assert!((x_slice[1] + 0.5).abs() < 1e-10, "x(2) = {}", x_slice[1]);
     assert_eq!(x_slice[0], 7.0);
-    // The same numbers either way, and the recorded channel is the state component.
-    assert_eq!(x_slice, x_plain);
-    assert_eq!(y_slice, y_plain);
+    // The same numbers either way but for the stored cubics: a state slice's is sampled at
+    // θ = 1/3, 2/3 on the state's quintic Hermite interpolant, a plain channel's, evaluated once
+    // per step at its midpoint, from the quartic through five samples (the integrator's module
+    // docs); both are within O(h⁴) of the channel and O(h⁵) = 1e-10 of each other here
+    // (measured 9e-16). The recorded channel is the state component.
+    let apart = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max)
+    };
+    assert!(apart(&x_slice, &x_plain) < 1e-10, "{x_slice:?} {x_plain:?}");
+    assert!(apart(&y_slice, &y_plain) < 1e-10);
+    assert_eq!(y_slice.len(), y_plain.len());
 
     // A slice past the end of the state is refused when the run starts, naming the channel.
     let mut layout = Layout::new();
@@ -819,4 +830,56 @@ fn on_demand_readers_read_what_gathered_ones_read() {
         Layout::new().set_reader_on_demand(r),
         Err(DdeError::UnknownId { .. })
     ));
+}
+
+#[test]
+fn a_neutral_equation_reading_history_rates_stays_stable() {
+    // x'(t) = b x(t) + a x'(t − τ), x = 1 before t = 0 (its rate 0), with b < 0 and |a| < 1:
+    // asymptotically stable for every delay (the characteristic roots of
+    // λ = b + a λ e^{−λτ} have Re λ < 0: for Re λ ≥ 0, |λ − b| > |λ| ≥ |a λ e^{−λτ}|).
+    // The rate read is the derivative of the stored cubic, so a history whose cubics are
+    // coupled across steps (the quartic of a fixed-step sample at the midpoint) feeds its
+    // parasitic modes back with the gain |a|; the integrator keeps the step's own samples then.
+    // (Measured with the quartic: x(200) ≈ −1e26 at dt = 0.01, τ = 1. Near |a| = 1 the
+    // piecewise cubic's derivative itself amplifies the equation's high-frequency roots, whose
+    // decay rate ln|a|/τ goes to zero: a = 0.9 grows with either history.)
+    struct Neutral {
+        r: ReaderId,
+        c: netrobots_dde::ChannelId,
+    }
+    const A: f64 = 0.7;
+    const B: f64 = -1.0;
+    impl System for Neutral {
+        fn state_dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, x: &[f64], d: &Delayed<'_>, dx: &mut [f64]) {
+            let mut rate = [0.0];
+            d.read_rate_into(self.r, &mut rate);
+            dx[0] = B * x[0] + A * rate[0];
+        }
+        fn outputs(&mut self, _t: f64, x: &[f64], _d: &Delayed<'_>, out: &mut Outputs<'_>) {
+            out.set(self.c, x);
+        }
+    }
+    for (dt, tau) in [(0.01, 1.0), (0.005, 0.5), (0.01, 0.3137)] {
+        let mut layout = Layout::new();
+        let c = layout
+            .add_channel("x", 1, ChannelKind::State, History::InitialState)
+            .unwrap();
+        let r = layout.add_reader(c, Delay::constant(tau).unwrap()).unwrap();
+        let params = Params {
+            dt_secs: dt,
+            record_every: 1000,
+            ..Params::default()
+        };
+        let mut integ = Integrator::new(layout, params).unwrap();
+        let mut sys = Neutral { r, c };
+        assert_eq!(
+            integ.run(&mut sys, &[1.0], 200.0).unwrap(),
+            Status::Finished
+        );
+        let x = integ.state()[0];
+        assert!(x.abs() < 1e-6, "dt {dt} τ {tau}: x(200) = {x:e}");
+    }
 }
