@@ -295,7 +295,8 @@ impl Layout {
 
     /// Declares that [`crate::System::outputs`] reads only the entries `range` of the state
     /// when it is asked for the read channels alone ([`crate::Outputs::wants`] false for the
-    /// others): at a step's two inner samples, whose state the integrator interpolates. It then
+    /// others): at a step's inner samples (its midpoint, or `θ = 1/3, 2/3`), whose state the
+    /// integrator interpolates. It then
     /// interpolates only these entries (and the slices of the state channels); the other
     /// entries of the `x` given to `outputs` there are unspecified (NaN in debug builds). Every
     /// other call of `outputs` gets the whole state. Checked against the state dimension when

@@ -7,7 +7,10 @@
 //! evaluated on a Hermite interpolant of the state (Hairer, Nørsett & Wanner, *Solving ODEs I*,
 //! §II.6; Bellen & Zennaro, *Numerical Methods for DDEs*, §3.2, continuous extensions):
 //! the quintic through `(x, f)` at the previous, current and new node when no breaking point
-//! lies at `t_a`, else the cubic through `x_a, f_a, x_b, f_b`.
+//! lies at `t_a`, else the cubic through `x_a, f_a, x_b, f_b`. A fixed step after a smooth one
+//! evaluates the outputs once, at `θ = 1/2` on the quintic, and takes the inner two from the
+//! quartic through that value, the step's ends, the previous node and one inner sample of the
+//! previous step ([`HistoryStore::push_weighted`]; the integrator's module docs say when).
 //!
 //! Order: a continuous extension of uniform order `q` (local error `O(h^{q+1})`) under a
 //! `p`-th order method gives global order `min(p, q + 1)` (Bellen & Zennaro, ch. 4); the

@@ -32,7 +32,8 @@
 //! values at stage times come from a ring buffer holding, per step, the cubic through each
 //! channel's values at `θ = 0, 1/3, 2/3, 1`, the inner values computed on a Hermite interpolant
 //! of the state (HNW §II.6; Bellen & Zennaro, *Numerical Methods for Delay Differential
-//! Equations*, ch. 3–4). Delays shorter than one step are refused
+//! Equations*, ch. 3–4), or, in a fixed step after a smooth one, from the quartic through one
+//! evaluation at the step's midpoint, its ends and two samples of the previous step. Delays shorter than one step are refused
 //! ([`DdeError::DelayShorterThanStep`] names the channel), so the scheme stays explicit. The
 //! buffer holds `ceil(T_M / dt) + 3` intervals plus the breaking points that fit in one window.
 //! Steps allocate nothing; the history and the recording are sized in [`Integrator::reset`].

@@ -56,9 +56,9 @@ pub trait System {
     }
 
     /// Called when a step from `t_a_secs` of length `h_secs` starts, before any evaluation
-    /// inside it: RK4's stages at `t_a + h/2` and `t_b`, the channels' samples at
-    /// `t_a + θ h` for `θ = 1/3, 2/3` (each time computed as `t_a_secs + θ * h_secs`, so a
-    /// system can recognise them bit for bit), then `t_b` again. A system whose inputs are
+    /// inside it: RK4's stages at `t_a + h/2` and `t_b`, then `t_b` again, and the channels'
+    /// samples at `t_a + h/2` or at `t_a + θ h` for `θ = 1/3, 2/3` (each time computed as
+    /// `t_a_secs + θ * h_secs`, so a system can recognise them bit for bit). A system whose inputs are
     /// functions of time may prepare them for those times here (sinusoids by angle addition
     /// from `t_a`, say). The default does nothing.
     fn begin_step(&mut self, t_a_secs: f64, h_secs: f64) {
