@@ -2088,6 +2088,14 @@ impl Integrator {
     /// Allocates nothing. Errors are for misuse (not running, a callback fault); divergence is
     /// a [`Status`].
     pub fn step<S: System + ?Sized>(&mut self, sys: &mut S) -> Result<StepOutcome, DdeError> {
+        self.step_body(sys)
+    }
+
+    /// [`Integrator::step`]'s body, inlined into [`Integrator::run`]'s loop (problem B: the
+    /// call and the divergence check's outlining cost 1.5 % of its step) but not into the
+    /// chapters' drivers, which call `step` (forced there, ch3's step took 4 % more).
+    #[inline(always)]
+    fn step_body<S: System + ?Sized>(&mut self, sys: &mut S) -> Result<StepOutcome, DdeError> {
         match self.phase {
             Phase::Running => {}
             Phase::Done(st) => return Ok(StepOutcome::Done(st)),
@@ -2439,7 +2447,7 @@ impl Integrator {
     ) -> Result<Status, DdeError> {
         self.reset(sys, x0, t_end_secs)?;
         loop {
-            if let StepOutcome::Done(st) = self.step(sys)? {
+            if let StepOutcome::Done(st) = self.step_body(sys)? {
                 return Ok(st);
             }
         }

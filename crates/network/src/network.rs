@@ -1510,9 +1510,9 @@ impl Network {
             }
         }
         let parallel = nr >= PARALLEL_FROM && rayon::current_num_threads() > 1;
-        // The fused stage between no ticks (a tick's first phase runs every agent's general
-        // kinematics: `sampled`).
-        if clocks.is_empty() {
+        // The fused stage on one thread between no ticks (a tick's first phase runs every
+        // agent's general kinematics: `sampled`).
+        if !parallel && clocks.is_empty() {
             for agent in &mut agents {
                 agent.fused = Fused::of(agent);
             }
@@ -1627,7 +1627,7 @@ impl Network {
             .for_each(|chunk| {
                 for agent in chunk {
                     let mut out = std::mem::take(&mut agent.out);
-                    agent.first_phase(t, x, tb, need, &mut out);
+                    agent.kinematics(t, x, tb, need, &mut out);
                     agent.out = out;
                 }
             });
@@ -1675,17 +1675,12 @@ impl System for Network {
         // Phase 2 reads the delayed channels (a view of one evaluation point, not shared
         // across threads): in order; then phase 3 in parallel chunks of robots.
         for (i, agent) in self.agents.iter_mut().enumerate() {
-            if agent.held.is_none()
-                && !agent.fused_couple((delayed, sigs, sig_off), &sigs[sig_off[i]..])
-            {
+            if agent.held.is_none() {
                 by_shape!(agent, _n, k => agent.couple(k, delayed, sigs, sig_off[i], sig_off));
             }
         }
         let plant = |agent: &mut Agent, i: usize, block: &mut [f64]| {
-            let own = &sigs[sig_off[i]..];
-            if !agent.fused_plant_coupled(x, own, block) {
-                by_shape!(agent, n, k => agent.plant(n, k, t, x, own, block));
-            }
+            by_shape!(agent, n, k => agent.plant(n, k, t, x, &sigs[sig_off[i]..], block));
         };
         each_block(&mut self.agents, 0, dxdt, 0, &plant);
     }

@@ -2,8 +2,7 @@
 //! (2.3)–(2.6) or a task-space one (3.3)–(3.7) with (3.17) (m = 2, sub-task none, a joint
 //! target or det(JJᵀ)) on a planar arm of `N` = 1–4 joints and `P = N (N + 1)/2 + N`
 //! parameters, without a human torque or its own reference, in a network without clocks
-//! (on one thread, or on rayon's threads with the coupling read in order first:
-//! [`Agent::fused_couple`]). The tracking signals, the task kinematics, the coupling, the
+//! evaluated on one thread. The tracking signals, the task kinematics, the coupling, the
 //! regressor, the torque, the plant and the adaptation run from stack arrays through the arm's
 //! kernels for its exact joint count ([`PlanarArm`]'s `*_of` methods): no workspace, no `dyn`
 //! call and no slice bookkeeping per quantity.
@@ -189,37 +188,6 @@ impl<const N: usize, const P: usize> Arm<N, P> {
             }
         }
         sig[..N].copy_from_slice(&self.s);
-    }
-
-    /// A joint-space agent's coupling into `tau_s` (its output has `N` entries), for
-    /// [`Agent::fused_couple`].
-    #[inline(always)]
-    fn couple_into(
-        &self,
-        inputs: &[Input],
-        reads: (&Delayed<'_>, &[f64], &[usize]),
-        own: &[f64],
-        tau_s: &mut [f64],
-    ) {
-        let c = coupling::<N>(inputs, reads, first(own));
-        tau_s[..N].copy_from_slice(&c);
-    }
-
-    /// A joint-space agent's [`Arm::plant`] from the coupling in `tau_s`, for
-    /// [`Agent::fused_plant_coupled`].
-    #[inline(always)]
-    fn plant_coupled(
-        &self,
-        arm: &PlanarArm,
-        own: &[f64],
-        tau_s: &[f64],
-        x: &[f64],
-        u_out: &mut [f64],
-        dxdt: &mut [f64],
-    ) {
-        let own = first::<N>(own);
-        let sq = sum(own.len(), |c| own[c] * own[c]);
-        self.plant(arm, (first(tau_s), sq), x, u_out, dxdt);
     }
 
     /// Phase 3 after the coupling: `u = Y Θ̂ − K_t s + extra` ((2.3): `extra = τ_s`; (3.3):
@@ -538,55 +506,6 @@ impl Agent {
         }, (st, tk) => {
             let own = first::<2>(own);
             let extra = tk.torque_of_coupling(&coupling(inputs, reads, own));
-            st.plant(arm, (&extra, sum(2, |c| own[c] * own[c])), x, u, dxdt);
-        }, None => return false);
-        true
-    }
-
-    /// [`Agent::fused_plant`]'s phase 2 alone, for the robots on rayon's threads: the coupling
-    /// into the agent's `tau_s` (the delayed reads are one evaluation point's, not shared
-    /// across threads); `false` (nothing done) without a fused stage.
-    #[inline(always)]
-    pub(super) fn fused_couple(
-        &mut self,
-        reads: (&Delayed<'_>, &[f64], &[usize]),
-        own: &[f64],
-    ) -> bool {
-        let Agent {
-            fused,
-            inputs,
-            tau_s,
-            ..
-        } = self;
-        by_fused!(fused, st => {
-            st.couple_into(inputs, reads, own, tau_s);
-        }, (_st, _tk) => {
-            let c = coupling(inputs, reads, first::<2>(own));
-            tau_s[..2].copy_from_slice(&c);
-        }, None => return false);
-        true
-    }
-
-    /// [`Agent::fused_plant`]'s phase 3 after [`Agent::fused_couple`]: the same arithmetic,
-    /// so the same bits as on one thread.
-    #[inline(always)]
-    pub(super) fn fused_plant_coupled(&mut self, x: &[f64], own: &[f64], dxdt: &mut [f64]) -> bool {
-        let Agent {
-            fused,
-            planar,
-            u,
-            tau_s,
-            ..
-        } = self;
-        let Some(arm) = planar.as_deref() else {
-            return false;
-        };
-        let x = &x[self.off..];
-        by_fused!(fused, st => {
-            st.plant_coupled(arm, own, tau_s, x, u, dxdt);
-        }, (st, tk) => {
-            let own = first::<2>(own);
-            let extra = tk.torque_of_coupling(first(tau_s));
             st.plant(arm, (&extra, sum(2, |c| own[c] * own[c])), x, u, dxdt);
         }, None => return false);
         true
