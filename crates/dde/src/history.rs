@@ -109,7 +109,6 @@ impl HistoryStore {
         let block = POINT_BLOCKS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         Self {
             points: Cell::new(block << 40),
-            rates_read: Cell::new(false),
             ..Self::default()
         }
     }

@@ -1312,11 +1312,11 @@ impl Integrator {
         h: f64,
     ) -> Result<(), DdeError> {
         let a = -self.h_prev / h;
-        if (a - self.mid_cache.0).abs() > 1e-8 * a.abs() {
+        if ratio_changed(a, self.mid_cache.0) {
             self.mid_cache = (a, quintic_hermite_weights(a, 0.5));
         }
         let (a_w, c_w) = self.push_cache.0;
-        if (a - a_w).abs() > 1e-8 * a.abs() || self.pi_at != c_w {
+        if ratio_changed(a, a_w) || self.pi_at != c_w {
             self.push_cache = ((a, self.pi_at), quartic_push_weights(a, self.pi_at));
         }
         let w = self.mid_cache.1;
@@ -1994,7 +1994,7 @@ impl Integrator {
     fn dense_check_weights(&mut self, h: f64) -> [f64; 6] {
         let a = -self.h_prev / h;
         if a != self.dense_cache.0 {
-            if (a - self.quintic_cache.0).abs() > 1e-8 * a.abs() {
+            if ratio_changed(a, self.quintic_cache.0) {
                 self.quintic_cache = (
                     a,
                     [
@@ -2244,11 +2244,7 @@ impl Integrator {
             } else {
                 if quintic {
                     let a = -self.h_prev / h;
-                    // Regular steps give the same ratio up to round-off in the node times: reuse
-                    // the weights then. Node times t_j = j dt carry ulp(t) errors, so h does to ~1e-11
-                    // relative at t ~ 1e3 s; moving a node by δ changes the quintic only in its O(h⁶)
-                    // remainder, times δ/h, far below the method's own error.
-                    if (a - self.quintic_cache.0).abs() > 1e-8 * a.abs() {
+                    if ratio_changed(a, self.quintic_cache.0) {
                         self.quintic_cache = (
                             a,
                             [
@@ -2601,6 +2597,16 @@ fn combine6_pair(
         o1[i] = p[0] * a[i] + p[1] * b[i] + p[2] * c[i] + p[3] * d[i] + p[4] * e[i] + p[5] * f[i];
         o2[i] = q[0] * a[i] + q[1] * b[i] + q[2] * c[i] + q[3] * d[i] + q[4] * e[i] + q[5] * f[i];
     }
+}
+
+/// Whether weights cached for the step-length ratio `cached` are stale for the ratio `a`.
+/// Regular steps give the same ratio up to round-off in the node times: the weights are reused
+/// then. Node times t_j = j dt carry ulp(t) errors, so h does to ~1e-11 relative at t ~ 1e3 s;
+/// moving a node by δ changes the interpolants only in their remainders, times δ/h, far below
+/// the method's own error.
+#[inline(always)]
+fn ratio_changed(a: f64, cached: f64) -> bool {
+    (a - cached).abs() > 1e-8 * a.abs()
 }
 
 /// `o = Σ_j w_j v_j` over `[x_p, f_p, x_a, f_a, x_b, f_b]` (`a` to `f`), the derivatives'
