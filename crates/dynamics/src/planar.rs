@@ -736,9 +736,7 @@ impl PlanarArm {
             let mut ad = [[0.0; 2]; 2];
             for r in 0..2 {
                 for s in 0..2 {
-                    ad[r][s] = (0..n)
-                        .map(|c| jd[c][r] * j[c][s] + j[c][r] * jd[c][s])
-                        .sum();
+                    ad[r][s] = crate::linalg::sum(n, |c| jd[c][r] * j[c][s] + j[c][r] * jd[c][s]);
                 }
             }
             let adj_dot = [[ad[1][1], -ad[0][1]], [-ad[1][0], ad[0][0]]];

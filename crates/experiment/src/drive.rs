@@ -17,6 +17,13 @@ pub trait Stepper {
     fn time_secs(&self) -> f64;
     /// One integration step; `Some(status)` when the run has ended (finished or diverged).
     fn step(&mut self) -> Result<Option<Status>, SimError>;
+    /// Steps until the simulated time reaches `t_secs` or the run ends (`Some(status)`): one
+    /// chunk of [`drive`]. A stepper whose steps fork onto rayon's threads overrides it to run
+    /// the whole chunk on one of them, so that the forks are joined by work stealing instead of
+    /// each handing its work to the pool and waiting for it.
+    fn steps_until(&mut self, t_secs: f64) -> Result<Option<Status>, SimError> {
+        step_to(self, t_secs)
+    }
     /// Collects what was recorded into a [`Run`] ending with `status`.
     fn finish(self, status: Status) -> Result<Run, SimError>;
 }
@@ -71,6 +78,21 @@ impl Default for Control<'_> {
     }
 }
 
+/// [`Stepper::steps_until`] on the calling thread.
+pub fn step_to<S: Stepper + ?Sized>(
+    stepper: &mut S,
+    t_secs: f64,
+) -> Result<Option<Status>, SimError> {
+    loop {
+        if let Some(status) = stepper.step()? {
+            return Ok(Some(status));
+        }
+        if stepper.time_secs() >= t_secs {
+            return Ok(None);
+        }
+    }
+}
+
 /// Steps `stepper` to its end, checking `control` every `chunk_secs` of simulated time.
 pub fn drive<S: Stepper>(mut stepper: S, control: &mut Control<'_>) -> Result<Run, SimError> {
     let chunk = if control.chunk_secs > 0.0 {
@@ -80,19 +102,17 @@ pub fn drive<S: Stepper>(mut stepper: S, control: &mut Control<'_>) -> Result<Ru
     };
     let mut next = chunk;
     loop {
-        if let Some(status) = stepper.step()? {
+        if let Some(status) = stepper.steps_until(next)? {
             return stepper.finish(status);
         }
         let t = stepper.time_secs();
-        if t >= next {
-            while next <= t {
-                next += chunk;
-            }
-            let cancelled = control.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
-                || control.on_chunk.as_mut().is_some_and(|go_on| !go_on(t));
-            if cancelled {
-                return stepper.finish(Status::Cancelled { t_secs: t });
-            }
+        while next <= t {
+            next += chunk;
+        }
+        let cancelled = control.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+            || control.on_chunk.as_mut().is_some_and(|go_on| !go_on(t));
+        if cancelled {
+            return stepper.finish(Status::Cancelled { t_secs: t });
         }
     }
 }

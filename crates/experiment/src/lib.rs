@@ -29,7 +29,7 @@ pub mod run;
 pub mod spec;
 
 pub use document::{Document, Kind, MAX_DEPTH, PathError, assign};
-pub use drive::{Control, Experiment, Stepper, drive};
+pub use drive::{Control, Experiment, Stepper, drive, step_to};
 pub use error::{SimError, show_vec};
 pub use law::{Law, LawError, LawInfo, Laws, Sample};
 pub use run::{Run, Signal, Status};

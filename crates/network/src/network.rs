@@ -979,28 +979,44 @@ pub const PARALLEL_FROM: usize = 256;
 /// Robots per parallel task.
 const PARALLEL_CHUNK: usize = 64;
 
-/// Runs `f(agent, index, block)` on every agent of `agents` (the first has index `first`) with
-/// its own block of `dxdt` (which starts at the state offset `base`), splitting the agents in
-/// halves onto rayon's threads down to [`PARALLEL_CHUNK`]: allocation-free, and each agent's
-/// work is its own, so the order does not change a bit.
-fn each_block<F>(agents: &mut [Agent], first: usize, dxdt: &mut [f64], base: usize, f: &F)
-where
-    F: Fn(&mut Agent, usize, &mut [f64]) + Sync,
+/// Runs `f(agent, index, block, sig)` on every agent of `agents` (the first has index
+/// `first`) with its own block of `dxdt` (which starts at the state offset `base`) and its own
+/// output in `sigs` (offsets `sig_off`, by index; `sigs` starts at `sig_base`), splitting the
+/// agents in halves onto rayon's threads down to [`PARALLEL_CHUNK`]: allocation-free, and each
+/// agent's work is its own, so the order does not change a bit.
+#[allow(clippy::too_many_arguments)]
+fn each_block<F>(
+    agents: &mut [Agent],
+    first: usize,
+    (dxdt, base): (&mut [f64], usize),
+    (sigs, sig_base): (&mut [f64], usize),
+    sig_off: &[usize],
+    f: &F,
+) where
+    F: Fn(&mut Agent, usize, &mut [f64], &mut [f64]) + Sync,
 {
     if agents.len() <= PARALLEL_CHUNK {
         for (i, agent) in agents.iter_mut().enumerate() {
             let (from, to) = agent.block();
-            f(agent, first + i, &mut dxdt[from - base..to - base]);
+            let o = sig_off[first + i] - sig_base;
+            let k = agent.k;
+            f(
+                agent,
+                first + i,
+                &mut dxdt[from - base..to - base],
+                &mut sigs[o..o + k],
+            );
         }
         return;
     }
     let mid = agents.len() / 2;
-    let split = agents[mid].off;
+    let (split, sig_split) = (agents[mid].off, sig_off[first + mid]);
     let (a1, a2) = agents.split_at_mut(mid);
     let (d1, d2) = dxdt.split_at_mut(split - base);
+    let (s1, s2) = sigs.split_at_mut(sig_split - sig_base);
     rayon::join(
-        || each_block(a1, first, d1, base, f),
-        || each_block(a2, first + mid, d2, split, f),
+        || each_block(a1, first, (d1, base), (s1, sig_base), sig_off, f),
+        || each_block(a2, first + mid, (d2, split), (s2, sig_split), sig_off, f),
     );
 }
 
@@ -1230,9 +1246,16 @@ pub struct Network {
     pub(crate) x0: Vec<f64>,
     /// Whether the robots run on all threads ([`PARALLEL_FROM`]).
     parallel: bool,
-    /// Whether a right-hand side runs each robot's phases in one pass: on one thread, no robot
-    /// reading another's current output (every edge delayed).
+    /// Whether a right-hand side runs each robot's phases in one pass: no robot reading
+    /// another's current output (every edge delayed), and on rayon's threads every robot with a
+    /// fused stage (its delayed inputs read beforehand into `received`).
     single_pass: bool,
+    /// On rayon's threads in one pass, the delayed outputs every robot receives at the current
+    /// evaluation point (its inputs' in order, `k` entries each, from `recv_off` by robot).
+    received: Vec<f64>,
+    recv_off: Vec<usize>,
+    /// The readers of `received`, in its order, with the entries each fills.
+    recv_readers: Vec<(ReaderId, usize)>,
     /// Whether some robot tracks its own reference ([`crate::leader`]).
     leads: bool,
     /// Channel names in creation order (index = channel index).
@@ -1510,9 +1533,9 @@ impl Network {
             }
         }
         let parallel = nr >= PARALLEL_FROM && rayon::current_num_threads() > 1;
-        // The fused stage on one thread between no ticks (a tick's first phase runs every
-        // agent's general kinematics: `sampled`).
-        if !parallel && clocks.is_empty() {
+        // The fused stage between no ticks (a tick's first phase runs every agent's general
+        // kinematics: `sampled`).
+        if clocks.is_empty() {
             for agent in &mut agents {
                 agent.fused = Fused::of(agent);
             }
@@ -1525,10 +1548,24 @@ impl Network {
                 x0[o..o + a.p].copy_from_slice(&r.theta0);
             }
         }
-        let single_pass = !parallel
-            && agents
-                .iter()
-                .all(|a| a.inputs.iter().all(|inp| inp.sig_reader.is_some()));
+        let single_pass = agents.iter().all(|a| {
+            a.inputs.iter().all(|inp| inp.sig_reader.is_some())
+                && (!parallel || !matches!(a.fused, Fused::None))
+        });
+        let (mut recv_off, mut recv_readers) = (Vec::new(), Vec::new());
+        let mut received = 0;
+        if parallel && single_pass {
+            for a in &agents {
+                recv_off.push(received);
+                for inp in &a.inputs {
+                    let r = inp
+                        .sig_reader
+                        .expect("every edge of a single pass is delayed");
+                    recv_readers.push((r, a.k));
+                }
+                received += a.inputs.len() * a.k;
+            }
+        }
         let mut net = Self {
             agents,
             traj: plan.trajectory.clone(),
@@ -1542,6 +1579,9 @@ impl Network {
             x0: x0.clone(),
             parallel,
             single_pass,
+            received: vec![0.0; received],
+            recv_off,
+            recv_readers,
             leads: plan.leader.is_some(),
             channel_names,
             clocks,
@@ -1563,6 +1603,11 @@ impl Network {
             agent.min_cond = (1.0, 0.0);
         }
         Ok((net, layout))
+    }
+
+    /// Whether the robots run on rayon's threads ([`PARALLEL_FROM`]).
+    pub fn parallel(&self) -> bool {
+        self.parallel
     }
 
     /// The storage function computed along the run.
@@ -1610,6 +1655,56 @@ impl Network {
         &self.agents[i].u
     }
 
+    /// [`System::rhs`] with the robots on rayon's threads: phase 1 in parallel chunks, phase 2
+    /// (the delayed reads: a view of one evaluation point, not shared across threads) in
+    /// order, then phase 3 in parallel chunks. Out of line, so that the one-thread path's code
+    /// does not depend on it.
+    #[inline(never)]
+    fn rhs_on_threads(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]) {
+        self.phase1(t, x, Need::Rhs);
+        let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
+        for (i, agent) in self.agents.iter_mut().enumerate() {
+            if agent.held.is_none()
+                && !agent.fused_couple((delayed, sigs, sig_off), &sigs[sig_off[i]..])
+            {
+                by_shape!(agent, _n, k => agent.couple(k, delayed, sigs, sig_off[i], sig_off));
+            }
+        }
+        let plant = |agent: &mut Agent, _: usize, block: &mut [f64], own: &mut [f64]| {
+            if !agent.fused_plant_coupled(x, own, block) {
+                by_shape!(agent, n, k => agent.plant(n, k, t, x, own, block));
+            }
+        };
+        let sigs = (&mut self.sigs[..], 0);
+        each_block(&mut self.agents, 0, (dxdt, 0), sigs, &self.sig_off, &plant);
+    }
+
+    /// [`System::rhs`] with the robots on rayon's threads in one pass each
+    /// ([`Network::single_pass`]): the delayed reads in order into `received`, then every
+    /// robot's three phases in parallel chunks ([`Agent::fused_rhs_received`]). Out of line, as
+    /// [`Network::rhs_on_threads`].
+    #[inline(never)]
+    fn rhs_one_pass_on_threads(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        delayed: &Delayed<'_>,
+        dxdt: &mut [f64],
+    ) {
+        self.tb.at(&self.traj, t);
+        let mut o = 0;
+        for &(r, k) in &self.recv_readers {
+            delayed.read_into(r, &mut self.received[o..o + k]);
+            o += k;
+        }
+        let (tb, received, recv_off) = (&self.tb, &self.received[..], &self.recv_off[..]);
+        let pass = |agent: &mut Agent, i: usize, block: &mut [f64], sig: &mut [f64]| {
+            agent.fused_rhs_received(t, x, tb, &received[recv_off[i]..], sig, block);
+        };
+        let sigs = (&mut self.sigs[..], 0);
+        each_block(&mut self.agents, 0, (dxdt, 0), sigs, &self.sig_off, &pass);
+    }
+
     fn phase1(&mut self, t: f64, x: &[f64], need: Need) {
         self.tb.at(&self.traj, t);
         if !self.parallel {
@@ -1627,7 +1722,7 @@ impl Network {
             .for_each(|chunk| {
                 for agent in chunk {
                     let mut out = std::mem::take(&mut agent.out);
-                    agent.kinematics(t, x, tb, need, &mut out);
+                    agent.first_phase(t, x, tb, need, &mut out);
                     agent.out = out;
                 }
             });
@@ -1650,6 +1745,14 @@ impl System for Network {
         if self.leads {
             crate::leader::update(&mut self.agents, &self.traj, t, delayed);
         }
+        if self.parallel {
+            if self.single_pass {
+                self.rhs_one_pass_on_threads(t, x, delayed, dxdt);
+            } else {
+                self.rhs_on_threads(t, x, delayed, dxdt);
+            }
+            return;
+        }
         // With no robot reading another's current output, each robot's three phases run in
         // one pass (one loop: in a debug build every inlined copy of the phases adds to the
         // frame).
@@ -1659,30 +1762,15 @@ impl System for Network {
         } else {
             self.phase1(t, x, Need::Rhs);
         }
-        if !self.parallel {
-            let (sigs, sig_off) = (&mut self.sigs, &self.sig_off[..]);
-            for (i, agent) in self.agents.iter_mut().enumerate() {
-                let own = sig_off[i];
-                if single {
-                    let sig = &mut sigs[own..own + agent.k];
-                    agent.first_phase(t, x, &self.tb, Need::Rhs, sig);
-                }
-                agent.rhs_after_first_phase(t, x, (delayed, &sigs[..], sig_off), own, dxdt);
-            }
-            return;
-        }
-        let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
-        // Phase 2 reads the delayed channels (a view of one evaluation point, not shared
-        // across threads): in order; then phase 3 in parallel chunks of robots.
+        let (sigs, sig_off) = (&mut self.sigs, &self.sig_off[..]);
         for (i, agent) in self.agents.iter_mut().enumerate() {
-            if agent.held.is_none() {
-                by_shape!(agent, _n, k => agent.couple(k, delayed, sigs, sig_off[i], sig_off));
+            let own = sig_off[i];
+            if single {
+                let sig = &mut sigs[own..own + agent.k];
+                agent.first_phase(t, x, &self.tb, Need::Rhs, sig);
             }
+            agent.rhs_after_first_phase(t, x, (delayed, &sigs[..], sig_off), own, dxdt);
         }
-        let plant = |agent: &mut Agent, i: usize, block: &mut [f64]| {
-            by_shape!(agent, n, k => agent.plant(n, k, t, x, &sigs[sig_off[i]..], block));
-        };
-        each_block(&mut self.agents, 0, dxdt, 0, &plant);
     }
 
     fn outputs(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, out: &mut Outputs<'_>) {

@@ -15,7 +15,7 @@ use netrobots_dde::{Divergence, Integrator, Params, StepOutcome};
 use netrobots_experiment::law::check_laws;
 use netrobots_experiment::model::{energy_unit, torque_unit};
 use netrobots_experiment::{
-    Control, Experiment, Kind, Laws, Run, Signal, SimError, Status, Stepper,
+    Control, Experiment, Kind, Laws, Run, Signal, SimError, Status, Stepper, step_to,
 };
 
 use crate::network::Network;
@@ -126,6 +126,16 @@ impl<'a> NetworkRun<'a> {
 impl Stepper for NetworkRun<'_> {
     fn time_secs(&self) -> f64 {
         self.integ.time_secs()
+    }
+
+    /// A network whose robots run on rayon's threads steps each chunk on one of them (a user's
+    /// Python controller stays on the caller's thread).
+    fn steps_until(&mut self, t_secs: f64) -> Result<Option<Status>, SimError> {
+        if self.net.parallel() && !self.plan.robots.iter().any(|r| r.python) {
+            rayon::scope(|_| step_to(self, t_secs))
+        } else {
+            step_to(self, t_secs)
+        }
     }
 
     fn step(&mut self) -> Result<Option<Status>, SimError> {

@@ -2,10 +2,12 @@
 //! the run must be the same bits as on one thread (each robot's kinematics and plant read only
 //! its own state, the delayed reads stay in order). Checked on a random graph (unequal in-degrees,
 //! task-space and joint-space sizes mixed would need a template per robot: one shape here) with
-//! delays and adaptation, under thread pools of 1, 2 and 3 threads. On one thread the robots run
-//! through the fused stages of `network/fused.rs`, on several through the general path: the
-//! same bits also check the one against the other (a joint-space network, and a task-space one
-//! with the det(JJᵀ) sub-task).
+//! delays and adaptation, under thread pools of 1, 2 and 3 threads. On one thread every robot's
+//! three phases run in one pass through the fused stages of `network/fused.rs`; on several, with
+//! every edge delayed, each robot's pass runs on the threads from outputs read beforehand, and
+//! with an undelayed edge the phases run one after the other (the coupling in order): the same
+//! bits check each path against the one-thread pass (a joint-space network, delayed and not, and
+//! a task-space one with the det(JJᵀ) sub-task).
 
 use netrobots_experiment::{Control, Experiment};
 use netrobots_network::network::PARALLEL_FROM;
@@ -26,15 +28,27 @@ fn joint_space() -> serde_json::Value {
     })
 }
 
+/// Every edge delayed by 0.02 s.
+fn delayed() -> serde_json::Value {
+    json!({"kind": "constant", "value": 0.02})
+}
+
 #[test]
 fn a_large_network_gives_the_same_bits_on_any_thread_count() {
-    same_bits_on_any_thread_count(joint_space(), None);
+    same_bits_on_any_thread_count(joint_space(), None, delayed());
+}
+
+/// Undelayed edges: a robot's coupling reads its neighbours' current outputs, so the phases
+/// cannot run in one pass per robot.
+#[test]
+fn an_undelayed_network_gives_the_same_bits_on_any_thread_count() {
+    same_bits_on_any_thread_count(joint_space(), None, json!({"kind": "none"}));
 }
 
 /// With error control the steps themselves must not depend on the thread count either.
 #[test]
 fn error_control_gives_the_same_steps_on_any_thread_count() {
-    same_bits_on_any_thread_count(joint_space(), Some(json!({"rtol": 1e-4})));
+    same_bits_on_any_thread_count(joint_space(), Some(json!({"rtol": 1e-4})), delayed());
 }
 
 /// Task space (3.15) on redundant three-link arms with the det(JJᵀ) sub-task (its exact ψ̇).
@@ -53,11 +67,16 @@ fn a_large_task_space_network_gives_the_same_bits_on_any_thread_count() {
                                  "Gamma_inv": 0.05,
                                  "subtask": {"kind": "det_jjt", "gain": 1.0}}},
     });
-    same_bits_on_any_thread_count(shape, None);
+    same_bits_on_any_thread_count(shape, None, delayed());
 }
 
-/// `shape`: the coupling, the trajectory and the robot template of the network.
-fn same_bits_on_any_thread_count(shape: serde_json::Value, integrator: Option<serde_json::Value>) {
+/// `shape`: the coupling, the trajectory and the robot template of the network; `delay`: every
+/// edge's.
+fn same_bits_on_any_thread_count(
+    shape: serde_json::Value,
+    integrator: Option<serde_json::Value>,
+    delay: serde_json::Value,
+) {
     let n = PARALLEL_FROM + 44; // not a multiple of the chunk size
     let mut doc = json!({
         "name": "parallel", "t_final": 0.06, "dt": 1e-3, "record_every": 5,
@@ -66,7 +85,7 @@ fn same_bits_on_any_thread_count(shape: serde_json::Value, integrator: Option<se
         "network": {
             "topology": "random", "n": n, "degree": 3.0, "seed": 11, "q0_spread": 0.4,
             "robot": shape["robot"],
-            "edge": {"delay": {"kind": "constant", "value": 0.02}},
+            "edge": {"delay": delay},
         },
     });
     if let Some(t) = integrator {

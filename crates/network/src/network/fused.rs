@@ -2,7 +2,8 @@
 //! (2.3)–(2.6) or a task-space one (3.3)–(3.7) with (3.17) (m = 2, sub-task none, a joint
 //! target or det(JJᵀ)) on a planar arm of `N` = 1–4 joints and `P = N (N + 1)/2 + N`
 //! parameters, without a human torque or its own reference, in a network without clocks
-//! evaluated on one thread. The tracking signals, the task kinematics, the coupling, the
+//! (on one thread, or on rayon's threads with the coupling read in order first:
+//! [`Agent::fused_couple`]). The tracking signals, the task kinematics, the coupling, the
 //! regressor, the torque, the plant and the adaptation run from stack arrays through the arm's
 //! kernels for its exact joint count ([`PlanarArm`]'s `*_of` methods): no workspace, no `dyn`
 //! call and no slice bookkeeping per quantity.
@@ -188,6 +189,37 @@ impl<const N: usize, const P: usize> Arm<N, P> {
             }
         }
         sig[..N].copy_from_slice(&self.s);
+    }
+
+    /// A joint-space agent's coupling into `tau_s` (its output has `N` entries), for
+    /// [`Agent::fused_couple`].
+    #[inline(always)]
+    fn couple_into(
+        &self,
+        inputs: &[Input],
+        reads: (&Delayed<'_>, &[f64], &[usize]),
+        own: &[f64],
+        tau_s: &mut [f64],
+    ) {
+        let c = coupling::<N>(inputs, &reads, first(own));
+        tau_s[..N].copy_from_slice(&c);
+    }
+
+    /// A joint-space agent's [`Arm::plant`] from the coupling in `tau_s`, for
+    /// [`Agent::fused_plant_coupled`].
+    #[inline(always)]
+    fn plant_coupled(
+        &self,
+        arm: &PlanarArm,
+        own: &[f64],
+        tau_s: &[f64],
+        x: &[f64],
+        u_out: &mut [f64],
+        dxdt: &mut [f64],
+    ) {
+        let own = first::<N>(own);
+        let sq = sum(own.len(), |c| own[c] * own[c]);
+        self.plant(arm, (first(tau_s), sq), x, u_out, dxdt);
     }
 
     /// Phase 3 after the coupling: `u = Y Θ̂ − K_t s + extra` ((2.3): `extra = τ_s`; (3.3):
@@ -415,21 +447,45 @@ fn subtask_terms<const N: usize>(
     (psi, psid)
 }
 
-/// τ_s = Σ_{j→i} (α_ji y_j(t − T_ji) − β_ji y_i) of the received outputs (an undelayed edge
-/// reads the sender's current output in `sigs`).
-#[inline(always)]
-fn coupling<const K: usize>(
-    inputs: &[Input],
-    (delayed, sigs, sig_off): (&Delayed<'_>, &[f64], &[usize]),
-    own: &[f64; K],
-) -> [f64; K] {
-    let mut tau_s = [0.0; K];
-    let mut recv = [0.0; K];
-    for inp in inputs {
+/// Where a robot's coupling finds the outputs it receives ([`coupling`]).
+trait Sources {
+    /// Input `j`'s (`inp`) received output.
+    fn recv<const K: usize>(&self, j: usize, inp: &Input) -> [f64; K];
+}
+
+/// At the evaluation point: an edge's delayed read, or the sender's current output in `sigs`
+/// (offsets `sig_off`) for an undelayed edge.
+impl Sources for (&Delayed<'_>, &[f64], &[usize]) {
+    #[inline(always)]
+    fn recv<const K: usize>(&self, _: usize, inp: &Input) -> [f64; K] {
+        let (delayed, sigs, sig_off) = *self;
         match inp.sig_reader {
-            Some(r) => delayed.read_into(r, &mut recv),
-            None => recv = *first(&sigs[sig_off[inp.from]..]),
+            Some(r) => {
+                let mut recv = [0.0; K];
+                delayed.read_into(r, &mut recv);
+                recv
+            }
+            None => *first(&sigs[sig_off[inp.from]..]),
         }
+    }
+}
+
+/// Read beforehand ([`Agent::fused_rhs_received`]): input `j`'s at `j K..(j + 1) K`.
+struct Received<'a>(&'a [f64]);
+
+impl Sources for Received<'_> {
+    #[inline(always)]
+    fn recv<const K: usize>(&self, j: usize, _: &Input) -> [f64; K] {
+        *first(&self.0[j * K..])
+    }
+}
+
+/// τ_s = Σ_{j→i} (α_ji y_j(t − T_ji) − β_ji y_i) of the received outputs.
+#[inline(always)]
+fn coupling<const K: usize>(inputs: &[Input], from: &impl Sources, own: &[f64; K]) -> [f64; K] {
+    let mut tau_s = [0.0; K];
+    for (j, inp) in inputs.iter().enumerate() {
+        let recv: [f64; K] = from.recv(j, inp);
         for c in 0..K {
             tau_s[c] += inp.alpha * recv[c] - inp.beta * own[c];
         }
@@ -488,6 +544,38 @@ impl Agent {
         own: &[f64],
         dxdt: &mut [f64],
     ) -> bool {
+        self.fused_plant_from(&reads, x, own, dxdt)
+    }
+
+    /// Phases 1–3 of a right-hand side through the agent's fused stage ([`Agent::first_phase`]
+    /// into `sig`, then [`Agent::fused_plant`]'s arithmetic), its delayed inputs read beforehand
+    /// into `received` (input `j`'s output at `j k`): the one pass of a robot on rayon's
+    /// threads, the same bits as on one thread. The agent has a fused stage.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn fused_rhs_received(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        traj: &TrajBuf,
+        received: &[f64],
+        sig: &mut [f64],
+        dxdt: &mut [f64],
+    ) {
+        self.first_phase(t, x, traj, Need::Rhs, sig);
+        let done = self.fused_plant_from(&Received(received), x, sig, dxdt);
+        debug_assert!(done, "fused_rhs_received needs a fused stage");
+    }
+
+    /// [`Agent::fused_plant`] with the received outputs from `from`.
+    #[inline(always)]
+    fn fused_plant_from(
+        &mut self,
+        from: &impl Sources,
+        x: &[f64],
+        own: &[f64],
+        dxdt: &mut [f64],
+    ) -> bool {
         let Agent {
             fused,
             planar,
@@ -501,11 +589,60 @@ impl Agent {
         let x = &x[self.off..];
         by_fused!(fused, st => {
             let own = first(own);
-            let tau_s = coupling(inputs, reads, own);
+            let tau_s = coupling(inputs, from, own);
             st.plant(arm, (&tau_s, sum(own.len(), |c| own[c] * own[c])), x, u, dxdt);
         }, (st, tk) => {
             let own = first::<2>(own);
-            let extra = tk.torque_of_coupling(&coupling(inputs, reads, own));
+            let extra = tk.torque_of_coupling(&coupling(inputs, from, own));
+            st.plant(arm, (&extra, sum(2, |c| own[c] * own[c])), x, u, dxdt);
+        }, None => return false);
+        true
+    }
+
+    /// [`Agent::fused_plant`]'s phase 2 alone, for the robots on rayon's threads: the coupling
+    /// into the agent's `tau_s` (the delayed reads are one evaluation point's, not shared
+    /// across threads); `false` (nothing done) without a fused stage.
+    #[inline(always)]
+    pub(super) fn fused_couple(
+        &mut self,
+        reads: (&Delayed<'_>, &[f64], &[usize]),
+        own: &[f64],
+    ) -> bool {
+        let Agent {
+            fused,
+            inputs,
+            tau_s,
+            ..
+        } = self;
+        by_fused!(fused, st => {
+            st.couple_into(inputs, reads, own, tau_s);
+        }, (_st, _tk) => {
+            let c = coupling(inputs, &reads, first::<2>(own));
+            tau_s[..2].copy_from_slice(&c);
+        }, None => return false);
+        true
+    }
+
+    /// [`Agent::fused_plant`]'s phase 3 after [`Agent::fused_couple`]: the same arithmetic,
+    /// so the same bits as on one thread.
+    #[inline(always)]
+    pub(super) fn fused_plant_coupled(&mut self, x: &[f64], own: &[f64], dxdt: &mut [f64]) -> bool {
+        let Agent {
+            fused,
+            planar,
+            u,
+            tau_s,
+            ..
+        } = self;
+        let Some(arm) = planar.as_deref() else {
+            return false;
+        };
+        let x = &x[self.off..];
+        by_fused!(fused, st => {
+            st.plant_coupled(arm, own, tau_s, x, u, dxdt);
+        }, (st, tk) => {
+            let own = first::<2>(own);
+            let extra = tk.torque_of_coupling(first(tau_s));
             st.plant(arm, (&extra, sum(2, |c| own[c] * own[c])), x, u, dxdt);
         }, None => return false);
         true
