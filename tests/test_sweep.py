@@ -143,6 +143,23 @@ def _resume_args(out: Path) -> dict:
     return dict(n=48, seed=3, out=out, chunk_size=4, workers=1, verbose=False)
 
 
+def test_resume_deletes_a_part_left_half_written(tmp_path: Path) -> None:
+    """A process killed while writing a part leaves it under its temporary name (the rename had
+    not happened): the resumed sweep runs those runs again and deletes the partial file."""
+    sc, space = _short(0.2), {"edges.*.delay.value": netrobots.uniform(0.05, 0.4)}
+    args = dict(n=6, seed=3, chunk_size=2, workers=1, verbose=False)
+    whole = netrobots.sweep(sc, space, out=tmp_path / "whole", **args)
+    out = tmp_path / "killed"
+    netrobots.sweep(sc, space, out=out, **args)
+    last = out / "part-0000000004-0000000006.parquet"
+    partial = out / ".part-0000000004-0000000006.parquet.k1ll3d.tmp"
+    partial.write_bytes(last.read_bytes()[:100])
+    last.unlink()
+    resumed = netrobots.sweep(sc, space, out=out, **args)
+    assert not partial.exists() and last.exists()
+    pd.testing.assert_frame_equal(_det(resumed), _det(whole), check_exact=True)
+
+
 def test_resume_after_sigkill(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "killed"
     script = _KILL_SCRIPT.format(t_final=0.4, n=48, chunk=4)

@@ -23,7 +23,8 @@ deeper than ``netrobots._files.MAX_DEPTH``, the metric names exist, ``workers`` 
 With ``out=DIR`` every finished chunk is written as a Parquet file (``part-<first>-<end>.parquet``,
 written to a temporary name and renamed, mode 0644 under the usual umask) next to
 ``_manifest.json`` (a leading underscore, so ``pandas.read_parquet(DIR)`` reads the table as it
-is); calling the same sweep again resumes, recomputing nothing finished. Ctrl-C raises
+is); calling the same sweep again resumes, recomputing nothing finished (and deleting a part
+that a killed process left half-written under its temporary name). Ctrl-C raises
 ``KeyboardInterrupt`` with ``.kept`` (runs finished and kept), ``.total`` and ``.result`` (the
 table of the kept runs). ``client=`` (a ``distributed.Client``) runs the chunks as Dask tasks.
 
@@ -650,6 +651,10 @@ class _Store:
                     f"out: {self.dir} holds a different sweep (differs in {', '.join(diff)}): "
                     "choose another directory or delete it"
                 )
+            # A part whose writer was killed before its rename: its runs are not finished and
+            # run again, so the partial file is only litter (one sweep writes a directory).
+            for stale in self.dir.glob(".part-*.parquet.*.tmp"):
+                stale.unlink(missing_ok=True)
         else:
             self._atomic_write(manifest, json.dumps(spec, indent=1, sort_keys=True).encode())
 

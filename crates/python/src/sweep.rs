@@ -204,8 +204,13 @@ pub fn sweep_chunk<'py>(
     };
     let result = py.detach(|| {
         std::thread::scope(|scope| {
-            let worker = scope.spawn(|| {
-                netrobots_sweep::sweep_with(&base_value, &only, &opts, &control, threads, make_laws)
+            // The worker drops `done_tx` when it returns: the wait below ends then, not at its
+            // next 20 ms tick (a chunk's runs last a few ms each).
+            let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+            let (base_value, only, opts, control) = (&base_value, &only, &opts, &control);
+            let worker = scope.spawn(move || {
+                let _done_tx = done_tx;
+                netrobots_sweep::sweep_with(base_value, only, opts, control, threads, make_laws)
             });
             loop {
                 let finished = worker.is_finished();
@@ -229,7 +234,7 @@ pub fn sweep_chunk<'py>(
                 if finished {
                     break;
                 }
-                std::thread::sleep(Duration::from_millis(20));
+                let _ = done_rx.recv_timeout(Duration::from_millis(20));
             }
             worker.join()
         })
