@@ -299,6 +299,15 @@ struct Input {
     len: usize,
 }
 
+/// Where a robot on rayon's threads finds an input's received output ([`Network::receive`]).
+#[derive(Debug, Clone, Copy)]
+enum Source {
+    /// A delayed edge's reader.
+    Delayed(ReaderId),
+    /// An undelayed edge: the sender's current output at this offset of the outputs.
+    Current(usize),
+}
+
 /// A joint-space planar arm's evaluation point for [`PlanarArm`]'s kernels compiled for its
 /// joint count ([`PlanarArm::point_of`]); `None` for every other agent, which prepares its
 /// [`Workspace`] instead.
@@ -1248,14 +1257,15 @@ pub struct Network {
     parallel: bool,
     /// Whether a right-hand side runs each robot's phases in one pass: no robot reading
     /// another's current output (every edge delayed), and on rayon's threads every robot with a
-    /// fused stage (its delayed inputs read beforehand into `received`).
+    /// fused stage (its inputs read beforehand into `received`).
     single_pass: bool,
-    /// On rayon's threads in one pass, the delayed outputs every robot receives at the current
-    /// evaluation point (its inputs' in order, `k` entries each, from `recv_off` by robot).
+    /// On rayon's threads, the outputs every robot with a fused stage receives at the current
+    /// evaluation point (its inputs' in order, `k` entries each, from `recv_off` by robot),
+    /// gathered in order before the robots' parallel work ([`Network::receive`]).
     received: Vec<f64>,
     recv_off: Vec<usize>,
-    /// The readers of `received`, in its order, with the entries each fills.
-    recv_readers: Vec<(ReaderId, usize)>,
+    /// Where `received`'s entries come from, in its order, with the entries each fills.
+    recv_src: Vec<(Source, usize)>,
     /// Whether some robot tracks its own reference ([`crate::leader`]).
     leads: bool,
     /// Channel names in creation order (index = channel index).
@@ -1552,16 +1562,20 @@ impl Network {
             a.inputs.iter().all(|inp| inp.sig_reader.is_some())
                 && (!parallel || !matches!(a.fused, Fused::None))
         });
-        let (mut recv_off, mut recv_readers) = (Vec::new(), Vec::new());
+        let (mut recv_off, mut recv_src) = (Vec::new(), Vec::new());
         let mut received = 0;
-        if parallel && single_pass {
+        if parallel {
             for a in &agents {
                 recv_off.push(received);
+                if matches!(a.fused, Fused::None) {
+                    continue;
+                }
                 for inp in &a.inputs {
-                    let r = inp
-                        .sig_reader
-                        .expect("every edge of a single pass is delayed");
-                    recv_readers.push((r, a.k));
+                    let src = match inp.sig_reader {
+                        Some(r) => Source::Delayed(r),
+                        None => Source::Current(sig_off[inp.from]),
+                    };
+                    recv_src.push((src, a.k));
                 }
                 received += a.inputs.len() * a.k;
             }
@@ -1581,7 +1595,7 @@ impl Network {
             single_pass,
             received: vec![0.0; received],
             recv_off,
-            recv_readers,
+            recv_src,
             leads: plan.leader.is_some(),
             channel_names,
             clocks,
@@ -1662,21 +1676,35 @@ impl Network {
     #[inline(never)]
     fn rhs_on_threads(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]) {
         self.phase1(t, x, Need::Rhs);
+        self.receive(delayed);
         let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
         for (i, agent) in self.agents.iter_mut().enumerate() {
-            if agent.held.is_none()
-                && !agent.fused_couple((delayed, sigs, sig_off), &sigs[sig_off[i]..])
-            {
+            if agent.held.is_none() && matches!(agent.fused, Fused::None) {
                 by_shape!(agent, _n, k => agent.couple(k, delayed, sigs, sig_off[i], sig_off));
             }
         }
-        let plant = |agent: &mut Agent, _: usize, block: &mut [f64], own: &mut [f64]| {
-            if !agent.fused_plant_coupled(x, own, block) {
+        let (received, recv_off) = (&self.received[..], &self.recv_off[..]);
+        let plant = |agent: &mut Agent, i: usize, block: &mut [f64], own: &mut [f64]| {
+            if !agent.fused_plant_received(&received[recv_off[i]..], x, own, block) {
                 by_shape!(agent, n, k => agent.plant(n, k, t, x, own, block));
             }
         };
         let sigs = (&mut self.sigs[..], 0);
         each_block(&mut self.agents, 0, (dxdt, 0), sigs, &self.sig_off, &plant);
+    }
+
+    /// `received` at the current evaluation point: the delayed reads (one view, not shared
+    /// across threads) and the current outputs in `sigs`, in order.
+    fn receive(&mut self, delayed: &Delayed<'_>) {
+        let mut o = 0;
+        for &(src, k) in &self.recv_src {
+            let dst = &mut self.received[o..o + k];
+            match src {
+                Source::Delayed(r) => delayed.read_into(r, dst),
+                Source::Current(at) => dst.copy_from_slice(&self.sigs[at..at + k]),
+            }
+            o += k;
+        }
     }
 
     /// [`System::rhs`] with the robots on rayon's threads in one pass each
@@ -1692,11 +1720,7 @@ impl Network {
         dxdt: &mut [f64],
     ) {
         self.tb.at(&self.traj, t);
-        let mut o = 0;
-        for &(r, k) in &self.recv_readers {
-            delayed.read_into(r, &mut self.received[o..o + k]);
-            o += k;
-        }
+        self.receive(delayed);
         let (tb, received, recv_off) = (&self.tb, &self.received[..], &self.recv_off[..]);
         let pass = |agent: &mut Agent, i: usize, block: &mut [f64], sig: &mut [f64]| {
             agent.fused_rhs_received(t, x, tb, &received[recv_off[i]..], sig, block);

@@ -5,9 +5,9 @@
 //! delays and adaptation, under thread pools of 1, 2 and 3 threads. On one thread every robot's
 //! three phases run in one pass through the fused stages of `network/fused.rs`; on several, with
 //! every edge delayed, each robot's pass runs on the threads from outputs read beforehand, and
-//! with an undelayed edge the phases run one after the other (the coupling in order): the same
-//! bits check each path against the one-thread pass (a joint-space network, delayed and not, and
-//! a task-space one with the det(JJᵀ) sub-task).
+//! with an undelayed edge the phases run one after the other (the outputs received in order
+//! after phase 1): the same bits check each path against the one-thread pass (a joint-space
+//! network, delayed and not, and a task-space one with the det(JJᵀ) sub-task).
 
 use netrobots_experiment::{Control, Experiment};
 use netrobots_network::network::PARALLEL_FROM;

@@ -191,37 +191,6 @@ impl<const N: usize, const P: usize> Arm<N, P> {
         sig[..N].copy_from_slice(&self.s);
     }
 
-    /// A joint-space agent's coupling into `tau_s` (its output has `N` entries), for
-    /// [`Agent::fused_couple`].
-    #[inline(always)]
-    fn couple_into(
-        &self,
-        inputs: &[Input],
-        reads: (&Delayed<'_>, &[f64], &[usize]),
-        own: &[f64],
-        tau_s: &mut [f64],
-    ) {
-        let c = coupling::<N>(inputs, &reads, first(own));
-        tau_s[..N].copy_from_slice(&c);
-    }
-
-    /// A joint-space agent's [`Arm::plant`] from the coupling in `tau_s`, for
-    /// [`Agent::fused_plant_coupled`].
-    #[inline(always)]
-    fn plant_coupled(
-        &self,
-        arm: &PlanarArm,
-        own: &[f64],
-        tau_s: &[f64],
-        x: &[f64],
-        u_out: &mut [f64],
-        dxdt: &mut [f64],
-    ) {
-        let own = first::<N>(own);
-        let sq = sum(own.len(), |c| own[c] * own[c]);
-        self.plant(arm, (first(tau_s), sq), x, u_out, dxdt);
-    }
-
     /// Phase 3 after the coupling: `u = Y Θ̂ − K_t s + extra` ((2.3): `extra = τ_s`; (3.3):
     /// `Jᵀ (τ_s − K_J X̃)`) into `u_out`, `q̈` of the plant, `Θ̂' = −Γ⁻¹ Yᵀ s` (2.6, ERRATA 6)
     /// and `İ = sq` into `dxdt`, the agent's block of the derivative; `x` is its block of the
@@ -563,8 +532,21 @@ impl Agent {
         dxdt: &mut [f64],
     ) {
         self.first_phase(t, x, traj, Need::Rhs, sig);
-        let done = self.fused_plant_from(&Received(received), x, sig, dxdt);
+        let done = self.fused_plant_received(received, x, sig, dxdt);
         debug_assert!(done, "fused_rhs_received needs a fused stage");
+    }
+
+    /// [`Agent::fused_plant`] from its inputs' outputs read beforehand into `received` (input
+    /// `j`'s at `j k`), after [`Agent::first_phase`]: a robot on rayon's threads.
+    #[inline(always)]
+    pub(super) fn fused_plant_received(
+        &mut self,
+        received: &[f64],
+        x: &[f64],
+        own: &[f64],
+        dxdt: &mut [f64],
+    ) -> bool {
+        self.fused_plant_from(&Received(received), x, own, dxdt)
     }
 
     /// [`Agent::fused_plant`] with the received outputs from `from`.
@@ -594,55 +576,6 @@ impl Agent {
         }, (st, tk) => {
             let own = first::<2>(own);
             let extra = tk.torque_of_coupling(&coupling(inputs, from, own));
-            st.plant(arm, (&extra, sum(2, |c| own[c] * own[c])), x, u, dxdt);
-        }, None => return false);
-        true
-    }
-
-    /// [`Agent::fused_plant`]'s phase 2 alone, for the robots on rayon's threads: the coupling
-    /// into the agent's `tau_s` (the delayed reads are one evaluation point's, not shared
-    /// across threads); `false` (nothing done) without a fused stage.
-    #[inline(always)]
-    pub(super) fn fused_couple(
-        &mut self,
-        reads: (&Delayed<'_>, &[f64], &[usize]),
-        own: &[f64],
-    ) -> bool {
-        let Agent {
-            fused,
-            inputs,
-            tau_s,
-            ..
-        } = self;
-        by_fused!(fused, st => {
-            st.couple_into(inputs, reads, own, tau_s);
-        }, (_st, _tk) => {
-            let c = coupling(inputs, &reads, first::<2>(own));
-            tau_s[..2].copy_from_slice(&c);
-        }, None => return false);
-        true
-    }
-
-    /// [`Agent::fused_plant`]'s phase 3 after [`Agent::fused_couple`]: the same arithmetic,
-    /// so the same bits as on one thread.
-    #[inline(always)]
-    pub(super) fn fused_plant_coupled(&mut self, x: &[f64], own: &[f64], dxdt: &mut [f64]) -> bool {
-        let Agent {
-            fused,
-            planar,
-            u,
-            tau_s,
-            ..
-        } = self;
-        let Some(arm) = planar.as_deref() else {
-            return false;
-        };
-        let x = &x[self.off..];
-        by_fused!(fused, st => {
-            st.plant_coupled(arm, own, tau_s, x, u, dxdt);
-        }, (st, tk) => {
-            let own = first::<2>(own);
-            let extra = tk.torque_of_coupling(first(tau_s));
             st.plant(arm, (&extra, sum(2, |c| own[c] * own[c])), x, u, dxdt);
         }, None => return false);
         true
