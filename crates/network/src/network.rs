@@ -1670,9 +1670,9 @@ impl Network {
     }
 
     /// [`System::rhs`] with the robots on rayon's threads: phase 1 in parallel chunks, phase 2
-    /// (the delayed reads: a view of one evaluation point, not shared across threads) in
-    /// order, then phase 3 in parallel chunks. Out of line, so that the one-thread path's code
-    /// does not depend on it.
+    /// in order (the fused robots' received outputs into `received`, [`Network::receive`], the
+    /// others' coupling), then phase 3 in parallel chunks. Out of line, so that the one-thread
+    /// path's code does not depend on it.
     #[inline(never)]
     fn rhs_on_threads(&mut self, t: f64, x: &[f64], delayed: &Delayed<'_>, dxdt: &mut [f64]) {
         self.phase1(t, x, Need::Rhs);

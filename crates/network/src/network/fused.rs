@@ -2,8 +2,8 @@
 //! (2.3)–(2.6) or a task-space one (3.3)–(3.7) with (3.17) (m = 2, sub-task none, a joint
 //! target or det(JJᵀ)) on a planar arm of `N` = 1–4 joints and `P = N (N + 1)/2 + N`
 //! parameters, without a human torque or its own reference, in a network without clocks
-//! (on one thread, or on rayon's threads with the coupling read in order first:
-//! [`Agent::fused_couple`]). The tracking signals, the task kinematics, the coupling, the
+//! (on one thread, or on rayon's threads from the received outputs gathered in order first:
+//! [`Agent::fused_plant_received`]). The tracking signals, the task kinematics, the coupling, the
 //! regressor, the torque, the plant and the adaptation run from stack arrays through the arm's
 //! kernels for its exact joint count ([`PlanarArm`]'s `*_of` methods): no workspace, no `dyn`
 //! call and no slice bookkeeping per quantity.
