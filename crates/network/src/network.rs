@@ -993,7 +993,6 @@ const PARALLEL_CHUNK: usize = 64;
 /// output in `sigs` (offsets `sig_off`, by index; `sigs` starts at `sig_base`), splitting the
 /// agents in halves onto rayon's threads down to [`PARALLEL_CHUNK`]: allocation-free, and each
 /// agent's work is its own, so the order does not change a bit.
-#[allow(clippy::too_many_arguments)]
 fn each_block<F>(
     agents: &mut [Agent],
     first: usize,
@@ -1559,15 +1558,14 @@ impl Network {
             }
         }
         let single_pass = agents.iter().all(|a| {
-            a.inputs.iter().all(|inp| inp.sig_reader.is_some())
-                && (!parallel || !matches!(a.fused, Fused::None))
+            a.inputs.iter().all(|inp| inp.sig_reader.is_some()) && (!parallel || !a.fused.is_none())
         });
         let (mut recv_off, mut recv_src) = (Vec::new(), Vec::new());
         let mut received = 0;
         if parallel {
             for a in &agents {
                 recv_off.push(received);
-                if matches!(a.fused, Fused::None) {
+                if a.fused.is_none() {
                     continue;
                 }
                 for inp in &a.inputs {
@@ -1679,7 +1677,7 @@ impl Network {
         self.receive(delayed);
         let (sigs, sig_off) = (&self.sigs[..], &self.sig_off[..]);
         for (i, agent) in self.agents.iter_mut().enumerate() {
-            if agent.held.is_none() && matches!(agent.fused, Fused::None) {
+            if agent.held.is_none() && agent.fused.is_none() {
                 by_shape!(agent, _n, k => agent.couple(k, delayed, sigs, sig_off[i], sig_off));
             }
         }

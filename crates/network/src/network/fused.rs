@@ -103,8 +103,13 @@ macro_rules! by_fused {
 }
 
 impl Fused {
+    /// Whether the agent has no fused stage (it takes the general path).
+    pub(super) fn is_none(&self) -> bool {
+        matches!(self, Fused::None)
+    }
+
     /// The fused stage of `agent`, when it qualifies (module docs; the network's side of the
-    /// conditions, no clocks and one thread, is the caller's).
+    /// condition, no clocks, is the caller's).
     pub(super) fn of(agent: &Agent) -> Self {
         let Some(arm) = agent.planar.as_deref() else {
             return Self::None;
